@@ -1,0 +1,27 @@
+"""Agent names the harness accepts, each mapped lazily to its class (no torch import until used)."""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from typing import Any
+
+# name -> "module:Class". Every class implements agents.base.Agent and offers
+# `Class.config_preset(name)` returning its frozen config dataclass for a named preset.
+AGENTS: dict[str, str] = {
+    "ours": "agents.ours:OursAgent",
+    "dreamer": "agents.dreamer:DreamerAgent",
+    "random": "agents.random_agent:RandomAgent",
+    "sb3-ppo": "agents.sb3:PPOAgent",
+    "sb3-sac": "agents.sb3:SACAgent",
+}
+
+
+def agent_class(name: str) -> Any:
+    """The class behind an agent name, or a ValueError that lists the choices."""
+    if name not in AGENTS:
+        close = difflib.get_close_matches(name, AGENTS, n=3)
+        hint = f" Did you mean {', '.join(close)}?" if close else ""
+        raise ValueError(f"unknown agent {name!r}; choose from {', '.join(sorted(AGENTS))}.{hint}")
+    module_name, class_name = AGENTS[name].split(":")
+    return getattr(importlib.import_module(module_name), class_name)

@@ -1,0 +1,170 @@
+"""The one table of every Gymnasium ID this package provides.
+
+Everything else (registration, ``list_ids``, the generated tests, the README table) reads this
+module. Importing it is cheap: entry points are strings, so no simulator is loaded until ``make``.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+VARIANTS: tuple[str, ...] = ("noiseless", "uniform", "diverse")
+SPLITS: tuple[str, ...] = ("train", "test")
+VERSION = 0
+
+# dm_control 1.0.41's suite.ALL_TASKS, written out so registering needs no dm_control import;
+# tests/test_registry.py checks it against the installed suite.
+DMC_SUITE_TASKS: tuple[tuple[str, str], ...] = (
+    ("acrobot", "swingup"), ("acrobot", "swingup_sparse"), ("ball_in_cup", "catch"),
+    ("cartpole", "balance"), ("cartpole", "balance_sparse"), ("cartpole", "swingup"),
+    ("cartpole", "swingup_sparse"), ("cartpole", "two_poles"), ("cartpole", "three_poles"),
+    ("cheetah", "run"), ("dog", "stand"), ("dog", "walk"), ("dog", "trot"), ("dog", "run"),
+    ("dog", "fetch"), ("finger", "spin"), ("finger", "turn_easy"), ("finger", "turn_hard"),
+    ("fish", "upright"), ("fish", "swim"), ("hopper", "stand"), ("hopper", "hop"),
+    ("humanoid", "stand"), ("humanoid", "walk"), ("humanoid", "run"), ("humanoid", "run_pure_state"),
+    ("humanoid_CMU", "stand"), ("humanoid_CMU", "walk"), ("humanoid_CMU", "run"),
+    ("lqr", "lqr_2_1"), ("lqr", "lqr_6_2"), ("manipulator", "bring_ball"), ("manipulator", "bring_peg"),
+    ("manipulator", "insert_ball"), ("manipulator", "insert_peg"), ("pendulum", "swingup"),
+    ("point_mass", "easy"), ("point_mass", "hard"), ("quadruped", "walk"), ("quadruped", "run"),
+    ("quadruped", "escape"), ("quadruped", "fetch"), ("reacher", "easy"), ("reacher", "hard"),
+    ("stacker", "stack_2"), ("stacker", "stack_4"), ("swimmer", "swimmer6"), ("swimmer", "swimmer15"),
+    ("walker", "stand"), ("walker", "walk"), ("walker", "run"),
+)  # fmt: skip
+
+# The six tasks of the paper's tables (section 4, appendix C).
+PAPER_DMC_TASKS: frozenset[tuple[str, str]] = frozenset(
+    {
+        ("cartpole", "swingup"), ("cheetah", "run"), ("ball_in_cup", "catch"),
+        ("finger", "spin"), ("reacher", "easy"), ("walker", "run"),
+    }
+)  # fmt: skip
+
+# Defaults written into every DMC registration so that env.spec.kwargs is the full noise setup.
+DMC_DEFAULTS: Mapping[str, Any] = MappingProxyType(
+    {
+        "split": "train",
+        "size": 64,  # pixels, square
+        "camera_id": 0,
+        "action_repeat": 2,
+        "episode_length": 1000,  # control steps (= 500 decisions at action repeat 2)
+        "render_quality": "default",
+        "video_dir": None,
+        "video_classes": None,
+    }
+)
+
+
+def camel_case(snake: str) -> str:
+    """``ball_in_cup`` -> ``BallInCup``; ``humanoid_CMU`` -> ``HumanoidCMU``."""
+    return "".join(part[:1].upper() + part[1:] for part in snake.split("_"))
+
+
+@dataclass(frozen=True)
+class TaskEntry:
+    """One task of the table; it is registered once per variant."""
+
+    namespace: str
+    name: str
+    entry_point: str
+    kwargs: Mapping[str, Any]
+    tags: frozenset[str]
+    variants: tuple[str, ...] = VARIANTS
+    max_episode_steps: int | None = None  # the envs truncate themselves (length depends on kwargs)
+    description: str = field(default="", compare=False)
+
+    def env_id(self, variant: str) -> str:
+        return f"{self.namespace}/{self.name}-{variant}-v{VERSION}"
+
+
+def _dmc_entries() -> list[TaskEntry]:
+    entries = []
+    for domain, task in DMC_SUITE_TASKS:
+        tags = {"dmc", domain}
+        if (domain, task) in PAPER_DMC_TASKS:
+            tags.add("paper")
+        entries.append(
+            TaskEntry(
+                namespace="NoisyDMC",
+                name=camel_case(domain) + camel_case(task),
+                entry_point="noisy_control.dmc.env:NoisyDMCEnv",
+                kwargs=MappingProxyType({"domain": domain, "task": task, **DMC_DEFAULTS}),
+                tags=frozenset(tags),
+                description=f"dm_control suite {domain}/{task}",
+            )
+        )
+    return entries
+
+
+TABLE: tuple[TaskEntry, ...] = (
+    *_dmc_entries(),
+    TaskEntry(
+        namespace="NoisySynthetic",
+        name="Dot",
+        entry_point="noisy_control.synthetic:NoisyDotEnv",
+        kwargs=MappingProxyType({}),
+        tags=frozenset({"synthetic"}),
+        description="a controllable dot that must reach a target over moving distractors (CPU-fast)",
+    ),
+    TaskEntry(
+        namespace="NoisyRoboDesk",
+        name="TVGreen",
+        entry_point="noisy_control.robodesk.env:NoisyRoboDeskEnv",
+        kwargs=MappingProxyType({}),
+        tags=frozenset({"robodesk", "paper"}),
+        description="push the button that turns the TV green (robosuite Panda; needs the robodesk extra)",
+    ),
+)
+
+
+def entries(tag: str | None = None) -> list[TaskEntry]:
+    """Entries of the table, optionally only those carrying ``tag``."""
+    return [entry for entry in TABLE if tag is None or tag in entry.tags]
+
+
+def list_ids(tag: str | None = None, variant: str | None = None) -> list[str]:
+    """Every registered ID, optionally filtered by tag (``paper``, ``dmc``, ``cheetah``...) and variant."""
+    if variant is not None and variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; choose from {VARIANTS}")
+    return [
+        entry.env_id(v)
+        for entry in entries(tag)
+        for v in entry.variants
+        if variant is None or v == variant
+    ]
+
+
+def all_tags() -> list[str]:
+    return sorted({tag for entry in TABLE for tag in entry.tags})
+
+
+def lookup(env_id: str) -> tuple[TaskEntry, str]:
+    """The entry and variant behind an ID, or a ValueError listing close matches."""
+    for entry in TABLE:
+        for variant in entry.variants:
+            if entry.env_id(variant) == env_id:
+                return entry, variant
+    close = difflib.get_close_matches(env_id, list_ids(), n=5, cutoff=0.5)
+    hint = f" Did you mean: {', '.join(close)}?" if close else " See noisy_control.list_ids()."
+    raise ValueError(f"unknown environment ID {env_id!r}.{hint}")
+
+
+def register_envs() -> None:
+    """Register every ID with Gymnasium (idempotent; cheap: no simulator is imported)."""
+    from gymnasium.envs.registration import register, registry
+
+    for entry in TABLE:
+        for variant in entry.variants:
+            env_id = entry.env_id(variant)
+            if env_id in registry:
+                continue
+            register(
+                id=env_id,
+                entry_point=entry.entry_point,
+                kwargs={**entry.kwargs, "variant": variant},
+                max_episode_steps=entry.max_episode_steps,
+                disable_env_checker=False,
+            )
