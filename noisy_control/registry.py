@@ -54,6 +54,7 @@ DMC_DEFAULTS: Mapping[str, Any] = MappingProxyType(
         "render_quality": "default",
         "video_dir": None,
         "video_classes": None,
+        "uniform_video": 0,  # which training video the uniform variant shows
     }
 )
 
@@ -105,7 +106,9 @@ TABLE: tuple[TaskEntry, ...] = (
         namespace="NoisySynthetic",
         name="Dot",
         entry_point="noisy_control.synthetic:NoisyDotEnv",
-        kwargs=MappingProxyType({}),
+        kwargs=MappingProxyType(
+            {"split": "train", "size": 32, "action_repeat": 2, "episode_length": 200, "num_distractors": 4}
+        ),
         tags=frozenset({"synthetic"}),
         description="a controllable dot that must reach a target over moving distractors (CPU-fast)",
     ),

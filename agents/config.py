@@ -1,0 +1,172 @@
+"""Frozen configs of the world-model agents, with the ``paper`` and ``debug`` presets.
+
+Every field has a docstring (the string under it). Override with ``dataclasses.replace``; the
+resolved config is written as JSON beside every checkpoint (``config.json``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+C = TypeVar("C", bound="WorldModelConfig")
+
+
+@dataclass(frozen=True)
+class WorldModelConfig:
+    """Fields shared by every world-model agent (defaults: Denoised-MDP's PyTorch code)."""
+
+    seed: int = 0
+    """Seeds torch, the exploration/prefill generator and the env reset seeds."""
+    device: str = "auto"
+    """'auto' (CUDA if available, else CPU), 'cpu', 'cuda' or 'cuda:N'."""
+    precision: str = "auto"
+    """'auto' (bf16 autocast on CUDA, fp32 on CPU), 'fp32' or 'bf16'."""
+    encoder_channels: tuple[int, ...] = (32, 64, 128, 256)
+    """Channels of the 4 stride-2 conv layers of the encoder (kernel 4, ReLU)."""
+    embedding_size: int = 1024
+    """Size of the encoder's output (a linear layer is added if the conv stack gives another size)."""
+    decoder_channels: tuple[int, ...] = (128, 64, 32)
+    """Channels of the up-sampling transposed convs before the last (RGB) layer."""
+    decoder_depth: int = 4
+    """Conv layers of the (main) decoder: the up-sampling ones plus stride-1 3x3 refinement layers."""
+    deterministic_size: int = 200
+    """Size of the GRU belief h of the (state) RSSM."""
+    stochastic_size: int = 30
+    """Size of the Gaussian state of the (state) RSSM."""
+    hidden_size: int = 200
+    """Width of the ELU MLPs inside the RSSM (prior and posterior)."""
+    min_std: float = 0.1
+    """Floor on the RSSM Gaussians' std (std = softplus(raw) + min_std)."""
+    head_hidden_size: int = 400
+    """Width of the reward, value and actor MLPs (ELU)."""
+    reward_layers: int = 2
+    """Hidden layers of the reward head."""
+    value_layers: int = 3
+    """Hidden layers of the value head."""
+    actor_layers: int = 4
+    """Hidden layers of the actor."""
+    actor_init_std: float = 5.0
+    """Initial std of the actor's pre-tanh Normal."""
+    actor_mean_scale: float = 5.0
+    """The actor's pre-tanh mean is mean_scale * tanh(raw / mean_scale)."""
+    kl_scale: float | None = None
+    """Global KL scale alpha; None picks Denoised-MDP's: 1 for images up to 64 px, 2 above."""
+    free_nats: float = 3.0
+    """Free nats of the state KL, clamped per time step and batch element before the mean."""
+    model_lr: float = 6e-4
+    """Adam learning rate of the world model."""
+    actor_lr: float = 8e-5
+    """Adam learning rate of the actor."""
+    value_lr: float = 8e-5
+    """Adam learning rate of the value head."""
+    adam_eps: float = 1e-7
+    """Adam epsilon (all optimisers)."""
+    grad_clip: float = 100.0
+    """Gradient-norm clip (all optimisers)."""
+    batch_size: int = 50
+    """Sequences per update."""
+    sequence_length: int = 50
+    """Steps per sampled sequence."""
+    train_every: int = 1000
+    """Env steps between two bursts of updates."""
+    train_steps: int = 100
+    """Updates per burst."""
+    prefill: int = 5000
+    """Env steps of uniformly random actions before the first update."""
+    exploration_noise: float = 0.3
+    """Std of the Gaussian noise added to the actor's sampled action while training."""
+    imagination_horizon: int = 15
+    """Steps imagined from each posterior state for actor-critic learning."""
+    discount: float = 0.99
+    """Discount gamma of the imagined returns."""
+    return_lambda: float = 0.95
+    """Lambda of the lambda-returns."""
+    replay_capacity: int = 1_000_000
+    """Frames (decisions) the replay holds; the oldest are overwritten beyond it."""
+
+    @classmethod
+    def preset_overrides(cls, name: str) -> dict[str, Any]:
+        """Fields a named preset changes relative to the dataclass defaults."""
+        if name == "paper":
+            return {}
+        if name == "debug":
+            return dict(
+                encoder_channels=(8, 16, 32, 32), embedding_size=128, decoder_channels=(32, 16, 8),
+                deterministic_size=32, stochastic_size=8, hidden_size=64, head_hidden_size=64,
+                reward_layers=2, value_layers=2, actor_layers=2, batch_size=16, sequence_length=16,
+                train_every=100, train_steps=10, prefill=400, imagination_horizon=10,
+                model_lr=1e-3, actor_lr=3e-4, value_lr=3e-4, replay_capacity=100_000,
+            )  # fmt: skip
+        raise ValueError(f"unknown preset {name!r}; choose 'paper' or 'debug'")
+
+    @classmethod
+    def preset(cls: type[C], name: str) -> C:
+        """The config of preset ``name`` ('paper' or 'debug')."""
+        return cls(**cls.preset_overrides(name))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls: type[C], data: dict[str, Any]) -> C:
+        """Inverse of ``to_dict`` (JSON lists become tuples again); unknown keys are an error."""
+        names = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = set(data) - set(names)
+        if unknown:
+            raise ValueError(f"unknown config fields {sorted(unknown)} for {cls.__name__}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
+    def resolved_kl_scale(self, image_size: int) -> float:
+        if self.kl_scale is not None:
+            return self.kl_scale
+        return 1.0 if image_size <= 64 else 2.0
+
+
+@dataclass(frozen=True)
+class DreamerConfig(WorldModelConfig):
+    """The no-disentanglement baseline: one RSSM (Dreamer v1 sizes 200/30) and one decoder."""
+
+
+@dataclass(frozen=True)
+class OursConfig(WorldModelConfig):
+    """The paper's agent: a state RSSM and an action-free noise RSSM, two asymmetric decoders."""
+
+    deterministic_size: int = 120
+    """Size of the GRU belief of the state RSSM (Denoised-MDP: 120)."""
+    stochastic_size: int = 20
+    """Size of the Gaussian state s of the state RSSM (Denoised-MDP: 20)."""
+    noise_deterministic_size: int = 120
+    """Size of the GRU belief of the noise RSSM."""
+    noise_stochastic_size: int = 20
+    """Size of the Gaussian noise state z."""
+    decoder_depth: int = 8
+    """Conv layers of the state decoder (paper section 4.4: 8)."""
+    noise_decoder_depth: int = 4
+    """Conv layers of the noise decoder (paper: 4; ignored when symmetric_decoders)."""
+    symmetric_decoders: bool = False
+    """The paper's ablation: the noise decoder as deep as the state decoder (both 8 layers)."""
+    composition: str = "mask"
+    """How the two decoder images make the observation: 'mask' (TIA's learned mask) or 'additive'."""
+    kl_state_weight: float = 1.0
+    """alpha = kl_scale * kl_state_weight multiplies KL_s (Denoised-MDP: 1)."""
+    kl_noise_weight: float = 0.25
+    """beta = kl_scale * kl_noise_weight multiplies KL_z (Denoised-MDP: 0.25; 0.125 for RoboDesk)."""
+    free_nats_noise: float = 0.0
+    """Free nats of the noise KL (anchors give free nats for the signal part only)."""
+
+    @classmethod
+    def preset_overrides(cls, name: str) -> dict[str, Any]:
+        overrides = super().preset_overrides(name)
+        if name == "debug":
+            overrides.update(noise_deterministic_size=32, noise_stochastic_size=8)
+        return overrides
+
+    def __post_init__(self) -> None:
+        if self.composition not in ("mask", "additive"):
+            raise ValueError(f"composition must be 'mask' or 'additive' (got {self.composition!r})")
+
+    @property
+    def resolved_noise_decoder_depth(self) -> int:
+        return self.decoder_depth if self.symmetric_decoders else self.noise_decoder_depth

@@ -1,0 +1,180 @@
+"""Encoder, decoders and MLP heads of the world-model agents.
+
+Geometry is picked from the image side (32, 64 or 96 px): at 64 px the layers are exactly
+Denoised-MDP's/Dreamer's (encoder k4 s2 without padding, decoder k5 k5 k6 k6 stride 2); at 32 and
+96 px the encoder pads (32) or adds a linear layer (96), and the decoder starts from a kernel of
+side/8 and doubles with k4 s2 p1 layers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+from torch.distributions import Independent, Normal, TanhTransform, TransformedDistribution
+
+SUPPORTED_SIZES = (32, 64, 96)
+
+
+def check_image_size(size: int) -> None:
+    if size not in SUPPORTED_SIZES:
+        raise ValueError(
+            f"image side {size} is not supported; use square HxWx3 uint8 images of side {SUPPORTED_SIZES}"
+        )
+
+
+def preprocess(obs: torch.Tensor) -> torch.Tensor:
+    """uint8 images (..., H, W, 3) -> float (..., 3, H, W) in [-0.5, 0.5]."""
+    return obs.movedim(-1, -3).float() / 255.0 - 0.5
+
+
+def _flatten_leading(x: torch.Tensor, keep: int) -> tuple[torch.Tensor, tuple[int, ...]]:
+    lead = x.shape[: x.dim() - keep]
+    return x.reshape(-1, *x.shape[x.dim() - keep :]), tuple(lead)
+
+
+class ConvEncoder(nn.Module):
+    """Images (..., 3, H, W) float -> embeddings (..., embedding_size).
+
+    Four conv layers, kernel 4 stride 2, ReLU (channels e.g. 32-64-128-256).
+    """
+
+    def __init__(self, image_size: int, channels: tuple[int, ...], embedding_size: int) -> None:
+        super().__init__()
+        check_image_size(image_size)
+        padding = 1 if image_size == 32 else 0
+        layers: list[nn.Module] = []
+        in_channels, side = 3, image_size
+        for out_channels in channels:
+            layers += [nn.Conv2d(in_channels, out_channels, 4, 2, padding), nn.ReLU()]
+            in_channels, side = out_channels, (side + 2 * padding - 4) // 2 + 1
+        flat = in_channels * side * side
+        self.convs = nn.Sequential(*layers, nn.Flatten())
+        self.project = nn.Identity() if flat == embedding_size else nn.Linear(flat, embedding_size)
+        self.embedding_size = embedding_size
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        flat, lead = _flatten_leading(images, 3)
+        return self.project(self.convs(flat)).reshape(*lead, self.embedding_size)
+
+
+class _Refine(nn.Module):
+    """A residual stride-1 3x3 conv layer (ELU) that adds depth without changing resolution."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(channels, channels, 3, 1, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + nn.functional.elu(self.conv(x))
+
+
+class ConvDecoder(nn.Module):
+    """Features (..., feature_size) -> images (..., out_channels, H, W) (mean of a unit Normal).
+
+    ``depth`` counts conv layers: the 4 up-sampling transposed convs plus ``depth - 4`` residual
+    3x3 refinement layers at the lowest spatial resolution (cheap: an 8-layer decoder costs little
+    more than a 4-layer one, see docs/agents.md). ``out_channels`` is 3 (RGB) or 4 (RGB + a mask
+    logit for the two-decoder composition).
+    """
+
+    def __init__(
+        self,
+        feature_size: int,
+        image_size: int,
+        channels: tuple[int, ...],
+        depth: int = 4,
+        out_channels: int = 3,
+        embedding_size: int = 1024,
+    ) -> None:
+        super().__init__()
+        check_image_size(image_size)
+        if len(channels) != 3:
+            raise ValueError(f"decoder_channels needs 3 entries (got {channels})")
+        if depth < 4:
+            raise ValueError(f"decoder depth must be >= 4 (the up-sampling layers), got {depth}")
+        self.embedding_size = embedding_size
+        self.out_channels = out_channels
+        self.image_size = image_size
+        self.linear = nn.Linear(feature_size, embedding_size)
+        sizes = [embedding_size, *channels, out_channels]
+        if image_size == 64:
+            specs = [(5, 2, 0), (5, 2, 0), (6, 2, 0), (6, 2, 0)]
+        else:
+            specs = [(image_size // 8, 1, 0), (4, 2, 1), (4, 2, 1), (4, 2, 1)]
+        layers: list[nn.Module] = []
+        for i, (kernel, stride, padding) in enumerate(specs):
+            layers.append(nn.ConvTranspose2d(sizes[i], sizes[i + 1], kernel, stride, padding))
+            if i < len(specs) - 1:
+                layers.append(nn.ReLU())
+            if i == 0:
+                layers += [_Refine(sizes[1]) for _ in range(depth - 4)]
+        self.deconvs = nn.Sequential(*layers)
+        self.depth = depth
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        flat, lead = _flatten_leading(features, 1)
+        x = self.linear(flat).reshape(-1, self.embedding_size, 1, 1)
+        x = self.deconvs(x)
+        return x.reshape(*lead, self.out_channels, self.image_size, self.image_size)
+
+
+class MLP(nn.Module):
+    """(..., in_size) -> (..., out_size): ``layers`` hidden ELU layers of width ``hidden_size``."""
+
+    def __init__(self, in_size: int, out_size: int, hidden_size: int, layers: int) -> None:
+        super().__init__()
+        modules: list[nn.Module] = []
+        size = in_size
+        for _ in range(layers):
+            modules += [nn.Linear(size, hidden_size), nn.ELU()]
+            size = hidden_size
+        modules.append(nn.Linear(size, out_size))
+        self.net = nn.Sequential(*modules)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+class ScalarHead(nn.Module):
+    """Features (..., F) -> (...,): the mean of a unit-variance Normal (reward or value)."""
+
+    def __init__(self, feature_size: int, hidden_size: int, layers: int) -> None:
+        super().__init__()
+        self.mlp = MLP(feature_size, 1, hidden_size, layers)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.mlp(features).squeeze(-1)
+
+
+class Actor(nn.Module):
+    """Features (..., F) -> tanh-Normal over actions (..., A) in [-1, 1] (Dreamer v1's actor)."""
+
+    def __init__(
+        self, feature_size: int, action_size: int, hidden_size: int, layers: int,
+        init_std: float = 5.0, mean_scale: float = 5.0, min_std: float = 1e-4,
+    ) -> None:  # fmt: skip
+        super().__init__()
+        self.mlp = MLP(feature_size, 2 * action_size, hidden_size, layers)
+        self.raw_init_std = math.log(math.exp(init_std) - 1.0)
+        self.mean_scale = mean_scale
+        self.min_std = min_std
+
+    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Pre-tanh mean and std, each (..., A)."""
+        mean, raw_std = self.mlp(features).float().chunk(2, -1)
+        mean = self.mean_scale * torch.tanh(mean / self.mean_scale)
+        std = nn.functional.softplus(raw_std + self.raw_init_std) + self.min_std
+        return mean, std
+
+    def distribution(self, features: torch.Tensor) -> TransformedDistribution:
+        mean, std = self(features)
+        return TransformedDistribution(Independent(Normal(mean, std), 1), TanhTransform(cache_size=1))
+
+    def act(self, features: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+        """An action (..., A): tanh(mean) if deterministic, else a reparameterised sample."""
+        mean, std = self(features)
+        if deterministic:
+            return torch.tanh(mean)
+        return torch.tanh(mean + std * torch.randn_like(mean))

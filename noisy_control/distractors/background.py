@@ -1,0 +1,53 @@
+"""The Denoised-MDP background: grey video frames replace the blue sky and floor pixels."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from noisy_control.videos import VideoPool
+
+
+def blue_screen_mask(image: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels whose blue channel beats both red and green (the sky and the floor).
+
+    Exact only once agent colours are patched (noisy_control.dmc.physics.patch_agent_colours).
+    """
+    red, green, blue = image[..., 0], image[..., 1], image[..., 2]
+    return (blue > red) & (blue > green)
+
+
+class VideoBackground:
+    """Plays one clip per episode behind the agent, one frame per control step, looping.
+
+    ``fixed_clip`` set: every episode shows that clip of the pool (the ``uniform`` variant);
+    otherwise each episode draws a clip (``diverse``, and every test split). The start frame is
+    random per episode. All draws use generators handed in by ``reset``.
+    """
+
+    def __init__(self, pool: VideoPool, fixed_clip: int | None = None) -> None:
+        if fixed_clip is not None and not 0 <= fixed_clip < len(pool):
+            raise ValueError(f"uniform_video={fixed_clip} is outside the pool of {len(pool)} training videos")
+        self.pool = pool
+        self.fixed_clip = fixed_clip
+        self.clip_index = -1
+        self._clip: np.ndarray | None = None
+        self._frame = 0
+
+    def reset(self, choice_rng: np.random.Generator, start_rng: np.random.Generator) -> None:
+        self.clip_index = self.fixed_clip if self.fixed_clip is not None else self.pool.sample_index(choice_rng)
+        self._clip = self.pool.clip(self.clip_index)
+        self._frame = int(start_rng.integers(len(self._clip)))
+
+    def advance(self, control_steps: int = 1) -> None:
+        self._frame += control_steps
+
+    def current_frame(self) -> np.ndarray:
+        """(H, W) uint8 grey frame shown now."""
+        if self._clip is None:
+            raise RuntimeError("VideoBackground.reset must be called before drawing")
+        return self._clip[self._frame % len(self._clip)]
+
+    def composite(self, image: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8 image with its blue pixels replaced by the current grey frame."""
+        frame = self.current_frame()
+        return np.where(blue_screen_mask(image)[..., None], frame[..., None], image)

@@ -1,0 +1,179 @@
+"""The paper's evaluation protocol (section 4.1) and the named suites of environments.
+
+Every number is a field of a frozen dataclass so that a run directory can store the resolved
+protocol as JSON and a resumed run can check it is continuing the same experiment.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+# The quick start's environment: it trains in a few minutes on 2 CPU cores (NoisyDMC renders cost
+# ~25 ms a frame here, the synthetic dot env draws with numpy). Agents run their "debug" preset.
+SMOKE_ENV = "NoisySynthetic/Dot-diverse-v0"
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """How one run is trained and evaluated."""
+
+    name: str = "paper"
+    """Preset this protocol came from (overrides keep the name; `label` tells budgets apart)."""
+    total_steps: int = 1_000_000
+    """Environment steps to train for (decisions x action repeat, as the paper counts)."""
+    eval_every: int = 5_000
+    """Evaluate (and checkpoint) every this many environment steps."""
+    eval_episodes: int = 10
+    """Episodes per evaluation, on the test split (unseen videos)."""
+    episode_steps: int | None = 1_000
+    """Length of an evaluation (and training) episode in env steps; sets the env kwarg
+    ``episode_length``. None keeps the environment's own default."""
+    seeds: int = 3
+    """Independent runs per (env, agent); seeds are 0..seeds-1 unless given explicitly."""
+    deterministic: bool = True
+    """Evaluate the deterministic policy (the mode of the action distribution)."""
+    train_split: str = "train"
+    """Env kwarg ``split`` while training."""
+    test_split: str = "test"
+    """Env kwarg ``split`` while evaluating."""
+    agent_preset: str = "paper"
+    """Agent config preset (``Agent.config_preset(name)``) used unless --agent-preset is given."""
+    default_envs: tuple[str, ...] = ()
+    """Environments run when neither --env nor --suite is given (empty: the paper-diverse suite)."""
+
+    def __post_init__(self) -> None:
+        for field_name in ("total_steps", "eval_every", "eval_episodes", "seeds"):
+            if getattr(self, field_name) < 1:
+                raise ValueError(f"protocol {field_name} must be >= 1, got {getattr(self, field_name)}")
+        if self.episode_steps is not None and self.episode_steps < 1:
+            raise ValueError(f"protocol episode_steps must be >= 1 or None, got {self.episode_steps}")
+
+    @property
+    def label(self) -> str:
+        """A short budget label, e.g. ``1M steps, eval 10x1000 every 5k``: runs are grouped by it."""
+        episodes = f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
+        return f"{_short(self.total_steps)} steps, eval {episodes} every {_short(self.eval_every)}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**dataclasses.asdict(self), "default_envs": list(self.default_envs)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Protocol:
+        known = {f.name for f in dataclasses.fields(cls)}
+        kwargs = {k: v for k, v in data.items() if k in known}
+        kwargs["default_envs"] = tuple(kwargs.get("default_envs", ()))
+        return cls(**kwargs)
+
+
+def _short(n: int) -> str:
+    """1000000 -> 1M, 5000 -> 5k, 1500 -> 1.5k, 300 -> 300."""
+    if n >= 1_000_000 and n % 100_000 == 0:
+        return f"{n / 1_000_000:g}M"
+    if n >= 1_000 and n % 100 == 0:
+        return f"{n / 1_000:g}k"
+    return str(n)
+
+
+PROTOCOLS: Mapping[str, Protocol] = {
+    # Section 4.1: 1M env steps, evaluate every 5k on 10 episodes of 1000 steps, 3 seeds.
+    "paper": Protocol(),
+    # A tenth of the budget with the paper's agents: for a GPU afternoon, not for the tables.
+    "quick": Protocol(name="quick", total_steps=100_000, eval_every=10_000, eval_episodes=5),
+    # Minutes on a CPU: the synthetic env, debug agents, one seed (what the README quick start runs).
+    "smoke": Protocol(
+        name="smoke",
+        total_steps=2_000,
+        eval_every=1_000,
+        eval_episodes=2,
+        episode_steps=100,
+        seeds=1,
+        agent_preset="debug",
+        default_envs=(SMOKE_ENV,),
+    ),
+}
+
+
+def get_protocol(name: str, **overrides: Any) -> Protocol:
+    """A preset by name with fields replaced by ``overrides`` (None values are ignored)."""
+    if name not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {name!r}; choose from {', '.join(PROTOCOLS)}")
+    changes = {k: v for k, v in overrides.items() if v is not None}
+    return dataclasses.replace(PROTOCOLS[name], **changes)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A named list of environments run together (one row each in the leaderboard)."""
+
+    name: str
+    """Name given to --suite."""
+    env_ids: tuple[str, ...]
+    """Gymnasium IDs, in the paper's row order where it has one."""
+    description: str = ""
+    """One line shown by --list."""
+
+
+# The paper's row order (tables 1, 3, 4).
+PAPER_ROW_ORDER: tuple[str, ...] = (
+    "CartpoleSwingup", "CheetahRun", "BallInCupCatch", "FingerSpin", "ReacherEasy", "WalkerRun",
+)  # fmt: skip
+
+
+def _paper_dmc(variant: str) -> tuple[str, ...]:
+    # Imported here so that importing the harness stays cheap and the table is the single truth.
+    from noisy_control.registry import list_ids
+
+    ids = [i for i in list_ids(tag="paper", variant=variant) if i.startswith("NoisyDMC/")]
+
+    def order(env_id: str) -> int:
+        name = env_id.split("/")[1].split("-")[0]
+        return PAPER_ROW_ORDER.index(name) if name in PAPER_ROW_ORDER else len(PAPER_ROW_ORDER)
+
+    return tuple(sorted(ids, key=order))
+
+
+def suites() -> dict[str, Suite]:
+    """Every suite by name, built from ``noisy_control.registry``."""
+    from noisy_control.registry import list_ids
+
+    robodesk = tuple(i for i in list_ids(tag="robodesk", variant="diverse"))
+    return {
+        "paper-diverse": Suite("paper-diverse", _paper_dmc("diverse"), "table 1: six DMC tasks, diverse videos"),
+        "paper-uniform": Suite("paper-uniform", _paper_dmc("uniform"), "table 4: six DMC tasks, one video"),
+        "paper-noiseless": Suite("paper-noiseless", _paper_dmc("noiseless"), "table 3: six DMC tasks, clean"),
+        "robodesk": Suite("robodesk", robodesk, "RoboDesk TV-green with distractors (figure 7)"),
+        "smoke": Suite("smoke", (SMOKE_ENV,), "the synthetic dot env (CPU quick start)"),
+    }
+
+
+def get_suite(name: str) -> Suite:
+    """A suite by name, or a ValueError listing the choices."""
+    table = suites()
+    if name not in table:
+        close = difflib.get_close_matches(name, table, n=3)
+        hint = f" Did you mean {', '.join(close)}?" if close else ""
+        raise ValueError(f"unknown suite {name!r}; choose from {', '.join(table)}.{hint}")
+    return table[name]
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise a ValueError listing close matches unless ``env_id`` can be made.
+
+    Our IDs are checked against the registry table; an ID registered with Gymnasium by someone
+    else, or Gymnasium's ``module:EnvId`` form (imports ``module`` first), is accepted as is.
+    """
+    if ":" in env_id:
+        return
+    from noisy_control.registry import lookup
+
+    try:
+        lookup(env_id)
+    except ValueError:
+        import gymnasium
+
+        if env_id not in gymnasium.registry:
+            raise

@@ -1,0 +1,130 @@
+"""Evaluating any Policy on the test split, and the long-form record each evaluation leaves.
+
+One evaluation = ``episodes`` full episodes with the deterministic policy. Episode ``k`` of
+evaluation ``i`` in the run of seed ``s`` resets with a seed derived from (s, i, k), so an
+evaluation is reproducible on its own: a resumed run, another worker or a Ray node draws the same
+videos and initial states.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+# Mixed into every derived seed so evaluation streams never coincide with training ones
+# (training uses reset(seed=run_seed)).
+_EVAL_STREAM = 0x5EED_E7A1
+
+
+def episode_seed(run_seed: int, eval_index: int, episode: int) -> int:
+    """The reset seed of one evaluation episode: a pure function of its coordinates."""
+    sequence = np.random.SeedSequence([_EVAL_STREAM, int(run_seed), int(eval_index), int(episode)])
+    return int(sequence.generate_state(1, dtype=np.uint32)[0])
+
+
+@dataclass(frozen=True)
+class EvalRecord:
+    """One row of ``evals.jsonl``: one evaluation point of one run."""
+
+    env_step: int
+    """Environment steps trained when this evaluation ran (decisions x action repeat)."""
+    eval_index: int
+    """0, 1, 2...: position of this evaluation in the run (seeds its episodes)."""
+    returns: list[float]
+    """Undiscounted return of each evaluation episode, in episode order."""
+    mean: float
+    """Mean of ``returns`` (the number the paper reports)."""
+    std: float
+    """Population standard deviation of ``returns`` across episodes."""
+    episode_lengths: list[int]
+    """Env steps (decisions x action repeat) of each episode."""
+    eval_seconds: float
+    """Wall time this evaluation took."""
+    elapsed_seconds: float
+    """Wall time of the run so far (training + evaluation, summed over resumes)."""
+    wall_time: float
+    """Unix time when the row was written."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Anything else (e.g. mean success of RoboDesk)."""
+
+    def to_row(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _action_repeat(env: Any) -> int:
+    spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
+    kwargs = getattr(spec, "kwargs", None) or {}
+    return int(kwargs.get("action_repeat", 1) or 1)
+
+
+def _fit_action(action: Any, space: Any) -> np.ndarray:
+    """A policy may answer with a batch of one (N=1); Gymnasium wants the bare action."""
+    action = np.asarray(action)
+    shape = getattr(space, "shape", None)
+    if shape is not None and action.shape != shape and action.size == int(np.prod(shape or (1,))):
+        action = action.reshape(shape)
+    return action
+
+
+def run_episodes(
+    policy: Any,
+    env: Any,
+    run_seed: int,
+    eval_index: int,
+    episodes: int,
+    deterministic: bool = True,
+) -> tuple[list[float], list[int]]:
+    """Play ``episodes`` episodes of ``policy`` (anything with SB3's ``predict``) on ``env``.
+
+    Returns (returns, lengths in env steps). The recurrent state is threaded through ``predict``
+    and reset with ``episode_start`` at each episode's first step, as stable-baselines3 does.
+    """
+    repeat = _action_repeat(env)
+    returns: list[float] = []
+    lengths: list[int] = []
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=episode_seed(run_seed, eval_index, episode))
+        state: Any = None
+        start = np.ones((1,), dtype=bool)
+        total, steps, done = 0.0, 0, False
+        while not done:
+            action, state = policy.predict(obs, state=state, episode_start=start, deterministic=deterministic)
+            obs, reward, terminated, truncated, _ = env.step(_fit_action(action, env.action_space))
+            total += float(reward)
+            steps += 1
+            start = np.zeros((1,), dtype=bool)
+            done = bool(terminated or truncated)
+        returns.append(total)
+        lengths.append(steps * repeat)
+    return returns, lengths
+
+
+def evaluate(
+    policy: Any,
+    env: Any,
+    env_step: int,
+    run_seed: int,
+    eval_index: int,
+    episodes: int,
+    elapsed_before: float = 0.0,
+    deterministic: bool = True,
+) -> EvalRecord:
+    """One evaluation point: ``episodes`` test episodes summarised as an EvalRecord."""
+    start = time.perf_counter()
+    returns, lengths = run_episodes(policy, env, run_seed, eval_index, episodes, deterministic)
+    seconds = time.perf_counter() - start
+    values = np.asarray(returns, dtype=np.float64)
+    return EvalRecord(
+        env_step=int(env_step),
+        eval_index=int(eval_index),
+        returns=[float(r) for r in returns],
+        mean=float(values.mean()),
+        std=float(values.std()),
+        episode_lengths=lengths,
+        eval_seconds=seconds,
+        elapsed_seconds=elapsed_before + seconds,
+        wall_time=time.time(),
+    )

@@ -1,0 +1,178 @@
+"""A fast synthetic noisy control task with exactly known state and noise (pure numpy).
+
+A controllable dot must reach a target; distractor discs move over the background by their own
+(action-independent) dynamics. Three variants, as in NoisyDMC:
+
+- ``noiseless``: no distractors;
+- ``uniform``: every episode of a split replays the same distractor configuration and dynamics;
+- ``diverse``: every episode draws a new distractor configuration.
+
+``split="test"`` draws distractor seeds from a set disjoint from the training set (the distractor
+seed ``k`` of split ``train`` is ``SeedSequence([k, 0])``, of ``test`` ``SeedSequence([k, 1])``).
+
+``info["state"]`` is the true state, (4,) float32: dot x, y, target x, y in [0, 1].
+``info["noise"]`` is the true noise, (2 * num_distractors,) float32: distractor centres x, y in
+[0, 1] (empty for ``noiseless``). The reward depends on the state only; episodes end by
+truncation only.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+VARIANTS = ("noiseless", "uniform", "diverse")
+SPLITS = ("train", "test")
+_SPLIT_TAG = {"train": 0, "test": 1}
+_DOT_COLOUR = np.array([255, 60, 40], dtype=np.uint8)
+_TARGET_COLOUR = np.array([40, 230, 70], dtype=np.uint8)
+
+
+class NoisyDotEnv(gym.Env):
+    """Move a dot to a target over moving distractors.
+
+    Observation: (size, size, 3) uint8. Action: (2,) float32 in [-1, 1], the dot's velocity.
+    Each decision repeats the action ``action_repeat`` times (rewards summed); an episode lasts
+    ``episode_length`` control steps (``episode_length // action_repeat`` decisions).
+    Per control step the reward is ``max(0, 1 - 2 * distance(dot, target))``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        variant: str = "diverse",
+        split: str = "train",
+        size: int = 32,
+        action_repeat: int = 2,
+        episode_length: int = 200,
+        num_distractors: int = 4,
+        dot_speed: float = 0.06,
+        render_mode: str | None = "rgb_array",
+    ) -> None:
+        if variant not in VARIANTS:
+            raise ValueError(f"unknown variant {variant!r}; choose from {VARIANTS}")
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; choose from {SPLITS}")
+        if not 16 <= int(size) <= 512:
+            raise ValueError(f"size must be in [16, 512] pixels (got {size}); 32 is the usual choice")
+        if action_repeat < 1 or episode_length < action_repeat:
+            raise ValueError("need action_repeat >= 1 and episode_length >= action_repeat")
+        if num_distractors < 0:
+            raise ValueError(f"num_distractors must be >= 0 (got {num_distractors})")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array' (got {render_mode!r})")
+        self.variant = variant
+        self.split = split
+        self.size = int(size)
+        self.action_repeat = int(action_repeat)
+        self.episode_length = int(episode_length)
+        self.num_distractors = 0 if variant == "noiseless" else int(num_distractors)
+        self.dot_speed = float(dot_speed)
+        self.render_mode = render_mode
+        self.observation_space = spaces.Box(0, 255, (self.size, self.size, 3), np.uint8)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        # Pixel-centre coordinates in [0, 1], used to rasterise discs without loops.
+        coords = (np.arange(self.size, dtype=np.float32) + 0.5) / self.size
+        self._grid_y, self._grid_x = np.meshgrid(coords, coords, indexing="ij")
+        self._dot_radius = 0.07
+        self._state_rng: np.random.Generator | None = None
+        self._distractor_seed_rng: np.random.Generator | None = None
+        self._t = 0
+        self._dot = np.zeros(2, np.float32)
+        self._target = np.zeros(2, np.float32)
+        self._noise_pos = np.zeros((self.num_distractors, 2), np.float32)
+        self._noise_vel = np.zeros((self.num_distractors, 2), np.float32)
+        self._noise_radius = np.zeros(self.num_distractors, np.float32)
+        self._noise_colour = np.zeros((self.num_distractors, 3), np.uint8)
+        self._frame = np.zeros((self.size, self.size, 3), np.uint8)
+
+    # -- random streams -----------------------------------------------------------------------
+    def _seed_streams(self, seed: int | None) -> None:
+        root = np.random.SeedSequence(seed)
+        state_seq, distractor_seq = root.spawn(2)
+        self._state_rng = np.random.default_rng(state_seq)
+        self._distractor_seed_rng = np.random.default_rng(distractor_seq)
+
+    def _distractor_seed(self) -> int:
+        """Index of this episode's distractor configuration within the split's seed set."""
+        if self.variant == "uniform":
+            return 0  # the same configuration every episode of the split
+        assert self._distractor_seed_rng is not None
+        return int(self._distractor_seed_rng.integers(0, 2**31 - 1))
+
+    def _init_distractors(self, index: int) -> None:
+        rng = np.random.default_rng(np.random.SeedSequence([index, _SPLIT_TAG[self.split]]))
+        k = self.num_distractors
+        self._noise_pos = rng.uniform(0.1, 0.9, (k, 2)).astype(np.float32)
+        speed = rng.uniform(0.015, 0.04, k)
+        angle = rng.uniform(0, 2 * np.pi, k)
+        self._noise_vel = np.stack([speed * np.cos(angle), speed * np.sin(angle)], 1).astype(np.float32)
+        self._noise_radius = rng.uniform(0.08, 0.16, k).astype(np.float32)
+        self._noise_colour = rng.integers(40, 256, (k, 3)).astype(np.uint8)
+
+    # -- gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if seed is not None or self._state_rng is None:
+            self._seed_streams(seed)
+        assert self._state_rng is not None
+        self._t = 0
+        self._dot = self._state_rng.uniform(0.1, 0.9, 2).astype(np.float32)
+        self._target = self._state_rng.uniform(0.1, 0.9, 2).astype(np.float32)
+        if self.num_distractors:
+            self._init_distractors(self._distractor_seed())
+        self._draw()
+        return self._frame.copy(), self._info()
+
+    def step(self, action: np.ndarray):
+        action = np.asarray(action, dtype=np.float32)
+        if action.shape != (2,):
+            raise ValueError(f"action must have shape (2,) (got {action.shape}); pass one action per step")
+        if not np.all(np.isfinite(action)):
+            raise ValueError("action contains NaN or inf; check the policy's output")
+        action = np.clip(action, -1.0, 1.0)
+        reward = 0.0
+        for _ in range(self.action_repeat):
+            self._dot = np.clip(self._dot + self.dot_speed * action, 0.0, 1.0).astype(np.float32)
+            self._move_distractors()
+            reward += max(0.0, 1.0 - 2.0 * float(np.linalg.norm(self._dot - self._target)))
+            self._t += 1
+        self._draw()
+        truncated = self._t >= self.episode_length
+        return self._frame.copy(), reward, False, truncated, self._info()
+
+    def render(self) -> np.ndarray:
+        return self._frame.copy()
+
+    # -- internals ----------------------------------------------------------------------------
+    def _move_distractors(self) -> None:
+        if not self.num_distractors:
+            return
+        pos = self._noise_pos + self._noise_vel
+        # Bounce off the walls: reflect position and flip the velocity component.
+        low, high = pos < 0.0, pos > 1.0
+        pos = np.where(low, -pos, np.where(high, 2.0 - pos, pos))
+        self._noise_vel = np.where(low | high, -self._noise_vel, self._noise_vel).astype(np.float32)
+        self._noise_pos = pos.astype(np.float32)
+
+    def _disc(self, centre: np.ndarray, radius: float) -> np.ndarray:
+        return (self._grid_x - centre[0]) ** 2 + (self._grid_y - centre[1]) ** 2 <= radius**2
+
+    def _draw(self) -> None:
+        frame = self._frame
+        frame[:] = 0
+        for i in range(self.num_distractors):
+            frame[self._disc(self._noise_pos[i], float(self._noise_radius[i]))] = self._noise_colour[i]
+        target = self._disc(self._target, 0.09) & ~self._disc(self._target, 0.05)  # a ring
+        frame[target] = _TARGET_COLOUR
+        frame[self._disc(self._dot, self._dot_radius)] = _DOT_COLOUR
+
+    def _info(self) -> dict[str, Any]:
+        return {
+            "state": np.concatenate([self._dot, self._target]).astype(np.float32),
+            "noise": self._noise_pos.reshape(-1).astype(np.float32),
+        }

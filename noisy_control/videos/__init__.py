@@ -1,0 +1,6 @@
+"""Background videos: the embedded procedural source and real files, cached as uint8 clips."""
+
+from noisy_control.videos.files import VideoSourceError
+from noisy_control.videos.pool import VIDEO_DIR_ENV_VAR, VideoPool
+
+__all__ = ["VIDEO_DIR_ENV_VAR", "VideoPool", "VideoSourceError"]

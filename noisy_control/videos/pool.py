@@ -1,0 +1,127 @@
+"""A pool of background clips for one split: procedural by default, or real files."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from noisy_control.videos import files, procedural
+from noisy_control.videos.cache import ClipCache, cache_key, cache_root
+
+VIDEO_DIR_ENV_VAR = "NOISY_CONTROL_VIDEO_DIR"
+SPLIT_SALT = {"train": 0x7EA1, "test": 0x7E57}  # seeds of the two procedural pools never overlap
+PROCEDURAL_POOL_SIZE = 10_000  # distinct procedural clips per split (more on request)
+PROCEDURAL_LENGTH = 300  # frames, like a 10 s Kinetics clip at 30 frames/s
+
+
+@dataclass(frozen=True)
+class _ProceduralClip:
+    split: str
+    index: int
+
+    def key(self, size: tuple[int, int], color: bool) -> str:
+        return cache_key(source="procedural", split=self.split, index=self.index, size=size, color=color,
+                         length=PROCEDURAL_LENGTH)
+
+    def build(self, size: tuple[int, int], color: bool) -> np.ndarray:
+        return procedural.generate_clip((SPLIT_SALT[self.split], self.index), size, PROCEDURAL_LENGTH, color)
+
+
+@dataclass(frozen=True)
+class _FileClip:
+    path: Path
+
+    def key(self, size: tuple[int, int], color: bool) -> str:
+        stat = self.path.stat()
+        return cache_key(source=str(self.path.resolve()), mtime=stat.st_mtime_ns, bytes=stat.st_size, size=size,
+                         color=color, max_frames=files.MAX_FRAMES)
+
+    def build(self, size: tuple[int, int], color: bool) -> np.ndarray:
+        return files.decode_clip(self.path, size, color)
+
+
+class VideoPool:
+    """The clips one split may show, each (T, H, W) uint8 grey or (T, H, W, 3) uint8 RGB.
+
+    Clips are decoded (or generated) once and cached on disk; ``sample`` draws a clip index from
+    the caller's generator, so the pool itself holds no random state.
+    """
+
+    def __init__(self, split: str, size: tuple[int, int], color: bool, clips: Sequence[_ProceduralClip | _FileClip],
+                 source: str, cache: ClipCache) -> None:
+        self.split, self.size, self.color, self.source = split, size, color, source
+        self._clips = list(clips)
+        self._cache = cache
+
+    @classmethod
+    def create(
+        cls,
+        split: str,
+        size: tuple[int, int],
+        color: bool,
+        video_dir: str | Path | None = None,
+        classes: Sequence[str] | None = None,
+        procedural_pool_size: int = PROCEDURAL_POOL_SIZE,
+        progress: bool = True,
+    ) -> VideoPool:
+        """Procedural clips unless ``video_dir`` (or ``$NOISY_CONTROL_VIDEO_DIR``) names a folder."""
+        if split not in SPLIT_SALT:
+            raise ValueError(f"unknown split {split!r}; choose 'train' or 'test'")
+        size = (int(size[0]), int(size[1]))
+        if min(size) <= 0:
+            raise ValueError(f"video size must be positive, got {size}")
+        cache = ClipCache(cache_root() / "clips")
+        video_dir = video_dir or os.environ.get(VIDEO_DIR_ENV_VAR) or None
+        if video_dir is None:
+            clips = [_ProceduralClip(split, index) for index in range(procedural_pool_size)]
+            return cls(split, size, color, clips, "procedural", cache)
+        paths = files.list_video_files(video_dir, split, classes)
+        pool = cls(split, size, color, [_FileClip(path) for path in paths], str(video_dir), cache)
+        pool._decode_all(progress)
+        return pool
+
+    def _decode_all(self, progress: bool) -> None:
+        """Decode every file not yet cached; drop unreadable ones with a warning naming them."""
+        todo = [clip for clip in self._clips if not self._cache.path(clip.key(self.size, self.color)).exists()]
+        bad = []
+        for clip in tqdm(todo, desc=f"decoding {self.split} videos", disable=not progress or not todo, unit="clip"):
+            try:
+                self._load(clip)
+            except files.VideoSourceError:
+                bad.append(clip)
+        if bad:
+            names = ", ".join(str(clip.path) for clip in bad)
+            warnings.warn(f"skipping {len(bad)} unreadable video file(s): {names}", stacklevel=3)
+            self._clips = [clip for clip in self._clips if clip not in bad]
+        if not self._clips:
+            raise files.VideoSourceError(
+                f"none of the video files for split {self.split!r} in {self.source} could be decoded. "
+                + files.HOW_TO_FIX
+            )
+
+    def _load(self, clip: _ProceduralClip | _FileClip) -> np.ndarray:
+        return self._cache.get(clip.key(self.size, self.color), lambda: clip.build(self.size, self.color))
+
+    def __len__(self) -> int:
+        return len(self._clips)
+
+    def clip(self, index: int) -> np.ndarray:
+        """Clip number ``index`` (read-only array)."""
+        return self._load(self._clips[index])
+
+    def sample_index(self, rng: np.random.Generator) -> int:
+        return int(rng.integers(len(self._clips)))
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """A clip drawn uniformly with the caller's generator."""
+        return self.clip(self.sample_index(rng))
+
+    def describe(self) -> dict[str, object]:
+        return {"source": self.source, "split": self.split, "clips": len(self), "size": list(self.size),
+                "color": self.color}
