@@ -10,6 +10,7 @@ from typing import Any
 # `Class.config_preset(name)` returning its frozen config dataclass for a named preset.
 AGENTS: dict[str, str] = {
     "ours": "agents.ours:OursAgent",
+    "ours-symmetric": "agents.ours:OursSymmetricAgent",
     "dreamer": "agents.dreamer:DreamerAgent",
     "random": "agents.random_agent:RandomAgent",
     "sb3-ppo": "agents.sb3:PPOAgent",

@@ -55,6 +55,7 @@ DMC_DEFAULTS: Mapping[str, Any] = MappingProxyType(
         "video_dir": None,
         "video_classes": None,
         "uniform_video": 0,  # which training video the uniform variant shows
+        "procedural_videos": None,  # clips per split of the embedded source (None: 200 train / 100 test)
     }
 )
 
@@ -116,8 +117,17 @@ TABLE: tuple[TaskEntry, ...] = (
         namespace="NoisyRoboDesk",
         name="TVGreen",
         entry_point="noisy_control.robodesk.env:NoisyRoboDeskEnv",
-        kwargs=MappingProxyType({}),
-        tags=frozenset({"robodesk", "paper"}),
+        # Distractor keywords None = the variant's setting (env.unwrapped.noise_setup() resolves them).
+        kwargs=MappingProxyType(
+            {
+                "split": "train", "size": 96, "action_repeat": 2,
+                "episode_length": 1000,  # sub-steps of 20 ms (= 500 decisions at action repeat 2)
+                "render_quality": "default", "video_dir": None, "video_classes": None, "uniform_video": 0,
+                "tv_video": None, "flicker": None, "light_swing": None, "camera_jitter": None,
+                "button_noise": None,
+            }
+        ),
+        tags=frozenset({"robodesk"}),
         description="push the button that turns the TV green (robosuite Panda; needs the robodesk extra)",
     ),
 )

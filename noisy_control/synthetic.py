@@ -18,7 +18,7 @@ truncation only.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -37,10 +37,10 @@ class NoisyDotEnv(gym.Env):
     Observation: (size, size, 3) uint8. Action: (2,) float32 in [-1, 1], the dot's velocity.
     Each decision repeats the action ``action_repeat`` times (rewards summed); an episode lasts
     ``episode_length`` control steps (``episode_length // action_repeat`` decisions).
-    Per control step the reward is ``max(0, 1 - 2 * distance(dot, target))``.
+    Per control step the reward is ``max(0, 1 - distance(dot, target))`` (dense).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(
         self,
@@ -78,7 +78,7 @@ class NoisyDotEnv(gym.Env):
         # Pixel-centre coordinates in [0, 1], used to rasterise discs without loops.
         coords = (np.arange(self.size, dtype=np.float32) + 0.5) / self.size
         self._grid_y, self._grid_x = np.meshgrid(coords, coords, indexing="ij")
-        self._dot_radius = 0.07
+        self._dot_radius = 0.1
         self._state_rng: np.random.Generator | None = None
         self._distractor_seed_rng: np.random.Generator | None = None
         self._t = 0
@@ -111,7 +111,7 @@ class NoisyDotEnv(gym.Env):
         speed = rng.uniform(0.015, 0.04, k)
         angle = rng.uniform(0, 2 * np.pi, k)
         self._noise_vel = np.stack([speed * np.cos(angle), speed * np.sin(angle)], 1).astype(np.float32)
-        self._noise_radius = rng.uniform(0.08, 0.16, k).astype(np.float32)
+        self._noise_radius = rng.uniform(0.07, 0.14, k).astype(np.float32)
         self._noise_colour = rng.integers(40, 256, (k, 3)).astype(np.uint8)
 
     # -- gymnasium API ------------------------------------------------------------------------
@@ -139,7 +139,7 @@ class NoisyDotEnv(gym.Env):
         for _ in range(self.action_repeat):
             self._dot = np.clip(self._dot + self.dot_speed * action, 0.0, 1.0).astype(np.float32)
             self._move_distractors()
-            reward += max(0.0, 1.0 - 2.0 * float(np.linalg.norm(self._dot - self._target)))
+            reward += max(0.0, 1.0 - float(np.linalg.norm(self._dot - self._target)))
             self._t += 1
         self._draw()
         truncated = self._t >= self.episode_length
@@ -167,7 +167,7 @@ class NoisyDotEnv(gym.Env):
         frame[:] = 0
         for i in range(self.num_distractors):
             frame[self._disc(self._noise_pos[i], float(self._noise_radius[i]))] = self._noise_colour[i]
-        target = self._disc(self._target, 0.09) & ~self._disc(self._target, 0.05)  # a ring
+        target = self._disc(self._target, 0.13) & ~self._disc(self._target, 0.07)  # a ring
         frame[target] = _TARGET_COLOUR
         frame[self._disc(self._dot, self._dot_radius)] = _DOT_COLOUR
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -48,7 +48,7 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
     ``info["state"]``: the flattened dm_control observation (true low-dimensional state).
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(
         self,
@@ -64,6 +64,7 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
         video_dir: str | Path | None = None,
         video_classes: Sequence[str] | None = None,
         uniform_video: int = 0,
+        procedural_videos: int | None = None,
         render_mode: str | None = None,
     ) -> None:
         tasks = [f"{d}/{t}" for d, t in DMC_SUITE_TASKS]
@@ -77,7 +78,8 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
         self._init_kwargs = dict(
             domain=domain, task=task, variant=variant, split=split, size=size, camera_id=camera_id,
             action_repeat=action_repeat, episode_length=episode_length, render_quality=render_quality,
-            video_dir=video_dir, video_classes=video_classes, uniform_video=uniform_video, render_mode=render_mode,
+            video_dir=video_dir, video_classes=video_classes, uniform_video=uniform_video,
+            procedural_videos=procedural_videos, render_mode=render_mode,
         )
         self.domain, self.task_name, self.variant, self.split = domain, task, variant, split
         self.action_repeat, self.episode_length = int(action_repeat), int(episode_length)
@@ -89,10 +91,14 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
         self.background: VideoBackground | None = None
         if variant != "noiseless":
             dmc_physics.patch_agent_colours(self._env.physics.model)
-            pool = VideoPool.create(split, self.size, color=False, video_dir=video_dir, classes=video_classes)
+            pool = VideoPool.create(split, self.size, color=False, video_dir=video_dir, classes=video_classes,
+                                   procedural_pool_size=procedural_videos)
             fixed = uniform_video if (variant == "uniform" and split == "train") else None
             self.background = VideoBackground(pool, fixed_clip=fixed)
-        self._camera = KeptCamera(self._env.physics, *self.size, camera_id=camera_id)
+        # The camera (and its GL context) is made at the first render, not here: vector envs build
+        # a throwaway env in the parent before forking, and a forked GL context deadlocks.
+        self._camera: KeptCamera | None = None
+        self._camera_id = camera_id
 
         spec = self._env.action_spec()
         self._action_low = spec.minimum.astype(np.float64)
@@ -178,6 +184,8 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- internals -----------------------------------------------------------------------------
     def _observe(self) -> np.ndarray:
+        if self._camera is None:
+            self._camera = KeptCamera(self._env.physics, *self.size, camera_id=self._camera_id)
         image = self._camera.render()
         return image if self.background is None else self.background.composite(image)
 

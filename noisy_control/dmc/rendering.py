@@ -7,9 +7,21 @@ In software GL nearly all of a 64x64 frame's cost is the shadow map and 4x multi
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
+
+# The process that first made a GL context; a fork of it inherits a broken EGL state and hangs
+# on its first render, so such children get a clear error instead.
+_GL_OWNER_PID: int | None = None
+
+FORK_MESSAGE = (
+    "this process was forked from one that already rendered with EGL, and EGL cannot be used after "
+    "fork (it would hang). Start worker processes with spawn: gymnasium.make_vec(..., "
+    "vectorization_mode='async', vector_kwargs={'context': 'spawn'}) or SubprocVecEnv(..., "
+    "start_method='spawn'); or render nothing in the parent before forking."
+)
 
 RENDER_QUALITIES = ("default", "fast")
 
@@ -27,6 +39,11 @@ class KeptCamera:
     """Renders (H, W, 3) uint8 frames of ``physics`` through one reusable camera."""
 
     def __init__(self, physics: Any, height: int, width: int, camera_id: int | str = 0) -> None:
+        global _GL_OWNER_PID
+        if os.environ.get("MUJOCO_GL", "egl") == "egl":
+            if _GL_OWNER_PID is not None and os.getpid() != _GL_OWNER_PID:
+                raise RuntimeError(FORK_MESSAGE)
+            _GL_OWNER_PID = os.getpid()
         from dm_control.mujoco.engine import Camera
 
         self._camera = Camera(physics, height=height, width=width, camera_id=camera_id)

@@ -86,8 +86,8 @@ PROTOCOLS: Mapping[str, Protocol] = {
     # Minutes on a CPU: the synthetic env, debug agents, one seed (what the README quick start runs).
     "smoke": Protocol(
         name="smoke",
-        total_steps=2_000,
-        eval_every=1_000,
+        total_steps=1_000,
+        eval_every=500,
         eval_episodes=2,
         episode_steps=100,
         seeds=1,
@@ -119,8 +119,13 @@ class Suite:
 
 # The paper's row order (tables 1, 3, 4).
 PAPER_ROW_ORDER: tuple[str, ...] = (
-    "CartpoleSwingup", "CheetahRun", "BallInCupCatch", "FingerSpin", "ReacherEasy", "WalkerRun",
-)  # fmt: skip
+    "CartpoleSwingup",
+    "CheetahRun",
+    "BallInCupCatch",
+    "FingerSpin",
+    "ReacherEasy",
+    "WalkerRun",
+)
 
 
 def _paper_dmc(variant: str) -> tuple[str, ...]:

@@ -55,9 +55,13 @@ class EvalRecord:
 
 
 def _action_repeat(env: Any) -> int:
-    spec = getattr(env, "spec", None) or getattr(getattr(env, "unwrapped", None), "spec", None)
-    kwargs = getattr(spec, "kwargs", None) or {}
-    return int(kwargs.get("action_repeat", 1) or 1)
+    """Env steps per decision: the env's own ``action_repeat`` attribute (what the agents read),
+    else the registered kwarg, else 1."""
+    repeat = getattr(getattr(env, "unwrapped", env), "action_repeat", None)
+    if repeat is None:
+        spec = getattr(env, "spec", None)
+        repeat = ((spec.kwargs if spec is not None else None) or {}).get("action_repeat", 1)
+    return int(repeat or 1)
 
 
 def _fit_action(action: Any, space: Any) -> np.ndarray:

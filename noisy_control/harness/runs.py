@@ -126,22 +126,22 @@ def git_commit() -> str | None:
     """The commit of the source tree the harness runs from (None outside a git checkout)."""
     root = Path(__file__).resolve().parents[2]
     try:
-        out = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
-        )
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
     if out.returncode != 0:
         return None
     dirty = subprocess.run(
         ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-        capture_output=True, text=True, timeout=10,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=10,
+    )
     return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
 
 
 def env_slug(env_id: str) -> str:
-    """A directory name for an env ID: ``NoisyDMC/CheetahRun-diverse-v0`` -> ``NoisyDMC__CheetahRun-diverse-v0``."""
+    """A directory name for an env ID ("/" -> "__", ":" -> "--")."""
     return env_id.replace("/", "__").replace(":", "--")
 
 

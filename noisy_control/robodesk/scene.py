@@ -1,13 +1,15 @@
 """Physics and scene of NoisyRoboDesk: our own desk, sprung button and TV around robosuite's Panda.
 
 The scene is generated here as MJCF text (nothing copied from the original RoboDesk), merged by
-robosuite with its Panda arm and gripper, and stepped by robosuite's OSC_POSITION controller. World
-frame (metres): the desk top is the plane z = ``DESK_TOP``, the arm's base sits behind the desk at
-negative x, the TV stands at the far (positive x) edge, the button on the desk within reach.
+robosuite with its Panda arm and gripper, and stepped by robosuite's OSC controller (position
+deltas, rotation held). World frame (metres): the desk top is the plane z = ``DESK_TOP``, the arm's
+base sits behind the desk at negative x, the TV stands at the far (positive x) edge, the button on
+the desk within reach. ``DeskRenderer`` is the one kept camera and owns the screen texture's upload.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import tempfile
 from collections import OrderedDict
@@ -16,23 +18,36 @@ from typing import Any
 import mujoco
 import numpy as np
 
-# robosuite prints warnings about optional extras (robosuite_models, mink IK) at import; they do not
-# concern the Panda arm used here.
-os.environ.setdefault("MUJOCO_GL", "egl")
-import robosuite  # noqa: E402,F401  (import order: MUJOCO_GL first)
+
+class _QuietRobosuiteImport(logging.Filter):
+    """Drops robosuite's import-time warnings about extras we do not use; keeps everything else."""
+
+    NOISE = ("robosuite_models", "mink-based whole-body IK", "private macro file", "setup_macros.py")
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not any(noise in record.getMessage() for noise in self.NOISE)
+
+
+_ROBOSUITE_LOG = logging.getLogger("robosuite_logs")  # robosuite adds its handler to this logger at import
+_ROBOSUITE_LOG.addFilter(_QuietRobosuiteImport())
+
 from robosuite.controllers import load_composite_controller_config  # noqa: E402
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv  # noqa: E402
 from robosuite.models.arenas import Arena  # noqa: E402
 from robosuite.models.tasks import ManipulationTask  # noqa: E402
+
+_ROBOSUITE_LOG.setLevel(logging.WARNING)  # robosuite logs every controller load at INFO
 
 DESK_TOP = 0.80  # z of the desk surface
 DESK_HALF = (0.40, 0.60, 0.025)  # half sizes of the desk top (x, y, z)
 BUTTON_XY = (0.02, 0.22)  # button centre on the desk
 BUTTON_TRAVEL = 0.012  # how far the cap can be pushed down (m)
 PRESS_DEPTH = 0.005  # depth counted as "pressed" (the original's 5 mm hue scale)
-TV_CENTRE = (0.50, -0.20, 1.13)  # centre of the screen
-TV_HALF = (0.24, 0.16)  # half width (y) and half height (z) of the screen
-SCREEN_TEX = (64, 96)  # screen texture (height, width) in texels: two 48-wide strips side by side
+CAP_REST_Z = 0.026 + 0.01  # height of the cap's top above the desk when released
+BUTTON_REST_TOP = np.array([*BUTTON_XY, DESK_TOP + CAP_REST_Z])  # world position of the released cap's top
+TV_CENTRE = (0.50, -0.20, 1.10)  # centre of the screen
+TV_HALF = (0.24, 0.12)  # half width (y) and half height (z) of the screen: 2:1 like the texture
+SCREEN_TEX = (60, 120)  # screen texture (height, width): two 60x60 video strips side by side (the original's)
 
 # Sub-step = one robosuite control step: 10 physics steps of robosuite's 2 ms = 20 ms (original: 10 x 2 ms).
 CONTROL_FREQ = 50
@@ -55,8 +70,8 @@ def scene_mjcf() -> str:
         for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])
     )
     lights = "".join(
-        f'<light name="light{i}" directional="true" castshadow="{"true" if i == 0 else "false"}" '
-        f'pos="0 0 3" dir="{_f(d)}" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1" ambient="0.05 0.05 0.05"/>'
+        f'<light name="light{i}" directional="true" castshadow="false" '
+        f'pos="0 0 3" dir="{_f(d)}" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1" ambient="0.1 0.1 0.1"/>'
         for i, d in enumerate(LIGHT_BASE_DIRS)
     )
     return f"""<mujoco model="noisy_desk">
@@ -73,9 +88,11 @@ def scene_mjcf() -> str:
     <texture name="tv_screen_tex" type="2d" builtin="flat" width="{SCREEN_TEX[1]}" height="{SCREEN_TEX[0]}"
              rgb1="0.05 0.05 0.06" rgb2="0.05 0.05 0.06"/>
     <material name="tv_screen_mat" texture="tv_screen_tex" emission="0.8" specular="0" shininess="0"/>
+    {_screen_mesh()}
   </asset>
   <worldbody>
-    <geom name="floor" type="plane" size="4 4 0.1" material="floor_mat" group="1"/>
+    <!-- a coarse render grid (size[2]): lighting is per vertex, and directional light is even -->
+    <geom name="floor" type="plane" size="4 4 1" material="floor_mat" group="1"/>
     <geom name="wall_far" type="box" size="0.02 3 1.5" pos="1.6 0 1.5" material="wall_mat" group="1"
           contype="0" conaffinity="0"/>
     <geom name="wall_side" type="box" size="3 0.02 1.5" pos="0 -1.8 1.5" material="wall_mat" group="1"
@@ -91,7 +108,8 @@ def scene_mjcf() -> str:
             material="housing_mat" group="1" contype="0" conaffinity="0"/>
       <body name="button_cap" pos="0 0 0.026">
         <joint name="button_slide" type="slide" axis="0 0 1" range="{-BUTTON_TRAVEL} 0" limited="true"
-               stiffness="300" springref="0.01" damping="3" armature="0.01"/>
+               stiffness="300" springref="0.01" damping="3" armature="0.01"
+               solreflimit="0.004 1" solimplimit="0.99 0.999 0.001"/>
         <!-- robosuite's compiler takes inertia from group-0 geoms only: state it explicitly -->
         <inertial pos="0 0 0" mass="0.05" diaginertia="2e-5 2e-5 3e-5"/>
         <geom name="button_cap_geom" type="cylinder" size="0.035 0.01" material="button_mat" group="1"/>
@@ -103,12 +121,29 @@ def scene_mjcf() -> str:
       <geom name="tv_stand" type="box" size="0.05 0.04 {(tz - th - DESK_TOP) / 2:.4f}"
             pos="0.04 0 {-(tz - DESK_TOP + th) / 2:.4f}" material="tv_body_mat" group="1"
             contype="0" conaffinity="0"/>
-      <geom name="tv_screen" type="box" size="0.004 {tw} {th}" material="tv_screen_mat" group="1"
+      <geom name="tv_screen" type="mesh" mesh="tv_screen_mesh" material="tv_screen_mat" group="1"
             contype="0" conaffinity="0"/>
     </body>
   </worldbody>
 </mujoco>
 """
+
+
+def _screen_mesh() -> str:
+    """A thin slab whose front face (towards -x, the camera) carries the whole texture, upright.
+
+    A mesh with explicit texture coordinates, since MuJoCo's automatic mapping on box faces would
+    stretch and turn the image. Texture row 0 (the image's top) maps to v = 0.
+    """
+    tw, th = TV_HALF
+    front = [(-0.004, tw, th), (-0.004, -tw, th), (-0.004, -tw, -th), (-0.004, tw, -th)]
+    back = [(0.004, y, z) for _, y, z in front]
+    # u runs left to right as seen from -x (that is, towards -y); v runs top to bottom.
+    uv = [(0, 0), (1, 0), (1, 1), (0, 1)] * 2
+    faces = [(0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4),
+             (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7)]
+    return (f'<mesh name="tv_screen_mesh" vertex="{_f(np.array(front + back).ravel())}" '
+            f'texcoord="{_f(np.array(uv).ravel())}" face="{" ".join(str(i) for f in faces for i in f)}"/>')
 
 
 # Base directions of the three directional lights (they swing on circles around these).
@@ -129,17 +164,19 @@ class DeskArena(Arena):
 
 
 def controller_config() -> dict[str, Any]:
-    """Panda's default composite controller with the arm switched to delta end-effector position."""
+    """Panda's default composite controller: OSC on the end-effector pose, deltas in the base frame.
+
+    The env sends zero rotation, so the hand keeps pointing down: with OSC_POSITION the four
+    uncontrolled degrees of freedom let a "still" arm creep (0.2 rad in 30 decisions).
+    """
     config = load_composite_controller_config(robot="Panda")
     arm = config["body_parts"]["right"]
-    arm.update(
-        type="OSC_POSITION",
-        output_max=[0.05, 0.05, 0.05],
-        output_min=[-0.05, -0.05, -0.05],
-    )
-    for key in ("orientation_limits", "uncouple_pos_ori"):
-        arm.pop(key, None)
+    if arm["type"] != "OSC_POSE":
+        raise RuntimeError(f"robosuite's Panda default controller is now {arm['type']}; expected OSC_POSE")
     return config
+
+
+ACTION_DIM = 4  # (dx, dy, dz, gripper) in [-1, 1]; 1 = 5 cm per sub-step
 
 
 class DeskWorld(ManipulationEnv):
@@ -174,7 +211,9 @@ class DeskWorld(ManipulationEnv):
         robot.robot_model.set_base_xpos(robot.robot_model.base_xpos_offset["table"](2 * DESK_HALF[0] - 0.1))
         arena = DeskArena()
         arena.set_origin([0, 0, 0])
-        self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot.robot_model], mujoco_objects=[])
+        self.model = ManipulationTask(
+            mujoco_arena=arena, mujoco_robots=[robot.robot_model], mujoco_objects=[]
+        )
 
     def _setup_references(self) -> None:
         super()._setup_references()
@@ -185,7 +224,8 @@ class DeskWorld(ManipulationEnv):
         raw = model._model
         self.screen_tex = int(mujoco.mj_name2id(raw, mujoco.mjtObj.mjOBJ_TEXTURE, "tv_screen_tex"))
         self.screen_geom = int(model.geom_name2id("tv_screen"))
-        self.light_ids = [int(mujoco.mj_name2id(raw, mujoco.mjtObj.mjOBJ_LIGHT, f"light{i}")) for i in range(3)]
+        light = mujoco.mjtObj.mjOBJ_LIGHT
+        self.light_ids = [int(mujoco.mj_name2id(raw, light, f"light{i}")) for i in range(3)]
 
     def _setup_observables(self) -> OrderedDict:
         # No robosuite observables: they would be recomputed every physics step and we never read them.
@@ -196,6 +236,12 @@ class DeskWorld(ManipulationEnv):
 
     def _check_success(self) -> bool:
         return False
+
+    def substep(self, action: np.ndarray) -> None:
+        """One 20 ms sub-step with ``action`` (4,) = (dx, dy, dz, gripper), rotation held."""
+        full = np.zeros(7)
+        full[:3], full[6] = action[:3], action[3]
+        self.step(full)
 
     def reset_arm(self, qpos: np.ndarray) -> None:
         """Reset the physics with the arm at ``qpos`` (7,), the button up, the gripper open."""
@@ -220,3 +266,4 @@ class DeskWorld(ManipulationEnv):
 
     def gripper_qpos(self) -> np.ndarray:
         return np.array(self.sim.data.qpos[self.robots[0]._ref_gripper_joint_pos_indexes["right"]])
+

@@ -16,7 +16,7 @@ from noisy_control.videos.cache import ClipCache, cache_key, cache_root
 
 VIDEO_DIR_ENV_VAR = "NOISY_CONTROL_VIDEO_DIR"
 SPLIT_SALT = {"train": 0x7EA1, "test": 0x7E57}  # seeds of the two procedural pools never overlap
-PROCEDURAL_POOL_SIZE = 10_000  # distinct procedural clips per split (more on request)
+PROCEDURAL_POOL_SIZE = {"train": 200, "test": 100}  # clips per split, like a Kinetics class
 PROCEDURAL_LENGTH = 300  # frames, like a 10 s Kinetics clip at 30 frames/s
 
 
@@ -67,10 +67,14 @@ class VideoPool:
         color: bool,
         video_dir: str | Path | None = None,
         classes: Sequence[str] | None = None,
-        procedural_pool_size: int = PROCEDURAL_POOL_SIZE,
+        procedural_pool_size: int | None = None,
         progress: bool = True,
     ) -> VideoPool:
-        """Procedural clips unless ``video_dir`` (or ``$NOISY_CONTROL_VIDEO_DIR``) names a folder."""
+        """Procedural clips unless ``video_dir`` (or ``$NOISY_CONTROL_VIDEO_DIR``) names a folder.
+
+        ``procedural_pool_size``: how many distinct procedural clips the split holds (any number;
+        default 200 train / 100 test). Each is generated on first use (~1 s) and cached.
+        """
         if split not in SPLIT_SALT:
             raise ValueError(f"unknown split {split!r}; choose 'train' or 'test'")
         size = (int(size[0]), int(size[1]))
@@ -79,6 +83,9 @@ class VideoPool:
         cache = ClipCache(cache_root() / "clips")
         video_dir = video_dir or os.environ.get(VIDEO_DIR_ENV_VAR) or None
         if video_dir is None:
+            procedural_pool_size = procedural_pool_size or PROCEDURAL_POOL_SIZE[split]
+            if procedural_pool_size <= 0:
+                raise ValueError(f"procedural_videos must be positive, got {procedural_pool_size}")
             clips = [_ProceduralClip(split, index) for index in range(procedural_pool_size)]
             return cls(split, size, color, clips, "procedural", cache)
         paths = files.list_video_files(video_dir, split, classes)

@@ -1,0 +1,62 @@
+"""The no-disentanglement baseline: one action-conditioned RSSM and one decoder (Dreamer v1 style).
+
+The paper's Dreamer row is DreamerV3; its extra ingredients (symlog, two-hot, KL balancing,
+unimix, return normalisation) are not here yet (a later issue).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import torch
+
+from agents.config import DreamerConfig
+from agents.networks import ConvDecoder
+from agents.rssm import RSSM, Gaussian, LatentState
+from agents.world_model import Latents, WorldModel
+from agents.world_model_agent import WorldModelAgent
+
+
+class DreamerWorldModel(WorldModel):
+    """Single RSSM h_t = f(h_{t-1}, x_{t-1}, a_{t-1}), q(x_t | h_t, o_t); decoder p(o_t | h_t, x_t)."""
+
+    config: DreamerConfig
+
+    def build_parts(self) -> list[RSSM]:
+        cfg = self.config
+        self.decoder = ConvDecoder(
+            cfg.deterministic_size + cfg.stochastic_size, self.image_size, cfg.decoder_channels,
+            cfg.decoder_depth, 3, cfg.embedding_size,
+        )  # fmt: skip
+        return [
+            RSSM(cfg.embedding_size, self.action_size, cfg.deterministic_size, cfg.stochastic_size,
+                 cfg.hidden_size, cfg.min_std)
+        ]  # fmt: skip
+
+    def step(
+        self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
+    ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
+        rssm = self.parts[0]
+        belief = rssm.transition(latents[0], action)
+        prior = rssm.prior(belief)
+        posterior = rssm.posterior(belief, embedding)
+        stochastic = posterior.rsample() if sample else posterior.mean
+        return (LatentState(belief, stochastic),), [prior], [posterior]
+
+    def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
+        image = self.decoder(RSSM.features(latents[0]))
+        return {"observation": image, "state": image}
+
+    def kl_weights(self) -> list[tuple[float, float]]:
+        return [(self.config.resolved_kl_scale(self.image_size), self.config.free_nats)]
+
+
+class DreamerAgent(WorldModelAgent):
+    """Dreamer (v1-style) on the shared world-model kit."""
+
+    config_class: ClassVar[type[DreamerConfig]] = DreamerConfig
+    agent_name: ClassVar[str] = "dreamer"
+
+    @classmethod
+    def build_world_model(cls, image_size: int, action_size: int, config: DreamerConfig) -> WorldModel:
+        return DreamerWorldModel(image_size, action_size, config)

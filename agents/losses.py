@@ -1,0 +1,74 @@
+"""Losses of the world-model agents as plain functions (no state, no modules)."""
+
+from __future__ import annotations
+
+import torch
+
+from agents.rssm import Gaussian
+
+
+def gaussian_kl(posterior: Gaussian, prior: Gaussian) -> torch.Tensor:
+    """KL(q || p) of diagonal Gaussians, summed over the last dim: (..., S) -> (...)."""
+    var_ratio = (posterior.std / prior.std) ** 2
+    mean_term = ((posterior.mean - prior.mean) / prior.std) ** 2
+    return 0.5 * (var_ratio + mean_term - 1.0 - torch.log(var_ratio)).sum(-1)
+
+
+def free_nats_kl(kl: torch.Tensor, free_nats: float) -> torch.Tensor:
+    """Mean of KL (T, B) clamped below at ``free_nats`` per time step and batch element."""
+    if free_nats > 0:
+        kl = kl.clamp(min=free_nats)
+    return kl.mean()
+
+
+def image_nll(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Negative log-likelihood (up to a constant) of a unit-std Normal over images.
+
+    prediction, target: (T, B, 3, H, W); summed over pixels and channels, mean over T and B.
+    """
+    return 0.5 * (prediction.float() - target).pow(2).sum((-3, -2, -1)).mean()
+
+
+def scalar_nll(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Unit-std Normal NLL (up to a constant) of scalars (T, B), mean over all."""
+    return 0.5 * (prediction.float() - target).pow(2).mean()
+
+
+def compose_images(
+    state_out: torch.Tensor, noise_out: torch.Tensor, mode: str
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Compose the observation from the two decoders.
+
+    state_out, noise_out: (..., 4, H, W) for 'mask' (RGB + a mask logit) or (..., 3, H, W) for
+    'additive'. Returns (observation, state image, noise image, mask), the mask (..., 1, H, W)
+    being the weight of the state image (all 1 for 'additive', shown for the grid only).
+    'mask' follows TIA: m = sigmoid(l_s - l_z) (a softmax over the two logits),
+    o = m * o_s + (1 - m) * o_z. 'additive': o = o_s + o_z.
+    """
+    if mode == "mask":
+        state_img, state_logit = state_out[..., :3, :, :], state_out[..., 3:, :, :]
+        noise_img, noise_logit = noise_out[..., :3, :, :], noise_out[..., 3:, :, :]
+        mask = torch.sigmoid(state_logit.float() - noise_logit.float())
+        return mask * state_img + (1 - mask) * noise_img, state_img, noise_img, mask
+    if mode == "additive":
+        mask = torch.ones_like(state_out[..., :1, :, :])
+        return state_out + noise_out, state_out, noise_out, mask
+    raise ValueError(f"unknown composition {mode!r}; use 'mask' or 'additive'")
+
+
+def lambda_returns(
+    rewards: torch.Tensor, values: torch.Tensor, discount: float, lambda_: float
+) -> torch.Tensor:
+    """TD(lambda) returns of an imagined trajectory.
+
+    rewards: (H, N) rewards r_1..r_H of the imagined states 1..H; values: (H + 1, N) values
+    v_0..v_H. Returns (H, N): R_k = r_{k+1} + discount * ((1 - lambda) v_{k+1} + lambda R_{k+1}),
+    bootstrapped with R_H = v_H.
+    """
+    horizon = rewards.shape[0]
+    returns = []
+    last = values[-1]
+    for k in reversed(range(horizon)):
+        last = rewards[k] + discount * ((1 - lambda_) * values[k + 1] + lambda_ * last)
+        returns.append(last)
+    return torch.stack(returns[::-1])

@@ -1,0 +1,106 @@
+"""The paper's agent: a state RSSM and a noise RSSM with the structured posterior of Eq. 3.
+
+- state prior p(s_t | s_{t-1}, a_{t-1}); noise prior p(z_t | z_{t-1}) (no action);
+- posterior, in this order: q(z_t | z_{t-1}, o_t, s_{t-1}, a_{t-1}), then
+  q(s_t | s_{t-1}, a_{t-1}, o_t, z_t). (s_{t-1}, a_{t-1}) enter z's posterior through the state
+  belief h^s_t = GRU(h^s_{t-1}, s_{t-1}, a_{t-1}), their deterministic summary; z_t enters s's
+  posterior as the sample;
+- two decoders, state 8 layers and noise 4 (``symmetric_decoders``: both 8), composed by a learned
+  mask (TIA) or additively;
+- loss (Eq. 4-5): reconstruction + alpha KL_s + beta KL_z - log p(r_t | s_t);
+- actor and critic on imagined state-only trajectories (part 0).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import torch
+
+from agents.config import OursConfig
+from agents.losses import compose_images
+from agents.networks import ConvDecoder
+from agents.rssm import RSSM, Gaussian, LatentState
+from agents.world_model import Latents, WorldModel
+from agents.world_model_agent import WorldModelAgent
+
+
+class OursWorldModel(WorldModel):
+    """Parts: 0 = state RSSM (s), 1 = noise RSSM (z). Decoders: state (o^s | s), noise (o^z | z)."""
+
+    config: OursConfig
+
+    def build_parts(self) -> list[RSSM]:
+        cfg = self.config
+        out_channels = 4 if cfg.composition == "mask" else 3
+        state_features = cfg.deterministic_size + cfg.stochastic_size
+        noise_features = cfg.noise_deterministic_size + cfg.noise_stochastic_size
+        self.state_decoder = ConvDecoder(
+            state_features, self.image_size, cfg.decoder_channels, cfg.decoder_depth, out_channels,
+            cfg.embedding_size,
+        )  # fmt: skip
+        self.noise_decoder = ConvDecoder(
+            noise_features, self.image_size, cfg.decoder_channels, cfg.resolved_noise_decoder_depth,
+            out_channels, cfg.embedding_size,
+        )  # fmt: skip
+        state = RSSM(
+            cfg.embedding_size, self.action_size, cfg.deterministic_size, cfg.stochastic_size,
+            cfg.hidden_size, cfg.min_std, condition_size=cfg.noise_stochastic_size,
+        )  # fmt: skip
+        noise = RSSM(
+            cfg.embedding_size, 0, cfg.noise_deterministic_size, cfg.noise_stochastic_size,
+            cfg.hidden_size, cfg.min_std, condition_size=cfg.deterministic_size,
+        )  # fmt: skip
+        return [state, noise]
+
+    def step(
+        self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
+    ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
+        state_rssm, noise_rssm = self.parts
+        state_belief = state_rssm.transition(latents[0], action)  # h^s_t from (s_{t-1}, a_{t-1})
+        noise_belief = noise_rssm.transition(latents[1], None)  # h^z_t from z_{t-1} only
+        state_prior, noise_prior = state_rssm.prior(state_belief), noise_rssm.prior(noise_belief)
+        # Eq. 3: z first, conditioned on (s_{t-1}, a_{t-1}) via h^s_t; then s given z_t.
+        noise_post = noise_rssm.posterior(noise_belief, embedding, condition=state_belief)
+        noise = noise_post.rsample() if sample else noise_post.mean
+        state_post = state_rssm.posterior(state_belief, embedding, condition=noise)
+        state = state_post.rsample() if sample else state_post.mean
+        latents = (LatentState(state_belief, state), LatentState(noise_belief, noise))
+        return latents, [state_prior, noise_prior], [state_post, noise_post]
+
+    def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
+        state_out = self.state_decoder(RSSM.features(latents[0]))
+        noise_out = self.noise_decoder(RSSM.features(latents[1]))
+        observation, state_img, noise_img, mask = compose_images(
+            state_out, noise_out, self.config.composition
+        )
+        return {"observation": observation, "state": state_img, "noise": noise_img, "mask": mask}
+
+    def kl_weights(self) -> list[tuple[float, float]]:
+        cfg = self.config
+        scale = cfg.resolved_kl_scale(self.image_size)
+        return [
+            (scale * cfg.kl_state_weight, cfg.free_nats),
+            (scale * cfg.kl_noise_weight, cfg.free_nats_noise),
+        ]
+
+
+class OursAgent(WorldModelAgent):
+    """The paper's disentangling agent (asymmetric decoders unless ``symmetric_decoders``)."""
+
+    config_class: ClassVar[type[OursConfig]] = OursConfig
+    agent_name: ClassVar[str] = "ours"
+
+    @classmethod
+    def build_world_model(cls, image_size: int, action_size: int, config: OursConfig) -> WorldModel:
+        return OursWorldModel(image_size, action_size, config)
+
+
+class OursSymmetricAgent(OursAgent):
+    """The paper's ablation (section 4.4): ``ours`` with both decoders 8 layers deep."""
+
+    agent_name: ClassVar[str] = "ours-symmetric"
+
+    @classmethod
+    def config_preset(cls, name: str) -> OursConfig:
+        return OursConfig(**{**OursConfig.preset_overrides(name), "symmetric_decoders": True})

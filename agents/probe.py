@@ -1,0 +1,216 @@
+"""Disentanglement, measured: linear probes of the latents and reconstruction grids.
+
+``probe_run(run_dir)`` loads a saved agent, collects episodes with its policy and fits ridge
+regressions from the posterior features ([belief, posterior mean]) of s and of z to the true state
+(``info["state"]``) and, where the env exposes it, the true noise (``info["noise"]``); it reports
+R2 on held-out episodes. ``reconstruction_grid(run_dir, out_png)`` draws observation, state-decoder
+image, noise-decoder image and mask of one episode (the paper's appendix table 5).
+
+Command line: ``noisy-probe RUN_DIR [--json] [--episodes N] [--grid out.png]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+# ---------------------------------------------------------------------------------------------
+# Episodes
+
+
+def collect_episodes(agent: Any, env: Any, episodes: int, seed: int = 12345) -> dict[str, np.ndarray]:
+    """Run the agent's (stochastic) policy for ``episodes`` episodes of equal length.
+
+    Returns obs (E, T, H, W, 3) uint8, action (E, T, A) (a_{t-1}, zero at t = 0, in the model's
+    [-1, 1] range), is_first (E, T), state (E, T, S) and noise (E, T, K) (K = 0 if absent).
+    """
+    runs: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "state", "noise")}
+    for e in range(episodes):
+        obs, info = env.reset(seed=seed + e)
+        action_size = env.action_space.shape[0]
+        rows = {"obs": [obs], "action": [np.zeros(action_size, np.float32)]}
+        rows["state"] = [np.asarray(info.get("state", np.zeros(0)), np.float32)]
+        rows["noise"] = [np.asarray(info.get("noise", np.zeros(0)), np.float32)]
+        state, done = None, False
+        while not done:
+            action, state = agent.predict(obs, state, np.array([state is None]), deterministic=False)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            rows["obs"].append(obs)
+            rows["action"].append(state[-1][0])
+            rows["state"].append(np.asarray(info.get("state", np.zeros(0)), np.float32))
+            rows["noise"].append(np.asarray(info.get("noise", np.zeros(0)), np.float32))
+        for key in runs:
+            runs[key].append(np.stack(rows[key]))
+    length = min(len(r) for r in runs["obs"])  # equal-length episodes; trim defensively
+    out = {k: np.stack([r[:length] for r in v]) for k, v in runs.items()}
+    out["is_first"] = np.zeros(out["obs"].shape[:2], bool)
+    out["is_first"][:, 0] = True
+    return out
+
+
+def latent_features(agent: Any, data: dict[str, np.ndarray]) -> list[np.ndarray]:
+    """Per latent part, posterior features (E, T, F) of the episodes (filtered from t = 0)."""
+    device = agent.device
+
+    def tensor(x: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.swapaxes(x, 0, 1), device=device)
+
+    with torch.no_grad(), agent._autocast():
+        parts = agent.world_model.probe_features(
+            tensor(data["obs"]), tensor(data["action"]), tensor(data["is_first"])
+        )
+    return [np.swapaxes(p.float().cpu().numpy(), 0, 1) for p in parts]
+
+
+# ---------------------------------------------------------------------------------------------
+# Ridge probe
+
+
+def ridge_r2(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray, ridge: float = 1.0
+) -> float:
+    """Held-out R2 (mean over target dims with variance) of a ridge regression on standardised x."""
+    mean, std = x_train.mean(0), x_train.std(0) + 1e-6
+    a, b = (x_train - mean) / std, (x_test - mean) / std
+    a = np.concatenate([a, np.ones((len(a), 1))], 1)
+    b = np.concatenate([b, np.ones((len(b), 1))], 1)
+    penalty = ridge * np.eye(a.shape[1])
+    penalty[-1, -1] = 0.0  # do not shrink the intercept
+    weights = np.linalg.solve(a.T @ a + penalty, a.T @ y_train)
+    prediction = b @ weights
+    variance = y_test.var(0)
+    keep = variance > 1e-8
+    if not keep.any():
+        return float("nan")
+    r2 = 1.0 - ((prediction - y_test) ** 2).mean(0)[keep] / variance[keep]
+    return float(r2.mean())
+
+
+def probe_agent(
+    agent: Any, env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = 12345,
+    swap_latents: bool = False,
+) -> dict[str, float]:  # fmt: skip
+    """R2 of the true state (and noise) from the features of s and z, on held-out episodes.
+
+    ``swap_latents`` exchanges the roles of s and z (a control: a model whose s and z are swapped
+    must fail the disentanglement checks). Agents with a single latent report only ``*_from_s``.
+    """
+    data = collect_episodes(agent, env, episodes, seed)
+    parts = latent_features(agent, data)
+    names = ["s", "z"][: len(parts)]
+    if swap_latents and len(parts) == 2:
+        parts = parts[::-1]
+    split = max(1, round(train_fraction * episodes))
+    if split >= episodes:
+        raise ValueError(f"need at least 2 episodes to hold some out (got {episodes})")
+    result: dict[str, float] = {}
+    for target in ("state", "noise"):
+        y = data[target]
+        if y.shape[-1] == 0:
+            continue
+        for name, x in zip(names, parts, strict=True):
+            flat = [a.reshape(-1, a.shape[-1]) for a in (x[:split], y[:split], x[split:], y[split:])]
+            result[f"r2_{target}_from_{name}"] = ridge_r2(*flat)
+    result["episodes"] = float(episodes)
+    return result
+
+
+def _load(run_dir: str | Path) -> tuple[Any, Any]:
+    import importlib
+
+    run_dir = Path(run_dir)
+    config_path = run_dir / "config.json"
+    if not config_path.exists():
+        raise ValueError(f"{run_dir} holds no config.json: pass the directory agent.save(dir) wrote")
+    meta = json.loads(config_path.read_text())
+    module_name, class_name = meta["agent"].split(":")
+    cls = getattr(importlib.import_module(module_name), class_name)
+    agent = cls.load(run_dir)
+    return agent, agent.env
+
+
+def probe_run(run_dir: str | Path, episodes: int = 20, seed: int = 12345) -> dict[str, float]:
+    """Load the agent saved in ``run_dir`` (rebuilding its env) and probe it (see ``probe_agent``)."""
+    agent, env = _load(run_dir)
+    return probe_agent(agent, env, episodes=episodes, seed=seed)
+
+
+# ---------------------------------------------------------------------------------------------
+# Reconstruction grid
+
+
+def decoded_images(agent: Any, data: dict[str, np.ndarray], episode: int = 0) -> dict[str, np.ndarray]:
+    """Decoder images of one episode, (T, H, W, 3) uint8 (the mask (T, H, W, 3) grey)."""
+    device = agent.device
+    sl = slice(episode, episode + 1)
+    tensors = [
+        torch.as_tensor(np.swapaxes(data[k][sl], 0, 1), device=device) for k in ("obs", "action", "is_first")
+    ]
+    with torch.no_grad(), agent._autocast():
+        latents, _, _ = agent.world_model.observe(*tensors)
+        images = agent.world_model.decode(agent.world_model.stack(latents))
+    out = {"observation": data["obs"][episode]}
+    for key in ("state", "noise", "mask"):
+        if key not in images:
+            continue
+        img = images[key].float()[:, 0].movedim(-3, -1).cpu().numpy()  # (T, H, W, C)
+        img = img if key == "mask" else img + 0.5
+        if img.shape[-1] == 1:
+            img = np.repeat(img, 3, -1)
+        out[key] = (np.clip(img, 0.0, 1.0) * 255).astype(np.uint8)
+    return out
+
+
+def reconstruction_grid(
+    run_dir: str | Path, out_png: str | Path, columns: int = 8, seed: int = 12345, scale: int = 3
+) -> Path:
+    """Write a PNG: rows observation / state decoder / noise decoder / mask, columns time steps."""
+    import cv2
+
+    agent, env = _load(run_dir)
+    data = collect_episodes(agent, env, 1, seed)
+    images = decoded_images(agent, data)
+    steps = np.linspace(0, data["obs"].shape[1] - 1, columns).astype(int)
+    label_width = 60
+    rows = []
+    for key in ("observation", "state", "noise", "mask"):
+        if key not in images:
+            continue
+        row = np.concatenate([np.pad(images[key][t], ((1, 1), (1, 1), (0, 0))) for t in steps], 1)
+        row = cv2.resize(row, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+        label = np.zeros((row.shape[0], label_width, 3), np.uint8)
+        cv2.putText(label, key[:5], (2, row.shape[0] // 2), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+        rows.append(np.concatenate([label, row], 1))
+    grid = np.concatenate(rows, 0)
+    out_png = Path(out_png)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out_png), cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+    return out_png
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="noisy-probe", description=__doc__.split("\n\n")[0])
+    parser.add_argument("run_dir", help="directory written by agent.save(dir)")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes to collect (70%% fit, 30%% test)")
+    parser.add_argument("--seed", type=int, default=12345, help="reset seed of the first probe episode")
+    parser.add_argument("--grid", default=None, help="also write the reconstruction grid PNG here")
+    args = parser.parse_args(argv)
+    result = probe_run(args.run_dir, episodes=args.episodes, seed=args.seed)
+    if args.grid:
+        reconstruction_grid(args.run_dir, args.grid, seed=args.seed)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key:>20s}: {value:.3f}")
+    return 0
+
+
+__all__ = ["collect_episodes", "main", "probe_agent", "probe_run", "reconstruction_grid"]

@@ -1,0 +1,124 @@
+"""A uniformly random agent: the floor of every table, and the harness's own test agent.
+
+It implements the whole Agent protocol (build / learn / predict / save / load / config_preset)
+without torch, so the harness can be tested end to end in seconds.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.base import EvalCallback
+
+
+@dataclass(frozen=True)
+class RandomConfig:
+    """Config of the random agent (nothing to learn: only where its randomness comes from)."""
+
+    seed: int = 0
+    """Seed of the action stream (the harness sets it to the run's seed)."""
+    deterministic_action: str = "center"
+    """Action of ``predict(deterministic=True)``: "center" (the mean of the uniform policy, the box
+    centre) or "sample" (keep sampling: the stochastic policy)."""
+
+
+def _action_repeat(env: Any) -> int:
+    """Env steps per decision: the env's own ``action_repeat`` attribute (what the agents read),
+    else the registered kwarg, else 1."""
+    repeat = getattr(getattr(env, "unwrapped", env), "action_repeat", None)
+    if repeat is None:
+        spec = getattr(env, "spec", None)
+        repeat = ((spec.kwargs if spec is not None else None) or {}).get("action_repeat", 1)
+    return int(repeat or 1)
+
+
+class RandomAgent:
+    """Samples actions uniformly from a Box; ``learn`` only steps the env (exercises the callback)."""
+
+    def __init__(self, config: RandomConfig, low: np.ndarray, high: np.ndarray, repeat: int, env: Any = None):
+        self.config = config
+        self.env_steps = 0
+        self.env = env
+        self._low = np.asarray(low, dtype=np.float32)
+        self._high = np.asarray(high, dtype=np.float32)
+        self._repeat = repeat
+        self._rng = np.random.default_rng(config.seed)
+        self._episodes = 0
+        self._last_return = float("nan")
+
+    @classmethod
+    def config_preset(cls, name: str) -> RandomConfig:
+        if name not in ("paper", "debug"):
+            raise ValueError(f"unknown preset {name!r} for random; choose from paper, debug")
+        return RandomConfig()
+
+    @classmethod
+    def build(cls, env: Any, config: RandomConfig) -> RandomAgent:
+        space = env.action_space
+        return cls(config, space.low, space.high, _action_repeat(env), env)
+
+    def _sample(self) -> np.ndarray:
+        return self._rng.uniform(self._low, self._high).astype(np.float32)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Any | None]:
+        if deterministic and self.config.deterministic_action == "center":
+            return ((self._low + self._high) / 2).astype(np.float32), state
+        return self._sample(), state
+
+    def metrics(self) -> dict[str, float]:
+        return {"episodes": float(self._episodes), "last_train_return": self._last_return}
+
+    def learn(
+        self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000
+    ) -> None:
+        if self.env is None:
+            raise ValueError("RandomAgent.learn needs an env: build(env, config) or load(path, env=env)")
+        # Next multiple of eval_every after where we are (a resumed agent continues the schedule).
+        next_eval = (self.env_steps // eval_every + 1) * eval_every
+        self.env.reset()
+        episode_return = 0.0
+        while self.env_steps < total_env_steps:
+            _, reward, terminated, truncated, _ = self.env.step(self._sample())
+            self.env_steps += self._repeat
+            episode_return += float(reward)
+            if terminated or truncated:
+                self._episodes += 1
+                self._last_return, episode_return = episode_return, 0.0
+                self.env.reset()
+            if self.env_steps >= next_eval or self.env_steps >= total_env_steps:
+                next_eval += eval_every
+                if callback is not None and callback(self.env_steps, self) is False:
+                    return
+
+    def save(self, path: str | Path) -> None:
+        state = {
+            "config": asdict(self.config),
+            "env_steps": self.env_steps,
+            "low": self._low.tolist(),
+            "high": self._high.tolist(),
+            "repeat": self._repeat,
+            "rng": self._rng.bit_generator.state,
+            "episodes": self._episodes,
+        }
+        Path(path).write_text(json.dumps(state), encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | Path, env: Any | None = None) -> RandomAgent:
+        state = json.loads(Path(path).read_text(encoding="utf-8"))
+        config = replace(RandomConfig(), **state["config"])
+        agent = cls(config, np.array(state["low"]), np.array(state["high"]), int(state["repeat"]), env)
+        agent.env_steps = int(state["env_steps"])
+        agent._rng.bit_generator.state = state["rng"]
+        agent._episodes = int(state["episodes"])
+        return agent

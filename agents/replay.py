@@ -1,0 +1,90 @@
+"""A replay buffer of uint8 frames stored once, sampling fixed-length sequences.
+
+Step i holds o_i, the action a_{i-1} that led to it (zero at an episode start), the reward r_i
+received on arriving at o_i (zero at a start) and ``is_first``. Sequences may cross an episode
+boundary: ``is_first`` marks where the world model resets its latent, so no step is wasted and
+no padding is stored. Memory: frames plus (A + 1) float32 and one bool per step, e.g. 12,288 +
+25 bytes per 64x64x3 frame with 6 action dims (1.002x the raw frames).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+class ReplayBuffer:
+    """Ring buffer of ``capacity`` steps. Arrays: obs (N, H, W, 3) uint8, action (N, A) float32,
+    reward (N,) float32, is_first (N,) bool. ``sample`` returns dict of (B, T, ...) arrays."""
+
+    def __init__(self, capacity: int, obs_shape: tuple[int, ...], action_size: int) -> None:
+        if capacity < 2:
+            raise ValueError(f"replay capacity must be >= 2 (got {capacity})")
+        self.capacity = int(capacity)
+        # np.zeros maps untouched pages lazily (calloc/mmap): resident memory follows the steps
+        # actually stored (1.0x the frames), with no copies; the capacity must fit in RAM.
+        self.obs = np.zeros((self.capacity, *obs_shape), np.uint8)
+        self.action = np.zeros((self.capacity, action_size), np.float32)
+        self.reward = np.zeros(self.capacity, np.float32)
+        self.is_first = np.zeros(self.capacity, bool)
+        self.position = 0  # next index written
+        self.size = 0
+
+    def add(self, obs: np.ndarray, action: np.ndarray, reward: float, is_first: bool) -> None:
+        i = self.position
+        self.obs[i] = obs
+        self.action[i] = action
+        self.reward[i] = reward
+        self.is_first[i] = is_first
+        self.position = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def __len__(self) -> int:
+        return self.size
+
+    def bytes_per_step(self) -> int:
+        return self.obs[0].nbytes + self.action[0].nbytes + self.reward[0].nbytes + self.is_first[0].nbytes
+
+    def sample(self, batch_size: int, length: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """``batch_size`` windows of ``length`` consecutive steps, uniformly over valid starts.
+
+        The first step of every window is flagged ``is_first`` (the model starts from a zero
+        latent there, as Dreamer does). Windows never cross the ring's write position.
+        """
+        if self.size < length:
+            raise ValueError(f"replay holds {self.size} steps, fewer than the sequence length {length}")
+        starts = rng.integers(0, self.size - length + 1, batch_size)
+        oldest = self.position if self.size == self.capacity else 0
+        index = (oldest + starts[:, None] + np.arange(length)[None]) % self.capacity
+        is_first = self.is_first[index].copy()
+        is_first[:, 0] = True
+        return {
+            "obs": self.obs[index],
+            "action": self.action[index],
+            "reward": self.reward[index],
+            "is_first": is_first,
+        }
+
+    # -- persistence (npz, no pickle) ---------------------------------------------------------
+    def save(self, path: str | Path) -> None:
+        """Write the filled part in chronological order (oldest first)."""
+        oldest = self.position if self.size == self.capacity else 0
+        order = (oldest + np.arange(self.size)) % self.capacity
+        np.savez(
+            path, obs=self.obs[order], action=self.action[order], reward=self.reward[order],
+            is_first=self.is_first[order], capacity=np.int64(self.capacity),
+        )  # fmt: skip
+
+    @classmethod
+    def load(cls, path: str | Path) -> ReplayBuffer:
+        with np.load(path, allow_pickle=False) as data:
+            buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1])
+            n = len(data["reward"])
+            buffer.obs[:n] = data["obs"]
+            buffer.action[:n] = data["action"]
+            buffer.reward[:n] = data["reward"]
+            buffer.is_first[:n] = data["is_first"]
+        buffer.size = n
+        buffer.position = n % buffer.capacity
+        return buffer

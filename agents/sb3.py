@@ -1,0 +1,228 @@
+"""stable-baselines3 PPO and SAC behind the Agent protocol (model-free baselines for the tables).
+
+SB3 counts ``num_timesteps`` in decisions; the paper (and ``env_steps``) counts decisions x action
+repeat, so every conversion below goes through the env's ``action_repeat``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from agents.base import EvalCallback
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyper-parameters (SB3 names); "paper" = SB3's defaults with the Nature CNN."""
+
+    policy: str = "CnnPolicy"
+    """SB3 policy name: CnnPolicy for 64x64 pixels (needs >= 36 px), MlpPolicy for tiny images."""
+    learning_rate: float = 3e-4
+    """Adam step size."""
+    n_steps: int = 2048
+    """Decisions per rollout."""
+    batch_size: int = 64
+    """Minibatch size of the PPO epochs."""
+    n_epochs: int = 10
+    """Passes over each rollout."""
+    gamma: float = 0.99
+    """Discount."""
+    ent_coef: float = 0.0
+    """Entropy bonus weight."""
+    net_arch: tuple[int, ...] = (64, 64)
+    """Hidden units of the policy and value heads."""
+    seed: int = 0
+    """Seed of SB3 (the harness sets it to the run's seed)."""
+    device: str = "cpu"
+    """Torch device ("cpu", "cuda", "auto")."""
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """SAC hyper-parameters (SB3 names); the replay buffer is sized for 64x64x3 pixels."""
+
+    policy: str = "CnnPolicy"
+    """SB3 policy name (see PPOConfig.policy)."""
+    learning_rate: float = 3e-4
+    """Adam step size."""
+    buffer_size: int = 100_000
+    """Replay capacity in decisions (100k 64x64x3 frames is ~2.5 GB with next observations)."""
+    learning_starts: int = 1_000
+    """Random decisions before the first update."""
+    batch_size: int = 256
+    """Minibatch size."""
+    gamma: float = 0.99
+    """Discount."""
+    tau: float = 0.005
+    """Target network averaging rate."""
+    train_freq: int = 1
+    """Decisions between updates."""
+    gradient_steps: int = 1
+    """Updates per training call."""
+    net_arch: tuple[int, ...] = (256, 256)
+    """Hidden units of actor and critics."""
+    save_replay_buffer: bool = True
+    """Checkpoint the replay buffer too (needed for an exact resume; large at paper size)."""
+    seed: int = 0
+    """Seed of SB3 (the harness sets it to the run's seed)."""
+    device: str = "cpu"
+    """Torch device."""
+
+
+def _action_repeat(env: Any) -> int:
+    """Env steps per decision: the env's own ``action_repeat`` attribute (what the agents read),
+    else the registered kwarg, else 1."""
+    repeat = getattr(getattr(env, "unwrapped", env), "action_repeat", None)
+    if repeat is None:
+        spec = getattr(env, "spec", None)
+        repeat = ((spec.kwargs if spec is not None else None) or {}).get("action_repeat", 1)
+    return int(repeat or 1)
+
+
+def load_sb3_model(path: str | Path, algo: str = "ppo", device: str = "cpu") -> Any:
+    """Any stable-baselines3 model zip, as a Policy (``model.predict``)."""
+    import stable_baselines3
+
+    names = ("A2C", "DDPG", "DQN", "PPO", "SAC", "TD3")
+    if algo.upper() not in names:
+        raise ValueError(f"unknown SB3 algorithm {algo!r}; choose from {', '.join(n.lower() for n in names)}")
+    return getattr(stable_baselines3, algo.upper()).load(str(path), device=device)
+
+
+class _SB3Agent:
+    """Shared adapter: wraps ``self.model`` (an SB3 algorithm) to the Agent protocol."""
+
+    ALGO: ClassVar[str]
+    CONFIG: ClassVar[type]
+    PRESETS: ClassVar[dict[str, dict[str, Any]]]
+    _ALGO_KEYS: ClassVar[frozenset[str]] = frozenset(
+        {"policy", "net_arch", "seed", "device", "save_replay_buffer"}
+    )
+
+    def __init__(self, model: Any, config: Any, repeat: int) -> None:
+        self.model = model
+        self.config = config
+        self._repeat = repeat
+
+    @property
+    def env_steps(self) -> int:
+        return int(self.model.num_timesteps) * self._repeat
+
+    @classmethod
+    def config_preset(cls, name: str) -> Any:
+        if name not in cls.PRESETS:
+            raise ValueError(
+                f"unknown preset {name!r} for {cls.__name__}; choose from {', '.join(cls.PRESETS)}"
+            )
+        return replace(cls.CONFIG(), **cls.PRESETS[name])
+
+    @classmethod
+    def _algo(cls) -> Any:
+        import stable_baselines3
+
+        return getattr(stable_baselines3, cls.ALGO)
+
+    @classmethod
+    def build(cls, env: Any, config: Any) -> _SB3Agent:
+        kwargs = {f.name: getattr(config, f.name) for f in fields(config) if f.name not in cls._ALGO_KEYS}
+        model = cls._algo()(
+            config.policy,
+            env,
+            seed=config.seed,
+            device=config.device,
+            verbose=0,
+            policy_kwargs={"net_arch": list(config.net_arch)},
+            **kwargs,
+        )
+        return cls(model, config, _action_repeat(env))
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Any | None]:
+        return self.model.predict(
+            observation, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+
+    def learn(
+        self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000
+    ) -> None:
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        agent = self
+        remaining = -(-(total_env_steps - self.env_steps) // self._repeat)  # ceil: decisions left
+        if remaining <= 0:
+            return
+
+        class _Hook(BaseCallback):
+            """Calls our callback every eval_every env steps; stops SB3 exactly at the budget."""
+
+            def __init__(self) -> None:
+                super().__init__()
+                self.next_eval = (agent.env_steps // eval_every + 1) * eval_every
+
+            def _on_step(self) -> bool:
+                steps = agent.env_steps
+                if steps >= self.next_eval or steps >= total_env_steps:
+                    self.next_eval = (steps // eval_every + 1) * eval_every
+                    if callback is not None and callback(steps, agent) is False:
+                        return False
+                return steps < total_env_steps
+
+        self.model.learn(total_timesteps=remaining, callback=_Hook(), reset_num_timesteps=False)
+
+    def save(self, path: str | Path) -> None:
+        path = Path(path)
+        self.model.save(str(path) + ".zip")
+        if getattr(self.config, "save_replay_buffer", False) and hasattr(self.model, "save_replay_buffer"):
+            self.model.save_replay_buffer(str(path) + ".replay.pkl")
+        meta = {"config": asdict(self.config), "repeat": self._repeat}
+        Path(str(path) + ".json").write_text(json.dumps(meta), encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | Path, env: Any | None = None) -> _SB3Agent:
+        meta = json.loads(Path(str(path) + ".json").read_text(encoding="utf-8"))
+        raw = meta["config"]
+        raw["net_arch"] = tuple(raw["net_arch"])
+        config = cls.CONFIG(**raw)
+        model = cls._algo().load(str(path) + ".zip", env=env, device=config.device)
+        replay = Path(str(path) + ".replay.pkl")
+        if replay.exists() and hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(str(replay))
+        return cls(model, config, int(meta["repeat"]))
+
+
+class PPOAgent(_SB3Agent):
+    """SB3 PPO (on-policy): "debug" is a tiny MLP on few-step rollouts for CPU tests."""
+
+    ALGO = "PPO"
+    CONFIG = PPOConfig
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": {"policy": "MlpPolicy", "n_steps": 64, "batch_size": 32, "n_epochs": 1, "net_arch": (16,)},
+    }
+
+
+class SACAgent(_SB3Agent):
+    """SB3 SAC (off-policy): "debug" is a tiny MLP with a small buffer for CPU tests."""
+
+    ALGO = "SAC"
+    CONFIG = SACConfig
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": {
+            "policy": "MlpPolicy",
+            "buffer_size": 2_000,
+            "learning_starts": 50,
+            "batch_size": 16,
+            "net_arch": (16,),
+        },
+    }

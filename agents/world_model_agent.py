@@ -1,0 +1,313 @@
+"""The shared base of every world-model agent: training loop, predict, save/load.
+
+Subclasses give only ``config_class`` and ``build_world_model``. Env steps count decisions x
+action repeat (``env.unwrapped.action_repeat`` if present, else 1), as in the paper.
+"""
+
+from __future__ import annotations
+
+import json
+from contextlib import nullcontext
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from agents.base import EvalCallback
+from agents.config import WorldModelConfig
+from agents.imagination import ActorCritic
+from agents.networks import SUPPORTED_SIZES
+from agents.replay import ReplayBuffer
+from agents.rssm import RSSM, LatentState
+from agents.world_model import Latents, WorldModel
+
+CHECKPOINT_FILES = ("agent.pt", "replay.npz", "config.json", "state.json")
+
+
+def _check_spaces(env: gym.Env) -> tuple[int, gym.spaces.Box]:
+    obs_space, act_space = env.observation_space, env.action_space
+    shape = getattr(obs_space, "shape", None)
+    if not (
+        isinstance(obs_space, gym.spaces.Box)
+        and obs_space.dtype == np.uint8
+        and shape is not None
+        and len(shape) == 3
+        and shape[2] == 3
+        and shape[0] == shape[1]
+        and shape[0] in SUPPORTED_SIZES
+    ):
+        raise ValueError(
+            f"world-model agents need HxWx3 uint8 Box observations with H = W in {SUPPORTED_SIZES} "
+            f"(got {obs_space}); resize or wrap the env"
+        )  # fmt: skip
+    if not (
+        isinstance(act_space, gym.spaces.Box)
+        and len(act_space.shape) == 1
+        and np.all(np.isfinite(act_space.low))
+        and np.all(np.isfinite(act_space.high))
+    ):
+        raise ValueError(f"world-model agents need a bounded 1-D Box action space (got {act_space})")
+    return int(shape[0]), act_space
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+class WorldModelAgent:
+    """Dreamer-style agent: random prefill, then act/learn; ``update`` = one world-model step plus
+    one actor-critic step on imagined trajectories of the policy part."""
+
+    config_class: ClassVar[type[WorldModelConfig]] = WorldModelConfig
+    agent_name: ClassVar[str] = "world-model"
+
+    # -- construction -------------------------------------------------------------------------
+    @classmethod
+    def config_preset(cls, name: str) -> WorldModelConfig:
+        """The frozen config of preset ``name`` ('paper' or 'debug')."""
+        return cls.config_class.preset(name)
+
+    @classmethod
+    def build_world_model(cls, image_size: int, action_size: int, config: Any) -> WorldModel:
+        raise NotImplementedError
+
+    @classmethod
+    def build(cls, env: gym.Env, config: WorldModelConfig | None = None) -> WorldModelAgent:
+        return cls(env, config if config is not None else cls.config_preset("paper"))
+
+    def __init__(self, env: gym.Env, config: WorldModelConfig) -> None:
+        if not isinstance(config, self.config_class):
+            raise ValueError(
+                f"{type(self).__name__} needs a {self.config_class.__name__} (got {type(config).__name__})"
+            )
+        image_size, act_space = _check_spaces(env)
+        self.env = env
+        self.config = config
+        self.device = resolve_device(config.device)
+        self.use_bf16 = config.precision == "bf16" or (
+            config.precision == "auto" and self.device.type == "cuda"
+        )
+        self.action_low = act_space.low.astype(np.float32)
+        self.action_high = act_space.high.astype(np.float32)
+        action_size = int(act_space.shape[0])
+        self.action_repeat = int(getattr(env.unwrapped, "action_repeat", 1))
+        spec = getattr(env, "spec", None)
+        self.env_id = spec.id if spec is not None else None
+        self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
+        torch.manual_seed(config.seed)
+        self.world_model = self.build_world_model(image_size, action_size, config).to(self.device)
+        self.actor_critic = ActorCritic(self.world_model.policy_rssm.feature_size, action_size, config).to(
+            self.device
+        )
+        adam = dict(eps=config.adam_eps)
+        self.model_optimizer = torch.optim.Adam(self.world_model.parameters(), lr=config.model_lr, **adam)
+        self.actor_optimizer = torch.optim.Adam(
+            self.actor_critic.actor.parameters(), lr=config.actor_lr, **adam
+        )
+        self.value_optimizer = torch.optim.Adam(
+            self.actor_critic.value.parameters(), lr=config.value_lr, **adam
+        )
+        self.replay = ReplayBuffer(config.replay_capacity, env.observation_space.shape, action_size)
+        self.rng = np.random.default_rng(np.random.SeedSequence([config.seed, 1]))
+        self.env_steps = 0
+        self.episodes = 0
+        self.updates = 0
+        self.next_train = config.prefill
+        self.metrics: dict[str, float] = {}
+        self._obs: np.ndarray | None = None  # current observation while learning; None = reset
+        self._act_state: Any = None
+
+    def _autocast(self) -> Any:
+        return torch.autocast("cuda", dtype=torch.bfloat16) if self.use_bf16 else nullcontext()
+
+    def _to_env(self, action: np.ndarray) -> np.ndarray:
+        """Model actions in [-1, 1] -> the env's bounds."""
+        return self.action_low + (action + 1.0) * 0.5 * (self.action_high - self.action_low)
+
+    # -- acting -------------------------------------------------------------------------------
+    def predict(
+        self, observation: np.ndarray, state: Any | None = None,
+        episode_start: np.ndarray | None = None, deterministic: bool = False,
+    ) -> tuple[np.ndarray, Any]:  # fmt: skip
+        """SB3-style: obs (H, W, 3) or (N, H, W, 3) uint8 -> (action (A,) or (N, A), state).
+
+        ``state`` is the recurrent state (a tuple of arrays); ``episode_start`` (N,) resets it.
+        ``deterministic`` uses posterior means and the actor's mode (tanh of the mean).
+        """
+        obs = np.asarray(observation)
+        single = obs.ndim == 3
+        obs = obs[None] if single else obs
+        n = obs.shape[0]
+        if state is None:
+            latents = self.world_model.initial(n, self.device)
+            prev_action = torch.zeros(n, len(self.action_low), device=self.device)
+            starts = np.ones(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+        else:
+            arrays = [torch.as_tensor(a, device=self.device) for a in state]
+            latents = tuple(LatentState(arrays[2 * i], arrays[2 * i + 1]) for i in range(len(arrays) // 2))
+            prev_action = arrays[-1]
+            starts = (
+                np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+            )
+        with torch.no_grad(), self._autocast():
+            latents, _ = self.world_model.filter_step(
+                latents, prev_action, torch.as_tensor(obs, device=self.device),
+                torch.as_tensor(starts, device=self.device), sample=not deterministic,
+            )  # fmt: skip
+            action = self.actor_critic.actor.act(RSSM.features(latents[0]), deterministic).float()
+        new_state = (*(t.float().cpu().numpy() for lat in latents for t in lat), action.cpu().numpy())
+        out = self._to_env(action.cpu().numpy()).astype(np.float32)
+        return (out[0] if single else out), new_state
+
+    # -- learning -----------------------------------------------------------------------------
+    def _episode_seed(self) -> int:
+        return int(np.random.SeedSequence([self.config.seed, 2, self.episodes]).generate_state(1)[0])
+
+    def learn(
+        self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000
+    ) -> None:
+        """Train until ``env_steps >= total_env_steps``; call ``callback(env_steps, self)`` each time
+        ``env_steps`` reaches a multiple of ``eval_every`` (a False return stops training)."""
+        if eval_every <= 0:
+            raise ValueError(f"eval_every must be positive (got {eval_every})")
+        cfg = self.config
+        action_size = len(self.action_low)
+        next_eval = (self.env_steps // eval_every + 1) * eval_every
+        while self.env_steps < total_env_steps:
+            if self._obs is None:
+                self._obs, _ = self.env.reset(seed=self._episode_seed())
+                self.replay.add(self._obs, np.zeros(action_size, np.float32), 0.0, True)
+                self._act_state, episode_start = None, True
+            else:
+                episode_start = False
+            if self.env_steps < cfg.prefill:
+                action = self.rng.uniform(-1.0, 1.0, action_size).astype(np.float32)
+            else:
+                _, self._act_state = self.predict(self._obs, self._act_state, np.array([episode_start]))
+                action = self._act_state[-1][0]
+                noise = self.rng.normal(0.0, cfg.exploration_noise, action_size)
+                action = np.clip(action + noise, -1.0, 1.0).astype(np.float32)
+                self._act_state = (*self._act_state[:-1], action[None])  # the action really taken
+            obs, reward, terminated, truncated, _ = self.env.step(self._to_env(action))
+            self.env_steps += self.action_repeat
+            self.replay.add(obs, action, float(reward), False)
+            if terminated or truncated:
+                self._obs, self.episodes = None, self.episodes + 1
+            else:
+                self._obs = obs
+            if self.env_steps >= self.next_train and len(self.replay) >= cfg.sequence_length:
+                for _ in range(cfg.train_steps):
+                    self.update()
+                while self.next_train <= self.env_steps:
+                    self.next_train += cfg.train_every
+            if self.env_steps >= next_eval:
+                while next_eval <= self.env_steps:
+                    next_eval += eval_every
+                if callback is not None and callback(self.env_steps, self) is False:
+                    return
+
+    def sample_batch(self) -> dict[str, torch.Tensor]:
+        """A replay batch as time-major tensors (T, B, ...) on the device."""
+        batch = self.replay.sample(self.config.batch_size, self.config.sequence_length, self.rng)
+        return {k: torch.as_tensor(np.swapaxes(v, 0, 1), device=self.device) for k, v in batch.items()}
+
+    def update(self) -> dict[str, float]:
+        """One world-model update and one actor-critic update; returns the metrics."""
+        cfg = self.config
+        batch = self.sample_batch()
+        with self._autocast():
+            model_loss, metrics, start = self.world_model.loss(
+                batch["obs"], batch["action"], batch["reward"], batch["is_first"]
+            )
+        self.model_optimizer.zero_grad(set_to_none=True)
+        model_loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.world_model.parameters(), cfg.grad_clip)
+        self.model_optimizer.step()
+        with self._autocast():
+            actor_loss, value_loss, ac_metrics = self.actor_critic.losses(
+                self.world_model.policy_rssm, self.world_model.reward_head, start
+            )
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.actor_critic.actor.parameters(), cfg.grad_clip)
+        self.actor_optimizer.step()
+        self.value_optimizer.zero_grad(set_to_none=True)
+        value_loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.actor_critic.value.parameters(), cfg.grad_clip)
+        self.value_optimizer.step()
+        self.updates += 1
+        self.metrics = {**metrics, **ac_metrics}
+        return self.metrics
+
+    # -- persistence --------------------------------------------------------------------------
+    def save(self, path: str | Path) -> None:
+        """Write agent.pt (weights, optimisers, torch RNG), replay.npz, config.json, state.json."""
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        tensors = {
+            "world_model": self.world_model.state_dict(),
+            "actor_critic": self.actor_critic.state_dict(),
+            "model_optimizer": self.model_optimizer.state_dict(),
+            "actor_optimizer": self.actor_optimizer.state_dict(),
+            "value_optimizer": self.value_optimizer.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+        }
+        if torch.cuda.is_available():
+            tensors["cuda_rng"] = torch.cuda.get_rng_state_all()
+        torch.save(tensors, path / "agent.pt")
+        self.replay.save(path / "replay.npz")
+        meta = {
+            "agent": f"{type(self).__module__}:{type(self).__name__}",
+            "agent_name": self.agent_name,
+            "config": self.config.to_dict(),
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "action_repeat": self.action_repeat,
+        }
+        (path / "config.json").write_text(json.dumps(meta, indent=2, default=str))
+        state = {
+            "env_steps": self.env_steps, "episodes": self.episodes, "updates": self.updates,
+            "next_train": self.next_train, "in_episode": self._obs is not None,
+            "numpy_rng": self.rng.bit_generator.state,
+        }  # fmt: skip
+        (path / "state.json").write_text(json.dumps(state, indent=2))
+
+    @classmethod
+    def load(cls, path: str | Path, env: gym.Env | None = None) -> WorldModelAgent:
+        """Rebuild from ``save``'s directory; with env None the env is made from the saved ID/kwargs.
+
+        An episode in progress at save time is not resumed: the next ``learn`` starts a new one.
+        """
+        path = Path(path)
+        meta = json.loads((path / "config.json").read_text())
+        config = cls.config_class.from_dict(meta["config"])
+        if env is None:
+            if meta.get("env_id") is None:
+                raise ValueError(
+                    f"{path} has no env id (the agent was built on an unregistered env); pass env"
+                )
+            env = gym.make(meta["env_id"], **meta.get("env_kwargs", {}))
+        agent = cls(env, config)
+        tensors = torch.load(path / "agent.pt", map_location=agent.device, weights_only=True)
+        agent.world_model.load_state_dict(tensors["world_model"])
+        agent.actor_critic.load_state_dict(tensors["actor_critic"])
+        agent.model_optimizer.load_state_dict(tensors["model_optimizer"])
+        agent.actor_optimizer.load_state_dict(tensors["actor_optimizer"])
+        agent.value_optimizer.load_state_dict(tensors["value_optimizer"])
+        torch.set_rng_state(tensors["torch_rng"].cpu())
+        if "cuda_rng" in tensors and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all([t.cpu() for t in tensors["cuda_rng"]])
+        agent.replay = ReplayBuffer.load(path / "replay.npz")
+        state = json.loads((path / "state.json").read_text())
+        agent.env_steps, agent.updates = int(state["env_steps"]), int(state["updates"])
+        agent.episodes = int(state["episodes"]) + int(state["in_episode"])
+        agent.next_train = int(state["next_train"])
+        agent.rng.bit_generator.state = state["numpy_rng"]
+        return agent
+
+    def latents_to_state(self, latents: Latents, action: torch.Tensor) -> tuple[np.ndarray, ...]:
+        return (*(t.cpu().numpy() for lat in latents for t in lat), action.cpu().numpy())

@@ -1,0 +1,130 @@
+"""Updates/s of ``ours`` and ``dreamer`` at the ``paper`` size, side by side, and replay memory.
+
+    python benchmarks/agent_speed.py                     # 2 updates each, 50 x 50 at 64x64
+    python benchmarks/agent_speed.py --updates 5 --batch 16 --length 50
+
+One update = one world-model step + one actor-critic step in imagination (batch x length
+sequences). Runs on CUDA where present (bf16 autocast, the configs' precision 'auto'), else CPU.
+The projected hours per 1M env steps add the acting cost (one ``predict`` per decision) to the
+update cost of the paper schedule (100 updates every 1000 env steps, action repeat 2); with a
+--batch/--length override the update time is scaled linearly in batch x length to the paper size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import resource
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from agents.zoo import agent_class
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def _fill(agent, steps: int, rng: np.random.Generator) -> None:
+    obs_shape = agent.env.observation_space.shape
+    for i in range(steps):
+        obs = rng.integers(0, 256, obs_shape, dtype=np.uint8)
+        agent.replay.add(obs, rng.uniform(-1, 1, len(agent.action_low)).astype(np.float32), 0.1, i % 500 == 0)
+
+
+def _time_predict(agent, n: int = 50) -> float:
+    env = agent.env
+    obs, _ = env.reset(seed=0)
+    state = None
+    agent.predict(obs, state)
+    _sync(agent.device)
+    start = time.perf_counter()
+    for _ in range(n):
+        _, state = agent.predict(obs, state)
+    _sync(agent.device)
+    return (time.perf_counter() - start) / n
+
+
+def _rss_bytes() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * resource.getpagesize()
+
+
+def replay_memory(size: int, action_size: int, frames: int = 20_000) -> tuple[float, float]:
+    """(bytes per step from the layout, resident bytes per step measured while filling ``frames``)."""
+    from agents.replay import ReplayBuffer
+
+    before = _rss_bytes()
+    buffer = ReplayBuffer(1_000_000, (size, size, 3), action_size)
+    frame = np.full((size, size, 3), 7, np.uint8)
+    action = np.zeros(action_size, np.float32)
+    for i in range(frames):
+        buffer.add(frame, action, 0.0, i % 500 == 0)
+    measured = (_rss_bytes() - before) / frames
+    return float(buffer.bytes_per_step()), measured
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--updates", type=int, default=2, help="timed updates per agent (after 1 warm-up)")
+    parser.add_argument("--batch", type=int, default=None, help="override the batch size (paper: 50)")
+    parser.add_argument("--length", type=int, default=None, help="override the sequence length (paper: 50)")
+    parser.add_argument("--size", type=int, default=64, choices=(32, 64, 96), help="image side")
+    args = parser.parse_args(argv)
+
+    env_kwargs = dict(size=args.size, action_repeat=2, episode_length=1000)
+    results = {}
+    agents = {}
+    for name in ("ours", "dreamer"):
+        env = gym.make("NoisySynthetic/Dot-diverse-v0", **env_kwargs)
+        cls = agent_class(name)
+        cfg = cls.config_preset("paper")
+        overrides = {k: v for k, v in (("batch_size", args.batch), ("sequence_length", args.length)) if v}
+        cfg = dataclasses.replace(cfg, **overrides)
+        agent = cls.build(env, cfg)
+        _fill(agent, max(2 * cfg.sequence_length, 600), np.random.default_rng(0))
+        agent.update()  # warm-up (allocations, cuDNN autotune)
+        agents[name] = agent
+        results[name] = {"params": sum(p.numel() for p in agent.world_model.parameters()), "times": []}
+    # Interleave the timed updates so both agents see the same machine load.
+    for _ in range(args.updates):
+        for name, agent in agents.items():
+            _sync(agent.device)
+            start = time.perf_counter()
+            agent.update()
+            _sync(agent.device)
+            results[name]["times"].append(time.perf_counter() - start)
+
+    any_agent = agents["ours"]
+    cfg = any_agent.config
+    paper = agent_class("ours").config_preset("paper")
+    scale = (paper.batch_size * paper.sequence_length) / (cfg.batch_size * cfg.sequence_length)
+    decisions = 1_000_000 / 2
+    updates_per_million = 1_000_000 / paper.train_every * paper.train_steps
+    precision = "bf16 autocast" if any_agent.use_bf16 else "fp32"
+    print(f"device: {any_agent.device} ({precision}), torch threads {torch.get_num_threads()}")
+    print(f"batch {cfg.batch_size} x length {cfg.sequence_length}, image {args.size}x{args.size}, "
+          f"action dims {len(any_agent.action_low)}, {args.updates} timed updates")  # fmt: skip
+    for name, agent in agents.items():
+        seconds = float(np.median(results[name]["times"]))
+        results[name]["seconds"] = seconds
+        act = _time_predict(agent)
+        hours = (updates_per_million * seconds * scale + decisions * act) / 3600
+        print(f"{name:8s} params {results[name]['params'] / 1e6:6.2f}M  {1 / seconds:8.3f} updates/s "
+              f"({seconds:7.3f} s/update)  predict {act * 1e3:6.2f} ms  "
+              f"projected {hours:7.1f} h per 1M env steps (paper schedule)")  # fmt: skip
+    ratio = results["ours"]["seconds"] / results["dreamer"]["seconds"]
+    print(f"ours / dreamer time per update: {ratio:.2f}x (target <= 1.6x)")
+    layout, measured = replay_memory(args.size, len(any_agent.action_low))
+    raw = args.size * args.size * 3
+    print(f"replay: {layout * 1e6 / 2**30:.2f} GiB per 1M frames by layout ({layout / raw:.4f}x raw frames), "
+          f"{measured * 1e6 / 2**30:.2f} GiB measured resident ({measured / raw:.3f}x)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

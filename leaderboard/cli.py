@@ -1,0 +1,212 @@
+"""``noisy-leaderboard RUNS``: tables (Markdown, LaTeX, CSV), curves and aggregates from run dirs.
+
+noisy-leaderboard runs/                      # Markdown tables + rliable aggregates
+noisy-leaderboard runs/ --format latex
+noisy-leaderboard runs/ --format csv > results.csv
+noisy-leaderboard runs/ --plots figures/     # learning curves, reconstruction grids
+noisy-leaderboard --paper                    # only the paper's reported tables 1-4
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from leaderboard import metrics
+from leaderboard.plots import learning_curves, slug
+from leaderboard.records import Run, group_by_budget, load_runs
+from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
+from leaderboard.tables import Table, build_table, render_csv, render_latex, render_markdown
+
+PAPER_BUDGET = "1M steps, eval 10x1000 every 5k"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="noisy-leaderboard", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("runs", nargs="*", help="directories holding run dirs (searched recursively)")
+    p.add_argument("--format", choices=("markdown", "latex", "csv"), default="markdown")
+    p.add_argument("--plots", metavar="DIR", help="write learning curves (and reconstruction grids) here")
+    p.add_argument(
+        "--reported",
+        default="auto",
+        choices=("auto", "all", "none", *TABLES),
+        help="paper columns: auto = beside runs at the paper's budget only; all = always",
+    )
+    p.add_argument("--paper", action="store_true", help="print the paper's reported tables and exit")
+    p.add_argument("--bootstrap-reps", type=int, default=2000, help="stratified bootstrap replications")
+    p.add_argument(
+        "--include-incomplete",
+        action="store_true",
+        help="put runs that stopped before their budget into the tables (marked †)",
+    )
+    p.add_argument("--no-aggregates", action="store_true", help="skip the rliable aggregates")
+    p.add_argument("--no-probes", action="store_true", help="skip agents.probe (probe numbers, grids)")
+    p.add_argument("--out", help="write the report to this file instead of stdout")
+    return p
+
+
+def _reported_for(choice: str, budget: str, variant: str, dmc: bool) -> list[Any] | None:
+    """The paper's cells to show beside a (budget, variant) table; only DMC tasks have any."""
+    if choice == "none" or not dmc:
+        return None
+    if choice in TABLES:
+        return load_reported(choice)
+    table = TABLE_OF_VARIANT.get(variant) if dmc else None
+    if table is None or (choice == "auto" and not budget.startswith(PAPER_BUDGET)):
+        return None
+    return load_reported(table)
+
+
+def _paper_tables(fmt: str) -> str:
+    tables = []
+    for name in TABLES:
+        cells = load_reported(name)
+        title = f"Reported in the paper: {name} ({cells[0].variant} DMC)"
+        tables.append(build_table(title, [], cells, all_reported_rows=True))
+    return _render(tables, fmt)
+
+
+def _render(tables: list[Table], fmt: str) -> str:
+    if fmt == "csv":
+        return render_csv(tables)
+    render = render_markdown if fmt == "markdown" else render_latex
+    return "\n\n".join(render(t) for t in tables)
+
+
+def _aggregates(runs: list[Run], reps: int, fmt: str) -> str:
+    """IQM with 95 % CIs and P(ours > X) over the tasks of one table."""
+    scale = {r.task: metrics.score_scale(r.env_id) for r in runs}
+    finals: dict[tuple[str, str], list[float]] = {}
+    for r in sorted(runs, key=lambda r: r.seed):
+        finals.setdefault((r.agent, r.task), []).append(r.final / scale[r.task])
+    tasks = sorted(scale)
+    agents = sorted({r.agent for r in runs})
+    matrices, notes = metrics.score_matrices(finals, agents, tasks)
+    if not matrices:
+        return ""
+    unit = (
+        "return / 1000"
+        if all(s == 1000 for s in scale.values())
+        else "raw return"
+        if all(s == 1 for s in scale.values())
+        else "return / scale"
+    )
+    iqms = metrics.aggregate_iqm(matrices, reps=reps)
+    pois = metrics.improvement_over(matrices, "ours", reps=reps)
+    if fmt == "latex":
+        lines = [f"% IQM ({unit}) with 95% stratified-bootstrap CIs over {len(tasks)} task(s)"]
+        lines += [f"% {a}: {v:.3f} [{lo:.3f}, {hi:.3f}]" for a, (v, lo, hi) in iqms.items()]
+        lines += [f"% P(ours > {a}): {v:.2f} [{lo:.2f}, {hi:.2f}]" for a, (v, lo, hi) in pois.items()]
+        return "\n".join(lines + [f"% {n}" for n in notes])
+    lines = [
+        f"Aggregates over {len(tasks)} task(s) (rliable; scores = {unit}, 95 % stratified-bootstrap CIs):",
+        "",
+        "| Agent | IQM | 95 % CI |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {a} | {v:.3f} | [{lo:.3f}, {hi:.3f}] |" for a, (v, lo, hi) in iqms.items()]
+    if pois:
+        lines += ["", "| P(ours > X) | value | 95 % CI |", "|---|---|---|"]
+        lines += [f"| {a} | {v:.2f} | [{lo:.2f}, {hi:.2f}] |" for a, (v, lo, hi) in pois.items()]
+    return "\n".join(lines + [f"- {n}" for n in notes])
+
+
+def _probes(runs: list[Run], plots: Path | None) -> list[str]:
+    """Probe numbers and reconstruction grids (agents.probe), for agents that support them."""
+    try:
+        from agents import probe
+    except ImportError as error:
+        return [f"- probes skipped: agents.probe is not available ({error})"]
+    lines, unsupported = [], {}
+    for run in runs:
+        name = f"{run.env_id} {run.agent} seed {run.seed}"
+        if run.checkpoint is None:
+            unsupported.setdefault(run.agent, "no checkpoint in the run directory")
+            continue
+        try:
+            numbers = probe.probe_run(run.checkpoint)
+            shown = ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in numbers.items())
+            lines.append(f"- probe {name}: {shown}")
+            if plots is not None:
+                png = plots / f"reconstruction_{slug(run.env_id)}_{run.agent}_s{run.seed}.png"
+                probe.reconstruction_grid(run.checkpoint, png)
+                lines.append(f"  reconstruction grid: {png}")
+        except Exception as error:  # an agent without world model (random, sb3) cannot be probed
+            unsupported.setdefault(run.agent, f"{type(error).__name__}: {error}")
+    lines += [f"- probes not available for agent {a}: {msg}" for a, msg in unsupported.items()]
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.paper:
+        print(_paper_tables(args.format))
+        return 0
+    if not args.runs:
+        print("noisy-leaderboard: error: give one or more run directories (or --paper)", file=sys.stderr)
+        return 2
+    runs, problems = [], []
+    for root in args.runs:
+        found, trouble = load_runs(root)
+        runs += found
+        problems += trouble
+    for problem in problems:
+        print(f"warning: {problem}", file=sys.stderr)
+    if not runs:
+        print(
+            f"noisy-leaderboard: no runs found under {', '.join(args.runs)} (a run is a directory with "
+            "config.json and evals.jsonl written by noisy-eval)",
+            file=sys.stderr,
+        )
+        return 1
+    plots = Path(args.plots) if args.plots else None
+    tables, sections = [], []
+    incomplete = [r for r in runs if not r.complete]
+    if incomplete and not args.include_incomplete:
+        # A killed run's last evaluation is at a smaller budget: never mix it into a table.
+        runs = [r for r in runs if r.complete]
+        shown = [f"  {r.path} (at {int(r.steps[-1])} of {r.total_steps} env steps)" for r in incomplete]
+        print(
+            "note: runs short of their budget are left out (--include-incomplete adds them, marked †):",
+            *shown,
+            sep="\n",
+            file=sys.stderr,
+        )
+        if not runs:
+            print("noisy-leaderboard: no finished runs yet", file=sys.stderr)
+            return 1
+    for budget, group in group_by_budget(runs).items():
+        variants = sorted({r.variant for r in group})
+        for variant in variants:
+            chosen = [r for r in group if r.variant == variant]
+            dmc = all(r.env_id.startswith("NoisyDMC/") for r in chosen)
+            title = f"{variant or 'other'} envs, budget: {budget}"
+            table = build_table(title, chosen, _reported_for(args.reported, budget, variant, dmc))
+            hidden = dmc and variant in TABLE_OF_VARIANT
+            if args.reported == "auto" and not budget.startswith(PAPER_BUDGET) and hidden:
+                table.notes.append("below the paper's budget: reported numbers hidden (--reported all shows them)")
+            tables.append(table)
+            parts = [_render([table], args.format)] if args.format != "csv" else []
+            if not args.no_aggregates and args.format != "csv":
+                parts.append(_aggregates(chosen, args.bootstrap_reps, args.format))
+            if plots is not None:
+                png = learning_curves(chosen, title, plots / f"curves_{slug(title)}.png")
+                parts.append(f"learning curves: {png}" if args.format == "markdown" else f"% curves: {png}")
+            sections.append("\n\n".join(p for p in parts if p))
+    if not args.no_probes and args.format == "markdown":
+        sections.append("\n".join(["Probes (agents.probe):", *_probes(runs, plots)]))
+    text = render_csv(tables) if args.format == "csv" else "\n\n".join(sections) + "\n"
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,170 @@
+"""The paper's table layout: tasks as rows, agents as columns, mean +- std over seeds at the final
+evaluation, best in bold; the paper's reported numbers beside ours, labelled as reported."""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from leaderboard.metrics import best_mask, mean_std
+from leaderboard.records import Run
+from leaderboard.reported import ReportedCell, methods, task_labels
+
+AGENT_ORDER: tuple[str, ...] = ("ours", "dreamer")  # first columns; the rest alphabetically
+
+
+@dataclass
+class Cell:
+    """One table entry: mean +- std of ``n`` values."""
+
+    mean: float
+    std: float
+    n: int
+    bold: bool = False
+    incomplete: bool = False
+    """Some run of this cell stopped before its budget: its last evaluation stands in."""
+
+
+@dataclass
+class Table:
+    """One leaderboard table (one budget and variant)."""
+
+    title: str
+    rows: list[str]
+    """Task keys (``CheetahRun``) in display order."""
+    row_labels: dict[str, str]
+    columns: list[str]
+    """Measured agents, then reported methods (labelled ``X [paper]``)."""
+    measured: set[str]
+    cells: dict[tuple[str, str], Cell] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+def _order(agents: set[str]) -> list[str]:
+    return [a for a in AGENT_ORDER if a in agents] + sorted(a for a in agents if a not in AGENT_ORDER)
+
+
+def reported_column(method: str) -> str:
+    return f"{method} [paper]"
+
+
+def build_table(
+    title: str, runs: list[Run], reported: list[ReportedCell] | None = None, all_reported_rows: bool = False
+) -> Table:
+    """Aggregate ``runs`` (one budget) into a table; ``reported`` adds the paper's columns (on the
+    rows we ran, or on all of the paper's rows with ``all_reported_rows``)."""
+    labels = task_labels()
+    tasks = list(dict.fromkeys(r.task for r in sorted(runs, key=lambda r: r.env_id)))
+    if reported:  # the paper's row order where it has one
+        paper_rows = list(dict.fromkeys(c.task for c in reported))
+        if all_reported_rows:
+            tasks += [t for t in paper_rows if t not in tasks]
+        tasks = [t for t in paper_rows if t in tasks] + [t for t in tasks if t not in paper_rows]
+    agents = _order({r.agent for r in runs})
+    table = Table(title, tasks, {t: labels.get(t, t) for t in tasks}, list(agents), set(agents))
+    for task in tasks:
+        for agent in agents:
+            chosen = [r for r in runs if r.task == task and r.agent == agent]
+            if chosen:
+                mean, std = mean_std(np.array([r.final for r in chosen]))
+                table.cells[(task, agent)] = Cell(
+                    mean, std, len(chosen), incomplete=not all(r.complete for r in chosen)
+                )
+    if reported:
+        paper_methods = methods(reported)
+        table.columns += [reported_column(m) for m in paper_methods]
+        for cell in reported:
+            if cell.task in tasks:
+                table.cells[(cell.task, reported_column(cell.method))] = Cell(cell.mean, cell.std, 3)
+        table.notes.append(
+            f"[paper]: numbers reported in the paper's {reported[0].table} (1M env steps, 3 seeds), not measured here."
+        )
+    # Bold: best among our measured columns, and separately best among the reported ones.
+    for task in tasks:
+        for group in (agents, [c for c in table.columns if c not in table.measured]):
+            present = [c for c in group if (task, c) in table.cells]
+            if len(present) < 2:
+                continue
+            mask = best_mask(np.array([table.cells[(task, c)].mean for c in present]))
+            for column, is_best in zip(present, mask, strict=True):
+                table.cells[(task, column)].bold = bool(is_best)
+    seeds = sorted({c.n for (_, col), c in table.cells.items() if col in table.measured})
+    if seeds:
+        table.notes.append(
+            f"mean ± std over seeds of the final evaluation; seeds per cell: {', '.join(map(str, seeds))}"
+        )
+    if any(c.incomplete for c in table.cells.values()):
+        table.notes.append("† a run stopped before its budget: its last evaluation is used")
+    return table
+
+
+def _fmt(cell: Cell | None, bold: tuple[str, str], pm: str) -> str:
+    if cell is None:
+        return "–"
+    text = f"{cell.mean:.2f} {pm} {cell.std:.2f}"
+    text = f"{bold[0]}{text}{bold[1]}" if cell.bold else text
+    return text + ("†" if cell.incomplete else "")
+
+
+def render_markdown(table: Table) -> str:
+    head = ["Task", *table.columns]
+    lines = [f"### {table.title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for task in table.rows:
+        cells = [_fmt(table.cells.get((task, c)), ("**", "**"), "±") for c in table.columns]
+        lines.append("| " + " | ".join([table.row_labels[task], *cells]) + " |")
+    lines += [""] + [f"- {note}" for note in table.notes]
+    return "\n".join(lines)
+
+
+def _tex(text: str) -> str:
+    return text.replace("\\", r"\textbackslash{}").replace("&", r"\&").replace("_", r"\_").replace("%", r"\%")
+
+
+def render_latex(table: Table) -> str:
+    lines = [
+        r"\begin{table}[t]",
+        r"\centering",
+        r"\begin{tabular}{l" + "c" * len(table.columns) + "}",
+        r"\toprule",
+        " & ".join(["Task", *map(_tex, table.columns)]) + r" \\",
+        r"\midrule",
+    ]
+    for task in table.rows:
+        cells = [_fmt(table.cells.get((task, c)), (r"\textbf{", "}"), r"$\pm$") for c in table.columns]
+        lines.append(
+            " & ".join([_tex(table.row_labels[task]), *(c.replace("†", r"$^\dagger$") for c in cells)]) + r" \\"
+        )
+    caption = _tex(table.title + ". " + " ".join(table.notes))
+    lines += [r"\bottomrule", r"\end{tabular}", rf"\caption{{{caption}}}", r"\end{table}"]
+    return "\n".join(lines)
+
+
+def render_csv(tables: list[Table]) -> str:
+    """Long form: one row per cell of every table."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["table", "task", "column", "source", "mean", "std", "n", "bold", "incomplete"])
+    for table in tables:
+        for task in table.rows:
+            for column in table.columns:
+                cell = table.cells.get((task, column))
+                if cell is None:
+                    continue
+                source = "measured" if column in table.measured else "reported"
+                writer.writerow(
+                    [
+                        table.title,
+                        task,
+                        column,
+                        source,
+                        f"{cell.mean:.4f}",
+                        f"{cell.std:.4f}",
+                        cell.n,
+                        int(cell.bold),
+                        int(cell.incomplete),
+                    ]
+                )
+    return out.getvalue()

@@ -1,0 +1,67 @@
+"""``noisy-control``: list the environment IDs and prepare (decode or generate) background videos."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from tqdm.auto import tqdm
+
+from noisy_control import registry
+
+
+def _list(args: argparse.Namespace) -> int:
+    for env_id in registry.list_ids(tag=args.tag, variant=args.variant):
+        print(env_id)
+    return 0
+
+
+def _prepare(args: argparse.Namespace) -> int:
+    from noisy_control.videos import VideoPool, VideoSourceError
+    from noisy_control.videos.cache import cache_root
+
+    size = (args.size, args.size)
+    try:
+        for split in args.splits:
+            pool = VideoPool.create(split, size, color=args.color, video_dir=args.video_dir,
+                                    classes=args.video_classes, procedural_pool_size=args.procedural_videos)
+            for index in tqdm(range(len(pool)), desc=f"{split} clips ({pool.source})", unit="clip"):
+                pool.clip(index)
+            print(f"{split}: {len(pool)} clips from {pool.source} at {size[0]}x{size[1]}"
+                  f" {'RGB' if args.color else 'grey'}, cached in {cache_root()}")
+    except VideoSourceError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="noisy-control", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    listing = commands.add_parser("list", help="print registered environment IDs")
+    listing.add_argument("--tag", choices=registry.all_tags(), help="e.g. paper, dmc, robodesk, cheetah")
+    listing.add_argument("--variant", choices=registry.VARIANTS)
+    listing.set_defaults(run=_list)
+    videos = commands.add_parser("videos", help="background video tools")
+    video_commands = videos.add_subparsers(dest="video_command", required=True)
+    prepare = video_commands.add_parser(
+        "prepare", help="decode (or generate) every clip once into the cache, so resets stay fast"
+    )
+    prepare.add_argument("--video-dir", help="folder of videos (default: $NOISY_CONTROL_VIDEO_DIR, else procedural)")
+    prepare.add_argument("--video-classes", nargs="+", help="Kinetics classes (default: driving_car)")
+    prepare.add_argument("--size", type=int, default=64, help="observation side in pixels (96 for RoboDesk)")
+    prepare.add_argument("--color", action="store_true", help="RGB clips (RoboDesk's TV) instead of grey")
+    prepare.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test"])
+    prepare.add_argument("--procedural-videos", type=int, help="procedural clips per split")
+    prepare.set_defaults(run=_prepare)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

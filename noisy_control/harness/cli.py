@@ -1,0 +1,202 @@
+"""``noisy-eval``: train and evaluate agents under the paper's protocol (or a smaller preset).
+
+Examples::
+
+    noisy-eval --protocol smoke                                  # CPU quick start (minutes)
+    noisy-eval --agent ours --seeds 3                            # table 1: six diverse DMC tasks
+    noisy-eval --agent dreamer --env NoisyDMC/CheetahRun-diverse-v0 --seeds 3 --workers 3
+    noisy-eval --agent ours --suite paper-diverse --backend ray --ray-address auto
+    noisy-eval --agent sb3-ppo --eval-only --sb3-zip model.zip --env NoisyDMC/WalkerRun-diverse-v0
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from noisy_control.harness.factory import parse_value
+from noisy_control.harness.progress import summary_table
+from noisy_control.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
+from noisy_control.harness.runs import RunDir
+from noisy_control.harness.workers import RunSpec, run_all
+
+
+def _key_value(text: str) -> tuple[str, str]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
+    return key.strip(), value
+
+
+def _seeds(text: str) -> list[int]:
+    """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those."""
+    try:
+        if "," in text:
+            return [int(s) for s in text.split(",") if s.strip()]
+        count = int(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(f"--seeds takes a count (3) or a list (0,4,7), got {text!r}") from error
+    if count < 1:
+        raise argparse.ArgumentTypeError("--seeds must be >= 1")
+    return list(range(count))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="noisy-eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    what = p.add_argument_group("what to run")
+    what.add_argument(
+        "--agent",
+        default=None,
+        help="agent name (agents/zoo.py); default: ours (random for --eval-only w/o one)",
+    )
+    what.add_argument("--env", action="append", default=[], help="Gymnasium ID, repeatable or comma-separated")
+    what.add_argument("--suite", action="append", default=[], help="named suite: " + ", ".join(suites()))
+    what.add_argument("--seeds", type=_seeds, default=None, help="count (0..N-1) or comma list; default: protocol's")
+    what.add_argument("--list", action="store_true", help="list agents, suites and protocols, then exit")
+    proto = p.add_argument_group("protocol (defaults: section 4.1 of the paper)")
+    proto.add_argument("--protocol", default="paper", help="preset: " + ", ".join(PROTOCOLS))
+    proto.add_argument("--total-steps", type=int, help="env steps of training")
+    proto.add_argument("--eval-every", type=int, help="env steps between evaluations")
+    proto.add_argument("--eval-episodes", type=int, help="episodes per evaluation")
+    proto.add_argument("--episode-steps", type=int, help="env steps per episode (env kwarg episode_length)")
+    proto.add_argument("--agent-preset", help="agent config preset (paper, debug); default: protocol's")
+    proto.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        type=_key_value,
+        default=[],
+        metavar="KEY=VALUE",
+        help="override an agent config field (repeatable)",
+    )
+    proto.add_argument(
+        "--env-kwarg",
+        action="append",
+        type=_key_value,
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra gymnasium.make kwarg, e.g. video_dir=/data/kinetics (repeatable)",
+    )
+    out = p.add_argument_group("where and how")
+    out.add_argument("--out", default="runs", help="root of the run directories (default: runs/)")
+    out.add_argument("--resume", action="store_true", help="continue runs from their last checkpoint")
+    out.add_argument("--force", action="store_true", help="wipe run directories holding another config")
+    out.add_argument("--workers", type=int, default=1, help="parallel runs (processes or Ray tasks)")
+    out.add_argument("--backend", choices=("local", "ray"), default="local")
+    out.add_argument("--ray-address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
+    out.add_argument("--tensorboard", action="store_true", help="write TensorBoard scalars per run")
+    out.add_argument("--no-progress", action="store_true", help="no progress bars")
+    ev = p.add_argument_group("evaluate a given policy (no training)")
+    ev.add_argument("--eval-only", action="store_true", help="one evaluation of a saved policy")
+    ev.add_argument("--checkpoint", help="path an agent's save() wrote (with --agent)")
+    ev.add_argument("--sb3-zip", help="a stable-baselines3 model zip")
+    ev.add_argument("--sb3-algo", default="ppo", help="its algorithm class (ppo, sac, a2c, td3, ...)")
+    ev.add_argument("--policy", help="MODULE:ATTR: an object with predict, or a factory of one")
+    return p
+
+
+def _list_everything() -> str:
+    from agents.zoo import AGENTS
+
+    lines = ["agents:  " + ", ".join(sorted(AGENTS)), "suites:"]
+    lines += [f"  {s.name:16s} {s.description} ({len(s.env_ids)} envs)" for s in suites().values()]
+    lines.append("protocols:")
+    lines += [f"  {name:8s} {proto.label}; agent preset {proto.agent_preset}" for name, proto in PROTOCOLS.items()]
+    return "\n".join(lines)
+
+
+def make_specs(args: argparse.Namespace) -> list[RunSpec]:
+    """One RunSpec per (env, seed) from the parsed arguments; ValueError on bad input."""
+    from agents.zoo import agent_class
+
+    protocol = get_protocol(
+        args.protocol,
+        total_steps=args.total_steps,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        episode_steps=args.episode_steps,
+    )
+    eval_source = args.sb3_zip or args.policy
+    agent = args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours")
+    if not (args.eval_only and eval_source):
+        agent_class(agent)  # unknown agent -> ValueError listing the choices
+    env_ids = [e.strip() for item in args.env for e in item.split(",") if e.strip()]
+    for name in args.suite:
+        env_ids += get_suite(name).env_ids
+    if not env_ids:
+        env_ids = list(protocol.default_envs or get_suite("paper-diverse").env_ids)
+    for env_id in env_ids:
+        check_env_id(env_id)
+    if args.eval_only and not (args.checkpoint or eval_source):
+        raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")
+    seeds = args.seeds if args.seeds is not None else list(range(protocol.seeds))
+    env_kwargs = tuple((k, parse_value(v)) for k, v in args.env_kwarg)
+    # An evaluation of a saved policy never shares a directory with the training run it came from.
+    folder = f"{agent}-eval-only" if args.eval_only else agent
+    specs = []
+    for env_id in dict.fromkeys(env_ids):  # keep order, drop repeats
+        for seed in seeds:
+            specs.append(
+                RunSpec(
+                    env_id=env_id,
+                    agent=agent,
+                    seed=seed,
+                    protocol=protocol,
+                    run_dir=str(RunDir.for_run(Path(args.out).resolve(), env_id, folder, seed).root),
+                    agent_preset=args.agent_preset,
+                    overrides=tuple(args.overrides),
+                    env_kwargs=env_kwargs,
+                    resume=args.resume,
+                    force=args.force,
+                    tensorboard=args.tensorboard,
+                    progress=not args.no_progress,
+                    eval_only=args.eval_only,
+                    checkpoint=args.checkpoint,
+                    sb3_zip=args.sb3_zip,
+                    sb3_algo=args.sb3_algo,
+                    policy=args.policy,
+                )
+            )
+    return specs
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.list:
+        print(_list_everything())
+        return 0
+    try:
+        specs = make_specs(args)
+    except ValueError as error:
+        print(f"noisy-eval: error: {error}", file=sys.stderr)
+        return 2
+    protocol = specs[0].protocol
+    print(
+        f"noisy-eval: {len(specs)} run(s), protocol {protocol.name} ({protocol.label}), "
+        f"backend {args.backend}, workers {args.workers}, out {Path(args.out).resolve()}",
+        file=sys.stderr,
+    )
+    results = run_all(specs, backend=args.backend, workers=args.workers, ray_address=args.ray_address)
+    print(summary_table(results))
+    bad = [r for r in results if r.state != "done"]
+    for r in results:
+        for problem in r.problems:
+            print(f"warning: {problem}", file=sys.stderr)
+    if bad:
+        print(f"\n{len(bad)} run(s) did not finish:", file=sys.stderr)
+        for r in bad:
+            print(
+                f"  {r.env_id} {r.agent} seed {r.seed}: {r.state}: {r.error}\n    log: {r.log_path}",
+                file=sys.stderr,
+            )
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,185 @@
+"""Building what a run needs: envs with the protocol's kwargs, agents with overrides, policies to
+evaluate, and the resolved config written beside the results."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+import platform
+import time
+import typing
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+
+from noisy_control.harness.protocol import Protocol, check_env_id
+
+
+def make_env(env_id: str, split: str, episode_steps: int | None, env_kwargs: dict[str, Any]) -> gymnasium.Env:
+    """``gymnasium.make`` with the split and episode length of the protocol."""
+    check_env_id(env_id)
+    kwargs = {"split": split, **env_kwargs}
+    if episode_steps is not None:
+        kwargs.setdefault("episode_length", episode_steps)
+    return gymnasium.make(env_id, **kwargs)
+
+
+def parse_value(text: str) -> Any:
+    """``--set`` values: JSON where it parses (numbers, true, [1, 2], null), else the string."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def apply_overrides(config: Any, overrides: tuple[tuple[str, str], ...]) -> Any:
+    """``dataclasses.replace`` with ``key=value`` strings, checked against the config's fields."""
+    if not overrides:
+        return config
+    fields = {f.name: f for f in dataclasses.fields(config)}
+    hints = typing.get_type_hints(type(config))
+    changes: dict[str, Any] = {}
+    for key, raw in overrides:
+        if key not in fields:
+            raise ValueError(f"{type(config).__name__} has no field {key!r}; fields: {', '.join(fields)}")
+        value, current = parse_value(raw), getattr(config, key)
+        # Keep the field's type: "--set lr=1" must stay a float, "--set units=[8,8]" a tuple.
+        if isinstance(current, bool) or hints.get(key) is bool:
+            value = value if isinstance(value, bool) else str(value).lower() in ("1", "true", "yes")
+        elif isinstance(current, float) and isinstance(value, (int, float)):
+            value = float(value)
+        elif isinstance(current, int) and isinstance(value, float) and value.is_integer():
+            value = int(value)
+        elif isinstance(current, tuple) and isinstance(value, list):
+            value = tuple(value)
+        elif isinstance(current, str) and not isinstance(value, str):
+            value = raw
+        changes[key] = value
+    return dataclasses.replace(config, **changes)
+
+
+def resolve_agent(name: str, preset: str, overrides: tuple[tuple[str, str], ...], seed: int) -> tuple[Any, Any]:
+    """The agent class and its resolved config (preset, then overrides, then the run's seed)."""
+    from agents.zoo import agent_class
+
+    cls = agent_class(name)
+    config = apply_overrides(cls.config_preset(preset), overrides)
+    if "seed" in {f.name for f in dataclasses.fields(config)}:
+        config = dataclasses.replace(config, seed=seed)
+    return cls, config
+
+
+def env_spec_json(env: gymnasium.Env | None) -> Any:
+    """``env.spec`` as JSON (its own ``to_json`` when the kwargs allow, else id + kwargs)."""
+    if env is None or env.spec is None:
+        return None
+    try:
+        return json.loads(env.spec.to_json())
+    except Exception:  # kwargs holding non-JSON values: keep what identifies the env
+        kwargs = {k: v if _jsonable(v) else repr(v) for k, v in (env.spec.kwargs or {}).items()}
+        return {"id": env.spec.id, "entry_point": repr(env.spec.entry_point), "kwargs": kwargs}
+
+
+def _jsonable(value: Any) -> bool:
+    try:
+        json.dumps(value)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def resolved_config(spec: Any, protocol: Protocol, config: Any, train_env: Any, test_env: Any) -> dict[str, Any]:
+    """The JSON written to config.json: what decides the results, and where they came from."""
+    from noisy_control import __version__
+    from noisy_control.harness.runs import git_commit
+
+    return {
+        "env_id": spec.env_id,
+        "agent": spec.agent,
+        "seed": spec.seed,
+        "agent_preset": spec.agent_preset or protocol.agent_preset,
+        "agent_config": dataclasses.asdict(config) if config is not None else None,
+        "agent_config_class": f"{type(config).__module__}.{type(config).__qualname__}" if config else None,
+        "protocol": protocol.to_dict(),
+        "budget": protocol.label,
+        "env_kwargs": dict(spec.env_kwargs),
+        "train_env_spec": env_spec_json(train_env),
+        "test_env_spec": env_spec_json(test_env),
+        "package_version": __version__,
+        "git_commit": git_commit(),
+        "host": platform.node(),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def agent_metrics(agent: Any) -> dict[str, float]:
+    """Training metrics an agent chooses to expose (``metrics`` dict or method); {} otherwise."""
+    metrics = getattr(agent, "metrics", None)
+    if callable(metrics):
+        metrics = metrics()
+    if not isinstance(metrics, dict):
+        return {}
+    return {str(k): float(v) for k, v in metrics.items() if isinstance(v, (int, float))}
+
+
+def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]]:
+    """The policy of an --eval-only run: (policy, its env steps, a description for config.json).
+
+    Sources, first that is given: ``--policy module:attr`` (an object with ``predict`` or a
+    zero-argument factory of one), ``--sb3-zip`` (any stable-baselines3 model), ``--checkpoint``
+    (what the agent's ``save`` wrote).
+    """
+    if spec.policy:
+        module_name, _, attr = spec.policy.partition(":")
+        target = getattr(importlib.import_module(module_name), attr)
+        policy = target if hasattr(target, "predict") else target()
+        if not hasattr(policy, "predict"):
+            raise TypeError(f"{spec.policy} is neither a Policy (has predict) nor a factory of one")
+        return policy, int(getattr(policy, "env_steps", 0)), {"policy": spec.policy}
+    if spec.sb3_zip:
+        from agents.sb3 import load_sb3_model
+
+        model = load_sb3_model(spec.sb3_zip, spec.sb3_algo)
+        from noisy_control.harness.records import _action_repeat
+
+        return (
+            model,
+            int(model.num_timesteps) * _action_repeat(env),
+            {"sb3_zip": str(Path(spec.sb3_zip).resolve())},
+        )
+    if spec.checkpoint:
+        from agents.zoo import agent_class
+
+        agent = agent_class(spec.agent).load(spec.checkpoint, env=env)
+        return agent, int(agent.env_steps), {"checkpoint": str(Path(spec.checkpoint).resolve())}
+    raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")
+
+
+class ProgressWrapper(gymnasium.Wrapper):
+    """Counts env steps of training (decisions x action repeat) to drive the live progress bar.
+
+    Agents report only at evaluation points; this keeps steps/s current in between at no cost
+    to the agent (one integer add per step, a bar refresh every ~0.5 s).
+    """
+
+    def __init__(self, env: gymnasium.Env) -> None:
+        super().__init__(env)
+        from noisy_control.harness.records import _action_repeat
+
+        self._repeat = _action_repeat(env)
+        self._progress: Any = None
+        self._steps = 0
+        self._next_refresh = 0.0
+
+    def attach(self, progress: Any, env_steps: int) -> None:
+        self._progress, self._steps = progress, env_steps
+
+    def step(self, action: Any) -> Any:
+        out = self.env.step(action)
+        self._steps += self._repeat
+        if self._progress is not None and time.perf_counter() >= self._next_refresh:
+            self._progress.update(self._steps)
+            self._next_refresh = time.perf_counter() + 0.5
+        return out

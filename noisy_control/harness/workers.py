@@ -1,0 +1,293 @@
+"""Running one (env, agent, seed) end to end, and sending many runs to processes or Ray.
+
+``execute_run`` is the unit of work: it never raises (a failure becomes a RunResult with the log
+path), so one broken run cannot stop the others, whatever the backend.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+import traceback
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from noisy_control.harness.factory import (
+    ProgressWrapper,
+    agent_metrics,
+    load_policy,
+    make_env,
+    resolve_agent,
+    resolved_config,
+)
+from noisy_control.harness.progress import RunProgress, Scalars
+from noisy_control.harness.protocol import Protocol
+from noisy_control.harness.records import evaluate
+from noisy_control.harness.runs import RunDir, RunExistsError, append_jsonl, read_jsonl
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything a worker needs to run one (env, agent, seed); picklable for processes and Ray."""
+
+    env_id: str
+    agent: str
+    seed: int
+    protocol: Protocol
+    run_dir: str
+    agent_preset: str | None = None
+    overrides: tuple[tuple[str, str], ...] = ()
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+    resume: bool = False
+    force: bool = False
+    tensorboard: bool = False
+    progress: bool = True
+    position: int = 0
+    eval_only: bool = False
+    checkpoint: str | None = None
+    sb3_zip: str | None = None
+    sb3_algo: str = "ppo"
+    policy: str | None = None
+
+
+@dataclass
+class RunResult:
+    """What came of one run (printed in the summary table and listed on failure)."""
+
+    env_id: str
+    agent: str
+    seed: int
+    run_dir: str
+    state: str  # done | failed | refused
+    env_steps: int = 0
+    final_mean: float | None = None
+    seconds: float = 0.0
+    error: str | None = None
+    log_path: str | None = None
+    problems: list[str] = field(default_factory=list)
+
+
+def _logger(run: RunDir) -> logging.Logger:
+    run.root.mkdir(parents=True, exist_ok=True)
+    logger = logging.getLogger(f"noisy_eval.{run.root}")
+    logger.setLevel(logging.INFO)
+    logger.propagate = False
+    if not logger.handlers:
+        handler = logging.FileHandler(run.log_path, encoding="utf-8")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+        logger.addHandler(handler)
+    return logger
+
+
+def execute_run(spec: RunSpec) -> RunResult:
+    """Train + evaluate (or only evaluate) one run; never raises."""
+    run = RunDir(spec.run_dir)
+    result = RunResult(spec.env_id, spec.agent, spec.seed, str(run.root), "failed", log_path=str(run.log_path))
+    start = time.perf_counter()
+    logger = _logger(run)
+    try:
+        if spec.eval_only:
+            _evaluate_only(spec, run, result, logger)
+        else:
+            _train(spec, run, result, logger)
+    except RunExistsError as error:
+        result.state, result.error = "refused", str(error)
+        logger.error("refused: %s", error)
+    except Exception as error:
+        result.state, result.error = "failed", f"{type(error).__name__}: {error}"
+        logger.error("run failed:\n%s", traceback.format_exc())
+        if run.config_path.exists():
+            run.write_status("failed", error=result.error)
+    finally:
+        result.seconds = time.perf_counter() - start
+        for handler in list(logger.handlers):
+            handler.close()
+            logger.removeHandler(handler)
+    return result
+
+
+def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger) -> None:
+    protocol = spec.protocol
+    agent_cls, config = resolve_agent(spec.agent, spec.agent_preset or protocol.agent_preset, spec.overrides, spec.seed)
+    env_kwargs = dict(spec.env_kwargs)
+    train_env = make_env(spec.env_id, protocol.train_split, protocol.episode_steps, env_kwargs)
+    test_env = make_env(spec.env_id, protocol.test_split, protocol.episode_steps, env_kwargs)
+    config_json = resolved_config(spec, protocol, config, train_env, test_env)
+    resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
+    eval_index, elapsed = 0, 0.0
+    wrapped = ProgressWrapper(train_env)
+    if resuming:
+        pointer = run.read_checkpoint() or {}
+        dropped = run.rollback_to(int(pointer["env_step"]))
+        logger.info("resuming from env step %s (%d later records dropped)", pointer["env_step"], dropped)
+        agent = agent_cls.load(run.root / pointer["path"] / "agent", env=wrapped)
+        eval_index, elapsed = int(pointer["eval_index"]) + 1, float(pointer.get("elapsed_seconds", 0.0))
+        # A fresh env after a kill: continue with a stream of its own rather than replay step 0's.
+        wrapped.reset(seed=spec.seed + 100_003 * eval_index)
+    else:
+        run.clear_results()
+        wrapped.reset(seed=spec.seed)
+        wrapped.action_space.seed(spec.seed)
+        agent = agent_cls.build(wrapped, config)
+    run.write_status("running", env_step=int(agent.env_steps))
+    logger.info("agent %s preset %s, protocol %s", spec.agent, config_json["agent_preset"], protocol.label)
+
+    desc = f"{spec.env_id.split('/')[-1]} {spec.agent} s{spec.seed}"
+    progress = RunProgress(desc, protocol.total_steps, int(agent.env_steps), spec.position, spec.progress)
+    scalars = Scalars(run.tensorboard_dir if spec.tensorboard else None)
+    wrapped.attach(progress, int(agent.env_steps))
+    rows, _ = read_jsonl(run.evals_path)
+    last_step = max((int(r["env_step"]) for r in rows), default=-1)
+    if rows:
+        progress.update(int(agent.env_steps), float(rows[-1]["mean"]))
+    clock = time.perf_counter()
+
+    def callback(env_steps: int, learner: Any) -> bool:
+        nonlocal eval_index, elapsed, clock, last_step
+        env_steps = int(env_steps)
+        if env_steps <= last_step:  # an agent calling twice at one step must not repeat a point
+            return True
+        train_seconds = time.perf_counter() - clock
+        record = evaluate(
+            learner,
+            test_env,
+            env_steps,
+            spec.seed,
+            eval_index,
+            protocol.eval_episodes,
+            elapsed + train_seconds,
+            protocol.deterministic,
+        )
+        append_jsonl(run.evals_path, record.to_row())
+        metrics = {"env_step": env_steps, "train_seconds": train_seconds, **agent_metrics(learner)}
+        append_jsonl(run.metrics_path, metrics)
+        # Records first, checkpoint pointer last: a kill in between leaves records ahead of the
+        # checkpoint, which resume truncates; the other order would lose this point.
+        folder = run.checkpoint_dir(env_steps)
+        folder.mkdir(parents=True, exist_ok=True)
+        learner.save(folder / "agent")
+        run.commit_checkpoint(env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds})
+        logger.info("eval %d at %d env steps: mean %.3f (%s)", eval_index, env_steps, record.mean, record.returns)
+        progress.update(env_steps, record.mean)
+        scalars.add(
+            {
+                "eval/mean_return": record.mean,
+                "eval/std_return": record.std,
+                **{f"train/{k}": v for k, v in metrics.items() if k != "env_step"},
+            },
+            env_steps,
+        )
+        elapsed, eval_index, last_step = record.elapsed_seconds, eval_index + 1, env_steps
+        result.final_mean, result.env_steps = record.mean, env_steps
+        clock = time.perf_counter()
+        return True
+
+    try:
+        if int(agent.env_steps) < protocol.total_steps:
+            agent.learn(protocol.total_steps, callback=callback, eval_every=protocol.eval_every)
+        if last_step < int(agent.env_steps):  # budget not a multiple of eval_every: a final point
+            callback(int(agent.env_steps), agent)
+    finally:
+        progress.close()
+        scalars.close()
+        train_env.close()
+        test_env.close()
+    rows, problems = read_jsonl(run.evals_path)
+    result.problems = [str(p) for p in problems]
+    result.env_steps = int(agent.env_steps)
+    result.final_mean = float(rows[-1]["mean"]) if rows else None
+    result.state = "done"
+    run.write_status("done", env_step=result.env_steps, final_mean=result.final_mean)
+
+
+def _evaluate_only(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger) -> None:
+    protocol = spec.protocol
+    test_env = make_env(spec.env_id, protocol.test_split, protocol.episode_steps, dict(spec.env_kwargs))
+    try:
+        policy, env_steps, source = load_policy(spec, test_env)
+        config_json = resolved_config(spec, protocol, None, None, test_env)
+        config_json["eval_only"] = source
+        run.prepare(config_json, resume=False, force=spec.force)
+        run.clear_results()
+        record = evaluate(
+            policy,
+            test_env,
+            env_steps,
+            spec.seed,
+            0,
+            protocol.eval_episodes,
+            deterministic=protocol.deterministic,
+        )
+        append_jsonl(run.evals_path, record.to_row())
+    finally:
+        test_env.close()
+    logger.info("evaluated %s: mean %.3f %s", source, record.mean, record.returns)
+    result.state, result.env_steps, result.final_mean = "done", env_steps, record.mean
+    run.write_status("done", env_step=env_steps, final_mean=record.mean, eval_only=True)
+
+
+def run_all(
+    specs: Sequence[RunSpec], backend: str = "local", workers: int = 1, ray_address: str | None = None
+) -> list[RunResult]:
+    """Run every spec on the chosen backend; results come back in the order of ``specs``."""
+    specs = [dataclasses.replace(s, position=i % max(workers, 1)) for i, s in enumerate(specs)]
+    if backend == "local":
+        return _run_local(specs, workers)
+    if backend == "ray":
+        return _run_ray(specs, workers, ray_address)
+    raise ValueError(f"unknown backend {backend!r}; choose from local, ray")
+
+
+def _crashed(spec: RunSpec, error: BaseException) -> RunResult:
+    """A result for a worker that died without returning (segfault, OOM kill)."""
+    log = str(Path(spec.run_dir) / "log.txt")
+    return RunResult(
+        spec.env_id,
+        spec.agent,
+        spec.seed,
+        spec.run_dir,
+        "failed",
+        error=f"worker died: {type(error).__name__}: {error}",
+        log_path=log,
+    )
+
+
+def _run_local(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:
+    if workers <= 1:
+        return [execute_run(s) for s in specs]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn, not fork: torch/MuJoCo/EGL state must not be copied into the children.
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [pool.submit(execute_run, s) for s in specs]
+        results = []
+        for spec, future in zip(specs, futures, strict=True):
+            try:
+                results.append(future.result())
+            except Exception as error:  # BrokenProcessPool and friends
+                results.append(_crashed(spec, error))
+    return results
+
+
+def _run_ray(specs: Sequence[RunSpec], workers: int, address: str | None) -> list[RunResult]:
+    import ray  # heavy (about 2 s and many threads): only on this backend
+
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address)
+        else:
+            ray.init(num_cpus=max(workers, 1), include_dashboard=False)
+    remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
+    refs = [remote.remote(s) for s in specs]
+    results = []
+    for spec, ref in zip(specs, refs, strict=True):
+        try:
+            results.append(ray.get(ref))
+        except Exception as error:  # the worker process died (RayTaskError / WorkerCrashedError)
+            results.append(_crashed(spec, error))
+    return results

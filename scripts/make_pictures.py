@@ -1,0 +1,74 @@
+"""Pictures for the README: the six paper tasks in the three variants, and a procedural video strip.
+
+    python scripts/make_pictures.py [--out assets]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from noisy_control import registry
+from noisy_control.videos import procedural
+
+
+def variant_grid(out: Path, steps: int = 30) -> None:
+    entries = registry.entries("paper")
+    figure, axes = plt.subplots(len(entries), 3, figsize=(5.4, 1.9 * len(entries)))
+    for row, entry in enumerate(entries):
+        for column, variant in enumerate(registry.VARIANTS):
+            env = gym.make(entry.env_id(variant))
+            obs, _ = env.reset(seed=0)
+            rng = np.random.default_rng(0)
+            for _ in range(steps):  # same seed and actions: same pose in every variant
+                obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+            env.close()
+            axis = axes[row, column]
+            axis.imshow(obs, interpolation="nearest")
+            axis.set_xticks([])
+            axis.set_yticks([])
+            if row == 0:
+                axis.set_title(variant, fontsize=10)
+            if column == 0:
+                axis.set_ylabel(entry.name, fontsize=9)
+    figure.tight_layout()
+    figure.savefig(out / "dmc_variants.png", dpi=110)
+    plt.close(figure)
+
+
+def procedural_strip(out: Path, frames: int = 8, every: int = 20) -> None:
+    figure, axes = plt.subplots(2, frames, figsize=(frames * 1.1, 2.5))
+    for row, seed in enumerate(((0x7EA1, 0), (0x7EA1, 1))):  # two clips of the training pool
+        clip = procedural.generate_clip(seed, (64, 64), length=frames * every)
+        for column in range(frames):
+            axes[row, column].imshow(clip[column * every], cmap="gray", vmin=0, vmax=255)
+            axes[row, column].axis("off")
+            if row == 0:
+                axes[row, column].set_title(f"t={column * every}", fontsize=7)
+    figure.tight_layout()
+    figure.savefig(out / "procedural_strip.png", dpi=110)
+    plt.close(figure)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out", type=Path, default=Path("assets"))
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    procedural_strip(args.out)
+    variant_grid(args.out)
+    print(f"wrote {args.out / 'dmc_variants.png'} and {args.out / 'procedural_strip.png'}")
+
+
+if __name__ == "__main__":
+    main()

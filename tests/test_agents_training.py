@@ -1,0 +1,188 @@
+"""Short trainings on the synthetic env: the model learns, disentangles, acts; save/load/resume.
+
+One ``ours`` agent is trained once per module (about 1-2 minutes on 2 shared cores) and shared by
+the tests. Thresholds were set from measurements (docs/agents.md gives the numbers).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from agents.dreamer import DreamerAgent
+from agents.ours import OursAgent
+from agents.probe import collect_episodes, latent_features, main, probe_agent, probe_run, reconstruction_grid
+
+ENV_ID = "NoisySynthetic/Dot-diverse-v0"
+TRAIN_ENV_STEPS = 4000
+# Measured (docs/agents.md): r2_state_from_s ~0.9, r2_state_from_z ~0.2 after TRAIN_ENV_STEPS.
+MIN_R2_STATE_FROM_S = 0.6
+MIN_R2_GAP = 0.3
+
+
+def disentangled(result: dict[str, float]) -> bool:
+    """The check the probe must pass: the state is in s, and far better than in z."""
+    s, z = result["r2_state_from_s"], result["r2_state_from_z"]
+    return s > MIN_R2_STATE_FROM_S and s - z > MIN_R2_GAP
+
+
+@pytest.fixture(scope="module")
+def single_thread():
+    # Two intra-op threads on a 2-core machine shared with other jobs thrash (10x slower);
+    # one thread keeps the test time predictable. Restored afterwards.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def trained(single_thread):
+    env = gym.make(ENV_ID)
+    agent = OursAgent.build(env, OursAgent.config_preset("debug"))
+    untrained = copy.deepcopy(agent.world_model)
+    agent.learn(TRAIN_ENV_STEPS, eval_every=1000)
+    return agent, untrained
+
+
+def test_world_model_loss_falls(trained) -> None:
+    agent, untrained = trained
+    batch = agent.sample_batch()
+    args = (batch["obs"], batch["action"], batch["reward"], batch["is_first"])
+    with torch.no_grad():
+        torch.manual_seed(0)
+        before = untrained.loss(*args)[1]
+        torch.manual_seed(0)
+        after = agent.world_model.loss(*args)[1]
+    assert after["model_loss"] < 0.6 * before["model_loss"]
+    assert after["reconstruction"] < 0.6 * before["reconstruction"]
+
+
+def test_probe_state_in_s_not_z(trained) -> None:
+    agent, _ = trained
+    env = gym.make(ENV_ID)
+    result = probe_agent(agent, env, episodes=30)
+    print("probe", json.dumps(result))
+    assert set(result) >= {"r2_state_from_s", "r2_state_from_z", "r2_noise_from_s", "r2_noise_from_z"}
+    assert disentangled(result), result
+    # The same check must fail for a model whose s and z are swapped.
+    swapped = probe_agent(agent, env, episodes=30, swap_latents=True)
+    print("swapped", json.dumps(swapped))
+    assert not disentangled(swapped), swapped
+
+
+def test_reward_prediction_from_s(trained) -> None:
+    agent, _ = trained
+    data = collect_episodes(agent, gym.make(ENV_ID), episodes=6, seed=777)
+    features_s = latent_features(agent, data)[0]
+    with torch.no_grad():
+        predicted = agent.world_model.reward_head(torch.as_tensor(features_s)).numpy()[:, 1:]
+    rewards = data["reward"][:, 1:]
+    r2 = 1 - ((predicted - rewards) ** 2).mean() / rewards.var()
+    print("reward r2", r2)
+    assert r2 > 0.5
+
+
+def _mean_return(policy, episodes: int = 5) -> float:
+    env = gym.make(ENV_ID, split="test")
+    returns = []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=1000 + i)
+        state, done, total = None, False, 0.0
+        while not done:
+            action, state = policy(obs, state)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total += reward
+            done = terminated or truncated
+        returns.append(total)
+    return float(np.mean(returns))
+
+
+def test_actor_beats_random(trained) -> None:
+    agent, _ = trained
+    rng = np.random.default_rng(0)
+    ours = _mean_return(lambda obs, state: agent.predict(obs, state, deterministic=True))
+    random = _mean_return(lambda obs, state: (rng.uniform(-1, 1, 2).astype(np.float32), None))
+    print("returns", ours, random)
+    assert ours > 1.5 * random
+
+
+def test_save_load_identical_actions(trained, tmp_path) -> None:
+    agent, _ = trained
+    agent.save(tmp_path / "run")
+    meta = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert meta["env_id"] == ENV_ID and meta["config"]["decoder_depth"] == 8
+    loaded = OursAgent.load(tmp_path / "run")  # env rebuilt from the saved ID and kwargs
+    assert loaded.env_steps == agent.env_steps == TRAIN_ENV_STEPS
+    obs, _ = gym.make(ENV_ID, split="test").reset(seed=3)
+    for deterministic in (True, False):
+        state_a = state_b = None
+        for _ in range(5):
+            torch.manual_seed(1)
+            a, state_a = agent.predict(obs, state_a, deterministic=deterministic)
+            torch.manual_seed(1)
+            b, state_b = loaded.predict(obs, state_b, deterministic=deterministic)
+            assert np.array_equal(a, b)
+    batch_actions, _ = loaded.predict(np.stack([obs, obs]), None, np.array([True, True]), deterministic=True)
+    assert batch_actions.shape == (2, 2)
+
+
+def test_probe_run_grid_and_cli(trained, tmp_path, capsys) -> None:
+    agent, _ = trained
+    agent.save(tmp_path / "run")
+    result = probe_run(tmp_path / "run", episodes=4)
+    assert {"r2_state_from_s", "r2_noise_from_z"} <= set(result)
+    png = reconstruction_grid(tmp_path / "run", tmp_path / "grid.png")
+    import cv2
+
+    image = cv2.imread(str(png))
+    assert image is not None and image.shape[0] == 4 * 3 * 34  # four rows: obs, state, noise, mask
+    assert main([str(tmp_path / "run"), "--json", "--episodes", "3"]) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert {"r2_state_from_s", "r2_state_from_z", "r2_noise_from_s", "r2_noise_from_z"} <= set(printed)
+
+
+def _dreamer_config():
+    cfg = DreamerAgent.config_preset("debug")
+    return dataclasses.replace(cfg, prefill=400, train_steps=3, train_every=100)
+
+
+def test_dreamer_loss_falls_and_resume_is_exact(single_thread, tmp_path) -> None:
+    """An uninterrupted run and a run killed at an evaluation point and resumed end identical."""
+    calls_a: list[int] = []
+    agent_a = DreamerAgent.build(gym.make(ENV_ID), _dreamer_config())
+    agent_a.learn(1200, callback=lambda steps, _: calls_a.append(steps), eval_every=400)
+    assert calls_a == [400, 800, 1200]
+
+    calls_b: list[int] = []
+
+    def stop_at_800(steps: int, agent) -> bool:
+        calls_b.append(steps)
+        if steps == 800:
+            agent.save(tmp_path / "ckpt")
+            return False
+        return True
+
+    agent_b = DreamerAgent.build(gym.make(ENV_ID), _dreamer_config())
+    agent_b.learn(1200, callback=stop_at_800, eval_every=400)
+    resumed = DreamerAgent.load(tmp_path / "ckpt", gym.make(ENV_ID))
+    assert resumed.env_steps == 800
+    resumed.learn(1200, callback=lambda steps, _: calls_b.append(steps), eval_every=400)
+    assert calls_b == [400, 800, 1200]
+    assert resumed.updates == agent_a.updates
+    for p, q in zip(agent_a.world_model.parameters(), resumed.world_model.parameters(), strict=True):
+        assert torch.allclose(p, q, atol=1e-6)
+    for p, q in zip(agent_a.actor_critic.parameters(), resumed.actor_critic.parameters(), strict=True):
+        assert torch.allclose(p, q, atol=1e-6)
+    # And the model learned something in those few updates.
+    batch = agent_a.sample_batch()
+    fresh = DreamerAgent.build(gym.make(ENV_ID), _dreamer_config())
+    args = (batch["obs"], batch["action"], batch["reward"], batch["is_first"])
+    with torch.no_grad():
+        assert agent_a.world_model.loss(*args)[0] < 0.8 * fresh.world_model.loss(*args)[0]

@@ -1,0 +1,185 @@
+"""NoisyDMC envs, tests generated from the ID table with tiny rollouts."""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import noisy_control
+from noisy_control import registry
+
+PAPER_IDS = noisy_control.list_ids(tag="paper")
+_OTHER_DOMAINS = sorted({d for d, _ in registry.DMC_SUITE_TASKS} - {d for d, _ in registry.PAPER_DMC_TASKS})
+# one ID per other domain, cycling through the variants
+OTHER_IDS = [
+    noisy_control.list_ids(tag=domain)[index % 3] for index, domain in enumerate(_OTHER_DOMAINS)
+]
+
+
+def rollout_digest(env: gym.Env, seed: int, steps: int = 4) -> tuple[str, list[np.ndarray]]:
+    """Hash of every observation and the true states of a short seeded rollout."""
+    digest = hashlib.sha256()
+    obs, info = env.reset(seed=seed)
+    action_rng = np.random.default_rng(seed)
+    digest.update(obs.tobytes())
+    states = [info["state"]]
+    for _ in range(steps):
+        action = action_rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        obs, _, _, _, info = env.step(action)
+        digest.update(obs.tobytes())
+        states.append(info["state"])
+    return digest.hexdigest(), states
+
+
+@pytest.mark.parametrize("env_id", PAPER_IDS + OTHER_IDS)
+def test_check_env_and_observation_in_space(env_id: str) -> None:
+    env = gym.make(env_id, episode_length=8)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=1)
+    assert env.observation_space.contains(obs) and obs.shape == (64, 64, 3)
+    assert info["state"].ndim == 1 and np.all(np.isfinite(info["state"]))
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ["NoisyDMC/CheetahRun-diverse-v0", "NoisyDMC/ReacherEasy-uniform-v0"])
+def test_same_seed_same_bytes(env_id: str) -> None:
+    first, second = gym.make(env_id), gym.make(env_id)
+    assert rollout_digest(first, 7)[0] == rollout_digest(second, 7)[0]
+    assert rollout_digest(first, 7)[0] != rollout_digest(first, 8)[0]
+
+
+def test_same_bytes_in_another_process() -> None:
+    env_id = "NoisyDMC/FingerSpin-diverse-v0"
+    code = (
+        "import gymnasium as gym, sys; sys.path.insert(0, 'tests')\n"
+        "from test_dmc_env import rollout_digest\n"
+        f"print(rollout_digest(gym.make({env_id!r}), 3)[0])\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip().splitlines()[-1] == rollout_digest(gym.make(env_id), 3)[0]
+
+
+def test_background_never_changes_the_physics() -> None:
+    states = [rollout_digest(gym.make(f"NoisyDMC/WalkerRun-{v}-v0"), 11, steps=6)[1] for v in registry.VARIANTS]
+    for other in states[1:]:
+        np.testing.assert_array_equal(np.stack(states[0]), np.stack(other))
+
+
+def test_episode_is_500_decisions_ended_by_truncation() -> None:
+    env = gym.make("NoisyDMC/CartpoleSwingup-noiseless-v0", render_quality="fast")
+    env.reset(seed=0)
+    decisions, done = 0, False
+    while not done:
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        decisions += 1
+        assert not terminated and 0.0 <= reward <= 2.0  # two control steps of reward in [0, 1]
+        done = truncated
+    assert decisions == 500 and info["control_steps"] == 1000
+
+
+def test_actions_map_onto_the_action_spec() -> None:
+    env = gym.make("NoisyDMC/CheetahRun-noiseless-v0").unwrapped
+    env.reset(seed=0)
+    spec = env.dm_env.action_spec()
+    env.step(np.ones(env.action_space.shape, np.float32))
+    np.testing.assert_allclose(env.physics.data.ctrl, spec.maximum)
+    env.step(-np.ones(env.action_space.shape, np.float32))
+    np.testing.assert_allclose(env.physics.data.ctrl, spec.minimum)
+
+
+def test_uniform_repeats_one_video_diverse_draws_new_ones() -> None:
+    uniform = gym.make("NoisyDMC/CheetahRun-uniform-v0", episode_length=2)
+    diverse = gym.make("NoisyDMC/CheetahRun-diverse-v0", episode_length=2)
+    assert {uniform.reset(seed=s)[1]["video_index"] for s in range(4)} == {0}
+    assert len({diverse.reset(seed=s)[1]["video_index"] for s in range(4)}) == 4
+
+
+def test_test_split_never_shows_training_videos() -> None:
+    train = gym.make("NoisyDMC/CheetahRun-diverse-v0").unwrapped
+    test = gym.make("NoisyDMC/CheetahRun-uniform-v0", split="test").unwrapped
+    train_first = {train.background.pool.clip(i)[0].tobytes() for i in range(5)}
+    seen = set()
+    for seed in range(4):
+        test.reset(seed=seed)
+        seen.add(test.background.pool.clip(test.background.clip_index)[0].tobytes())
+    assert len(seen) == 4 and not seen & train_first
+
+
+def test_render_returns_last_observation_without_randomness() -> None:
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", render_mode="rgb_array")
+    obs, _ = env.reset(seed=0)
+    state = env.unwrapped.np_random.bit_generator.state
+    np.testing.assert_array_equal(env.render(), obs)
+    assert env.unwrapped.np_random.bit_generator.state == state
+
+
+def test_pickle_and_async_vector_env() -> None:
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0").unwrapped
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.noise_setup() == env.noise_setup()
+    vec = gym.make_vec("NoisyDMC/CheetahRun-diverse-v0", num_envs=2, vectorization_mode="async",
+                       vector_kwargs={"context": "spawn"})
+    obs, _ = vec.reset(seed=[0, 1])
+    assert obs.shape == (2, 64, 64, 3) and not np.array_equal(obs[0], obs[1])
+    obs, *_ = vec.step(vec.action_space.sample())
+    assert obs.shape == (2, 64, 64, 3)
+    vec.close()
+
+
+def test_fork_after_rendering_fails_clearly_instead_of_hanging() -> None:
+    code = (
+        "import gymnasium as gym\n"
+        "gym.make('NoisyDMC/CheetahRun-noiseless-v0').reset(seed=0)\n"
+        "vec = gym.make_vec('NoisyDMC/CheetahRun-noiseless-v0', num_envs=1, vectorization_mode='async',\n"
+        "                   vector_kwargs={'context': 'fork'})\n"
+        "vec.reset(seed=0)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    assert result.returncode != 0 and "context': 'spawn'" in result.stderr
+
+
+def test_stable_baselines3_subproc_vec_env() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    vec = make_vec_env("NoisyDMC/ReacherEasy-diverse-v0", n_envs=2, vec_env_cls=SubprocVecEnv, seed=0)
+    obs = vec.reset()
+    assert obs.shape == (2, 64, 64, 3)
+    vec.step(np.zeros((2, *vec.action_space.shape), np.float32))
+    vec.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"domain": "cheetah", "task": "runn"}, "cheetah/run"),
+        ({"domain": "cheetah", "task": "run", "variant": "divers"}, "diverse"),
+        ({"domain": "cheetah", "task": "run", "split": "val"}, "train"),
+        ({"domain": "cheetah", "task": "run", "size": 0}, "positive"),
+        ({"domain": "cheetah", "task": "run", "action_repeat": 0}, ">= 1"),
+        ({"domain": "cheetah", "task": "run", "render_quality": "ultra"}, "fast"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs: dict, message: str) -> None:
+    from noisy_control.dmc.env import NoisyDMCEnv
+
+    with pytest.raises(ValueError, match=message):
+        NoisyDMCEnv(**kwargs)
+
+
+def test_bad_actions_and_step_before_reset() -> None:
+    env = gym.make("NoisyDMC/CheetahRun-noiseless-v0").unwrapped
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros(6, np.float32))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(5, np.float32))
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.full(6, np.nan, np.float32))

@@ -1,0 +1,98 @@
+"""Protocol presets, suites, bad input, reproducible evaluation and --set overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium
+import numpy as np
+import pytest
+from test_harness_tinyenv import ENV_ID
+
+from agents.random_agent import RandomAgent
+from agents.sb3 import PPOAgent
+from noisy_control.harness import cli
+from noisy_control.harness.factory import apply_overrides
+from noisy_control.harness.protocol import PROTOCOLS, get_protocol, get_suite
+from noisy_control.harness.records import episode_seed, evaluate
+
+
+def test_paper_protocol_is_section_4_1() -> None:
+    paper = PROTOCOLS["paper"]
+    assert (paper.total_steps, paper.eval_every, paper.eval_episodes, paper.episode_steps, paper.seeds) == (
+        1_000_000,
+        5_000,
+        10,
+        1_000,
+        3,
+    )
+    assert paper.deterministic and (paper.train_split, paper.test_split) == ("train", "test")
+    assert paper.label == "1M steps, eval 10x1000 every 5k"
+    assert get_protocol("paper", total_steps=50_000).label == "50k steps, eval 10x1000 every 5k"
+    with pytest.raises(ValueError, match="smoke"):
+        get_protocol("tiny")
+
+
+def test_suites_come_from_the_registry() -> None:
+    diverse = get_suite("paper-diverse").env_ids
+    assert diverse == (
+        "NoisyDMC/CartpoleSwingup-diverse-v0",
+        "NoisyDMC/CheetahRun-diverse-v0",
+        "NoisyDMC/BallInCupCatch-diverse-v0",
+        "NoisyDMC/FingerSpin-diverse-v0",
+        "NoisyDMC/ReacherEasy-diverse-v0",
+        "NoisyDMC/WalkerRun-diverse-v0",
+    )
+    assert all("-noiseless-" in e for e in get_suite("paper-noiseless").env_ids)
+    assert len(get_suite("paper-uniform").env_ids) == 6
+    assert get_suite("robodesk").env_ids == ("NoisyRoboDesk/TVGreen-diverse-v0",)
+    with pytest.raises(ValueError, match="paper-diverse"):
+        get_suite("paper-divers")
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["--agent", "ourz"], "choose from dreamer, ours"),
+        (["--agent", "random", "--env", "NoisyDMC/CheetahRunn-diverse-v0"], "NoisyDMC/CheetahRun-diverse-v0"),
+        (["--agent", "random", "--suite", "nope"], "choose from paper-diverse"),
+    ],
+)
+def test_bad_input_lists_the_choices(argv: list[str], expected: str, capsys: pytest.CaptureFixture) -> None:
+    assert cli.main(argv) == 2
+    assert expected in capsys.readouterr().err
+
+
+def test_episode_seeds_are_distinct_and_stable() -> None:
+    seeds = {episode_seed(s, i, k) for s in range(3) for i in range(4) for k in range(10)}
+    assert len(seeds) == 120
+    assert episode_seed(1, 2, 3) == episode_seed(1, 2, 3)
+
+
+def test_evaluation_is_reproducible_from_its_coordinates() -> None:
+    env = gymnasium.make(ENV_ID, split="test", episode_length=20)
+    agent = RandomAgent.build(env, RandomAgent.config_preset("debug"))
+    first = evaluate(agent, env, env_step=100, run_seed=0, eval_index=3, episodes=3)
+    env.reset(seed=999)  # whatever happened in between
+    again = evaluate(agent, env, env_step=100, run_seed=0, eval_index=3, episodes=3)
+    other = evaluate(agent, env, env_step=100, run_seed=0, eval_index=4, episodes=3)
+    assert first.returns == again.returns != other.returns
+    assert first.episode_lengths == [20, 20, 20]  # env steps (10 decisions x action repeat 2)
+    assert first.mean == pytest.approx(np.mean(first.returns))
+
+
+def test_set_overrides_keep_field_types() -> None:
+    config = PPOAgent.config_preset("debug")
+    changed = apply_overrides(
+        config, (("learning_rate", "1"), ("net_arch", "[8, 8]"), ("policy", "CnnPolicy"))
+    )
+    assert changed.learning_rate == 1.0 and isinstance(changed.learning_rate, float)
+    assert changed.net_arch == (8, 8) and changed.policy == "CnnPolicy"
+    assert (
+        dataclasses.replace(
+            changed, learning_rate=config.learning_rate, net_arch=config.net_arch, policy=config.policy
+        )
+        == config
+    )
+    with pytest.raises(ValueError, match="no field 'lr'"):
+        apply_overrides(config, (("lr", "1"),))

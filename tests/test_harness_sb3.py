@@ -1,0 +1,72 @@
+"""The stable-baselines3 adapters behind the Agent protocol, and --eval-only of a model zip."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium
+import pytest
+from test_harness_tinyenv import ENV_ID
+
+from agents.sb3 import PPOAgent, SACAgent, load_sb3_model
+from noisy_control.harness import cli
+from noisy_control.harness.protocol import get_protocol
+from noisy_control.harness.records import evaluate
+from noisy_control.harness.runs import RunDir, read_jsonl
+from noisy_control.harness.workers import RunSpec, run_all
+
+
+def test_ppo_run_then_eval_only_of_its_zip(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    protocol = get_protocol("smoke", total_steps=256, eval_every=128, eval_episodes=2, episode_steps=20)
+    run = RunDir.for_run(tmp_path, ENV_ID, "sb3-ppo", 0)
+    [result] = run_all([RunSpec(ENV_ID, "sb3-ppo", 0, protocol, str(run.root), progress=False)])
+    assert result.state == "done", result.error
+    rows, _ = read_jsonl(run.evals_path)
+    assert [r["env_step"] for r in rows] == [128, 256]  # SB3 decisions x action repeat 2
+    pointer = json.loads(run.pointer_path.read_text())
+    zip_path = run.root / pointer["path"] / "agent.zip"
+    assert zip_path.exists()
+
+    code = cli.main(
+        [
+            "--eval-only",
+            "--sb3-zip",
+            str(zip_path),
+            "--sb3-algo",
+            "ppo",
+            "--env",
+            ENV_ID,
+            "--protocol",
+            "smoke",
+            "--eval-episodes",
+            "2",
+            "--episode-steps",
+            "20",
+            "--out",
+            str(tmp_path / "eval"),
+            "--no-progress",
+        ]
+    )
+    assert code == 0, capsys.readouterr().err
+    evaluated = RunDir.for_run(tmp_path / "eval", ENV_ID, "sb3-zip-eval-only", 0)
+    [row] = read_jsonl(evaluated.evals_path)[0]
+    # The same model evaluated by hand at evaluation index 0 (the seeds eval-only uses).
+    model = load_sb3_model(zip_path, "ppo")
+    env = gymnasium.make(ENV_ID, split="test", episode_length=20)
+    expected = evaluate(model, env, env_step=256, run_seed=0, eval_index=0, episodes=2)
+    assert row["env_step"] == 256 and row["returns"] == expected.returns
+
+
+def test_sac_learn_save_load_keeps_env_steps(tmp_path: Path) -> None:
+    env = gymnasium.make(ENV_ID, split="train", episode_length=20)
+    agent = SACAgent.build(env, SACAgent.config_preset("debug"))
+    seen: list[int] = []
+    agent.learn(120, callback=lambda steps, _: seen.append(steps), eval_every=60)
+    assert seen == [60, 120] and agent.env_steps == 120
+    agent.save(tmp_path / "sac")
+    loaded = SACAgent.load(tmp_path / "sac", env=env)
+    assert loaded.env_steps == 120 and loaded.config == agent.config
+    loaded.learn(160, callback=lambda steps, _: seen.append(steps), eval_every=60)
+    assert seen[-1] == 160 and loaded.env_steps == 160
+    assert PPOAgent.config_preset("paper").policy == "CnnPolicy"

@@ -1,0 +1,84 @@
+"""Metrics on matrices small enough to check by hand, and the reported numbers vs the paper."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from leaderboard import metrics
+from leaderboard.reported import REPORTED_DIR, TABLES, load_reported
+
+PAPER = Path("/work/shared/reference/paper.txt")
+
+
+def test_mean_std_over_seeds() -> None:
+    assert metrics.mean_std(np.array([500.0, 520.0, 540.0])) == (520.0, 20.0)  # sample std
+    assert metrics.mean_std(np.array([7.0])) == (7.0, 0.0)
+
+
+def test_best_mask_ties_and_nan() -> None:
+    assert metrics.best_mask(np.array([1.0, 3.0, 3.0, np.nan])).tolist() == [False, True, True, False]
+    assert metrics.best_mask(np.array([np.nan, np.nan])).tolist() == [False, False]
+
+
+def test_iqm_by_hand() -> None:
+    # 8 values: the middle half is 3, 4, 5, 6.
+    assert metrics.iqm(np.arange(1.0, 9.0).reshape(4, 2)) == pytest.approx(4.5)
+    # 6 values .40 .44 .48 .50 .52 .54: trim one each side -> mean(.44, .48, .50, .52).
+    ours = np.array([[0.50, 0.40], [0.52, 0.44], [0.54, 0.48]])
+    assert metrics.iqm(ours) == pytest.approx(0.485)
+
+
+def test_probability_of_improvement_by_hand() -> None:
+    x = np.array([[0.50, 0.40], [0.52, 0.44], [0.54, 0.48]])
+    y = np.array([[0.10, 0.50], [0.15, 0.50], [0.20, 0.50]])
+    assert metrics.probability_of_improvement(x, y) == pytest.approx(0.5)  # task 1: 1, task 2: 0
+    # 1 vs 2 loses, 3 vs 2 wins: 2 of 4 pairs; a tie counts 1/2.
+    assert metrics.probability_of_improvement(np.array([[1.0], [3.0]]), np.array([[2.0], [2.0]])) == 0.5
+    assert metrics.probability_of_improvement(np.array([[2.0]]), np.array([[2.0]])) == 0.5
+
+
+def test_stratified_resample_stays_within_tasks() -> None:
+    scores = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0]])
+    sample = metrics.stratified_resample(scores, np.random.default_rng(0))
+    assert sample.shape == (3, 2)
+    assert set(sample[:, 0]) <= {1.0, 2.0, 3.0} and set(sample[:, 1]) <= {10.0, 20.0, 30.0}
+
+
+def test_intervals_bracket_the_point_and_collapse_on_constants() -> None:
+    point, low, high = metrics.aggregate_iqm({"a": np.full((3, 2), 0.25)}, reps=200)["a"]
+    assert point == low == high == 0.25
+    x = np.array([[0.50, 0.40], [0.52, 0.44], [0.54, 0.48]])
+    point, low, high = metrics.aggregate_iqm({"x": x}, reps=500)["x"]
+    assert 0.40 <= low <= point <= high <= 0.54
+    poi = metrics.improvement_over({"ours": x, "b": x - 1.0}, reps=200)
+    assert poi == {"b": (1.0, 1.0, 1.0)}
+
+
+def test_score_matrices_need_every_task() -> None:
+    finals = {("a", "t1"): [1.0, 2.0, 3.0], ("a", "t2"): [4.0, 5.0], ("b", "t1"): [1.0]}
+    matrices, notes = metrics.score_matrices(finals, ["a", "b"], ["t1", "t2"])
+    assert matrices["a"].tolist() == [[1.0, 4.0], [2.0, 5.0]] and "b" not in matrices
+    assert any("unequal seeds" in n for n in notes) and any("b: not run" in n for n in notes)
+    assert metrics.score_scale("NoisyDMC/CheetahRun-diverse-v0") == 1000.0
+    assert metrics.score_scale("NoisySynthetic/Dot-diverse-v0") == 1.0
+
+
+def test_reported_tables_shape() -> None:
+    sizes = {name: len(load_reported(name)) for name in TABLES}
+    assert sizes == {"table1": 30, "table2": 12, "table3": 30, "table4": 24}
+    cheetah = {c.method: (c.mean, c.std) for c in load_reported("table1") if c.task == "CheetahRun"}
+    assert cheetah["Ours"] == (520.57, 130.84) and cheetah["Dreamer"] == (144.03, 59.20)
+
+
+@pytest.mark.skipif(not PAPER.exists(), reason="paper.txt not available")
+def test_every_reported_number_is_printed_in_the_paper() -> None:
+    text = PAPER.read_text(encoding="utf-8")
+    for name in TABLES:
+        with open(REPORTED_DIR / f"{name}.csv", newline="") as handle:
+            for row in csv.DictReader(handle):
+                assert row["mean"] in text and row["std"] in text, (name, row)
+                assert row["task_label"] in text

@@ -1,0 +1,66 @@
+"""The ID table: complete, named as documented, registered without importing us."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import gymnasium as gym
+import pytest
+
+import noisy_control
+from noisy_control import registry
+
+PAPER_NAMES = {"CartpoleSwingup", "CheetahRun", "BallInCupCatch", "FingerSpin", "ReacherEasy", "WalkerRun"}
+
+
+def test_table_matches_installed_dm_control_suite() -> None:
+    from dm_control import suite
+
+    assert set(registry.DMC_SUITE_TASKS) == set(suite.ALL_TASKS)
+
+
+def test_paper_tag_lists_the_six_tasks_in_three_variants() -> None:
+    ids = noisy_control.list_ids(tag="paper")
+    assert len(ids) == 18
+    assert {i.split("/")[1].split("-")[0] for i in ids} == PAPER_NAMES
+    assert noisy_control.list_ids(tag="paper", variant="diverse") == [
+        f"NoisyDMC/{name}-diverse-v0" for name in [e.name for e in registry.entries("paper")]
+    ]
+
+
+def test_every_id_is_registered_with_full_kwargs() -> None:
+    for env_id in noisy_control.list_ids(tag="dmc"):
+        spec = gym.spec(env_id)
+        assert {"domain", "task", "variant", "split", "size", "action_repeat", "video_dir"} <= set(spec.kwargs)
+
+
+def test_camel_case_names() -> None:
+    assert registry.camel_case("ball_in_cup") + registry.camel_case("catch") == "BallInCupCatch"
+    assert "NoisyDMC/HumanoidCMUWalk-uniform-v0" in noisy_control.list_ids(tag="humanoid_CMU")
+
+
+def test_unknown_id_and_variant_list_close_matches() -> None:
+    with pytest.raises(ValueError, match="CheetahRun-diverse-v0"):
+        registry.lookup("NoisyDMC/CheetaRun-diverse-v0")
+    with pytest.raises(ValueError, match="noiseless"):
+        noisy_control.list_ids(variant="noisless")
+
+
+def test_gymnasium_make_needs_no_import_of_ours() -> None:
+    code = (
+        "import sys, gymnasium as gym\n"
+        "assert 'noisy_control.dmc' not in sys.modules\n"
+        "spec = gym.spec('NoisyDMC/CheetahRun-diverse-v0')\n"
+        "print(spec.entry_point)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+    assert "noisy_control.dmc.env:NoisyDMCEnv" in result.stdout
+
+
+def test_interpreter_start_stays_light() -> None:
+    """The .pth hook must not import gymnasium, numpy or a simulator at startup."""
+    code = "import sys; print(sorted(m for m in ('gymnasium', 'numpy', 'mujoco', 'torch') if m in sys.modules))"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
