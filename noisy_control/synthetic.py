@@ -78,7 +78,7 @@ class NoisyDotEnv(gym.Env):
         # Pixel-centre coordinates in [0, 1], used to rasterise discs without loops.
         coords = (np.arange(self.size, dtype=np.float32) + 0.5) / self.size
         self._grid_y, self._grid_x = np.meshgrid(coords, coords, indexing="ij")
-        self._dot_radius = 0.1
+        self._dot_radius = 0.12
         self._state_rng: np.random.Generator | None = None
         self._distractor_seed_rng: np.random.Generator | None = None
         self._t = 0
@@ -112,7 +112,10 @@ class NoisyDotEnv(gym.Env):
         angle = rng.uniform(0, 2 * np.pi, k)
         self._noise_vel = np.stack([speed * np.cos(angle), speed * np.sin(angle)], 1).astype(np.float32)
         self._noise_radius = rng.uniform(0.07, 0.14, k).astype(np.float32)
-        self._noise_colour = rng.integers(40, 256, (k, 3)).astype(np.uint8)
+        # Grey-blue distractors: never the dot's red or the target's green, so the state is
+        # identifiable from the image alone (Proposition 1's invertible observation).
+        grey, blue = rng.integers(60, 200, k), rng.integers(140, 256, k)
+        self._noise_colour = np.stack([grey, grey, blue], 1).astype(np.uint8)
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -167,7 +170,8 @@ class NoisyDotEnv(gym.Env):
         frame[:] = 0
         for i in range(self.num_distractors):
             frame[self._disc(self._noise_pos[i], float(self._noise_radius[i]))] = self._noise_colour[i]
-        target = self._disc(self._target, 0.13) & ~self._disc(self._target, 0.07)  # a ring
+        target = (np.abs(self._grid_x - self._target[0]) <= 0.1) & (np.abs(self._grid_y - self._target[1]) <= 0.1)
+        target &= ~self._disc(self._target, 0.05)  # a square with a hole
         frame[target] = _TARGET_COLOUR
         frame[self._disc(self._dot, self._dot_radius)] = _DOT_COLOUR
 

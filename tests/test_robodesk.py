@@ -48,6 +48,7 @@ def rollout(env: NoisyRoboDeskEnv, seed: int, steps: int, policy=None):
     return np.stack(frames), np.array(rewards), infos
 
 
+@pytest.mark.filterwarnings("ignore:.*alternative render modes")  # made directly, so no spec
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_check_env(envs, variant):
     env = envs[variant]
@@ -110,7 +111,9 @@ def test_splits_and_video_choice():
     short = {"episode_length": 10, "render_quality": "fast"}
     diverse_test = NoisyRoboDeskEnv(variant="diverse", split="test", **short)
     uniform_train = NoisyRoboDeskEnv(variant="uniform", split="train", **short)
+    uniform_test = NoisyRoboDeskEnv(variant="uniform", split="test", **short)
     try:
+        assert uniform_test.screen.pool.split == "test" and uniform_test.screen.fixed_clip is None
         assert diverse_test.screen.pool.split == "test" and uniform_train.screen.pool.split == "train"
         test_videos = {diverse_test.reset(seed=s)[1]["video_index"] for s in range(4)}
         assert len(test_videos) > 1  # a new unseen clip each episode
@@ -120,8 +123,8 @@ def test_splits_and_video_choice():
         train_clip, test_clip = uniform_train.screen.pool.clip(0), diverse_test.screen.pool.clip(0)
         assert not np.array_equal(train_clip, test_clip)
     finally:
-        diverse_test.close()
-        uniform_train.close()
+        for env in (diverse_test, uniform_train, uniform_test):
+            env.close()
 
 
 def test_diverse_draws_a_new_video_each_episode(envs):
@@ -247,5 +250,21 @@ def test_bad_actions_and_order(envs):
         assert truncated
         with pytest.raises(gym.error.ResetNeeded):
             env.step(STILL)
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+def test_full_episode_is_500_decisions():
+    env = gym.make("NoisyRoboDesk/TVGreen-diverse-v0", render_quality="fast")
+    try:
+        env.reset(seed=0)
+        decisions, total, truncated = 0, 0.0, False
+        while not truncated:
+            _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+            assert not terminated and 0.0 <= reward <= 2.0
+            decisions, total = decisions + 1, total + reward
+        assert decisions == 500 and info["sub_steps"] == 1000
+        assert 0.0 < total < 1000.0
     finally:
         env.close()

@@ -95,17 +95,16 @@ class NoisyRoboDeskEnv(gym.Env[np.ndarray, np.ndarray]):
         self._init_kwargs = dict(
             variant=variant, split=split, size=size, action_repeat=action_repeat,
             episode_length=episode_length, render_quality=render_quality, video_dir=video_dir,
-            video_classes=video_classes,
-            uniform_video=uniform_video, tv_video=tv_video, flicker=flicker, light_swing=light_swing,
-            camera_jitter=camera_jitter, button_noise=button_noise, render_mode=render_mode,
+            video_classes=video_classes, uniform_video=uniform_video, tv_video=tv_video, flicker=flicker,
+            light_swing=light_swing, camera_jitter=camera_jitter, button_noise=button_noise, render_mode=render_mode,
         )
         self.variant, self.split, self.render_mode = variant, split, render_mode
 
+        fixed_clip = _positive_int("uniform_video", uniform_video, 0)
+        fixed = fixed_clip if (variant == "uniform" and split == "train") else None
         pool = None
         if self.noise.tv_video:
             pool = make_pool(split, None if video_dir is None else str(video_dir), video_classes)
-        fixed_clip = _positive_int("uniform_video", uniform_video, 0)
-        fixed = fixed_clip if (variant == "uniform" and split == "train") else None
         self.screen = TVScreen(pool, fixed_clip=fixed)
         self.lights = LightRig(self.noise.flicker, self.noise.light_swing)
         self.camera = CameraJitter(self.noise.camera_jitter)

@@ -31,6 +31,13 @@ class _QuietRobosuiteImport(logging.Filter):
 _ROBOSUITE_LOG = logging.getLogger("robosuite_logs")  # robosuite adds its handler to this logger at import
 _ROBOSUITE_LOG.addFilter(_QuietRobosuiteImport())
 
+try:
+    import robosuite  # noqa: F401
+except ImportError as error:  # pragma: no cover - depends on the install
+    raise ImportError(
+        "NoisyRoboDesk needs robosuite: pip install 'noisy-control[robodesk]' "
+        "(robosuite==1.5.1 with mujoco==3.8.1, opencv-python==5.1.0.95)"
+    ) from error
 from robosuite.controllers import load_composite_controller_config  # noqa: E402
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv  # noqa: E402
 from robosuite.models.arenas import Arena  # noqa: E402

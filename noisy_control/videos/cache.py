@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # bump when clip bytes change (decoder or procedural generator)
 CACHE_ENV_VAR = "NOISY_CONTROL_CACHE_DIR"
 
 

@@ -16,9 +16,7 @@ import cv2
 import numpy as np
 
 TEXTURE_SIZE = 256  # texels, square and periodic (FFT noise), so the ground can wrap forever
-FOCAL = 0.9  # focal length in units of the image width
-CAMERA_HEIGHT = 1.2  # metres above the road
-ROAD_HALF_WIDTH = 3.5  # metres
+ROAD_HALF_WIDTH = 3.5  # metres, where the other cars drive
 FRAME_RATE = 30.0  # frames/s, as Kinetics clips
 
 
@@ -46,6 +44,14 @@ class _Scene:
     def __init__(self, rng: np.random.Generator, color: bool) -> None:
         self.ground = pink_noise(rng, (TEXTURE_SIZE, TEXTURE_SIZE), rng.uniform(0.9, 1.3))
         self.skyline = pink_noise(rng, (TEXTURE_SIZE * 4,), 1.2)
+        if rng.random() < 0.5:  # a city (blocky buildings) rather than a tree line
+            blocks = rng.integers(4, 24)
+            self.skyline = np.repeat(self.skyline[::blocks], blocks)[: TEXTURE_SIZE * 4] * 1.5
+        self.horizon = rng.uniform(0.3, 0.6)  # fraction of the height, from the top
+        self.camera_height = rng.uniform(0.8, 2.2)  # metres
+        self.focal = rng.uniform(0.6, 1.3)  # image widths
+        self.road_half_width = rng.uniform(2.0, 6.0)  # metres
+        self.sky_brightness = rng.uniform(0.55, 0.95)
         self.facade = pink_noise(rng, (TEXTURE_SIZE, TEXTURE_SIZE), 1.0)
         self.exposure = rng.uniform(0.32, 0.55)
         self.contrast = rng.uniform(0.7, 1.2)
@@ -69,29 +75,29 @@ def _draw_frame(scene: _Scene, t: float, width: int, height: int, yaw: float, la
                 gain: float) -> np.ndarray:
     """One RGB float frame in [0, 1], shape (height, width, 3)."""
     ys, xs = np.mgrid[0:height, 0:width].astype(np.float32)
-    horizon = height * (0.45 + bob)
-    focal = FOCAL * width
+    horizon = height * (scene.horizon + bob)
+    focal = scene.focal * width
     image = np.empty((height, width, 3), np.float32)
 
     # Ground plane: invert the perspective projection of each pixel below the horizon.
     below = np.maximum(ys - horizon, 0.5)
-    depth = CAMERA_HEIGHT * focal / below
+    depth = scene.camera_height * focal / below
     world_x = (xs - width / 2) * depth / focal + lateral + yaw * depth
     world_z = depth + scene.speed * t
     u = (world_x * scene.texture_scale) % TEXTURE_SIZE
     v = (world_z * scene.texture_scale) % TEXTURE_SIZE
     texture = cv2.remap(scene.ground, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
-    road = np.abs(world_x - scene.lane_offset) < ROAD_HALF_WIDTH
+    road = np.abs(world_x - scene.lane_offset) < scene.road_half_width
     dashes = (np.abs(world_x - scene.lane_offset) < 0.12) & ((world_z % 9.0) < 4.0)
     ground = np.where(road, 0.32 + 0.06 * texture, 0.45 + 0.14 * texture)
     ground = np.where(dashes & road, 0.85, ground)
     haze = np.clip(depth / 120.0, 0, 1)  # distant ground fades into the sky's brightness
-    ground = ground * (1 - haze) + 0.7 * haze
+    ground = ground * (1 - haze) + scene.sky_brightness * haze
     tint = np.where(road[..., None], scene.road_tint, scene.verge_tint)
     ground_rgb = ground[..., None] * tint
 
     # Sky with a skyline that pans with the yaw (buildings and trees at the horizon).
-    sky = 0.78 - 0.25 * (horizon - ys) / height
+    sky = scene.sky_brightness - 0.25 * (horizon - ys) / height
     column = ((xs / width - 0.5) * 0.6 + yaw * 3.0) * len(scene.skyline) / 4
     profile = scene.skyline[(column.astype(np.int64)) % len(scene.skyline)]
     skyline_top = horizon - height * scene.skyline_height * (1.0 + 0.6 * profile)
@@ -108,7 +114,7 @@ def _draw_frame(scene: _Scene, t: float, width: int, height: int, yaw: float, la
     for index in np.argsort(-depths):
         d = depths[index]
         x = width / 2 + focal * (scene.car_lateral[index] + scene.lane_offset - lateral - yaw * d) / d
-        y = horizon + CAMERA_HEIGHT * focal / d
+        y = horizon + scene.camera_height * focal / d
         half_w, box_h = focal * 0.9 / d, focal * 1.4 / d
         top_left = (int(x - half_w), int(y - box_h))
         bottom_right = (int(x + half_w), int(y))

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Set up and run the default test suite (the README's second quick-start command).
+# torch is pinned first: that CPU wheel is on disk here, any other torch request downloads gigabytes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+python -m pip install --quiet torch==2.13.0
+python -m pip install --quiet -e ".[dev,ray]"
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
+python -m pytest "$@"
