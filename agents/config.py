@@ -55,6 +55,8 @@ class WorldModelConfig:
     """Global KL scale alpha; None picks Denoised-MDP's: 1 for images up to 64 px, 2 above."""
     free_nats: float = 3.0
     """Free nats of the state KL, clamped per time step and batch element before the mean."""
+    reward_loss_scale: float = 1.0
+    """Weight of -log p(r | s) (paper and Denoised-MDP: 1; the debug preset uses more to learn fast)."""
     model_lr: float = 6e-4
     """Adam learning rate of the world model."""
     actor_lr: float = 8e-5

@@ -79,9 +79,7 @@ class RandomAgent:
     def metrics(self) -> dict[str, float]:
         return {"episodes": float(self._episodes), "last_train_return": self._last_return}
 
-    def learn(
-        self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000
-    ) -> None:
+    def learn(self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000) -> None:
         if self.env is None:
             raise ValueError("RandomAgent.learn needs an env: build(env, config) or load(path, env=env)")
         # Next multiple of eval_every after where we are (a resumed agent continues the schedule).

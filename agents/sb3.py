@@ -100,9 +100,7 @@ class _SB3Agent:
     ALGO: ClassVar[str]
     CONFIG: ClassVar[type]
     PRESETS: ClassVar[dict[str, dict[str, Any]]]
-    _ALGO_KEYS: ClassVar[frozenset[str]] = frozenset(
-        {"policy", "net_arch", "seed", "device", "save_replay_buffer"}
-    )
+    _ALGO_KEYS: ClassVar[frozenset[str]] = frozenset({"policy", "net_arch", "seed", "device", "save_replay_buffer"})
 
     def __init__(self, model: Any, config: Any, repeat: int) -> None:
         self.model = model
@@ -116,9 +114,7 @@ class _SB3Agent:
     @classmethod
     def config_preset(cls, name: str) -> Any:
         if name not in cls.PRESETS:
-            raise ValueError(
-                f"unknown preset {name!r} for {cls.__name__}; choose from {', '.join(cls.PRESETS)}"
-            )
+            raise ValueError(f"unknown preset {name!r} for {cls.__name__}; choose from {', '.join(cls.PRESETS)}")
         return replace(cls.CONFIG(), **cls.PRESETS[name])
 
     @classmethod
@@ -148,13 +144,9 @@ class _SB3Agent:
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, Any | None]:
-        return self.model.predict(
-            observation, state=state, episode_start=episode_start, deterministic=deterministic
-        )
+        return self.model.predict(observation, state=state, episode_start=episode_start, deterministic=deterministic)
 
-    def learn(
-        self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000
-    ) -> None:
+    def learn(self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000) -> None:
         from stable_baselines3.common.callbacks import BaseCallback
 
         agent = self

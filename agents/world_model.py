@@ -126,7 +126,7 @@ class WorldModel(nn.Module, abc.ABC):
         reconstruction = image_nll(images["observation"], target)
         reward_pred = self.reward_head(RSSM.features(stacked[0]))
         reward_loss = scalar_nll(reward_pred, rewards)
-        loss = reconstruction + reward_loss
+        loss = reconstruction + self.config.reward_loss_scale * reward_loss
         metrics: dict[str, Any] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
         for i, (weight, free_nats) in enumerate(self.kl_weights()):
             post = Gaussian(*(torch.stack([p[i][k] for p in posteriors]) for k in range(2)))

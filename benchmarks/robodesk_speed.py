@@ -1,10 +1,12 @@
 """Steps per second of NoisyRoboDesk (diverse, noiseless) against robosuite's own Lift with a camera.
 
 One env step each: ours is one decision (2 sub-steps of 20 ms, one 96x96 render); Lift's is one
-control step (50 ms of simulation at its default 20 Hz) with a 96x96 ``agentview`` camera
-observation. Both run at each render quality: "default" (as built: 4x multisampling; Lift also
-renders its floor reflection) and "fast" (shadows, multisampling, reflections and skybox off, set
-the same way on both before their GL context is made). Blocks of each env are interleaved over
+control step (50 ms of simulation at its default 20 Hz) with a 96x96 camera observation: its
+default ``agentview`` (which sees the table and little of the arm; rendering cost grows with the
+arm's triangles in view) and ``frontview`` (the whole arm, like our camera). All run at each
+render quality: "default" (as built: 4x multisampling; Lift also renders its floor reflection) and
+"fast" (shadows, multisampling, reflections and skybox off, set the same way on both before their
+GL context is made). Blocks of each env are interleaved over
 several rounds and the median rate is reported. Two clocks: wall time, and this process's CPU time
 (all threads, Mesa's render threads included), which other users of a shared machine disturb less.
 
@@ -41,7 +43,7 @@ def make_ours(variant: str, quality: str) -> tuple[Callable[[], None], Callable[
     return step, env.close
 
 
-def make_lift(quality: str) -> tuple[Callable[[], None], Callable[[], None]]:
+def make_lift(quality: str, camera: str = "agentview") -> tuple[Callable[[], None], Callable[[], None]]:
     from robosuite.environments.manipulation.lift import Lift
 
     class _FastLift(Lift):
@@ -54,7 +56,7 @@ def make_lift(quality: str) -> tuple[Callable[[], None], Callable[[], None]]:
 
     env = (_FastLift if quality == "fast" else Lift)(
         robots="Panda", has_renderer=False, has_offscreen_renderer=True, use_camera_obs=True,
-        camera_names="agentview", camera_heights=96, camera_widths=96, horizon=10**7, ignore_done=True,
+        camera_names=camera, camera_heights=96, camera_widths=96, horizon=10**7, ignore_done=True,
         hard_reset=False, renderer="mujoco",
     )
     env.reset()
@@ -66,7 +68,7 @@ def make_lift(quality: str) -> tuple[Callable[[], None], Callable[[], None]]:
 
     def step() -> None:
         obs, *_ = env.step(rng.uniform(low, high))
-        assert obs["agentview_image"].shape == (96, 96, 3)
+        assert obs[f"{camera}_image"].shape == (96, 96, 3)
 
     return step, env.close
 
@@ -93,7 +95,8 @@ def main() -> None:
         envs = {
             "NoisyRoboDesk diverse": make_ours("diverse", quality),
             "NoisyRoboDesk noiseless": make_ours("noiseless", quality),
-            "robosuite Lift 96x96 camera": make_lift(quality),
+            "Lift 96x96 agentview": make_lift(quality, "agentview"),
+            "Lift 96x96 frontview": make_lift(quality, "frontview"),
         }
         rates: dict[str, list[tuple[float, float]]] = {name: [] for name in envs}
         for step, _ in envs.values():
@@ -110,10 +113,11 @@ def main() -> None:
     for (quality, name), (wall, cpu) in results.items():
         print(f"{quality:<15} {name:<30} {wall:15.1f} {cpu:12.1f}")
     for quality in args.qualities:
-        lift_wall, lift_cpu = results[(quality, "robosuite Lift 96x96 camera")]
-        for name in ("NoisyRoboDesk diverse", "NoisyRoboDesk noiseless"):
-            wall, cpu = results[(quality, name)]
-            print(f"ratio {quality:<8} {name} / Lift: {wall / lift_wall:.2f}x wall, {cpu / lift_cpu:.2f}x CPU")
+        for lift in ("Lift 96x96 agentview", "Lift 96x96 frontview"):
+            lift_wall, lift_cpu = results[(quality, lift)]
+            for name in ("NoisyRoboDesk diverse", "NoisyRoboDesk noiseless"):
+                wall, cpu = results[(quality, name)]
+                print(f"ratio {quality:<8} {name} / {lift}: {wall / lift_wall:.2f}x wall, {cpu / lift_cpu:.2f}x CPU")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,8 @@ A controllable dot must reach a target; distractor discs move over the backgroun
 ``split="test"`` draws distractor seeds from a set disjoint from the training set (the distractor
 seed ``k`` of split ``train`` is ``SeedSequence([k, 0])``, of ``test`` ``SeedSequence([k, 1])``).
 
-``info["state"]`` is the true state, (4,) float32: dot x, y, target x, y in [0, 1].
+``info["state"]`` is the true state, (4,) float32: dot x, y, target x, y in [0, 1] (the target is
+the centre unless ``random_target``).
 ``info["noise"]`` is the true noise, (2 * num_distractors,) float32: distractor centres x, y in
 [0, 1] (empty for ``noiseless``). The reward depends on the state only; episodes end by
 truncation only.
@@ -51,6 +52,7 @@ class NoisyDotEnv(gym.Env):
         episode_length: int = 200,
         num_distractors: int = 4,
         dot_speed: float = 0.06,
+        random_target: bool = False,
         render_mode: str | None = "rgb_array",
     ) -> None:
         if variant not in VARIANTS:
@@ -72,6 +74,7 @@ class NoisyDotEnv(gym.Env):
         self.episode_length = int(episode_length)
         self.num_distractors = 0 if variant == "noiseless" else int(num_distractors)
         self.dot_speed = float(dot_speed)
+        self.random_target = bool(random_target)
         self.render_mode = render_mode
         self.observation_space = spaces.Box(0, 255, (self.size, self.size, 3), np.uint8)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -125,7 +128,10 @@ class NoisyDotEnv(gym.Env):
         assert self._state_rng is not None
         self._t = 0
         self._dot = self._state_rng.uniform(0.1, 0.9, 2).astype(np.float32)
-        self._target = self._state_rng.uniform(0.1, 0.9, 2).astype(np.float32)
+        # A fixed target by default: the state is then exactly what the action controls. A random
+        # target is a static, reward-relevant factor that an action-free noise prior also predicts.
+        target = self._state_rng.uniform(0.1, 0.9, 2) if self.random_target else np.full(2, 0.5)
+        self._target = target.astype(np.float32)
         if self.num_distractors:
             self._init_distractors(self._distractor_seed())
         self._draw()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -83,16 +84,28 @@ def test_evaluation_is_reproducible_from_its_coordinates() -> None:
 
 def test_set_overrides_keep_field_types() -> None:
     config = PPOAgent.config_preset("debug")
-    changed = apply_overrides(
-        config, (("learning_rate", "1"), ("net_arch", "[8, 8]"), ("policy", "CnnPolicy"))
-    )
+    changed = apply_overrides(config, (("learning_rate", "1"), ("net_arch", "[8, 8]"), ("policy", "CnnPolicy")))
     assert changed.learning_rate == 1.0 and isinstance(changed.learning_rate, float)
     assert changed.net_arch == (8, 8) and changed.policy == "CnnPolicy"
     assert (
-        dataclasses.replace(
-            changed, learning_rate=config.learning_rate, net_arch=config.net_arch, policy=config.policy
-        )
+        dataclasses.replace(changed, learning_rate=config.learning_rate, net_arch=config.net_arch, policy=config.policy)
         == config
     )
     with pytest.raises(ValueError, match="no field 'lr'"):
         apply_overrides(config, (("lr", "1"),))
+
+
+def test_tensorboard_scalars_and_summary(tmp_path: Path) -> None:
+    pytest.importorskip("tensorboard")
+    from noisy_control.harness.progress import summary_table
+    from noisy_control.harness.runs import RunDir
+    from noisy_control.harness.workers import RunSpec, run_all
+
+    protocol = get_protocol("smoke", total_steps=100, eval_every=50, eval_episodes=1, episode_steps=10)
+    run = RunDir.for_run(tmp_path, ENV_ID, "random", 0)
+    spec = RunSpec(ENV_ID, "random", 0, protocol, str(run.root), tensorboard=True, progress=False)
+    [result] = run_all([spec])
+    assert result.state == "done" and result.env_steps == 100
+    assert list(run.tensorboard_dir.glob("events.out.tfevents.*"))
+    table = summary_table([result])
+    assert "final mean" in table.splitlines()[0] and f"{result.final_mean:.2f}" in table

@@ -48,9 +48,7 @@ class TinyDotEnv(gymnasium.Env):
         frame[y, x] = 255
         return frame
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict]:
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         offset = 1 if self.split == "test" else 0
         self._noise_rng = np.random.default_rng([int(self.np_random.integers(2**31)), offset])

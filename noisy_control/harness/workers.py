@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import shutil
 import time
 import traceback
 from collections.abc import Sequence
@@ -167,7 +168,8 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         # Records first, checkpoint pointer last: a kill in between leaves records ahead of the
         # checkpoint, which resume truncates; the other order would lose this point.
         folder = run.checkpoint_dir(env_steps)
-        folder.mkdir(parents=True, exist_ok=True)
+        shutil.rmtree(folder, ignore_errors=True)  # leftovers of a save killed midway
+        folder.mkdir(parents=True)
         learner.save(folder / "agent")
         run.commit_checkpoint(env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds})
         logger.info("eval %d at %d env steps: mean %.3f (%s)", eval_index, env_steps, record.mean, record.returns)
