@@ -1,7 +1,7 @@
 """Disentanglement, measured: linear probes of the latents and reconstruction grids.
 
 ``probe_run(run_dir)`` loads a saved agent, collects episodes with its policy and fits ridge
-regressions from the posterior features ([belief, posterior mean]) of s and of z to the true state
+regressions from the posterior features ([belief, posterior sample]) of s and of z to the true state
 (``info["state"]``) and, where the env exposes it, the true noise (``info["noise"]``); it reports
 R2 on held-out episodes. ``reconstruction_grid(run_dir, out_png)`` draws observation, state-decoder
 image, noise-decoder image and mask of one episode (the paper's appendix table 5).
@@ -27,21 +27,23 @@ def collect_episodes(agent: Any, env: Any, episodes: int, seed: int = 12345) -> 
     """Run the agent's (stochastic) policy for ``episodes`` episodes of equal length.
 
     Returns obs (E, T, H, W, 3) uint8, action (E, T, A) (a_{t-1}, zero at t = 0, in the model's
-    [-1, 1] range), is_first (E, T), state (E, T, S) and noise (E, T, K) (K = 0 if absent).
+    [-1, 1] range), reward (E, T) (r_t, zero at t = 0), is_first (E, T), state (E, T, S) and
+    noise (E, T, K) (K = 0 if absent).
     """
-    runs: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "state", "noise")}
+    runs: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "reward", "state", "noise")}
     for e in range(episodes):
         obs, info = env.reset(seed=seed + e)
         action_size = env.action_space.shape[0]
-        rows = {"obs": [obs], "action": [np.zeros(action_size, np.float32)]}
+        rows = {"obs": [obs], "action": [np.zeros(action_size, np.float32)], "reward": [np.float32(0)]}
         rows["state"] = [np.asarray(info.get("state", np.zeros(0)), np.float32)]
         rows["noise"] = [np.asarray(info.get("noise", np.zeros(0)), np.float32)]
         state, done = None, False
         while not done:
             action, state = agent.predict(obs, state, np.array([state is None]), deterministic=False)
-            obs, _, terminated, truncated, info = env.step(action)
+            obs, reward, terminated, truncated, info = env.step(action)
             done = terminated or truncated
             rows["obs"].append(obs)
+            rows["reward"].append(np.float32(reward))
             rows["action"].append(state[-1][0])
             rows["state"].append(np.asarray(info.get("state", np.zeros(0)), np.float32))
             rows["noise"].append(np.asarray(info.get("noise", np.zeros(0)), np.float32))
@@ -55,7 +57,7 @@ def collect_episodes(agent: Any, env: Any, episodes: int, seed: int = 12345) -> 
 
 
 def latent_features(agent: Any, data: dict[str, np.ndarray]) -> list[np.ndarray]:
-    """Per latent part, posterior features (E, T, F) of the episodes (filtered from t = 0)."""
+    """Per latent part, posterior features [belief, sample] (E, T, F) of the episodes (from t = 0)."""
     device = agent.device
 
     def tensor(x: np.ndarray) -> torch.Tensor:
@@ -73,17 +75,20 @@ def latent_features(agent: Any, data: dict[str, np.ndarray]) -> list[np.ndarray]
 
 
 def ridge_r2(
-    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray, ridge: float = 1.0
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray, ridge: float = 1e-3
 ) -> float:
-    """Held-out R2 (mean over target dims with variance) of a ridge regression on standardised x."""
-    mean, std = x_train.mean(0), x_train.std(0) + 1e-6
-    a, b = (x_train - mean) / std, (x_test - mean) / std
-    a = np.concatenate([a, np.ones((len(a), 1))], 1)
-    b = np.concatenate([b, np.ones((len(b), 1))], 1)
-    penalty = ridge * np.eye(a.shape[1])
-    penalty[-1, -1] = 0.0  # do not shrink the intercept
-    weights = np.linalg.solve(a.T @ a + penalty, a.T @ y_train)
-    prediction = b @ weights
+    """Held-out R2 (mean over target dims with variance) of a ridge regression on centred x.
+
+    Features are centred but not rescaled, and the penalty is ``ridge * ||w||^2`` against the
+    mean squared error: information a latent carries only in variations far smaller than its
+    typical scale (a collapsed posterior's residue) needs huge weights and does not count.
+    """
+    mean = x_train.mean(0)
+    a, b = x_train - mean, x_test - mean
+    y_mean = y_train.mean(0)
+    n = len(a)
+    weights = np.linalg.solve(a.T @ a / n + ridge * np.eye(a.shape[1]), a.T @ (y_train - y_mean) / n)
+    prediction = b @ weights + y_mean
     variance = y_test.var(0)
     keep = variance > 1e-8
     if not keep.any():

@@ -142,11 +142,11 @@ class WorldModel(nn.Module, abc.ABC):
     def probe_features(
         self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor
     ) -> list[torch.Tensor]:
-        """Per part, posterior features [belief, posterior mean] of each step: (T, B, F)."""
-        latents, _, posteriors = self.observe(obs, actions, is_first)
-        out = []
-        for i in range(len(self.parts)):
-            belief = torch.stack([lat[i].belief for lat in latents])
-            mean = torch.stack([p[i].mean for p in posteriors])
-            out.append(torch.cat([belief, mean], -1))
-        return out
+        """Per part, the features [belief, posterior sample] of each step: (T, B, F).
+
+        Samples, not means: what the decoders and heads consume. A posterior mean that moves by a
+        tiny fraction of its std carries almost no information (its KL is near 0), yet a linear
+        probe on the mean would still decode it.
+        """
+        latents, _, _ = self.observe(obs, actions, is_first)
+        return [RSSM.features(part) for part in self.stack(latents)]

@@ -4,6 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python -m pip install --quiet torch==2.13.0
-python -m pip install --quiet -e ".[dev,ray]"
+python -m pip install --quiet -e ".[dev,ray,robodesk,tensorboard]"
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 python -m pytest "$@"

@@ -56,6 +56,8 @@ TV_CENTRE = (0.50, -0.20, 1.10)  # centre of the screen
 TV_HALF = (0.24, 0.12)  # half width (y) and half height (z) of the screen: 2:1 like the texture
 SCREEN_TEX = (60, 120)  # screen texture (height, width): two 60x60 video strips side by side (the original's)
 
+ARM_BASE = (-0.51, 0.0, 0.912)  # where the arm's base sits (robosuite's Panda-on-mount height)
+
 # Sub-step = one robosuite control step: 10 physics steps of robosuite's 2 ms = 20 ms (original: 10 x 2 ms).
 CONTROL_FREQ = 50
 
@@ -89,6 +91,7 @@ def scene_mjcf() -> str:
     <material name="wall_mat" rgba="0.72 0.70 0.66 1" specular="0" shininess="0"/>
     <material name="desk_mat" rgba="0.62 0.45 0.28 1" specular="0.1" shininess="0.1"/>
     <material name="desk_leg_mat" rgba="0.25 0.22 0.2 1" specular="0"/>
+    <material name="pedestal_mat" rgba="0.12 0.12 0.13 1" specular="0.3" shininess="0.3"/>
     <material name="housing_mat" rgba="0.15 0.15 0.17 1" specular="0.2"/>
     <material name="button_mat" rgba="0.1 0.75 0.15 1" specular="0.3" shininess="0.3"/>
     <material name="tv_body_mat" rgba="0.08 0.08 0.09 1" specular="0.3" shininess="0.4"/>
@@ -105,6 +108,14 @@ def scene_mjcf() -> str:
     <geom name="wall_side" type="box" size="3 0.02 1.5" pos="0 -1.8 1.5" material="wall_mat" group="1"
           contype="0" conaffinity="0"/>
     {lights}
+    <body name="pedestal" pos="{ARM_BASE[0]} {ARM_BASE[1]} 0">
+      <geom name="pedestal_column" type="cylinder" size="0.09 {ARM_BASE[2] / 2 - 0.03:.4f}"
+            pos="0 0 {ARM_BASE[2] / 2 - 0.03:.4f}" material="pedestal_mat" group="1"/>
+      <geom name="pedestal_top" type="cylinder" size="0.13 0.03" pos="0 0 {ARM_BASE[2] - 0.03:.4f}"
+            material="pedestal_mat" group="1"/>
+      <geom name="pedestal_foot" type="cylinder" size="0.2 0.02" pos="0 0 0.02" material="pedestal_mat"
+            group="1"/>
+    </body>
     <body name="desk" pos="0 0 {DESK_TOP - dz:.4f}">
       <geom name="desk_top" type="box" size="{dx} {dy} {dz}" material="desk_mat" group="1"
             friction="1 0.005 0.0001"/>
@@ -197,6 +208,7 @@ class DeskWorld(ManipulationEnv):
         super().__init__(
             robots="Panda",
             controller_configs=controller_config(),
+            base_types="NullMount",  # our own low-poly pedestal (robosuite's mount mesh: 33k faces)
             initialization_noise=None,  # ours comes from the env's own generator (robosuite's is global)
             use_camera_obs=False,
             has_renderer=False,
@@ -215,7 +227,7 @@ class DeskWorld(ManipulationEnv):
     def _load_model(self) -> None:
         super()._load_model()
         robot = self.robots[0]
-        robot.robot_model.set_base_xpos(robot.robot_model.base_xpos_offset["table"](2 * DESK_HALF[0] - 0.1))
+        robot.robot_model.set_base_xpos(np.array(ARM_BASE))
         arena = DeskArena()
         arena.set_origin([0, 0, 0])
         self.model = ManipulationTask(
