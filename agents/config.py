@@ -99,7 +99,8 @@ class WorldModelConfig:
                 deterministic_size=32, stochastic_size=8, hidden_size=64, head_hidden_size=64,
                 reward_layers=2, value_layers=2, actor_layers=2, batch_size=16, sequence_length=16,
                 train_every=100, train_steps=20, prefill=500, imagination_horizon=10,
-                model_lr=3e-3, actor_lr=2e-4, value_lr=5e-4, discount=0.95, replay_capacity=100_000,
+                model_lr=3e-3, actor_lr=2e-4, value_lr=5e-4, discount=0.9, free_nats=1.0,
+                replay_capacity=100_000,
             )  # fmt: skip
         raise ValueError(f"unknown preset {name!r}; choose 'paper' or 'debug'")
 

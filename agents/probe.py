@@ -106,8 +106,12 @@ def probe_agent(
     ``swap_latents`` exchanges the roles of s and z (a control: a model whose s and z are swapped
     must fail the disentanglement checks). Agents with a single latent report only ``*_from_s``.
     """
-    data = collect_episodes(agent, env, episodes, seed)
-    parts = latent_features(agent, data)
+    # A private, seeded torch RNG: the same episodes and samples on every call, and the caller's
+    # RNG stream (training, resuming) is left untouched.
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        data = collect_episodes(agent, env, episodes, seed)
+        parts = latent_features(agent, data)
     names = ["s", "z"][: len(parts)]
     if swap_latents and len(parts) == 2:
         parts = parts[::-1]

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from agents.base import EvalCallback
+from noisy_control.conventions import action_repeat_of
 
 
 @dataclass(frozen=True)
@@ -26,15 +27,6 @@ class RandomConfig:
     """Action of ``predict(deterministic=True)``: "center" (the mean of the uniform policy, the box
     centre) or "sample" (keep sampling: the stochastic policy)."""
 
-
-def _action_repeat(env: Any) -> int:
-    """Env steps per decision: the env's own ``action_repeat`` attribute (what the agents read),
-    else the registered kwarg, else 1."""
-    repeat = getattr(getattr(env, "unwrapped", env), "action_repeat", None)
-    if repeat is None:
-        spec = getattr(env, "spec", None)
-        repeat = ((spec.kwargs if spec is not None else None) or {}).get("action_repeat", 1)
-    return int(repeat or 1)
 
 
 class RandomAgent:
@@ -60,7 +52,7 @@ class RandomAgent:
     @classmethod
     def build(cls, env: Any, config: RandomConfig) -> RandomAgent:
         space = env.action_space
-        return cls(config, space.low, space.high, _action_repeat(env), env)
+        return cls(config, space.low, space.high, action_repeat_of(env), env)
 
     def _sample(self) -> np.ndarray:
         return self._rng.uniform(self._low, self._high).astype(np.float32)

@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from agents.base import EvalCallback
+from noisy_control.conventions import action_repeat_of
 
 
 @dataclass(frozen=True)
@@ -74,15 +75,6 @@ class SACConfig:
     """Torch device."""
 
 
-def _action_repeat(env: Any) -> int:
-    """Env steps per decision: the env's own ``action_repeat`` attribute (what the agents read),
-    else the registered kwarg, else 1."""
-    repeat = getattr(getattr(env, "unwrapped", env), "action_repeat", None)
-    if repeat is None:
-        spec = getattr(env, "spec", None)
-        repeat = ((spec.kwargs if spec is not None else None) or {}).get("action_repeat", 1)
-    return int(repeat or 1)
-
 
 def load_sb3_model(path: str | Path, algo: str = "ppo", device: str = "cpu") -> Any:
     """Any stable-baselines3 model zip, as a Policy (``model.predict``)."""
@@ -135,7 +127,7 @@ class _SB3Agent:
             policy_kwargs={"net_arch": list(config.net_arch)},
             **kwargs,
         )
-        return cls(model, config, _action_repeat(env))
+        return cls(model, config, action_repeat_of(env))
 
     def predict(
         self,

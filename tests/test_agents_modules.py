@@ -80,7 +80,7 @@ def test_losses() -> None:
 def test_mask_composition() -> None:
     s = torch.cat([torch.ones(1, 3, 2, 2), torch.full((1, 1, 2, 2), 10.0)], 1)
     z = torch.cat([-torch.ones(1, 3, 2, 2), torch.full((1, 1, 2, 2), -10.0)], 1)
-    obs, state_img, noise_img, mask = compose_images(s, z, "mask")
+    obs, _, _, mask = compose_images(s, z, "mask")
     assert torch.allclose(obs, torch.ones(1, 3, 2, 2), atol=1e-6) and mask.shape == (1, 1, 2, 2)
     obs, *_ = compose_images(s[:, :3], z[:, :3], "additive")
     assert torch.allclose(obs, torch.zeros(1, 3, 2, 2))
@@ -112,7 +112,7 @@ def test_world_model_loss_and_imagination_shapes() -> None:
     ac = ActorCritic(model.policy_rssm.feature_size, 2, cfg)
     features = ac.imagine(model.policy_rssm, start, 4)
     assert features.shape == (5, 18, model.policy_rssm.feature_size)  # state-only features
-    actor_loss, value_loss, _ = ac.losses(model.policy_rssm, model.reward_head, start)
+    actor_loss, _, _ = ac.losses(model.policy_rssm, model.reward_head, start)
     actor_loss.backward()
     # The actor learns through the dynamics; the world model is not changed by the actor loss.
     assert all(p.grad is None for p in model.parameters())

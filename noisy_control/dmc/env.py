@@ -7,7 +7,6 @@ the task's dynamics, so the same seed and actions give the same ``info["state"]`
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -16,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from noisy_control.conventions import check_choice
 from noisy_control.distractors import VideoBackground
 from noisy_control.dmc import physics as dmc_physics
 from noisy_control.dmc.rendering import RENDER_QUALITIES, KeptCamera, configure_quality
@@ -24,12 +24,6 @@ from noisy_control.videos import VideoPool
 
 _STREAMS = ("physics", "video_choice", "video_start")  # one generator each, spawned per reset
 
-
-def _check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
-    if value not in choices:
-        close = difflib.get_close_matches(str(value), [str(c) for c in choices], n=3, cutoff=0.5)
-        hint = f" Did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown {name} {value!r}; choose from {', '.join(map(str, choices))}.{hint}")
 
 
 def _as_size(size: int | Sequence[int]) -> tuple[int, int]:
@@ -68,11 +62,11 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: str | None = None,
     ) -> None:
         tasks = [f"{d}/{t}" for d, t in DMC_SUITE_TASKS]
-        _check_choice("dm_control task", f"{domain}/{task}", tasks)
-        _check_choice("variant", variant, VARIANTS)
-        _check_choice("split", split, SPLITS)
-        _check_choice("render_quality", render_quality, RENDER_QUALITIES)
-        _check_choice("render_mode", render_mode, [None, "rgb_array"])
+        check_choice("dm_control task", f"{domain}/{task}", tasks)
+        check_choice("variant", variant, VARIANTS)
+        check_choice("split", split, SPLITS)
+        check_choice("render_quality", render_quality, RENDER_QUALITIES)
+        check_choice("render_mode", render_mode, [None, "rgb_array"])
         if int(action_repeat) < 1 or int(episode_length) < 1:
             raise ValueError(f"action_repeat and episode_length must be >= 1, got {action_repeat}, {episode_length}")
         self._init_kwargs = dict(

@@ -142,11 +142,11 @@ def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]
         from agents.sb3 import load_sb3_model
 
         model = load_sb3_model(spec.sb3_zip, spec.sb3_algo)
-        from noisy_control.harness.records import _action_repeat
+        from noisy_control.conventions import action_repeat_of
 
         return (
             model,
-            int(model.num_timesteps) * _action_repeat(env),
+            int(model.num_timesteps) * action_repeat_of(env),
             {"sb3_zip": str(Path(spec.sb3_zip).resolve())},
         )
     if spec.checkpoint:
@@ -166,9 +166,9 @@ class ProgressWrapper(gymnasium.Wrapper):
 
     def __init__(self, env: gymnasium.Env) -> None:
         super().__init__(env)
-        from noisy_control.harness.records import _action_repeat
+        from noisy_control.conventions import action_repeat_of
 
-        self._repeat = _action_repeat(env)
+        self._repeat = action_repeat_of(env)
         self._progress: Any = None
         self._steps = 0
         self._next_refresh = 0.0

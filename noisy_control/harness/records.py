@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from noisy_control.conventions import action_repeat_of
+
 # Mixed into every derived seed so evaluation streams never coincide with training ones
 # (training uses reset(seed=run_seed)).
 _EVAL_STREAM = 0x5EED_E7A1
@@ -54,15 +56,6 @@ class EvalRecord:
         return asdict(self)
 
 
-def _action_repeat(env: Any) -> int:
-    """Env steps per decision: the env's own ``action_repeat`` attribute (what the agents read),
-    else the registered kwarg, else 1."""
-    repeat = getattr(getattr(env, "unwrapped", env), "action_repeat", None)
-    if repeat is None:
-        spec = getattr(env, "spec", None)
-        repeat = ((spec.kwargs if spec is not None else None) or {}).get("action_repeat", 1)
-    return int(repeat or 1)
-
 
 def _fit_action(action: Any, space: Any) -> np.ndarray:
     """A policy may answer with a batch of one (N=1); Gymnasium wants the bare action."""
@@ -86,7 +79,7 @@ def run_episodes(
     Returns (returns, lengths in env steps). The recurrent state is threaded through ``predict``
     and reset with ``episode_start`` at each episode's first step, as stable-baselines3 does.
     """
-    repeat = _action_repeat(env)
+    repeat = action_repeat_of(env)
     returns: list[float] = []
     lengths: list[int] = []
     for episode in range(episodes):

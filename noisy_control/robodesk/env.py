@@ -8,7 +8,6 @@ the physics: the same seed and actions give the same arm trajectory in every var
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -17,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from noisy_control.conventions import check_choice
 from noisy_control.registry import SPLITS, VARIANTS
 from noisy_control.robodesk import task as rules
 from noisy_control.robodesk.distractors import (
@@ -34,12 +34,6 @@ _STREAMS = ("arm", "video", "lights", "camera", "button")  # one generator each,
 ARM_INIT_STD = 0.02  # rad, per joint (robosuite's default initialisation noise, but from our stream)
 MAX_SIZE = 480  # MuJoCo's default offscreen buffer is 640 x 480
 
-
-def _check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
-    if value not in choices:
-        close = difflib.get_close_matches(str(value), [str(c) for c in choices], n=3, cutoff=0.5)
-        hint = f" Did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown {name} {value!r}; choose from {', '.join(map(str, choices))}.{hint}")
 
 
 def _positive_int(name: str, value: Any, low: int = 1, high: int | None = None) -> int:
@@ -81,10 +75,10 @@ class NoisyRoboDeskEnv(gym.Env[np.ndarray, np.ndarray]):
         button_noise: bool | float | None = None,
         render_mode: str | None = None,
     ) -> None:
-        _check_choice("variant", variant, VARIANTS)
-        _check_choice("split", split, SPLITS)
-        _check_choice("render_quality", render_quality, RENDER_QUALITIES)
-        _check_choice("render_mode", render_mode, [None, "rgb_array"])
+        check_choice("variant", variant, VARIANTS)
+        check_choice("split", split, SPLITS)
+        check_choice("render_quality", render_quality, RENDER_QUALITIES)
+        check_choice("render_mode", render_mode, [None, "rgb_array"])
         self.size = _positive_int("size", size, 16, MAX_SIZE)
         self.action_repeat = _positive_int("action_repeat", action_repeat)
         self.episode_length = _positive_int("episode_length", episode_length)
