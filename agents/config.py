@@ -148,6 +148,9 @@ class OursConfig(WorldModelConfig):
     """Conv layers of the state decoder (paper section 4.4: 8)."""
     noise_decoder_depth: int = 4
     """Conv layers of the noise decoder (paper: 4; ignored when symmetric_decoders)."""
+    noise_decoder_width: float = 0.5
+    """Channels of the noise decoder as a fraction of decoder_channels (the paper gives only the
+    depths; half width keeps an update of ``ours`` within 1.6x Dreamer's, docs/agents.md)."""
     symmetric_decoders: bool = False
     """The paper's ablation: the noise decoder as deep as the state decoder (both 8 layers)."""
     composition: str = "mask"
@@ -173,3 +176,9 @@ class OursConfig(WorldModelConfig):
     @property
     def resolved_noise_decoder_depth(self) -> int:
         return self.decoder_depth if self.symmetric_decoders else self.noise_decoder_depth
+
+    @property
+    def resolved_noise_decoder_channels(self) -> tuple[int, ...]:
+        if self.symmetric_decoders:
+            return self.decoder_channels
+        return tuple(max(1, round(c * self.noise_decoder_width)) for c in self.decoder_channels)

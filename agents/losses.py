@@ -56,9 +56,7 @@ def compose_images(
     raise ValueError(f"unknown composition {mode!r}; use 'mask' or 'additive'")
 
 
-def lambda_returns(
-    rewards: torch.Tensor, values: torch.Tensor, discount: float, lambda_: float
-) -> torch.Tensor:
+def lambda_returns(rewards: torch.Tensor, values: torch.Tensor, discount: float, lambda_: float) -> torch.Tensor:
     """TD(lambda) returns of an imagined trajectory.
 
     rewards: (H, N) rewards r_1..r_H of the imagined states 1..H; values: (H + 1, N) values

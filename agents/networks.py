@@ -19,9 +19,7 @@ SUPPORTED_SIZES = (32, 64, 96)
 
 def check_image_size(size: int) -> None:
     if size not in SUPPORTED_SIZES:
-        raise ValueError(
-            f"image side {size} is not supported; use square HxWx3 uint8 images of side {SUPPORTED_SIZES}"
-        )
+        raise ValueError(f"image side {size} is not supported; use square HxWx3 uint8 images of side {SUPPORTED_SIZES}")
 
 
 def preprocess(obs: torch.Tensor) -> torch.Tensor:

@@ -40,7 +40,7 @@ class OursWorldModel(WorldModel):
             cfg.embedding_size,
         )  # fmt: skip
         self.noise_decoder = ConvDecoder(
-            noise_features, self.image_size, cfg.decoder_channels, cfg.resolved_noise_decoder_depth,
+            noise_features, self.image_size, cfg.resolved_noise_decoder_channels, cfg.resolved_noise_decoder_depth,
             out_channels, cfg.embedding_size,
         )  # fmt: skip
         state = RSSM(
@@ -71,9 +71,7 @@ class OursWorldModel(WorldModel):
     def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
         state_out = self.state_decoder(RSSM.features(latents[0]))
         noise_out = self.noise_decoder(RSSM.features(latents[1]))
-        observation, state_img, noise_img, mask = compose_images(
-            state_out, noise_out, self.config.composition
-        )
+        observation, state_img, noise_img, mask = compose_images(state_out, noise_out, self.config.composition)
         return {"observation": observation, "state": state_img, "noise": noise_img, "mask": mask}
 
     def kl_weights(self) -> list[tuple[float, float]]:

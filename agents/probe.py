@@ -64,9 +64,7 @@ def latent_features(agent: Any, data: dict[str, np.ndarray]) -> list[np.ndarray]
         return torch.as_tensor(np.swapaxes(x, 0, 1), device=device)
 
     with torch.no_grad(), agent._autocast():
-        parts = agent.world_model.probe_features(
-            tensor(data["obs"]), tensor(data["action"]), tensor(data["is_first"])
-        )
+        parts = agent.world_model.probe_features(tensor(data["obs"]), tensor(data["action"]), tensor(data["is_first"]))
     return [np.swapaxes(p.float().cpu().numpy(), 0, 1) for p in parts]
 
 
@@ -158,9 +156,7 @@ def decoded_images(agent: Any, data: dict[str, np.ndarray], episode: int = 0) ->
     """Decoder images of one episode, (T, H, W, 3) uint8 (the mask (T, H, W, 3) grey)."""
     device = agent.device
     sl = slice(episode, episode + 1)
-    tensors = [
-        torch.as_tensor(np.swapaxes(data[k][sl], 0, 1), device=device) for k in ("obs", "action", "is_first")
-    ]
+    tensors = [torch.as_tensor(np.swapaxes(data[k][sl], 0, 1), device=device) for k in ("obs", "action", "is_first")]
     with torch.no_grad(), agent._autocast():
         latents, _, _ = agent.world_model.observe(*tensors)
         images = agent.world_model.decode(agent.world_model.stack(latents))

@@ -35,9 +35,7 @@ class WorldModel(nn.Module, abc.ABC):
         self.config = config
         self.encoder = ConvEncoder(image_size, config.encoder_channels, config.embedding_size)
         self.parts = nn.ModuleList(self.build_parts())
-        self.reward_head = ScalarHead(
-            self.parts[0].feature_size, config.head_hidden_size, config.reward_layers
-        )
+        self.reward_head = ScalarHead(self.parts[0].feature_size, config.head_hidden_size, config.reward_layers)
 
     # -- what subclasses define ---------------------------------------------------------------
     @abc.abstractmethod
@@ -139,9 +137,7 @@ class WorldModel(nn.Module, abc.ABC):
         return loss, {k: float(v.detach()) for k, v in metrics.items()}, start
 
     @torch.no_grad()
-    def probe_features(
-        self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor
-    ) -> list[torch.Tensor]:
+    def probe_features(self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor) -> list[torch.Tensor]:
         """Per part, the features [belief, posterior sample] of each step: (T, B, F).
 
         Samples, not means: what the decoders and heads consume. A posterior mean that moves by a

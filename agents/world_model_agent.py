@@ -21,7 +21,7 @@ from agents.imagination import ActorCritic
 from agents.networks import SUPPORTED_SIZES
 from agents.replay import ReplayBuffer
 from agents.rssm import RSSM, LatentState
-from agents.world_model import Latents, WorldModel
+from agents.world_model import WorldModel
 
 CHECKPOINT_FILES = ("agent.pt", "replay.npz", "config.json", "state.json")
 
@@ -88,9 +88,7 @@ class WorldModelAgent:
         self.env = env
         self.config = config
         self.device = resolve_device(config.device)
-        self.use_bf16 = config.precision == "bf16" or (
-            config.precision == "auto" and self.device.type == "cuda"
-        )
+        self.use_bf16 = config.precision == "bf16" or (config.precision == "auto" and self.device.type == "cuda")
         self.action_low = act_space.low.astype(np.float32)
         self.action_high = act_space.high.astype(np.float32)
         action_size = int(act_space.shape[0])
@@ -100,17 +98,11 @@ class WorldModelAgent:
         self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
         torch.manual_seed(config.seed)
         self.world_model = self.build_world_model(image_size, action_size, config).to(self.device)
-        self.actor_critic = ActorCritic(self.world_model.policy_rssm.feature_size, action_size, config).to(
-            self.device
-        )
+        self.actor_critic = ActorCritic(self.world_model.policy_rssm.feature_size, action_size, config).to(self.device)
         adam = dict(eps=config.adam_eps)
         self.model_optimizer = torch.optim.Adam(self.world_model.parameters(), lr=config.model_lr, **adam)
-        self.actor_optimizer = torch.optim.Adam(
-            self.actor_critic.actor.parameters(), lr=config.actor_lr, **adam
-        )
-        self.value_optimizer = torch.optim.Adam(
-            self.actor_critic.value.parameters(), lr=config.value_lr, **adam
-        )
+        self.actor_optimizer = torch.optim.Adam(self.actor_critic.actor.parameters(), lr=config.actor_lr, **adam)
+        self.value_optimizer = torch.optim.Adam(self.actor_critic.value.parameters(), lr=config.value_lr, **adam)
         self.replay = ReplayBuffer(config.replay_capacity, env.observation_space.shape, action_size)
         self.rng = np.random.default_rng(np.random.SeedSequence([config.seed, 1]))
         self.env_steps = 0
@@ -150,9 +142,7 @@ class WorldModelAgent:
             arrays = [torch.as_tensor(a, device=self.device) for a in state]
             latents = tuple(LatentState(arrays[2 * i], arrays[2 * i + 1]) for i in range(len(arrays) // 2))
             prev_action = arrays[-1]
-            starts = (
-                np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
-            )
+            starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
         with torch.no_grad(), self._autocast():
             latents, _ = self.world_model.filter_step(
                 latents, prev_action, torch.as_tensor(obs, device=self.device),
@@ -167,9 +157,7 @@ class WorldModelAgent:
     def _episode_seed(self) -> int:
         return int(np.random.SeedSequence([self.config.seed, 2, self.episodes]).generate_state(1)[0])
 
-    def learn(
-        self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000
-    ) -> None:
+    def learn(self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000) -> None:
         """Train until ``env_steps >= total_env_steps``; call ``callback(env_steps, self)`` each time
         ``env_steps`` reaches a multiple of ``eval_every`` (a False return stops training)."""
         if eval_every <= 0:
@@ -287,9 +275,7 @@ class WorldModelAgent:
         config = cls.config_class.from_dict(meta["config"])
         if env is None:
             if meta.get("env_id") is None:
-                raise ValueError(
-                    f"{path} has no env id (the agent was built on an unregistered env); pass env"
-                )
+                raise ValueError(f"{path} has no env id (the agent was built on an unregistered env); pass env")
             env = gym.make(meta["env_id"], **meta.get("env_kwargs", {}))
         agent = cls(env, config)
         tensors = torch.load(path / "agent.pt", map_location=agent.device, weights_only=True)
@@ -308,6 +294,3 @@ class WorldModelAgent:
         agent.next_train = int(state["next_train"])
         agent.rng.bit_generator.state = state["numpy_rng"]
         return agent
-
-    def latents_to_state(self, latents: Latents, action: torch.Tensor) -> tuple[np.ndarray, ...]:
-        return (*(t.cpu().numpy() for lat in latents for t in lat), action.cpu().numpy())

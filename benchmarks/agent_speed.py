@@ -74,7 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch", type=int, default=None, help="override the batch size (paper: 50)")
     parser.add_argument("--length", type=int, default=None, help="override the sequence length (paper: 50)")
     parser.add_argument("--size", type=int, default=64, choices=(32, 64, 96), help="image side")
+    parser.add_argument("--noise-width", type=float, default=None, help="ours' noise decoder width (default 0.5)")
+    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     args = parser.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
 
     env_kwargs = dict(size=args.size, action_repeat=2, episode_length=1000)
     results = {}
@@ -84,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         cls = agent_class(name)
         cfg = cls.config_preset("paper")
         overrides = {k: v for k, v in (("batch_size", args.batch), ("sequence_length", args.length)) if v}
+        if name == "ours" and args.noise_width:
+            overrides["noise_decoder_width"] = args.noise_width
         cfg = dataclasses.replace(cfg, **overrides)
         agent = cls.build(env, cfg)
         _fill(agent, max(2 * cfg.sequence_length, 600), np.random.default_rng(0))
@@ -107,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     updates_per_million = 1_000_000 / paper.train_every * paper.train_steps
     precision = "bf16 autocast" if any_agent.use_bf16 else "fp32"
     print(f"device: {any_agent.device} ({precision}), torch threads {torch.get_num_threads()}")
+    print(
+        f"ours noise decoder channels {cfg.resolved_noise_decoder_channels}, depth {cfg.resolved_noise_decoder_depth}"
+    )
     print(f"batch {cfg.batch_size} x length {cfg.sequence_length}, image {args.size}x{args.size}, "
           f"action dims {len(any_agent.action_low)}, {args.updates} timed updates")  # fmt: skip
     for name, agent in agents.items():

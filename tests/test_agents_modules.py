@@ -122,6 +122,8 @@ def test_world_model_loss_and_imagination_shapes() -> None:
 def test_symmetric_switch_and_zoo() -> None:
     assert OursSymmetricAgent.config_preset("paper").resolved_noise_decoder_depth == 8
     assert OursAgent.config_preset("paper").resolved_noise_decoder_depth == 4
+    assert OursAgent.config_preset("paper").resolved_noise_decoder_channels == (64, 32, 16)
+    assert OursSymmetricAgent.config_preset("paper").resolved_noise_decoder_channels == (128, 64, 32)
     assert agent_class("ours-symmetric") is OursSymmetricAgent
     cfg = dataclasses.replace(OursConfig.preset("debug"), symmetric_decoders=True)
     assert OursWorldModel(32, 2, cfg).noise_decoder.depth == 8
