@@ -9,6 +9,7 @@ stratified bootstrap written here (rliable.library needs ``arch``, which breaks 
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -74,13 +75,15 @@ def _rliable_ci(
     except Exception:  # rliable.library imports arch, broken with pandas >= 3: use ours
         return None
     data = arrays[0] if len(arrays) == 1 else list(arrays)
-    _, intervals = library.get_interval_estimates(
-        {"x": data},
-        lambda *a: np.array([func(*a)]),
-        reps=reps,
-        confidence_interval_size=size,
-        random_state=np.random.RandomState(seed),
-    )
+    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable hands it
+        warnings.simplefilter("ignore", FutureWarning)
+        _, intervals = library.get_interval_estimates(
+            {"x": data},
+            lambda *a: np.array([func(*a)]),
+            reps=reps,
+            confidence_interval_size=size,
+            random_state=np.random.RandomState(seed),
+        )
     return float(intervals["x"][0, 0]), float(intervals["x"][1, 0])
 
 
