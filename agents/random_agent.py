@@ -15,6 +15,7 @@ import numpy as np
 
 from agents.base import EvalCallback
 from noisy_control.conventions import action_repeat_of
+from noisy_control.harness.runs import atomic_write_text
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,7 @@ class RandomAgent:
             "rng": self._rng.bit_generator.state,
             "episodes": self._episodes,
         }
-        Path(path).write_text(json.dumps(state), encoding="utf-8")
+        atomic_write_text(path, json.dumps(state))
 
     @classmethod
     def load(cls, path: str | Path, env: Any | None = None) -> RandomAgent:

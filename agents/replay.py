@@ -68,12 +68,14 @@ class ReplayBuffer:
 
     # -- persistence (npz, no pickle) ---------------------------------------------------------
     def save(self, path: str | Path) -> None:
-        """Write the filled part in chronological order (oldest first)."""
-        oldest = self.position if self.size == self.capacity else 0
-        order = (oldest + np.arange(self.size)) % self.capacity
+        """Write the filled part as stored (views, no copy: the frames can be gigabytes) and the ring's position.
+
+        ``path`` may be a path or an open binary file.
+        """
+        n = self.size
         np.savez(
-            path, obs=self.obs[order], action=self.action[order], reward=self.reward[order],
-            is_first=self.is_first[order], capacity=np.int64(self.capacity),
+            path, obs=self.obs[:n], action=self.action[:n], reward=self.reward[:n], is_first=self.is_first[:n],
+            capacity=np.int64(self.capacity), position=np.int64(self.position),
         )  # fmt: skip
 
     @classmethod
@@ -85,6 +87,7 @@ class ReplayBuffer:
             buffer.action[:n] = data["action"]
             buffer.reward[:n] = data["reward"]
             buffer.is_first[:n] = data["is_first"]
+            position = int(data["position"]) if "position" in data else n % buffer.capacity
         buffer.size = n
-        buffer.position = n % buffer.capacity
+        buffer.position = position
         return buffer

@@ -7,9 +7,11 @@ action repeat (``env.unwrapped.action_repeat`` if present, else 1), as in the pa
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Callable
 from contextlib import nullcontext
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, BinaryIO, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -246,8 +248,10 @@ class WorldModelAgent:
         }
         if torch.cuda.is_available():
             tensors["cuda_rng"] = torch.cuda.get_rng_state_all()
-        torch.save(tensors, path / "agent.pt")
-        self.replay.save(path / "replay.npz")
+        # Each file is written under a temporary name and renamed, state.json last: a kill mid-save
+        # leaves the previous complete checkpoint (or none), never a torn file.
+        _write_atomic(path / "agent.pt", lambda stream: torch.save(tensors, stream))
+        _write_atomic(path / "replay.npz", self.replay.save)
         meta = {
             "agent": f"{type(self).__module__}:{type(self).__name__}",
             "agent_name": self.agent_name,
@@ -256,13 +260,14 @@ class WorldModelAgent:
             "env_kwargs": self.env_kwargs,
             "action_repeat": self.action_repeat,
         }
-        (path / "config.json").write_text(json.dumps(meta, indent=2, default=str))
+        config_text = json.dumps(meta, indent=2, default=str).encode()
+        _write_atomic(path / "config.json", lambda stream: stream.write(config_text))
         state = {
             "env_steps": self.env_steps, "episodes": self.episodes, "updates": self.updates,
             "next_train": self.next_train, "in_episode": self._obs is not None,
             "numpy_rng": self.rng.bit_generator.state,
         }  # fmt: skip
-        (path / "state.json").write_text(json.dumps(state, indent=2))
+        _write_atomic(path / "state.json", lambda stream: stream.write(json.dumps(state, indent=2).encode()))
 
     @classmethod
     def load(cls, path: str | Path, env: gym.Env | None = None) -> WorldModelAgent:
@@ -294,3 +299,13 @@ class WorldModelAgent:
         agent.next_train = int(state["next_train"])
         agent.rng.bit_generator.state = state["numpy_rng"]
         return agent
+
+
+def _write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> None:
+    """Write through ``write(stream)`` into a temporary file beside ``path``, then rename it over ``path``."""
+    temporary = path.with_name(path.name + ".tmp")
+    with open(temporary, "wb") as stream:
+        write(stream)
+        stream.flush()
+        os.fsync(stream.fileno())
+    os.replace(temporary, path)

@@ -20,6 +20,7 @@ from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
 from leaderboard.tables import Table, build_table, render_csv, render_latex, render_markdown
+from noisy_control.harness.runs import atomic_write_text
 
 PAPER_BUDGET = "1M steps, eval 10x1000 every 5k"
 
@@ -202,7 +203,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sections.append("\n".join(["Probes (agents.probe):", *_probes(runs, plots)]))
     text = render_csv(tables) if args.format == "csv" else "\n\n".join(sections) + "\n"
     if args.out:
-        Path(args.out).write_text(text, encoding="utf-8")
+        atomic_write_text(args.out, text)
     else:
         sys.stdout.write(text)
     return 0

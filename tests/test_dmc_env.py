@@ -82,6 +82,8 @@ def test_episode_is_500_decisions_ended_by_truncation() -> None:
         assert not terminated and 0.0 <= reward <= 2.0  # two control steps of reward in [0, 1]
         done = truncated
     assert decisions == 500 and info["control_steps"] == 1000
+    with pytest.raises(gym.error.ResetNeeded, match="truncated"):
+        env.unwrapped.step(env.action_space.sample())
 
 
 def test_actions_map_onto_the_action_spec() -> None:

@@ -77,3 +77,16 @@ def test_rollback_drops_rows_past_the_checkpoint_and_duplicates(tmp_path: Path) 
     assert run.rollback_to(200) == 2
     assert [r["env_step"] for r in read_jsonl(run.evals_path)[0]] == [100, 200]
     assert [r["env_step"] for r in read_jsonl(run.metrics_path)[0]] == [100, 200]
+
+
+def test_force_wipes_results_but_keeps_the_open_log(tmp_path: Path) -> None:
+    run = RunDir(tmp_path / "run")
+    run.prepare({"agent": "random"}, resume=False, force=False)
+    append_jsonl(run.evals_path, {"env_step": 5})
+    (run.root / "checkpoints").mkdir()
+    with open(run.log_path, "a", encoding="utf-8") as log:  # the run's logger holds it open
+        log.write("started\n")
+        run.prepare({"agent": "random"}, resume=False, force=True)
+        log.write("after force\n")
+    assert not run.evals_path.exists() and not (run.root / "checkpoints").exists()
+    assert run.log_path.read_text() == "started\nafter force\n"

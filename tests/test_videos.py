@@ -135,3 +135,12 @@ def test_prepare_command_fills_the_cache(tmp_path: Path) -> None:
     root = kinetics_folder(tmp_path / "k400", per_split=1)
     assert main(["videos", "prepare", "--video-dir", str(root), "--size", "16"]) == 0
     assert main(["videos", "prepare", "--video-dir", str(tmp_path / "nowhere")]) == 2
+
+
+def test_empty_cache_file_is_rebuilt(tmp_path: Path) -> None:
+    from noisy_control.videos.cache import ClipCache
+
+    cache = ClipCache(tmp_path)
+    cache.path("k").parent.mkdir(parents=True, exist_ok=True)
+    cache.path("k").write_bytes(b"")  # e.g. a full disk truncated it
+    np.testing.assert_array_equal(cache.get("k", lambda: np.ones((2, 3), np.uint8)), np.ones((2, 3)))

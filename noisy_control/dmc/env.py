@@ -139,6 +139,8 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray):
         if self._last_obs is None:
             raise gym.error.ResetNeeded("call reset() before step()")
+        if self._control_steps >= self.episode_length:
+            raise gym.error.ResetNeeded("the episode was truncated: call reset() before stepping again")
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
             raise ValueError(f"action has shape {action.shape}, expected {self.action_space.shape}")

@@ -182,7 +182,13 @@ class RunDir:
         """
         existing = self.read_config()
         if existing is not None and force:
-            shutil.rmtree(self.root)
+            for child in self.root.iterdir():  # keep log.txt: this run's logger already writes to it
+                if child == self.log_path:
+                    continue
+                if child.is_dir():
+                    shutil.rmtree(child)
+                else:
+                    child.unlink()
             existing = None
         if existing is not None:
             diff = config_difference(existing, config)

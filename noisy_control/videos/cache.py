@@ -69,7 +69,7 @@ class ClipCache:
         path = self.path(key)
         try:
             clip = np.load(path)
-        except (FileNotFoundError, ValueError, OSError):  # absent or torn: rebuild
+        except (FileNotFoundError, ValueError, OSError, EOFError):  # absent, empty or torn: rebuild
             clip = np.ascontiguousarray(build())
             save_atomic(path, clip)
         clip.setflags(write=False)
