@@ -116,7 +116,7 @@ class WorldModelAgent:
         self._act_state: Any = None
 
     def _autocast(self) -> Any:
-        return torch.autocast("cuda", dtype=torch.bfloat16) if self.use_bf16 else nullcontext()
+        return torch.autocast(self.device.type, dtype=torch.bfloat16) if self.use_bf16 else nullcontext()
 
     def _to_env(self, action: np.ndarray) -> np.ndarray:
         """Model actions in [-1, 1] -> the env's bounds."""
