@@ -24,6 +24,7 @@ from agents.networks import SUPPORTED_SIZES
 from agents.replay import ReplayBuffer
 from agents.rssm import RSSM, LatentState
 from agents.world_model import WorldModel
+from noisy_control.conventions import action_repeat_of
 
 CHECKPOINT_FILES = ("agent.pt", "replay.npz", "config.json", "state.json")
 
@@ -94,7 +95,7 @@ class WorldModelAgent:
         self.action_low = act_space.low.astype(np.float32)
         self.action_high = act_space.high.astype(np.float32)
         action_size = int(act_space.shape[0])
-        self.action_repeat = int(getattr(env.unwrapped, "action_repeat", 1))
+        self.action_repeat = action_repeat_of(env)
         spec = getattr(env, "spec", None)
         self.env_id = spec.id if spec is not None else None
         self.env_kwargs = dict(spec.kwargs) if spec is not None else {}

@@ -25,8 +25,7 @@ class VideoBackground:
     """
 
     def __init__(self, pool: VideoPool, fixed_clip: int | None = None) -> None:
-        if fixed_clip is not None and not 0 <= fixed_clip < len(pool):
-            raise ValueError(f"uniform_video={fixed_clip} is outside the pool of {len(pool)} training videos")
+        pool.check_fixed_clip(fixed_clip)
         self.pool = pool
         self.fixed_clip = fixed_clip
         self.clip_index = -1
@@ -34,7 +33,7 @@ class VideoBackground:
         self._frame = 0
 
     def reset(self, choice_rng: np.random.Generator, start_rng: np.random.Generator) -> None:
-        self.clip_index = self.fixed_clip if self.fixed_clip is not None else self.pool.sample_index(choice_rng)
+        self.clip_index = self.pool.episode_clip_index(choice_rng, self.fixed_clip)
         self._clip = self.pool.clip(self.clip_index)
         self._frame = int(start_rng.integers(len(self._clip)))
 

@@ -20,7 +20,7 @@ from noisy_control.distractors import VideoBackground
 from noisy_control.dmc import physics as dmc_physics
 from noisy_control.dmc.rendering import RENDER_QUALITIES, KeptCamera, configure_quality
 from noisy_control.registry import DMC_SUITE_TASKS, SPLITS, VARIANTS
-from noisy_control.videos import VideoPool
+from noisy_control.videos import VideoPool, fixed_clip_for
 
 _STREAMS = ("physics", "video_choice", "video_start")  # one generator each, spawned per reset
 
@@ -87,8 +87,7 @@ class NoisyDMCEnv(gym.Env[np.ndarray, np.ndarray]):
             dmc_physics.patch_agent_colours(self._env.physics.model)
             pool = VideoPool.create(split, self.size, color=False, video_dir=video_dir, classes=video_classes,
                                    procedural_pool_size=procedural_videos)
-            fixed = uniform_video if (variant == "uniform" and split == "train") else None
-            self.background = VideoBackground(pool, fixed_clip=fixed)
+            self.background = VideoBackground(pool, fixed_clip=fixed_clip_for(variant, split, uniform_video))
         # The camera (and its GL context) is made at the first render, not here: vector envs build
         # a throwaway env in the parent before forking, and a forked GL context deadlocks.
         self._camera: KeptCamera | None = None

@@ -14,6 +14,7 @@ import numpy as np
 
 from noisy_control.robodesk.render import CAMERA_AT, CAMERA_FROM
 from noisy_control.robodesk.scene import LIGHT_BASE_DIRS, SCREEN_TEX
+from noisy_control.videos import VideoPool
 
 # Lights (anchors.md): three directional lights swinging on circles of these radii, angular speeds
 # [1, sqrt 8, sqrt 28] / 15 rad per sub-step, flicker N(0.3 sin(angle) - 0.15, 0.15).
@@ -76,49 +77,10 @@ class NoiseConfig:
         return asdict(self)
 
 
-def _placeholder_clip(split: str, index: int, size: tuple[int, int], length: int = 120) -> np.ndarray:
-    """(T, H, W, 3) uint8 moving colour bands; used only if noisy_control.videos is unavailable."""
-    rng = np.random.default_rng((0x7EA1 if split == "train" else 0x7E57, index))
-    freq, speed, hue = rng.uniform(0.05, 0.3, 3), rng.uniform(0.05, 0.4, 3), rng.uniform(0, 2 * np.pi, 3)
-    yy, xx = np.mgrid[: size[0], : size[1]]
-    frames = [
-        np.stack([127.5 + 127.5 * np.sin(freq[c] * (xx + yy * (c - 1)) + speed[c] * t + hue[c])
-                  for c in range(3)], -1)
-        for t in range(length)
-    ]
-    return np.asarray(frames, dtype=np.uint8)
-
-
-class _PlaceholderPool:
-    """Stands in for noisy_control.videos.VideoPool (same sample_index/clip API)."""
-
-    def __init__(self, split: str, size: tuple[int, int]) -> None:
-        self.split, self.size = split, size
-
-    def __len__(self) -> int:
-        return 64
-
-    def sample_index(self, rng: np.random.Generator) -> int:
-        return int(rng.integers(len(self)))
-
-    def clip(self, index: int) -> np.ndarray:
-        return _placeholder_clip(self.split, index, self.size)
-
-    def describe(self) -> dict[str, object]:
-        return {"source": "placeholder", "split": self.split, "clips": len(self), "size": list(self.size),
-                "color": True}
-
-
-def make_pool(split: str, video_dir: str | None, classes: Any) -> Any:
-    """The colour clip pool of ``split`` at half-screen size (VideoPool, or the placeholder)."""
-    size = (SCREEN_TEX[0], SCREEN_TEX[1] // 2)
-    try:
-        from noisy_control.videos import VideoPool
-    except ImportError:  # pragma: no cover - only before noisy_control.videos existed
-        if video_dir is not None:
-            raise
-        return _PlaceholderPool(split, size)
-    return VideoPool.create(split, size, color=True, video_dir=video_dir, classes=classes)
+def make_pool(split: str, video_dir: str | None, classes: Any) -> VideoPool:
+    """The colour clip pool of ``split`` at half-screen size."""
+    return VideoPool.create(split, (SCREEN_TEX[0], SCREEN_TEX[1] // 2), color=True, video_dir=video_dir,
+                            classes=classes)
 
 
 class TVScreen:
@@ -131,9 +93,9 @@ class TVScreen:
 
     BLANK = np.array([13, 13, 15], dtype=np.uint8)  # the dark screen of an idle TV
 
-    def __init__(self, pool: Any | None, fixed_clip: int | None = None) -> None:
-        if pool is not None and fixed_clip is not None and not 0 <= fixed_clip < len(pool):
-            raise ValueError(f"uniform_video={fixed_clip} is outside the pool of {len(pool)} training videos")
+    def __init__(self, pool: VideoPool | None, fixed_clip: int | None = None) -> None:
+        if pool is not None:
+            pool.check_fixed_clip(fixed_clip)
         self.pool, self.fixed_clip = pool, fixed_clip
         self.clip_index = -1
         self._clip: np.ndarray | None = None
@@ -147,7 +109,7 @@ class TVScreen:
         self.t = 0
         if self.pool is None:
             return
-        self.clip_index = self.fixed_clip if self.fixed_clip is not None else self.pool.sample_index(rng)
+        self.clip_index = self.pool.episode_clip_index(rng, self.fixed_clip)
         self._clip = self.pool.clip(self.clip_index)
         self._green = self._clip[..., 1].reshape(len(self._clip), -1).mean(axis=1) / 255.0
         self._starts = (int(rng.integers(len(self._clip))), int(rng.integers(len(self._clip))))

@@ -29,6 +29,7 @@ from noisy_control.robodesk.distractors import (
 )
 from noisy_control.robodesk.render import RENDER_QUALITIES, DeskRenderer
 from noisy_control.robodesk.scene import ACTION_DIM, CONTROL_FREQ, DeskWorld
+from noisy_control.videos import fixed_clip_for
 
 _STREAMS = ("arm", "video", "lights", "camera", "button")  # one generator each, spawned per reset
 ARM_INIT_STD = 0.02  # rad, per joint (robosuite's default initialisation noise, but from our stream)
@@ -95,11 +96,10 @@ class NoisyRoboDeskEnv(gym.Env[np.ndarray, np.ndarray]):
         self.variant, self.split, self.render_mode = variant, split, render_mode
 
         fixed_clip = _positive_int("uniform_video", uniform_video, 0)
-        fixed = fixed_clip if (variant == "uniform" and split == "train") else None
         pool = None
         if self.noise.tv_video:
             pool = make_pool(split, None if video_dir is None else str(video_dir), video_classes)
-        self.screen = TVScreen(pool, fixed_clip=fixed)
+        self.screen = TVScreen(pool, fixed_clip=fixed_clip_for(variant, split, fixed_clip))
         self.lights = LightRig(self.noise.flicker, self.noise.light_swing)
         self.camera = CameraJitter(self.noise.camera_jitter)
         self.button_noise = ButtonNoise(self.noise.button_noise)

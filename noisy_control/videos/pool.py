@@ -46,6 +46,12 @@ class _FileClip:
         return files.decode_clip(self.path, size, color)
 
 
+def fixed_clip_for(variant: str, split: str, uniform_video: int) -> int | None:
+    """The variants' video rule: ``uniform`` training episodes all show one clip; every other
+    noisy setting (``diverse``, and any test split) draws a clip per episode."""
+    return uniform_video if (variant == "uniform" and split == "train") else None
+
+
 class VideoPool:
     """The clips one split may show, each (T, H, W) uint8 grey or (T, H, W, 3) uint8 RGB.
 
@@ -124,6 +130,14 @@ class VideoPool:
 
     def sample_index(self, rng: np.random.Generator) -> int:
         return int(rng.integers(len(self._clips)))
+
+    def check_fixed_clip(self, fixed_clip: int | None) -> None:
+        if fixed_clip is not None and not 0 <= fixed_clip < len(self):
+            raise ValueError(f"uniform_video={fixed_clip} is outside the pool of {len(self)} training videos")
+
+    def episode_clip_index(self, rng: np.random.Generator, fixed_clip: int | None) -> int:
+        """The clip of a new episode: ``fixed_clip`` if set (draws nothing), else a uniform draw."""
+        return fixed_clip if fixed_clip is not None else self.sample_index(rng)
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """A clip drawn uniformly with the caller's generator."""
