@@ -166,7 +166,10 @@ class OursConfig(WorldModelConfig):
     def preset_overrides(cls, name: str) -> dict[str, Any]:
         overrides = super().preset_overrides(name)
         if name == "debug":
-            overrides.update(noise_deterministic_size=32, noise_stochastic_size=8)
+            # No free nats on KL_s: the synthetic dot's state is worth far less than a nat per
+            # step, so free nats would let s hold the distractors at no cost, while every nat in z
+            # is paid for (measured in docs/agents.md: the state is then in s more reliably).
+            overrides.update(noise_deterministic_size=32, noise_stochastic_size=8, free_nats=0.0)
         return overrides
 
     def __post_init__(self) -> None:

@@ -22,14 +22,15 @@ from agents.probe import main, probe_agent, probe_run, reconstruction_grid
 ENV_ID = "NoisySynthetic/Dot-diverse-v0"
 # Two distractors (default 4): with 4 the world model needs more updates than a test can afford.
 ENV_KWARGS = {"num_distractors": 2}
-TRAIN_ENV_STEPS = 4000  # 720 updates of the debug preset
+TRAIN_ENV_STEPS = 6000  # 1100 updates of the debug preset
 # Measured after TRAIN_ENV_STEPS (seed 0, 30 probe episodes, docs/agents.md): r2_state_from_s
-# 0.34, r2_state_from_z -0.13 (the swapped model: -0.13 / 0.34); reward R2 on replay windows 0.36
-# (untrained: -11.6); return 142 vs 118 for random actions. (With a full-width noise decoder:
-# 0.52 / 0.00 and return 148.) Thresholds leave room for other machines' floating point.
-MIN_R2_STATE_FROM_S = 0.2
+# 0.48, r2_state_from_z 0.09 (the swapped model: 0.09 / 0.48); reward R2 on replay windows 0.57
+# (untrained: -11.7); return 140 vs 118 for random actions. Other seeds give s 0.41-0.44 with z
+# 0.17-0.22 (docs/agents.md): the gap threshold holds for seed 0, the seed the test uses.
+# Thresholds leave room for other machines' floating point.
+MIN_R2_STATE_FROM_S = 0.3
 MIN_R2_GAP = 0.3
-MIN_REWARD_R2 = 0.25
+MIN_REWARD_R2 = 0.4
 
 
 def make_env(**kwargs) -> gym.Env:
@@ -90,7 +91,7 @@ def test_probe_state_in_s_not_z(trained) -> None:
 def test_reward_prediction_from_s(trained) -> None:
     """p(r_t | s_t) fits the rewards of replayed sequences far better than their mean does.
 
-    Measured on the training distribution (replay windows of the training length): R2 0.36 after
+    Measured on the training distribution (replay windows of the training length): R2 0.57 after
     TRAIN_ENV_STEPS. On fresh 100-decision episodes of the test split it is still low (0.05-0.2,
     docs/agents.md): this short training does not generalise the reward far yet.
     """
@@ -210,9 +211,11 @@ def test_dreamer_loss_falls_and_resume_is_exact(single_thread, tmp_path) -> None
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)  # longer than the default 600 s: the training alone takes about 10 minutes
 @pytest.mark.xfail(
-    reason="measured: after 20k env steps (3900 debug updates) r2_state_from_s 0.21 vs z -0.09, gap just "
-    "under the 0.3 threshold; 4 distractors need a longer training or a larger model",
+    reason="measured: after 20k env steps (3900 debug updates) the state-in-s check does not hold yet "
+    "(docs/agents.md gives the numbers); 4 distractors need a longer training or a larger model",
+    raises=AssertionError,  # only the disentanglement check may fail; a crash or a timeout is an error
     strict=False,
 )
 def test_ours_on_four_distractors_longer(single_thread) -> None:

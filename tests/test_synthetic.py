@@ -62,6 +62,15 @@ def test_variants_noise_streams() -> None:
     assert len(seen) == 5  # successive resets without a seed keep drawing new configurations
 
 
+def test_noise_entries_are_ordered_by_disc_size() -> None:
+    """Entry i of info["noise"] is the i-th largest disc: a label a model can read off the pixels."""
+    env = NoisyDotEnv("diverse", num_distractors=4)
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        assert np.allclose(info["noise"].reshape(-1, 2), env._noise_pos)
+        assert np.all(np.diff(env._noise_radius) <= 0), env._noise_radius
+
+
 def test_reward_from_state_only_and_truncation() -> None:
     env = NoisyDotEnv("diverse", episode_length=20)
     _, info = env.reset(seed=0)
