@@ -12,9 +12,9 @@ seed ``k`` of split ``train`` is ``SeedSequence([k, 0])``, of ``test`` ``SeedSeq
 
 ``info["state"]`` is the true state, (4,) float32: dot x, y, target x, y in [0, 1] (the target is
 the centre unless ``random_target``).
-``info["noise"]`` is the true noise, (2 * num_distractors,) float32: distractor centres x, y (largest disc first) in
-[0, 1] (empty for ``noiseless``). The reward depends on the state only; episodes end by
-truncation only.
+``info["noise"]`` is the true noise, (2 * num_distractors,) float32: distractor centres x, y in
+[0, 1], largest disc first (empty for ``noiseless``). The reward depends on the state only;
+episodes end by truncation only.
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ class NoisyDotEnv(gym.Env):
         self._noise_colour = np.stack([grey, grey, blue], 1).astype(np.uint8)
         # Largest disc first: entry i of info["noise"] is then "the i-th largest disc", a label
         # the image shows (a random index would be a label no model could read off the pixels),
-        # and smaller discs are drawn over larger ones, so none hides entirely behind another.
+        # and smaller discs are drawn over larger ones, so no disc hides entirely behind another disc.
         order = np.argsort(-self._noise_radius, kind="stable")
         self._noise_pos, self._noise_vel = self._noise_pos[order], self._noise_vel[order]
         self._noise_radius, self._noise_colour = self._noise_radius[order], self._noise_colour[order]
