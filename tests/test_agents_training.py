@@ -211,7 +211,7 @@ def test_dreamer_loss_falls_and_resume_is_exact(single_thread, tmp_path) -> None
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1800)  # longer than the default 600 s: the training alone takes about 10 minutes
+@pytest.mark.timeout(1800)  # the default 600 s is too short: the run took 13 minutes on 2 shared cores
 @pytest.mark.xfail(
     reason="measured: after 20k env steps (3900 debug updates) the state-in-s check does not hold yet "
     "(docs/agents.md gives the numbers); 4 distractors need a longer training or a larger model",
@@ -219,7 +219,7 @@ def test_dreamer_loss_falls_and_resume_is_exact(single_thread, tmp_path) -> None
     strict=False,
 )
 def test_ours_on_four_distractors_longer(single_thread) -> None:
-    """The default env (4 distractors) after a longer training (about 10 minutes on 2 cores)."""
+    """The default env (4 distractors) after a longer training (13 minutes measured on 2 shared cores)."""
     env = gym.make(ENV_ID)
     agent = OursAgent.build(env, OursAgent.config_preset("debug"))
     agent.learn(20_000, eval_every=5000)
