@@ -1,7 +1,13 @@
-"""The small interface the evaluation harness calls for every agent.
+"""The small interface the evaluation harness calls for every agent, and the seed rule they share.
 
 The harness only needs ``Policy`` (anything with ``predict``, as in stable-baselines3), so SB3
-models plug in unchanged. Trainable agents implement ``Agent`` on top of it.
+models and user policies plug in unchanged. Trainable agents implement ``Agent`` on top of it:
+exactly the methods below are what the harness calls.
+
+Seeds: the harness owns one seed per run and hands it to the agent as ``config.seed``. The agent
+derives every training episode's reset seed from it with ``training_episode_seed`` (episode
+``k`` of the run resets with ``training_episode_seed(seed, k)``); the harness derives the
+evaluation episodes' seeds from the same run seed by a rule of its own, disjoint from this one.
 """
 
 from __future__ import annotations
@@ -15,6 +21,13 @@ import numpy as np
 # Called by Agent.learn every `eval_every` env steps with (env_steps_so_far, agent); returning
 # False stops training early. The harness evaluates and checkpoints inside it.
 EvalCallback = Callable[[int, "Agent"], bool | None]
+
+_TRAINING_STREAM = 2  # mixed into training seeds; evaluation seeds use a stream of their own
+
+
+def training_episode_seed(run_seed: int, episode: int) -> int:
+    """The reset seed of training episode ``episode`` (0, 1, ...) of the run seeded ``run_seed``."""
+    return int(np.random.SeedSequence([int(run_seed), _TRAINING_STREAM, int(episode)]).generate_state(1)[0])
 
 
 @runtime_checkable
@@ -47,12 +60,21 @@ class Agent(Policy, Protocol):
     env_steps: int
 
     @classmethod
+    def config_preset(cls, name: str) -> Any:
+        """The frozen config of a named preset (``paper``, ``debug``); ValueError for others."""
+        ...
+
+    @classmethod
     def build(cls, env: Any, config: Any) -> Agent:
         """Make a fresh agent for ``env`` (a Gymnasium env) with a resolved config."""
         ...
 
     def learn(self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000) -> None:
         """Train until ``env_steps == total_env_steps``, calling ``callback`` every ``eval_every``."""
+        ...
+
+    def metrics(self) -> dict[str, float]:
+        """The latest training metrics (plain floats; {} when there are none yet)."""
         ...
 
     def save(self, path: str | Path) -> None:

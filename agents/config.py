@@ -1,7 +1,7 @@
 """Frozen configs of the world-model agents, with the ``paper`` and ``debug`` presets.
 
 Every field has a docstring (the string under it). Override with ``dataclasses.replace``; the
-resolved config is written as JSON beside every checkpoint (``config.json``).
+resolved config is written as JSON beside every checkpoint (``agent_config.json``).
 """
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ class OursConfig(WorldModelConfig):
     kl_noise_weight: float = 0.25
     """beta = kl_scale * kl_noise_weight multiplies KL_z (Denoised-MDP: 0.25; 0.125 for RoboDesk)."""
     free_nats_noise: float = 0.0
-    """Free nats of the noise KL (anchors give free nats for the signal part only)."""
+    """Free nats of the noise KL (Denoised-MDP gives free nats to the signal part only)."""
 
     @classmethod
     def preset_overrides(cls, name: str) -> dict[str, Any]:

@@ -1,23 +1,25 @@
 """Disentanglement, measured: linear probes of the latents and reconstruction grids.
 
-``probe_run(run_dir)`` loads a saved agent, collects episodes with its policy and fits ridge
-regressions from the posterior features ([belief, posterior sample]) of s and of z to the true state
+``probe_agent(agent, env)`` collects episodes with the agent's policy and fits ridge regressions
+from the posterior features ([belief, posterior sample]) of s and of z to the true state
 (``info["state"]``) and, where the env exposes it, the true noise (``info["noise"]``); it reports
-R2 on held-out episodes. ``reconstruction_grid(run_dir, out_png)`` draws observation, state-decoder
-image, noise-decoder image and mask of one episode (the paper's appendix table 5).
+R2 on held-out episodes. ``reconstruction_grid(agent, env, out_png)`` draws observation,
+state-decoder image, noise-decoder image and mask of one episode (the paper's appendix table 5).
+``load_saved_agent(path)`` rebuilds what ``Agent.save(path)`` wrote, through the zoo's table.
 
-Command line: ``noisy-probe RUN_DIR [--json] [--episodes N] [--grid out.png]``.
+The harness runs these at the end of a run and writes ``probe.json``; ``noisy-probe`` (in the
+leaderboard package, which knows run directories) runs them on a saved run.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+
+from noisy_control.fileio import atomic_write, read_json
 
 # ---------------------------------------------------------------------------------------------
 # Episodes
@@ -128,24 +130,24 @@ def probe_agent(
     return result
 
 
-def _load(run_dir: str | Path) -> tuple[Any, Any]:
-    import importlib
-
-    run_dir = Path(run_dir)
-    config_path = run_dir / "config.json"
-    if not config_path.exists():
-        raise ValueError(f"{run_dir} holds no config.json: pass the directory agent.save(dir) wrote")
-    meta = json.loads(config_path.read_text())
-    module_name, class_name = meta["agent"].split(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
-    agent = cls.load(run_dir)
-    return agent, agent.env
+def supports_probe(agent: Any) -> bool:
+    """True for agents with a world model that exposes per-part posterior features."""
+    return hasattr(getattr(agent, "world_model", None), "probe_features")
 
 
-def probe_run(run_dir: str | Path, episodes: int = 20, seed: int = 12345) -> dict[str, float]:
-    """Load the agent saved in ``run_dir`` (rebuilding its env) and probe it (see ``probe_agent``)."""
-    agent, env = _load(run_dir)
-    return probe_agent(agent, env, episodes=episodes, seed=seed)
+def load_saved_agent(path: str | Path, env: Any | None = None) -> Any:
+    """The agent ``save(path)`` wrote, its class found by the saved zoo name (never by a module path)."""
+    from agents.zoo import agent_class
+
+    path = Path(path)
+    meta_path = path / "agent_config.json"
+    if not meta_path.exists():
+        raise ValueError(f"{path} holds no agent_config.json: pass a directory a world-model agent's save() wrote")
+    meta = read_json(meta_path)
+    name = meta.get("agent_name") if isinstance(meta, dict) else None
+    if not isinstance(name, str):
+        raise ValueError(f"{meta_path} names no agent (agent_name)")
+    return agent_class(name).load(path, env=env)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -173,14 +175,15 @@ def decoded_images(agent: Any, data: dict[str, np.ndarray], episode: int = 0) ->
 
 
 def reconstruction_grid(
-    run_dir: str | Path, out_png: str | Path, columns: int = 8, seed: int = 12345, scale: int = 3
+    agent: Any, env: Any, out_png: str | Path, columns: int = 8, seed: int = 12345, scale: int = 3
 ) -> Path:
     """Write a PNG: rows observation / state decoder / noise decoder / mask, columns time steps."""
     import cv2
 
-    agent, env = _load(run_dir)
-    data = collect_episodes(agent, env, 1, seed)
-    images = decoded_images(agent, data)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        data = collect_episodes(agent, env, 1, seed)
+        images = decoded_images(agent, data)
     steps = np.linspace(0, data["obs"].shape[1] - 1, columns).astype(int)
     label_width = 60
     rows = []
@@ -193,29 +196,12 @@ def reconstruction_grid(
         cv2.putText(label, key[:5], (2, row.shape[0] // 2), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
         rows.append(np.concatenate([label, row], 1))
     grid = np.concatenate(rows, 0)
+    ok, encoded = cv2.imencode(".png", cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise RuntimeError("OpenCV could not encode the reconstruction grid")
     out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(out_png), cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+    atomic_write(out_png, lambda stream: stream.write(encoded.tobytes()))
     return out_png
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="noisy-probe", description=__doc__.split("\n\n")[0])
-    parser.add_argument("run_dir", help="directory written by agent.save(dir)")
-    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    parser.add_argument("--episodes", type=int, default=20, help="episodes to collect (70%% fit, 30%% test)")
-    parser.add_argument("--seed", type=int, default=12345, help="reset seed of the first probe episode")
-    parser.add_argument("--grid", default=None, help="also write the reconstruction grid PNG here")
-    args = parser.parse_args(argv)
-    result = probe_run(args.run_dir, episodes=args.episodes, seed=args.seed)
-    if args.grid:
-        reconstruction_grid(args.run_dir, args.grid, seed=args.seed)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for key, value in result.items():
-            print(f"{key:>20s}: {value:.3f}")
-    return 0
-
-
-__all__ = ["collect_episodes", "main", "probe_agent", "probe_run", "reconstruction_grid"]
+__all__ = ["collect_episodes", "load_saved_agent", "probe_agent", "reconstruction_grid", "supports_probe"]

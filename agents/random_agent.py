@@ -6,16 +6,15 @@ without torch, so the harness can be tested end to end in seconds.
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.base import EvalCallback
+from agents.base import EvalCallback, training_episode_seed
 from noisy_control.conventions import action_repeat_of
-from noisy_control.harness.runs import atomic_write_text
+from noisy_control.fileio import atomic_write_json, read_json
 
 
 @dataclass(frozen=True)
@@ -41,7 +40,7 @@ class RandomAgent:
         self._high = np.asarray(high, dtype=np.float32)
         self._repeat = repeat
         self._rng = np.random.default_rng(config.seed)
-        self._episodes = 0
+        self._episodes = 0  # training episodes begun (each reset with the next seed of the rule)
         self._last_return = float("nan")
 
     @classmethod
@@ -77,20 +76,24 @@ class RandomAgent:
             raise ValueError("RandomAgent.learn needs an env: build(env, config) or load(path, env=env)")
         # Next multiple of eval_every after where we are (a resumed agent continues the schedule).
         next_eval = (self.env_steps // eval_every + 1) * eval_every
-        self.env.reset()
+        self._reset_env()
         episode_return = 0.0
         while self.env_steps < total_env_steps:
             _, reward, terminated, truncated, _ = self.env.step(self._sample())
             self.env_steps += self._repeat
             episode_return += float(reward)
             if terminated or truncated:
-                self._episodes += 1
                 self._last_return, episode_return = episode_return, 0.0
-                self.env.reset()
+                self._reset_env()
             if self.env_steps >= next_eval or self.env_steps >= total_env_steps:
                 next_eval += eval_every
                 if callback is not None and callback(self.env_steps, self) is False:
                     return
+
+    def _reset_env(self) -> None:
+        # An episode cut short by a save is not resumed: a resumed run begins the next one.
+        self.env.reset(seed=training_episode_seed(self.config.seed, self._episodes))
+        self._episodes += 1
 
     def save(self, path: str | Path) -> None:
         state = {
@@ -102,11 +105,11 @@ class RandomAgent:
             "rng": self._rng.bit_generator.state,
             "episodes": self._episodes,
         }
-        atomic_write_text(path, json.dumps(state))
+        atomic_write_json(path, state)
 
     @classmethod
     def load(cls, path: str | Path, env: Any | None = None) -> RandomAgent:
-        state = json.loads(Path(path).read_text(encoding="utf-8"))
+        state = read_json(path)
         config = replace(RandomConfig(), **state["config"])
         agent = cls(config, np.array(state["low"]), np.array(state["high"]), int(state["repeat"]), env)
         agent.env_steps = int(state["env_steps"])

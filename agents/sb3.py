@@ -6,7 +6,6 @@ repeat, so every conversion below goes through the env's ``action_repeat``.
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
@@ -15,6 +14,7 @@ import numpy as np
 
 from agents.base import EvalCallback
 from noisy_control.conventions import action_repeat_of
+from noisy_control.fileio import atomic_write_json, read_json
 
 
 @dataclass(frozen=True)
@@ -138,6 +138,11 @@ class _SB3Agent:
     ) -> tuple[np.ndarray, Any | None]:
         return self.model.predict(observation, state=state, episode_start=episode_start, deterministic=deterministic)
 
+    def metrics(self) -> dict[str, float]:
+        """SB3's latest logged values (``train/...``, ``rollout/...``) that are numbers."""
+        values = getattr(getattr(self.model, "logger", None), "name_to_value", {}) or {}
+        return {str(k): float(v) for k, v in values.items() if isinstance(v, int | float)}
+
     def learn(self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000) -> None:
         from stable_baselines3.common.callbacks import BaseCallback
 
@@ -168,12 +173,11 @@ class _SB3Agent:
         self.model.save(str(path) + ".zip")
         if getattr(self.config, "save_replay_buffer", False) and hasattr(self.model, "save_replay_buffer"):
             self.model.save_replay_buffer(str(path) + ".replay.pkl")
-        meta = {"config": asdict(self.config), "repeat": self._repeat}
-        Path(str(path) + ".json").write_text(json.dumps(meta), encoding="utf-8")
+        atomic_write_json(str(path) + ".json", {"config": asdict(self.config), "repeat": self._repeat})
 
     @classmethod
     def load(cls, path: str | Path, env: Any | None = None) -> _SB3Agent:
-        meta = json.loads(Path(str(path) + ".json").read_text(encoding="utf-8"))
+        meta = read_json(str(path) + ".json")
         raw = meta["config"]
         raw["net_arch"] = tuple(raw["net_arch"])
         config = cls.CONFIG(**raw)

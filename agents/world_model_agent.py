@@ -6,18 +6,15 @@ action repeat (``env.unwrapped.action_repeat`` if present, else 1), as in the pa
 
 from __future__ import annotations
 
-import json
-import os
-from collections.abc import Callable
 from contextlib import nullcontext
 from pathlib import Path
-from typing import Any, BinaryIO, ClassVar
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-from agents.base import EvalCallback
+from agents.base import EvalCallback, training_episode_seed
 from agents.config import WorldModelConfig
 from agents.imagination import ActorCritic
 from agents.networks import SUPPORTED_SIZES
@@ -25,8 +22,10 @@ from agents.replay import ReplayBuffer
 from agents.rssm import RSSM, LatentState
 from agents.world_model import WorldModel
 from noisy_control.conventions import action_repeat_of
+from noisy_control.fileio import atomic_write, atomic_write_json, read_json
 
-CHECKPOINT_FILES = ("agent.pt", "replay.npz", "config.json", "state.json")
+# agent_config.json, not config.json: a checkpoint lives inside a run directory that has its own.
+CHECKPOINT_FILES = ("agent.pt", "replay.npz", "agent_config.json", "state.json")
 
 
 def _check_spaces(env: gym.Env) -> tuple[int, gym.spaces.Box]:
@@ -112,7 +111,7 @@ class WorldModelAgent:
         self.episodes = 0
         self.updates = 0
         self.next_train = config.prefill
-        self.metrics: dict[str, float] = {}
+        self._metrics: dict[str, float] = {}
         self._obs: np.ndarray | None = None  # current observation while learning; None = reset
         self._act_state: Any = None
 
@@ -157,9 +156,6 @@ class WorldModelAgent:
         return (out[0] if single else out), new_state
 
     # -- learning -----------------------------------------------------------------------------
-    def _episode_seed(self) -> int:
-        return int(np.random.SeedSequence([self.config.seed, 2, self.episodes]).generate_state(1)[0])
-
     def learn(self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000) -> None:
         """Train until ``env_steps >= total_env_steps``; call ``callback(env_steps, self)`` each time
         ``env_steps`` reaches a multiple of ``eval_every`` (a False return stops training)."""
@@ -170,7 +166,7 @@ class WorldModelAgent:
         next_eval = (self.env_steps // eval_every + 1) * eval_every
         while self.env_steps < total_env_steps:
             if self._obs is None:
-                self._obs, _ = self.env.reset(seed=self._episode_seed())
+                self._obs, _ = self.env.reset(seed=training_episode_seed(self.config.seed, self.episodes))
                 self.replay.add(self._obs, np.zeros(action_size, np.float32), 0.0, True)
                 self._act_state, episode_start = None, True
             else:
@@ -231,12 +227,16 @@ class WorldModelAgent:
         torch.nn.utils.clip_grad_norm_(self.actor_critic.value.parameters(), cfg.grad_clip)
         self.value_optimizer.step()
         self.updates += 1
-        self.metrics = {**metrics, **ac_metrics}
-        return self.metrics
+        self._metrics = {**metrics, **ac_metrics}
+        return self._metrics
+
+    def metrics(self) -> dict[str, float]:
+        """The last update's metrics as plain floats ({} before the first update)."""
+        return {key: float(value) for key, value in self._metrics.items()}
 
     # -- persistence --------------------------------------------------------------------------
     def save(self, path: str | Path) -> None:
-        """Write agent.pt (weights, optimisers, torch RNG), replay.npz, config.json, state.json."""
+        """Write agent.pt (weights, optimisers, torch RNG), replay.npz, agent_config.json, state.json."""
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
         tensors = {
@@ -251,24 +251,22 @@ class WorldModelAgent:
             tensors["cuda_rng"] = torch.cuda.get_rng_state_all()
         # Each file is written under a temporary name and renamed, state.json last: a kill mid-save
         # leaves the previous complete checkpoint (or none), never a torn file.
-        _write_atomic(path / "agent.pt", lambda stream: torch.save(tensors, stream))
-        _write_atomic(path / "replay.npz", self.replay.save)
+        atomic_write(path / "agent.pt", lambda stream: torch.save(tensors, stream))
+        atomic_write(path / "replay.npz", self.replay.save)
         meta = {
-            "agent": f"{type(self).__module__}:{type(self).__name__}",
             "agent_name": self.agent_name,
             "config": self.config.to_dict(),
             "env_id": self.env_id,
             "env_kwargs": self.env_kwargs,
             "action_repeat": self.action_repeat,
         }
-        config_text = json.dumps(meta, indent=2, default=str).encode()
-        _write_atomic(path / "config.json", lambda stream: stream.write(config_text))
+        atomic_write_json(path / "agent_config.json", meta)
         state = {
             "env_steps": self.env_steps, "episodes": self.episodes, "updates": self.updates,
             "next_train": self.next_train, "in_episode": self._obs is not None,
             "numpy_rng": self.rng.bit_generator.state,
         }  # fmt: skip
-        _write_atomic(path / "state.json", lambda stream: stream.write(json.dumps(state, indent=2).encode()))
+        atomic_write_json(path / "state.json", state)
 
     @classmethod
     def load(cls, path: str | Path, env: gym.Env | None = None) -> WorldModelAgent:
@@ -277,7 +275,7 @@ class WorldModelAgent:
         An episode in progress at save time is not resumed: the next ``learn`` starts a new one.
         """
         path = Path(path)
-        meta = json.loads((path / "config.json").read_text())
+        meta = read_json(path / "agent_config.json")
         config = cls.config_class.from_dict(meta["config"])
         if env is None:
             if meta.get("env_id") is None:
@@ -294,19 +292,10 @@ class WorldModelAgent:
         if "cuda_rng" in tensors and torch.cuda.is_available():
             torch.cuda.set_rng_state_all([t.cpu() for t in tensors["cuda_rng"]])
         agent.replay = ReplayBuffer.load(path / "replay.npz")
-        state = json.loads((path / "state.json").read_text())
+        state = read_json(path / "state.json")
         agent.env_steps, agent.updates = int(state["env_steps"]), int(state["updates"])
         agent.episodes = int(state["episodes"]) + int(state["in_episode"])
         agent.next_train = int(state["next_train"])
         agent.rng.bit_generator.state = state["numpy_rng"]
         return agent
 
-
-def _write_atomic(path: Path, write: Callable[[BinaryIO], object]) -> None:
-    """Write through ``write(stream)`` into a temporary file beside ``path``, then rename it over ``path``."""
-    temporary = path.with_name(path.name + ".tmp")
-    with open(temporary, "wb") as stream:
-        write(stream)
-        stream.flush()
-        os.fsync(stream.fileno())
-    os.replace(temporary, path)

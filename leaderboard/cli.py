@@ -4,12 +4,16 @@ noisy-leaderboard runs/                      # Markdown tables + rliable aggrega
 noisy-leaderboard runs/ --format latex
 noisy-leaderboard runs/ --format csv > results.csv
 noisy-leaderboard runs/ --plots figures/     # learning curves, reconstruction grids
+
+It only reads run directories (through leaderboard.rundir.RunDir): probe numbers and grids are
+what noisy-eval wrote there; nothing is trained, built or played here.
 noisy-leaderboard --paper                    # only the paper's reported tables 1-4
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,9 +24,7 @@ from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
 from leaderboard.tables import Table, build_table, render_csv, render_latex, render_markdown
-from noisy_control.harness.runs import atomic_write_text
-
-PAPER_BUDGET = "1M steps, eval 10x1000 every 5k"
+from noisy_control.fileio import atomic_write_text
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,19 +48,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="put runs that stopped before their budget into the tables (marked †)",
     )
     p.add_argument("--no-aggregates", action="store_true", help="skip the rliable aggregates")
-    p.add_argument("--no-probes", action="store_true", help="skip agents.probe (probe numbers, grids)")
+    p.add_argument("--no-probes", action="store_true", help="leave out the runs' probe numbers and grids")
     p.add_argument("--out", help="write the report to this file instead of stdout")
     return p
 
 
-def _reported_for(choice: str, budget: str, variant: str, dmc: bool) -> list[Any] | None:
+def _reported_for(choice: str, paper_budget: bool, variant: str, dmc: bool) -> list[Any] | None:
     """The paper's cells to show beside a (budget, variant) table; only DMC tasks have any."""
     if choice == "none" or not dmc:
         return None
     if choice in TABLES:
         return load_reported(choice)
     table = TABLE_OF_VARIANT.get(variant) if dmc else None
-    if table is None or (choice == "auto" and not budget.startswith(PAPER_BUDGET)):
+    if table is None or (choice == "auto" and not paper_budget):
         return None
     return load_reported(table)
 
@@ -118,28 +120,27 @@ def _aggregates(runs: list[Run], reps: int, fmt: str) -> str:
 
 
 def _probes(runs: list[Run], plots: Path | None) -> list[str]:
-    """Probe numbers and reconstruction grids (agents.probe), for agents that support them."""
-    try:
-        from agents import probe
-    except ImportError as error:
-        return [f"- probes skipped: agents.probe is not available ({error})"]
-    lines, unsupported = [], {}
+    """Probe numbers and reconstruction grids the harness left in each run directory."""
+    lines, missing = [], {}
     for run in runs:
         name = f"{run.env_id} {run.agent} seed {run.seed}"
-        if run.checkpoint is None:
-            unsupported.setdefault(run.agent, "no checkpoint in the run directory")
+        probe = run.probe
+        if probe is None:
+            missing.setdefault(run.agent, "no probe.json in the run directory")
             continue
-        try:
-            numbers = probe.probe_run(run.checkpoint)
-            shown = ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in numbers.items())
-            lines.append(f"- probe {name}: {shown}")
-            if plots is not None:
-                png = plots / f"reconstruction_{slug(run.env_id)}_{run.agent}_s{run.seed}.png"
-                probe.reconstruction_grid(run.checkpoint, png)
-                lines.append(f"  reconstruction grid: {png}")
-        except Exception as error:  # an agent without world model (random, sb3) cannot be probed
-            unsupported.setdefault(run.agent, f"{type(error).__name__}: {error}")
-    lines += [f"- probes not available for agent {a}: {msg}" for a, msg in unsupported.items()]
+        if not probe.get("supported", True):
+            missing.setdefault(run.agent, str(probe.get("reason", "not supported")))
+            continue
+        r2 = sorted((k for k in probe if k.startswith("r2_")), key=lambda k: (not k.startswith("r2_state"), k))
+        shown = ", ".join(f"{k}={float(probe[k]):.3f}" for k in r2)
+        lines.append(f"- probe {name}: {shown} (env step {probe.get('env_step')}, split {probe.get('split')})")
+        grid = run.run_dir.grid_path
+        if plots is not None and grid.exists():
+            png = plots / f"reconstruction_{slug(run.env_id)}_{run.agent}_s{run.seed}.png"
+            png.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(grid, png)
+            lines.append(f"  reconstruction grid: {png}")
+    lines += [f"- probes not available for agent {a}: {msg}" for a, msg in missing.items()]
     return lines
 
 
@@ -181,15 +182,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not runs:
             print("noisy-leaderboard: no finished runs yet", file=sys.stderr)
             return 1
-    for budget, group in group_by_budget(runs).items():
+    for group in group_by_budget(runs).values():
+        budget, paper_budget = group[0].budget_label, group[0].at_paper_budget
         variants = sorted({r.variant for r in group})
         for variant in variants:
             chosen = [r for r in group if r.variant == variant]
             dmc = all(r.env_id.startswith("NoisyDMC/") for r in chosen)
             title = f"{variant or 'other'} envs, budget: {budget}"
-            table = build_table(title, chosen, _reported_for(args.reported, budget, variant, dmc))
+            table = build_table(title, chosen, _reported_for(args.reported, paper_budget, variant, dmc))
             hidden = dmc and variant in TABLE_OF_VARIANT
-            if args.reported == "auto" and not budget.startswith(PAPER_BUDGET) and hidden:
+            if args.reported == "auto" and not paper_budget and hidden:
                 table.notes.append("below the paper's budget: reported numbers hidden (--reported all shows them)")
             tables.append(table)
             parts = [_render([table], args.format)] if args.format != "csv" else []
@@ -200,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 parts.append(f"learning curves: {png}" if args.format == "markdown" else f"% curves: {png}")
             sections.append("\n\n".join(p for p in parts if p))
     if not args.no_probes and args.format == "markdown":
-        sections.append("\n".join(["Probes (agents.probe):", *_probes(runs, plots)]))
+        sections.append("\n".join(["Probes (probe.json of each run):", *_probes(runs, plots)]))
     text = render_csv(tables) if args.format == "csv" else "\n\n".join(sections) + "\n"
     if args.out:
         atomic_write_text(args.out, text)

@@ -1,39 +1,62 @@
-"""Reading run directories written by ``noisy-eval`` into plain arrays.
+"""Reading run directories written by ``noisy-eval`` into plain arrays, through ``RunDir`` only.
 
 Tolerant by design: a corrupt or truncated ``evals.jsonl`` line is reported with its path and
-line number and skipped; every other run is still aggregated.
+line number and skipped; every other run is still aggregated. Nothing here builds an agent or an
+env: probe numbers come from the ``probe.json`` the harness wrote.
 """
 
 from __future__ import annotations
 
-import json
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from noisy_control.harness.runs import read_jsonl
+from leaderboard.harness.protocol import PROTOCOLS, Protocol
+from leaderboard.rundir import RunDir
+from noisy_control.registry import lookup
 
 
 @dataclass
 class Run:
     """One run directory's results."""
 
-    path: Path
+    run_dir: RunDir
     env_id: str
     agent: str
     seed: int
-    budget: str
-    """Protocol label (total steps, eval episodes, ...): runs of different budgets never mix."""
-    total_steps: int
+    protocol: Protocol
+    """The resolved protocol: runs of different budgets (``protocol.budget``) never mix."""
     steps: np.ndarray
     """(n_evals,) env steps of each evaluation, increasing."""
     means: np.ndarray
     """(n_evals,) mean return of each evaluation."""
     eval_only: bool = False
     config: dict[str, Any] = field(default_factory=dict)
+    probe: dict[str, Any] | None = None
+    """The run's ``probe.json`` (None when the harness wrote none)."""
+
+    @property
+    def path(self) -> Path:
+        return self.run_dir.root
+
+    @property
+    def total_steps(self) -> int:
+        return self.protocol.total_steps
+
+    @property
+    def budget(self) -> tuple[Any, ...]:
+        """The protocol's budget, marked apart for evaluations of a saved policy."""
+        return (*self.protocol.budget, self.eval_only)
+
+    @property
+    def budget_label(self) -> str:
+        return f"{self.protocol.label}" + (" (eval only)" if self.eval_only else "")
+
+    @property
+    def at_paper_budget(self) -> bool:
+        return not self.eval_only and self.protocol.same_numbers_as(PROTOCOLS["paper"])
 
     @property
     def complete(self) -> bool:
@@ -45,17 +68,6 @@ class Run:
         return float(self.means[-1])
 
     @property
-    def checkpoint(self) -> Path | None:
-        """What the agent's ``save`` wrote at the newest checkpoint (None if there is none)."""
-        pointer = self.path / "checkpoint.json"
-        if not pointer.exists():
-            return None
-        try:
-            return self.path / json.loads(pointer.read_text(encoding="utf-8"))["path"] / "agent"
-        except (ValueError, KeyError):
-            return None
-
-    @property
     def task(self) -> str:
         return task_name(self.env_id)
 
@@ -65,68 +77,81 @@ class Run:
 
 
 def task_name(env_id: str) -> str:
-    """``NoisyDMC/BallInCupCatch-diverse-v0`` -> ``BallInCupCatch`` (the key of reported CSVs)."""
-    name = env_id.split(":")[-1].split("/")[-1]
-    return re.sub(r"-(noiseless|uniform|diverse)?-?v\d+$", "", name)
+    """``NoisyDMC/BallInCupCatch-diverse-v0`` -> ``BallInCupCatch`` (the key of reported CSVs);
+    an ID outside this package's registry is its own task name."""
+    try:
+        return lookup(env_id)[0].name
+    except ValueError:
+        return env_id
 
 
 def env_variant(env_id: str) -> str:
-    match = re.search(r"-(noiseless|uniform|diverse)-v\d+$", env_id)
-    return match.group(1) if match else ""
+    """``noiseless``, ``uniform`` or ``diverse`` for this package's IDs, '' for any other."""
+    try:
+        return lookup(env_id)[1]
+    except ValueError:
+        return ""
+
+
+def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
+    """One run and the problems met reading it (None when it has nothing to tabulate)."""
+    problems: list[str] = []
+    try:
+        config = run_dir.read_config()
+        protocol = Protocol.from_dict((config or {})["protocol"])
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        return None, [f"{run_dir.config_path}: unreadable config ({error}); run skipped"]
+    rows, row_problems = run_dir.read_eval_lines()
+    problems += [str(p) for p in row_problems]
+    by_step: dict[int, float] = {}
+    for number, row in rows:
+        try:
+            by_step[int(row["env_step"])] = float(row["mean"])
+        except (KeyError, TypeError, ValueError):
+            problems.append(f"{run_dir.evals_path}:{number}: row lacks env_step/mean; skipped")
+    if not by_step:
+        return None, [*problems, f"{run_dir.root}: no evaluation records yet; run skipped"]
+    try:
+        probe = run_dir.read_probe()
+    except (OSError, ValueError) as error:
+        probe = None
+        problems.append(f"{run_dir.probe_path}: unreadable probe ({error}); ignored")
+    steps = np.array(sorted(by_step), dtype=np.int64)
+    run = Run(
+        run_dir=run_dir,
+        env_id=str(config.get("env_id", run_dir.root.parent.parent.name)),
+        agent=str(config.get("agent", run_dir.root.parent.name)),
+        seed=int(config.get("seed", 0)),
+        protocol=protocol,
+        steps=steps,
+        means=np.array([by_step[s] for s in steps]),
+        eval_only=bool(config.get("eval_only")),
+        config=config,
+        probe=probe,
+    )
+    return run, problems
 
 
 def load_runs(root: str | Path) -> tuple[list[Run], list[str]]:
     """Every run under ``root`` (any depth) and the problems met while reading them."""
     root = Path(root)
-    problems: list[str] = []
     if not root.exists():
         return [], [f"{root}: no such directory"]
     runs: list[Run] = []
-    for config_path in sorted(root.rglob("config.json")):
-        run_dir = config_path.parent
-        if "checkpoints" in run_dir.relative_to(root).parts:  # an agent's own saved config
-            continue
-        try:
-            config = json.loads(config_path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as error:
-            problems.append(f"{config_path}: unreadable config ({error}); run skipped")
-            continue
-        if not isinstance(config, dict) or "protocol" not in config:
+    problems: list[str] = []
+    for run_dir in RunDir.find(root):
+        if not run_dir.is_run():
             continue  # some other tool's config.json, not a noisy-eval run
-        rows, row_problems = read_jsonl(run_dir / "evals.jsonl")
-        problems += [str(p) for p in row_problems]
-        by_step: dict[int, float] = {}
-        for number, row in enumerate(rows, start=1):
-            try:
-                by_step[int(row["env_step"])] = float(row["mean"])
-            except (KeyError, TypeError, ValueError):
-                problems.append(f"{run_dir / 'evals.jsonl'}: row {number} lacks env_step/mean; skipped")
-        if not by_step:
-            problems.append(f"{run_dir}: no evaluation records yet; run skipped")
-            continue
-        steps = np.array(sorted(by_step), dtype=np.int64)
-        protocol = config.get("protocol", {})
-        runs.append(
-            Run(
-                path=run_dir,
-                env_id=str(config.get("env_id", run_dir.parent.parent.name)),
-                agent=str(config.get("agent", run_dir.parent.name)),
-                seed=int(config.get("seed", 0)),
-                budget=str(config.get("budget", "unknown budget"))
-                + (" (eval only)" if config.get("eval_only") else ""),
-                total_steps=int(protocol.get("total_steps", steps[-1])),
-                steps=steps,
-                means=np.array([by_step[s] for s in steps]),
-                eval_only=bool(config.get("eval_only")),
-                config=config,
-            )
-        )
+        run, trouble = read_run(run_dir)
+        problems += trouble
+        if run is not None:
+            runs.append(run)
     return runs, problems
 
 
-def group_by_budget(runs: list[Run]) -> dict[str, list[Run]]:
-    """Runs grouped by budget label, the paper's own budget first."""
-    groups: dict[str, list[Run]] = {}
+def group_by_budget(runs: list[Run]) -> dict[tuple[Any, ...], list[Run]]:
+    """Runs grouped by budget (protocol name and numbers), the paper's own budget first."""
+    groups: dict[tuple[Any, ...], list[Run]] = {}
     for run in runs:
         groups.setdefault(run.budget, []).append(run)
-    return dict(sorted(groups.items(), key=lambda item: (not item[0].startswith("1M steps"), item[0])))
+    return dict(sorted(groups.items(), key=lambda item: (not item[1][0].at_paper_budget, str(item[0]))))

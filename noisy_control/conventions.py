@@ -1,18 +1,8 @@
-"""Small helpers for the conventions every env of this package shares (used by envs, agents, harness)."""
+"""The step-counting convention every env of this package shares (used by envs, agents, harness)."""
 
 from __future__ import annotations
 
-import difflib
-from collections.abc import Sequence
 from typing import Any
-
-
-def check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
-    """ValueError naming the choices (and the closest one) when ``value`` is not among them."""
-    if value not in choices:
-        close = difflib.get_close_matches(str(value), [str(c) for c in choices], n=3, cutoff=0.5)
-        hint = f" Did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown {name} {value!r}; choose from {', '.join(map(str, choices))}.{hint}")
 
 
 def action_repeat_of(env: Any) -> int:

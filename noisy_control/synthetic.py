@@ -21,18 +21,19 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-VARIANTS = ("noiseless", "uniform", "diverse")
-SPLITS = ("train", "test")
+from noisy_control import keywords as kw
+from noisy_control.envbase import NoisyEnv
+from noisy_control.registry import SPLITS, VARIANTS
+
 _SPLIT_TAG = {"train": 0, "test": 1}
 _DOT_COLOUR = np.array([255, 60, 40], dtype=np.uint8)
 _TARGET_COLOUR = np.array([40, 230, 70], dtype=np.uint8)
 
 
-class NoisyDotEnv(gym.Env):
+class NoisyDotEnv(NoisyEnv):
     """Move a dot to a target over moving distractors.
 
     Observation: (size, size, 3) uint8. Action: (2,) float32 in [-1, 1], the dot's velocity.
@@ -41,7 +42,18 @@ class NoisyDotEnv(gym.Env):
     Per control step the reward is ``max(0, 1 - distance(dot, target))`` (dense).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+    KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
+        "variant": kw.Choice(VARIANTS),
+        "split": kw.Choice(SPLITS),
+        "size": kw.Size(16, 512, square_only=True),
+        "action_repeat": kw.Integer(1),
+        "episode_length": kw.Integer(1),
+        "num_distractors": kw.Integer(0),
+        "dot_speed": kw.Number(0.0),
+        "random_target": kw.Flag(),
+        "render_mode": kw.Choice((None, "rgb_array")),
+    }
+    STREAMS = ("state", "distractors")
 
     def __init__(
         self,
@@ -55,36 +67,25 @@ class NoisyDotEnv(gym.Env):
         random_target: bool = False,
         render_mode: str | None = "rgb_array",
     ) -> None:
-        if variant not in VARIANTS:
-            raise ValueError(f"unknown variant {variant!r}; choose from {VARIANTS}")
-        if split not in SPLITS:
-            raise ValueError(f"unknown split {split!r}; choose from {SPLITS}")
-        if not 16 <= int(size) <= 512:
-            raise ValueError(f"size must be in [16, 512] pixels (got {size}); 32 is the usual choice")
-        if action_repeat < 1 or episode_length < action_repeat:
-            raise ValueError("need action_repeat >= 1 and episode_length >= action_repeat")
-        if num_distractors < 0:
-            raise ValueError(f"num_distractors must be >= 0 (got {num_distractors})")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array' (got {render_mode!r})")
-        self.variant = variant
-        self.split = split
-        self.size = int(size)
-        self.action_repeat = int(action_repeat)
-        self.episode_length = int(episode_length)
-        self.num_distractors = 0 if variant == "noiseless" else int(num_distractors)
-        self.dot_speed = float(dot_speed)
-        self.random_target = bool(random_target)
-        self.render_mode = render_mode
+        values = self._setup(
+            variant=variant, split=split, size=size, action_repeat=action_repeat, episode_length=episode_length,
+            num_distractors=num_distractors, dot_speed=dot_speed, random_target=random_target,
+            render_mode=render_mode,
+        )  # fmt: skip
+        if self.episode_length < self.action_repeat:
+            raise ValueError(
+                f"NoisyDotEnv: episode_length ({episode_length}) must be >= action_repeat ({action_repeat})"
+            )
+        self.size = values["size"][0]
+        self.num_distractors = 0 if variant == "noiseless" else values["num_distractors"]
+        self.dot_speed = values["dot_speed"]
+        self.random_target = values["random_target"]
         self.observation_space = spaces.Box(0, 255, (self.size, self.size, 3), np.uint8)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         # Pixel-centre coordinates in [0, 1], used to rasterise discs without loops.
         coords = (np.arange(self.size, dtype=np.float32) + 0.5) / self.size
         self._grid_y, self._grid_x = np.meshgrid(coords, coords, indexing="ij")
         self._dot_radius = 0.12
-        self._state_rng: np.random.Generator | None = None
-        self._distractor_seed_rng: np.random.Generator | None = None
-        self._t = 0
         self._dot = np.zeros(2, np.float32)
         self._target = np.zeros(2, np.float32)
         self._noise_pos = np.zeros((self.num_distractors, 2), np.float32)
@@ -93,19 +94,11 @@ class NoisyDotEnv(gym.Env):
         self._noise_colour = np.zeros((self.num_distractors, 3), np.uint8)
         self._frame = np.zeros((self.size, self.size, 3), np.uint8)
 
-    # -- random streams -----------------------------------------------------------------------
-    def _seed_streams(self, seed: int | None) -> None:
-        root = np.random.SeedSequence(seed)
-        state_seq, distractor_seq = root.spawn(2)
-        self._state_rng = np.random.default_rng(state_seq)
-        self._distractor_seed_rng = np.random.default_rng(distractor_seq)
-
-    def _distractor_seed(self) -> int:
+    def _distractor_seed(self, rng: np.random.Generator) -> int:
         """Index of this episode's distractor configuration within the split's seed set."""
         if self.variant == "uniform":
             return 0  # the same configuration every episode of the split
-        assert self._distractor_seed_rng is not None
-        return int(self._distractor_seed_rng.integers(0, 2**31 - 1))
+        return int(rng.integers(0, 2**31 - 1))
 
     def _init_distractors(self, index: int) -> None:
         rng = np.random.default_rng(np.random.SeedSequence([index, _SPLIT_TAG[self.split]]))
@@ -126,42 +119,24 @@ class NoisyDotEnv(gym.Env):
         self._noise_pos, self._noise_vel = self._noise_pos[order], self._noise_vel[order]
         self._noise_radius, self._noise_colour = self._noise_radius[order], self._noise_colour[order]
 
-    # -- gymnasium API ------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
-        if seed is not None or self._state_rng is None:
-            self._seed_streams(seed)
-        assert self._state_rng is not None
-        self._t = 0
-        self._dot = self._state_rng.uniform(0.1, 0.9, 2).astype(np.float32)
+    # -- the skeleton's hooks ------------------------------------------------------------------
+    def _begin_episode(self, rngs: dict[str, np.random.Generator]) -> None:
+        self._dot = rngs["state"].uniform(0.1, 0.9, 2).astype(np.float32)
         # A fixed target by default: the state is then exactly what the action controls. A random
         # target is a static, reward-relevant factor that an action-free noise prior also predicts.
-        target = self._state_rng.uniform(0.1, 0.9, 2) if self.random_target else np.full(2, 0.5)
+        target = rngs["state"].uniform(0.1, 0.9, 2) if self.random_target else np.full(2, 0.5)
         self._target = target.astype(np.float32)
         if self.num_distractors:
-            self._init_distractors(self._distractor_seed())
-        self._draw()
-        return self._frame.copy(), self._info()
+            self._init_distractors(self._distractor_seed(rngs["distractors"]))
 
-    def step(self, action: np.ndarray):
-        action = np.asarray(action, dtype=np.float32)
-        if action.shape != (2,):
-            raise ValueError(f"action must have shape (2,) (got {action.shape}); pass one action per step")
-        if not np.all(np.isfinite(action)):
-            raise ValueError("action contains NaN or inf; check the policy's output")
-        action = np.clip(action, -1.0, 1.0)
-        reward = 0.0
-        for _ in range(self.action_repeat):
-            self._dot = np.clip(self._dot + self.dot_speed * action, 0.0, 1.0).astype(np.float32)
-            self._move_distractors()
-            reward += max(0.0, 1.0 - float(np.linalg.norm(self._dot - self._target)))
-            self._t += 1
-        self._draw()
-        truncated = self._t >= self.episode_length
-        return self._frame.copy(), reward, False, truncated, self._info()
+    def _substep(self, action: np.ndarray) -> tuple[float, bool]:
+        self._dot = np.clip(self._dot + self.dot_speed * action, 0.0, 1.0).astype(np.float32)
+        self._move_distractors()
+        return max(0.0, 1.0 - float(np.linalg.norm(self._dot - self._target))), False
 
-    def render(self) -> np.ndarray:
-        return self._frame.copy()
+    def _observe(self) -> np.ndarray:
+        self._draw()
+        return self._frame
 
     # -- internals ----------------------------------------------------------------------------
     def _move_distractors(self) -> None:

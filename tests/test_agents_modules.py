@@ -131,7 +131,7 @@ def test_symmetric_switch_and_zoo() -> None:
         OursConfig(composition="max")
 
 
-def test_paper_preset_matches_anchors() -> None:
+def test_paper_preset_matches_denoised_mdp_defaults() -> None:
     ours, dreamer = OursConfig.preset("paper"), DreamerConfig.preset("paper")
     assert (ours.deterministic_size, ours.stochastic_size) == (120, 20)
     assert (ours.batch_size, ours.sequence_length, ours.train_every, ours.train_steps) == (50, 50, 1000, 100)

@@ -19,6 +19,6 @@ def test_bf16_autocast_training_gives_finite_losses(name: str) -> None:
     assert agent.use_bf16
     agent.learn(600)  # 500 random prefill steps, then real updates under autocast
     assert agent.updates > 0
-    assert all(np.isfinite(float(value)) for value in agent.metrics.values())
+    assert all(np.isfinite(float(value)) for value in agent.metrics().values())
     action, _ = agent.predict(env.reset(seed=0)[0], deterministic=True)
     assert action.dtype == np.float32 and np.all(np.abs(action) <= 1)

@@ -17,7 +17,8 @@ import torch
 
 from agents.dreamer import DreamerAgent
 from agents.ours import OursAgent
-from agents.probe import main, probe_agent, probe_run, reconstruction_grid
+from agents.probe import load_saved_agent, probe_agent, reconstruction_grid
+from leaderboard.probe_cli import main
 
 ENV_ID = "NoisySynthetic/Dot-diverse-v0"
 # Two distractors (default 4): with 4 the world model needs more updates than a test can afford.
@@ -137,7 +138,9 @@ def test_actor_beats_random(trained) -> None:
 def test_save_load_identical_actions(trained, tmp_path) -> None:
     agent, _ = trained
     agent.save(tmp_path / "run")
-    meta = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert not (tmp_path / "run" / "config.json").exists()  # never confused with a run's config
+    meta = json.loads((tmp_path / "run" / "agent_config.json").read_text())
+    assert meta["agent_name"] == "ours" and "agent" not in meta  # a zoo name, never a module path
     assert meta["env_id"] == ENV_ID and meta["env_kwargs"]["num_distractors"] == 2
     assert meta["config"]["decoder_depth"] == 8
     loaded = OursAgent.load(tmp_path / "run")  # env rebuilt from the saved ID and kwargs
@@ -155,12 +158,13 @@ def test_save_load_identical_actions(trained, tmp_path) -> None:
     assert batch_actions.shape == (2, 2)
 
 
-def test_probe_run_grid_and_cli(trained, tmp_path, capsys) -> None:
+def test_probe_saved_agent_grid_and_cli(trained, tmp_path, capsys) -> None:
     agent, _ = trained
     agent.save(tmp_path / "run")
-    result = probe_run(tmp_path / "run", episodes=4)
+    loaded = load_saved_agent(tmp_path / "run")
+    result = probe_agent(loaded, loaded.env, episodes=4)
     assert {"r2_state_from_s", "r2_noise_from_z"} <= set(result)
-    png = reconstruction_grid(tmp_path / "run", tmp_path / "grid.png")
+    png = reconstruction_grid(loaded, loaded.env, tmp_path / "grid.png")
     import cv2
 
     image = cv2.imread(str(png))

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from noisy_control.distractors import blue_screen_mask
 from noisy_control.dmc import physics as dmc_physics
+from noisy_control.dmc.distractors import blue_screen_mask
 from noisy_control.dmc.rendering import KeptCamera, configure_quality
 from noisy_control.registry import PAPER_DMC_TASKS
 

@@ -7,14 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from noisy_control.harness.runs import (
-    RunDir,
-    RunExistsError,
-    append_jsonl,
-    atomic_write_json,
-    config_difference,
-    read_jsonl,
-)
+from leaderboard.rundir import RunDir, RunExistsError, config_difference
+from noisy_control.fileio import append_jsonl, atomic_write_json, read_jsonl
 
 
 def test_atomic_write_replaces_whole_file_and_leaves_no_temp(tmp_path: Path) -> None:

@@ -12,10 +12,10 @@ from test_harness_tinyenv import ENV_ID
 
 from agents.random_agent import RandomAgent
 from agents.sb3 import PPOAgent
-from noisy_control.harness import cli
-from noisy_control.harness.factory import apply_overrides
-from noisy_control.harness.protocol import PROTOCOLS, get_protocol, get_suite
-from noisy_control.harness.records import episode_seed, evaluate
+from leaderboard.harness import cli
+from leaderboard.harness.evaluation import episode_seed, evaluate
+from leaderboard.harness.factory import apply_overrides
+from leaderboard.harness.protocol import PROTOCOLS, get_protocol, get_suite
 
 
 def test_paper_protocol_is_section_4_1() -> None:
@@ -97,9 +97,9 @@ def test_set_overrides_keep_field_types() -> None:
 
 def test_tensorboard_scalars_and_summary(tmp_path: Path) -> None:
     pytest.importorskip("tensorboard")
-    from noisy_control.harness.progress import summary_table
-    from noisy_control.harness.runs import RunDir
-    from noisy_control.harness.workers import RunSpec, run_all
+    from leaderboard.harness.progress import summary_table
+    from leaderboard.harness.workers import RunSpec, run_all
+    from leaderboard.rundir import RunDir
 
     protocol = get_protocol("smoke", total_steps=100, eval_every=50, eval_episodes=1, episode_steps=10)
     run = RunDir.for_run(tmp_path, ENV_ID, "random", 0)

@@ -9,9 +9,10 @@ import pytest
 from test_harness_smoke import TESTS
 from test_harness_tinyenv import ENV_ID
 
-from noisy_control.harness.protocol import get_protocol
-from noisy_control.harness.runs import RunDir, read_jsonl
-from noisy_control.harness.workers import RunSpec, run_all
+from leaderboard.harness.protocol import get_protocol
+from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.rundir import RunDir
+from noisy_control.fileio import read_jsonl
 
 
 def _specs(out: Path) -> list[RunSpec]:

@@ -12,7 +12,7 @@ from pathlib import Path
 from test_harness_smoke import TESTS, script
 from test_harness_tinyenv import ENV_ID
 
-from noisy_control.harness.runs import append_jsonl, read_jsonl
+from noisy_control.fileio import append_jsonl, read_jsonl
 
 ARGS = (
     "--agent",
@@ -36,7 +36,7 @@ ARGS = (
 def _run(out: Path, *extra: str) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     return subprocess.Popen(
-        [*script("noisy-eval", "noisy_control.harness.cli"), *ARGS, "--out", str(out), *extra],
+        [*script("noisy-eval", "leaderboard.harness.cli"), *ARGS, "--out", str(out), *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -10,11 +10,12 @@ import pytest
 from test_harness_tinyenv import ENV_ID
 
 from agents.sb3 import PPOAgent, SACAgent, load_sb3_model
-from noisy_control.harness import cli
-from noisy_control.harness.protocol import get_protocol
-from noisy_control.harness.records import evaluate
-from noisy_control.harness.runs import RunDir, read_jsonl
-from noisy_control.harness.workers import RunSpec, run_all
+from leaderboard.harness import cli
+from leaderboard.harness.evaluation import evaluate
+from leaderboard.harness.protocol import get_protocol
+from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.rundir import RunDir
+from noisy_control.fileio import read_jsonl
 
 
 def test_ppo_run_then_eval_only_of_its_zip(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

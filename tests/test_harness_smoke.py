@@ -23,7 +23,7 @@ def script(name: str, module: str) -> list[str]:
 def noisy_eval(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     return subprocess.run(
-        [*script("noisy-eval", "noisy_control.harness.cli"), *args],
+        [*script("noisy-eval", "leaderboard.harness.cli"), *args],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -68,8 +68,15 @@ def test_smoke_run_then_leaderboard(tmp_path: Path) -> None:
     config = json.loads((run / "config.json").read_text())
     assert config["protocol"]["total_steps"] == 600 and config["agent_preset"] == "debug"
     assert config["agent_config"]["train_steps"] == 1 and config["test_env_spec"]["kwargs"]["split"] == "test"
+    assert config["test_noise_setup"]["num_distractors"] == 4 and config["test_noise_setup"]["split"] == "test"
     rows = [json.loads(line) for line in (run / "evals.jsonl").read_text().splitlines()]
     assert [r["env_step"] for r in rows] == [300, 600] and all(len(r["returns"]) == 1 for r in rows)
+    probe = json.loads((run / "probe.json").read_text())  # the harness probes the final agent
+    assert probe["env_step"] == 600 and probe["supported"] and "r2_state_from_s" in probe
+    assert (run / "reconstruction.png").exists()
+    assert not json.loads((out / "NoisySynthetic__Dot-diverse-v0" / "random" / "seed_0" / "probe.json").read_text())[
+        "supported"
+    ]
 
     again = noisy_eval(*SMALL, "--agent", "ours", "--out", str(out))  # other config, same dir
     assert again.returncode == 1 and "another config" in again.stderr and "log:" in again.stderr

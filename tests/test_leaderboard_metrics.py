@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,13 @@ import pytest
 from leaderboard import metrics
 from leaderboard.reported import REPORTED_DIR, TABLES, load_reported
 
-PAPER = Path("/work/shared/reference/paper.txt")
+# The paper's text is not shipped: point NOISY_CONTROL_PAPER_TEXT at a plain-text copy (the
+# default is the project's shared reference folder beside a checkout) to check the transcription.
+PAPER = Path(
+    os.environ.get(
+        "NOISY_CONTROL_PAPER_TEXT", Path(__file__).resolve().parents[2] / "shared" / "reference" / "paper.txt"
+    )
+)
 
 
 def test_mean_std_over_seeds() -> None:
@@ -74,7 +81,7 @@ def test_reported_tables_shape() -> None:
     assert cheetah["Ours"] == (520.57, 130.84) and cheetah["Dreamer"] == (144.03, 59.20)
 
 
-@pytest.mark.skipif(not PAPER.exists(), reason="paper.txt not available")
+@pytest.mark.skipif(not PAPER.exists(), reason="no plain-text copy of the paper (set NOISY_CONTROL_PAPER_TEXT)")
 def test_every_reported_number_is_printed_in_the_paper() -> None:
     text = PAPER.read_text(encoding="utf-8")
     for name in TABLES:

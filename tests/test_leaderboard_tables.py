@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from leaderboard import cli
+from leaderboard.harness.protocol import get_protocol
 from leaderboard.records import load_runs
+from leaderboard.rundir import RunDir
 from leaderboard.tables import build_table, render_csv, render_latex, render_markdown
-from noisy_control.harness.protocol import get_protocol
-from noisy_control.harness.runs import RunDir, append_jsonl, atomic_write_json
+from noisy_control.fileio import append_jsonl, atomic_write_json
 
 FINALS = {  # (env, agent) -> final mean return of seeds 0, 1, 2
     ("NoisyDMC/CheetahRun-diverse-v0", "ours"): [500.0, 520.0, 540.0],
@@ -107,3 +110,24 @@ def test_cli_aggregates_budgets_and_corrupt_lines(runs_dir: Path, capsys: pytest
 def test_cli_empty_folder(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert cli.main([str(tmp_path)]) == 1
     assert "no runs found under" in capsys.readouterr().err
+
+
+def test_leaderboard_reads_probe_files_and_builds_no_agent_or_env(runs_dir: Path, tmp_path: Path) -> None:
+    """The run directory is the only contract: probe numbers come from probe.json, and the
+    leaderboard's whole code path imports no agent, torch, env or simulator."""
+    run = RunDir.for_run(runs_dir, "NoisyDMC/CheetahRun-diverse-v0", "ours", 0)
+    run.write_probe({"env_step": 1_000_000, "split": "test", "supported": True, "r2_state_from_s": 0.875})
+    (run.root / "checkpoints" / "step_1" / "agent").mkdir(parents=True)
+    atomic_write_json(run.pointer_path, {"env_step": 1_000_000, "eval_index": 1, "path": "checkpoints/step_1"})
+    code = (
+        "import sys\nfrom leaderboard import cli\n"
+        f"code = cli.main([{str(runs_dir)!r}, '--bootstrap-reps', '50', '--plots', {str(tmp_path / 'plots')!r}])\n"
+        "heavy = ('agents', 'torch', 'gymnasium', 'mujoco', 'dm_control', 'robosuite')\n"
+        "heavy = [m for m in heavy if m in sys.modules]\n"
+        "print('HEAVY', heavy); sys.exit(code or (3 if heavy else 0))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "HEAVY []" in result.stdout
+    assert "probe NoisyDMC/CheetahRun-diverse-v0 ours seed 0: r2_state_from_s=0.875" in result.stdout
+    assert "probes not available for agent dreamer: no probe.json" in result.stdout

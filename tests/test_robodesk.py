@@ -72,7 +72,7 @@ def test_check_env_default_quality_via_make():
             _, _, _, truncated, info = env.step(env.action_space.sample())
             assert not truncated
         _, _, _, truncated, info = env.step(env.action_space.sample())
-        assert truncated and info["sub_steps"] == 20  # 20 sub-steps = 10 decisions at action repeat 2
+        assert truncated and info["env_steps"] == 20  # 20 sub-steps = 10 decisions at action repeat 2
     finally:
         env.close()
 
@@ -171,8 +171,9 @@ def test_noiseless_uploads_screen_only_when_it_changes(envs):
     try:
         rollout(env, seed=6, steps=8, policy=lambda e: STILL)
         assert len(calls) <= 1  # at most once after the reset (the texture was from another episode)
+        before = len(calls)
         rollout(env, seed=6, steps=40, policy=lambda e: scripted_press(e.world))
-        assert len(calls) > 1  # pressing changes the hue
+        assert len(calls) > before  # pressing changes the hue
     finally:
         del renderer.upload_screen
 
@@ -264,7 +265,7 @@ def test_full_episode_is_500_decisions():
             _, reward, terminated, truncated, info = env.step(env.action_space.sample())
             assert not terminated and 0.0 <= reward <= 2.0
             decisions, total = decisions + 1, total + reward
-        assert decisions == 500 and info["sub_steps"] == 1000
+        assert decisions == 500 and info["env_steps"] == 1000
         assert 0.0 < total < 1000.0
     finally:
         env.close()

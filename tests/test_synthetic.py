@@ -108,9 +108,9 @@ def test_bad_input_raises() -> None:
 def test_render_draws_no_random_numbers() -> None:
     env = NoisyDotEnv()
     obs, _ = env.reset(seed=0)
-    state = env._state_rng.bit_generator.state  # type: ignore[union-attr]
+    states = [rng.bit_generator.state for rng in env._rngs.values()]
     assert np.array_equal(env.render(), obs)
-    assert env._state_rng.bit_generator.state == state  # type: ignore[union-attr]
+    assert [rng.bit_generator.state for rng in env._rngs.values()] == states
 
 
 def test_fast() -> None:

@@ -24,6 +24,7 @@ FORK_MESSAGE = (
 )
 
 RENDER_QUALITIES = ("default", "fast")
+MAX_SIZE = 480  # pixels: MuJoCo's default offscreen buffer is 640 x 480
 
 
 def configure_quality(physics: Any, quality: str) -> None:

@@ -8,6 +8,7 @@ with or without them. Time is counted in sub-steps (20 ms, one robosuite control
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -16,21 +17,21 @@ from noisy_control.robodesk.render import CAMERA_AT, CAMERA_FROM
 from noisy_control.robodesk.scene import LIGHT_BASE_DIRS, SCREEN_TEX
 from noisy_control.videos import VideoPool
 
-# Lights (anchors.md): three directional lights swinging on circles of these radii, angular speeds
+# Lights (Denoised-MDP's RoboDesk, SsnL/robodesk): three directional lights swinging on circles of these radii, angular speeds
 # [1, sqrt 8, sqrt 28] / 15 rad per sub-step, flicker N(0.3 sin(angle) - 0.15, 0.15).
 LIGHT_RADII = np.array([0.5, 0.71, 1.0])
 LIGHT_SPEEDS = np.array([1.0, np.sqrt(8.0), np.sqrt(28.0)]) / 15.0
 LIGHT_BASE_DIFFUSE = 0.5  # steady intensity of each light (the noiseless value)
 FLICKER_STD = 0.15
 
-# Camera (anchors.md: look-from scale 0.3 m, look-at 0.65 m). We walk each point with a smooth
+# Camera (Denoised-MDP's RoboDesk: look-from scale 0.3 m, look-at 0.65 m). We walk each point with a smooth
 # (second-order AR) random walk whose stationary std per axis is JITTER_STD_FRACTION of that scale,
 # clipped at 2.5 std, so the desk, button and TV stay in view at camera_jitter=1.
 CAMERA_FROM_SCALE, CAMERA_AT_SCALE = 0.3, 0.65
 JITTER_STD_FRACTION = 0.15
 JITTER_SMOOTHING = 0.9  # AR coefficient of both walk stages (about 10 sub-steps of memory)
 
-# Button noise (anchors.md): c_t = a c_(t-1) + (1 - a) N(0, 1), a = sqrt(0.96);
+# Button noise (Denoised-MDP's RoboDesk): c_t = a c_(t-1) + (1 - a) N(0, 1), a = sqrt(0.96);
 # noise = 0.295 c + 0.0125 N(0, 1).
 BUTTON_AR = float(np.sqrt(0.96))
 BUTTON_C_SCALE, BUTTON_WHITE = 0.295, 0.0125
@@ -46,7 +47,7 @@ class NoiseConfig:
     tv_video: bool
     """Videos on the TV (off: a blank dark screen, which still turns green)."""
     flicker: float
-    """Scale of the lights' random intensity (anchors' formula times this)."""
+    """Scale of the lights' random intensity (Denoised-MDP's formula times this)."""
     light_swing: float
     """Scale of the radii on which the three light directions swing."""
     camera_jitter: float
@@ -56,28 +57,18 @@ class NoiseConfig:
 
     @classmethod
     def for_variant(cls, variant: str, **overrides: Any) -> NoiseConfig:
+        """The variant's setting with the explicitly given (already validated) fields replaced."""
         on = variant != "noiseless"
         values: dict[str, Any] = {"tv_video": on, "flicker": float(on), "light_swing": float(on),
                                   "camera_jitter": float(on), "button_noise": float(on)}
-        for key, value in overrides.items():
-            if value is None:
-                continue
-            if key == "tv_video":
-                if not isinstance(value, bool | np.bool_):
-                    raise ValueError(f"tv_video must be True or False, got {value!r}")
-                values[key] = bool(value)
-                continue
-            scale = float(value)  # True -> 1.0, False -> 0.0
-            if not np.isfinite(scale) or scale < 0:
-                raise ValueError(f"{key} must be a finite scale >= 0 (or True/False), got {value!r}")
-            values[key] = scale
+        values.update({key: value for key, value in overrides.items() if value is not None})
         return cls(**values)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def make_pool(split: str, video_dir: str | None, classes: Any) -> VideoPool:
+def make_pool(split: str, video_dir: str | Path | None, classes: Any) -> VideoPool:
     """The colour clip pool of ``split`` at half-screen size."""
     return VideoPool.create(split, (SCREEN_TEX[0], SCREEN_TEX[1] // 2), color=True, video_dir=video_dir,
                             classes=classes)
@@ -143,7 +134,7 @@ class TVScreen:
 
 
 def apply_hue(image: np.ndarray, weight: float) -> np.ndarray:
-    """Green channel <- g (1 - w) + 255 w (anchors.md); ``image`` (H, W, 3) uint8 is modified."""
+    """Green channel <- g (1 - w) + 255 w (Denoised-MDP's RoboDesk); ``image`` (H, W, 3) uint8 is modified."""
     if weight > 0.0:
         green = image[..., 1].astype(np.float32)
         image[..., 1] = np.round(green * (1.0 - weight) + 255.0 * weight).astype(np.uint8)

@@ -1,6 +1,6 @@
 """Rules of the TV-greenness task: the hue the button drives, the per-sub-step reward, the true state.
 
-anchors.md (Denoised-MDP's ``tv_green_hue``): b = depth / 5 mm + button noise, w = clip(0.75 b, 0, 1)
+Denoised-MDP's RoboDesk task ``tv_green_hue`` (SsnL/robodesk): b = depth / 5 mm + button noise, w = clip(0.75 b, 0, 1)
 mixes the screen's green channel towards 255; reward per sub-step
 r = clip(0.5 G + 0.25 d + 0.25 p, 0, 1), G = mean green of the screen after the hue shift in [0, 1],
 d = clip(1 - |gripper - button| (m), 0, 1), p = 1 if the button is pressed.

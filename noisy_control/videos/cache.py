@@ -1,7 +1,7 @@
 """On-disk cache of decoded or generated clips as uint8 .npy files, plus a small in-memory LRU.
 
 Decoding a 300-frame clip costs 160-370 ms; loading it pre-decoded at 64x64 grey costs ~2.5 ms
-(anchors.md), which is what keeps a reset that switches video under 5 ms.
+which is what keeps a reset that switches video under 5 ms.
 """
 
 from __future__ import annotations
@@ -9,13 +9,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from noisy_control.fileio import atomic_save_npy
 
 CACHE_VERSION = 2  # bump when clip bytes change (decoder or procedural generator)
 CACHE_ENV_VAR = "NOISY_CONTROL_CACHE_DIR"
@@ -33,19 +34,6 @@ def cache_key(**fields: Any) -> str:
     """A stable name for a clip from everything that determines its bytes."""
     text = json.dumps({"cache_version": CACHE_VERSION, **fields}, sort_keys=True, default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:20]
-
-
-def save_atomic(path: Path, array: np.ndarray) -> None:
-    """Write ``array`` so that readers never see a half-written file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            np.save(stream, array)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 class ClipCache:
@@ -71,7 +59,7 @@ class ClipCache:
             clip = np.load(path)
         except (FileNotFoundError, ValueError, OSError, EOFError):  # absent, empty or torn: rebuild
             clip = np.ascontiguousarray(build())
-            save_atomic(path, clip)
+            atomic_save_npy(path, clip)
         clip.setflags(write=False)
         self._memory[key] = clip
         if len(self._memory) > self.memory_clips:

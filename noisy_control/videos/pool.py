@@ -60,8 +60,9 @@ class VideoPool:
     """
 
     def __init__(self, split: str, size: tuple[int, int], color: bool, clips: Sequence[_ProceduralClip | _FileClip],
-                 source: str, cache: ClipCache) -> None:
+                 source: str, cache: ClipCache, source_from: str = "keyword") -> None:
         self.split, self.size, self.color, self.source = split, size, color, source
+        self.source_from = source_from
         self._clips = list(clips)
         self._cache = cache
 
@@ -87,15 +88,18 @@ class VideoPool:
         if min(size) <= 0:
             raise ValueError(f"video size must be positive, got {size}")
         cache = ClipCache(cache_root() / "clips")
-        video_dir = video_dir or os.environ.get(VIDEO_DIR_ENV_VAR) or None
-        if video_dir is None:
-            procedural_pool_size = procedural_pool_size or PROCEDURAL_POOL_SIZE[split]
+        source_from = "keyword" if video_dir else "embedded"
+        if not video_dir and os.environ.get(VIDEO_DIR_ENV_VAR):
+            video_dir, source_from = os.environ[VIDEO_DIR_ENV_VAR], VIDEO_DIR_ENV_VAR
+        if not video_dir:
+            if procedural_pool_size is None:
+                procedural_pool_size = PROCEDURAL_POOL_SIZE[split]
             if procedural_pool_size <= 0:
                 raise ValueError(f"procedural_videos must be positive, got {procedural_pool_size}")
             clips = [_ProceduralClip(split, index) for index in range(procedural_pool_size)]
-            return cls(split, size, color, clips, "procedural", cache)
+            return cls(split, size, color, clips, "procedural", cache, source_from)
         paths = files.list_video_files(video_dir, split, classes)
-        pool = cls(split, size, color, [_FileClip(path) for path in paths], str(video_dir), cache)
+        pool = cls(split, size, color, [_FileClip(path) for path in paths], str(video_dir), cache, source_from)
         pool._decode_all(progress)
         return pool
 
@@ -144,5 +148,7 @@ class VideoPool:
         return self.clip(self.sample_index(rng))
 
     def describe(self) -> dict[str, object]:
-        return {"source": self.source, "split": self.split, "clips": len(self), "size": list(self.size),
-                "color": self.color}
+        """The resolved source: ``source_from`` says whether the folder came from the env keyword,
+        from ``$NOISY_CONTROL_VIDEO_DIR`` or is the embedded procedural source."""
+        return {"source": self.source, "source_from": self.source_from, "split": self.split, "clips": len(self),
+                "size": list(self.size), "color": self.color}

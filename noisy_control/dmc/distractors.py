@@ -1,4 +1,9 @@
-"""The Denoised-MDP background: grey video frames replace the blue sky and floor pixels."""
+"""The distractor of NoisyDMC: grey video frames replace the blue sky and floor (Denoised-MDP's rule).
+
+``VideoBackground`` follows the package's distractor protocol (``noisy_control.envbase.Distractor``):
+``new_episode(rng)`` draws the episode's clip and start frame from the one stream it is handed,
+``advance()`` moves one frame per control step. Nothing here touches the physics.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +26,8 @@ class VideoBackground:
 
     ``fixed_clip`` set: every episode shows that clip of the pool (the ``uniform`` variant);
     otherwise each episode draws a clip (``diverse``, and every test split). The start frame is
-    random per episode. All draws use generators handed in by ``reset``.
+    random per episode, from a child stream of its own: the uniform and diverse variants of one
+    seed start their clips at the same frame.
     """
 
     def __init__(self, pool: VideoPool, fixed_clip: int | None = None) -> None:
@@ -32,18 +38,19 @@ class VideoBackground:
         self._clip: np.ndarray | None = None
         self._frame = 0
 
-    def reset(self, choice_rng: np.random.Generator, start_rng: np.random.Generator) -> None:
+    def new_episode(self, rng: np.random.Generator) -> None:
+        choice_rng, start_rng = rng.spawn(2)
         self.clip_index = self.pool.episode_clip_index(choice_rng, self.fixed_clip)
         self._clip = self.pool.clip(self.clip_index)
         self._frame = int(start_rng.integers(len(self._clip)))
 
-    def advance(self, control_steps: int = 1) -> None:
-        self._frame += control_steps
+    def advance(self) -> None:
+        self._frame += 1
 
     def current_frame(self) -> np.ndarray:
         """(H, W) uint8 grey frame shown now."""
         if self._clip is None:
-            raise RuntimeError("VideoBackground.reset must be called before drawing")
+            raise RuntimeError("VideoBackground.new_episode must be called before drawing")
         return self._clip[self._frame % len(self._clip)]
 
     def composite(self, image: np.ndarray) -> np.ndarray:

@@ -16,11 +16,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from noisy_control.harness.factory import parse_value
-from noisy_control.harness.progress import summary_table
-from noisy_control.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
-from noisy_control.harness.runs import RunDir
-from noisy_control.harness.workers import RunSpec, run_all
+from leaderboard.harness.factory import parse_value
+from leaderboard.harness.progress import summary_table
+from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
+from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.rundir import RunDir
 
 
 def _key_value(text: str) -> tuple[str, str]:
@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument(
         "--agent",
         default=None,
-        help="agent name (agents/zoo.py); default: ours (random for --eval-only w/o one)",
+        help="agent name (see --list); default: ours (with --sb3-zip or --policy: that policy)",
     )
     what.add_argument("--env", action="append", default=[], help="Gymnasium ID, repeatable or comma-separated")
     what.add_argument("--suite", action="append", default=[], help="named suite: " + ", ".join(suites()))
@@ -90,6 +90,12 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--ray-address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
     out.add_argument("--tensorboard", action="store_true", help="write TensorBoard scalars per run")
     out.add_argument("--no-progress", action="store_true", help="no progress bars")
+    out.add_argument(
+        "--probe-checkpoints",
+        action="store_true",
+        help="also probe the agent at every checkpoint (rows of probes.jsonl); the final probe always runs",
+    )
+    proto.add_argument("--probe-episodes", type=int, help="episodes of the final probe (0: no probe)")
     ev = p.add_argument_group("evaluate a given policy (no training)")
     ev.add_argument("--eval-only", action="store_true", help="one evaluation of a saved policy")
     ev.add_argument("--checkpoint", help="path an agent's save() wrote (with --agent)")
@@ -119,6 +125,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         eval_every=args.eval_every,
         eval_episodes=args.eval_episodes,
         episode_steps=args.episode_steps,
+        probe_episodes=args.probe_episodes,
     )
     eval_source = args.sb3_zip or args.policy
     agent = args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours")
@@ -159,6 +166,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
                     sb3_zip=args.sb3_zip,
                     sb3_algo=args.sb3_algo,
                     policy=args.policy,
+                    probe_checkpoints=args.probe_checkpoints,
                 )
             )
     return specs

@@ -14,7 +14,9 @@ from typing import Any
 
 import gymnasium
 
-from noisy_control.harness.protocol import Protocol, check_env_id
+from leaderboard.harness.protocol import Protocol, check_env_id
+from noisy_control.conventions import action_repeat_of
+from noisy_control.fileio import json_default
 
 
 def make_env(env_id: str, split: str, episode_steps: int | None, env_kwargs: dict[str, Any]) -> gymnasium.Env:
@@ -82,6 +84,15 @@ def env_spec_json(env: gymnasium.Env | None) -> Any:
         return {"id": env.spec.id, "entry_point": repr(env.spec.entry_point), "kwargs": kwargs}
 
 
+def noise_setup(env: gymnasium.Env | None) -> Any:
+    """What the agent really sees: the env's resolved ``noise_setup()`` (video source included,
+    also one that came from ``$NOISY_CONTROL_VIDEO_DIR``); None for envs without one."""
+    setup = getattr(getattr(env, "unwrapped", None), "noise_setup", None)
+    if not callable(setup):
+        return None
+    return json.loads(json.dumps(setup(), default=json_default))
+
+
 def _jsonable(value: Any) -> bool:
     try:
         json.dumps(value)
@@ -92,8 +103,8 @@ def _jsonable(value: Any) -> bool:
 
 def resolved_config(spec: Any, protocol: Protocol, config: Any, train_env: Any, test_env: Any) -> dict[str, Any]:
     """The JSON written to config.json: what decides the results, and where they came from."""
+    from leaderboard.rundir import git_commit
     from noisy_control import __version__
-    from noisy_control.harness.runs import git_commit
 
     return {
         "env_id": spec.env_id,
@@ -107,21 +118,13 @@ def resolved_config(spec: Any, protocol: Protocol, config: Any, train_env: Any, 
         "env_kwargs": dict(spec.env_kwargs),
         "train_env_spec": env_spec_json(train_env),
         "test_env_spec": env_spec_json(test_env),
+        "train_noise_setup": noise_setup(train_env),
+        "test_noise_setup": noise_setup(test_env),
         "package_version": __version__,
         "git_commit": git_commit(),
         "host": platform.node(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-
-
-def agent_metrics(agent: Any) -> dict[str, float]:
-    """Training metrics an agent chooses to expose (``metrics`` dict or method); {} otherwise."""
-    metrics = getattr(agent, "metrics", None)
-    if callable(metrics):
-        metrics = metrics()
-    if not isinstance(metrics, dict):
-        return {}
-    return {str(k): float(v) for k, v in metrics.items() if isinstance(v, (int, float))}
 
 
 def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]]:
@@ -142,8 +145,6 @@ def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]
         from agents.sb3 import load_sb3_model
 
         model = load_sb3_model(spec.sb3_zip, spec.sb3_algo)
-        from noisy_control.conventions import action_repeat_of
-
         return (
             model,
             int(model.num_timesteps) * action_repeat_of(env),
@@ -166,8 +167,6 @@ class ProgressWrapper(gymnasium.Wrapper):
 
     def __init__(self, env: gymnasium.Env) -> None:
         super().__init__(env)
-        from noisy_control.conventions import action_repeat_of
-
         self._repeat = action_repeat_of(env)
         self._progress: Any = None
         self._steps = 0

@@ -16,18 +16,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from noisy_control.harness.factory import (
+from leaderboard.harness.evaluation import evaluate
+from leaderboard.harness.factory import (
     ProgressWrapper,
-    agent_metrics,
     load_policy,
     make_env,
     resolve_agent,
     resolved_config,
 )
-from noisy_control.harness.progress import RunProgress, Scalars
-from noisy_control.harness.protocol import Protocol
-from noisy_control.harness.records import evaluate
-from noisy_control.harness.runs import RunDir, RunExistsError, append_jsonl, read_jsonl
+from leaderboard.harness.progress import RunProgress, Scalars
+from leaderboard.harness.protocol import Protocol
+from leaderboard.rundir import AGENT, RunDir, RunExistsError
 
 
 @dataclass(frozen=True)
@@ -52,6 +51,7 @@ class RunSpec:
     sb3_zip: str | None = None
     sb3_algo: str = "ppo"
     policy: str | None = None
+    probe_checkpoints: bool = False
 
 
 @dataclass
@@ -124,14 +124,11 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         pointer = run.read_checkpoint() or {}
         dropped = run.rollback_to(int(pointer["env_step"]))
         logger.info("resuming from env step %s (%d later records dropped)", pointer["env_step"], dropped)
-        agent = agent_cls.load(run.root / pointer["path"] / "agent", env=wrapped)
+        agent = agent_cls.load(run.agent_path(pointer), env=wrapped)
         eval_index, elapsed = int(pointer["eval_index"]) + 1, float(pointer.get("elapsed_seconds", 0.0))
-        # A fresh env after a kill: continue with a stream of its own rather than replay step 0's.
-        wrapped.reset(seed=spec.seed + 100_003 * eval_index)
     else:
         run.clear_results()
-        wrapped.reset(seed=spec.seed)
-        wrapped.action_space.seed(spec.seed)
+        # The agent resets its env with seeds derived from config.seed (agents.base's rule).
         agent = agent_cls.build(wrapped, config)
     run.write_status("running", env_step=int(agent.env_steps))
     logger.info("agent %s preset %s, protocol %s", spec.agent, config_json["agent_preset"], protocol.label)
@@ -140,7 +137,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     progress = RunProgress(desc, protocol.total_steps, int(agent.env_steps), spec.position, spec.progress)
     scalars = Scalars(run.tensorboard_dir if spec.tensorboard else None)
     wrapped.attach(progress, int(agent.env_steps))
-    rows, _ = read_jsonl(run.evals_path)
+    rows, _ = run.read_evals()
     last_step = max((int(r["env_step"]) for r in rows), default=-1)
     if rows:
         progress.update(int(agent.env_steps), float(rows[-1]["mean"]))
@@ -162,15 +159,17 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             elapsed + train_seconds,
             protocol.deterministic,
         )
-        append_jsonl(run.evals_path, record.to_row())
-        metrics = {"env_step": env_steps, "train_seconds": train_seconds, **agent_metrics(learner)}
-        append_jsonl(run.metrics_path, metrics)
+        run.append_eval(record.to_row())
+        metrics = {"env_step": env_steps, "train_seconds": train_seconds, **learner.metrics()}
+        run.append_metrics(metrics)
         # Records first, checkpoint pointer last: a kill in between leaves records ahead of the
         # checkpoint, which resume truncates; the other order would lose this point.
         folder = run.checkpoint_dir(env_steps)
         shutil.rmtree(folder, ignore_errors=True)  # leftovers of a save killed midway
         folder.mkdir(parents=True)
-        learner.save(folder / "agent")
+        learner.save(folder / AGENT)
+        if spec.probe_checkpoints:
+            run.write_probe(_probe(learner, test_env, protocol, env_steps, logger), final=False)
         run.commit_checkpoint(env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds})
         logger.info("eval %d at %d env steps: mean %.3f (%s)", eval_index, env_steps, record.mean, record.returns)
         progress.update(env_steps, record.mean)
@@ -192,12 +191,14 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             agent.learn(protocol.total_steps, callback=callback, eval_every=protocol.eval_every)
         if last_step < int(agent.env_steps):  # budget not a multiple of eval_every: a final point
             callback(int(agent.env_steps), agent)
+        if protocol.probe_episodes and not run.probe_path.exists():
+            run.write_probe(_probe(agent, test_env, protocol, int(agent.env_steps), logger, grid=run.grid_path))
     finally:
         progress.close()
         scalars.close()
         train_env.close()
         test_env.close()
-    rows, problems = read_jsonl(run.evals_path)
+    rows, problems = run.read_evals()
     result.problems = [str(p) for p in problems]
     result.env_steps = int(agent.env_steps)
     result.final_mean = float(rows[-1]["mean"]) if rows else None
@@ -223,12 +224,29 @@ def _evaluate_only(spec: RunSpec, run: RunDir, result: RunResult, logger: loggin
             protocol.eval_episodes,
             deterministic=protocol.deterministic,
         )
-        append_jsonl(run.evals_path, record.to_row())
+        run.append_eval(record.to_row())
     finally:
         test_env.close()
     logger.info("evaluated %s: mean %.3f %s", source, record.mean, record.returns)
     result.state, result.env_steps, result.final_mean = "done", env_steps, record.mean
     run.write_status("done", env_step=env_steps, final_mean=record.mean, eval_only=True)
+
+
+def _probe(
+    agent: Any, env: Any, protocol: Protocol, env_step: int, logger: logging.Logger, grid: Path | None = None
+) -> dict[str, Any]:
+    """The probe's row for the run directory (``supported: false`` for agents without a world model)."""
+    from agents import probe
+
+    row: dict[str, Any] = {"env_step": env_step, "split": protocol.test_split}
+    if not probe.supports_probe(agent):
+        return {**row, "supported": False, "reason": f"{type(agent).__name__} has no world model to probe"}
+    start = time.perf_counter()
+    numbers = probe.probe_agent(agent, env, episodes=max(protocol.probe_episodes, 2))
+    if grid is not None:
+        probe.reconstruction_grid(agent, env, grid)
+    logger.info("probe at %d env steps (%.1f s): %s", env_step, time.perf_counter() - start, numbers)
+    return {**row, "supported": True, **numbers}
 
 
 def run_all(

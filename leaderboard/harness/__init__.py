@@ -2,13 +2,14 @@
 
 Light to import (no gymnasium, torch or ray until a run starts); the public pieces::
 
-    from noisy_control.harness import Protocol, get_protocol, get_suite, RunSpec, run_all, evaluate
+    from leaderboard.harness import Protocol, get_protocol, get_suite, evaluate, episode_seed
+    from leaderboard.harness.workers import RunSpec, run_all
 """
 
 from __future__ import annotations
 
-from noisy_control.harness.protocol import PROTOCOLS, Protocol, Suite, get_protocol, get_suite, suites
-from noisy_control.harness.records import EvalRecord, episode_seed, evaluate, run_episodes
+from leaderboard.harness.evaluation import EvalRecord, episode_seed, evaluate, run_episodes
+from leaderboard.harness.protocol import PROTOCOLS, Protocol, Suite, get_protocol, get_suite, suites
 
 __all__ = [
     "PROTOCOLS",

@@ -1,142 +1,62 @@
-"""One directory per (env, agent, seed): layout, atomic writes and crash-tolerant JSONL.
+"""The run directory: the one contract between the harness (writer) and the tables (reader).
 
 Layout of ``<out>/<env>/<agent>/seed_<n>/``::
 
-    config.json        resolved config: agent config, protocol, env spec, version, git commit
+    config.json        resolved config: agent config, protocol, env spec and noise setup, version, commit
     evals.jsonl        one row per evaluation (env_step, returns, mean, ...), appended + fsynced
     metrics.jsonl      training metrics, one row per evaluation
     checkpoint.json    pointer to the newest complete checkpoint: {"env_step", "eval_index", "path"}
-    checkpoints/step_<n>/   what Agent.save wrote at that step
+    checkpoints/step_<n>/agent   what Agent.save wrote at that step (its own agent_config.json inside)
+    probe.json         the disentanglement probe of the final agent (agents.probe)
+    probes.jsonl       the probe at each checkpoint, when asked for
+    reconstruction.png the reconstruction grid of the final agent (world-model agents)
     status.json        running / done / failed (+ error), rewritten atomically
     log.txt            the run's log (tracebacks of failures end up here)
 
 A checkpoint is written after the evaluation row it follows, and the pointer is replaced last, so
 a run killed anywhere has records >= checkpoint; resuming drops the rows past the checkpoint.
+Every file is data: reading a run directory never imports or unpickles anything.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
-import tempfile
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
+
+from noisy_control.fileio import (
+    JsonlProblem,
+    append_jsonl,
+    atomic_write_json,
+    json_default,
+    read_json,
+    read_jsonl,
+    read_jsonl_lines,
+    rewrite_jsonl,
+)
 
 # Keys of config.json that may differ between invocations of the same experiment.
 VOLATILE_KEYS: frozenset[str] = frozenset({"created", "package_version", "git_commit", "host", "resumed"})
 
 
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` so that readers see either the old file or the whole new one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_json(path: str | Path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, default=_json_default) + "\n")
-
-
-def _json_default(value: Any) -> Any:
-    # numpy scalars/arrays, tuples inside dataclasses, paths: everything a config may hold.
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if isinstance(value, (set, frozenset)):
-        return sorted(value)
-    return str(value)
-
-
-def append_jsonl(path: str | Path, row: Mapping[str, Any]) -> None:
-    """Append one row and fsync, so that a kill loses at most the row being written."""
-    path = Path(path)
-    line = json.dumps(row, sort_keys=True, default=_json_default)
-    with open(path, "a+b") as handle:
-        # A torn last line (a kill mid-write) must not glue itself to the next row.
-        handle.seek(0, os.SEEK_END)
-        if handle.tell() > 0:
-            handle.seek(-1, os.SEEK_END)
-            if handle.read(1) != b"\n":
-                handle.write(b"\n")
-        handle.write(line.encode("utf-8") + b"\n")
-        handle.flush()
-        os.fsync(handle.fileno())
-
-
-@dataclass(frozen=True)
-class JsonlProblem:
-    """A line of a JSONL file that could not be read."""
-
-    path: str
-    line: int
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.path}:{self.line}: {self.message}"
-
-
-def read_jsonl(path: str | Path) -> tuple[list[dict[str, Any]], list[JsonlProblem]]:
-    """All readable rows and the problems found; a missing file is empty.
-
-    A torn last line (no newline, not JSON) is what a kill mid-append leaves: it is reported too,
-    but callers may treat it as benign. Corrupt lines in the middle are skipped, not fatal.
-    """
-    path = Path(path)
-    if not path.exists():
-        return [], []
-    rows: list[dict[str, Any]] = []
-    problems: list[JsonlProblem] = []
-    data = path.read_bytes()
-    lines = data.split(b"\n")
-    for number, raw in enumerate(lines, start=1):
-        if not raw.strip():
-            continue
-        torn = number == len(lines)  # the last chunk had no terminating newline
-        try:
-            row = json.loads(raw.decode("utf-8"))
-            if not isinstance(row, dict):
-                raise ValueError("not a JSON object")
-        except (ValueError, UnicodeDecodeError) as error:
-            kind = "truncated last line (ignored)" if torn else f"corrupt line skipped ({error})"
-            problems.append(JsonlProblem(str(path), number, kind))
-            continue
-        rows.append(row)
-    return rows, problems
-
-
-def rewrite_jsonl(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> None:
-    """Atomically replace a JSONL file by ``rows``."""
-    text = "".join(json.dumps(r, sort_keys=True, default=_json_default) + "\n" for r in rows)
-    atomic_write_text(path, text)
-
-
 def git_commit() -> str | None:
     """The commit of the source tree the harness runs from (None outside a git checkout)."""
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[1]
     try:
         out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        if out.returncode != 0:
+            return None
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
-    if out.returncode != 0:
-        return None
-    dirty = subprocess.run(
-        ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-        capture_output=True,
-        text=True,
-        timeout=10,
-    )
     return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
 
 
@@ -159,20 +79,48 @@ class RunDir:
     def for_run(cls, out: str | Path, env_id: str, agent: str, seed: int) -> RunDir:
         return cls(Path(out) / env_slug(env_id) / agent / f"seed_{seed}")
 
+    @classmethod
+    def find(cls, top: str | Path) -> Iterator[RunDir]:
+        """Every directory under ``top`` (any depth, ``top`` included) holding a ``config.json``,
+        in sorted order; checkpoints are never entered (``is_run`` tells runs from other folders)."""
+        top = Path(top)
+        for config in sorted(top.rglob(CONFIG)):
+            if CHECKPOINTS in config.parent.relative_to(top).parts:
+                continue
+            yield cls(config.parent)
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.root)!r})"
+
     # paths ------------------------------------------------------------------------------------
-    config_path = property(lambda self: self.root / "config.json")
+    config_path = property(lambda self: self.root / CONFIG)
     evals_path = property(lambda self: self.root / "evals.jsonl")
     metrics_path = property(lambda self: self.root / "metrics.jsonl")
     pointer_path = property(lambda self: self.root / "checkpoint.json")
+    probe_path = property(lambda self: self.root / "probe.json")
+    probes_path = property(lambda self: self.root / "probes.jsonl")
+    grid_path = property(lambda self: self.root / "reconstruction.png")
     status_path = property(lambda self: self.root / "status.json")
     log_path = property(lambda self: self.root / "log.txt")
     tensorboard_dir = property(lambda self: self.root / "tensorboard")
 
     # config -----------------------------------------------------------------------------------
     def read_config(self) -> dict[str, Any] | None:
+        """The run's resolved config (None if absent; ValueError if it is not a JSON object)."""
         if not self.config_path.exists():
             return None
-        return json.loads(self.config_path.read_text(encoding="utf-8"))
+        config = read_json(self.config_path)
+        if not isinstance(config, dict):
+            raise ValueError(f"{self.config_path}: not a JSON object")
+        return config
+
+    def is_run(self) -> bool:
+        """True when ``config.json`` is a noisy-eval config (other tools write config.json too)."""
+        try:
+            config = self.read_config()
+        except (OSError, ValueError):
+            return True  # unreadable: a run, but a broken one (the reader reports it)
+        return config is not None and "protocol" in config
 
     def prepare(self, config: Mapping[str, Any], resume: bool, force: bool) -> bool:
         """Claim the directory for ``config``; True when there is a checkpoint to resume from.
@@ -204,29 +152,48 @@ class RunDir:
         atomic_write_json(self.config_path, dict(config))
         return resume and self.read_checkpoint() is not None
 
+    # evaluations and metrics ------------------------------------------------------------------
+    def append_eval(self, row: Mapping[str, Any]) -> None:
+        append_jsonl(self.evals_path, row)
+
+    def append_metrics(self, row: Mapping[str, Any]) -> None:
+        append_jsonl(self.metrics_path, row)
+
+    def read_evals(self) -> tuple[list[dict[str, Any]], list[JsonlProblem]]:
+        return read_jsonl(self.evals_path)
+
+    def read_eval_lines(self) -> tuple[list[tuple[int, dict[str, Any]]], list[JsonlProblem]]:
+        """Evaluation rows with their line numbers in ``evals.jsonl`` (for warnings that point)."""
+        return read_jsonl_lines(self.evals_path)
+
     # checkpoints ------------------------------------------------------------------------------
     def read_checkpoint(self) -> dict[str, Any] | None:
+        """The pointer to the newest complete checkpoint, or None (absent, or its folder is gone)."""
         if not self.pointer_path.exists():
             return None
-        pointer = json.loads(self.pointer_path.read_text(encoding="utf-8"))
+        pointer = read_json(self.pointer_path)
         return pointer if (self.root / pointer["path"]).exists() else None
 
+    def agent_path(self, pointer: Mapping[str, Any]) -> Path:
+        """Where ``Agent.save`` wrote the checkpoint a pointer names."""
+        return self.root / pointer["path"] / AGENT
+
     def checkpoint_dir(self, env_step: int) -> Path:
-        return self.root / "checkpoints" / f"step_{env_step:010d}"
+        return self.root / CHECKPOINTS / f"step_{env_step:010d}"
 
     def commit_checkpoint(self, env_step: int, eval_index: int, extra: Mapping[str, Any]) -> None:
         """Point at the checkpoint just saved under ``checkpoint_dir(env_step)``; drop older ones."""
         folder = self.checkpoint_dir(env_step)
         pointer = {"env_step": env_step, "eval_index": eval_index, "path": str(folder.relative_to(self.root))}
         atomic_write_json(self.pointer_path, {**extra, **pointer})
-        for old in (self.root / "checkpoints").iterdir():
+        for old in (self.root / CHECKPOINTS).iterdir():
             if old != folder:  # the pointer no longer names it: safe to remove
                 shutil.rmtree(old, ignore_errors=True)
 
     def rollback_to(self, env_step: int) -> int:
-        """Keep only evaluation/metric rows at or before ``env_step``; returns rows dropped."""
+        """Keep only evaluation/metric/probe rows at or before ``env_step``; returns eval rows dropped."""
         dropped = 0
-        for path in (self.evals_path, self.metrics_path):
+        for path in (self.evals_path, self.metrics_path, self.probes_path):
             rows, _ = read_jsonl(path)
             kept, seen = [], set()
             for row in rows:
@@ -241,9 +208,26 @@ class RunDir:
 
     def clear_results(self) -> None:
         """Forget results of a run started over (resume asked for, no checkpoint yet)."""
-        for path in (self.evals_path, self.metrics_path, self.pointer_path):
+        for path in (self.evals_path, self.metrics_path, self.pointer_path, self.probe_path, self.probes_path):
             path.unlink(missing_ok=True)
-        shutil.rmtree(self.root / "checkpoints", ignore_errors=True)
+        self.grid_path.unlink(missing_ok=True)
+        shutil.rmtree(self.root / CHECKPOINTS, ignore_errors=True)
+
+    # probes -----------------------------------------------------------------------------------
+    def write_probe(self, result: Mapping[str, Any], final: bool = True) -> None:
+        """``probe.json`` (the final agent's probe) or, with ``final=False``, a ``probes.jsonl`` row."""
+        if final:
+            atomic_write_json(self.probe_path, dict(result))
+        else:
+            append_jsonl(self.probes_path, result)
+
+    def read_probe(self) -> dict[str, Any] | None:
+        if not self.probe_path.exists():
+            return None
+        probe = read_json(self.probe_path)
+        if not isinstance(probe, dict):
+            raise ValueError(f"{self.probe_path}: not a JSON object")
+        return probe
 
     # status -----------------------------------------------------------------------------------
     def write_status(self, state: str, **extra: Any) -> None:
@@ -252,14 +236,19 @@ class RunDir:
     def read_status(self) -> dict[str, Any]:
         if not self.status_path.exists():
             return {"state": "unknown"}
-        return json.loads(self.status_path.read_text(encoding="utf-8"))
+        return read_json(self.status_path)
+
+
+CONFIG = "config.json"
+CHECKPOINTS = "checkpoints"
+AGENT = "agent"
 
 
 def config_difference(old: Mapping[str, Any], new: Mapping[str, Any], prefix: str = "") -> str:
     """First differing key between two configs (ignoring VOLATILE_KEYS), '' when they match."""
     # Round-trip through JSON so tuples/lists and numpy scalars compare equal.
-    old = json.loads(json.dumps(old, default=_json_default))
-    new = json.loads(json.dumps(new, default=_json_default))
+    old = json.loads(json.dumps(old, default=json_default))
+    new = json.loads(json.dumps(new, default=json_default))
     for key in sorted(set(old) | set(new)):
         if not prefix and key in VOLATILE_KEYS:
             continue

@@ -44,17 +44,32 @@ class Protocol:
     """Agent config preset (``Agent.config_preset(name)``) used unless --agent-preset is given."""
     default_envs: tuple[str, ...] = ()
     """Environments run when neither --env nor --suite is given (empty: the paper-diverse suite)."""
+    probe_episodes: int = 20
+    """Episodes the disentanglement probe collects on the test split at the end of a run (and at
+    checkpoints with --probe-checkpoints); 0 turns the probe off."""
 
     def __post_init__(self) -> None:
         for field_name in ("total_steps", "eval_every", "eval_episodes", "seeds"):
             if getattr(self, field_name) < 1:
                 raise ValueError(f"protocol {field_name} must be >= 1, got {getattr(self, field_name)}")
+        if self.probe_episodes == 1 or self.probe_episodes < 0:
+            raise ValueError(f"protocol probe_episodes must be 0 (off) or >= 2, got {self.probe_episodes}")
         if self.episode_steps is not None and self.episode_steps < 1:
             raise ValueError(f"protocol episode_steps must be >= 1 or None, got {self.episode_steps}")
 
     @property
+    def budget(self) -> tuple[str, int, int, int, int | None]:
+        """What makes two runs comparable: the preset's name and the numbers of training and
+        evaluation (the leaderboard never puts runs of different budgets in one table)."""
+        return (self.name, self.total_steps, self.eval_every, self.eval_episodes, self.episode_steps)
+
+    def same_numbers_as(self, other: Protocol) -> bool:
+        """True when the budgets' numbers agree, whatever the presets are called."""
+        return self.budget[1:] == other.budget[1:]
+
+    @property
     def label(self) -> str:
-        """A short budget label, e.g. ``1M steps, eval 10x1000 every 5k``: runs are grouped by it."""
+        """A short budget label for people, e.g. ``1M steps, eval 10x1000 every 5k``."""
         episodes = f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
         return f"{_short(self.total_steps)} steps, eval {episodes} every {_short(self.eval_every)}"
 

@@ -1,0 +1,88 @@
+"""``noisy-probe PATH``: the disentanglement probe of a saved run, written where the harness writes it.
+
+PATH is a run directory of ``noisy-eval`` (the newest checkpoint is probed on the run's test split
+and ``probe.json`` plus ``reconstruction.png`` are written into it, exactly as at the end of a run),
+or a directory an agent's ``save`` wrote (the numbers are printed; nothing is written unless
+``--grid`` is given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from leaderboard.harness.factory import make_env
+from leaderboard.harness.protocol import Protocol
+from leaderboard.rundir import RunDir
+
+
+def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> dict[str, Any]:
+    """Probe a harness run's newest checkpoint; writes probe.json (and the grid) into the run."""
+    from agents import probe
+    from agents.zoo import agent_class
+
+    config = run.read_config() or {}
+    pointer = run.read_checkpoint()
+    if pointer is None:
+        raise ValueError(f"{run.root} has no complete checkpoint to probe yet")
+    protocol = Protocol.from_dict(config["protocol"])
+    env = make_env(config["env_id"], protocol.test_split, protocol.episode_steps, dict(config.get("env_kwargs", {})))
+    try:
+        agent = agent_class(str(config["agent"])).load(run.agent_path(pointer), env=env)
+        if not probe.supports_probe(agent):
+            raise ValueError(f"agent {config['agent']!r} has no world model to probe")
+        numbers = probe.probe_agent(agent, env, episodes=episodes, seed=seed)
+        probe.reconstruction_grid(agent, env, grid or run.grid_path, seed=seed)
+    finally:
+        env.close()
+    row = {"env_step": int(pointer["env_step"]), "split": protocol.test_split, "supported": True, **numbers}
+    run.write_probe(row)
+    return row
+
+
+def probe_saved_agent(path: Path, episodes: int, seed: int, grid: Path | None) -> dict[str, Any]:
+    """Probe what ``Agent.save(path)`` wrote, on the env it was built for (rebuilt from its ID)."""
+    from agents import probe
+
+    agent = probe.load_saved_agent(path)
+    try:
+        numbers = probe.probe_agent(agent, agent.env, episodes=episodes, seed=seed)
+        if grid is not None:
+            probe.reconstruction_grid(agent, agent.env, grid, seed=seed)
+    finally:
+        agent.env.close()
+    return numbers
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="noisy-probe", description=__doc__.split("\n\n")[0])
+    parser.add_argument("path", help="a noisy-eval run directory, or a directory an agent's save() wrote")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes to collect (70%% fit, 30%% test)")
+    parser.add_argument("--seed", type=int, default=12345, help="reset seed of the first probe episode")
+    parser.add_argument("--grid", type=Path, default=None, help="write the reconstruction grid PNG here")
+    args = parser.parse_args(argv)
+    path = Path(args.path)
+    try:
+        run = RunDir(path)
+        if run.is_run() and run.config_path.exists():
+            result = probe_run_dir(run, args.episodes, args.seed, args.grid)
+        else:
+            result = probe_saved_agent(path, args.episodes, args.seed, args.grid)
+    except (ValueError, OSError, KeyError) as error:
+        print(f"noisy-probe: error: {error}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key:>20s}: {value:.3f}" if isinstance(value, float) else f"{key:>20s}: {value}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,136 @@
+"""The one home of file writing: atomic replacement and crash-tolerant JSON Lines.
+
+Everything the project writes that a reader (a resumed run, the leaderboard, another process)
+may open while or after it is written goes through here: a reader sees either the old file or
+the whole new one, and a kill mid-append loses at most the row being written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+
+
+def json_default(value: Any) -> Any:
+    """JSON for what configs hold besides plain types: numpy values, sets, paths."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (set, frozenset)):
+        return sorted(value)
+    return str(value)
+
+
+def atomic_write(path: str | Path, write: Callable[[BinaryIO], object]) -> None:
+    """Write through ``write(stream)`` into a temporary file beside ``path``, fsync, rename over it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            write(stream)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """``text`` as UTF-8, atomically."""
+    data = text.encode("utf-8")
+    atomic_write(path, lambda stream: stream.write(data))
+
+
+def atomic_write_json(path: str | Path, data: Any) -> None:
+    """``data`` as indented, key-sorted JSON, atomically."""
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, default=json_default) + "\n")
+
+
+def atomic_save_npy(path: str | Path, array: np.ndarray) -> None:
+    """``array`` as a ``.npy`` file (no pickled objects), atomically."""
+    atomic_write(path, lambda stream: np.save(stream, array, allow_pickle=False))
+
+
+def append_jsonl(path: str | Path, row: Mapping[str, Any]) -> None:
+    """Append one row and fsync, so that a kill loses at most the row being written."""
+    path = Path(path)
+    line = json.dumps(row, sort_keys=True, default=json_default)
+    with open(path, "a+b") as handle:
+        # A torn last line (a kill mid-write) must not glue itself to the next row.
+        handle.seek(0, os.SEEK_END)
+        if handle.tell() > 0:
+            handle.seek(-1, os.SEEK_END)
+            if handle.read(1) != b"\n":
+                handle.write(b"\n")
+        handle.write(line.encode("utf-8") + b"\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def rewrite_jsonl(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> None:
+    """Atomically replace a JSONL file by ``rows``."""
+    atomic_write_text(path, "".join(json.dumps(r, sort_keys=True, default=json_default) + "\n" for r in rows))
+
+
+@dataclass(frozen=True)
+class JsonlProblem:
+    """A line of a JSONL file that could not be read (``line`` counts from 1)."""
+
+    path: str
+    line: int
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.path}:{self.line}: {self.message}"
+
+
+def read_jsonl(path: str | Path) -> tuple[list[dict[str, Any]], list[JsonlProblem]]:
+    """All readable rows and the problems found (see ``read_jsonl_lines``)."""
+    numbered, problems = read_jsonl_lines(path)
+    return [row for _, row in numbered], problems
+
+
+def read_jsonl_lines(path: str | Path) -> tuple[list[tuple[int, dict[str, Any]]], list[JsonlProblem]]:
+    """All readable rows with their line numbers (from 1), and the problems found; a missing
+    file is empty.
+
+    A torn last line (no newline, not JSON) is what a kill mid-append leaves: it is reported too,
+    but callers may treat it as benign. Corrupt lines in the middle are skipped, not fatal.
+    """
+    path = Path(path)
+    if not path.exists():
+        return [], []
+    rows: list[tuple[int, dict[str, Any]]] = []
+    problems: list[JsonlProblem] = []
+    lines = path.read_bytes().split(b"\n")
+    for number, raw in enumerate(lines, start=1):
+        if not raw.strip():
+            continue
+        torn = number == len(lines)  # the last chunk had no terminating newline
+        try:
+            row = json.loads(raw.decode("utf-8"))
+            if not isinstance(row, dict):
+                raise ValueError("not a JSON object")
+        except (ValueError, UnicodeDecodeError) as error:
+            kind = "truncated last line (ignored)" if torn else f"corrupt line skipped ({error})"
+            problems.append(JsonlProblem(str(path), number, kind))
+            continue
+        rows.append((number, row))
+    return rows, problems
+
+
+def read_json(path: str | Path) -> Any:
+    """A JSON file's content (ValueError naming the file when it is not JSON)."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path}: not valid JSON ({error})") from error

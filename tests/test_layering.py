@@ -1,0 +1,76 @@
+"""The layers point one way: noisy_control <- agents <- leaderboard, and no torch in noisy_control."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = {"noisy_control": 0, "agents": 1, "leaderboard": 2}
+
+
+def _imported_modules(path: Path, package: str) -> list[tuple[int, str]]:
+    """(line, absolute module name) of every import in a file, relative ones resolved."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    here = parts[:-1]  # the package a relative import starts from, for modules and __init__ alike
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = here[: len(here) - node.level + 1]
+                found.append((node.lineno, ".".join([*base, *([node.module] if node.module else [])])))
+            elif node.module:
+                found.append((node.lineno, node.module))
+    return found
+
+
+def upward_imports() -> list[str]:
+    problems = []
+    for package, level in LAYERS.items():
+        for path in sorted((ROOT / package).rglob("*.py")):
+            for line, module in _imported_modules(path, package):
+                head = module.split(".")[0]
+                where = f"{path.relative_to(ROOT)}:{line} imports {module}"
+                if head in LAYERS and LAYERS[head] > level:
+                    problems.append(where)
+                if package == "noisy_control" and head == "torch":
+                    problems.append(where)
+    return problems
+
+
+def test_no_module_imports_a_higher_layer_or_torch_below_agents() -> None:
+    assert upward_imports() == []
+
+
+def test_the_check_sees_an_upward_import(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The walker must flag the kinds of import it exists for (plain, from, nested, relative)."""
+    fake = tmp_path / "noisy_control"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("")
+    (fake / "bad.py").write_text(
+        "import agents.zoo\nfrom leaderboard import cli\ndef f():\n    import torch\nfrom . import fine\n"
+    )
+    for other in ("agents", "leaderboard"):
+        (tmp_path / other).mkdir()
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
+    found = upward_imports()
+    assert [p.split(" imports ")[1] for p in found] == ["agents.zoo", "leaderboard", "torch"], found
+
+
+def test_making_and_stepping_an_env_imports_no_torch_and_no_agents() -> None:
+    code = (
+        "import sys, gymnasium, numpy as np, noisy_control\n"
+        "env = gymnasium.make('NoisyDMC/CheetahRun-diverse-v0', render_quality='fast', procedural_videos=2)\n"
+        "env.reset(seed=0); env.step(np.zeros(6, np.float32))\n"
+        "bad = [m for m in ('torch', 'agents', 'leaderboard') if m in sys.modules]\n"
+        "print(bad); sys.exit(1 if bad else 0)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr[-2000:]
