@@ -28,7 +28,6 @@ class RandomConfig:
     centre) or "sample" (keep sampling: the stochastic policy)."""
 
 
-
 class RandomAgent:
     """Samples actions uniformly from a Box; ``learn`` only steps the env (exercises the callback)."""
 

@@ -75,7 +75,6 @@ class SACConfig:
     """Torch device."""
 
 
-
 def load_sb3_model(path: str | Path, algo: str = "ppo", device: str = "cpu") -> Any:
     """Any stable-baselines3 model zip, as a Policy (``model.predict``)."""
     import stable_baselines3

@@ -298,4 +298,3 @@ class WorldModelAgent:
         agent.next_train = int(state["next_train"])
         agent.rng.bit_generator.state = state["numpy_rng"]
         return agent
-

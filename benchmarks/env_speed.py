@@ -78,10 +78,12 @@ def main() -> None:
         "naive loop (suite.load + 2 step + physics.render)": lambda: naive_loop(domain, task, args.steps),
         "noiseless, default visuals": lambda: our_loop(f"NoisyDMC/{name}-noiseless-v0", args.steps),
         "diverse, default visuals": lambda: our_loop(f"NoisyDMC/{name}-diverse-v0", args.steps),
-        "noiseless, render_quality=fast": lambda: our_loop(f"NoisyDMC/{name}-noiseless-v0", args.steps,
-                                                           render_quality="fast"),
-        "diverse, render_quality=fast": lambda: our_loop(f"NoisyDMC/{name}-diverse-v0", args.steps,
-                                                         render_quality="fast"),
+        "noiseless, render_quality=fast": lambda: our_loop(
+            f"NoisyDMC/{name}-noiseless-v0", args.steps, render_quality="fast"
+        ),
+        "diverse, render_quality=fast": lambda: our_loop(
+            f"NoisyDMC/{name}-diverse-v0", args.steps, render_quality="fast"
+        ),
     }
     our_loop(f"NoisyDMC/{name}-diverse-v0", 2)  # build the clips the diverse runs will draw
     samples: dict[str, list[float]] = {label: [] for label in loops}
@@ -96,8 +98,10 @@ def main() -> None:
         print(f"{label:<52} {speed:>12.1f} {speed / naive:>8.2f}x")
     noiseless_reset = reset_cost(f"NoisyDMC/{name}-noiseless-v0", 20)
     diverse_reset = reset_cost(f"NoisyDMC/{name}-diverse-v0", 20)
-    print(f"reset, noiseless: {noiseless_reset * 1e3:.2f} ms; diverse (switches video): {diverse_reset * 1e3:.2f} ms;"
-          f" switching video adds {(diverse_reset - noiseless_reset) * 1e3:.2f} ms (target < 5 ms)")
+    print(
+        f"reset, noiseless: {noiseless_reset * 1e3:.2f} ms; diverse (switches video): {diverse_reset * 1e3:.2f} ms;"
+        f" switching video adds {(diverse_reset - noiseless_reset) * 1e3:.2f} ms (target < 5 ms)"
+    )
 
 
 if __name__ == "__main__":

@@ -55,9 +55,17 @@ def make_lift(quality: str, camera: str = "agentview") -> tuple[Callable[[], Non
             self.sim.model._model.vis.quality.offsamples = 0
 
     env = (_FastLift if quality == "fast" else Lift)(
-        robots="Panda", has_renderer=False, has_offscreen_renderer=True, use_camera_obs=True,
-        camera_names=camera, camera_heights=96, camera_widths=96, horizon=10**7, ignore_done=True,
-        hard_reset=False, renderer="mujoco",
+        robots="Panda",
+        has_renderer=False,
+        has_offscreen_renderer=True,
+        use_camera_obs=True,
+        camera_names=camera,
+        camera_heights=96,
+        camera_widths=96,
+        horizon=10**7,
+        ignore_done=True,
+        hard_reset=False,
+        renderer="mujoco",
     )
     env.reset()
     if quality == "fast":
@@ -82,9 +90,7 @@ def rate(step: Callable[[], None], steps: int) -> tuple[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=40, help="steps per timed block")
     parser.add_argument("--rounds", type=int, default=6, help="interleaved blocks per env")
     parser.add_argument("--qualities", nargs="+", default=["default", "fast"], choices=["default", "fast"])

@@ -54,4 +54,3 @@ def install() -> None:
         register_envs()
     elif not any(isinstance(finder, _GymnasiumEnvsFinder) for finder in sys.meta_path):
         sys.meta_path.insert(0, _GymnasiumEnvsFinder())
-

@@ -24,12 +24,20 @@ def _prepare(args: argparse.Namespace) -> int:
     size = (args.size, args.size)
     try:
         for split in args.splits:
-            pool = VideoPool.create(split, size, color=args.color, video_dir=args.video_dir,
-                                    classes=args.video_classes, procedural_pool_size=args.procedural_videos)
+            pool = VideoPool.create(
+                split,
+                size,
+                color=args.color,
+                video_dir=args.video_dir,
+                classes=args.video_classes,
+                procedural_pool_size=args.procedural_videos,
+            )
             for index in tqdm(range(len(pool)), desc=f"{split} clips ({pool.source})", unit="clip"):
                 pool.clip(index)
-            print(f"{split}: {len(pool)} clips from {pool.source} at {size[0]}x{size[1]}"
-                  f" {'RGB' if args.color else 'grey'}, cached in {cache_root()}")
+            print(
+                f"{split}: {len(pool)} clips from {pool.source} at {size[0]}x{size[1]}"
+                f" {'RGB' if args.color else 'grey'}, cached in {cache_root()}"
+            )
     except VideoSourceError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

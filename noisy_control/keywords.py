@@ -62,8 +62,11 @@ class Number:
         is_bool = isinstance(value, bool | np.bool_)
         ok = (is_bool and self.flags) or (isinstance(value, int | float | np.integer | np.floating) and not is_bool)
         number = float(value) if ok else math.nan
-        if not ok or not math.isfinite(number) or (self.low is not None and number < self.low) or (
-            self.high is not None and number > self.high
+        if (
+            not ok
+            or not math.isfinite(number)
+            or (self.low is not None and number < self.low)
+            or (self.high is not None and number > self.high)
         ):
             extra = " (or True/False)" if self.flags else ""
             bounds = _bounds(self.low, self.high)

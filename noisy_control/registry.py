@@ -120,10 +120,18 @@ TABLE: tuple[TaskEntry, ...] = (
         # Distractor keywords None = the variant's setting (env.unwrapped.noise_setup() resolves them).
         kwargs=MappingProxyType(
             {
-                "split": "train", "size": 96, "action_repeat": 2,
+                "split": "train",
+                "size": 96,
+                "action_repeat": 2,
                 "episode_length": 1000,  # sub-steps of 20 ms (= 500 decisions at action repeat 2)
-                "render_quality": "default", "video_dir": None, "video_classes": None, "uniform_video": 0,
-                "tv_video": None, "flicker": None, "light_swing": None, "camera_jitter": None,
+                "render_quality": "default",
+                "video_dir": None,
+                "video_classes": None,
+                "uniform_video": 0,
+                "tv_video": None,
+                "flicker": None,
+                "light_swing": None,
+                "camera_jitter": None,
                 "button_noise": None,
             }
         ),
@@ -142,12 +150,7 @@ def list_ids(tag: str | None = None, variant: str | None = None) -> list[str]:
     """Every registered ID, optionally filtered by tag (``paper``, ``dmc``, ``cheetah``...) and variant."""
     if variant is not None and variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; choose from {VARIANTS}")
-    return [
-        entry.env_id(v)
-        for entry in entries(tag)
-        for v in entry.variants
-        if variant is None or v == variant
-    ]
+    return [entry.env_id(v) for entry in entries(tag) for v in entry.variants if variant is None or v == variant]
 
 
 def all_tags() -> list[str]:

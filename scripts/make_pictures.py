@@ -1,6 +1,6 @@
 """Pictures for the README: the six paper tasks in the three variants, and a procedural video strip.
 
-    python scripts/make_pictures.py [--out assets]
+python scripts/make_pictures.py [--out assets]
 """
 
 from __future__ import annotations

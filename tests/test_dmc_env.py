@@ -18,9 +18,7 @@ from noisy_control import registry
 PAPER_IDS = noisy_control.list_ids(tag="paper")
 _OTHER_DOMAINS = sorted({d for d, _ in registry.DMC_SUITE_TASKS} - {d for d, _ in registry.PAPER_DMC_TASKS})
 # one ID per other domain, cycling through the variants
-OTHER_IDS = [
-    noisy_control.list_ids(tag=domain)[index % 3] for index, domain in enumerate(_OTHER_DOMAINS)
-]
+OTHER_IDS = [noisy_control.list_ids(tag=domain)[index % 3] for index, domain in enumerate(_OTHER_DOMAINS)]
 
 
 def rollout_digest(env: gym.Env, seed: int, steps: int = 4) -> tuple[str, list[np.ndarray]]:
@@ -127,8 +125,9 @@ def test_pickle_and_async_vector_env() -> None:
     env = gym.make("NoisyDMC/CheetahRun-diverse-v0").unwrapped
     clone = pickle.loads(pickle.dumps(env))
     assert clone.noise_setup() == env.noise_setup()
-    vec = gym.make_vec("NoisyDMC/CheetahRun-diverse-v0", num_envs=2, vectorization_mode="async",
-                       vector_kwargs={"context": "spawn"})
+    vec = gym.make_vec(
+        "NoisyDMC/CheetahRun-diverse-v0", num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}
+    )
     obs, _ = vec.reset(seed=[0, 1])
     assert obs.shape == (2, 64, 64, 3) and not np.array_equal(obs[0], obs[1])
     obs, *_ = vec.step(vec.action_space.sample())

@@ -179,8 +179,15 @@ def test_noiseless_uploads_screen_only_when_it_changes(envs):
 
 
 def test_ablation_keywords():
-    env = NoisyRoboDeskEnv(variant="diverse", flicker=False, camera_jitter=0.0, light_swing=0, button_noise=0,
-                           episode_length=20, render_quality="fast")
+    env = NoisyRoboDeskEnv(
+        variant="diverse",
+        flicker=False,
+        camera_jitter=0.0,
+        light_swing=0,
+        button_noise=0,
+        episode_length=20,
+        render_quality="fast",
+    )
     try:
         assert env.noise.tv_video and env.noise.flicker == 0 and env.noise.camera_jitter == 0
         env.reset(seed=0)

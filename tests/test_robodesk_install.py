@@ -36,8 +36,6 @@ SCRIPT = textwrap.dedent(
 
 def test_dmc_and_robodesk_in_one_fresh_process():
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    result = subprocess.run(
-        [sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=300
-    )
+    result = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "ok NoisyDMCEnv NoisyRoboDeskEnv" in result.stdout

@@ -56,7 +56,6 @@ class EvalRecord:
         return asdict(self)
 
 
-
 def _fit_action(action: Any, space: Any) -> np.ndarray:
     """A policy may answer with a batch of one (N=1); Gymnasium wants the bare action."""
     action = np.asarray(action)

@@ -80,9 +80,7 @@ class NoisyDMCEnv(NoisyEnv):
         self._env = dmc_physics.load_task(domain, task)
         ncam = self._env.physics.model.ncam
         if values["camera_id"] >= ncam:
-            raise ValueError(
-                f"NoisyDMCEnv: camera_id={camera_id} but {domain} has cameras -1 (free) to {ncam - 1}"
-            )
+            raise ValueError(f"NoisyDMCEnv: camera_id={camera_id} but {domain} has cameras -1 (free) to {ncam - 1}")
         configure_quality(self._env.physics, render_quality)
         self.background: VideoBackground | None = None
         if variant != "noiseless":

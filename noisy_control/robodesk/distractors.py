@@ -59,8 +59,13 @@ class NoiseConfig:
     def for_variant(cls, variant: str, **overrides: Any) -> NoiseConfig:
         """The variant's setting with the explicitly given (already validated) fields replaced."""
         on = variant != "noiseless"
-        values: dict[str, Any] = {"tv_video": on, "flicker": float(on), "light_swing": float(on),
-                                  "camera_jitter": float(on), "button_noise": float(on)}
+        values: dict[str, Any] = {
+            "tv_video": on,
+            "flicker": float(on),
+            "light_swing": float(on),
+            "camera_jitter": float(on),
+            "button_noise": float(on),
+        }
         values.update({key: value for key, value in overrides.items() if value is not None})
         return cls(**values)
 
@@ -70,8 +75,9 @@ class NoiseConfig:
 
 def make_pool(split: str, video_dir: str | Path | None, classes: Any) -> VideoPool:
     """The colour clip pool of ``split`` at half-screen size."""
-    return VideoPool.create(split, (SCREEN_TEX[0], SCREEN_TEX[1] // 2), color=True, video_dir=video_dir,
-                            classes=classes)
+    return VideoPool.create(
+        split, (SCREEN_TEX[0], SCREEN_TEX[1] // 2), color=True, video_dir=video_dir, classes=classes
+    )
 
 
 class TVScreen:
@@ -232,8 +238,10 @@ class CameraJitter:
         if self.scale <= 0:
             return CAMERA_FROM.copy(), CAMERA_AT.copy()
         k = self.scale * JITTER_STD_FRACTION
-        return (CAMERA_FROM + k * CAMERA_FROM_SCALE * self._from.value(),
-                CAMERA_AT + k * CAMERA_AT_SCALE * self._at.value())
+        return (
+            CAMERA_FROM + k * CAMERA_FROM_SCALE * self._from.value(),
+            CAMERA_AT + k * CAMERA_AT_SCALE * self._at.value(),
+        )
 
 
 class ButtonNoise:

@@ -175,4 +175,3 @@ class NoisyRoboDeskEnv(NoisyEnv):
         if self.screen.pool is not None:
             info["video_index"] = self.screen.clip_index
         return info
-

@@ -43,8 +43,11 @@ class DeskRenderer:
         self.renderer = mujoco.Renderer(self.model, height=size, width=size)
         _track(self)
         if quality == "fast":
-            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
-                         mujoco.mjtRndFlag.mjRND_SKYBOX):
+            for flag in (
+                mujoco.mjtRndFlag.mjRND_SHADOW,
+                mujoco.mjtRndFlag.mjRND_REFLECTION,
+                mujoco.mjtRndFlag.mjRND_SKYBOX,
+            ):
                 self.renderer.scene.flags[flag] = False
         self.option = mujoco.MjvOption()
         self.option.geomgroup[:] = 0

@@ -158,10 +158,24 @@ def _screen_mesh() -> str:
     back = [(0.004, y, z) for _, y, z in front]
     # u runs left to right as seen from -x (that is, towards -y); v runs top to bottom.
     uv = [(0, 0), (1, 0), (1, 1), (0, 1)] * 2
-    faces = [(0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4),
-             (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7)]
-    return (f'<mesh name="tv_screen_mesh" vertex="{_f(np.array(front + back).ravel())}" '
-            f'texcoord="{_f(np.array(uv).ravel())}" face="{" ".join(str(i) for f in faces for i in f)}"/>')
+    faces = [
+        (0, 2, 1),
+        (0, 3, 2),
+        (4, 5, 6),
+        (4, 6, 7),
+        (0, 1, 5),
+        (0, 5, 4),
+        (1, 2, 6),
+        (1, 6, 5),
+        (2, 3, 7),
+        (2, 7, 6),
+        (3, 0, 4),
+        (3, 4, 7),
+    ]
+    return (
+        f'<mesh name="tv_screen_mesh" vertex="{_f(np.array(front + back).ravel())}" '
+        f'texcoord="{_f(np.array(uv).ravel())}" face="{" ".join(str(i) for f in faces for i in f)}"/>'
+    )
 
 
 # Base directions of the three directional lights (they swing on circles around these).
@@ -230,9 +244,7 @@ class DeskWorld(ManipulationEnv):
         robot.robot_model.set_base_xpos(np.array(ARM_BASE))
         arena = DeskArena()
         arena.set_origin([0, 0, 0])
-        self.model = ManipulationTask(
-            mujoco_arena=arena, mujoco_robots=[robot.robot_model], mujoco_objects=[]
-        )
+        self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot.robot_model], mujoco_objects=[])
 
     def _setup_references(self) -> None:
         super()._setup_references()
@@ -285,4 +297,3 @@ class DeskWorld(ManipulationEnv):
 
     def gripper_qpos(self) -> np.ndarray:
         return np.array(self.sim.data.qpos[self.robots[0]._ref_gripper_joint_pos_indexes["right"]])
-

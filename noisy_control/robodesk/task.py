@@ -71,9 +71,7 @@ def true_state(world: DeskWorld, green: float) -> np.ndarray:
     ).astype(np.float64)
 
 
-def scripted_press(
-    world: DeskWorld, hover: float = 0.06, push: float = 0.02, gain: float = 2.0
-) -> np.ndarray:
+def scripted_press(world: DeskWorld, hover: float = 0.06, push: float = 0.02, gain: float = 2.0) -> np.ndarray:
     """(4,) float32 action of an oracle: hover over the released button, then push it down, gripper closed.
 
     Reads the true gripper position, so it is a test of solvability, not an agent.

@@ -26,8 +26,9 @@ class _ProceduralClip:
     index: int
 
     def key(self, size: tuple[int, int], color: bool) -> str:
-        return cache_key(source="procedural", split=self.split, index=self.index, size=size, color=color,
-                         length=PROCEDURAL_LENGTH)
+        return cache_key(
+            source="procedural", split=self.split, index=self.index, size=size, color=color, length=PROCEDURAL_LENGTH
+        )
 
     def build(self, size: tuple[int, int], color: bool) -> np.ndarray:
         return procedural.generate_clip((SPLIT_SALT[self.split], self.index), size, PROCEDURAL_LENGTH, color)
@@ -39,8 +40,14 @@ class _FileClip:
 
     def key(self, size: tuple[int, int], color: bool) -> str:
         stat = self.path.stat()
-        return cache_key(source=str(self.path.resolve()), mtime=stat.st_mtime_ns, bytes=stat.st_size, size=size,
-                         color=color, max_frames=files.MAX_FRAMES)
+        return cache_key(
+            source=str(self.path.resolve()),
+            mtime=stat.st_mtime_ns,
+            bytes=stat.st_size,
+            size=size,
+            color=color,
+            max_frames=files.MAX_FRAMES,
+        )
 
     def build(self, size: tuple[int, int], color: bool) -> np.ndarray:
         return files.decode_clip(self.path, size, color)
@@ -59,8 +66,16 @@ class VideoPool:
     the caller's generator, so the pool itself holds no random state.
     """
 
-    def __init__(self, split: str, size: tuple[int, int], color: bool, clips: Sequence[_ProceduralClip | _FileClip],
-                 source: str, cache: ClipCache, source_from: str = "keyword") -> None:
+    def __init__(
+        self,
+        split: str,
+        size: tuple[int, int],
+        color: bool,
+        clips: Sequence[_ProceduralClip | _FileClip],
+        source: str,
+        cache: ClipCache,
+        source_from: str = "keyword",
+    ) -> None:
         self.split, self.size, self.color, self.source = split, size, color, source
         self.source_from = source_from
         self._clips = list(clips)
@@ -150,5 +165,11 @@ class VideoPool:
     def describe(self) -> dict[str, object]:
         """The resolved source: ``source_from`` says whether the folder came from the env keyword,
         from ``$NOISY_CONTROL_VIDEO_DIR`` or is the embedded procedural source."""
-        return {"source": self.source, "source_from": self.source_from, "split": self.split, "clips": len(self),
-                "size": list(self.size), "color": self.color}
+        return {
+            "source": self.source,
+            "source_from": self.source_from,
+            "split": self.split,
+            "clips": len(self),
+            "size": list(self.size),
+            "color": self.color,
+        }

@@ -71,8 +71,9 @@ class _Scene:
         self.car_color = rng.uniform(0.4, 1.3, (count, 3)) if color else np.ones((count, 3))
 
 
-def _draw_frame(scene: _Scene, t: float, width: int, height: int, yaw: float, lateral: float, bob: float,
-                gain: float) -> np.ndarray:
+def _draw_frame(
+    scene: _Scene, t: float, width: int, height: int, yaw: float, lateral: float, bob: float, gain: float
+) -> np.ndarray:
     """One RGB float frame in [0, 1], shape (height, width, 3)."""
     ys, xs = np.mgrid[0:height, 0:width].astype(np.float32)
     horizon = height * (scene.horizon + bob)
@@ -102,8 +103,13 @@ def _draw_frame(scene: _Scene, t: float, width: int, height: int, yaw: float, la
     profile = scene.skyline[(column.astype(np.int64)) % len(scene.skyline)]
     skyline_top = horizon - height * scene.skyline_height * (1.0 + 0.6 * profile)
     building = (ys < horizon) & (ys > skyline_top)
-    facade = cv2.remap(scene.facade, (xs * 3 + yaw * 400) % TEXTURE_SIZE, (ys * 3) % TEXTURE_SIZE,
-                       cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+    facade = cv2.remap(
+        scene.facade,
+        (xs * 3 + yaw * 400) % TEXTURE_SIZE,
+        (ys * 3) % TEXTURE_SIZE,
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_WRAP,
+    )
     upper = np.where(building, 0.28 + 0.1 * facade, sky)
     upper_tint = np.where(building[..., None], scene.building_tint, scene.sky_tint)
     np.copyto(image, ground_rgb, where=(ys >= horizon)[..., None])
@@ -144,8 +150,9 @@ def generate_clip(
     scale = scene.exposure / 0.5
     frames = np.empty((length, height, width, 3), np.uint8)
     for index, t in enumerate(times):
-        frame = _draw_frame(scene, float(t), 2 * width, 2 * height, yaw[index], lateral[index], bob[index],
-                            gain[index] * scale)
+        frame = _draw_frame(
+            scene, float(t), 2 * width, 2 * height, yaw[index], lateral[index], bob[index], gain[index] * scale
+        )
         frame += rng.normal(0, 0.01, frame.shape).astype(np.float32)  # sensor noise, small
         small = cv2.resize(frame, (width, height), interpolation=cv2.INTER_AREA)
         frames[index] = np.clip(small * 255.0, 0, 255).astype(np.uint8)
