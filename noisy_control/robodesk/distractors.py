@@ -17,8 +17,9 @@ from noisy_control.robodesk.render import CAMERA_AT, CAMERA_FROM
 from noisy_control.robodesk.scene import LIGHT_BASE_DIRS, SCREEN_TEX
 from noisy_control.videos import VideoPool
 
-# Lights (Denoised-MDP's RoboDesk, SsnL/robodesk): three directional lights swinging on circles of these radii, angular speeds
-# [1, sqrt 8, sqrt 28] / 15 rad per sub-step, flicker N(0.3 sin(angle) - 0.15, 0.15).
+# Lights (Denoised-MDP's RoboDesk, SsnL/robodesk): three directional lights swinging on circles
+# of these radii, angular speeds [1, sqrt 8, sqrt 28] / 15 rad per sub-step,
+# flicker N(0.3 sin(angle) - 0.15, 0.15).
 LIGHT_RADII = np.array([0.5, 0.71, 1.0])
 LIGHT_SPEEDS = np.array([1.0, np.sqrt(8.0), np.sqrt(28.0)]) / 15.0
 LIGHT_BASE_DIFFUSE = 0.5  # steady intensity of each light (the noiseless value)
