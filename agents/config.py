@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
+
+from agents.fields import check_fields
 
 C = TypeVar("C", bound="WorldModelConfig")
 
@@ -21,7 +23,7 @@ class WorldModelConfig:
     """Seeds torch, the exploration/prefill generator and the env reset seeds."""
     device: str = "auto"
     """'auto' (CUDA if available, else CPU), 'cpu', 'cuda' or 'cuda:N'."""
-    precision: str = "auto"
+    precision: Literal["auto", "fp32", "bf16"] = "auto"
     """'auto' (bf16 autocast on CUDA, fp32 on CPU), 'fp32' or 'bf16'."""
     encoder_channels: tuple[int, ...] = (32, 64, 128, 256)
     """Channels of the 4 stride-2 conv layers of the encoder (kernel 4, ReLU)."""
@@ -88,6 +90,12 @@ class WorldModelConfig:
     replay_capacity: int = 1_000_000
     """Frames (decisions) the replay holds; the oldest are overwritten beyond it."""
 
+    def __post_init__(self) -> None:
+        check_fields(self)  # types as declared, also for configs read back from a checkpoint
+        device = self.device
+        if not (device in ("auto", "cpu", "cuda") or (device.startswith("cuda:") and device[5:].isdigit())):
+            raise ValueError(f"device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+
     @classmethod
     def preset_overrides(cls, name: str) -> dict[str, Any]:
         """Fields a named preset changes relative to the dataclass defaults."""
@@ -119,7 +127,7 @@ class WorldModelConfig:
         unknown = set(data) - set(names)
         if unknown:
             raise ValueError(f"unknown config fields {sorted(unknown)} for {cls.__name__}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+        return cls(**data)  # __post_init__ checks every field (JSON lists become tuples)
 
     def resolved_kl_scale(self, image_size: int) -> float:
         if self.kl_scale is not None:
@@ -153,7 +161,7 @@ class OursConfig(WorldModelConfig):
     depths; half width keeps an update of ``ours`` within 1.6x Dreamer's, docs/agents.md)."""
     symmetric_decoders: bool = False
     """The paper's ablation: the noise decoder as deep as the state decoder (both 8 layers)."""
-    composition: str = "mask"
+    composition: Literal["mask", "additive"] = "mask"
     """How the two decoder images make the observation: 'mask' (TIA's learned mask) or 'additive'."""
     kl_state_weight: float = 1.0
     """alpha = kl_scale * kl_state_weight multiplies KL_s (Denoised-MDP: 1)."""
@@ -171,10 +179,6 @@ class OursConfig(WorldModelConfig):
             # is paid for (measured in docs/agents.md: the state is then in s more reliably).
             overrides.update(noise_deterministic_size=32, noise_stochastic_size=8, free_nats=0.0)
         return overrides
-
-    def __post_init__(self) -> None:
-        if self.composition not in ("mask", "additive"):
-            raise ValueError(f"composition must be 'mask' or 'additive' (got {self.composition!r})")
 
     @property
     def resolved_noise_decoder_depth(self) -> int:

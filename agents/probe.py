@@ -135,6 +135,14 @@ def supports_probe(agent: Any) -> bool:
     return hasattr(getattr(agent, "world_model", None), "probe_features")
 
 
+def supports_class(cls: Any) -> bool:
+    """True for the zoo's world-model agents: the only ones probed, and the only ones whose
+    checkpoints are opened here (tensors with ``weights_only=True``, arrays without pickle)."""
+    from agents.world_model_agent import WorldModelAgent
+
+    return isinstance(cls, type) and issubclass(cls, WorldModelAgent)
+
+
 def load_saved_agent(path: str | Path, env: Any | None = None) -> Any:
     """The agent ``save(path)`` wrote, its class found by the saved zoo name (never by a module path)."""
     from agents.zoo import agent_class
@@ -147,7 +155,10 @@ def load_saved_agent(path: str | Path, env: Any | None = None) -> Any:
     name = meta.get("agent_name") if isinstance(meta, dict) else None
     if not isinstance(name, str):
         raise ValueError(f"{meta_path} names no agent (agent_name)")
-    return agent_class(name).load(path, env=env)
+    cls = agent_class(name)
+    if not supports_class(cls):
+        raise ValueError(f"{meta_path}: agent {name!r} has no world model to probe")
+    return cls.load(path, env=env)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -204,4 +215,11 @@ def reconstruction_grid(
     return out_png
 
 
-__all__ = ["collect_episodes", "load_saved_agent", "probe_agent", "reconstruction_grid", "supports_probe"]
+__all__ = [
+    "collect_episodes",
+    "load_saved_agent",
+    "probe_agent",
+    "reconstruction_grid",
+    "supports_class",
+    "supports_probe",
+]

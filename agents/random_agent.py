@@ -6,13 +6,14 @@ without torch, so the harness can be tested end to end in seconds.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from agents.base import EvalCallback, training_episode_seed
+from agents.fields import check_fields
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write_json, read_json
 
@@ -23,9 +24,12 @@ class RandomConfig:
 
     seed: int = 0
     """Seed of the action stream (the harness sets it to the run's seed)."""
-    deterministic_action: str = "center"
+    deterministic_action: Literal["center", "sample"] = "center"
     """Action of ``predict(deterministic=True)``: "center" (the mean of the uniform policy, the box
     centre) or "sample" (keep sampling: the stochastic policy)."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 class RandomAgent:
@@ -109,7 +113,7 @@ class RandomAgent:
     @classmethod
     def load(cls, path: str | Path, env: Any | None = None) -> RandomAgent:
         state = read_json(path)
-        config = replace(RandomConfig(), **state["config"])
+        config = RandomConfig(**state["config"])
         agent = cls(config, np.array(state["low"]), np.array(state["high"]), int(state["repeat"]), env)
         agent.env_steps = int(state["env_steps"])
         agent._rng.bit_generator.state = state["rng"]

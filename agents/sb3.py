@@ -13,6 +13,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from agents.base import EvalCallback
+from agents.fields import check_fields
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write_json, read_json
 
@@ -41,6 +42,9 @@ class PPOConfig:
     """Seed of SB3 (the harness sets it to the run's seed)."""
     device: str = "cpu"
     """Torch device ("cpu", "cuda", "auto")."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,9 @@ class SACConfig:
     """Seed of SB3 (the harness sets it to the run's seed)."""
     device: str = "cpu"
     """Torch device."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 def load_sb3_model(path: str | Path, algo: str = "ppo", device: str = "cpu") -> Any:
@@ -177,9 +184,7 @@ class _SB3Agent:
     @classmethod
     def load(cls, path: str | Path, env: Any | None = None) -> _SB3Agent:
         meta = read_json(str(path) + ".json")
-        raw = meta["config"]
-        raw["net_arch"] = tuple(raw["net_arch"])
-        config = cls.CONFIG(**raw)
+        config = cls.CONFIG(**meta["config"])  # __post_init__ checks the types (lists become tuples)
         model = cls._algo().load(str(path) + ".zip", env=env, device=config.device)
         replay = Path(str(path) + ".replay.pkl")
         if replay.exists() and hasattr(model, "load_replay_buffer"):

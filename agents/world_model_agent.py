@@ -23,6 +23,7 @@ from agents.rssm import RSSM, LatentState
 from agents.world_model import WorldModel
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write, atomic_write_json, read_json
+from noisy_control.registry import lookup
 
 # agent_config.json, not config.json: a checkpoint lives inside a run directory that has its own.
 CHECKPOINT_FILES = ("agent.pt", "replay.npz", "agent_config.json", "state.json")
@@ -278,9 +279,11 @@ class WorldModelAgent:
         meta = read_json(path / "agent_config.json")
         config = cls.config_class.from_dict(meta["config"])
         if env is None:
-            if meta.get("env_id") is None:
+            env_id = meta.get("env_id")
+            if not isinstance(env_id, str):
                 raise ValueError(f"{path} has no env id (the agent was built on an unregistered env); pass env")
-            env = gym.make(meta["env_id"], **meta.get("env_kwargs", {}))
+            lookup(env_id)  # only this package's IDs: a "module:Name" ID would import that module
+            env = gym.make(env_id, **meta.get("env_kwargs", {}))
         agent = cls(env, config)
         tensors = torch.load(path / "agent.pt", map_location=agent.device, weights_only=True)
         agent.world_model.load_state_dict(tensors["world_model"])

@@ -19,11 +19,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from leaderboard import metrics
 from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
 from leaderboard.tables import Table, build_table, render_csv, render_latex, render_markdown
+from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import atomic_write_text
 
 
@@ -50,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-aggregates", action="store_true", help="skip the rliable aggregates")
     p.add_argument("--no-probes", action="store_true", help="leave out the runs' probe numbers and grids")
     p.add_argument("--out", help="write the report to this file instead of stdout")
+    p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     return p
 
 
@@ -82,7 +86,9 @@ def _render(tables: list[Table], fmt: str) -> str:
 
 
 def _aggregates(runs: list[Run], reps: int, fmt: str) -> str:
-    """IQM with 95 % CIs and P(ours > X) over the tasks of one table."""
+    """IQM with 95 % CIs and P(ours > X) over the tasks of one table (finite returns only)."""
+    flagged = [r for r in runs if not np.isfinite(r.final)]
+    runs = [r for r in runs if np.isfinite(r.final)]
     scale = {r.task: metrics.score_scale(r.env_id) for r in runs}
     finals: dict[tuple[str, str], list[float]] = {}
     for r in sorted(runs, key=lambda r: r.seed):
@@ -90,6 +96,7 @@ def _aggregates(runs: list[Run], reps: int, fmt: str) -> str:
     tasks = sorted(scale)
     agents = sorted({r.agent for r in runs})
     matrices, notes = metrics.score_matrices(finals, agents, tasks)
+    notes += [f"left out (NaN or infinite final return): {r.run_dir.evals_path}" for r in flagged]
     if not matrices:
         return ""
     unit = (
@@ -145,6 +152,10 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("noisy-leaderboard", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     if args.paper:
         print(_paper_tables(args.format))

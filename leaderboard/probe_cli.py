@@ -18,6 +18,8 @@ from typing import Any
 from leaderboard.harness.factory import make_env
 from leaderboard.harness.protocol import Protocol
 from leaderboard.rundir import RunDir
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.registry import lookup
 
 
 def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> dict[str, Any]:
@@ -26,15 +28,21 @@ def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> d
     from agents.zoo import agent_class
 
     config = run.read_config() or {}
+    if "protocol" not in config:
+        raise ValueError(f"{run.config_path} is not a noisy-eval run's config")
+    name = config.get("agent")
+    cls = agent_class(name) if isinstance(name, str) else None  # the zoo's table, never a module path
+    if not probe.supports_class(cls):
+        raise ValueError(f"{run.config_path}: agent {name!r} has no world model to probe")
+    env_id = config.get("env_id")
+    lookup(str(env_id))  # only this package's IDs: a "module:Name" ID would import that module
     pointer = run.read_checkpoint()
     if pointer is None:
         raise ValueError(f"{run.root} has no complete checkpoint to probe yet")
     protocol = Protocol.from_dict(config["protocol"])
-    env = make_env(config["env_id"], protocol.test_split, protocol.episode_steps, dict(config.get("env_kwargs", {})))
+    env = make_env(env_id, protocol.test_split, protocol.episode_steps, dict(config.get("env_kwargs") or {}))
     try:
-        agent = agent_class(str(config["agent"])).load(run.agent_path(pointer), env=env)
-        if not probe.supports_probe(agent):
-            raise ValueError(f"agent {config['agent']!r} has no world model to probe")
+        agent = cls.load(run.agent_path(pointer), env=env)
         numbers = probe.probe_agent(agent, env, episodes=episodes, seed=seed)
         probe.reconstruction_grid(agent, env, grid or run.grid_path, seed=seed)
     finally:
@@ -59,23 +67,24 @@ def probe_saved_agent(path: Path, episodes: int, seed: int, grid: Path | None) -
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("noisy-probe", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="noisy-probe", description=__doc__.split("\n\n")[0])
     parser.add_argument("path", help="a noisy-eval run directory, or a directory an agent's save() wrote")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument("--episodes", type=int, default=20, help="episodes to collect (70%% fit, 30%% test)")
     parser.add_argument("--seed", type=int, default=12345, help="reset seed of the first probe episode")
     parser.add_argument("--grid", type=Path, default=None, help="write the reconstruction grid PNG here")
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     path = Path(args.path)
-    try:
-        run = RunDir(path)
-        if run.is_run() and run.config_path.exists():
-            result = probe_run_dir(run, args.episodes, args.seed, args.grid)
-        else:
-            result = probe_saved_agent(path, args.episodes, args.seed, args.grid)
-    except (ValueError, OSError, KeyError) as error:
-        print(f"noisy-probe: error: {error}", file=sys.stderr)
-        return 2
+    run = RunDir(path)
+    if run.config_path.exists():
+        result = probe_run_dir(run, args.episodes, args.seed, args.grid)
+    else:
+        result = probe_saved_agent(path, args.episodes, args.seed, args.grid)
     if args.json:
         print(json.dumps(result))
     else:

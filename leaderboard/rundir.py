@@ -12,10 +12,12 @@ Layout of ``<out>/<env>/<agent>/seed_<n>/``::
     reconstruction.png the reconstruction grid of the final agent (world-model agents)
     status.json        running / done / failed (+ error), rewritten atomically
     log.txt            the run's log (tracebacks of failures end up here)
+    writer.lock        while a noisy-eval process writes here: its pid, host and start time
 
 A checkpoint is written after the evaluation row it follows, and the pointer is replaced last, so
 a run killed anywhere has records >= checkpoint; resuming drops the rows past the checkpoint.
-Every file is data: reading a run directory never imports or unpickles anything.
+Every file is data: reading a run directory never imports or unpickles anything, and a
+checkpoint pointer that leads outside its run directory is refused.
 """
 
 from __future__ import annotations
@@ -102,6 +104,7 @@ class RunDir:
     grid_path = property(lambda self: self.root / "reconstruction.png")
     status_path = property(lambda self: self.root / "status.json")
     log_path = property(lambda self: self.root / "log.txt")
+    lock_path = property(lambda self: self.root / "writer.lock")
     tensorboard_dir = property(lambda self: self.root / "tensorboard")
 
     # config -----------------------------------------------------------------------------------
@@ -130,8 +133,8 @@ class RunDir:
         """
         existing = self.read_config()
         if existing is not None and force:
-            for child in self.root.iterdir():  # keep log.txt: this run's logger already writes to it
-                if child == self.log_path:
+            for child in self.root.iterdir():  # keep log.txt (this run's logger writes it) and our lock
+                if child in (self.log_path, self.lock_path):
                     continue
                 if child.is_dir():
                     shutil.rmtree(child)
@@ -168,15 +171,37 @@ class RunDir:
 
     # checkpoints ------------------------------------------------------------------------------
     def read_checkpoint(self) -> dict[str, Any] | None:
-        """The pointer to the newest complete checkpoint, or None (absent, or its folder is gone)."""
+        """The pointer to the newest complete checkpoint, or None (absent, or its folder is gone).
+
+        ValueError when the pointer is malformed or leads outside the run directory.
+        """
         if not self.pointer_path.exists():
             return None
         pointer = read_json(self.pointer_path)
-        return pointer if (self.root / pointer["path"]).exists() else None
+        valid = (
+            isinstance(pointer, dict)
+            and isinstance(pointer.get("path"), str)
+            and all(
+                isinstance(pointer.get(k), int) and not isinstance(pointer.get(k), bool)
+                for k in ("env_step", "eval_index")
+            )
+        )
+        if not valid:
+            raise ValueError(f"{self.pointer_path}: not a checkpoint pointer (env_step, eval_index, path)")
+        folder = self._inside(pointer["path"])
+        return pointer if folder.exists() else None
+
+    def _inside(self, relative: str) -> Path:
+        """``root / relative``, refused unless it stays inside the run directory (links resolved)."""
+        root = self.root.resolve()
+        target = (root / relative).resolve()
+        if Path(relative).is_absolute() or not target.is_relative_to(root / CHECKPOINTS):
+            raise ValueError(f"{self.pointer_path}: checkpoint path {relative!r} leads outside {root / CHECKPOINTS}")
+        return target
 
     def agent_path(self, pointer: Mapping[str, Any]) -> Path:
-        """Where ``Agent.save`` wrote the checkpoint a pointer names."""
-        return self.root / pointer["path"] / AGENT
+        """Where ``Agent.save`` wrote the checkpoint a pointer names (inside the run directory)."""
+        return self._inside(pointer["path"]) / AGENT
 
     def checkpoint_dir(self, env_step: int) -> Path:
         return self.root / CHECKPOINTS / f"step_{env_step:010d}"

@@ -26,6 +26,8 @@ class Cell:
     bold: bool = False
     incomplete: bool = False
     """Some run of this cell stopped before its budget: its last evaluation stands in."""
+    nonfinite: int = 0
+    """Runs of this cell whose final return is NaN or infinite (left out of mean, std and bold)."""
 
 
 @dataclass
@@ -69,9 +71,15 @@ def build_table(
         for agent in agents:
             chosen = [r for r in runs if r.task == task and r.agent == agent]
             if chosen:
-                mean, std = mean_std(np.array([r.final for r in chosen]))
+                finals = np.array([r.final for r in chosen], dtype=np.float64)
+                finite = np.isfinite(finals)
+                mean, std = mean_std(finals[finite])
                 table.cells[(task, agent)] = Cell(
-                    mean, std, len(chosen), incomplete=not all(r.complete for r in chosen)
+                    mean,
+                    std,
+                    int(finite.sum()),
+                    incomplete=not all(r.complete for r in chosen),
+                    nonfinite=int((~finite).sum()),
                 )
     if reported:
         paper_methods = methods(reported)
@@ -85,7 +93,7 @@ def build_table(
     # Bold: best among our measured columns, and separately best among the reported ones.
     for task in tasks:
         for group in (agents, [c for c in table.columns if c not in table.measured]):
-            present = [c for c in group if (task, c) in table.cells]
+            present = [c for c in group if (task, c) in table.cells and not table.cells[(task, c)].nonfinite]
             if len(present) < 2:
                 continue
             mask = best_mask(np.array([table.cells[(task, c)].mean for c in present]))
@@ -98,15 +106,21 @@ def build_table(
         )
     if any(c.incomplete for c in table.cells.values()):
         table.notes.append("† a run stopped before its budget: its last evaluation is used")
+    flagged = sum(c.nonfinite for c in table.cells.values())
+    if flagged:
+        table.notes.append(
+            f"‡ {flagged} run(s) ended with a NaN or infinite return: flagged, and left out of the cell's "
+            "mean ± std and of the aggregates"
+        )
     return table
 
 
 def _fmt(cell: Cell | None, bold: tuple[str, str], pm: str) -> str:
     if cell is None:
         return "–"
-    text = f"{cell.mean:.2f} {pm} {cell.std:.2f}"
+    text = f"{cell.mean:.2f} {pm} {cell.std:.2f}" if cell.n else "NaN/inf"
     text = f"{bold[0]}{text}{bold[1]}" if cell.bold else text
-    return text + ("†" if cell.incomplete else "")
+    return text + ("†" if cell.incomplete else "") + (f"‡{cell.nonfinite}" if cell.nonfinite else "")
 
 
 def render_markdown(table: Table) -> str:
@@ -146,7 +160,7 @@ def render_csv(tables: list[Table]) -> str:
     """Long form: one row per cell of every table."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["table", "task", "column", "source", "mean", "std", "n", "bold", "incomplete"])
+    writer.writerow(["table", "task", "column", "source", "mean", "std", "n", "bold", "incomplete", "nonfinite"])
     for table in tables:
         for task in table.rows:
             for column in table.columns:
@@ -165,6 +179,7 @@ def render_csv(tables: list[Table]) -> str:
                         cell.n,
                         int(cell.bold),
                         int(cell.incomplete),
+                        cell.nonfinite,
                     ]
                 )
     return out.getvalue()

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from tqdm.auto import tqdm
 
 from noisy_control import registry
+from noisy_control.clierrors import DEBUG_HELP, run_cli
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -46,6 +47,7 @@ def _prepare(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="noisy-control", description=__doc__)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     commands = parser.add_subparsers(dest="command", required=True)
     listing = commands.add_parser("list", help="print registered environment IDs")
     listing.add_argument("--tag", choices=registry.all_tags(), help="e.g. paper, dmc, robodesk, cheetah")
@@ -67,6 +69,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("noisy-control", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     return args.run(args)
 

@@ -78,8 +78,8 @@ def test_paper_layout_with_reported_columns(runs_dir: Path) -> None:
     latex = render_latex(table)
     assert r"\textbf{520.00 $\pm$ 20.00}" in latex and r"\begin{tabular}{lccccccc}" in latex
     rows = render_csv([table]).splitlines()
-    assert "diverse,CheetahRun,ours,measured,520.0000,20.0000,3,1,0" in rows
-    assert "diverse,CheetahRun,Ours [paper],reported,520.5700,130.8400,3,1,0" in rows
+    assert "diverse,CheetahRun,ours,measured,520.0000,20.0000,3,1,0,0" in rows
+    assert "diverse,CheetahRun,Ours [paper],reported,520.5700,130.8400,3,1,0,0" in rows
 
 
 def test_cli_aggregates_budgets_and_corrupt_lines(runs_dir: Path, capsys: pytest.CaptureFixture) -> None:

@@ -138,9 +138,10 @@ def test_prepare_command_fills_the_cache(tmp_path: Path) -> None:
 
 
 def test_empty_cache_file_is_rebuilt(tmp_path: Path) -> None:
-    from noisy_control.videos.cache import ClipCache
+    from noisy_control.videos.cache import ClipCache, ClipShape
 
     cache = ClipCache(tmp_path)
     cache.path("k").parent.mkdir(parents=True, exist_ok=True)
     cache.path("k").write_bytes(b"")  # e.g. a full disk truncated it
-    np.testing.assert_array_equal(cache.get("k", lambda: np.ones((2, 3), np.uint8)), np.ones((2, 3)))
+    shape = ClipShape((3,), (2, 2))
+    np.testing.assert_array_equal(cache.get("k", lambda: np.ones((2, 3), np.uint8), shape), np.ones((2, 3)))

@@ -12,15 +12,17 @@ Examples::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from leaderboard.harness.factory import parse_value
+from leaderboard.harness.factory import apply_overrides, check_env_kwargs, parse_value
 from leaderboard.harness.progress import summary_table
 from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
+from noisy_control.clierrors import DEBUG_HELP, run_cli
 
 
 def _key_value(text: str) -> tuple[str, str]:
@@ -31,16 +33,37 @@ def _key_value(text: str) -> tuple[str, str]:
 
 
 def _seeds(text: str) -> list[int]:
-    """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those."""
+    """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those (each once, none negative)."""
     try:
         if "," in text:
-            return [int(s) for s in text.split(",") if s.strip()]
-        count = int(text)
+            seeds = [int(s) for s in text.split(",") if s.strip()]
+        else:
+            count = int(text)
+            if count < 1:
+                raise argparse.ArgumentTypeError(f"--seeds takes a count >= 1, got {text!r}")
+            seeds = list(range(count))
     except ValueError as error:
         raise argparse.ArgumentTypeError(f"--seeds takes a count (3) or a list (0,4,7), got {text!r}") from error
-    if count < 1:
-        raise argparse.ArgumentTypeError("--seeds must be >= 1")
-    return list(range(count))
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise argparse.ArgumentTypeError(f"--seeds lists seed(s) {', '.join(map(str, repeated))} more than once")
+    if not seeds or min(seeds) < 0:
+        raise argparse.ArgumentTypeError(f"--seeds must be non-negative integers, got {text!r}")
+    return seeds
+
+
+def _output_root(text: str) -> Path:
+    """``--out``: a folder that exists or can be made, and that this user can write."""
+    out = Path(text).expanduser().resolve()
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"--out {out} cannot be created ({error.strerror or error})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ValueError(f"--out {out} is not writable by this user")
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -90,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--ray-address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
     out.add_argument("--tensorboard", action="store_true", help="write TensorBoard scalars per run")
     out.add_argument("--no-progress", action="store_true", help="no progress bars")
+    out.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     out.add_argument(
         "--probe-checkpoints",
         action="store_true",
@@ -130,7 +154,10 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     eval_source = args.sb3_zip or args.policy
     agent = args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours")
     if not (args.eval_only and eval_source):
-        agent_class(agent)  # unknown agent -> ValueError listing the choices
+        # Unknown agent, preset or --set field, or a value of the wrong type: refused here,
+        # before any run directory exists (the workers resolve the same config again).
+        cls = agent_class(agent)
+        apply_overrides(cls.config_preset(args.agent_preset or protocol.agent_preset), tuple(args.overrides))
     env_ids = [e.strip() for item in args.env for e in item.split(",") if e.strip()]
     for name in args.suite:
         env_ids += get_suite(name).env_ids
@@ -142,6 +169,10 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")
     seeds = args.seeds if args.seeds is not None else list(range(protocol.seeds))
     env_kwargs = tuple((k, parse_value(v)) for k, v in args.env_kwarg)
+    for env_id in dict.fromkeys(env_ids):
+        for split in {protocol.train_split, protocol.test_split}:
+            check_env_kwargs(env_id, split, protocol.episode_steps, dict(env_kwargs))
+    out = _output_root(args.out)
     # An evaluation of a saved policy never shares a directory with the training run it came from.
     folder = f"{agent}-eval-only" if args.eval_only else agent
     specs = []
@@ -153,7 +184,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
                     agent=agent,
                     seed=seed,
                     protocol=protocol,
-                    run_dir=str(RunDir.for_run(Path(args.out).resolve(), env_id, folder, seed).root),
+                    run_dir=str(RunDir.for_run(out, env_id, folder, seed).root),
                     agent_preset=args.agent_preset,
                     overrides=tuple(args.overrides),
                     env_kwargs=env_kwargs,
@@ -173,20 +204,20 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("noisy-eval", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.list:
         print(_list_everything())
         return 0
-    try:
-        specs = make_specs(args)
-    except ValueError as error:
-        print(f"noisy-eval: error: {error}", file=sys.stderr)
-        return 2
+    specs = make_specs(args)
     protocol = specs[0].protocol
     print(
         f"noisy-eval: {len(specs)} run(s), protocol {protocol.name} ({protocol.label}), "
-        f"backend {args.backend}, workers {args.workers}, out {Path(args.out).resolve()}",
+        f"backend {args.backend}, workers {args.workers}, out {Path(specs[0].run_dir).parents[2]}",
         file=sys.stderr,
     )
     results = run_all(specs, backend=args.backend, workers=args.workers, ray_address=args.ray_address)

@@ -8,15 +8,17 @@ import importlib
 import json
 import platform
 import time
-import typing
 from pathlib import Path
 from typing import Any
 
 import gymnasium
 
+from agents.fields import parse_override
 from leaderboard.harness.protocol import Protocol, check_env_id
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import json_default
+from noisy_control.keywords import check_keywords
+from noisy_control.registry import lookup
 
 
 def make_env(env_id: str, split: str, episode_steps: int | None, env_kwargs: dict[str, Any]) -> gymnasium.Env:
@@ -29,7 +31,8 @@ def make_env(env_id: str, split: str, episode_steps: int | None, env_kwargs: dic
 
 
 def parse_value(text: str) -> Any:
-    """``--set`` values: JSON where it parses (numbers, true, [1, 2], null), else the string."""
+    """``--env-kwarg`` values: JSON where it parses (numbers, true, [1, 2], null), else the string;
+    the env's own keyword checks then say what each keyword takes."""
     try:
         return json.loads(text)
     except ValueError:
@@ -37,29 +40,29 @@ def parse_value(text: str) -> Any:
 
 
 def apply_overrides(config: Any, overrides: tuple[tuple[str, str], ...]) -> Any:
-    """``dataclasses.replace`` with ``key=value`` strings, checked against the config's fields."""
+    """``dataclasses.replace`` with ``key=value`` strings, each parsed as its field's declared type."""
     if not overrides:
         return config
-    fields = {f.name: f for f in dataclasses.fields(config)}
-    hints = typing.get_type_hints(type(config))
-    changes: dict[str, Any] = {}
-    for key, raw in overrides:
-        if key not in fields:
-            raise ValueError(f"{type(config).__name__} has no field {key!r}; fields: {', '.join(fields)}")
-        value, current = parse_value(raw), getattr(config, key)
-        # Keep the field's type: "--set lr=1" must stay a float, "--set units=[8,8]" a tuple.
-        if isinstance(current, bool) or hints.get(key) is bool:
-            value = value if isinstance(value, bool) else str(value).lower() in ("1", "true", "yes")
-        elif isinstance(current, float) and isinstance(value, (int, float)):
-            value = float(value)
-        elif isinstance(current, int) and isinstance(value, float) and value.is_integer():
-            value = int(value)
-        elif isinstance(current, tuple) and isinstance(value, list):
-            value = tuple(value)
-        elif isinstance(current, str) and not isinstance(value, str):
-            value = raw
-        changes[key] = value
+    changes = {key: parse_override(type(config), key, raw) for key, raw in overrides}
     return dataclasses.replace(config, **changes)
+
+
+def check_env_kwargs(env_id: str, split: str, episode_steps: int | None, env_kwargs: dict[str, Any]) -> None:
+    """The env's own keyword checks on what the run would pass, without building the env
+    (ValueError naming the keyword); IDs from outside this package are left to ``gymnasium.make``."""
+    try:
+        entry, variant = lookup(env_id)
+    except ValueError:
+        return
+    module_name, class_name = entry.entry_point.split(":")
+    env_class = getattr(importlib.import_module(module_name), class_name)
+    given = {**entry.kwargs, "variant": variant, **env_kwargs, "split": split}
+    if episode_steps is not None:
+        given.setdefault("episode_length", episode_steps)
+    try:
+        check_keywords(env_id, env_class.KEYWORDS, given)
+    except ValueError as error:
+        raise ValueError(f"--env-kwarg: {error}") from None
 
 
 def resolve_agent(name: str, preset: str, overrides: tuple[tuple[str, str], ...], seed: int) -> tuple[Any, Any]:

@@ -27,6 +27,7 @@ from leaderboard.harness.factory import (
 from leaderboard.harness.progress import RunProgress, Scalars
 from leaderboard.harness.protocol import Protocol
 from leaderboard.rundir import AGENT, RunDir, RunExistsError
+from leaderboard.runlock import RunLock, RunLockedError
 
 
 @dataclass(frozen=True)
@@ -84,11 +85,24 @@ def _logger(run: RunDir) -> logging.Logger:
 
 
 def execute_run(spec: RunSpec) -> RunResult:
-    """Train + evaluate (or only evaluate) one run; never raises."""
+    """Train + evaluate (or only evaluate) one run; never raises.
+
+    The run directory's lock is taken before anything is written there: a second writer is
+    refused (nothing of its own is written), a dead writer's lock is taken over with a warning.
+    """
     run = RunDir(spec.run_dir)
     result = RunResult(spec.env_id, spec.agent, spec.seed, str(run.root), "failed", log_path=str(run.log_path))
     start = time.perf_counter()
+    lock = RunLock(run.lock_path)
+    try:
+        warning = lock.acquire()
+    except (RunLockedError, OSError) as error:
+        result.state, result.error = "refused", str(error)
+        return result
     logger = _logger(run)
+    if warning:
+        logger.warning(warning)
+        result.problems.append(warning)
     try:
         if spec.eval_only:
             _evaluate_only(spec, run, result, logger)
@@ -107,6 +121,7 @@ def execute_run(spec: RunSpec) -> RunResult:
         for handler in list(logger.handlers):
             handler.close()
             logger.removeHandler(handler)
+        lock.release()
     return result
 
 
@@ -199,7 +214,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         train_env.close()
         test_env.close()
     rows, problems = run.read_evals()
-    result.problems = [str(p) for p in problems]
+    result.problems += [str(p) for p in problems]
     result.env_steps = int(agent.env_steps)
     result.final_mean = float(rows[-1]["mean"]) if rows else None
     result.state = "done"

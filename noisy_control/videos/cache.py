@@ -9,8 +9,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 from collections import OrderedDict
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +38,32 @@ def cache_key(**fields: Any) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:20]
 
 
+@dataclass(frozen=True)
+class ClipShape:
+    """What a clip under a key must look like: uint8 frames of ``frame_shape``, a count in ``frames``."""
+
+    frame_shape: tuple[int, ...]
+    """(H, W) grey or (H, W, 3) colour."""
+    frames: tuple[int, int]
+    """Smallest and largest number of frames allowed."""
+
+    def fits(self, clip: np.ndarray) -> bool:
+        low, high = self.frames
+        return clip.dtype == np.uint8 and tuple(clip.shape[1:]) == self.frame_shape and low <= len(clip) <= high
+
+
+_UNWRITABLE: set[Path] = set()  # cache folders already warned about (one warning per folder)
+
+
 class ClipCache:
-    """Clips by key: memory first, then disk, else built by a function and stored in both."""
+    """Clips by key: memory first, then disk, else built by a function and stored in both.
+
+    What is read from disk is checked against the key's ``ClipShape`` (a file of another shape,
+    type or length is rebuilt). A folder that cannot be written (read-only, full) is warned
+    about once and the clips are kept in memory only, so a reset never fails on the cache.
+    """
+
+    MEMORY_ONLY_CLIPS = 256  # kept when the disk cannot take them (about 300 MB of 64x64 grey clips)
 
     def __init__(self, directory: Path, memory_clips: int = 32) -> None:
         self.directory = directory
@@ -50,18 +76,42 @@ class ClipCache:
     def contains(self, key: str) -> bool:
         return key in self._memory or self.path(key).exists()
 
-    def get(self, key: str, build: Callable[[], np.ndarray]) -> np.ndarray:
+    def _read(self, key: str, shape: ClipShape) -> np.ndarray | None:
+        try:
+            clip = np.load(self.path(key), allow_pickle=False)
+        except (FileNotFoundError, ValueError, OSError, EOFError):  # absent, empty, torn or not .npy
+            return None
+        return clip if isinstance(clip, np.ndarray) and shape.fits(clip) else None
+
+    def _store(self, key: str, clip: np.ndarray) -> None:
+        if self.directory in _UNWRITABLE:
+            return
+        try:
+            atomic_save_npy(self.path(key), clip)
+        except OSError as error:
+            _UNWRITABLE.add(self.directory)
+            self.memory_clips = max(self.memory_clips, self.MEMORY_ONLY_CLIPS)
+            warnings.warn(
+                f"clip cache {self.directory} cannot be written ({error.strerror or error}); keeping clips in "
+                f"memory only (set {CACHE_ENV_VAR} to a writable folder to keep them between runs)",
+                RuntimeWarning,
+                stacklevel=4,
+            )
+
+    def get(self, key: str, build: Callable[[], np.ndarray], shape: ClipShape) -> np.ndarray:
         if key in self._memory:
             self._memory.move_to_end(key)
             return self._memory[key]
-        path = self.path(key)
-        try:
-            clip = np.load(path)
-        except (FileNotFoundError, ValueError, OSError, EOFError):  # absent, empty or torn: rebuild
+        clip = self._read(key, shape)
+        if clip is None:
             clip = np.ascontiguousarray(build())
-            atomic_save_npy(path, clip)
+            if not shape.fits(clip):
+                raise ValueError(f"built clip {clip.shape} {clip.dtype} does not fit {shape}")
+            self._store(key, clip)
         clip.setflags(write=False)
         self._memory[key] = clip
+        if self.directory in _UNWRITABLE:
+            self.memory_clips = max(self.memory_clips, self.MEMORY_ONLY_CLIPS)
         if len(self._memory) > self.memory_clips:
             self._memory.popitem(last=False)
         return clip

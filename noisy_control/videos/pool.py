@@ -12,7 +12,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from noisy_control.videos import files, procedural
-from noisy_control.videos.cache import ClipCache, cache_key, cache_root
+from noisy_control.videos.cache import ClipCache, ClipShape, cache_key, cache_root
 
 VIDEO_DIR_ENV_VAR = "NOISY_CONTROL_VIDEO_DIR"
 SPLIT_SALT = {"train": 0x7EA1, "test": 0x7E57}  # seeds of the two procedural pools never overlap
@@ -33,6 +33,9 @@ class _ProceduralClip:
     def build(self, size: tuple[int, int], color: bool) -> np.ndarray:
         return procedural.generate_clip((SPLIT_SALT[self.split], self.index), size, PROCEDURAL_LENGTH, color)
 
+    def shape(self, size: tuple[int, int], color: bool) -> ClipShape:
+        return ClipShape((*size, 3) if color else size, (PROCEDURAL_LENGTH, PROCEDURAL_LENGTH))
+
 
 @dataclass(frozen=True)
 class _FileClip:
@@ -51,6 +54,9 @@ class _FileClip:
 
     def build(self, size: tuple[int, int], color: bool) -> np.ndarray:
         return files.decode_clip(self.path, size, color)
+
+    def shape(self, size: tuple[int, int], color: bool) -> ClipShape:
+        return ClipShape((*size, 3) if color else size, (1, files.MAX_FRAMES))
 
 
 def fixed_clip_for(variant: str, split: str, uniform_video: int) -> int | None:
@@ -113,9 +119,16 @@ class VideoPool:
                 raise ValueError(f"procedural_videos must be positive, got {procedural_pool_size}")
             clips = [_ProceduralClip(split, index) for index in range(procedural_pool_size)]
             return cls(split, size, color, clips, "procedural", cache, source_from)
-        paths = files.list_video_files(video_dir, split, classes)
-        pool = cls(split, size, color, [_FileClip(path) for path in paths], str(video_dir), cache, source_from)
-        pool._decode_all(progress)
+        try:
+            paths = files.list_video_files(video_dir, split, classes)
+            pool = cls(split, size, color, [_FileClip(path) for path in paths], str(video_dir), cache, source_from)
+            pool._decode_all(progress)
+        except files.VideoSourceError as error:
+            if source_from != VIDEO_DIR_ENV_VAR:
+                raise
+            raise files.VideoSourceError(
+                f"{error} (the folder came from ${VIDEO_DIR_ENV_VAR}={video_dir}; unset it for the embedded videos)"
+            ) from None
         return pool
 
     def _decode_all(self, progress: bool) -> None:
@@ -138,7 +151,11 @@ class VideoPool:
             )
 
     def _load(self, clip: _ProceduralClip | _FileClip) -> np.ndarray:
-        return self._cache.get(clip.key(self.size, self.color), lambda: clip.build(self.size, self.color))
+        return self._cache.get(
+            clip.key(self.size, self.color),
+            lambda: clip.build(self.size, self.color),
+            clip.shape(self.size, self.color),
+        )
 
     def __len__(self) -> int:
         return len(self._clips)

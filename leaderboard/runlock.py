@@ -1,0 +1,131 @@
+"""One writer per run directory: an exclusive lock file holding who writes there.
+
+The lock is a file created atomically (``O_CREAT | O_EXCL``) holding the writer's pid, host,
+process start time and when it started. A second writer is refused with a message naming the
+holder. A lock whose process is gone (same host: no such pid, or a pid reused by another process)
+is taken over with a warning; a lock from another host is never broken automatically, since its
+process cannot be checked from here. ``--force`` wipes results, never a live lock.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+from pathlib import Path
+from typing import Any
+
+STALE_UNREADABLE_SECONDS = 30.0  # an empty or torn lock older than this was left by a killed writer
+
+
+class RunLockedError(RuntimeError):
+    """Another live process holds the run directory's lock."""
+
+
+def _process_start(pid: int) -> str | None:
+    """The kernel's start time of ``pid`` (Linux ``/proc``), to tell a reused pid apart; None elsewhere."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[1].split()[19]  # field 22 of proc(5), counted after the command name
+
+
+def _alive(holder: dict[str, Any]) -> bool:
+    pid = int(holder.get("pid", -1))
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's live process
+    started = holder.get("process_start")
+    return started is None or _process_start(pid) in (None, started)
+
+
+class RunLock:
+    """The lock of one run directory (``acquire`` / ``release``, or a ``with`` block)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.held = False
+
+    def _me(self) -> dict[str, Any]:
+        pid = os.getpid()
+        return {
+            "pid": pid,
+            "host": socket.gethostname(),
+            "process_start": _process_start(pid),
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+
+    def _create(self) -> bool:
+        try:
+            handle = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            return False
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            json.dump(self._me(), stream)
+            stream.flush()
+            os.fsync(stream.fileno())
+        return True
+
+    def holder(self) -> dict[str, Any] | None:
+        """What the lock file says (None when it is absent, empty or not JSON)."""
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        return data if isinstance(data, dict) else None
+
+    def acquire(self) -> str | None:
+        """Take the lock; returns a warning when a dead writer's lock was taken over.
+
+        Raises RunLockedError when a live process (or one on another host) holds it.
+        """
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        warning = None
+        for _ in range(2):  # a second try after removing a stale lock (another taker may win it)
+            if self._create():
+                self.held = True
+                return warning
+            holder = self.holder()
+            if holder is None:
+                age = time.time() - self.path.stat().st_mtime if self.path.exists() else 0.0
+                if age < STALE_UNREADABLE_SECONDS:
+                    raise RunLockedError(f"{self.path} is being created by another writer; try again shortly")
+                warning = f"took over the unreadable lock {self.path} left by a killed writer"
+            elif holder.get("host") != socket.gethostname():
+                raise RunLockedError(
+                    f"{self.path.parent} is being written by pid {holder.get('pid')} on host {holder.get('host')} "
+                    f"since {holder.get('started')}; if that run is gone, delete {self.path}"
+                )
+            elif _alive(holder):
+                raise RunLockedError(
+                    f"{self.path.parent} is being written by pid {holder.get('pid')} on this host since "
+                    f"{holder.get('started')}; wait for it to finish (--force does not break a live lock)"
+                )
+            else:
+                warning = (
+                    f"took over the lock of pid {holder.get('pid')} (started {holder.get('started')}), "
+                    "which is no longer running"
+                )
+            self.path.unlink(missing_ok=True)
+        raise RunLockedError(f"another writer took {self.path} first")
+
+    def release(self) -> None:
+        if self.held:
+            holder = self.holder()
+            if holder is not None and holder.get("pid") == os.getpid():
+                self.path.unlink(missing_ok=True)
+            self.held = False
+
+    def __enter__(self) -> RunLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()

@@ -1,0 +1,32 @@
+"""One-line errors for every command line of the project (``--debug`` or an env var for tracebacks).
+
+A user who passes a bad value wants to read what was wrong and what is allowed, not a traceback;
+whoever debugs the project wants the traceback. ``run_cli`` gives the first by default and the
+second with ``--debug`` or ``NOISY_CONTROL_DEBUG=1``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Sequence
+
+DEBUG_ENV_VAR = "NOISY_CONTROL_DEBUG"
+DEBUG_HELP = f"show tracebacks instead of one-line errors (or set {DEBUG_ENV_VAR}=1)"
+
+
+def run_cli(prog: str, main: Callable[[list[str]], int], argv: Sequence[str] | None = None) -> int:
+    """Call ``main(argv)``; an exception becomes ``prog: error: message`` on stderr and exit status 2."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args or os.environ.get(DEBUG_ENV_VAR, "") not in ("", "0")
+    try:
+        return main(args)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:
+        if debug:
+            raise
+        message = " ".join(str(error).split()) or type(error).__name__
+        print(f"{prog}: error: {message}", file=sys.stderr)
+        return 2

@@ -1,0 +1,167 @@
+"""Every bad input is caught where it enters, with a message naming it and what is allowed."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from test_harness_smoke import noisy_eval
+from video_files import kinetics_folder
+
+from agents.fields import parse_override
+from agents.ours import OursConfig
+from leaderboard.harness import cli
+from noisy_control.videos import VideoPool, VideoSourceError
+from noisy_control.videos.cache import ClipCache, ClipShape
+
+SMALL = ("--protocol", "smoke", "--total-steps", "100", "--eval-every", "50", "--no-progress")
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("batch_size=abc", "batch_size takes an integer, got 'abc'"),
+        ("batch_size=4.5", "batch_size takes an integer, got '4.5'"),
+        ("model_lr=fast", "model_lr takes a number"),
+        ("precision=fp16", "precision takes one of 'auto', 'fp32', 'bf16'"),
+        ("encoder_channels=[8,x]", "encoder_channels takes a list of an integer"),
+        ("symmetric_decoders=maybe", "symmetric_decoders takes true or false"),
+        ("no_such_field=1", "has no field 'no_such_field'"),
+    ],
+)
+def test_set_is_parsed_against_the_field_type_before_any_directory(tmp_path: Path, override, message) -> None:
+    result = noisy_eval(*SMALL, "--agent", "ours", "--set", override, "--out", str(tmp_path / "runs"))
+    assert result.returncode == 2 and message in result.stderr, result.stderr[-2000:]
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "runs").exists()
+
+
+def test_set_values_keep_their_declared_types() -> None:
+    assert parse_override(OursConfig, "batch_size", "8") == 8
+    assert parse_override(OursConfig, "model_lr", "1") == 1.0 and isinstance(
+        parse_override(OursConfig, "model_lr", "1"), float
+    )
+    assert parse_override(OursConfig, "symmetric_decoders", "yes") is True
+    assert parse_override(OursConfig, "encoder_channels", "[8, 16, 32, 32]") == (8, 16, 32, 32)
+    assert parse_override(OursConfig, "kl_scale", "null") is None and parse_override(OursConfig, "kl_scale", "2") == 2.0
+    assert parse_override(OursConfig, "composition", "additive") == "additive"
+    with pytest.raises(ValueError, match="composition takes one of 'mask', 'additive'"):
+        parse_override(OursConfig, "composition", "multiply")
+    with pytest.raises(ValueError, match="device must be"):
+        OursConfig(device="gpu")
+    with pytest.raises(ValueError, match="batch_size takes an integer"):
+        OursConfig.from_dict({"batch_size": 4.5})  # a crafted checkpoint config is checked too
+
+
+def test_duplicate_and_negative_seeds_are_refused(tmp_path: Path) -> None:
+    for seeds, message in (("0,0", "seed(s) 0 more than once"), ("0,-1", "non-negative"), ("0", "count >= 1")):
+        result = noisy_eval(*SMALL, "--agent", "random", "--seeds", seeds, "--out", str(tmp_path))
+        assert result.returncode == 2 and message in result.stderr, result.stderr[-1000:]
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "message"),
+    [
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"size": "64"}, "size must be an integer or (height, width)"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"action_repeat": 2.5}, "action_repeat must be an integer >= 1"),
+        ("NoisyDMC/CheetahRun-diverse-v0", {"procedural_videos": 0}, "procedural_videos must be an integer >= 1"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"camera_id": 99}, "camera_id=99 but cheetah has cameras -1 (free) to"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"episode_length": True}, "episode_length must be an integer"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"video_classes": [1]}, "video_classes must be a name or a list"),
+        ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": "2"}, "num_distractors must be an integer >= 0"),
+        ("NoisySynthetic/Dot-diverse-v0", {"random_target": 1}, "random_target must be True or False"),
+    ],
+)
+def test_env_keywords_are_checked_on_make(env_id: str, kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError) as error:
+        gym.make(env_id, **kwargs)
+    assert message in str(error.value)
+
+
+def test_video_classes_takes_one_name_or_a_list(tmp_path: Path) -> None:
+    root = kinetics_folder(tmp_path / "k400", per_split=1, frames=3)
+    for classes in ("driving_car", ["driving_car"]):
+        env = gym.make("NoisyDMC/CheetahRun-diverse-v0", video_dir=str(root), video_classes=classes, size=16)
+        assert env.unwrapped.background.pool.describe()["clips"] == 1
+
+
+def test_env_kwargs_of_a_run_are_checked_before_any_directory(tmp_path: Path) -> None:
+    result = noisy_eval(
+        *SMALL, "--agent", "random", "--env", "NoisyDMC/CheetahRun-diverse-v0", "--env-kwarg", "size=sixty",
+        "--out", str(tmp_path / "runs"),
+    )  # fmt: skip
+    assert result.returncode == 2 and "--env-kwarg" in result.stderr and "size must be" in result.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def test_out_that_is_a_file_is_a_one_line_error(tmp_path: Path) -> None:
+    taken = tmp_path / "file"
+    taken.write_text("not a folder")
+    for out, message in ((taken, "is a file, not a folder"), (taken / "below", "cannot be created")):
+        result = noisy_eval(*SMALL, "--agent", "random", "--out", str(out))
+        assert result.returncode == 2 and message in result.stderr
+        assert result.stderr.strip().splitlines() == [result.stderr.strip()]
+
+
+def test_every_cli_gives_one_line_errors_and_tracebacks_with_debug(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    from leaderboard import cli as board_cli
+    from leaderboard import probe_cli
+    from leaderboard.rundir import RunDir
+    from noisy_control.fileio import append_jsonl, atomic_write_json
+
+    run = RunDir(tmp_path / "runs" / "r")
+    atomic_write_json(run.config_path, {"env_id": "x", "agent": "a", "seed": 0, "protocol": {"total_steps": 1000}})
+    append_jsonl(run.evals_path, {"env_step": 1000, "mean": 1.0})
+    cases = (
+        (probe_cli.main, [str(tmp_path / "nowhere")], ValueError),
+        (board_cli.main, [str(tmp_path / "runs"), "--out", "/proc/no/report.md", "--no-aggregates"], OSError),
+        (cli.main, ["--agent", "nobody", "--out", str(tmp_path)], ValueError),
+    )
+    for main, argv, kind in cases:
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and ": error: " in err[0], err
+        with pytest.raises(kind):
+            main([*argv, "--debug"])
+
+
+def test_video_dir_from_the_env_var_is_named_in_its_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("NOISY_CONTROL_VIDEO_DIR", str(tmp_path / "nowhere"))
+    with pytest.raises(VideoSourceError, match=r"came from \$NOISY_CONTROL_VIDEO_DIR="):
+        VideoPool.create("train", (16, 16), color=False)
+    root = kinetics_folder(tmp_path / "k400", per_split=1, frames=3)
+    monkeypatch.setenv("NOISY_CONTROL_VIDEO_DIR", str(root))
+    assert VideoPool.create("train", (16, 16), color=False).describe()["source_from"] == "NOISY_CONTROL_VIDEO_DIR"
+
+
+def test_clip_cache_rebuilds_what_does_not_fit_its_key(tmp_path: Path) -> None:
+    cache = ClipCache(tmp_path)
+    shape = ClipShape((4, 4), (3, 3))
+    for wrong in (np.zeros((3, 4, 5), np.uint8), np.zeros((2, 4, 4), np.uint8), np.zeros((3, 4, 4), np.float32)):
+        np.save(cache.path("k"), wrong)
+        cache._memory.clear()
+        clip = cache.get("k", lambda: np.full((3, 4, 4), 7, np.uint8), shape)
+        assert clip.shape == (3, 4, 4) and clip.dtype == np.uint8 and (clip == 7).all()
+    np.save(cache.path("p"), np.array([{"a": 1}], dtype=object), allow_pickle=True)  # pickled objects
+    assert (cache.get("p", lambda: np.ones((3, 4, 4), np.uint8), shape) == 1).all()
+
+
+def test_unusable_cache_folder_falls_back_to_memory_with_one_warning(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    blocker = tmp_path / "cache-is-a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(blocker))  # mkdir below it fails, even as root
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gym.make("NoisyDMC/CheetahRun-diverse-v0", procedural_videos=3, size=16, render_quality="fast")
+        for seed in range(3):
+            env.reset(seed=seed)
+    messages = [str(w.message) for w in caught if "cannot be written" in str(w.message)]
+    assert len(messages) == 1 and "memory only" in messages[0]

@@ -1,0 +1,239 @@
+"""Result files are data and one process writes a run directory: crafted runs, locks, writers."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pickle
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_harness_smoke import TESTS, leaderboard, noisy_eval, script
+from test_harness_tinyenv import ENV_ID
+
+from leaderboard.harness.protocol import get_protocol
+from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.rundir import RunDir
+from leaderboard.runlock import RunLock, RunLockedError
+from noisy_control.fileio import append_jsonl, atomic_write_json, read_jsonl
+
+SMOKE = get_protocol("smoke", total_steps=200, eval_every=100, eval_episodes=1, episode_steps=20)
+EVIL = "import pathlib, os\npathlib.Path(os.environ['MARKER']).write_text('imported')\nclass Agent: pass\n"
+
+
+def _crafted_run(root: Path, agent: str, env_id: str, pointer_path: str) -> RunDir:
+    run = RunDir(root / "crafted" / "seed_0")
+    atomic_write_json(
+        run.config_path,
+        {"env_id": env_id, "agent": agent, "seed": 0, "protocol": SMOKE.to_dict(), "env_kwargs": {}},
+    )
+    append_jsonl(run.evals_path, {"env_step": 200, "mean": 1.0, "returns": [1.0]})
+    atomic_write_json(run.pointer_path, {"env_step": 200, "eval_index": 1, "path": pointer_path})
+    return run
+
+
+def _with_evil_module(tmp_path: Path) -> tuple[dict[str, str], Path]:
+    (tmp_path / "evilmod.py").write_text(EVIL)
+    marker = tmp_path / "marker"
+    path = os.pathsep.join([str(tmp_path), str(TESTS), os.environ.get("PYTHONPATH", "")])
+    return {**os.environ, "PYTHONPATH": path, "MARKER": str(marker)}, marker
+
+
+def test_leaderboard_never_imports_modules_named_in_run_files(tmp_path: Path) -> None:
+    env, marker = _with_evil_module(tmp_path)
+    run = _crafted_run(tmp_path / "runs", "evilmod:Agent", "evilmod:Env-v0", "../../../../etc")
+    (run.root / "checkpoints").mkdir()
+    board = subprocess.run(
+        [*script("noisy-leaderboard", "leaderboard.cli"), str(tmp_path / "runs"), "--plots", str(tmp_path / "p")],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert board.returncode == 0, board.stderr[-2000:]
+    probe = subprocess.run(
+        [*script("noisy-probe", "leaderboard.probe_cli"), str(run.root)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert probe.returncode == 2 and "unknown agent 'evilmod:Agent'" in probe.stderr
+    assert len(probe.stderr.strip().splitlines()) == 1  # one line, no traceback
+    assert not marker.exists(), "a module named in a run file was imported"
+
+
+def test_probe_refuses_unregistered_env_ids_and_paths_outside_the_run(tmp_path: Path) -> None:
+    env, marker = _with_evil_module(tmp_path)
+    for env_id, pointer, message in (
+        ("evilmod:Env-v0", "checkpoints/step_1", "unknown environment ID 'evilmod:Env-v0'"),
+        ("NoisySynthetic/Dot-diverse-v0", "../../elsewhere", "leads outside"),
+        ("NoisySynthetic/Dot-diverse-v0", "/etc", "leads outside"),
+    ):
+        run = _crafted_run(tmp_path / env_id.replace("/", "_") / pointer.replace("/", "_"), "ours", env_id, pointer)
+        (run.root / "checkpoints" / "step_1").mkdir(parents=True)
+        result = subprocess.run(
+            [*script("noisy-probe", "leaderboard.probe_cli"), str(run.root)],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+        )
+        assert result.returncode == 2 and message in result.stderr, result.stderr[-2000:]
+    assert not marker.exists()
+
+
+def test_checkpoint_pointer_is_checked(tmp_path: Path) -> None:
+    run = RunDir(tmp_path / "run")
+    (tmp_path / "outside").mkdir()
+    (run.root / "checkpoints").mkdir(parents=True)
+    os.symlink(tmp_path / "outside", run.root / "checkpoints" / "link")
+    for pointer in ({"env_step": 1, "eval_index": 0, "path": "checkpoints/link"}, {"path": 3}, [1, 2]):
+        atomic_write_json(run.pointer_path, pointer)
+        with pytest.raises(ValueError, match=r"outside|not a checkpoint pointer"):
+            run.read_checkpoint()
+
+
+class _Payload:
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.write_text, (self.marker, "unpickled"))
+
+
+def test_probe_never_unpickles_a_checkpoint(tmp_path: Path) -> None:
+    """A checkpoint whose weights file is a pickle that would run code: refused, nothing runs;
+    an SB3 run is refused before its zip (a pickle container) is opened."""
+    pytest.importorskip("torch")
+    import gymnasium as gym
+
+    from agents.ours import OursAgent
+
+    config = dataclasses.replace(OursAgent.config_preset("debug"), device="cpu")
+    agent = OursAgent.build(gym.make("NoisySynthetic/Dot-diverse-v0"), config)
+    run = _crafted_run(tmp_path / "runs", "ours", "NoisySynthetic/Dot-diverse-v0", "checkpoints/step_1")
+    agent.save(run.root / "checkpoints" / "step_1" / "agent")
+    marker = tmp_path / "marker"
+    (run.root / "checkpoints" / "step_1" / "agent" / "agent.pt").write_bytes(pickle.dumps(_Payload(marker)))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    result = subprocess.run(
+        [*script("noisy-probe", "leaderboard.probe_cli"), str(run.root)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert result.returncode == 2 and "noisy-probe: error:" in result.stderr, result.stderr[-2000:]
+    assert not marker.exists(), "the checkpoint was unpickled"
+
+    sb3 = _crafted_run(tmp_path / "sb3", "sb3-ppo", "NoisySynthetic/Dot-diverse-v0", "checkpoints/step_1")
+    (sb3.root / "checkpoints" / "step_1").mkdir(parents=True)
+    code = (
+        "import sys\nfrom leaderboard import probe_cli\n"
+        f"code = probe_cli.main([{str(sb3.root)!r}])\n"
+        "sys.exit(3 if 'stable_baselines3' in sys.modules else code)\n"
+    )
+    refused = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "has no world model to probe" in refused.stderr
+
+
+def _spec(run: RunDir, **extra) -> RunSpec:
+    return RunSpec(ENV_ID, "random", 0, SMOKE, str(run.root), progress=False, **extra)
+
+
+def test_second_writer_is_refused(tmp_path: Path) -> None:
+    run = RunDir(tmp_path / "run")
+    holder = RunLock(run.lock_path)
+    assert holder.acquire() is None
+    try:
+        for force in (False, True):  # --force wipes results, never a live lock
+            [result] = run_all([_spec(run, force=force)])
+            assert result.state == "refused", result
+            assert f"pid {os.getpid()}" in result.error and "--force does not break a live lock" in result.error
+        assert sorted(p.name for p in run.root.iterdir()) == ["writer.lock"]  # nothing of the second writer
+        with pytest.raises(RunLockedError, match=str(os.getpid())):
+            RunLock(run.lock_path).acquire()
+    finally:
+        holder.release()
+    assert not run.lock_path.exists()
+
+
+def test_dead_writers_lock_is_taken_over_with_a_warning(tmp_path: Path) -> None:
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    run = RunDir(tmp_path / "run")
+    run.root.mkdir()
+    started = "2026-01-01T00:00:00+0000"
+    run.lock_path.write_text(json.dumps({"pid": gone.pid, "host": socket.gethostname(), "started": started}))
+    [result] = run_all([_spec(run)])
+    assert result.state == "done", result
+    assert any(f"took over the lock of pid {gone.pid}" in p for p in result.problems)
+    assert not run.lock_path.exists()  # released at the end
+
+
+def test_lock_of_another_host_is_never_broken(tmp_path: Path) -> None:
+    run = RunDir(tmp_path / "run")
+    run.root.mkdir()
+    run.lock_path.write_text(json.dumps({"pid": 1, "host": "elsewhere.example", "started": "then"}))
+    [result] = run_all([_spec(run)])
+    assert result.state == "refused" and "on host elsewhere.example" in result.error and "delete" in result.error
+
+
+ARGS = ("--agent", "random", "--env", ENV_ID, "--protocol", "smoke", "--total-steps", "1200", "--eval-every", "200")
+
+
+def test_two_noisy_eval_processes_never_interleave(tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    slow = ("--env-kwarg", "step_delay=0.005", "--eval-episodes", "1", "--episode-steps", "40", "--no-progress")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    first = subprocess.Popen(
+        [*script("noisy-eval", "leaderboard.harness.cli"), *ARGS, *slow, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    run = out / "test_harness_tinyenv--HarnessTiny-v0" / "random" / "seed_0"
+    deadline = time.time() + 120
+    while not (run / "evals.jsonl").exists() and first.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    second = noisy_eval(*ARGS, *slow, "--out", str(out), "--resume")
+    _, err = first.communicate(timeout=240)
+    assert first.returncode == 0, err[-2000:]
+    assert second.returncode == 1 and "is being written by pid" in second.stderr, second.stderr[-2000:]
+    steps = [r["env_step"] for r in read_jsonl(run / "evals.jsonl")[0]]
+    assert steps == list(range(200, 1201, 200))  # every point once
+
+
+def test_nan_return_is_flagged_and_left_out_of_aggregates(tmp_path: Path) -> None:
+    for seed, final in enumerate([1.0, float("nan"), 3.0]):
+        run = RunDir.for_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", seed)
+        atomic_write_json(run.config_path, {"env_id": "NoisySynthetic/Dot-diverse-v0", "agent": "ours",
+                                            "seed": seed, "protocol": SMOKE.to_dict()})  # fmt: skip
+        append_jsonl(run.evals_path, {"env_step": 200, "mean": final, "returns": [final]})
+    board = leaderboard(str(tmp_path), "--bootstrap-reps", "50")
+    assert board.returncode == 0, board.stderr[-2000:]
+    assert "| Dot | 2.00 ± 1.41‡1 |" in board.stdout
+    assert "1 run(s) ended with a NaN or infinite return" in board.stdout
+    assert "left out (NaN or infinite final return):" in board.stdout and "seed_1" in board.stdout
+    assert "| ours | 2.000 |" in board.stdout  # the IQM of the two finite seeds
+
+
+def test_warnings_name_the_file_and_line(tmp_path: Path) -> None:
+    run = RunDir.for_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0)
+    atomic_write_json(run.config_path, {"env_id": "NoisySynthetic/Dot-diverse-v0", "agent": "ours",
+                                        "seed": 0, "protocol": SMOKE.to_dict()})  # fmt: skip
+    run.evals_path.write_text(
+        '\n{"env_step": 100, "mean": 1}\n{"env_step": 200}\nnot json\n{"env_step": 200, "mean": 2}\n'
+    )
+    board = leaderboard(str(tmp_path), "--no-aggregates")
+    assert f"{run.evals_path}:3: row lacks env_step/mean" in board.stderr
+    assert f"{run.evals_path}:4: corrupt line skipped" in board.stderr
+    assert np.isclose(float(board.stdout.split("| Dot | ")[1].split(" ")[0]), 2.0)
