@@ -43,12 +43,24 @@ PAPER_DMC_TASKS: frozenset[tuple[str, str]] = frozenset(
     }
 )  # fmt: skip
 
+# Default camera where camera 0 does not show the agent well (``camera_id`` still overrides):
+# quadruped's camera 0 sees the body small and far (pixel-based agents on dm_control commonly use
+# camera 2 there); dog fetch's camera 0 follows the ball, camera 2 is the dog's ``y-axis`` view,
+# the camera 0 of the other dog tasks.
+DMC_CAMERAS: Mapping[tuple[str, str] | str, int] = MappingProxyType({"quadruped": 2, ("dog", "fetch"): 2})
+
+
+def dmc_camera(domain: str, task: str) -> int:
+    """The registered default camera of a dm_control task."""
+    return DMC_CAMERAS.get((domain, task), DMC_CAMERAS.get(domain, 0))
+
+
 # Defaults written into every DMC registration so that env.spec.kwargs is the full noise setup.
 DMC_DEFAULTS: Mapping[str, Any] = MappingProxyType(
     {
         "split": "train",
         "size": 64,  # pixels, square
-        "camera_id": 0,
+        "camera_id": 0,  # replaced per task by dmc_camera
         "action_repeat": 2,
         "episode_length": 1000,  # control steps (= 500 decisions at action repeat 2)
         "render_quality": "default",
@@ -93,7 +105,9 @@ def _dmc_entries() -> list[TaskEntry]:
                 namespace="NoisyDMC",
                 name=camel_case(domain) + camel_case(task),
                 entry_point="noisy_control.dmc.env:NoisyDMCEnv",
-                kwargs=MappingProxyType({"domain": domain, "task": task, **DMC_DEFAULTS}),
+                kwargs=MappingProxyType(
+                    {"domain": domain, "task": task, **DMC_DEFAULTS, "camera_id": dmc_camera(domain, task)}
+                ),
                 tags=frozenset(tags),
                 description=f"dm_control suite {domain}/{task}",
             )

@@ -1,6 +1,7 @@
-"""Pictures for the README: the six paper tasks in the three variants, and a procedural video strip.
+"""Pictures for the README: the six paper tasks in the three variants, a procedural video strip,
+and one picture of every registered NoisyDMC task (noiseless | diverse | the background rule).
 
-python scripts/make_pictures.py [--out assets]
+python scripts/make_pictures.py [--out assets] [--only-tasks]
 """
 
 from __future__ import annotations
@@ -46,6 +47,45 @@ def variant_grid(out: Path, steps: int = 30) -> None:
     plt.close(figure)
 
 
+# Colours of the background-rule panel (noisy_control.dmc.physics.pixel_classes).
+CLASS_COLOURS = np.array([[150, 150, 150], [70, 110, 200], [240, 140, 40]], np.uint8)  # structure, background, agent
+
+
+def task_pictures(out: Path, steps: int = 20, size: int = 64, scale: int = 2) -> list[Path]:
+    """``out/<Task>.png`` for every NoisyDMC task: noiseless and diverse after the same seed and
+    actions, and the pixel classes of the rule (blue: background, grey: structure, orange: agent)."""
+    import cv2
+
+    from noisy_control.dmc import physics as dmc_physics
+    from noisy_control.dmc.rendering import KeptCamera
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for entry in registry.entries("dmc"):
+        panels = []
+        for variant in ("noiseless", "diverse"):
+            env = gym.make(entry.env_id(variant), size=size)
+            obs, _ = env.reset(seed=0)
+            rng = np.random.default_rng(0)
+            for _ in range(steps):
+                obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+            panels.append(obs)
+            if variant == "diverse":
+                physics = env.unwrapped.physics
+                segmentation = KeptCamera(physics, size, size, camera_id=entry.kwargs["camera_id"])
+                ids_types = segmentation.segmentation_with_types()
+                segmentation.close()
+                classes = dmc_physics.pixel_classes(physics.model, ids_types[..., 0], ids_types[..., 1])
+                panels.append(CLASS_COLOURS[classes])
+            env.close()
+        strip = np.concatenate([np.pad(p, ((1, 1), (1, 1), (0, 0)), constant_values=255) for p in panels], 1)
+        strip = cv2.resize(strip, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+        path = out / f"{entry.name}.png"
+        cv2.imwrite(str(path), cv2.cvtColor(strip, cv2.COLOR_RGB2BGR))
+        written.append(path)
+    return written
+
+
 def procedural_strip(out: Path, frames: int = 8, every: int = 20) -> None:
     figure, axes = plt.subplots(2, frames, figsize=(frames * 1.1, 2.5))
     for row, seed in enumerate(((0x7EA1, 0), (0x7EA1, 1))):  # two clips of the training pool
@@ -63,8 +103,13 @@ def procedural_strip(out: Path, frames: int = 8, every: int = 20) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=Path("assets"))
+    parser.add_argument("--only-tasks", action="store_true", help="only the per-task pictures")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    tasks = task_pictures(args.out / "tasks")
+    print(f"wrote {len(tasks)} task pictures to {args.out / 'tasks'}")
+    if args.only_tasks:
+        return
     procedural_strip(args.out)
     variant_grid(args.out)
     print(f"wrote {args.out / 'dmc_variants.png'} and {args.out / 'procedural_strip.png'}")

@@ -15,10 +15,8 @@ from gymnasium.utils.env_checker import check_env
 import noisy_control
 from noisy_control import registry
 
+# The paper's IDs at default visuals here; every registered ID (fast visuals) in test_every_task.py.
 PAPER_IDS = noisy_control.list_ids(tag="paper")
-_OTHER_DOMAINS = sorted({d for d, _ in registry.DMC_SUITE_TASKS} - {d for d, _ in registry.PAPER_DMC_TASKS})
-# one ID per other domain, cycling through the variants
-OTHER_IDS = [noisy_control.list_ids(tag=domain)[index % 3] for index, domain in enumerate(_OTHER_DOMAINS)]
 
 
 def rollout_digest(env: gym.Env, seed: int, steps: int = 4) -> tuple[str, list[np.ndarray]]:
@@ -36,7 +34,7 @@ def rollout_digest(env: gym.Env, seed: int, steps: int = 4) -> tuple[str, list[n
     return digest.hexdigest(), states
 
 
-@pytest.mark.parametrize("env_id", PAPER_IDS + OTHER_IDS)
+@pytest.mark.parametrize("env_id", PAPER_IDS)
 def test_check_env_and_observation_in_space(env_id: str) -> None:
     env = gym.make(env_id, episode_length=8)
     check_env(env.unwrapped, skip_render_check=True)

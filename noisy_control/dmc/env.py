@@ -26,8 +26,9 @@ from noisy_control.videos import VideoPool, fixed_clip_for
 class NoisyDMCEnv(NoisyEnv):
     """A dm_control task seen through pixels, optionally over video backgrounds.
 
-    Observation: (H, W, 3) uint8, channel-last, from camera ``camera_id``. Action: Box[-1, 1]
-    mapped linearly onto the task's action spec, repeated ``action_repeat`` control steps with
+    Observation: (H, W, 3) uint8, channel-last, from camera ``camera_id`` (the registry's default
+    per task). Action: Box[-1, 1] mapped linearly onto the task's action spec (actuators without
+    limits: onto +-``physics.UNBOUNDED_ACTION_LIMIT``), repeated ``action_repeat`` control steps with
     rewards summed. An episode is ``episode_length`` control steps, ended by truncation.
     ``info["state"]``: the flattened dm_control observation (true low-dimensional state);
     ``info["video_index"]``: the clip shown (noisy variants).
@@ -96,8 +97,7 @@ class NoisyDMCEnv(NoisyEnv):
         self._camera_id = values["camera_id"]
 
         spec = self._env.action_spec()
-        self._action_low = spec.minimum.astype(np.float64)
-        self._action_high = spec.maximum.astype(np.float64)
+        self._action_low, self._action_high = dmc_physics.action_bounds(spec)
         self.action_space = spaces.Box(-1.0, 1.0, shape=spec.shape, dtype=np.float32)
         self.observation_space = spaces.Box(0, 255, shape=(*self.size, 3), dtype=np.uint8)
         decision_seconds = self._env.control_timestep() * self.action_repeat

@@ -56,5 +56,9 @@ class KeptCamera:
         """(H, W) object ids (-1 = sky); used by tests, not by stepping."""
         return self._camera.render(segmentation=True)[..., 0]
 
+    def segmentation_with_types(self) -> np.ndarray:
+        """(H, W, 2) object ids and ``mjtObj`` types (ids alone collide: geom 3 vs skin 3)."""
+        return self._camera.render(segmentation=True)
+
     def close(self) -> None:
         self._camera._scene.free()  # dm_control keeps the scene alive otherwise
