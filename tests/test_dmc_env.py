@@ -183,3 +183,16 @@ def test_bad_actions_and_step_before_reset() -> None:
         env.step(np.zeros(5, np.float32))
     with pytest.raises(ValueError, match="NaN"):
         env.step(np.full(6, np.nan, np.float32))
+
+
+def test_info_noise_is_the_background_frame_shown() -> None:
+    import cv2
+
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", render_quality="fast", procedural_videos=3).unwrapped
+    _, info = env.reset(seed=0)
+    for _ in range(3):
+        expected = cv2.resize(env.background.current_frame(), (8, 8), interpolation=cv2.INTER_AREA) / 255.0
+        np.testing.assert_allclose(info["noise"], expected.reshape(-1), atol=1e-6)
+        _, _, _, _, info = env.step(np.zeros(6, np.float32))
+    assert info["noise"].shape == (64,) and info["noise"].dtype == np.float32
+    assert gym.make("NoisyDMC/CheetahRun-noiseless-v0").reset(seed=0)[1]["noise"].shape == (0,)

@@ -276,3 +276,12 @@ def test_full_episode_is_500_decisions():
         assert 0.0 < total < 1000.0
     finally:
         env.close()
+
+
+def test_info_noise_exposes_every_distractor(envs):
+    _, _, infos = rollout(envs["diverse"], seed=3, steps=4, policy=lambda e: STILL)
+    noise = np.stack([info["noise"] for info in infos])
+    assert noise.shape == (5, 51) and np.all(np.isfinite(noise))
+    assert (np.abs(np.diff(noise, axis=0)) > 0).any(axis=0)[32:].sum() >= 15  # lights, camera, button move
+    _, _, quiet = rollout(envs["noiseless"], seed=3, steps=1, policy=lambda e: STILL)
+    assert quiet[-1]["noise"].shape == (0,)

@@ -7,9 +7,12 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from noisy_control.videos import VideoPool
+
+THUMBNAIL_SIDE = 8  # pixels of the grey thumbnail in info["noise"]: coarse, so a model can predict it
 
 
 def blue_screen_mask(image: np.ndarray) -> np.ndarray:
@@ -52,6 +55,11 @@ class VideoBackground:
         if self._clip is None:
             raise RuntimeError("VideoBackground.new_episode must be called before drawing")
         return self._clip[self._frame % len(self._clip)]
+
+    def thumbnail(self, side: int = THUMBNAIL_SIDE) -> np.ndarray:
+        """(side * side,) float32 in [0, 1]: the frame shown now, area-averaged (the noise target)."""
+        small = cv2.resize(self.current_frame(), (side, side), interpolation=cv2.INTER_AREA)
+        return small.reshape(-1).astype(np.float32) / 255.0
 
     def composite(self, image: np.ndarray) -> np.ndarray:
         """(H, W, 3) uint8 image with its blue pixels replaced by the current grey frame."""

@@ -22,6 +22,9 @@ from noisy_control.envbase import NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS, SPLITS, VARIANTS
 from noisy_control.videos import VideoPool, fixed_clip_for
 
+_NO_NOISE = np.zeros(0, np.float32)
+_NO_NOISE.setflags(write=False)
+
 
 class NoisyDMCEnv(NoisyEnv):
     """A dm_control task seen through pixels, optionally over video backgrounds.
@@ -31,7 +34,8 @@ class NoisyDMCEnv(NoisyEnv):
     limits: onto +-``physics.UNBOUNDED_ACTION_LIMIT``), repeated ``action_repeat`` control steps with
     rewards summed. An episode is ``episode_length`` control steps, ended by truncation.
     ``info["state"]``: the flattened dm_control observation (true low-dimensional state);
-    ``info["video_index"]``: the clip shown (noisy variants).
+    ``info["noise"]``: the true noise, an 8x8 grey thumbnail of the background frame shown at this
+    step, (64,) float32 in [0, 1] (empty for ``noiseless``); ``info["video_index"]``: the clip.
     """
 
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
@@ -141,8 +145,9 @@ class NoisyDMCEnv(NoisyEnv):
         return image if self.background is None else self.background.composite(image)
 
     def _info(self) -> dict[str, Any]:
-        info: dict[str, Any] = {"state": dmc_physics.flat_state(self._observation)}
+        info: dict[str, Any] = {"state": dmc_physics.flat_state(self._observation), "noise": _NO_NOISE}
         if self.background is not None:
+            info["noise"] = self.background.thumbnail()
             info["video_index"] = self.background.clip_index
         return info
 

@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
 from noisy_control.robodesk.render import CAMERA_AT, CAMERA_FROM
@@ -129,6 +130,11 @@ class TVScreen:
             return ("blank", hue_weight)
         return (self.clip_index, self._starts, self.t, hue_weight)
 
+    def thumbnail(self) -> np.ndarray:
+        """(32,) float32 in [0, 1]: the screen before the hue shift, grey, area-averaged to 4 x 8."""
+        grey = cv2.cvtColor(self.image(0.0), cv2.COLOR_RGB2GRAY)
+        return cv2.resize(grey, (8, 4), interpolation=cv2.INTER_AREA).reshape(-1).astype(np.float32) / 255.0
+
     def image(self, hue_weight: float) -> np.ndarray:
         """(H, W, 3) uint8 screen image, row 0 at the top, after the green hue shift."""
         if self._clip is None:
@@ -243,6 +249,21 @@ class CameraJitter:
             CAMERA_FROM + k * CAMERA_FROM_SCALE * self._from.value(),
             CAMERA_AT + k * CAMERA_AT_SCALE * self._at.value(),
         )
+
+
+def noise_vector(screen: TVScreen, lights: LightRig, camera: CameraJitter, button: ButtonNoise) -> np.ndarray:
+    """(51,) float32, the true noise of a sub-step: TV thumbnail (32), light intensities (3) and
+    directions (9), camera look-from and look-at offsets in metres (6), button noise (1)."""
+    look_from, look_at = camera.pose()
+    parts = [
+        screen.thumbnail(),
+        lights.diffuse,
+        lights.directions().reshape(-1),
+        look_from - CAMERA_FROM,
+        look_at - CAMERA_AT,
+        [button.value],
+    ]
+    return np.concatenate([np.asarray(p, np.float32).reshape(-1) for p in parts])
 
 
 class ButtonNoise:

@@ -27,11 +27,13 @@ from noisy_control.robodesk.distractors import (
     NoiseConfig,
     TVScreen,
     make_pool,
+    noise_vector,
 )
 from noisy_control.robodesk.render import RENDER_QUALITIES, DeskRenderer
 from noisy_control.robodesk.scene import ACTION_DIM, CONTROL_FREQ, DeskWorld
 from noisy_control.videos import fixed_clip_for
 
+_NO_NOISE = np.zeros(0, np.float32)
 ARM_INIT_STD = 0.02  # rad, per joint (robosuite's default initialisation noise, but from our stream)
 MAX_SIZE = 480  # pixels: MuJoCo's default offscreen buffer is 640 x 480
 _STRENGTH = kw.Optional(kw.Number(0.0, flags=True))
@@ -45,6 +47,7 @@ class NoisyRoboDeskEnv(NoisyEnv):
     +1 closed), repeated ``action_repeat`` sub-steps with rewards summed. An episode is
     ``episode_length`` sub-steps, ended by truncation. ``info["state"]``: the true state
     (``noisy_control.robodesk.task.STATE_FIELDS``); its parts are also in ``info`` by name.
+    ``info["noise"]``: the true noise (``distractors.noise_vector``; empty with every distractor off).
     Distractor keywords left ``None`` take the variant's setting (see ``NoiseConfig``).
     """
 
@@ -104,6 +107,9 @@ class NoisyRoboDeskEnv(NoisyEnv):
         self.camera = CameraJitter(self.noise.camera_jitter)
         self.button_noise = ButtonNoise(self.noise.button_noise)
         self._distractors = (self.screen, self.lights, self.camera, self.button_noise)
+        self._noisy = self.noise.tv_video or any(
+            getattr(self.noise, k) > 0 for k in ("flicker", "light_swing", "camera_jitter", "button_noise")
+        )
 
         self.world = DeskWorld()
         self._renderer: DeskRenderer | None = DeskRenderer(self.world, self.size, render_quality)
@@ -171,6 +177,7 @@ class NoisyRoboDeskEnv(NoisyEnv):
             "tv_green": last.green,
             "grip_to_button": last.closeness,
             "hue_weight": last.hue_weight,
+            "noise": noise_vector(*self._distractors) if self._noisy else _NO_NOISE,
         }
         if self.screen.pool is not None:
             info["video_index"] = self.screen.clip_index
