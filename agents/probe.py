@@ -13,6 +13,7 @@ leaderboard package, which knows run directories) runs them on a saved run.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -71,40 +72,65 @@ def latent_features(agent: Any, data: dict[str, np.ndarray]) -> list[np.ndarray]
 
 
 # ---------------------------------------------------------------------------------------------
-# Ridge probe
+# Probes: a linear one (ridge, strength cross-validated) and a non-linear one (an MLP)
+
+RIDGE_ALPHAS = np.logspace(-3, 3, 13)  # the candidate strengths, chosen by leave-one-out CV
 
 
-def ridge_r2(
-    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray, ridge: float = 1e-3
-) -> float:
-    """Held-out R2 (mean over target dims with variance) of a ridge regression on centred x.
+def _fit_predict(kind: str, x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray) -> np.ndarray:
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.linear_model import RidgeCV
+    from sklearn.neural_network import MLPRegressor
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
 
-    Features are centred but not rescaled, and the penalty is ``ridge * ||w||^2`` against the
-    mean squared error: information a latent carries only in variations far smaller than its
-    typical scale (a collapsed posterior's residue) needs huge weights and does not count.
+    if kind == "linear":
+        model = make_pipeline(StandardScaler(), RidgeCV(alphas=RIDGE_ALPHAS))
+    else:
+        # Small, strongly regularised and early-stopped (on a tenth of the training steps), seeded:
+        # held-out episodes punish an MLP that memorises the training ones.
+        mlp = MLPRegressor(hidden_layer_sizes=(64, 64), alpha=1.0, max_iter=400, early_stopping=True, random_state=0)
+        model = make_pipeline(StandardScaler(), mlp)
+    with warnings.catch_warnings():
+        # The iteration cap is part of the probe's regularisation, not a failure to report.
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        model.fit(x_train, y_train)
+    return model.predict(x_test).reshape(len(x_test), -1)
+
+
+def probe_r2(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray, kind: str = "linear"
+) -> tuple[float, list[float | None]]:
+    """Held-out R2 of predicting ``y`` (N, K) from ``x`` (N, F): (mean over the dims that vary, per dim).
+
+    Targets are standardised with the training split's statistics, so every dim counts alike; a
+    dim that does not vary gets None.
     """
-    mean = x_train.mean(0)
-    a, b = x_train - mean, x_test - mean
-    y_mean = y_train.mean(0)
-    n = len(a)
-    weights = np.linalg.solve(a.T @ a / n + ridge * np.eye(a.shape[1]), a.T @ (y_train - y_mean) / n)
-    prediction = b @ weights + y_mean
-    variance = y_test.var(0)
-    keep = variance > 1e-8
+    keep = (y_train.var(0) > 1e-8) & (y_test.var(0) > 1e-8)
     if not keep.any():
-        return float("nan")
-    r2 = 1.0 - ((prediction - y_test) ** 2).mean(0)[keep] / variance[keep]
-    return float(r2.mean())
+        return float("nan"), [None] * y_train.shape[1]
+    mean, std = y_train[:, keep].mean(0), y_train[:, keep].std(0)
+    prediction = _fit_predict(kind, x_train, (y_train[:, keep] - mean) / std, x_test)
+    target = (y_test[:, keep] - mean) / std
+    r2 = 1.0 - ((prediction - target) ** 2).mean(0) / target.var(0)
+    per_dim: list[float | None] = [None] * y_train.shape[1]
+    for index, value in zip(np.flatnonzero(keep), r2, strict=True):
+        per_dim[int(index)] = float(value)
+    return float(r2.mean()), per_dim
 
 
 def probe_agent(
     agent: Any, env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = 12345,
     swap_latents: bool = False,
-) -> dict[str, float]:  # fmt: skip
-    """R2 of the true state (and noise) from the features of s and z, on held-out episodes.
+) -> dict[str, Any]:  # fmt: skip
+    """R2 of the true state (and noise) from the features of each latent part, on held-out episodes.
 
-    ``swap_latents`` exchanges the roles of s and z (a control: a model whose s and z are swapped
-    must fail the disentanglement checks). Agents with a single latent report only ``*_from_s``.
+    Keys: ``r2_{target}_from_{part}`` (linear) and ``mlp_r2_{target}_from_{part}`` (non-linear):
+    the mean R2 over the target's dims, for target ``state`` and, where the env exposes it,
+    ``noise``, and parts ``s`` and ``z`` (agents with one latent: ``s`` only); ``dims_`` before a
+    key gives the R2 of each target dim; ``episodes``, ``steps`` (time steps per episode) and
+    ``fit_episodes`` (the first ones, the probe's training split). ``swap_latents`` exchanges the roles
+    of s and z (a control: a swapped model must fail the disentanglement checks).
     """
     # A private, seeded torch RNG: the same episodes and samples on every call, and the caller's
     # RNG stream (training, resuming) is left untouched.
@@ -125,8 +151,10 @@ def probe_agent(
             continue
         for name, x in zip(names, parts, strict=True):
             flat = [a.reshape(-1, a.shape[-1]) for a in (x[:split], y[:split], x[split:], y[split:])]
-            result[f"r2_{target}_from_{name}"] = ridge_r2(*flat)
-    result["episodes"] = float(episodes)
+            for prefix, kind in (("r2_", "linear"), ("mlp_r2_", "mlp")):
+                key = f"{prefix}{target}_from_{name}"
+                result[key], result[f"dims_{key}"] = probe_r2(*flat, kind=kind)
+    result.update(episodes=float(episodes), steps=float(data["obs"].shape[1]), fit_episodes=float(split))
     return result
 
 

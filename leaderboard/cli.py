@@ -138,7 +138,10 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
         if not probe.get("supported", True):
             missing.setdefault(run.agent, str(probe.get("reason", "not supported")))
             continue
-        r2 = sorted((k for k in probe if k.startswith("r2_")), key=lambda k: (not k.startswith("r2_state"), k))
+        r2 = sorted(
+            (k for k in probe if k.startswith(("r2_", "mlp_r2_")) and isinstance(probe[k], int | float)),
+            key=lambda k: (k.startswith("mlp"), "noise" in k, k),
+        )
         shown = ", ".join(f"{k}={float(probe[k]):.3f}" for k in r2)
         lines.append(f"- probe {name}: {shown} (env step {probe.get('env_step')}, split {probe.get('split')})")
         grid = run.run_dir.grid_path

@@ -89,7 +89,9 @@ def _main(argv: list[str]) -> int:
         print(json.dumps(result))
     else:
         for key, value in result.items():
-            print(f"{key:>20s}: {value:.3f}" if isinstance(value, float) else f"{key:>20s}: {value}")
+            if key.startswith("dims_"):
+                continue  # per-dim R2: in --json and probe.json
+            print(f"{key:>24s}: {value:.3f}" if isinstance(value, float) else f"{key:>24s}: {value}")
     return 0
 
 

@@ -257,9 +257,13 @@ def _probe(
     if not probe.supports_probe(agent):
         return {**row, "supported": False, "reason": f"{type(agent).__name__} has no world model to probe"}
     start = time.perf_counter()
-    numbers = probe.probe_agent(agent, env, episodes=max(protocol.probe_episodes, 2))
-    if grid is not None:
-        probe.reconstruction_grid(agent, env, grid)
+    try:
+        numbers = probe.probe_agent(agent, env, episodes=max(protocol.probe_episodes, 2))
+        if grid is not None:
+            probe.reconstruction_grid(agent, env, grid)
+    except Exception as error:  # the run's results stand; noisy-probe RUN_DIR can try again
+        logger.error("probe failed:\n%s", traceback.format_exc())
+        return {**row, "supported": True, "error": f"{type(error).__name__}: {error}"}
     logger.info("probe at %d env steps (%.1f s): %s", env_step, time.perf_counter() - start, numbers)
     return {**row, "supported": True, **numbers}
 
