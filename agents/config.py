@@ -169,6 +169,13 @@ class OursConfig(WorldModelConfig):
     """beta = kl_scale * kl_noise_weight multiplies KL_z (Denoised-MDP: 0.25; 0.125 for RoboDesk)."""
     free_nats_noise: float = 0.0
     """Free nats of the noise KL (Denoised-MDP gives free nats to the signal part only)."""
+    noise_reconstruction_weight: float = 0.0
+    """Weight of TIA's distractor-only reconstruction: the noise decoder's image alone must also
+    explain the observation (pulls what the video shows into z). 0 turns it off."""
+    independence_weight: float = 0.0
+    """Weight of the statistical-independence term between s and z (the paper's abstract speaks
+    of a correlation-coefficient objective): the mean squared cross-correlation of the
+    standardised posterior means of s and z over the batch. 0 turns it off."""
 
     @classmethod
     def preset_overrides(cls, name: str) -> dict[str, Any]:
@@ -186,6 +193,6 @@ class OursConfig(WorldModelConfig):
 
     @property
     def resolved_noise_decoder_channels(self) -> tuple[int, ...]:
-        if self.symmetric_decoders:
-            return self.decoder_channels
+        # The width is its own knob: the symmetric ablation changes the depth only (the paper's
+        # table 2 varies decoder depth at equal width).
         return tuple(max(1, round(c * self.noise_decoder_width)) for c in self.decoder_channels)

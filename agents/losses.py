@@ -34,6 +34,20 @@ def scalar_nll(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return 0.5 * (prediction.float() - target).pow(2).mean()
 
 
+def cross_correlation(a: torch.Tensor, b: torch.Tensor, eps: float = 1e-5) -> torch.Tensor:
+    """Mean squared correlation coefficient between every dim of ``a`` and every dim of ``b``.
+
+    a: (..., Da), b: (..., Db), leading dims flattened into samples; each dim is standardised over
+    the samples, so the result is in [0, 1]: 0 for uncorrelated parts, 1 for copies.
+    """
+    a = a.reshape(-1, a.shape[-1]).float()
+    b = b.reshape(-1, b.shape[-1]).float()
+    a = (a - a.mean(0)) / (a.std(0) + eps)
+    b = (b - b.mean(0)) / (b.std(0) + eps)
+    correlation = a.T @ b / (a.shape[0] - 1)
+    return correlation.pow(2).mean()
+
+
 def compose_images(
     state_out: torch.Tensor, noise_out: torch.Tensor, mode: str
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -58,23 +58,31 @@ class ConvEncoder(nn.Module):
 
 
 class _Refine(nn.Module):
-    """A residual stride-1 3x3 conv layer (ELU) that adds depth without changing resolution."""
+    """A residual stride-1 3x3 conv layer (ReLU) that adds depth without changing resolution."""
 
     def __init__(self, channels: int) -> None:
         super().__init__()
         self.conv = nn.Conv2d(channels, channels, 3, 1, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + nn.functional.elu(self.conv(x))
+        return x + nn.functional.relu(self.conv(x))
+
+
+def refinement_stages(depth: int, stages: int = 3) -> list[int]:
+    """How many 3x3 layers follow each inner up-sampling stage: ``depth - 4`` spread round-robin
+    from the coarsest stage (depth 8 -> [2, 1, 1]), so the extra depth acts at every resolution."""
+    extra = depth - 4
+    return [extra // stages + (1 if i < extra % stages else 0) for i in range(stages)]
 
 
 class ConvDecoder(nn.Module):
     """Features (..., feature_size) -> images (..., out_channels, H, W) (mean of a unit Normal).
 
-    ``depth`` counts conv layers: the 4 up-sampling transposed convs plus ``depth - 4`` residual
-    3x3 refinement layers at the lowest spatial resolution (cheap: an 8-layer decoder costs little
-    more than a 4-layer one, see docs/agents.md). ``out_channels`` is 3 (RGB) or 4 (RGB + a mask
-    logit for the two-decoder composition).
+    A linear layer and a ReLU (as Denoised-MDP's decoder: without it the linear layer and the
+    first transposed conv would collapse into one linear map), then the 4 up-sampling transposed
+    convs. ``depth`` counts conv layers: the 4 up-sampling ones plus ``depth - 4`` residual 3x3
+    layers spread over the three inner resolutions (``refinement_stages``). ``out_channels`` is
+    3 (RGB) or 4 (RGB + a mask logit for the two-decoder composition).
     """
 
     def __init__(
@@ -95,21 +103,25 @@ class ConvDecoder(nn.Module):
         self.embedding_size = embedding_size
         self.out_channels = out_channels
         self.image_size = image_size
-        self.linear = nn.Linear(feature_size, embedding_size)
+        self.linear = nn.Sequential(nn.Linear(feature_size, embedding_size), nn.ReLU())
         sizes = [embedding_size, *channels, out_channels]
         if image_size == 64:
             specs = [(5, 2, 0), (5, 2, 0), (6, 2, 0), (6, 2, 0)]
         else:
             specs = [(image_size // 8, 1, 0), (4, 2, 1), (4, 2, 1), (4, 2, 1)]
+        refinements = refinement_stages(depth)
         layers: list[nn.Module] = []
         for i, (kernel, stride, padding) in enumerate(specs):
             layers.append(nn.ConvTranspose2d(sizes[i], sizes[i + 1], kernel, stride, padding))
             if i < len(specs) - 1:
                 layers.append(nn.ReLU())
-            if i == 0:
-                layers += [_Refine(sizes[1]) for _ in range(depth - 4)]
+                layers += [_Refine(sizes[i + 1]) for _ in range(refinements[i])]
         self.deconvs = nn.Sequential(*layers)
         self.depth = depth
+
+    def conv_layers(self) -> int:
+        """Conv layers actually built (the depth the config asked for)."""
+        return sum(isinstance(m, nn.ConvTranspose2d | nn.Conv2d) for m in self.deconvs.modules())
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         flat, lead = _flatten_leading(features, 1)

@@ -7,7 +7,8 @@
   posterior as the sample;
 - two decoders, state 8 layers and noise 4 (``symmetric_decoders``: both 8), composed by a learned
   mask (TIA) or additively;
-- loss (Eq. 4-5): reconstruction + alpha KL_s + beta KL_z - log p(r_t | s_t);
+- loss (Eq. 4-5): reconstruction + alpha KL_s + beta KL_z - log p(r_t | s_t), plus, when their
+  weights are set, TIA's noise-only reconstruction and an s-z independence term;
 - actor and critic on imagined state-only trajectories (part 0).
 """
 
@@ -18,7 +19,7 @@ from typing import ClassVar
 import torch
 
 from agents.config import OursConfig
-from agents.losses import compose_images
+from agents.losses import compose_images, cross_correlation, image_nll
 from agents.networks import ConvDecoder
 from agents.rssm import RSSM, Gaussian, LatentState
 from agents.world_model import Latents, WorldModel
@@ -73,6 +74,21 @@ class OursWorldModel(WorldModel):
         noise_out = self.noise_decoder(RSSM.features(latents[1]))
         observation, state_img, noise_img, mask = compose_images(state_out, noise_out, self.config.composition)
         return {"observation": observation, "state": state_img, "noise": noise_img, "mask": mask}
+
+    def auxiliary_loss(
+        self, images: dict[str, torch.Tensor], target: torch.Tensor, posteriors: list[Gaussian]
+    ) -> tuple[torch.Tensor | float, dict[str, torch.Tensor]]:
+        """TIA's distractor-only reconstruction and the s-z independence term, each if weighted."""
+        cfg, total, metrics = self.config, 0.0, {}
+        if cfg.noise_reconstruction_weight > 0:
+            noise_only = image_nll(images["noise"], target)
+            total = total + cfg.noise_reconstruction_weight * noise_only
+            metrics["noise_only_reconstruction"] = noise_only
+        if cfg.independence_weight > 0:
+            correlation = cross_correlation(posteriors[0].mean, posteriors[1].mean)
+            total = total + cfg.independence_weight * correlation
+            metrics["sz_cross_correlation"] = correlation
+        return total, metrics
 
     def kl_weights(self) -> list[tuple[float, float]]:
         cfg = self.config

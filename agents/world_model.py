@@ -59,7 +59,17 @@ class WorldModel(nn.Module, abc.ABC):
     def kl_weights(self) -> list[tuple[float, float]]:
         """(weight, free nats) of each part's KL."""
 
+    def auxiliary_loss(
+        self, images: dict[str, torch.Tensor], target: torch.Tensor, posteriors: list[Gaussian]
+    ) -> tuple[torch.Tensor | float, dict[str, torch.Tensor]]:
+        """Agent-specific terms added to the loss (0 by default); ``posteriors`` per part, (T, B, S)."""
+        return 0.0, {}
+
     # -- shared -------------------------------------------------------------------------------
+    def reward_features(self, latents: Latents) -> torch.Tensor:
+        """What the reward head reads: the features of part 0 (the state) only."""
+        return RSSM.features(latents[0])
+
     @property
     def policy_rssm(self) -> RSSM:
         return self.parts[0]
@@ -122,16 +132,21 @@ class WorldModel(nn.Module, abc.ABC):
         images = self.decode(stacked)
         target = preprocess(obs)
         reconstruction = image_nll(images["observation"], target)
-        reward_pred = self.reward_head(RSSM.features(stacked[0]))
+        reward_pred = self.reward_head(self.reward_features(stacked))
         reward_loss = scalar_nll(reward_pred, rewards)
         loss = reconstruction + self.config.reward_loss_scale * reward_loss
         metrics: dict[str, Any] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
+        stacked_posteriors = []
         for i, (weight, free_nats) in enumerate(self.kl_weights()):
             post = Gaussian(*(torch.stack([p[i][k] for p in posteriors]) for k in range(2)))
             prior = Gaussian(*(torch.stack([p[i][k] for p in priors]) for k in range(2)))
             kl = gaussian_kl(post, prior)
             loss = loss + weight * free_nats_kl(kl, free_nats)
             metrics[f"kl_{i}"] = kl.mean()
+            stacked_posteriors.append(post)
+        extra, extra_metrics = self.auxiliary_loss(images, target, stacked_posteriors)
+        loss = loss + extra
+        metrics.update(extra_metrics)
         metrics["model_loss"] = loss
         start = LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in stacked[0]))
         return loss, {k: float(v.detach()) for k, v in metrics.items()}, start

@@ -123,10 +123,15 @@ def test_symmetric_switch_and_zoo() -> None:
     assert OursSymmetricAgent.config_preset("paper").resolved_noise_decoder_depth == 8
     assert OursAgent.config_preset("paper").resolved_noise_decoder_depth == 4
     assert OursAgent.config_preset("paper").resolved_noise_decoder_channels == (64, 32, 16)
-    assert OursSymmetricAgent.config_preset("paper").resolved_noise_decoder_channels == (128, 64, 32)
+    # The ablation differs from ours in the noise decoder's depth only (the paper's table 2).
+    ours, symmetric = OursAgent.config_preset("paper"), OursSymmetricAgent.config_preset("paper")
+    assert symmetric.resolved_noise_decoder_channels == ours.resolved_noise_decoder_channels
+    differing = {f.name for f in dataclasses.fields(ours) if getattr(ours, f.name) != getattr(symmetric, f.name)}
+    assert differing == {"symmetric_decoders"}
     assert agent_class("ours-symmetric") is OursSymmetricAgent
     cfg = dataclasses.replace(OursConfig.preset("debug"), symmetric_decoders=True)
-    assert OursWorldModel(32, 2, cfg).noise_decoder.depth == 8
+    model = OursWorldModel(32, 2, cfg)
+    assert model.noise_decoder.depth == 8 and model.noise_decoder.conv_layers() == 8
     with pytest.raises(ValueError, match="composition"):
         OursConfig(composition="max")
 

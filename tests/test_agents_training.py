@@ -25,10 +25,10 @@ ENV_ID = "NoisySynthetic/Dot-diverse-v0"
 ENV_KWARGS = {"num_distractors": 2}
 TRAIN_ENV_STEPS = 6000  # 1100 updates of the debug preset
 # Measured after TRAIN_ENV_STEPS (seed 0, 30 probe episodes, docs/agents.md): r2_state_from_s
-# 0.48, r2_state_from_z 0.09 (the swapped model: 0.09 / 0.48); reward R2 on replay windows 0.57
-# (untrained: -11.7); return 140 vs 118 for random actions. Other seeds give s 0.41-0.44 with z
-# 0.17-0.22 (docs/agents.md): the gap threshold holds for seed 0, the seed the test uses.
-# Thresholds leave room for other machines' floating point.
+# 0.53, r2_state_from_z -0.03 (the swapped model: -0.03 / 0.53); reward R2 on replay windows 0.60
+# (untrained: -9.9); return 157 vs 118 for random actions. Other seeds are worse (the
+# disentanglement benchmark: s collapses on two of three): the checks hold for seed 0, the seed
+# the test uses. Thresholds leave room for other machines' floating point.
 MIN_R2_STATE_FROM_S = 0.3
 MIN_R2_GAP = 0.3
 MIN_REWARD_R2 = 0.4
@@ -92,7 +92,7 @@ def test_probe_state_in_s_not_z(trained) -> None:
 def test_reward_prediction_from_s(trained) -> None:
     """p(r_t | s_t) fits the rewards of replayed sequences far better than their mean does.
 
-    Measured on the training distribution (replay windows of the training length): R2 0.57 after
+    Measured on the training distribution (replay windows of the training length): R2 0.60 after
     TRAIN_ENV_STEPS. On fresh 100-decision episodes of the test split it is still low (0.05-0.2,
     docs/agents.md): this short training does not generalise the reward far yet.
     """
@@ -248,3 +248,25 @@ def test_ours_on_four_distractors_longer(single_thread) -> None:
     ours = mean_return(lambda obs, state: agent.predict(obs, state, deterministic=True))
     random = mean_return(lambda obs, state: (rng.uniform(-1, 1, 2).astype(np.float32), None))
     assert ours > 1.1 * random, (ours, random)
+
+
+# The issue's targets on the benchmark (mean over seeds, non-linear probe): state from s >= 0.8,
+# state from z <= 0.2, noise from z >= 0.6, noise from s <= 0.2.
+TARGETS = {"mlp_r2_state_from_s": (">=", 0.8), "mlp_r2_state_from_z": ("<=", 0.2),
+           "mlp_r2_noise_from_z": (">=", 0.6), "mlp_r2_noise_from_s": ("<=", 0.2)}  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    reason="measured (docs/agents.md, trial table): the noise does not land in z yet after this "
+    "training; the state lands in s on some seeds only",
+    raises=AssertionError,
+    strict=False,
+)
+def test_noise_in_z_and_state_in_s_margins(trained) -> None:
+    """The disentanglement targets on the tests' training (seed 0, the non-linear probe)."""
+    agent, _ = trained
+    result = probe_agent(agent, make_env(split="test"), episodes=30)
+    print("probe (targets)", json.dumps({k: v for k, v in result.items() if not k.startswith("dims_")}))
+    for key, (op, bound) in TARGETS.items():
+        assert (result[key] >= bound) if op == ">=" else (result[key] <= bound), (key, result[key], bound)

@@ -1,0 +1,215 @@
+"""Does each world-model agent put the state in s and the noise in z? One table, seeds side by side.
+
+Trains every world-model agent of the zoo (``debug`` preset) on an env for a fixed budget and a
+few seeds, through the harness (so each run leaves its run directory and ``probe.json``), then
+prints agent x {state from s, state from z, noise from s, noise from z} as mean +- std over seeds,
+for the linear (ridge) and the non-linear (MLP) probe, on held-out test-split episodes. Agents
+with one latent (``dreamer``) have only the ``from s`` columns: their one latent holds both.
+
+    python benchmarks/disentanglement.py                       # about 30 min on 2 cores
+    python benchmarks/disentanglement.py --seeds 1 --steps 3000 --agents ours
+    python benchmarks/disentanglement.py --json --out runs/disentanglement
+    python benchmarks/disentanglement.py --set kl_noise_weight=0.5 --env-kwarg num_distractors=4
+
+Each worker uses one intra-op thread (two threads per process thrash on a shared 2-core machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned workers
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from leaderboard.harness.factory import parse_value
+from leaderboard.harness.protocol import Protocol
+from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.rundir import RunDir
+
+WORLD_MODEL_AGENTS = ("ours", "ours-symmetric", "dreamer")
+COLUMNS = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
+PROBES = {"linear": "r2_", "non-linear": "mlp_r2_"}
+
+
+def _key_value(text: str) -> tuple[str, str]:
+    key, sep, value = text.partition("=")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
+    return key, value
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--agents", default=",".join(WORLD_MODEL_AGENTS), help="comma-separated zoo names")
+    p.add_argument("--env", default="NoisySynthetic/Dot-diverse-v0")
+    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
+    p.add_argument("--steps", type=int, default=6000, help="env steps of training per run")
+    p.add_argument("--probe-episodes", type=int, default=30, help="test-split episodes of the probe")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--set", dest="overrides", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
+    p.add_argument(
+        "--env-kwarg", action="append", type=_key_value, default=[("num_distractors", "2")], metavar="KEY=VALUE"
+    )
+    p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.add_argument(
+        "--reprobe",
+        action="store_true",
+        help="train nothing: probe the finished runs under --out again (the current probe) and report",
+    )
+    p.add_argument(
+        "--diagnose", action="store_true", help="also: KL per part, and where each decoder branch draws (mask)"
+    )
+    return p.parse_args(argv)
+
+
+def summarise(probes: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, list[float]]]]:
+    """agent -> probe kind -> column -> [mean, std, n] over the seeds that have the column."""
+    out: dict[str, dict[str, dict[str, list[float]]]] = {}
+    for agent, rows in probes.items():
+        out[agent] = {}
+        for kind, prefix in PROBES.items():
+            out[agent][kind] = {}
+            for column in COLUMNS:
+                values = np.array([row[prefix + column] for row in rows if prefix + column in row], dtype=float)
+                if values.size:
+                    out[agent][kind][column] = [float(values.mean()), float(values.std()), int(values.size)]
+    return out
+
+
+def render(summary: dict, title: str) -> str:
+    lines = [title, ""]
+    for kind in PROBES:
+        lines += [f"{kind} probe (held-out R2, mean ± std over seeds)", ""]
+        lines.append("| agent | " + " | ".join(c.replace("_", " ") for c in COLUMNS) + " |")
+        lines.append("|---" * (len(COLUMNS) + 1) + "|")
+        for agent, kinds in summary.items():
+            cells = [f"{kinds[kind][c][0]:.2f} ± {kinds[kind][c][1]:.2f}" if c in kinds[kind] else "–" for c in COLUMNS]
+            lines.append(f"| {agent} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def diagnose(run: RunDir) -> dict[str, float]:
+    """KL per part and reconstruction from the run's last metrics row, and the mask's mean weight
+    on the state branch over the synthetic env's pixel kinds (dot, target, distractors, empty)."""
+    import torch
+
+    from agents import probe
+    from agents.zoo import agent_class
+    from leaderboard.harness.factory import make_env
+    from noisy_control.fileio import read_jsonl
+
+    config, pointer = run.read_config() or {}, run.read_checkpoint()
+    metrics = read_jsonl(run.metrics_path)[0][-1]
+    out = {
+        k: float(metrics[k]) for k in ("kl_0", "kl_1", "reconstruction", "noise_only_reconstruction") if k in metrics
+    }
+    env = make_env(config["env_id"], "test", None, dict(config.get("env_kwargs") or {}))
+    agent = agent_class(config["agent"]).load(run.agent_path(pointer), env=env)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(0)
+        data = probe.collect_episodes(agent, env, 2, seed=777)
+        images = probe.decoded_images(agent, data)
+    if "mask" not in images:
+        return out
+    obs = data["obs"][0].astype(int)
+    mask = images["mask"][..., 0] / 255.0  # weight of the state decoder's image
+    red, green, blue = obs[..., 0], obs[..., 1], obs[..., 2]
+    kinds = {
+        "dot": (red > 200) & (green < 120),
+        "target": (green > 200) & (red < 100),
+        "distractors": (blue > 100) & (red < 220) & ~((green > 200) & (red < 100)),
+        "empty": obs.sum(-1) == 0,
+    }
+    out.update({f"mask_on_{kind}": float(mask[where].mean()) for kind, where in kinds.items() if where.any()})
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+    out = args.out or Path(tempfile.mkdtemp(prefix="disentanglement-"))
+    protocol = Protocol(
+        name="disentanglement",
+        total_steps=args.steps,
+        eval_every=args.steps,
+        eval_episodes=2,
+        episode_steps=None,
+        seeds=args.seeds,
+        agent_preset="debug",
+        probe_episodes=args.probe_episodes,
+    )
+    env_kwargs = tuple((k, parse_value(v)) for k, v in dict(args.env_kwarg).items())
+    specs = [
+        RunSpec(
+            env_id=args.env,
+            agent=agent,
+            seed=seed,
+            protocol=protocol,
+            run_dir=str(RunDir.for_run(out, args.env, agent, seed).root),
+            overrides=tuple(args.overrides),
+            env_kwargs=env_kwargs,
+            force=True,
+            progress=False,
+        )
+        for agent in agents
+        for seed in range(args.seeds)
+    ]
+    start = time.perf_counter()
+    if args.reprobe:
+        from leaderboard.harness.workers import RunResult
+        from leaderboard.probe_cli import probe_run_dir
+
+        if args.out is None:
+            raise SystemExit("--reprobe needs --out, the folder of the earlier runs")
+        results = []
+        for spec in specs:
+            run = RunDir(spec.run_dir)
+            pointer = run.read_checkpoint() if run.config_path.exists() else None
+            done = pointer is not None and int(pointer["env_step"]) >= args.steps
+            if done:
+                probe_run_dir(run, args.probe_episodes, 12345, None)
+            results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
+    else:
+        results = run_all(specs, workers=args.workers)
+    minutes = (time.perf_counter() - start) / 60
+    failed = [r for r in results if r.state != "done"]
+    for r in failed:
+        print(f"{r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
+    probes: dict[str, list[dict]] = {agent: [] for agent in agents}
+    for spec, result in zip(specs, results, strict=True):
+        probe = RunDir(spec.run_dir).read_probe() if result.state == "done" else None
+        if probe and probe.get("supported"):
+            probes[spec.agent].append(probe)
+    summary = summarise(probes)
+    diagnostics = {}
+    if args.diagnose:
+        for spec, result in zip(specs, results, strict=True):
+            if result.state == "done" and spec.agent.startswith("ours"):
+                diagnostics[f"{spec.agent} seed {spec.seed}"] = diagnose(RunDir(spec.run_dir))
+    kwargs = ", ".join(f"{k}={v}" for k, v in env_kwargs)
+    title = (
+        f"{args.env} ({kwargs}), {args.steps} env steps, seeds 0-{args.seeds - 1}, debug preset"
+        + (f", --set {' '.join(f'{k}={v}' for k, v in args.overrides)}" if args.overrides else "")
+        + f"; {minutes:.1f} min with {args.workers} workers; runs in {out}"
+    )
+    if args.json:
+        print(json.dumps({"title": title, "summary": summary, "per_seed": probes, "diagnostics": diagnostics}))
+    else:
+        print(render(summary, title))
+        for name, values in diagnostics.items():
+            print(f"diagnostics {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in values.items()))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
