@@ -1,6 +1,7 @@
 """The skeleton every env of this package shares: keywords, random streams, step guards, info.
 
-A subclass declares ``KEYWORDS`` (its constructor's keywords and their validators) and
+A subclass declares ``KEYWORDS`` (its constructor's keywords and their validators, starting from
+``SKELETON_KEYWORDS``) and
 ``STREAMS`` (names of its random streams), and implements four small methods:
 
 - ``_begin_episode(rngs)``: reset the simulation and hand each distractor its stream;
@@ -27,7 +28,23 @@ from typing import Any, ClassVar, Protocol
 import gymnasium as gym
 import numpy as np
 
+from noisy_control import keywords as kw
 from noisy_control.keywords import Keyword, check_keywords
+from noisy_control.registry import SPLITS, VARIANTS
+
+# The keywords every env has (the skeleton reads them), and those of every env that shows videos.
+SKELETON_KEYWORDS: dict[str, Keyword] = {
+    "variant": kw.Choice(VARIANTS),
+    "split": kw.Choice(SPLITS),
+    "action_repeat": kw.Integer(1),
+    "episode_length": kw.Integer(1),
+    "render_mode": kw.Choice((None, "rgb_array")),
+}
+VIDEO_KEYWORDS: dict[str, Keyword] = {
+    "video_dir": kw.Optional(kw.PathName()),
+    "video_classes": kw.Optional(kw.Names()),
+    "uniform_video": kw.Integer(0),
+}
 
 
 class Distractor(Protocol):

@@ -25,8 +25,7 @@ import numpy as np
 from gymnasium import spaces
 
 from noisy_control import keywords as kw
-from noisy_control.envbase import NoisyEnv
-from noisy_control.registry import SPLITS, VARIANTS
+from noisy_control.envbase import SKELETON_KEYWORDS, NoisyEnv
 
 _SPLIT_TAG = {"train": 0, "test": 1}
 _DOT_COLOUR = np.array([255, 60, 40], dtype=np.uint8)
@@ -43,15 +42,11 @@ class NoisyDotEnv(NoisyEnv):
     """
 
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
-        "variant": kw.Choice(VARIANTS),
-        "split": kw.Choice(SPLITS),
+        **SKELETON_KEYWORDS,
         "size": kw.Size(16, 512, square_only=True),
-        "action_repeat": kw.Integer(1),
-        "episode_length": kw.Integer(1),
         "num_distractors": kw.Integer(0),
         "dot_speed": kw.Number(0.0),
         "random_target": kw.Flag(),
-        "render_mode": kw.Choice((None, "rgb_array")),
     }
     STREAMS = ("state", "distractors")
 

@@ -45,25 +45,19 @@ def _with_evil_module(tmp_path: Path) -> tuple[dict[str, str], Path]:
     return {**os.environ, "PYTHONPATH": path, "MARKER": str(marker)}, marker
 
 
+def _command(name: str, module: str, *args: str, env: dict[str, str]) -> subprocess.CompletedProcess:
+    return subprocess.run([*script(name, module), *args], capture_output=True, text=True, env=env, timeout=300)
+
+
 def test_leaderboard_never_imports_modules_named_in_run_files(tmp_path: Path) -> None:
     env, marker = _with_evil_module(tmp_path)
     run = _crafted_run(tmp_path / "runs", "evilmod:Agent", "evilmod:Env-v0", "../../../../etc")
     (run.root / "checkpoints").mkdir()
-    board = subprocess.run(
-        [*script("noisy-leaderboard", "leaderboard.cli"), str(tmp_path / "runs"), "--plots", str(tmp_path / "p")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
+    board = _command(
+        "noisy-leaderboard", "leaderboard.cli", str(tmp_path / "runs"), "--plots", str(tmp_path / "p"), env=env
     )
     assert board.returncode == 0, board.stderr[-2000:]
-    probe = subprocess.run(
-        [*script("noisy-probe", "leaderboard.probe_cli"), str(run.root)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-    )
+    probe = _command("noisy-probe", "leaderboard.probe_cli", str(run.root), env=env)
     assert probe.returncode == 2 and "unknown agent 'evilmod:Agent'" in probe.stderr
     assert len(probe.stderr.strip().splitlines()) == 1  # one line, no traceback
     assert not marker.exists(), "a module named in a run file was imported"
@@ -78,13 +72,7 @@ def test_probe_refuses_unregistered_env_ids_and_paths_outside_the_run(tmp_path: 
     ):
         run = _crafted_run(tmp_path / env_id.replace("/", "_") / pointer.replace("/", "_"), "ours", env_id, pointer)
         (run.root / "checkpoints" / "step_1").mkdir(parents=True)
-        result = subprocess.run(
-            [*script("noisy-probe", "leaderboard.probe_cli"), str(run.root)],
-            capture_output=True,
-            text=True,
-            env=env,
-            timeout=120,
-        )
+        result = _command("noisy-probe", "leaderboard.probe_cli", str(run.root), env=env)
         assert result.returncode == 2 and message in result.stderr, result.stderr[-2000:]
     assert not marker.exists()
 
@@ -123,13 +111,7 @@ def test_probe_never_unpickles_a_checkpoint(tmp_path: Path) -> None:
     marker = tmp_path / "marker"
     (run.root / "checkpoints" / "step_1" / "agent" / "agent.pt").write_bytes(pickle.dumps(_Payload(marker)))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
-    result = subprocess.run(
-        [*script("noisy-probe", "leaderboard.probe_cli"), str(run.root)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
+    result = _command("noisy-probe", "leaderboard.probe_cli", str(run.root), env=env)
     assert result.returncode == 2 and "noisy-probe: error:" in result.stderr, result.stderr[-2000:]
     assert not marker.exists(), "the checkpoint was unpickled"
 

@@ -18,8 +18,8 @@ from noisy_control import keywords as kw
 from noisy_control.dmc import physics as dmc_physics
 from noisy_control.dmc.distractors import VideoBackground
 from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, configure_quality
-from noisy_control.envbase import NoisyEnv
-from noisy_control.registry import DMC_SUITE_TASKS, SPLITS, VARIANTS
+from noisy_control.envbase import SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
+from noisy_control.registry import DMC_SUITE_TASKS
 from noisy_control.videos import VideoPool, fixed_clip_for
 
 _NO_NOISE = np.zeros(0, np.float32)
@@ -41,18 +41,12 @@ class NoisyDMCEnv(NoisyEnv):
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
         "domain": kw.Text(),
         "task": kw.Text(),
-        "variant": kw.Choice(VARIANTS),
-        "split": kw.Choice(SPLITS),
+        **SKELETON_KEYWORDS,
+        **VIDEO_KEYWORDS,
         "size": kw.Size(1, MAX_SIZE),
         "camera_id": kw.Integer(-1),
-        "action_repeat": kw.Integer(1),
-        "episode_length": kw.Integer(1),
         "render_quality": kw.Choice(RENDER_QUALITIES),
-        "video_dir": kw.Optional(kw.PathName()),
-        "video_classes": kw.Optional(kw.Names()),
-        "uniform_video": kw.Integer(0),
         "procedural_videos": kw.Optional(kw.Integer(1)),
-        "render_mode": kw.Choice((None, "rgb_array")),
     }
     STREAMS = ("physics", "video")
 

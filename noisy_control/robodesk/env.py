@@ -17,8 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from noisy_control import keywords as kw
-from noisy_control.envbase import NoisyEnv
-from noisy_control.registry import SPLITS, VARIANTS
+from noisy_control.envbase import SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.robodesk import task as rules
 from noisy_control.robodesk.distractors import (
     ButtonNoise,
@@ -52,21 +51,15 @@ class NoisyRoboDeskEnv(NoisyEnv):
     """
 
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
-        "variant": kw.Choice(VARIANTS),
-        "split": kw.Choice(SPLITS),
+        **SKELETON_KEYWORDS,
+        **VIDEO_KEYWORDS,
         "size": kw.Size(16, MAX_SIZE, square_only=True),
-        "action_repeat": kw.Integer(1),
-        "episode_length": kw.Integer(1),
         "render_quality": kw.Choice(RENDER_QUALITIES),
-        "video_dir": kw.Optional(kw.PathName()),
-        "video_classes": kw.Optional(kw.Names()),
-        "uniform_video": kw.Integer(0),
         "tv_video": kw.Optional(kw.Flag()),
         "flicker": _STRENGTH,
         "light_swing": _STRENGTH,
         "camera_jitter": _STRENGTH,
         "button_noise": _STRENGTH,
-        "render_mode": kw.Choice((None, "rgb_array")),
     }
     STREAMS = ("arm", "video", "lights", "camera", "button")
 
