@@ -47,6 +47,10 @@ VIDEO_KEYWORDS: dict[str, Keyword] = {
 }
 
 
+NO_NOISE = np.zeros(0, np.float32)  # info["noise"] of a variant without noise (shared, read-only)
+NO_NOISE.setflags(write=False)
+
+
 class Distractor(Protocol):
     """A source of visual noise: drawn anew per episode from its own stream, advanced per env step."""
 

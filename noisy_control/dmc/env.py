@@ -18,12 +18,9 @@ from noisy_control import keywords as kw
 from noisy_control.dmc import physics as dmc_physics
 from noisy_control.dmc.distractors import VideoBackground
 from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, configure_quality
-from noisy_control.envbase import SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
+from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS
 from noisy_control.videos import VideoPool, fixed_clip_for
-
-_NO_NOISE = np.zeros(0, np.float32)
-_NO_NOISE.setflags(write=False)
 
 
 class NoisyDMCEnv(NoisyEnv):
@@ -139,7 +136,7 @@ class NoisyDMCEnv(NoisyEnv):
         return image if self.background is None else self.background.composite(image)
 
     def _info(self) -> dict[str, Any]:
-        info: dict[str, Any] = {"state": dmc_physics.flat_state(self._observation), "noise": _NO_NOISE}
+        info: dict[str, Any] = {"state": dmc_physics.flat_state(self._observation), "noise": NO_NOISE}
         if self.background is not None:
             info["noise"] = self.background.thumbnail()
             info["video_index"] = self.background.clip_index

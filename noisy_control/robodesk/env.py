@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from noisy_control import keywords as kw
-from noisy_control.envbase import SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
+from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.robodesk import task as rules
 from noisy_control.robodesk.distractors import (
     ButtonNoise,
@@ -32,7 +32,6 @@ from noisy_control.robodesk.render import RENDER_QUALITIES, DeskRenderer
 from noisy_control.robodesk.scene import ACTION_DIM, CONTROL_FREQ, DeskWorld
 from noisy_control.videos import fixed_clip_for
 
-_NO_NOISE = np.zeros(0, np.float32)
 ARM_INIT_STD = 0.02  # rad, per joint (robosuite's default initialisation noise, but from our stream)
 MAX_SIZE = 480  # pixels: MuJoCo's default offscreen buffer is 640 x 480
 _STRENGTH = kw.Optional(kw.Number(0.0, flags=True))
@@ -170,7 +169,7 @@ class NoisyRoboDeskEnv(NoisyEnv):
             "tv_green": last.green,
             "grip_to_button": last.closeness,
             "hue_weight": last.hue_weight,
-            "noise": noise_vector(*self._distractors) if self._noisy else _NO_NOISE,
+            "noise": noise_vector(*self._distractors) if self._noisy else NO_NOISE,
         }
         if self.screen.pool is not None:
             info["video_index"] = self.screen.clip_index

@@ -90,7 +90,6 @@ class ClipCache:
             atomic_save_npy(self.path(key), clip)
         except OSError as error:
             _UNWRITABLE.add(self.directory)
-            self.memory_clips = max(self.memory_clips, self.MEMORY_ONLY_CLIPS)
             warnings.warn(
                 f"clip cache {self.directory} cannot be written ({error.strerror or error}); keeping clips in "
                 f"memory only (set {CACHE_ENV_VAR} to a writable folder to keep them between runs)",
@@ -110,8 +109,7 @@ class ClipCache:
             self._store(key, clip)
         clip.setflags(write=False)
         self._memory[key] = clip
-        if self.directory in _UNWRITABLE:
-            self.memory_clips = max(self.memory_clips, self.MEMORY_ONLY_CLIPS)
-        if len(self._memory) > self.memory_clips:
+        limit = max(self.memory_clips, self.MEMORY_ONLY_CLIPS) if self.directory in _UNWRITABLE else self.memory_clips
+        if len(self._memory) > limit:
             self._memory.popitem(last=False)
         return clip
