@@ -89,6 +89,14 @@ class WorldModelConfig:
     """Lambda of the lambda-returns."""
     replay_capacity: int = 1_000_000
     """Frames (decisions) the replay holds; the oldest are overwritten beyond it."""
+    pretrain_updates: int = 0
+    """Updates of the first burst, in place of train_steps (Dreamer v1's and TIA's ``pretrain``; 0:
+    train_steps as in every burst)."""
+    continuation_head: bool = False
+    """A Bernoulli head on the policy parts predicting that the episode goes on; imagination then
+    discounts by it (off for DMC, whose episodes end by time limit only)."""
+    continuation_loss_scale: float = 1.0
+    """Weight of the continuation head's cross-entropy (when the head is on)."""
 
     def __post_init__(self) -> None:
         check_fields(self)  # types as declared, also for configs read back from a checkpoint

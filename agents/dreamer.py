@@ -45,7 +45,7 @@ class DreamerWorldModel(WorldModel):
 
     def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
         image = self.decoder(RSSM.features(latents[0]))
-        return {"observation": image, "state": image}
+        return {"observation": image}
 
     def kl_weights(self) -> list[tuple[float, float]]:
         return [(self.config.resolved_kl_scale(self.image_size), self.config.free_nats)]

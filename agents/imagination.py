@@ -1,8 +1,10 @@
-"""Dreamer-style actor-critic learning on trajectories imagined by the policy RSSM (part 0 only).
+"""Dreamer-style actor-critic learning on trajectories imagined by the world model's policy parts.
 
 The actor is trained by back-propagating lambda-returns through the (frozen) learned dynamics;
-the value head regresses the (detached) lambda-returns. For ``ours`` the imagined trajectories
-hold the state s only (paper section 3.3: no noise in imagination).
+the value head regresses the (detached) lambda-returns. Only the policy parts are imagined
+(``WorldModel.policy_parts``): for ``ours`` the state s (paper section 3.3: no noise in
+imagination), for DenoisedMDP its x, for TIA the task stream. With a continuation head the
+discount of each imagined step is gamma times the predicted probability of going on.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from torch import nn
 from agents.config import WorldModelConfig
 from agents.losses import lambda_returns
 from agents.networks import Actor, ScalarHead
-from agents.rssm import RSSM, LatentState
+from agents.rssm import LatentState
+from agents.world_model import Latents, WorldModel
 
 
 @contextmanager
@@ -34,7 +37,7 @@ def frozen(*modules: nn.Module) -> Iterator[None]:
 
 
 class ActorCritic(nn.Module):
-    """Actor pi(a | s) and value v(s) on policy-RSSM features (N, feature_size)."""
+    """Actor pi(a | s) and value v(s) on the policy parts' features (N, feature_size)."""
 
     def __init__(self, feature_size: int, action_size: int, config: WorldModelConfig) -> None:
         super().__init__()
@@ -45,31 +48,47 @@ class ActorCritic(nn.Module):
         )  # fmt: skip
         self.value = ScalarHead(feature_size, config.head_hidden_size, config.value_layers)
 
-    def imagine(self, rssm: RSSM, start: LatentState, horizon: int) -> torch.Tensor:
-        """Features (horizon + 1, N, F) of the start states (N, ...) and ``horizon`` imagined steps."""
-        state = start
-        features = [RSSM.features(state)]
+    def imagine(self, model: WorldModel, start: Latents, horizon: int) -> tuple[torch.Tensor, list[Latents]]:
+        """Policy features (horizon + 1, N, F) of the start states (policy parts, each (N, ...)) and
+        of ``horizon`` imagined steps, with the latents of every step."""
+        latents = start
+        trajectory = [latents]
+        features = [model.policy_features(latents)]
         for _ in range(horizon):
             action = self.actor.act(features[-1].detach())
-            state = rssm.imagine_step(state, action)
-            features.append(RSSM.features(state))
-        return torch.stack(features)
+            latents = model.imagine_step(latents, action)
+            trajectory.append(latents)
+            features.append(model.policy_features(latents))
+        return torch.stack(features), trajectory
 
-    def losses(
-        self, rssm: RSSM, reward_head: nn.Module, start: LatentState
-    ) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
-        """(actor loss, value loss, metrics) from imagined rollouts of ``start`` (N, ...)."""
+    def losses(self, model: WorldModel, start: Latents) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
+        """(actor loss, value loss, metrics) from imagined rollouts of ``start`` (policy parts, (N, ...))."""
         cfg = self.config
-        with frozen(rssm, reward_head, self.value):
-            features = self.imagine(rssm, start, cfg.imagination_horizon)
-            rewards = reward_head(features[1:]).float()
+        with frozen(model, self.value):
+            features, trajectory = self.imagine(model, start, cfg.imagination_horizon)
+            stacked = tuple(
+                LatentState(torch.stack([s[i].belief for s in trajectory[1:]]),
+                            torch.stack([s[i].stochastic for s in trajectory[1:]]))
+                for i in range(len(start))
+            )  # fmt: skip
+            rewards = model.imagined_reward(stacked).float()
             values = self.value(features).float()
-        returns = lambda_returns(rewards, values, cfg.discount, cfg.return_lambda)
-        # Weight step k by discount^k: later imagined steps matter less (Dreamer v1).
-        weights = cfg.discount ** torch.arange(returns.shape[0], device=returns.device).float()
-        actor_loss = -(weights[:, None] * returns).mean()
+            if model.continuation_head is not None:
+                discount = cfg.discount * torch.sigmoid(model.continuation_head(features[1:]).float())
+            else:
+                discount = None
+        if discount is None:
+            returns = lambda_returns(rewards, values, cfg.discount, cfg.return_lambda)
+            # Weight step k by discount^k: later imagined steps matter less (Dreamer v1).
+            weights = cfg.discount ** torch.arange(returns.shape[0], device=returns.device).float()
+            weights = weights[:, None]
+        else:
+            returns = lambda_returns(rewards, values, discount, cfg.return_lambda)
+            # The probability of still being in the episode at step k, discounted (Dreamer v1's pcont).
+            weights = torch.cumprod(torch.cat([torch.ones_like(discount[:1]), discount[:-1]]), 0).detach()
+        actor_loss = -(weights * returns).mean()
         value_pred = self.value(features[:-1].detach()).float()
-        value_loss = 0.5 * (weights[:, None] * (value_pred - returns.detach()) ** 2).mean()
+        value_loss = 0.5 * (weights * (value_pred - returns.detach()) ** 2).mean()
         metrics = {
             "actor_loss": float(actor_loss.detach()),
             "value_loss": float(value_loss.detach()),

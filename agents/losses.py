@@ -70,17 +70,21 @@ def compose_images(
     raise ValueError(f"unknown composition {mode!r}; use 'mask' or 'additive'")
 
 
-def lambda_returns(rewards: torch.Tensor, values: torch.Tensor, discount: float, lambda_: float) -> torch.Tensor:
+def lambda_returns(
+    rewards: torch.Tensor, values: torch.Tensor, discount: float | torch.Tensor, lambda_: float
+) -> torch.Tensor:
     """TD(lambda) returns of an imagined trajectory.
 
     rewards: (H, N) rewards r_1..r_H of the imagined states 1..H; values: (H + 1, N) values
-    v_0..v_H. Returns (H, N): R_k = r_{k+1} + discount * ((1 - lambda) v_{k+1} + lambda R_{k+1}),
-    bootstrapped with R_H = v_H.
+    v_0..v_H; discount: a number or (H, N), the discount d_k of the step into state k + 1 (gamma
+    times a continuation probability). Returns (H, N):
+    R_k = r_{k+1} + d_k * ((1 - lambda) v_{k+1} + lambda R_{k+1}), bootstrapped with R_H = v_H.
     """
     horizon = rewards.shape[0]
     returns = []
     last = values[-1]
     for k in reversed(range(horizon)):
-        last = rewards[k] + discount * ((1 - lambda_) * values[k + 1] + lambda_ * last)
+        d = discount[k] if isinstance(discount, torch.Tensor) else discount
+        last = rewards[k] + d * ((1 - lambda_) * values[k + 1] + lambda_ * last)
         returns.append(last)
     return torch.stack(returns[::-1])

@@ -35,10 +35,14 @@ def _flatten_leading(x: torch.Tensor, keep: int) -> tuple[torch.Tensor, tuple[in
 class ConvEncoder(nn.Module):
     """Images (..., 3, H, W) float -> embeddings (..., embedding_size).
 
-    Four conv layers, kernel 4 stride 2, ReLU (channels e.g. 32-64-128-256).
+    Four conv layers, kernel 4 stride 2, ReLU (channels e.g. 32-64-128-256), then a linear layer
+    to ``embedding_size`` when the conv stack gives another size or ``always_project`` (as
+    Denoised-MDP's encoder, which has the linear layer even at 1024 -> 1024).
     """
 
-    def __init__(self, image_size: int, channels: tuple[int, ...], embedding_size: int) -> None:
+    def __init__(
+        self, image_size: int, channels: tuple[int, ...], embedding_size: int, always_project: bool = False
+    ) -> None:
         super().__init__()
         check_image_size(image_size)
         padding = 1 if image_size == 32 else 0
@@ -49,7 +53,8 @@ class ConvEncoder(nn.Module):
             in_channels, side = out_channels, (side + 2 * padding - 4) // 2 + 1
         flat = in_channels * side * side
         self.convs = nn.Sequential(*layers, nn.Flatten())
-        self.project = nn.Identity() if flat == embedding_size else nn.Linear(flat, embedding_size)
+        same = flat == embedding_size and not always_project
+        self.project = nn.Identity() if same else nn.Linear(flat, embedding_size)
         self.embedding_size = embedding_size
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
@@ -79,8 +84,9 @@ class ConvDecoder(nn.Module):
     """Features (..., feature_size) -> images (..., out_channels, H, W) (mean of a unit Normal).
 
     A linear layer and a ReLU (as Denoised-MDP's decoder: without it the linear layer and the
-    first transposed conv would collapse into one linear map), then the 4 up-sampling transposed
-    convs. ``depth`` counts conv layers: the 4 up-sampling ones plus ``depth - 4`` residual 3x3
+    first transposed conv would collapse into one linear map; ``relu_after_linear=False`` for
+    TIA's and Dreamer v1's decoders, which have none), then the 4 up-sampling transposed convs.
+    ``depth`` counts conv layers: the 4 up-sampling ones plus ``depth - 4`` residual 3x3
     layers spread over the three inner resolutions (``refinement_stages``). ``out_channels`` is
     3 (RGB) or 4 (RGB + a mask logit for the two-decoder composition).
     """
@@ -93,6 +99,7 @@ class ConvDecoder(nn.Module):
         depth: int = 4,
         out_channels: int = 3,
         embedding_size: int = 1024,
+        relu_after_linear: bool = True,
     ) -> None:
         super().__init__()
         check_image_size(image_size)
@@ -103,7 +110,8 @@ class ConvDecoder(nn.Module):
         self.embedding_size = embedding_size
         self.out_channels = out_channels
         self.image_size = image_size
-        self.linear = nn.Sequential(nn.Linear(feature_size, embedding_size), nn.ReLU())
+        linear = nn.Linear(feature_size, embedding_size)
+        self.linear = nn.Sequential(linear, nn.ReLU()) if relu_after_linear else nn.Sequential(linear)
         sizes = [embedding_size, *channels, out_channels]
         if image_size == 64:
             specs = [(5, 2, 0), (5, 2, 0), (6, 2, 0), (6, 2, 0)]

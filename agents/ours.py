@@ -30,6 +30,7 @@ class OursWorldModel(WorldModel):
     """Parts: 0 = state RSSM (s), 1 = noise RSSM (z). Decoders: state (o^s | s), noise (o^z | z)."""
 
     config: OursConfig
+    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {"s": (0,), "z": (1,)}
 
     def build_parts(self) -> list[RSSM]:
         cfg = self.config

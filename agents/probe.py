@@ -138,7 +138,7 @@ def probe_agent(
         torch.manual_seed(seed)
         data = collect_episodes(agent, env, episodes, seed)
         parts = latent_features(agent, data)
-    names = ["s", "z"][: len(parts)]
+    names = list(agent.world_model.probe_parts)
     if swap_latents and len(parts) == 2:
         parts = parts[::-1]
     split = max(1, round(train_fraction * episodes))
@@ -193,8 +193,16 @@ def load_saved_agent(path: str | Path, env: Any | None = None) -> Any:
 # Reconstruction grid
 
 
+# Rows of the grid and their labels: the observation, the model's reconstruction, then the per-part
+# images of agents that have them (state/task and noise/distractor decoders, the mask, TIA's
+# distractor-only decoder).
+GRID_ROWS = ("observation", "reconstruction", "state", "noise", "mask", "noise_only")
+_LABELS = {"observation": "obs", "reconstruction": "recon", "noise_only": "z only"}
+
+
 def decoded_images(agent: Any, data: dict[str, np.ndarray], episode: int = 0) -> dict[str, np.ndarray]:
-    """Decoder images of one episode, (T, H, W, 3) uint8 (the mask (T, H, W, 3) grey)."""
+    """Decoder images of one episode, (T, H, W, 3) uint8 (the mask (T, H, W, 3) grey), keyed by
+    ``GRID_ROWS`` where the agent has them."""
     device = agent.device
     sl = slice(episode, episode + 1)
     tensors = [torch.as_tensor(np.swapaxes(data[k][sl], 0, 1), device=device) for k in ("obs", "action", "is_first")]
@@ -202,7 +210,8 @@ def decoded_images(agent: Any, data: dict[str, np.ndarray], episode: int = 0) ->
         latents, _, _ = agent.world_model.observe(*tensors)
         images = agent.world_model.decode(agent.world_model.stack(latents))
     out = {"observation": data["obs"][episode]}
-    for key in ("state", "noise", "mask"):
+    images = {"reconstruction": images["observation"], **{k: v for k, v in images.items() if k != "observation"}}
+    for key in GRID_ROWS[1:]:
         if key not in images:
             continue
         img = images[key].float()[:, 0].movedim(-3, -1).cpu().numpy()  # (T, H, W, C)
@@ -216,7 +225,7 @@ def decoded_images(agent: Any, data: dict[str, np.ndarray], episode: int = 0) ->
 def reconstruction_grid(
     agent: Any, env: Any, out_png: str | Path, columns: int = 8, seed: int = 12345, scale: int = 3
 ) -> Path:
-    """Write a PNG: rows observation / state decoder / noise decoder / mask, columns time steps."""
+    """Write a PNG: rows ``GRID_ROWS`` (those the agent has), columns time steps."""
     import cv2
 
     with torch.random.fork_rng(devices=[]):
@@ -226,13 +235,15 @@ def reconstruction_grid(
     steps = np.linspace(0, data["obs"].shape[1] - 1, columns).astype(int)
     label_width = 60
     rows = []
-    for key in ("observation", "state", "noise", "mask"):
+    for key in GRID_ROWS:
         if key not in images:
             continue
         row = np.concatenate([np.pad(images[key][t], ((1, 1), (1, 1), (0, 0))) for t in steps], 1)
         row = cv2.resize(row, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
         label = np.zeros((row.shape[0], label_width, 3), np.uint8)
-        cv2.putText(label, key[:5], (2, row.shape[0] // 2), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+        cv2.putText(
+            label, _LABELS.get(key, key), (2, row.shape[0] // 2), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1
+        )
         rows.append(np.concatenate([label, row], 1))
     grid = np.concatenate(rows, 0)
     ok, encoded = cv2.imencode(".png", cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))

@@ -1,10 +1,11 @@
 """A replay buffer of uint8 frames stored once, sampling fixed-length sequences.
 
 Step i holds o_i, the action a_{i-1} that led to it (zero at an episode start), the reward r_i
-received on arriving at o_i (zero at a start) and ``is_first``. Sequences may cross an episode
+received on arriving at o_i (zero at a start), ``is_first`` and ``is_terminal`` (o_i ended its
+episode by termination, not by a time limit). Sequences may cross an episode
 boundary: ``is_first`` marks where the world model resets its latent, so no step is wasted and
-no padding is stored. Memory: frames plus (A + 1) float32 and one bool per step, e.g. 12,288 +
-25 bytes per 64x64x3 frame with 6 action dims (1.002x the raw frames).
+no padding is stored. Memory: frames plus (A + 1) float32 and two bools per step, e.g. 12,288 +
+26 bytes per 64x64x3 frame with 6 action dims (1.002x the raw frames).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import numpy as np
 
 class ReplayBuffer:
     """Ring buffer of ``capacity`` steps. Arrays: obs (N, H, W, 3) uint8, action (N, A) float32,
-    reward (N,) float32, is_first (N,) bool. ``sample`` returns dict of (B, T, ...) arrays."""
+    reward (N,) float32, is_first (N,) bool, is_terminal (N,) bool. ``sample`` returns dict of
+    (B, T, ...) arrays."""
 
     def __init__(self, capacity: int, obs_shape: tuple[int, ...], action_size: int) -> None:
         if capacity < 2:
@@ -28,15 +30,19 @@ class ReplayBuffer:
         self.action = np.zeros((self.capacity, action_size), np.float32)
         self.reward = np.zeros(self.capacity, np.float32)
         self.is_first = np.zeros(self.capacity, bool)
+        self.is_terminal = np.zeros(self.capacity, bool)
         self.position = 0  # next index written
         self.size = 0
 
-    def add(self, obs: np.ndarray, action: np.ndarray, reward: float, is_first: bool) -> None:
+    def add(
+        self, obs: np.ndarray, action: np.ndarray, reward: float, is_first: bool, is_terminal: bool = False
+    ) -> None:
         i = self.position
         self.obs[i] = obs
         self.action[i] = action
         self.reward[i] = reward
         self.is_first[i] = is_first
+        self.is_terminal[i] = is_terminal
         self.position = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
@@ -44,7 +50,8 @@ class ReplayBuffer:
         return self.size
 
     def bytes_per_step(self) -> int:
-        return self.obs[0].nbytes + self.action[0].nbytes + self.reward[0].nbytes + self.is_first[0].nbytes
+        arrays = (self.obs, self.action, self.reward, self.is_first, self.is_terminal)
+        return sum(a[0].nbytes for a in arrays)
 
     def sample(self, batch_size: int, length: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
         """``batch_size`` windows of ``length`` consecutive steps, uniformly over valid starts.
@@ -64,6 +71,7 @@ class ReplayBuffer:
             "action": self.action[index],
             "reward": self.reward[index],
             "is_first": is_first,
+            "is_terminal": self.is_terminal[index],
         }
 
     # -- persistence (npz, no pickle) ---------------------------------------------------------
@@ -75,7 +83,7 @@ class ReplayBuffer:
         n = self.size
         np.savez(
             path, obs=self.obs[:n], action=self.action[:n], reward=self.reward[:n], is_first=self.is_first[:n],
-            capacity=np.int64(self.capacity), position=np.int64(self.position),
+            is_terminal=self.is_terminal[:n], capacity=np.int64(self.capacity), position=np.int64(self.position),
         )  # fmt: skip
 
     @classmethod
@@ -87,6 +95,8 @@ class ReplayBuffer:
             buffer.action[:n] = data["action"]
             buffer.reward[:n] = data["reward"]
             buffer.is_first[:n] = data["is_first"]
+            if "is_terminal" in data:  # replays written before the flag existed hold no terminations
+                buffer.is_terminal[:n] = data["is_terminal"]
             position = int(data["position"]) if "position" in data else n % buffer.capacity
         buffer.size = n
         buffer.position = position

@@ -34,9 +34,12 @@ class RSSM(nn.Module):
     """GRU belief h_t = f(h_{t-1}, x_{t-1}, a_{t-1}), prior p(x_t | h_t), posterior q(x_t | h_t, e_t, c_t).
 
     ``action_size=0`` drops the action from the transition (the noise prior p(z_t | z_{t-1})).
-    ``condition_size`` is the size of the extra posterior input c_t (0 for none). Shapes: belief
-    (B, deterministic_size), stochastic (B, stochastic_size), embedding (B, embedding_size),
-    action (B, action_size), condition (B, condition_size).
+    ``condition_size`` is the size of the extra posterior input c_t (0 for none);
+    ``transition_condition_size`` the size of an extra transition input (DenoisedMDP's z prior
+    reads x and y); ``own_posterior=False`` builds no posterior network (a model with a joint
+    posterior over several parts). Shapes: belief (B, deterministic_size), stochastic
+    (B, stochastic_size), embedding (B, embedding_size), action (B, action_size), condition
+    (B, condition_size).
     """
 
     def __init__(
@@ -48,6 +51,8 @@ class RSSM(nn.Module):
         hidden_size: int,
         min_std: float = 0.1,
         condition_size: int = 0,
+        transition_condition_size: int = 0,
+        own_posterior: bool = True,
     ) -> None:
         super().__init__()
         self.action_size = action_size
@@ -55,15 +60,22 @@ class RSSM(nn.Module):
         self.stochastic_size = stochastic_size
         self.condition_size = condition_size
         self.min_std = min_std
-        self.transition_input = nn.Sequential(nn.Linear(stochastic_size + action_size, hidden_size), nn.ELU())
+        self.transition_condition_size = transition_condition_size
+        self.transition_input = nn.Sequential(
+            nn.Linear(stochastic_size + action_size + transition_condition_size, hidden_size), nn.ELU()
+        )
         self.gru = nn.GRUCell(hidden_size, deterministic_size)
         self.prior_net = nn.Sequential(
             nn.Linear(deterministic_size, hidden_size), nn.ELU(), nn.Linear(hidden_size, 2 * stochastic_size)
         )
-        self.posterior_net = nn.Sequential(
-            nn.Linear(deterministic_size + embedding_size + condition_size, hidden_size),
-            nn.ELU(),
-            nn.Linear(hidden_size, 2 * stochastic_size),
+        self.posterior_net = (
+            nn.Sequential(
+                nn.Linear(deterministic_size + embedding_size + condition_size, hidden_size),
+                nn.ELU(),
+                nn.Linear(hidden_size, 2 * stochastic_size),
+            )
+            if own_posterior
+            else None
         )
 
     @property
@@ -77,17 +89,28 @@ class RSSM(nn.Module):
             torch.zeros(batch_size, self.stochastic_size, device=device),
         )
 
+    def gaussian(self, raw: torch.Tensor) -> Gaussian:
+        """Raw network output (..., 2 * stochastic_size) -> Gaussian(mean, softplus + min_std)."""
+        return self._gaussian(raw)
+
     def _gaussian(self, raw: torch.Tensor) -> Gaussian:
         mean, raw_std = raw.float().chunk(2, -1)
         return Gaussian(mean, nn.functional.softplus(raw_std) + self.min_std)
 
-    def transition(self, state: LatentState, action: torch.Tensor | None) -> torch.Tensor:
-        """The next belief h_t (B, deterministic_size) from x_{t-1} (and a_{t-1} if action_size)."""
+    def transition(
+        self, state: LatentState, action: torch.Tensor | None, condition: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """The next belief h_t (B, deterministic_size) from x_{t-1} (and a_{t-1} if action_size, and
+        the transition condition if transition_condition_size)."""
         inputs = state.stochastic
         if self.action_size:
             if action is None:
                 raise ValueError("this RSSM's prior takes the action; pass action")
             inputs = torch.cat([inputs, action], -1)
+        if self.transition_condition_size:
+            if condition is None:
+                raise ValueError("this RSSM's transition takes a condition; pass condition")
+            inputs = torch.cat([inputs, condition], -1)
         hidden = self.transition_input(inputs)
         return self.gru(hidden.to(state.belief.dtype), state.belief).float()
 
@@ -99,6 +122,8 @@ class RSSM(nn.Module):
         self, belief: torch.Tensor, embedding: torch.Tensor, condition: torch.Tensor | None = None
     ) -> Gaussian:
         """q(x_t | h_t, e_t, c_t)."""
+        if self.posterior_net is None:
+            raise ValueError("this RSSM has no posterior of its own (its model has a joint one)")
         inputs = [belief, embedding]
         if self.condition_size:
             if condition is None:

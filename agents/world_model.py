@@ -1,14 +1,27 @@
-"""The shared world-model skeleton: encoder, latent parts (RSSMs), decoder(s), reward head.
+"""The shared world-model skeleton: encoder, latent parts (RSSMs), decoder(s), heads, optimisers.
 
-A world model's latent is a tuple of ``LatentState``, one per RSSM part; part 0 is the state the
-reward head and the policy see (Dreamer has one part; ``ours`` has state and noise). Subclasses
-define only ``step`` (one filtering step of all parts) and ``decode`` (latents -> images).
+A world model's latent is a tuple of ``LatentState``, one per RSSM part (Dreamer has one part;
+``ours`` has state and noise; DenoisedMDP x, y and optionally z; TIA task and distractor).
+Subclasses define ``step`` (one filtering step of all parts), ``decode`` (latents -> images) and
+``kl_weights``; what differs between agents beyond that is declared, not re-coded:
+
+- ``reward_parts``: the parts with a reward head; the predicted reward is the sum of their heads
+  (DenoisedMDP: x and y; everyone else: part 0);
+- ``policy_parts``: the parts the actor and critic read and imagination steps (part 0, or
+  several imagined together through ``imagine_step``); imagined rewards sum the heads of the
+  policy parts only;
+- ``probe_parts``: which parts the disentanglement probe reads as s and as z;
+- ``optimizer_groups`` / ``inner_groups``: several optimisers, each on its own loss (TIA), and
+  optimisers for inner fitting loops run inside ``loss`` (``fit_inner``);
+- a continuation head (``continuation_head``; off for DMC, whose episodes never terminate).
 """
 
 from __future__ import annotations
 
 import abc
-from typing import Any
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
@@ -21,23 +34,62 @@ from agents.rssm import RSSM, Gaussian, LatentState
 Latents = tuple[LatentState, ...]
 
 
+@dataclass(frozen=True)
+class OptimizerGroup:
+    """One optimiser of a world model: Adam over ``parameters`` on the loss named ``loss``."""
+
+    name: str
+    parameters: tuple[nn.Parameter, ...]
+    loss: str
+    lr: float
+    grad_clip: float
+
+
+class SummedHeads(nn.Module):
+    """One scalar head per part, their outputs summed: features [(..., F_i)] -> (...,)."""
+
+    def __init__(self, feature_sizes: list[int], hidden_size: int, layers: int) -> None:
+        super().__init__()
+        self.heads = nn.ModuleList(ScalarHead(size, hidden_size, layers) for size in feature_sizes)
+
+    def forward(self, features: list[torch.Tensor]) -> torch.Tensor:
+        return sum(head(f) for head, f in zip(self.heads, features, strict=True))
+
+
 class WorldModel(nn.Module, abc.ABC):
     """Encoder + RSSM parts + decoders + reward head p(r_t | part-0 features).
 
     Inputs of ``loss``: observations (T, B, H, W, 3) uint8, actions (T, B, A) (a_{t-1}, the action
-    that led to o_t, zero at episode starts), rewards (T, B), is_first (T, B) bool.
+    that led to o_t, zero at episode starts), rewards (T, B), is_first (T, B) bool and
+    is_terminal (T, B) bool (o_t ended its episode by termination).
     """
+
+    reward_parts: ClassVar[tuple[int, ...]] = (0,)
+    policy_parts: ClassVar[tuple[int, ...]] = (0,)
+    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {"s": (0,)}
 
     def __init__(self, image_size: int, action_size: int, config: WorldModelConfig) -> None:
         super().__init__()
         self.image_size = image_size
         self.action_size = action_size
         self.config = config
-        self.encoder = ConvEncoder(image_size, config.encoder_channels, config.embedding_size)
+        self.encoder = self.build_encoder()
         self.parts = nn.ModuleList(self.build_parts())
-        self.reward_head = ScalarHead(self.parts[0].feature_size, config.head_hidden_size, config.reward_layers)
+        sizes = [self.parts[i].feature_size for i in self.reward_parts]
+        self.reward_head = SummedHeads(sizes, config.head_hidden_size, config.reward_layers)
+        self.continuation_head = (
+            ScalarHead(self.policy_feature_size, config.head_hidden_size, config.reward_layers)
+            if config.continuation_head
+            else None
+        )
+        self.inner_optimizers: dict[str, torch.optim.Optimizer] = {}  # set by the agent (inner_groups)
 
     # -- what subclasses define ---------------------------------------------------------------
+    def build_encoder(self) -> nn.Module:
+        """Images (..., 3, H, W) -> the embedding ``step`` receives (one conv encoder by default)."""
+        cfg = self.config
+        return ConvEncoder(self.image_size, cfg.encoder_channels, cfg.embedding_size)
+
     @abc.abstractmethod
     def build_parts(self) -> list[RSSM]:
         """The RSSMs, part 0 being the policy/reward state."""
@@ -65,14 +117,69 @@ class WorldModel(nn.Module, abc.ABC):
         """Agent-specific terms added to the loss (0 by default); ``posteriors`` per part, (T, B, S)."""
         return 0.0, {}
 
+    def optimizer_groups(self) -> list[OptimizerGroup]:
+        """The optimisers of the world model: one Adam on ``model_loss`` over every parameter."""
+        cfg = self.config
+        return [OptimizerGroup("model", tuple(self.parameters()), "model_loss", cfg.model_lr, cfg.grad_clip)]
+
+    def inner_groups(self) -> list[OptimizerGroup]:
+        """Optimisers of inner fitting loops that ``loss`` runs itself (``fit_inner``); none by default."""
+        return []
+
+    def imagine_step(self, latents: Latents, action: torch.Tensor) -> Latents:
+        """One prior step of the policy parts (a tuple in ``policy_parts`` order), each by its own
+        prior; models whose policy parts depend on each other override this."""
+        parts = [self.parts[i] for i in self.policy_parts]
+        return tuple(
+            part.imagine_step(lat, action if part.action_size else None)
+            for part, lat in zip(parts, latents, strict=True)
+        )
+
     # -- shared -------------------------------------------------------------------------------
-    def reward_features(self, latents: Latents) -> torch.Tensor:
-        """What the reward head reads: the features of part 0 (the state) only."""
-        return RSSM.features(latents[0])
+    def predict_reward(self, latents: Latents, parts: tuple[int, ...] | None = None) -> torch.Tensor:
+        """The summed reward heads of ``parts`` (default: all of ``reward_parts``); ``latents`` has
+        one entry per part of the model."""
+        chosen = self.reward_parts if parts is None else parts
+        return sum(
+            self.reward_head.heads[k](RSSM.features(latents[i])) for k, i in enumerate(self.reward_parts) if i in chosen
+        )
+
+    def imagined_reward(self, policy_latents: Latents) -> torch.Tensor:
+        """Reward of imagined policy-part latents: the heads of the policy parts that have one."""
+        heads = dict(zip(self.reward_parts, self.reward_head.heads, strict=True))
+        return sum(
+            heads[i](RSSM.features(lat)) for i, lat in zip(self.policy_parts, policy_latents, strict=True) if i in heads
+        )
+
+    def policy_features(self, policy_latents: Latents) -> torch.Tensor:
+        """What the actor and critic read: the features of the policy parts, concatenated (..., F)."""
+        return torch.cat([RSSM.features(lat) for lat in policy_latents], -1)
 
     @property
-    def policy_rssm(self) -> RSSM:
-        return self.parts[0]
+    def policy_feature_size(self) -> int:
+        return sum(self.parts[i].feature_size for i in self.policy_parts)
+
+    def select_policy(self, latents: Latents) -> Latents:
+        """The policy parts of a full latent tuple."""
+        return tuple(latents[i] for i in self.policy_parts)
+
+    def fit_inner(self, name: str, loss_fn: Callable[[], torch.Tensor], steps: int) -> torch.Tensor:
+        """Run ``steps`` Adam steps of the inner optimiser ``name`` on ``loss_fn()``; the last loss.
+
+        Under ``torch.no_grad`` (evaluating a loss) nothing is fitted: the loss is only computed.
+        """
+        if not torch.is_grad_enabled():
+            return loss_fn().detach()
+        optimizer = self.inner_optimizers[name]
+        group = next(g for g in self.inner_groups() if g.name == name)
+        loss = torch.zeros(())
+        for _ in range(steps):
+            loss = loss_fn()
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(group.parameters, group.grad_clip)
+            optimizer.step()
+        return loss.detach()
 
     def initial(self, batch_size: int, device: torch.device | str) -> Latents:
         return tuple(part.initial(batch_size, device) for part in self.parts)
@@ -119,45 +226,63 @@ class WorldModel(nn.Module, abc.ABC):
             for i in range(len(latents[0]))
         )
 
-    def loss(
-        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor
-    ) -> tuple[torch.Tensor, dict[str, float], LatentState]:
-        """Eq. 4-5: reconstruction + sum_parts weight * KL - log p(r | part 0).
+    @staticmethod
+    def stack_gaussians(per_step: list[list[Gaussian]]) -> list[Gaussian]:
+        """Per-step, per-part Gaussians -> per part one Gaussian of (T, B, S) tensors."""
+        return [
+            Gaussian(*(torch.stack([step[i][k] for step in per_step]) for k in range(2)))
+            for i in range(len(per_step[0]))
+        ]
 
-        Returns (loss, metrics, part-0 posterior latents flattened to (T * B, ...), detached), the
-        last being the start states of imagination.
+    def loss(
+        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
+        is_terminal: torch.Tensor | None = None,
+    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+        """Eq. 4-5: reconstruction + sum_parts weight * KL - log p(r | reward parts) (+ continuation).
+
+        Returns (losses, metrics, start): ``losses`` maps each optimiser group's loss name to its
+        tensor (``model_loss`` always); ``start`` holds the policy parts' posterior latents
+        flattened to (T * B, ...) and detached, the start states of imagination.
         """
         latents, priors, posteriors = self.observe(obs, actions, is_first)
         stacked = self.stack(latents)
         images = self.decode(stacked)
         target = preprocess(obs)
         reconstruction = image_nll(images["observation"], target)
-        reward_pred = self.reward_head(self.reward_features(stacked))
-        reward_loss = scalar_nll(reward_pred, rewards)
+        reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
         loss = reconstruction + self.config.reward_loss_scale * reward_loss
         metrics: dict[str, Any] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
-        stacked_posteriors = []
-        for i, (weight, free_nats) in enumerate(self.kl_weights()):
-            post = Gaussian(*(torch.stack([p[i][k] for p in posteriors]) for k in range(2)))
-            prior = Gaussian(*(torch.stack([p[i][k] for p in priors]) for k in range(2)))
+        if self.continuation_head is not None:
+            logits = self.continuation_head(self.policy_features(self.select_policy(stacked))).float()
+            alive = torch.ones_like(logits) if is_terminal is None else (~is_terminal).float()
+            continuation = nn.functional.binary_cross_entropy_with_logits(logits, alive)
+            loss = loss + self.config.continuation_loss_scale * continuation
+            metrics["continuation_loss"] = continuation
+        stacked_posteriors = self.stack_gaussians(posteriors)
+        for i, ((weight, free_nats), post, prior) in enumerate(
+            zip(self.kl_weights(), stacked_posteriors, self.stack_gaussians(priors), strict=True)
+        ):
             kl = gaussian_kl(post, prior)
             loss = loss + weight * free_nats_kl(kl, free_nats)
             metrics[f"kl_{i}"] = kl.mean()
-            stacked_posteriors.append(post)
         extra, extra_metrics = self.auxiliary_loss(images, target, stacked_posteriors)
         loss = loss + extra
         metrics.update(extra_metrics)
         metrics["model_loss"] = loss
-        start = LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in stacked[0]))
-        return loss, {k: float(v.detach()) for k, v in metrics.items()}, start
+        start = tuple(
+            LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in part)) for part in self.select_policy(stacked)
+        )
+        return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
 
     @torch.no_grad()
     def probe_features(self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor) -> list[torch.Tensor]:
-        """Per part, the features [belief, posterior sample] of each step: (T, B, F).
+        """Per ``probe_parts`` entry (s, then z), the features [belief, posterior sample] of its
+        parts, concatenated: (T, B, F).
 
         Samples, not means: what the decoders and heads consume. A posterior mean that moves by a
         tiny fraction of its std carries almost no information (its KL is near 0), yet a linear
         probe on the mean would still decode it.
         """
         latents, _, _ = self.observe(obs, actions, is_first)
-        return [RSSM.features(part) for part in self.stack(latents)]
+        stacked = self.stack(latents)
+        return [torch.cat([RSSM.features(stacked[i]) for i in parts], -1) for parts in self.probe_parts.values()]

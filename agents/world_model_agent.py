@@ -19,8 +19,8 @@ from agents.config import WorldModelConfig
 from agents.imagination import ActorCritic
 from agents.networks import SUPPORTED_SIZES
 from agents.replay import ReplayBuffer
-from agents.rssm import RSSM, LatentState
-from agents.world_model import WorldModel
+from agents.rssm import LatentState
+from agents.world_model import OptimizerGroup, WorldModel
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write, atomic_write_json, read_json
 from noisy_control.registry import lookup
@@ -53,6 +53,19 @@ def _check_spaces(env: gym.Env) -> tuple[int, gym.spaces.Box]:
     ):
         raise ValueError(f"world-model agents need a bounded 1-D Box action space (got {act_space})")
     return int(shape[0]), act_space
+
+
+def _check_groups(model: torch.nn.Module, groups: list[OptimizerGroup]) -> None:
+    """Every parameter of the world model in exactly one optimiser (none trained twice or never)."""
+    owners: dict[int, str] = {}
+    for group in groups:
+        for p in group.parameters:
+            if id(p) in owners:
+                raise ValueError(f"a parameter is in both optimiser groups {owners[id(p)]!r} and {group.name!r}")
+            owners[id(p)] = group.name
+    missing = [name for name, p in model.named_parameters() if id(p) not in owners]
+    if missing:
+        raise ValueError(f"world-model parameters in no optimiser group: {missing[:3]}")
 
 
 def resolve_device(name: str) -> torch.device:
@@ -101,9 +114,13 @@ class WorldModelAgent:
         self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
         torch.manual_seed(config.seed)
         self.world_model = self.build_world_model(image_size, action_size, config).to(self.device)
-        self.actor_critic = ActorCritic(self.world_model.policy_rssm.feature_size, action_size, config).to(self.device)
+        self.actor_critic = ActorCritic(self.world_model.policy_feature_size, action_size, config).to(self.device)
         adam = dict(eps=config.adam_eps)
-        self.model_optimizer = torch.optim.Adam(self.world_model.parameters(), lr=config.model_lr, **adam)
+        self.model_groups = self.world_model.optimizer_groups()
+        inner = self.world_model.inner_groups()
+        _check_groups(self.world_model, [*self.model_groups, *inner])
+        self.model_optimizers = {g.name: torch.optim.Adam(g.parameters, lr=g.lr, **adam) for g in self.model_groups}
+        self.world_model.inner_optimizers = {g.name: torch.optim.Adam(g.parameters, lr=g.lr, **adam) for g in inner}
         self.actor_optimizer = torch.optim.Adam(self.actor_critic.actor.parameters(), lr=config.actor_lr, **adam)
         self.value_optimizer = torch.optim.Adam(self.actor_critic.value.parameters(), lr=config.value_lr, **adam)
         self.replay = ReplayBuffer(config.replay_capacity, env.observation_space.shape, action_size)
@@ -151,7 +168,8 @@ class WorldModelAgent:
                 latents, prev_action, torch.as_tensor(obs, device=self.device),
                 torch.as_tensor(starts, device=self.device), sample=not deterministic,
             )  # fmt: skip
-            action = self.actor_critic.actor.act(RSSM.features(latents[0]), deterministic).float()
+            features = self.world_model.policy_features(self.world_model.select_policy(latents))
+            action = self.actor_critic.actor.act(features, deterministic).float()
         new_state = (*(t.float().cpu().numpy() for lat in latents for t in lat), action.cpu().numpy())
         out = self._to_env(action.cpu().numpy()).astype(np.float32)
         return (out[0] if single else out), new_state
@@ -182,13 +200,14 @@ class WorldModelAgent:
                 self._act_state = (*self._act_state[:-1], action[None])  # the action really taken
             obs, reward, terminated, truncated, _ = self.env.step(self._to_env(action))
             self.env_steps += self.action_repeat
-            self.replay.add(obs, action, float(reward), False)
+            self.replay.add(obs, action, float(reward), False, bool(terminated))
             if terminated or truncated:
                 self._obs, self.episodes = None, self.episodes + 1
             else:
                 self._obs = obs
             if self.env_steps >= self.next_train and len(self.replay) >= cfg.sequence_length:
-                for _ in range(cfg.train_steps):
+                first = self.updates == 0 and cfg.pretrain_updates > 0
+                for _ in range(cfg.pretrain_updates if first else cfg.train_steps):
                     self.update()
                 while self.next_train <= self.env_steps:
                     self.next_train += cfg.train_every
@@ -208,17 +227,12 @@ class WorldModelAgent:
         cfg = self.config
         batch = self.sample_batch()
         with self._autocast():
-            model_loss, metrics, start = self.world_model.loss(
-                batch["obs"], batch["action"], batch["reward"], batch["is_first"]
+            losses, metrics, start = self.world_model.loss(
+                batch["obs"], batch["action"], batch["reward"], batch["is_first"], batch["is_terminal"]
             )
-        self.model_optimizer.zero_grad(set_to_none=True)
-        model_loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.world_model.parameters(), cfg.grad_clip)
-        self.model_optimizer.step()
+        self._step_model(losses)
         with self._autocast():
-            actor_loss, value_loss, ac_metrics = self.actor_critic.losses(
-                self.world_model.policy_rssm, self.world_model.reward_head, start
-            )
+            actor_loss, value_loss, ac_metrics = self.actor_critic.losses(self.world_model, start)
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         torch.nn.utils.clip_grad_norm_(self.actor_critic.actor.parameters(), cfg.grad_clip)
@@ -230,6 +244,24 @@ class WorldModelAgent:
         self.updates += 1
         self._metrics = {**metrics, **ac_metrics}
         return self._metrics
+
+    def _step_model(self, losses: dict[str, torch.Tensor]) -> None:
+        """One step of every world-model optimiser, each on the gradient of its own loss."""
+        for optimizer in self.model_optimizers.values():
+            optimizer.zero_grad(set_to_none=True)
+        if len(self.model_groups) == 1:
+            losses[self.model_groups[0].loss].backward()
+        else:
+            for i, group in enumerate(self.model_groups):
+                last = i == len(self.model_groups) - 1
+                grads = torch.autograd.grad(
+                    losses[group.loss], group.parameters, retain_graph=not last, allow_unused=True
+                )
+                for p, g in zip(group.parameters, grads, strict=True):
+                    p.grad = g
+        for group in self.model_groups:
+            torch.nn.utils.clip_grad_norm_(group.parameters, group.grad_clip)
+            self.model_optimizers[group.name].step()
 
     def metrics(self) -> dict[str, float]:
         """The last update's metrics as plain floats ({} before the first update)."""
@@ -243,7 +275,8 @@ class WorldModelAgent:
         tensors = {
             "world_model": self.world_model.state_dict(),
             "actor_critic": self.actor_critic.state_dict(),
-            "model_optimizer": self.model_optimizer.state_dict(),
+            "model_optimizers": {name: opt.state_dict() for name, opt in self.model_optimizers.items()},
+            "inner_optimizers": {name: opt.state_dict() for name, opt in self.world_model.inner_optimizers.items()},
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "value_optimizer": self.value_optimizer.state_dict(),
             "torch_rng": torch.get_rng_state(),
@@ -288,7 +321,10 @@ class WorldModelAgent:
         tensors = torch.load(path / "agent.pt", map_location=agent.device, weights_only=True)
         agent.world_model.load_state_dict(tensors["world_model"])
         agent.actor_critic.load_state_dict(tensors["actor_critic"])
-        agent.model_optimizer.load_state_dict(tensors["model_optimizer"])
+        for name, optimizer in agent.model_optimizers.items():
+            optimizer.load_state_dict(tensors["model_optimizers"][name])
+        for name, optimizer in agent.world_model.inner_optimizers.items():
+            optimizer.load_state_dict(tensors["inner_optimizers"][name])
         agent.actor_optimizer.load_state_dict(tensors["actor_optimizer"])
         agent.value_optimizer.load_state_dict(tensors["value_optimizer"])
         torch.set_rng_state(tensors["torch_rng"].cpu())

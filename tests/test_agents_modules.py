@@ -103,16 +103,16 @@ def test_world_model_loss_and_imagination_shapes() -> None:
     obs = torch.randint(0, 256, (6, 3, 32, 32, 3), dtype=torch.uint8)
     is_first = torch.zeros(6, 3, dtype=torch.bool)
     is_first[0] = True
-    loss, metrics, start = model.loss(obs, torch.zeros(6, 3, 2), torch.zeros(6, 3), is_first)
-    assert loss.ndim == 0 and {"reconstruction", "reward_loss", "kl_0", "kl_1"} <= set(metrics)
-    assert start.belief.shape == (18, cfg.deterministic_size)
+    losses, metrics, start = model.loss(obs, torch.zeros(6, 3, 2), torch.zeros(6, 3), is_first)
+    assert losses["model_loss"].ndim == 0 and {"reconstruction", "reward_loss", "kl_0", "kl_1"} <= set(metrics)
+    assert len(start) == 1 and start[0].belief.shape == (18, cfg.deterministic_size)
     images = model.decode(model.stack(model.observe(obs, torch.zeros(6, 3, 2), is_first)[0]))
     assert images["state"].shape == images["noise"].shape == (6, 3, 3, 32, 32)
     assert images["mask"].shape == (6, 3, 1, 32, 32)
-    ac = ActorCritic(model.policy_rssm.feature_size, 2, cfg)
-    features = ac.imagine(model.policy_rssm, start, 4)
-    assert features.shape == (5, 18, model.policy_rssm.feature_size)  # state-only features
-    actor_loss, _, _ = ac.losses(model.policy_rssm, model.reward_head, start)
+    ac = ActorCritic(model.policy_feature_size, 2, cfg)
+    features, _ = ac.imagine(model, start, 4)
+    assert features.shape == (5, 18, model.parts[0].feature_size)  # state-only features
+    actor_loss, _, _ = ac.losses(model, start)
     actor_loss.backward()
     # The actor learns through the dynamics; the world model is not changed by the actor loss.
     assert all(p.grad is None for p in model.parameters())

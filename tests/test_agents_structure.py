@@ -56,20 +56,21 @@ def test_reward_prediction_has_no_gradient_to_any_z_tensor(model: OursWorldModel
     latents, _, _ = model.observe(obs, actions, is_first)
     stacked = model.stack(latents)
     z_tensors = [stacked[1].belief, stacked[1].stochastic]
-    features = model.reward_features(stacked)
-    assert features.shape[-1] == CONFIG.deterministic_size + CONFIG.stochastic_size
-    grads = torch.autograd.grad(model.reward_head(features).sum(), z_tensors, allow_unused=True)
+    assert model.reward_parts == (0,) and len(model.reward_head.heads) == 1
+    grads = torch.autograd.grad(model.predict_reward(stacked).sum(), z_tensors, allow_unused=True)
     assert all(g is None for g in grads)
 
 
 def test_imagination_touches_only_the_state_rssm(model: OursWorldModel) -> None:
     obs, actions, rewards, is_first = _batch()
     _, _, start = model.loss(obs, actions, rewards, is_first)
-    actor_critic = ActorCritic(model.policy_rssm.feature_size, 2, CONFIG)
+    actor_critic = ActorCritic(model.policy_feature_size, 2, CONFIG)
     calls = []
-    handle = model.parts[1].register_forward_hook(lambda *args: calls.append(1))
-    features = actor_critic.imagine(model.policy_rssm, start, 4)
-    handle.remove()
+    # Hooks on the noise RSSM's layers (its own methods are called directly, not through forward).
+    handles = [m.register_forward_hook(lambda *args: calls.append(1)) for m in model.parts[1].modules()]
+    features, _ = actor_critic.imagine(model, start, 4)
+    for handle in handles:
+        handle.remove()
     assert features.shape[-1] == CONFIG.deterministic_size + CONFIG.stochastic_size and not calls
 
 

@@ -104,8 +104,8 @@ def test_reward_prediction_from_s(trained) -> None:
     for model in (agent.world_model, untrained):
         with torch.random.fork_rng(devices=[]), torch.no_grad():
             torch.manual_seed(0)
-            features_s = model.probe_features(obs, action, is_first)[0]
-            predicted = model.reward_head(features_s).numpy()[1:]
+            latents, _, _ = model.observe(obs, action, is_first)
+            predicted = model.predict_reward(model.stack(latents)).numpy()[1:]
         scores.append(1 - ((predicted - rewards) ** 2).mean() / rewards.var())
     print("reward r2 trained / untrained", scores)
     assert scores[0] > MIN_REWARD_R2 and scores[1] < 0.0
@@ -168,7 +168,7 @@ def test_probe_saved_agent_grid_and_cli(trained, tmp_path, capsys) -> None:
     import cv2
 
     image = cv2.imread(str(png))
-    assert image is not None and image.shape[0] == 4 * 3 * 34  # four rows: obs, state, noise, mask
+    assert image is not None and image.shape[0] == 5 * 3 * 34  # five rows: obs, recon, state, noise, mask
     assert main([str(tmp_path / "run"), "--json", "--episodes", "3"]) == 0
     printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert {"r2_state_from_s", "r2_state_from_z", "r2_noise_from_s", "r2_noise_from_z"} <= set(printed)
@@ -211,7 +211,8 @@ def test_dreamer_loss_falls_and_resume_is_exact(single_thread, tmp_path) -> None
     fresh = DreamerAgent.build(make_env(), _dreamer_config())
     args = (batch["obs"], batch["action"], batch["reward"], batch["is_first"])
     with torch.no_grad():
-        assert agent_a.world_model.loss(*args)[0] < 0.8 * fresh.world_model.loss(*args)[0]
+        trained_loss = agent_a.world_model.loss(*args)[0]["model_loss"]
+        assert trained_loss < 0.8 * fresh.world_model.loss(*args)[0]["model_loss"]
 
 
 @pytest.mark.slow

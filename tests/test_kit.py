@@ -1,0 +1,90 @@
+"""What the kit gives every agent: per-step discounts, the continuation head, the replay's
+termination flag, pretraining and the optimiser-group checks."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from agents.dreamer import DreamerAgent, DreamerWorldModel
+from agents.imagination import ActorCritic
+from agents.losses import lambda_returns
+from agents.replay import ReplayBuffer
+from agents.world_model import OptimizerGroup
+from agents.world_model_agent import _check_groups
+
+DEBUG = DreamerAgent.config_preset("debug")
+
+
+def test_lambda_returns_take_a_discount_per_step() -> None:
+    generator = torch.Generator().manual_seed(0)
+    rewards, values = torch.rand(4, 3, generator=generator), torch.rand(5, 3, generator=generator)
+    scalar = lambda_returns(rewards, values, 0.9, 0.95)
+    assert torch.allclose(scalar, lambda_returns(rewards, values, torch.full((4, 3), 0.9), 0.95))
+    # A zero discount at the step into state 2 cuts everything after it: R_1 = r_2.
+    discount = torch.full((4, 3), 0.9)
+    discount[1] = 0.0
+    assert torch.allclose(lambda_returns(rewards, values, discount, 0.95)[1], rewards[1])
+
+
+def _batch(terminal_at: int | None = None):
+    obs = torch.randint(0, 256, (6, 2, 32, 32, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(0))
+    is_first = torch.zeros(6, 2, dtype=torch.bool)
+    is_first[0] = True
+    is_terminal = torch.zeros(6, 2, dtype=torch.bool)
+    if terminal_at is not None:
+        is_terminal[terminal_at] = True
+    return obs, torch.zeros(6, 2, 2), torch.zeros(6, 2), is_first, is_terminal
+
+
+def test_continuation_head_learns_terminations_and_discounts_imagination() -> None:
+    torch.manual_seed(0)
+    model = DreamerWorldModel(32, 2, dataclasses.replace(DEBUG, continuation_head=True))
+    assert model.continuation_head is not None
+    _, alive, _ = model.loss(*_batch())
+    _, dying, start = model.loss(*_batch(terminal_at=3))
+    assert dying["continuation_loss"] > alive["continuation_loss"]  # the terminal step costs more
+    actor_critic = ActorCritic(model.policy_feature_size, 2, model.config)
+    actor_loss, value_loss, _ = actor_critic.losses(model, start)
+    assert torch.isfinite(actor_loss) and torch.isfinite(value_loss)
+    assert DreamerWorldModel(32, 2, DEBUG).continuation_head is None  # off by default
+
+
+def test_replay_keeps_terminations_through_save_and_load(tmp_path) -> None:
+    buffer = ReplayBuffer(10, (4, 4, 3), 2)
+    for i in range(5):
+        buffer.add(np.full((4, 4, 3), i, np.uint8), np.zeros(2, np.float32), 1.0, i == 0, i == 4)
+    buffer.save(tmp_path / "replay.npz")
+    loaded = ReplayBuffer.load(tmp_path / "replay.npz")
+    assert loaded.is_terminal[:5].tolist() == [False, False, False, False, True]
+    batch = loaded.sample(3, 5, np.random.default_rng(0))
+    assert batch["is_terminal"].shape == (3, 5) and batch["is_terminal"][:, -1].all()
+
+
+def test_pretrain_updates_replace_the_first_burst_only() -> None:
+    cfg = dataclasses.replace(DEBUG, prefill=200, train_every=100, train_steps=2, pretrain_updates=5)
+    agent = DreamerAgent.build(gym.make("NoisySynthetic/Dot-diverse-v0", num_distractors=1), cfg)
+    agent.learn(200)
+    assert agent.updates == 5
+    agent.learn(300)
+    assert agent.updates == 7
+
+
+def test_every_parameter_in_exactly_one_optimiser() -> None:
+    model = DreamerWorldModel(32, 2, DEBUG)
+    every = tuple(model.parameters())
+    _check_groups(model, [OptimizerGroup("model", every, "model_loss", 1e-3, 100.0)])
+    with pytest.raises(ValueError, match="both optimiser groups"):
+        _check_groups(
+            model,
+            [
+                OptimizerGroup("a", every, "model_loss", 1e-3, 100.0),
+                OptimizerGroup("b", every[:1], "model_loss", 1e-3, 100.0),
+            ],
+        )
+    with pytest.raises(ValueError, match="in no optimiser group"):
+        _check_groups(model, [OptimizerGroup("model", every[1:], "model_loss", 1e-3, 100.0)])
