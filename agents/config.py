@@ -204,3 +204,87 @@ class OursConfig(WorldModelConfig):
         # The width is its own knob: the symmetric ablation changes the depth only (the paper's
         # table 2 varies decoder depth at equal width).
         return tuple(max(1, round(c * self.noise_decoder_width)) for c in self.decoder_channels)
+
+
+@dataclass(frozen=True)
+class DenoisedMDPConfig(WorldModelConfig):
+    """DenoisedMDP (Wang et al., ICML 2022; defaults: its official code's DMC settings).
+
+    Parts x (its prior takes the action) and y (without), optionally z (``z_part``, its Fig. 2c
+    variant for noise the action moves but the reward ignores). ``deterministic_size`` and
+    ``stochastic_size`` are x's; every part's MLPs are as wide as its belief (its code).
+    """
+
+    deterministic_size: int = 120
+    """Size of x's GRU belief."""
+    stochastic_size: int = 20
+    """Size of x's Gaussian state."""
+    y_deterministic_size: int = 120
+    """Size of y's GRU belief (its RoboDesk setting with z: 70)."""
+    y_stochastic_size: int = 20
+    """Size of y's Gaussian state (with z: 10)."""
+    z_part: bool = False
+    """Add the z part: prior on [x, y, z_{t-1}, action], posterior on [x, y, z belief, embedding]."""
+    z_deterministic_size: int = 70
+    """Size of z's GRU belief (when z_part)."""
+    z_stochastic_size: int = 10
+    """Size of z's Gaussian state (when z_part)."""
+    kl_y_weight: float = 0.25
+    """beta of y: its KL is weighted kl_scale * kl_y_weight (0.125 in its RoboDesk example)."""
+    kl_z_weight: float = 0.25
+    """beta of z: its KL is weighted kl_scale * kl_z_weight (when z_part)."""
+
+    @classmethod
+    def preset_overrides(cls, name: str) -> dict[str, Any]:
+        overrides = super().preset_overrides(name)
+        if name == "debug":
+            overrides.update(y_deterministic_size=32, y_stochastic_size=8, z_deterministic_size=16, z_stochastic_size=4)
+        return overrides
+
+
+@dataclass(frozen=True)
+class TIAConfig(WorldModelConfig):
+    """TIA, Task Informed Abstractions (Fu et al., ICML 2021; defaults: its official DMC config).
+
+    Two full streams, task and distractor, each with its own encoder, RSSM (both priors take the
+    action) and mask decoder; the shared fields (encoder_channels, decoder_channels, ...) size
+    both streams, as its config sizes them alike (cnn depth 26, RSSM 200/30).
+    """
+
+    encoder_channels: tuple[int, ...] = (26, 52, 104, 208)
+    """Conv channels of each stream's encoder (TIA's cnn depth 26: 1, 2, 4, 8 x 26)."""
+    embedding_size: int = 832
+    """Each stream's embedding (32 x cnn depth: the flattened conv output, no linear layer)."""
+    decoder_channels: tuple[int, ...] = (104, 52, 26)
+    """Transposed-conv channels of every decoder (4, 2, 1 x cnn depth)."""
+    hidden_size: int = 200
+    """Width of the RSSM MLPs (TIA: the belief size)."""
+    kl_scale: float | None = 1.0
+    """Weight of the task stream's KL (TIA: 1 at every image size)."""
+    distractor_deterministic_size: int = 200
+    """Size of the distractor stream's GRU belief."""
+    distractor_stochastic_size: int = 30
+    """Size of the distractor stream's Gaussian state."""
+    distractor_kl_scale: float = 1.0
+    """Weight of the distractor stream's KL (free nats as the task stream's)."""
+    adversarial_reward_scale: float = 20000.0
+    """Weight of the adversarial term: the distractor stream is pushed to raise the fitted
+    distractor reward head's NLL (TIA's disen_neg_rew_scale)."""
+    distractor_reconstruction_scale: float = 1.5
+    """Weight of the distractor-only reconstruction (TIA's disen_rec_scale)."""
+    distractor_reward_iterations: int = 20
+    """Adam steps fitting the distractor reward head on detached features before each update."""
+    distractor_reward_lr: float = 6e-4
+    """Learning rate of the distractor reward head's optimiser."""
+    pretrain_updates: int = 100
+    """Updates of the first burst (TIA: pretrain 100)."""
+
+    @classmethod
+    def preset_overrides(cls, name: str) -> dict[str, Any]:
+        overrides = super().preset_overrides(name)
+        if name == "debug":
+            overrides.update(
+                embedding_size=128, hidden_size=32, distractor_deterministic_size=32, distractor_stochastic_size=8,
+                distractor_reward_iterations=5, adversarial_reward_scale=100.0, pretrain_updates=0,
+            )  # fmt: skip
+        return overrides

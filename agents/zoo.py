@@ -12,6 +12,8 @@ AGENTS: dict[str, str] = {
     "ours": "agents.ours:OursAgent",
     "ours-symmetric": "agents.ours:OursSymmetricAgent",
     "dreamer": "agents.dreamer:DreamerAgent",
+    "denoised-mdp": "agents.denoised_mdp:DenoisedMDPAgent",
+    "tia": "agents.tia:TIAAgent",
     "random": "agents.random_agent:RandomAgent",
     "sb3-ppo": "agents.sb3:PPOAgent",
     "sb3-sac": "agents.sb3:SACAgent",
@@ -26,3 +28,10 @@ def agent_class(name: str) -> Any:
         raise ValueError(f"unknown agent {name!r}; choose from {', '.join(sorted(AGENTS))}.{hint}")
     module_name, class_name = AGENTS[name].split(":")
     return getattr(importlib.import_module(module_name), class_name)
+
+
+def world_model_agents() -> list[str]:
+    """Zoo names of the world-model agents (the ones the probe and the benchmarks train), in zoo order."""
+    from agents.world_model_agent import WorldModelAgent
+
+    return [name for name in AGENTS if issubclass(agent_class(name), WorldModelAgent)]

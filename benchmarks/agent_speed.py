@@ -1,7 +1,8 @@
-"""Updates/s of ``ours`` and ``dreamer`` at the ``paper`` size, side by side, and replay memory.
+"""Updates/s of every world-model agent at the ``paper`` size, side by side, their parameter
+counts, and replay memory.
 
     python benchmarks/agent_speed.py                     # 2 updates each, 50 x 50 at 64x64
-    python benchmarks/agent_speed.py --updates 5 --batch 16 --length 50
+    python benchmarks/agent_speed.py --updates 5 --batch 16 --length 50 --agents ours,dreamer,tia
 
 One update = one world-model step + one actor-critic step in imagination (batch x length
 sequences). Runs on CUDA where present (bf16 autocast, the configs' precision 'auto'), else CPU.
@@ -76,14 +77,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--size", type=int, default=64, choices=(32, 64, 96), help="image side")
     parser.add_argument("--noise-width", type=float, default=None, help="ours' noise decoder width (default 0.5)")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
+    parser.add_argument("--agents", default=None, help="comma-separated zoo names (default: every world-model agent)")
     args = parser.parse_args(argv)
+    from agents.zoo import world_model_agents
+
+    names = [a.strip() for a in args.agents.split(",") if a.strip()] if args.agents else world_model_agents()
+    names = [*names, *(["dreamer"] if "dreamer" not in names else [])]  # the reference of the ratios
     if args.threads:
         torch.set_num_threads(args.threads)
 
     env_kwargs = dict(size=args.size, action_repeat=2, episode_length=1000)
     results = {}
     agents = {}
-    for name in ("ours", "dreamer"):
+    for name in names:
         env = gym.make("NoisySynthetic/Dot-diverse-v0", **env_kwargs)
         cls = agent_class(name)
         cfg = cls.config_preset("paper")
@@ -95,7 +101,11 @@ def main(argv: list[str] | None = None) -> int:
         _fill(agent, max(2 * cfg.sequence_length, 600), np.random.default_rng(0))
         agent.update()  # warm-up (allocations, cuDNN autotune)
         agents[name] = agent
-        results[name] = {"params": sum(p.numel() for p in agent.world_model.parameters()), "times": []}
+        results[name] = {
+            "params": sum(p.numel() for p in agent.world_model.parameters()),
+            "policy_params": sum(p.numel() for p in agent.actor_critic.parameters()),
+            "times": [],
+        }
     # Interleave the timed updates so both agents see the same machine load.
     for _ in range(args.updates):
         for name, agent in agents.items():
@@ -105,17 +115,18 @@ def main(argv: list[str] | None = None) -> int:
             _sync(agent.device)
             results[name]["times"].append(time.perf_counter() - start)
 
-    any_agent = agents["ours"]
+    any_agent = agents["dreamer"]
     cfg = any_agent.config
-    paper = agent_class("ours").config_preset("paper")
+    paper = agent_class("dreamer").config_preset("paper")
     scale = (paper.batch_size * paper.sequence_length) / (cfg.batch_size * cfg.sequence_length)
     decisions = 1_000_000 / 2
     updates_per_million = 1_000_000 / paper.train_every * paper.train_steps
     precision = "bf16 autocast" if any_agent.use_bf16 else "fp32"
     print(f"device: {any_agent.device} ({precision}), torch threads {torch.get_num_threads()}")
-    print(
-        f"ours noise decoder channels {cfg.resolved_noise_decoder_channels}, depth {cfg.resolved_noise_decoder_depth}"
-    )
+    if "ours" in agents:
+        ours = agents["ours"].config
+        channels, depth = ours.resolved_noise_decoder_channels, ours.resolved_noise_decoder_depth
+        print(f"ours noise decoder channels {channels}, depth {depth}")
     print(f"batch {cfg.batch_size} x length {cfg.sequence_length}, image {args.size}x{args.size}, "
           f"action dims {len(any_agent.action_low)}, {args.updates} timed updates")  # fmt: skip
     for name, agent in agents.items():
@@ -123,11 +134,15 @@ def main(argv: list[str] | None = None) -> int:
         results[name]["seconds"] = seconds
         act = _time_predict(agent)
         hours = (updates_per_million * seconds * scale + decisions * act) / 3600
-        print(f"{name:8s} params {results[name]['params'] / 1e6:6.2f}M  {1 / seconds:8.3f} updates/s "
+        print(f"{name:14s} model {results[name]['params'] / 1e6:6.2f}M  actor-critic "
+              f"{results[name]['policy_params'] / 1e6:5.2f}M  {1 / seconds:8.3f} updates/s "
               f"({seconds:7.3f} s/update)  predict {act * 1e3:6.2f} ms  "
               f"projected {hours:7.1f} h per 1M env steps (paper schedule)")  # fmt: skip
-    ratio = results["ours"]["seconds"] / results["dreamer"]["seconds"]
-    print(f"ours / dreamer time per update: {ratio:.2f}x (target <= 1.6x)")
+    for name in agents:
+        if name != "dreamer":
+            ratio = results[name]["seconds"] / results["dreamer"]["seconds"]
+            target = " (target <= 1.6x)" if name == "ours" else ""
+            print(f"{name} / dreamer time per update: {ratio:.2f}x{target}")
     layout, measured = replay_memory(args.size, len(any_agent.action_low))
     raw = args.size * args.size * 3
     print(f"replay: {layout * 1e6 / 2**30:.2f} GiB per 1M frames by layout ({layout / raw:.4f}x raw frames), "

@@ -5,6 +5,8 @@ few seeds, through the harness (so each run leaves its run directory and ``probe
 prints agent x {state from s, state from z, noise from s, noise from z} as mean +- std over seeds,
 for the linear (ridge) and the non-linear (MLP) probe, on held-out test-split episodes. Agents
 with one latent (``dreamer``) have only the ``from s`` columns: their one latent holds both.
+It also trains the random agent on the same seeds and prints every agent's final return beside
+the random policy's (the learning check of each agent).
 
     python benchmarks/disentanglement.py                       # about 30 min on 2 cores
     python benchmarks/disentanglement.py --seeds 1 --steps 3000 --agents ours
@@ -34,7 +36,6 @@ from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
 
-WORLD_MODEL_AGENTS = ("ours", "ours-symmetric", "dreamer")
 COLUMNS = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 PROBES = {"linear": "r2_", "non-linear": "mlp_r2_"}
 
@@ -48,11 +49,12 @@ def _key_value(text: str) -> tuple[str, str]:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--agents", default=",".join(WORLD_MODEL_AGENTS), help="comma-separated zoo names")
+    p.add_argument("--agents", default=None, help="comma-separated zoo names (default: every world-model agent)")
     p.add_argument("--env", default="NoisySynthetic/Dot-diverse-v0")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
     p.add_argument("--steps", type=int, default=6000, help="env steps of training per run")
     p.add_argument("--probe-episodes", type=int, default=30, help="test-split episodes of the probe")
+    p.add_argument("--eval-episodes", type=int, default=10, help="test-split episodes of the final evaluation")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--set", dest="overrides", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument(
@@ -83,6 +85,28 @@ def summarise(probes: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, li
                 if values.size:
                     out[agent][kind][column] = [float(values.mean()), float(values.std()), int(values.size)]
     return out
+
+
+def final_returns(specs: list[RunSpec], results: list) -> dict[str, list[float]]:
+    """agent -> the final evaluation's mean return of each finished seed."""
+    out: dict[str, list[float]] = {}
+    for spec, result in zip(specs, results, strict=True):
+        rows = RunDir(spec.run_dir).read_evals()[0] if result.state == "done" else []
+        if rows:
+            out.setdefault(spec.agent, []).append(float(rows[-1]["mean"]))
+    return out
+
+
+def render_returns(returns: dict[str, list[float]]) -> list[str]:
+    """The learning check: each agent's final return beside the random policy's on the same episodes."""
+    random = np.array(returns.get("random", []), dtype=float)
+    lines = ["final return (test-split episodes, mean ± std over seeds)", "", "| agent | return | vs random |"]
+    lines.append("|---|---|---|")
+    for agent, values in returns.items():
+        array = np.array(values, dtype=float)
+        ratio = f"{array.mean() / random.mean():.2f}x" if random.size and agent != "random" else "–"
+        lines.append(f"| {agent} | {array.mean():.1f} ± {array.std():.1f} | {ratio} |")
+    return [*lines, ""]
 
 
 def render(summary: dict, title: str) -> str:
@@ -136,13 +160,16 @@ def diagnose(run: RunDir) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+    from agents.zoo import world_model_agents
+
+    agents = [a.strip() for a in args.agents.split(",") if a.strip()] if args.agents else world_model_agents()
+    trained = [*agents, "random"]  # the random policy's return on the same episodes: the learning check
     out = args.out or Path(tempfile.mkdtemp(prefix="disentanglement-"))
     protocol = Protocol(
         name="disentanglement",
         total_steps=args.steps,
         eval_every=args.steps,
-        eval_episodes=2,
+        eval_episodes=args.eval_episodes,
         episode_steps=None,
         seeds=args.seeds,
         agent_preset="debug",
@@ -156,12 +183,12 @@ def main(argv: list[str] | None = None) -> int:
             seed=seed,
             protocol=protocol,
             run_dir=str(RunDir.for_run(out, args.env, agent, seed).root),
-            overrides=tuple(args.overrides),
+            overrides=tuple(args.overrides) if agent != "random" else (),
             env_kwargs=env_kwargs,
             force=True,
             progress=False,
         )
-        for agent in agents
+        for agent in trained
         for seed in range(args.seeds)
     ]
     start = time.perf_counter()
@@ -187,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
     probes: dict[str, list[dict]] = {agent: [] for agent in agents}
     for spec, result in zip(specs, results, strict=True):
+        if spec.agent not in probes:
+            continue
         probe = RunDir(spec.run_dir).read_probe() if result.state == "done" else None
         if probe and probe.get("supported"):
             probes[spec.agent].append(probe)
@@ -202,10 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         + (f", --set {' '.join(f'{k}={v}' for k, v in args.overrides)}" if args.overrides else "")
         + f"; {minutes:.1f} min with {args.workers} workers; runs in {out}"
     )
+    returns = final_returns(specs, results)
     if args.json:
-        print(json.dumps({"title": title, "summary": summary, "per_seed": probes, "diagnostics": diagnostics}))
+        report = {"title": title, "summary": summary, "per_seed": probes, "returns": returns}
+        print(json.dumps({**report, "diagnostics": diagnostics}))
     else:
         print(render(summary, title))
+        print("\n".join(render_returns(returns)))
         for name, values in diagnostics.items():
             print(f"diagnostics {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in values.items()))
     return 1 if failed else 0

@@ -11,9 +11,9 @@ import numpy as np
 
 from leaderboard.metrics import best_mask, mean_std
 from leaderboard.records import Run
-from leaderboard.reported import ReportedCell, methods, task_labels
+from leaderboard.reported import PAPER_METHOD, ReportedCell, methods, task_labels
 
-AGENT_ORDER: tuple[str, ...] = ("ours", "dreamer")  # first columns; the rest alphabetically
+AGENT_ORDER: tuple[str, ...] = ("ours", "dreamer", "denoised-mdp", "tia")  # first columns; the rest alphabetically
 
 
 @dataclass
@@ -83,7 +83,13 @@ def build_table(
                 )
     if reported:
         paper_methods = methods(reported)
-        table.columns += [reported_column(m) for m in paper_methods]
+        # Each measured agent's paper column right beside it; the paper's other methods after.
+        columns: list[str] = []
+        for agent in agents:
+            columns.append(agent)
+            if PAPER_METHOD.get(agent) in paper_methods:
+                columns.append(reported_column(PAPER_METHOD[agent]))
+        table.columns = columns + [reported_column(m) for m in paper_methods if reported_column(m) not in columns]
         for cell in reported:
             if cell.task in tasks:
                 table.cells[(cell.task, reported_column(cell.method))] = Cell(cell.mean, cell.std, 3)

@@ -65,14 +65,17 @@ def test_paper_layout_with_reported_columns(runs_dir: Path) -> None:
 
     table = build_table("diverse", runs, load_reported("table1"))
     text = render_markdown(table)
-    paper = ("Dreamer", "TIA", "DenoisedMDP", "IFactor", "Ours")
-    head = "| Task | ours | dreamer | " + " | ".join(f"{m} [paper]" for m in paper) + " |"
+    # Each measured agent beside the paper's column of the same method, the paper's others after.
+    head = (
+        "| Task | ours | Ours [paper] | dreamer | Dreamer [paper] | TIA [paper] | DenoisedMDP [paper] "
+        "| IFactor [paper] |"
+    )
     assert head in text
     assert (
-        "| Cheetah Run | **520.00 ± 20.00** | 150.00 ± 50.00 | 144.03 ± 59.20 | 351.91 ± 127.79 | "
-        "221.83 ± 41.74 | 248.35 ± 104.87 | **520.57 ± 130.84** |"
+        "| Cheetah Run | **520.00 ± 20.00** | **520.57 ± 130.84** | 150.00 ± 50.00 | 144.03 ± 59.20 | "
+        "351.91 ± 127.79 | 221.83 ± 41.74 | 248.35 ± 104.87 |"
     ) in text
-    assert "| Walker Run | 440.00 ± 40.00 | **500.00 ± 0.00** |" in text
+    assert "| Walker Run | 440.00 ± 40.00 | **437.20 ± 71.80** | **500.00 ± 0.00** |" in text
     assert text.index("Cheetah Run") < text.index("Walker Run")  # the paper's row order
     assert "not measured here" in text and "seeds per cell: 3" in text
     latex = render_latex(table)

@@ -1,0 +1,127 @@
+"""DenoisedMDP (Wang et al., "Denoised MDPs", ICML 2022) on the shared kit.
+
+Latent parts, each a GRU belief + Gaussian state (sizes in ``DenoisedMDPConfig``):
+
+- x: prior p(x_t | x_{t-1}, a_{t-1}) (controllable, reward-relevant signal);
+- y: prior p(y_t | y_{t-1}) (no action: uncontrollable);
+- z (``z_part``, the paper's Fig. 2c variant): prior p(z_t | x_t, y_t, z_{t-1}, a_{t-1}),
+  posterior q(z_t | x_t, y_t, h^z_t, o_t).
+
+One joint posterior q(x_t, y_t | h^x_t, h^y_t, h^z_{t-1}, z_{t-1}, o_t) (an MLP as wide as the
+two beliefs); one decoder p(o_t | x_t, y_t, z_t); reward r_t = f_x(x_t) + f_y(y_t) (a head per
+part, summed); loss = reconstruction + reward NLL + alpha * (max(KL_x, free nats) + beta_y KL_y
++ beta_z KL_z). Policy, value and imagination use x only (with the x term of the reward).
+Shapes as in ``agents.world_model``: beliefs (B, D_part), states (B, S_part), embedding (B, E).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import torch
+from torch import nn
+
+from agents.config import DenoisedMDPConfig
+from agents.networks import ConvDecoder, ConvEncoder
+from agents.rssm import RSSM, Gaussian, LatentState
+from agents.world_model import Latents, WorldModel
+from agents.world_model_agent import WorldModelAgent
+
+
+class DenoisedMDPWorldModel(WorldModel):
+    """Parts: 0 = x, 1 = y, 2 = z (when ``z_part``). One decoder on all parts."""
+
+    config: DenoisedMDPConfig
+    reward_parts: ClassVar[tuple[int, ...]] = (0, 1)
+    policy_parts: ClassVar[tuple[int, ...]] = (0,)
+
+    def build_encoder(self) -> nn.Module:
+        cfg = self.config
+        return ConvEncoder(self.image_size, cfg.encoder_channels, cfg.embedding_size, always_project=True)
+
+    def build_parts(self) -> list[RSSM]:
+        cfg = self.config
+        x = RSSM(
+            cfg.embedding_size, self.action_size, cfg.deterministic_size, cfg.stochastic_size,
+            cfg.deterministic_size, cfg.min_std, own_posterior=False,
+        )  # fmt: skip
+        y = RSSM(
+            cfg.embedding_size, 0, cfg.y_deterministic_size, cfg.y_stochastic_size,
+            cfg.y_deterministic_size, cfg.min_std, own_posterior=False,
+        )  # fmt: skip
+        parts = [x, y]
+        z_features = 0
+        if cfg.z_part:
+            xy_features = x.feature_size + y.feature_size
+            z = RSSM(
+                cfg.embedding_size, self.action_size, cfg.z_deterministic_size, cfg.z_stochastic_size,
+                cfg.z_deterministic_size, cfg.min_std, condition_size=xy_features,
+                transition_condition_size=xy_features,
+            )  # fmt: skip
+            parts.append(z)
+            z_features = z.feature_size
+        joint_width = cfg.deterministic_size + cfg.y_deterministic_size
+        self.joint_posterior = nn.Sequential(
+            nn.Linear(joint_width + z_features + cfg.embedding_size, joint_width),
+            nn.ELU(),
+            nn.Linear(joint_width, 2 * (cfg.stochastic_size + cfg.y_stochastic_size)),
+        )
+        self.decoder = ConvDecoder(
+            sum(p.feature_size for p in parts), self.image_size, cfg.decoder_channels, cfg.decoder_depth, 3,
+            cfg.embedding_size,
+        )  # fmt: skip
+        self.probe_parts = {"s": (0,), "z": tuple(range(1, len(parts)))}
+        return parts
+
+    def step(
+        self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
+    ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
+        cfg = self.config
+        x_rssm, y_rssm = self.parts[0], self.parts[1]
+        x_belief = x_rssm.transition(latents[0], action)
+        y_belief = y_rssm.transition(latents[1], None)
+        priors = [x_rssm.prior(x_belief), y_rssm.prior(y_belief)]
+        previous_z = [RSSM.features(latents[2])] if cfg.z_part else []
+        raw = self.joint_posterior(torch.cat([x_belief, y_belief, *previous_z, embedding], -1)).float()
+        mean, raw_std = raw.chunk(2, -1)
+        sizes = [cfg.stochastic_size, cfg.y_stochastic_size]
+        x_post, y_post = (
+            Gaussian(m, nn.functional.softplus(s) + cfg.min_std)
+            for m, s in zip(mean.split(sizes, -1), raw_std.split(sizes, -1), strict=True)
+        )
+        posteriors = [x_post, y_post]
+        x = x_post.rsample() if sample else x_post.mean
+        y = y_post.rsample() if sample else y_post.mean
+        new = [LatentState(x_belief, x), LatentState(y_belief, y)]
+        if cfg.z_part:
+            z_rssm = self.parts[2]
+            xy = torch.cat([RSSM.features(new[0]), RSSM.features(new[1])], -1)
+            z_belief = z_rssm.transition(latents[2], action, condition=xy)
+            z_post = z_rssm.posterior(z_belief, embedding, condition=xy)
+            priors.append(z_rssm.prior(z_belief))
+            posteriors.append(z_post)
+            new.append(LatentState(z_belief, z_post.rsample() if sample else z_post.mean))
+        return tuple(new), priors, posteriors
+
+    def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
+        image = self.decoder(torch.cat([RSSM.features(lat) for lat in latents], -1))
+        return {"observation": image}
+
+    def kl_weights(self) -> list[tuple[float, float]]:
+        cfg = self.config
+        alpha = cfg.resolved_kl_scale(self.image_size)
+        weights = [(alpha, cfg.free_nats), (alpha * cfg.kl_y_weight, 0.0)]
+        if cfg.z_part:
+            weights.append((alpha * cfg.kl_z_weight, 0.0))
+        return weights
+
+
+class DenoisedMDPAgent(WorldModelAgent):
+    """DenoisedMDP's agent: Dreamer-style actor-critic on x alone."""
+
+    config_class: ClassVar[type[DenoisedMDPConfig]] = DenoisedMDPConfig
+    agent_name: ClassVar[str] = "denoised-mdp"
+
+    @classmethod
+    def build_world_model(cls, image_size: int, action_size: int, config: DenoisedMDPConfig) -> WorldModel:
+        return DenoisedMDPWorldModel(image_size, action_size, config)

@@ -1,0 +1,205 @@
+"""TIA, Task Informed Abstractions (Fu et al., ICML 2021) on the shared kit.
+
+Two full streams, each with its own conv encoder and RSSM (both priors take the action):
+part 0 = task stream, part 1 = distractor stream. Decoders:
+
+- each stream's mask decoder gives RGB (..., 3, H, W) and 3 mask-feature channels; a learned
+  1x1 conv + sigmoid over the 6 mask features of both gives m (..., 1, H, W) and the joint image
+  o = m * o_task + (1 - m) * o_distractor, Normal(o, 1);
+- a further decoder reconstructs the observation from the distractor stream alone.
+
+Losses, each with its own Adam (its official code's split):
+
+- task (encoder, RSSM, reward head): kl_scale * max(mean KL_task, free nats) - log p(o | joint)
+  - log p(r | task);
+- distractor (encoder, RSSM, distractor-only decoder): distractor_kl_scale * max(mean KL_dist,
+  free nats) - adversarial_reward_scale * NLL(r | fitted distractor reward head) - log p(o |
+  joint) - distractor_reconstruction_scale * log p(o | distractor alone);
+- joint decoder (both mask decoders and the 1x1 conv): the sum of the two;
+- distractor reward head: fitted by its own optimiser for ``distractor_reward_iterations`` steps
+  on detached distractor features inside every update, before the adversarial term reads it.
+
+Free nats apply after the mean over time and batch (TIA's ``tf.maximum(mean KL, free_nats)``).
+Policy, value and imagination use the task stream only.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import torch
+from torch import nn
+
+from agents.config import TIAConfig
+from agents.losses import gaussian_kl, image_nll, scalar_nll
+from agents.networks import ConvDecoder, ConvEncoder, ScalarHead, preprocess
+from agents.rssm import RSSM, Gaussian, LatentState
+from agents.world_model import Latents, OptimizerGroup, WorldModel
+from agents.world_model_agent import WorldModelAgent
+
+
+class TwoEncoders(nn.Module):
+    """Images (..., 3, H, W) -> [task embedding, distractor embedding] concatenated (..., 2 E)."""
+
+    def __init__(self, image_size: int, channels: tuple[int, ...], embedding_size: int) -> None:
+        super().__init__()
+        self.task = ConvEncoder(image_size, channels, embedding_size)
+        self.distractor = ConvEncoder(image_size, channels, embedding_size)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.task(images), self.distractor(images)], -1)
+
+
+class TIAWorldModel(WorldModel):
+    """Parts: 0 = task stream, 1 = distractor stream."""
+
+    config: TIAConfig
+    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {"s": (0,), "z": (1,)}
+
+    def build_encoder(self) -> nn.Module:
+        cfg = self.config
+        return TwoEncoders(self.image_size, cfg.encoder_channels, cfg.embedding_size)
+
+    def build_parts(self) -> list[RSSM]:
+        cfg = self.config
+        task = RSSM(
+            cfg.embedding_size, self.action_size, cfg.deterministic_size, cfg.stochastic_size, cfg.hidden_size,
+            cfg.min_std,
+        )  # fmt: skip
+        distractor = RSSM(
+            cfg.embedding_size, self.action_size, cfg.distractor_deterministic_size, cfg.distractor_stochastic_size,
+            cfg.hidden_size, cfg.min_std,
+        )  # fmt: skip
+
+        def decoder(features: int, channels: int) -> ConvDecoder:
+            return ConvDecoder(
+                features, self.image_size, cfg.decoder_channels, cfg.decoder_depth, channels, cfg.embedding_size,
+                relu_after_linear=False,
+            )  # fmt: skip
+
+        self.task_decoder = decoder(task.feature_size, 6)
+        self.distractor_decoder = decoder(distractor.feature_size, 6)
+        self.mask_conv = nn.Conv2d(6, 1, 1)
+        self.distractor_only_decoder = decoder(distractor.feature_size, 3)
+        self.distractor_reward_head = ScalarHead(distractor.feature_size, cfg.head_hidden_size, cfg.reward_layers)
+        return [task, distractor]
+
+    def step(
+        self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
+    ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
+        new, priors, posteriors = [], [], []
+        for rssm, latent, part_embedding in zip(self.parts, latents, embedding.chunk(2, -1), strict=True):
+            belief = rssm.transition(latent, action)
+            posterior = rssm.posterior(belief, part_embedding)
+            priors.append(rssm.prior(belief))
+            posteriors.append(posterior)
+            new.append(LatentState(belief, posterior.rsample() if sample else posterior.mean))
+        return tuple(new), priors, posteriors
+
+    def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
+        task_out = self.task_decoder(RSSM.features(latents[0]))
+        distractor_out = self.distractor_decoder(RSSM.features(latents[1]))
+        mask_features = torch.cat([task_out[..., 3:, :, :], distractor_out[..., 3:, :, :]], -3)
+        lead = mask_features.shape[:-3]
+        logits = self.mask_conv(mask_features.reshape(-1, *mask_features.shape[-3:]))
+        mask = torch.sigmoid(logits.float()).reshape(*lead, 1, *logits.shape[-2:])
+        task_img, distractor_img = task_out[..., :3, :, :], distractor_out[..., :3, :, :]
+        return {
+            "observation": mask * task_img + (1 - mask) * distractor_img,
+            "state": task_img,
+            "noise": distractor_img,
+            "mask": mask,
+            "noise_only": self.distractor_only_decoder(RSSM.features(latents[1])),
+        }
+
+    def kl_weights(self) -> list[tuple[float, float]]:
+        cfg = self.config
+        return [(cfg.resolved_kl_scale(self.image_size), cfg.free_nats), (cfg.distractor_kl_scale, cfg.free_nats)]
+
+    def optimizer_groups(self) -> list[OptimizerGroup]:
+        cfg = self.config
+        task = [*self.encoder.task.parameters(), *self.parts[0].parameters(), *self.reward_head.parameters()]
+        if self.continuation_head is not None:
+            task += list(self.continuation_head.parameters())
+        distractor = [
+            *self.encoder.distractor.parameters(), *self.parts[1].parameters(),
+            *self.distractor_only_decoder.parameters(),
+        ]  # fmt: skip
+        joint = [*self.task_decoder.parameters(), *self.distractor_decoder.parameters(), *self.mask_conv.parameters()]
+        return [
+            OptimizerGroup("model", tuple(task), "model_loss", cfg.model_lr, cfg.grad_clip),
+            OptimizerGroup("distractor", tuple(distractor), "distractor_loss", cfg.model_lr, cfg.grad_clip),
+            OptimizerGroup("decoder", tuple(joint), "decoder_loss", cfg.model_lr, cfg.grad_clip),
+        ]
+
+    def inner_groups(self) -> list[OptimizerGroup]:
+        cfg = self.config
+        parameters = tuple(self.distractor_reward_head.parameters())
+        return [
+            OptimizerGroup(
+                "distractor_reward", parameters, "distractor_reward", cfg.distractor_reward_lr, cfg.grad_clip
+            )
+        ]
+
+    def loss(
+        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
+        is_terminal: torch.Tensor | None = None,
+    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+        cfg = self.config
+        latents, priors, posteriors = self.observe(obs, actions, is_first)
+        stacked = self.stack(latents)
+        images = self.decode(stacked)
+        target = preprocess(obs)
+        joint = image_nll(images["observation"], target)
+        reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
+        (task_weight, free_nats), (distractor_weight, _) = self.kl_weights()
+        kls = [
+            gaussian_kl(post, prior).mean()
+            for post, prior in zip(self.stack_gaussians(posteriors), self.stack_gaussians(priors), strict=True)
+        ]
+        model_loss = task_weight * kls[0].clamp(min=free_nats) + joint + cfg.reward_loss_scale * reward_loss
+        metrics = {"reconstruction": joint, "reward_loss": reward_loss, "kl_0": kls[0], "kl_1": kls[1]}
+        if self.continuation_head is not None:
+            logits = self.continuation_head(self.policy_features(self.select_policy(stacked))).float()
+            alive = torch.ones_like(logits) if is_terminal is None else (~is_terminal).float()
+            continuation = nn.functional.binary_cross_entropy_with_logits(logits, alive)
+            model_loss = model_loss + cfg.continuation_loss_scale * continuation
+            metrics["continuation_loss"] = continuation
+        distractor_features = RSSM.features(stacked[1])
+        fitted = self.fit_inner(
+            "distractor_reward",
+            lambda: scalar_nll(self.distractor_reward_head(distractor_features.detach()), rewards),
+            cfg.distractor_reward_iterations,
+        )
+        adversarial = scalar_nll(self.distractor_reward_head(distractor_features), rewards)
+        distractor_only = image_nll(images["noise_only"], target)
+        distractor_loss = (
+            distractor_weight * kls[1].clamp(min=free_nats)
+            - cfg.adversarial_reward_scale * adversarial
+            + joint
+            + cfg.distractor_reconstruction_scale * distractor_only
+        )
+        metrics.update(
+            distractor_reward_fit=fitted, distractor_reward_loss=adversarial,
+            distractor_only_reconstruction=distractor_only, model_loss=model_loss, distractor_loss=distractor_loss,
+        )  # fmt: skip
+        start = tuple(
+            LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in part)) for part in self.select_policy(stacked)
+        )
+        losses = {
+            "model_loss": model_loss,
+            "distractor_loss": distractor_loss,
+            "decoder_loss": model_loss + distractor_loss,
+        }
+        return losses, {k: float(v.detach()) for k, v in metrics.items()}, start
+
+
+class TIAAgent(WorldModelAgent):
+    """TIA's agent: Dreamer v1's actor-critic on the task stream."""
+
+    config_class: ClassVar[type[TIAConfig]] = TIAConfig
+    agent_name: ClassVar[str] = "tia"
+
+    @classmethod
+    def build_world_model(cls, image_size: int, action_size: int, config: TIAConfig) -> WorldModel:
+        return TIAWorldModel(image_size, action_size, config)

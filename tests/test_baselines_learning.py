@@ -1,0 +1,42 @@
+"""Each baseline learns: its final return beats the random policy's, over three seeds (slow).
+
+Runs the disentanglement benchmark's own measurement (``benchmarks/disentanglement.py``: the
+harness trains the agent and the random agent on seeds 0-2 of the synthetic env for 6000 env
+steps and evaluates each on 10 test-split episodes), so the test and the docs' numbers are one
+measurement. About 10-30 minutes per agent on one core.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "disentanglement.py"
+# Measured (docs/agents.md, the benchmark's returns table): mean final return over seeds 0-2 as a
+# multiple of the random policy's. The margins sit below those measurements.
+MIN_RATIO = {"denoised-mdp": 1.1, "tia": 1.1}
+
+
+def _benchmark():
+    spec = importlib.util.spec_from_file_location("disentanglement_benchmark", BENCHMARK)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(3600)
+@pytest.mark.parametrize("agent", sorted(MIN_RATIO))
+def test_baseline_beats_random_over_seeds(agent: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    code = _benchmark().main(["--agents", agent, "--seeds", "3", "--workers", "1", "--json", "--out", str(tmp_path)])
+    assert code == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    returns = {name: np.array(values) for name, values in report["returns"].items()}
+    assert len(returns[agent]) == len(returns["random"]) == 3
+    ratio = returns[agent].mean() / returns["random"].mean()
+    print(agent, "final returns", returns[agent], "random", returns["random"], f"ratio {ratio:.2f}")
+    assert ratio > MIN_RATIO[agent]
