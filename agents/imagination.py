@@ -48,6 +48,9 @@ class ActorCritic(nn.Module):
         )  # fmt: skip
         self.value = ScalarHead(feature_size, config.head_hidden_size, config.value_layers)
 
+    def after_update(self) -> None:
+        """Called after every actor-critic step (DreamerV3 moves its slow critic here); nothing here."""
+
     def imagine(self, model: WorldModel, start: Latents, horizon: int) -> tuple[torch.Tensor, list[Latents]]:
         """Policy features (horizon + 1, N, F) of the start states (policy parts, each (N, ...)) and
         of ``horizon`` imagined steps, with the latents of every step."""

@@ -48,9 +48,9 @@ class OptimizerGroup:
 class SummedHeads(nn.Module):
     """One scalar head per part, their outputs summed: features [(..., F_i)] -> (...,)."""
 
-    def __init__(self, feature_sizes: list[int], hidden_size: int, layers: int) -> None:
+    def __init__(self, heads: list[nn.Module]) -> None:
         super().__init__()
-        self.heads = nn.ModuleList(ScalarHead(size, hidden_size, layers) for size in feature_sizes)
+        self.heads = nn.ModuleList(heads)
 
     def forward(self, features: list[torch.Tensor]) -> torch.Tensor:
         return sum(head(f) for head, f in zip(self.heads, features, strict=True))
@@ -75,13 +75,7 @@ class WorldModel(nn.Module, abc.ABC):
         self.config = config
         self.encoder = self.build_encoder()
         self.parts = nn.ModuleList(self.build_parts())
-        sizes = [self.parts[i].feature_size for i in self.reward_parts]
-        self.reward_head = SummedHeads(sizes, config.head_hidden_size, config.reward_layers)
-        self.continuation_head = (
-            ScalarHead(self.policy_feature_size, config.head_hidden_size, config.reward_layers)
-            if config.continuation_head
-            else None
-        )
+        self.reward_head, self.continuation_head = self.build_heads()
         self.inner_optimizers: dict[str, torch.optim.Optimizer] = {}  # set by the agent (inner_groups)
 
     # -- what subclasses define ---------------------------------------------------------------
@@ -89,6 +83,19 @@ class WorldModel(nn.Module, abc.ABC):
         """Images (..., 3, H, W) -> the embedding ``step`` receives (one conv encoder by default)."""
         cfg = self.config
         return ConvEncoder(self.image_size, cfg.encoder_channels, cfg.embedding_size)
+
+    def build_heads(self) -> tuple[SummedHeads, nn.Module | None]:
+        """The reward heads (one per reward part, each mapping features to the predicted reward)
+        and the continuation head (features -> logit) if ``continuation_head``."""
+        cfg = self.config
+        sizes = [self.parts[i].feature_size for i in self.reward_parts]
+        heads = SummedHeads([ScalarHead(size, cfg.head_hidden_size, cfg.reward_layers) for size in sizes])
+        continuation = (
+            ScalarHead(self.policy_feature_size, cfg.head_hidden_size, cfg.reward_layers)
+            if cfg.continuation_head
+            else None
+        )
+        return heads, continuation
 
     @abc.abstractmethod
     def build_parts(self) -> list[RSSM]:

@@ -92,6 +92,11 @@ class WorldModelAgent:
         raise NotImplementedError
 
     @classmethod
+    def build_actor_critic(cls, feature_size: int, action_size: int, config: Any) -> ActorCritic:
+        """The actor and critic on the policy parts' features (Dreamer v1's by default)."""
+        return ActorCritic(feature_size, action_size, config)
+
+    @classmethod
     def build(cls, env: gym.Env, config: WorldModelConfig | None = None) -> WorldModelAgent:
         return cls(env, config if config is not None else cls.config_preset("paper"))
 
@@ -114,15 +119,18 @@ class WorldModelAgent:
         self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
         torch.manual_seed(config.seed)
         self.world_model = self.build_world_model(image_size, action_size, config).to(self.device)
-        self.actor_critic = ActorCritic(self.world_model.policy_feature_size, action_size, config).to(self.device)
+        self.actor_critic = self.build_actor_critic(self.world_model.policy_feature_size, action_size, config)
+        self.actor_critic = self.actor_critic.to(self.device)
         adam = dict(eps=config.adam_eps)
         self.model_groups = self.world_model.optimizer_groups()
         inner = self.world_model.inner_groups()
         _check_groups(self.world_model, [*self.model_groups, *inner])
         self.model_optimizers = {g.name: torch.optim.Adam(g.parameters, lr=g.lr, **adam) for g in self.model_groups}
         self.world_model.inner_optimizers = {g.name: torch.optim.Adam(g.parameters, lr=g.lr, **adam) for g in inner}
-        self.actor_optimizer = torch.optim.Adam(self.actor_critic.actor.parameters(), lr=config.actor_lr, **adam)
-        self.value_optimizer = torch.optim.Adam(self.actor_critic.value.parameters(), lr=config.value_lr, **adam)
+        policy_eps = dict(eps=config.adam_eps if config.policy_adam_eps is None else config.policy_adam_eps)
+        self.policy_grad_clip = config.grad_clip if config.policy_grad_clip is None else config.policy_grad_clip
+        self.actor_optimizer = torch.optim.Adam(self.actor_critic.actor.parameters(), lr=config.actor_lr, **policy_eps)
+        self.value_optimizer = torch.optim.Adam(self.actor_critic.value.parameters(), lr=config.value_lr, **policy_eps)
         self.replay = ReplayBuffer(config.replay_capacity, env.observation_space.shape, action_size)
         self.rng = np.random.default_rng(np.random.SeedSequence([config.seed, 1]))
         self.env_steps = 0
@@ -224,7 +232,6 @@ class WorldModelAgent:
 
     def update(self) -> dict[str, float]:
         """One world-model update and one actor-critic update; returns the metrics."""
-        cfg = self.config
         batch = self.sample_batch()
         with self._autocast():
             losses, metrics, start = self.world_model.loss(
@@ -235,12 +242,13 @@ class WorldModelAgent:
             actor_loss, value_loss, ac_metrics = self.actor_critic.losses(self.world_model, start)
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.actor_critic.actor.parameters(), cfg.grad_clip)
+        torch.nn.utils.clip_grad_norm_(self.actor_critic.actor.parameters(), self.policy_grad_clip)
         self.actor_optimizer.step()
         self.value_optimizer.zero_grad(set_to_none=True)
         value_loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.actor_critic.value.parameters(), cfg.grad_clip)
+        torch.nn.utils.clip_grad_norm_(self.actor_critic.value.parameters(), self.policy_grad_clip)
         self.value_optimizer.step()
+        self.actor_critic.after_update()
         self.updates += 1
         self._metrics = {**metrics, **ac_metrics}
         return self._metrics

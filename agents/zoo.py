@@ -14,6 +14,7 @@ AGENTS: dict[str, str] = {
     "dreamer": "agents.dreamer:DreamerAgent",
     "denoised-mdp": "agents.denoised_mdp:DenoisedMDPAgent",
     "tia": "agents.tia:TIAAgent",
+    "dreamerv3": "agents.dreamerv3:DreamerV3Agent",
     "random": "agents.random_agent:RandomAgent",
     "sb3-ppo": "agents.sb3:PPOAgent",
     "sb3-sac": "agents.sb3:SACAgent",

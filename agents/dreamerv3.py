@@ -1,0 +1,216 @@
+"""DreamerV3 (Hafner et al., "Mastering Diverse Domains through World Models") on the shared kit.
+
+World model: a categorical RSSM (``groups`` x ``classes`` one-hot latents, 1 % unimix,
+straight-through samples, a LayerNorm GRU belief), a LayerNorm + SiLU conv encoder and decoder
+(images by MSE), a two-hot reward head over symlog bins and a continuation head, both on
+[belief, state]. Loss: image MSE + two-hot reward CE + continuation CE + KL balancing
+(0.5 max(1, KL(sg(q) || p)) + 0.1 max(1, KL(q || sg(p)))).
+
+Actor-critic on imagined trajectories (horizon 15, gamma 0.997 times the predicted
+continuation, lambda 0.95): the actor is a Normal with tanh mean and a bounded std, its samples
+clipped to [-1, 1], trained by back-propagating the normalised returns through the dynamics
+(returns divided by max(1, EMA of P95 - P5)) with an entropy bonus of 3e-4; the critic is a
+two-hot head trained on the lambda-returns and regularised towards a slow EMA copy (rate 0.02).
+Shapes: features (..., F) with F = deterministic_size + groups * classes.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import ClassVar
+
+import torch
+from torch import nn
+from torch.distributions import Independent, Normal
+
+from agents.config import DreamerV3Config
+from agents.dreamerv3_networks import CategoricalRSSM, Decoder, Encoder, mlp, zero_output
+from agents.dreamerv3_ops import kl_balance, normalise_returns, twohot_bins, twohot_loss, twohot_mean
+from agents.imagination import ActorCritic, frozen
+from agents.losses import lambda_returns
+from agents.networks import preprocess
+from agents.rssm import RSSM, LatentState
+from agents.world_model import Latents, SummedHeads, WorldModel
+from agents.world_model_agent import WorldModelAgent
+
+
+class TwoHotHead(nn.Module):
+    """Features (..., F) -> the predicted scalar (...) in real units; ``logits`` gives the bins'."""
+
+    def __init__(self, feature_size: int, units: int, layers: int) -> None:
+        super().__init__()
+        self.net = zero_output(mlp(feature_size, len(twohot_bins()), units, layers))
+        self.register_buffer("bins", twohot_bins(), persistent=False)
+
+    def logits(self, features: torch.Tensor) -> torch.Tensor:
+        return self.net(features)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return twohot_mean(self.logits(features), self.bins)
+
+
+class LogitHead(nn.Module):
+    """Features (..., F) -> one logit (...) (the continuation head)."""
+
+    def __init__(self, feature_size: int, units: int, layers: int) -> None:
+        super().__init__()
+        self.net = mlp(feature_size, 1, units, layers)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.net(features).squeeze(-1)
+
+
+class DreamerV3WorldModel(WorldModel):
+    """One categorical RSSM (part 0), one decoder, two-hot reward and continuation heads."""
+
+    config: DreamerV3Config
+
+    def build_encoder(self) -> nn.Module:
+        return Encoder(self.image_size, self.config.cnn_depth)
+
+    def build_parts(self) -> list[CategoricalRSSM]:  # type: ignore[override]
+        cfg = self.config
+        rssm = CategoricalRSSM(
+            self.encoder.embedding_size, self.action_size, cfg.deterministic_size, cfg.stochastic_groups,
+            cfg.stochastic_classes, cfg.hidden_size, cfg.unimix,
+        )  # fmt: skip
+        self.decoder = Decoder(rssm.feature_size, self.image_size, cfg.cnn_depth)
+        return [rssm]
+
+    def build_heads(self) -> tuple[SummedHeads, nn.Module | None]:
+        cfg = self.config
+        size = self.parts[0].feature_size
+        reward = SummedHeads([TwoHotHead(size, cfg.head_hidden_size, cfg.reward_layers)])
+        continuation = LogitHead(size, cfg.head_hidden_size, cfg.reward_layers) if cfg.continuation_head else None
+        return reward, continuation
+
+    def step(
+        self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
+    ) -> tuple[Latents, list[torch.Tensor], list[torch.Tensor]]:  # type: ignore[override]
+        rssm = self.parts[0]
+        belief = rssm.transition(latents[0], action)
+        prior, posterior = rssm.prior(belief), rssm.posterior(belief, embedding)
+        return (LatentState(belief, rssm.sample(posterior, mode=not sample)),), [prior], [posterior]
+
+    def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
+        return {"observation": self.decoder(RSSM.features(latents[0]))}
+
+    def kl_weights(self) -> list[tuple[float, float]]:
+        cfg = self.config
+        return [(cfg.dyn_scale, cfg.free_nats)]
+
+    def loss(
+        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
+        is_terminal: torch.Tensor | None = None,
+    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+        cfg = self.config
+        latents, priors, posteriors = self.observe(obs, actions, is_first)
+        stacked = self.stack(latents)
+        features = RSSM.features(stacked[0])
+        target = preprocess(obs)
+        image = (self.decoder(features).float() - target).pow(2).sum((-3, -2, -1)).mean()
+        head = self.reward_head.heads[0]
+        reward = twohot_loss(head.logits(features), rewards, head.bins).mean()
+        kl, dyn, rep = kl_balance(
+            torch.stack([p[0] for p in posteriors]), torch.stack([p[0] for p in priors]),
+            cfg.dyn_scale, cfg.rep_scale, cfg.free_nats,
+        )  # fmt: skip
+        loss = image + cfg.reward_loss_scale * reward + kl.mean()
+        metrics = {"reconstruction": image, "reward_loss": reward, "kl_dyn": dyn.mean(), "kl_rep": rep.mean()}
+        if self.continuation_head is not None:
+            alive = torch.ones_like(rewards) if is_terminal is None else (~is_terminal).float()
+            continuation = nn.functional.binary_cross_entropy_with_logits(self.continuation_head(features), alive)
+            loss = loss + cfg.continuation_loss_scale * continuation
+            metrics["continuation_loss"] = continuation
+        metrics["model_loss"] = loss
+        start = (LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in stacked[0])),)
+        return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
+
+
+class V3Actor(nn.Module):
+    """Features (..., F) -> a Normal over actions (..., A): mean tanh(raw), std in [min, max]
+    (sigmoid(raw + 2) scaled); samples are clipped to [-1, 1] with a straight-through gradient."""
+
+    def __init__(self, feature_size: int, action_size: int, config: DreamerV3Config) -> None:
+        super().__init__()
+        self.net = mlp(feature_size, 2 * action_size, config.head_hidden_size, config.actor_layers)
+        self.min_std, self.max_std = config.actor_min_std, config.actor_max_std
+
+    def distribution(self, features: torch.Tensor) -> Independent:
+        mean, raw_std = self.net(features).float().chunk(2, -1)
+        std = (self.max_std - self.min_std) * torch.sigmoid(raw_std + 2.0) + self.min_std
+        return Independent(Normal(torch.tanh(mean), std), 1)
+
+    def act(self, features: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+        dist = self.distribution(features)
+        if deterministic:
+            return dist.mean
+        sample = dist.rsample()
+        return sample / torch.clamp(sample.abs(), min=1.0).detach()
+
+
+class ActorCriticV3(ActorCritic):
+    """DreamerV3's actor, two-hot critic with its slow copy, and the return normaliser's EMA."""
+
+    def __init__(self, feature_size: int, action_size: int, config: DreamerV3Config) -> None:
+        nn.Module.__init__(self)
+        self.config = config
+        self.actor = V3Actor(feature_size, action_size, config)
+        self.value = TwoHotHead(feature_size, config.head_hidden_size, config.value_layers)
+        self.slow_value = copy.deepcopy(self.value).requires_grad_(False)
+        self.register_buffer("return_range", torch.zeros(2))
+
+    def after_update(self) -> None:
+        rate = self.config.slow_critic_rate
+        with torch.no_grad():
+            for slow, fast in zip(self.slow_value.parameters(), self.value.parameters(), strict=True):
+                slow.mul_(1 - rate).add_(rate * fast)
+
+    def losses(self, model: WorldModel, start: Latents) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
+        cfg = self.config
+        with frozen(model, self.value):
+            latents, features, entropies = start, [model.policy_features(start)], []
+            for _ in range(cfg.imagination_horizon):
+                entropies.append(self.actor.distribution(features[-1].detach()).entropy())
+                latents = model.imagine_step(latents, self.actor.act(features[-1].detach()))
+                features.append(model.policy_features(latents))
+            features = torch.stack(features)
+            rewards = model.reward_head.heads[0](features[1:])
+            discount = cfg.discount * torch.sigmoid(model.continuation_head(features[1:]).float())
+            values = self.value(features)
+        returns = lambda_returns(rewards, values, discount, cfg.return_lambda)
+        weights = torch.cumprod(torch.cat([torch.ones_like(discount[:1]), discount[:-1]]), 0).detach()
+        _, scale, new_range = normalise_returns(returns, self.return_range, cfg.return_ema_rate)
+        self.return_range.copy_(new_range)
+        advantage = (returns - values[:-1]) / scale
+        entropy = torch.stack(entropies)
+        actor_loss = -(weights * (advantage + cfg.entropy_scale * entropy)).mean()
+        inputs = features[:-1].detach()
+        logits = self.value.logits(inputs)
+        with torch.no_grad():
+            slow = self.slow_value(inputs)
+        bins = self.value.bins
+        critic_loss = twohot_loss(logits, returns.detach(), bins)
+        slow_loss = twohot_loss(logits, slow, bins)  # stay close to the slow critic
+        value_loss = (weights * (critic_loss + cfg.slow_critic_regularizer * slow_loss)).mean()
+        metrics = {
+            "actor_loss": float(actor_loss.detach()), "value_loss": float(value_loss.detach()),
+            "imagined_return": float(returns[0].mean().detach()), "return_scale": float(scale),
+            "actor_entropy": float(entropy.mean().detach()),
+        }  # fmt: skip
+        return actor_loss, value_loss, metrics
+
+
+class DreamerV3Agent(WorldModelAgent):
+    """DreamerV3 on the kit's training loop (its replay ratio through train_every/train_steps)."""
+
+    config_class: ClassVar[type[DreamerV3Config]] = DreamerV3Config
+    agent_name: ClassVar[str] = "dreamerv3"
+
+    @classmethod
+    def build_world_model(cls, image_size: int, action_size: int, config: DreamerV3Config) -> WorldModel:
+        return DreamerV3WorldModel(image_size, action_size, config)
+
+    @classmethod
+    def build_actor_critic(cls, feature_size: int, action_size: int, config: DreamerV3Config) -> ActorCritic:
+        return ActorCriticV3(feature_size, action_size, config)
