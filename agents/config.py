@@ -407,3 +407,51 @@ class DreamerV3Config(WorldModelConfig):
             )  # fmt: skip
         sizes = ", ".join(f"size-{s}" for s in DREAMERV3_SIZES)
         raise ValueError(f"unknown preset {name!r}; choose 'paper', 'debug' or one of {sizes}")
+
+
+@dataclass(frozen=True)
+class IFactorConfig(WorldModelConfig):
+    """IFactor (Liu et al., NeurIPS 2023), re-implemented: block s1 has ``deterministic_size`` /
+    ``stochastic_size``, blocks s2-s4 ``other_*`` (the authors' RoboDesk sizes: 120/20 and
+    40/10); loss weights from the same source."""
+
+    deterministic_size: int = 120
+    """Size of s1's GRU belief (Denoised-MDP's size for the controllable reward-relevant part)."""
+    stochastic_size: int = 20
+    """Size of s1's Gaussian state."""
+    other_deterministic_size: int = 40
+    """Size of the GRU beliefs of s2, s3 and s4."""
+    other_stochastic_size: int = 10
+    """Size of the Gaussian states of s2, s3 and s4."""
+    hidden_size: int = 400
+    """Width of the blocks' MLPs and of the joint posterior of (s1, s2)."""
+    block_kl_weights: tuple[float, float, float, float] = (2.0, 2.0, 0.25, 0.25)
+    """KL weight of each block (reward-relevant blocks 2, the others 0.25)."""
+    kl_balance: float = 0.8
+    """DreamerV2's KL balancing: this share trains the prior, the rest the posterior."""
+    free_nats: float = 0.0
+    """Free nats per block KL (none in the authors' setting)."""
+    reward_loss_scale: float = 5.0
+    """Weight of the reward NLL."""
+    continuation_loss_scale: float = 10.0
+    """Weight of the continuation NLL (when continuation_head)."""
+    mi_weight: float = 0.1
+    """Weight of each of the four mutual-information terms."""
+    mi_critic_hidden_size: int = 256
+    """Width of the MINE critics (2 hidden ELU layers; the authors' module is not public)."""
+    mi_critic_lr_scale: float = 2.0
+    """The critics' learning rate as a multiple of model_lr."""
+    mi_critic_steps: int = 1
+    """Adam steps of the critics per world-model update, on the same batch."""
+    mi_warmup_updates: int = 300
+    """World-model updates before the MI terms join the loss (the critics train from the start)."""
+
+    @classmethod
+    def preset_overrides(cls, name: str) -> dict[str, Any]:
+        overrides = super().preset_overrides(name)
+        if name == "debug":
+            overrides.update(
+                other_deterministic_size=16, other_stochastic_size=4, mi_critic_hidden_size=32, mi_warmup_updates=100,
+                free_nats=0.0,
+            )  # fmt: skip
+        return overrides

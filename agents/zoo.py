@@ -15,6 +15,7 @@ AGENTS: dict[str, str] = {
     "denoised-mdp": "agents.denoised_mdp:DenoisedMDPAgent",
     "tia": "agents.tia:TIAAgent",
     "dreamerv3": "agents.dreamerv3:DreamerV3Agent",
+    "ifactor": "agents.ifactor:IFactorAgent",
     "random": "agents.random_agent:RandomAgent",
     "sb3-ppo": "agents.sb3:PPOAgent",
     "sb3-sac": "agents.sb3:SACAgent",

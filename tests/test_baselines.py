@@ -1,4 +1,5 @@
-"""What makes DenoisedMDP and TIA themselves, checked on untrained debug models (fast).
+"""What makes DenoisedMDP and TIA themselves, checked on untrained debug models (fast), and the
+resume identity of the baselines built on the kit's Gaussian RSSM (DenoisedMDP, TIA, IFactor).
 
 DenoisedMDP: y's prior ignores the action, the policy never reads or imagines y, the reward is
 the sum of the part heads, the optional z part. TIA: the mask is a convex combination, its
@@ -14,8 +15,9 @@ import gymnasium as gym
 import pytest
 import torch
 
-from agents.config import DenoisedMDPConfig, TIAConfig
+from agents.config import DenoisedMDPConfig, IFactorConfig, TIAConfig
 from agents.denoised_mdp import DenoisedMDPAgent, DenoisedMDPWorldModel
+from agents.ifactor import IFactorAgent
 from agents.imagination import ActorCritic
 from agents.losses import scalar_nll
 from agents.rssm import RSSM, LatentState
@@ -24,6 +26,7 @@ from agents.tia import TIAAgent, TIAWorldModel
 # Unequal part sizes: a part read in place of another fails on shape, not silently.
 DENOISED = dataclasses.replace(DenoisedMDPConfig.preset("debug"), y_deterministic_size=24, y_stochastic_size=6)
 TIA = dataclasses.replace(TIAConfig.preset("debug"), distractor_deterministic_size=24, distractor_stochastic_size=6)
+IFACTOR = dataclasses.replace(IFactorConfig.preset("debug"), mi_warmup_updates=5)  # the MI terms in play by the end
 
 
 def _batch(steps: int = 5, batch: int = 3, seed: int = 0):
@@ -213,3 +216,41 @@ def test_tia_adversarial_step_hides_the_reward_from_the_distractor_stream() -> N
     assert fit[-1] < 0.5 * fit[0]  # the fitted head's loss goes down
     _, control = _adversarial_ratio(0.0)
     assert adversarial > 1.1 and adversarial > control + 0.1
+
+
+@pytest.mark.parametrize(
+    "agent_class", [DenoisedMDPAgent, TIAAgent, IFactorAgent], ids=["denoised-mdp", "tia", "ifactor"]
+)
+def test_resume_is_identical_to_an_uninterrupted_run(agent_class, tmp_path) -> None:
+    """Killed at an evaluation point and resumed from its checkpoint, a run ends with the same
+    weights as one that never stopped (every optimiser's state, TIA's and IFactor's inner ones
+    included, and IFactor's count of updates that starts its MI terms)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        base = {DenoisedMDPAgent: DENOISED, TIAAgent: TIA, IFactorAgent: IFACTOR}[agent_class]
+        cfg = dataclasses.replace(base, prefill=300, train_every=100, train_steps=2, pretrain_updates=3)
+
+        def make_env() -> gym.Env:
+            return gym.make("NoisySynthetic/Dot-diverse-v0", num_distractors=2)
+
+        straight = agent_class.build(make_env(), cfg)
+        straight.learn(800, eval_every=400)
+
+        def stop_at_400(steps: int, agent) -> bool:
+            if steps == 400:
+                agent.save(tmp_path / "ckpt")
+                return False
+            return True
+
+        agent_class.build(make_env(), cfg).learn(800, callback=stop_at_400, eval_every=400)
+        resumed = agent_class.load(tmp_path / "ckpt", make_env())
+        resumed.learn(800, eval_every=400)
+        assert resumed.updates == straight.updates == 3 + 2 * 5  # bursts at 300 (pretraining), 400, ..., 800
+        pairs = [
+            *zip(straight.world_model.parameters(), resumed.world_model.parameters(), strict=True),
+            *zip(straight.actor_critic.parameters(), resumed.actor_critic.parameters(), strict=True),
+        ]
+        assert all(torch.allclose(p, q, atol=1e-6) for p, q in pairs)
+    finally:
+        torch.set_num_threads(threads)

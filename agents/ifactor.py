@@ -1,0 +1,233 @@
+"""IFactor (Liu et al., "Learning World Models with Identifiable Factorization", NeurIPS 2023),
+re-implemented on the kit: no official code exists. What is not in the paper's text comes from
+a public research repository that appears to hold the authors' earlier code on DreamerV2
+(docs/agents.md lists each choice and its source).
+
+Four Gaussian latent blocks by action and reward relevance, each a GRU belief and a state:
+
+- s1 (controllable, reward-relevant): h1 from [s1, s2, a] at t-1;
+- s2 (uncontrollable, reward-relevant): h2 from [s1, s2] (no action);
+- s3 (controllable, reward-irrelevant): h3 from [s3, a];
+- s4 (uncontrollable, reward-irrelevant): h4 from [s4].
+
+Posteriors: (s1, s2) jointly from [h1, h2, e_t]; s3 from [h3, e_t]; s4 from [h4, e_t]. One
+decoder on all blocks; reward (and continuation) heads on [h1, s1, h2, s2]. Loss: image NLL +
+reward_loss_scale reward NLL + sum_i w_i KL_i (KL balancing: balance KL(sg(q) || p) + (1 -
+balance) KL(q || sg(p))) + mi_weight (- I_r(s1, s2) - I_a(s1, s3) + I_r(s3, s4) + I_a(s2, s4)),
+the four mutual informations estimated by MINE critics (``mi_terms``). Policy, value and
+imagination on s1 and s2 together (their priors depend on each other and on nothing else).
+Shapes: beliefs (B, D_i), states (B, S_i), embedding (B, E).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import torch
+from torch import nn
+
+from agents.config import IFactorConfig
+from agents.losses import gaussian_kl, image_nll, scalar_nll
+from agents.networks import MLP, ConvDecoder, ScalarHead, preprocess
+from agents.rssm import RSSM, Gaussian, LatentState
+from agents.world_model import Latents, OptimizerGroup, SummedHeads, WorldModel
+from agents.world_model_agent import WorldModelAgent
+
+# The four terms: (name, sign in the loss, blocks whose states carry the information, what they
+# inform about, blocks at t-1 in the condition). +1 raises the information, -1 lowers it.
+MI_TERMS: tuple[tuple[str, int, tuple[int, ...], str, tuple[int, ...]], ...] = (
+    ("reward_s1s2", +1, (0, 1), "reward", (0, 1)),
+    ("action_s1s3", +1, (0, 2), "action", (0, 1, 2, 3)),
+    ("reward_s3s4", -1, (2, 3), "reward", (2, 3)),
+    ("action_s2s4", -1, (1, 3), "action", (0, 1, 2, 3)),
+)
+
+
+def mine_lower_bound(critic: nn.Module, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """MINE's Donsker-Varadhan bound on I(X; Y) from N paired samples x (N, Dx), y (N, Dy):
+    mean T(x, y) - log mean exp T(x, y') with y' the y of another sample (a fixed shift)."""
+    joint = critic(torch.cat([x, y], -1)).squeeze(-1)
+    shuffled = torch.roll(y, shifts=max(1, len(y) // 2), dims=0)
+    marginal = critic(torch.cat([x, shuffled], -1)).squeeze(-1)
+    return joint.mean() - (torch.logsumexp(marginal, 0) - math.log(len(marginal)))
+
+
+def balanced_kl(posterior: Gaussian, prior: Gaussian, balance: float) -> torch.Tensor:
+    """DreamerV2's KL balancing: balance KL(sg(q) || p) + (1 - balance) KL(q || sg(p)), (...)."""
+    detached = lambda g: Gaussian(g.mean.detach(), g.std.detach())  # noqa: E731
+    return balance * gaussian_kl(detached(posterior), prior) + (1 - balance) * gaussian_kl(posterior, detached(prior))
+
+
+class IFactorWorldModel(WorldModel):
+    """Parts 0-3 = blocks s1-s4."""
+
+    config: IFactorConfig
+    reward_parts: ClassVar[tuple[int, ...]] = (0, 1)
+    policy_parts: ClassVar[tuple[int, ...]] = (0, 1)
+    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {
+        "s": (0, 1), "z": (2, 3), "s1": (0,), "s2": (1,), "s3": (2,), "s4": (3,),
+    }  # fmt: skip
+
+    def build_parts(self) -> list[RSSM]:
+        cfg = self.config
+        e, a, h = cfg.embedding_size, self.action_size, cfg.hidden_size
+        d, s = cfg.other_deterministic_size, cfg.other_stochastic_size
+        blocks = [
+            RSSM(e, a, cfg.deterministic_size, cfg.stochastic_size, h, cfg.min_std, transition_condition_size=s,
+                 own_posterior=False),
+            RSSM(e, 0, d, s, h, cfg.min_std, transition_condition_size=cfg.stochastic_size, own_posterior=False),
+            RSSM(e, a, d, s, h, cfg.min_std),
+            RSSM(e, 0, d, s, h, cfg.min_std),
+        ]  # fmt: skip
+        self.joint_posterior = nn.Sequential(
+            nn.Linear(cfg.deterministic_size + d + e, h), nn.ELU(), nn.Linear(h, 2 * (cfg.stochastic_size + s))
+        )
+        self.decoder = ConvDecoder(
+            sum(b.feature_size for b in blocks), self.image_size, cfg.decoder_channels, cfg.decoder_depth, 3, e
+        )
+        sizes = {"reward": 1, "action": self.action_size}
+
+        def critic_inputs(x_blocks: tuple[int, ...], target: str, c_blocks: tuple[int, ...]) -> int:
+            states = sum(blocks[i].stochastic_size for i in (*x_blocks, *c_blocks))
+            return states + (a if target == "reward" else 0) + sizes[target]
+
+        self.mi_critics = nn.ModuleDict(
+            {
+                name: MLP(critic_inputs(x_blocks, target, c_blocks), 1, cfg.mi_critic_hidden_size, 2)
+                for name, _, x_blocks, target, c_blocks in MI_TERMS
+            }
+        )
+        self.register_buffer("updates_seen", torch.zeros((), dtype=torch.long))
+        return blocks
+
+    def build_heads(self) -> tuple[SummedHeads, nn.Module | None]:
+        cfg = self.config
+        size = self.parts[0].feature_size + self.parts[1].feature_size
+        continuation = ScalarHead(size, cfg.head_hidden_size, cfg.reward_layers) if cfg.continuation_head else None
+        return SummedHeads([ScalarHead(size, cfg.head_hidden_size, cfg.reward_layers)]), continuation
+
+    def predict_reward(self, latents: Latents, parts: tuple[int, ...] | None = None) -> torch.Tensor:
+        """One head on [h1, s1, h2, s2] (the reward-relevant blocks together)."""
+        return self.reward_head.heads[0](torch.cat([RSSM.features(latents[0]), RSSM.features(latents[1])], -1))
+
+    def imagined_reward(self, policy_latents: Latents) -> torch.Tensor:
+        return self.predict_reward(policy_latents)
+
+    def imagine_step(self, latents: Latents, action: torch.Tensor) -> Latents:
+        b1, b2 = self.parts[0], self.parts[1]
+        h1 = b1.transition(latents[0], action, condition=latents[1].stochastic)
+        h2 = b2.transition(latents[1], None, condition=latents[0].stochastic)
+        return LatentState(h1, b1.prior(h1).rsample()), LatentState(h2, b2.prior(h2).rsample())
+
+    def step(
+        self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
+    ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
+        cfg = self.config
+        b1, b2, b3, b4 = self.parts
+        beliefs = [
+            b1.transition(latents[0], action, condition=latents[1].stochastic),
+            b2.transition(latents[1], None, condition=latents[0].stochastic),
+            b3.transition(latents[2], action),
+            b4.transition(latents[3], None),
+        ]
+        priors = [block.prior(h) for block, h in zip(self.parts, beliefs, strict=True)]
+        raw = self.joint_posterior(torch.cat([beliefs[0], beliefs[1], embedding], -1)).float()
+        sizes = [cfg.stochastic_size, cfg.other_stochastic_size]
+        mean, raw_std = raw.chunk(2, -1)
+        joint = [
+            Gaussian(m, nn.functional.softplus(r) + cfg.min_std)
+            for m, r in zip(mean.split(sizes, -1), raw_std.split(sizes, -1), strict=True)
+        ]
+        posteriors = [*joint, b3.posterior(beliefs[2], embedding), b4.posterior(beliefs[3], embedding)]
+        states = [p.rsample() if sample else p.mean for p in posteriors]
+        return tuple(LatentState(h, z) for h, z in zip(beliefs, states, strict=True)), priors, posteriors
+
+    def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
+        return {"observation": self.decoder(torch.cat([RSSM.features(lat) for lat in latents], -1))}
+
+    def kl_weights(self) -> list[tuple[float, float]]:
+        cfg = self.config
+        return [(w, cfg.free_nats) for w in cfg.block_kl_weights]
+
+    def optimizer_groups(self) -> list[OptimizerGroup]:
+        cfg = self.config
+        critics = {id(p) for p in self.mi_critics.parameters()}
+        model = tuple(p for p in self.parameters() if id(p) not in critics)
+        return [OptimizerGroup("model", model, "model_loss", cfg.model_lr, cfg.grad_clip)]
+
+    def inner_groups(self) -> list[OptimizerGroup]:
+        cfg = self.config
+        lr = cfg.mi_critic_lr_scale * cfg.model_lr
+        return [OptimizerGroup("mi_critics", tuple(self.mi_critics.parameters()), "mi", lr, cfg.grad_clip)]
+
+    def mi_terms(self, stacked: Latents, actions: torch.Tensor, rewards: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Each term's MINE estimate at the steps t >= 1 of the sequences, with the conditioning
+        variables (blocks at t-1 and, for reward terms, a_{t-1}) detached, as the critics' input."""
+        out = {}
+        for name, _, x_blocks, target, c_blocks in MI_TERMS:
+            x = [stacked[i].stochastic[1:] for i in x_blocks]
+            condition = [stacked[i].stochastic[:-1].detach() for i in c_blocks]
+            if target == "reward":
+                condition.append(actions[1:].detach())
+                y = rewards[1:].unsqueeze(-1)
+            else:
+                y = actions[1:]
+            inputs = torch.cat([*x, *condition], -1)
+            out[name] = mine_lower_bound(
+                self.mi_critics[name], inputs.reshape(-1, inputs.shape[-1]), y.reshape(-1, y.shape[-1])
+            )
+        return out
+
+    def loss(
+        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
+        is_terminal: torch.Tensor | None = None,
+    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+        cfg = self.config
+        latents, priors, posteriors = self.observe(obs, actions, is_first)
+        stacked = self.stack(latents)
+        reconstruction = image_nll(self.decode(stacked)["observation"], preprocess(obs))
+        reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
+        loss = reconstruction + cfg.reward_loss_scale * reward_loss
+        metrics: dict[str, torch.Tensor] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
+        if self.continuation_head is not None:
+            logits = self.continuation_head(self.policy_features(self.select_policy(stacked))).float()
+            alive = torch.ones_like(logits) if is_terminal is None else (~is_terminal).float()
+            continuation = nn.functional.binary_cross_entropy_with_logits(logits, alive)
+            loss = loss + cfg.continuation_loss_scale * continuation
+            metrics["continuation_loss"] = continuation
+        for i, ((weight, free_nats), post, prior) in enumerate(
+            zip(self.kl_weights(), self.stack_gaussians(posteriors), self.stack_gaussians(priors), strict=True)
+        ):
+            kl = balanced_kl(post, prior, cfg.kl_balance)
+            loss = loss + weight * (kl.clamp(min=free_nats) if free_nats > 0 else kl).mean()
+            metrics[f"kl_{i}"] = kl.mean()
+        # The critics first take their step on detached inputs, then the world model reads them.
+        detached = tuple(LatentState(lat.belief.detach(), lat.stochastic.detach()) for lat in stacked)
+        self.fit_inner(
+            "mi_critics", lambda: -sum(self.mi_terms(detached, actions, rewards).values()), cfg.mi_critic_steps
+        )
+        if torch.is_grad_enabled():
+            self.updates_seen += 1
+        if int(self.updates_seen) > cfg.mi_warmup_updates:
+            for (name, sign, *_), estimate in zip(
+                MI_TERMS, self.mi_terms(stacked, actions, rewards).values(), strict=True
+            ):
+                loss = loss - sign * cfg.mi_weight * estimate.clamp(min=0.0)
+                metrics[f"mi_{name}"] = estimate
+        metrics["model_loss"] = loss
+        start = tuple(
+            LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in part)) for part in self.select_policy(stacked)
+        )
+        return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
+
+
+class IFactorAgent(WorldModelAgent):
+    """IFactor's agent: Dreamer-style actor-critic on s1 and s2."""
+
+    config_class: ClassVar[type[IFactorConfig]] = IFactorConfig
+    agent_name: ClassVar[str] = "ifactor"
+
+    @classmethod
+    def build_world_model(cls, image_size: int, action_size: int, config: IFactorConfig) -> WorldModel:
+        return IFactorWorldModel(image_size, action_size, config)
