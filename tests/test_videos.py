@@ -11,6 +11,7 @@ import pytest
 from video_files import kinetics_folder, write_video
 
 from noisy_control.videos import VideoPool, VideoSourceError, files, procedural
+from noisy_control.videos.pool import SPLIT_SALT, LazyClip
 
 
 def test_procedural_clips_look_like_footage_not_noise() -> None:
@@ -145,3 +146,31 @@ def test_empty_cache_file_is_rebuilt(tmp_path: Path) -> None:
     cache.path("k").write_bytes(b"")  # e.g. a full disk truncated it
     shape = ClipShape((3,), (2, 2))
     np.testing.assert_array_equal(cache.get("k", lambda: np.ones((2, 3), np.uint8), shape), np.ones((2, 3)))
+
+
+def test_a_first_use_draws_only_the_frames_shown_and_caches_the_whole_clip(tmp_path, monkeypatch) -> None:
+    """A procedural clip's first use is a LazyClip: frames drawn in any order equal the eagerly
+    generated clip's, and once every frame is drawn the clip is cached like any other."""
+    monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(tmp_path))
+    pool = VideoPool.create("train", (32, 32), color=False, procedural_pool_size=3)
+    lazy = pool.clip(1)
+    assert isinstance(lazy, LazyClip) and lazy.frames_drawn == 0 and lazy.shape == (300, 32, 32)
+    eager = procedural.generate_clip((SPLIT_SALT["train"], 1), (32, 32), 300)
+    for index in (7, 299, 0, -1):
+        np.testing.assert_array_equal(lazy[index], eager[index])
+    assert lazy.frames_drawn == 3 and pool.clip(1) is lazy  # the same object until it is complete
+    assert not list(tmp_path.rglob("*.npy"))
+    np.testing.assert_array_equal(lazy[:], eager)  # any other indexing draws the rest
+    cached = pool.clip(1)
+    assert isinstance(cached, np.ndarray) and not cached.flags.writeable
+    np.testing.assert_array_equal(cached, eager)
+    assert len(list(tmp_path.rglob("*.npy"))) == 1
+
+
+def test_a_cold_reset_draws_one_frame_not_the_clip(tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(tmp_path))
+    env = gym.make("NoisyDMC/CartpoleBalance-diverse-v0", render_quality="fast")
+    env.reset(seed=0)
+    background = env.unwrapped.background
+    assert isinstance(background._clip, LazyClip) and background._clip.frames_drawn <= 2
+    env.close()

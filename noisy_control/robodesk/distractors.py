@@ -110,7 +110,7 @@ class TVScreen:
             return
         self.clip_index = self.pool.episode_clip_index(rng, self.fixed_clip)
         self._clip = self.pool.clip(self.clip_index)
-        self._green = self._clip[..., 1].reshape(len(self._clip), -1).mean(axis=1) / 255.0
+        self._green = np.full(len(self._clip), np.nan)  # filled frame by frame: a new clip draws only what it shows
         self._starts = (int(rng.integers(len(self._clip))), int(rng.integers(len(self._clip))))
 
     def advance(self) -> None:
@@ -122,7 +122,14 @@ class TVScreen:
             return float(self.BLANK[1]) / 255.0
         n = len(self._clip)
         left, right = ((start + self.t) % n for start in self._starts)
-        return 0.5 * float(self._green[left] + self._green[right])
+        return 0.5 * (self._frame_green(left) + self._frame_green(right))
+
+    def _frame_green(self, index: int) -> float:
+        """Mean green of frame ``index`` in [0, 1], computed on first use."""
+        assert self._clip is not None and self._green is not None
+        if np.isnan(self._green[index]):
+            self._green[index] = float(self._clip[index][..., 1].mean()) / 255.0
+        return float(self._green[index])
 
     def state_key(self, hue_weight: float) -> tuple[Any, ...]:
         """Everything ``image`` depends on: equal keys, equal images (so the upload can be skipped)."""

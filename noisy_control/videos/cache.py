@@ -20,7 +20,7 @@ import numpy as np
 
 from noisy_control.fileio import atomic_save_npy
 
-CACHE_VERSION = 2  # bump when clip bytes change (decoder or procedural generator)
+CACHE_VERSION = 3  # bump when clip bytes change (decoder or procedural generator)
 CACHE_ENV_VAR = "NOISY_CONTROL_CACHE_DIR"
 
 
@@ -103,10 +103,18 @@ class ClipCache:
             return self._memory[key]
         clip = self._read(key, shape)
         if clip is None:
-            clip = np.ascontiguousarray(build())
-            if not shape.fits(clip):
-                raise ValueError(f"built clip {clip.shape} {clip.dtype} does not fit {shape}")
-            self._store(key, clip)
+            return self.put(key, build(), shape)
+        return self._remember(key, clip)
+
+    def put(self, key: str, clip: np.ndarray, shape: ClipShape) -> np.ndarray:
+        """Store a clip built elsewhere (on disk and in memory); the stored read-only array."""
+        clip = np.ascontiguousarray(clip)
+        if not shape.fits(clip):
+            raise ValueError(f"built clip {clip.shape} {clip.dtype} does not fit {shape}")
+        self._store(key, clip)
+        return self._remember(key, clip)
+
+    def _remember(self, key: str, clip: np.ndarray) -> np.ndarray:
         clip.setflags(write=False)
         self._memory[key] = clip
         limit = max(self.memory_clips, self.MEMORY_ONLY_CLIPS) if self.directory in _UNWRITABLE else self.memory_clips

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -20,6 +21,54 @@ PROCEDURAL_POOL_SIZE = {"train": 200, "test": 100}  # clips per split, like a Ki
 PROCEDURAL_LENGTH = 300  # frames, like a 10 s Kinetics clip at 30 frames/s
 
 
+class LazyClip:
+    """A procedural clip on its first use: each frame is drawn when first read.
+
+    Behaves like the (T, H, W[, 3]) uint8 array for what the envs do with a clip (``len``, an
+    integer index, ``shape``); any other indexing draws the whole clip first. Once every frame
+    has been drawn the clip goes to the cache (``on_complete``) and later uses load it from there.
+    """
+
+    def __init__(self, source: procedural.ProceduralClip, on_complete: Callable[[np.ndarray], None]) -> None:
+        self._source = source
+        self._frames = np.zeros((len(source), *source.frame_shape), np.uint8)
+        self._drawn = np.zeros(len(source), bool)
+        self._on_complete: Callable[[np.ndarray], None] | None = on_complete
+        self.shape, self.dtype, self.ndim = self._frames.shape, self._frames.dtype, self._frames.ndim
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    @property
+    def frames_drawn(self) -> int:
+        return int(self._drawn.sum())
+
+    def _draw(self, index: int) -> None:
+        if not self._drawn[index]:
+            self._frames[index] = self._source.frame(index)
+            self._drawn[index] = True
+            if self._on_complete is not None and self._drawn.all():
+                complete, self._on_complete = self._on_complete, None
+                complete(self._frames.copy())
+
+    def __getitem__(self, index: Any) -> np.ndarray:
+        if isinstance(index, int | np.integer):
+            i = int(index) + (len(self) if index < 0 else 0)
+            if not 0 <= i < len(self):
+                raise IndexError(f"frame {index} of a {len(self)}-frame clip")
+            self._draw(i)
+            frame = self._frames[i].view()
+            frame.flags.writeable = False
+            return frame
+        for i in range(len(self)):
+            self._draw(i)
+        out = self._frames[index]
+        return out.copy() if isinstance(out, np.ndarray) else out
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        return np.asarray(self[:], dtype=dtype)
+
+
 @dataclass(frozen=True)
 class _ProceduralClip:
     split: str
@@ -29,6 +78,9 @@ class _ProceduralClip:
         return cache_key(
             source="procedural", split=self.split, index=self.index, size=size, color=color, length=PROCEDURAL_LENGTH
         )
+
+    def source(self, size: tuple[int, int], color: bool) -> procedural.ProceduralClip:
+        return procedural.ProceduralClip((SPLIT_SALT[self.split], self.index), size, PROCEDURAL_LENGTH, color)
 
     def build(self, size: tuple[int, int], color: bool) -> np.ndarray:
         return procedural.generate_clip((SPLIT_SALT[self.split], self.index), size, PROCEDURAL_LENGTH, color)
@@ -86,6 +138,7 @@ class VideoPool:
         self.source_from = source_from
         self._clips = list(clips)
         self._cache = cache
+        self._lazy: dict[str, LazyClip] = {}  # procedural clips in use but not yet drawn whole
 
     @classmethod
     def create(
@@ -160,9 +213,26 @@ class VideoPool:
     def __len__(self) -> int:
         return len(self._clips)
 
-    def clip(self, index: int) -> np.ndarray:
-        """Clip number ``index`` (read-only array)."""
-        return self._load(self._clips[index])
+    def clip(self, index: int) -> np.ndarray | LazyClip:
+        """Clip number ``index``: a read-only array, or, for a procedural clip on its first use, a
+        ``LazyClip`` that draws the frames as they are shown (a cold reset then waits for one frame,
+        not for the whole clip) and caches the clip once it is complete."""
+        clip = self._clips[index]
+        if not isinstance(clip, _ProceduralClip):
+            return self._load(clip)
+        key = clip.key(self.size, self.color)
+        if key in self._lazy:
+            return self._lazy[key]
+        if self._cache.contains(key):
+            return self._load(clip)
+        shape = clip.shape(self.size, self.color)
+
+        def complete(frames: np.ndarray) -> None:
+            self._cache.put(key, frames, shape)
+            self._lazy.pop(key, None)
+
+        self._lazy[key] = LazyClip(clip.source(self.size, self.color), complete)
+        return self._lazy[key]
 
     def sample_index(self, rng: np.random.Generator) -> int:
         return int(rng.integers(len(self._clips)))

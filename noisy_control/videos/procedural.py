@@ -133,29 +133,54 @@ def _draw_frame(
     return image * gain
 
 
+NOISE_STREAM = 0x5E45  # mixed into each frame's sensor-noise seed, apart from the scene's stream
+
+
+class ProceduralClip:
+    """One procedural clip with random access: frame ``t`` depends on the seed and ``t`` alone.
+
+    The scene and the camera's paths are drawn once from ``seed`` (about 15 ms); each frame then
+    costs one drawing (about 3 ms at 64x64), its sensor noise from its own generator seeded by
+    (seed, t). So a first reset needs only the frames it shows, not the whole clip.
+    """
+
+    def __init__(
+        self, seed: int | Sequence[int], size: tuple[int, int] = (64, 64), length: int = 300, color: bool = False
+    ) -> None:
+        height, width = size
+        if height <= 0 or width <= 0 or length <= 0:
+            raise ValueError(f"clip size and length must be positive, got size={size}, length={length}")
+        self.size, self.length, self.color = (int(height), int(width)), int(length), color
+        self._entropy = [int(seed)] if isinstance(seed, int | np.integer) else [int(s) for s in seed]
+        rng = np.random.default_rng(self._entropy)
+        self._scene = _Scene(rng, color)
+        self._times = np.arange(length, dtype=np.float32) / FRAME_RATE
+        self._yaw = _smooth_path(rng, self._times, 0.08, (7.0, 13.0, 29.0))  # radians-ish: gentle curves
+        self._lateral = _smooth_path(rng, self._times, 0.8, (5.0, 11.0))  # lane wander, metres
+        self._bob = _smooth_path(rng, self._times, 0.015, (0.7, 1.3, 2.9))  # camera shake, fraction of height
+        self._gain = 1.0 + _smooth_path(rng, self._times, 0.25, (3.0, 8.0, 17.0))  # exposure drift
+        self.frame_shape: tuple[int, ...] = (*self.size, 3) if color else self.size
+
+    def __len__(self) -> int:
+        return self.length
+
+    def frame(self, index: int) -> np.ndarray:
+        """Frame ``index``: (H, W) uint8 grey or (H, W, 3) uint8 RGB."""
+        height, width = self.size
+        i = int(index)
+        gain = self._gain[i] * self._scene.exposure / 0.5
+        path = (self._yaw[i], self._lateral[i], self._bob[i], gain)
+        frame = _draw_frame(self._scene, float(self._times[i]), 2 * width, 2 * height, *path)
+        noise = np.random.default_rng([*self._entropy, NOISE_STREAM, i])
+        frame += noise.normal(0, 0.01, frame.shape).astype(np.float32)  # sensor noise, small
+        small = cv2.resize(frame, (width, height), interpolation=cv2.INTER_AREA)
+        rgb = np.clip(small * 255.0, 0, 255).astype(np.uint8)
+        return rgb if self.color else cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+
+
 def generate_clip(
     seed: int | Sequence[int], size: tuple[int, int] = (64, 64), length: int = 300, color: bool = False
 ) -> np.ndarray:
     """A procedural driving clip: (length, H, W) uint8 grey, or (length, H, W, 3) uint8 RGB."""
-    height, width = size
-    if height <= 0 or width <= 0 or length <= 0:
-        raise ValueError(f"clip size and length must be positive, got size={size}, length={length}")
-    rng = np.random.default_rng(seed)
-    scene = _Scene(rng, color)
-    times = np.arange(length, dtype=np.float32) / FRAME_RATE
-    yaw = _smooth_path(rng, times, 0.08, (7.0, 13.0, 29.0))  # radians-ish: gentle curves
-    lateral = _smooth_path(rng, times, 0.8, (5.0, 11.0))  # lane wander, metres
-    bob = _smooth_path(rng, times, 0.015, (0.7, 1.3, 2.9))  # camera shake, fraction of height
-    gain = 1.0 + _smooth_path(rng, times, 0.25, (3.0, 8.0, 17.0))  # exposure drift
-    scale = scene.exposure / 0.5
-    frames = np.empty((length, height, width, 3), np.uint8)
-    for index, t in enumerate(times):
-        frame = _draw_frame(
-            scene, float(t), 2 * width, 2 * height, yaw[index], lateral[index], bob[index], gain[index] * scale
-        )
-        frame += rng.normal(0, 0.01, frame.shape).astype(np.float32)  # sensor noise, small
-        small = cv2.resize(frame, (width, height), interpolation=cv2.INTER_AREA)
-        frames[index] = np.clip(small * 255.0, 0, 255).astype(np.uint8)
-    if color:
-        return frames
-    return np.stack([cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY) for frame in frames])
+    clip = ProceduralClip(seed, size, length, color)
+    return np.stack([clip.frame(i) for i in range(length)])
