@@ -1,7 +1,7 @@
-"""The no-disentanglement baseline: one action-conditioned RSSM and one decoder (Dreamer v1 style).
+"""A no-disentanglement baseline: one action-conditioned RSSM and one decoder (Dreamer v1 style).
 
-The paper's Dreamer row is DreamerV3; its extra ingredients (symlog, two-hot, KL balancing,
-unimix, return normalisation) are not here yet (a later issue).
+The kit's minimal agent, with the same Gaussian RSSM, decoder and actor-critic as ``ours``: the
+closest contrast to it. The paper's Dreamer column is DreamerV3 (``agents.dreamerv3``).
 """
 
 from __future__ import annotations

@@ -11,8 +11,10 @@ REPORTED_DIR = Path(__file__).with_name("reported")
 TABLE_OF_VARIANT: dict[str, str] = {"diverse": "table1", "noiseless": "table3", "uniform": "table4"}
 TABLES: tuple[str, ...] = ("table1", "table2", "table3", "table4")
 # Our agent names -> the paper's column names (the tables put each beside its agent). The
-# paper's Dreamer is DreamerV3; ``dreamer`` here is a Dreamer v1-style stand-in until it lands.
-PAPER_METHOD: dict[str, str] = {"ours": "Ours", "dreamer": "Dreamer", "denoised-mdp": "DenoisedMDP", "tia": "TIA"}
+# paper's Dreamer is DreamerV3 (``dreamerv3``); ``dreamer`` (Dreamer v1 style) has no paper column.
+PAPER_METHOD: dict[str, str] = {
+    "ours": "Ours", "dreamerv3": "Dreamer", "denoised-mdp": "DenoisedMDP", "tia": "TIA", "ifactor": "IFactor",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)

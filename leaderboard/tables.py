@@ -13,7 +13,8 @@ from leaderboard.metrics import best_mask, mean_std
 from leaderboard.records import Run
 from leaderboard.reported import PAPER_METHOD, ReportedCell, methods, task_labels
 
-AGENT_ORDER: tuple[str, ...] = ("ours", "dreamer", "denoised-mdp", "tia")  # first columns; the rest alphabetically
+# First columns, in the paper's order of its compared agents; the rest alphabetically.
+AGENT_ORDER: tuple[str, ...] = ("ours", "dreamerv3", "tia", "denoised-mdp", "ifactor", "dreamer")
 
 
 @dataclass

@@ -66,6 +66,7 @@ def test_paper_layout_with_reported_columns(runs_dir: Path) -> None:
     table = build_table("diverse", runs, load_reported("table1"))
     text = render_markdown(table)
     # Each measured agent beside the paper's column of the same method, the paper's others after.
+    # (`dreamer`, the Dreamer v1-style agent, has no paper column: the paper's Dreamer is DreamerV3.)
     head = (
         "| Task | ours | Ours [paper] | dreamer | Dreamer [paper] | TIA [paper] | DenoisedMDP [paper] "
         "| IFactor [paper] |"
@@ -76,6 +77,16 @@ def test_paper_layout_with_reported_columns(runs_dir: Path) -> None:
         "351.91 ± 127.79 | 221.83 ± 41.74 | 248.35 ± 104.87 |"
     ) in text
     assert "| Walker Run | 440.00 ± 40.00 | **437.20 ± 71.80** | **500.00 ± 0.00** |" in text
+    # Every paper method beside the agent that reproduces it.
+    for agent in ("dreamerv3", "tia", "denoised-mdp", "ifactor"):
+        make_run(runs_dir, "NoisyDMC/CheetahRun-diverse-v0", agent, 0, 100.0)
+    every, _ = load_runs(runs_dir)
+    every_text = render_markdown(build_table("diverse", every, load_reported("table1")))
+    every_head = (
+        "| Task | ours | Ours [paper] | dreamerv3 | Dreamer [paper] | tia | TIA [paper] | denoised-mdp "
+        "| DenoisedMDP [paper] | ifactor | IFactor [paper] | dreamer |"
+    )
+    assert every_head in every_text
     assert text.index("Cheetah Run") < text.index("Walker Run")  # the paper's row order
     assert "not measured here" in text and "seeds per cell: 3" in text
     latex = render_latex(table)
