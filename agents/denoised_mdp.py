@@ -120,8 +120,5 @@ class DenoisedMDPAgent(WorldModelAgent):
     """DenoisedMDP's agent: Dreamer-style actor-critic on x alone."""
 
     config_class: ClassVar[type[DenoisedMDPConfig]] = DenoisedMDPConfig
+    world_model_class: ClassVar[type[WorldModel]] = DenoisedMDPWorldModel
     agent_name: ClassVar[str] = "denoised-mdp"
-
-    @classmethod
-    def build_world_model(cls, image_size: int, action_size: int, config: DenoisedMDPConfig) -> WorldModel:
-        return DenoisedMDPWorldModel(image_size, action_size, config)

@@ -55,8 +55,5 @@ class DreamerAgent(WorldModelAgent):
     """Dreamer (v1-style) on the shared world-model kit."""
 
     config_class: ClassVar[type[DreamerConfig]] = DreamerConfig
+    world_model_class: ClassVar[type[WorldModel]] = DreamerWorldModel
     agent_name: ClassVar[str] = "dreamer"
-
-    @classmethod
-    def build_world_model(cls, image_size: int, action_size: int, config: DreamerConfig) -> WorldModel:
-        return DreamerWorldModel(image_size, action_size, config)

@@ -117,13 +117,12 @@ class DreamerV3WorldModel(WorldModel):
         )  # fmt: skip
         loss = image + cfg.reward_loss_scale * reward + kl.mean()
         metrics = {"reconstruction": image, "reward_loss": reward, "kl_dyn": dyn.mean(), "kl_rep": rep.mean()}
-        if self.continuation_head is not None:
-            alive = torch.ones_like(rewards) if is_terminal is None else (~is_terminal).float()
-            continuation = nn.functional.binary_cross_entropy_with_logits(self.continuation_head(features), alive)
+        continuation = self.continuation_loss(stacked, is_terminal)
+        if continuation is not None:
             loss = loss + cfg.continuation_loss_scale * continuation
             metrics["continuation_loss"] = continuation
         metrics["model_loss"] = loss
-        start = (LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in stacked[0])),)
+        start = self.imagination_start(stacked)
         return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
 
 
@@ -205,11 +204,8 @@ class DreamerV3Agent(WorldModelAgent):
     """DreamerV3 on the kit's training loop (its replay ratio through train_every/train_steps)."""
 
     config_class: ClassVar[type[DreamerV3Config]] = DreamerV3Config
+    world_model_class: ClassVar[type[WorldModel]] = DreamerV3WorldModel
     agent_name: ClassVar[str] = "dreamerv3"
-
-    @classmethod
-    def build_world_model(cls, image_size: int, action_size: int, config: DreamerV3Config) -> WorldModel:
-        return DreamerV3WorldModel(image_size, action_size, config)
 
     @classmethod
     def build_actor_critic(cls, feature_size: int, action_size: int, config: DreamerV3Config) -> ActorCritic:

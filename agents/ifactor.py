@@ -190,10 +190,8 @@ class IFactorWorldModel(WorldModel):
         reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
         loss = reconstruction + cfg.reward_loss_scale * reward_loss
         metrics: dict[str, torch.Tensor] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
-        if self.continuation_head is not None:
-            logits = self.continuation_head(self.policy_features(self.select_policy(stacked))).float()
-            alive = torch.ones_like(logits) if is_terminal is None else (~is_terminal).float()
-            continuation = nn.functional.binary_cross_entropy_with_logits(logits, alive)
+        continuation = self.continuation_loss(stacked, is_terminal)
+        if continuation is not None:
             loss = loss + cfg.continuation_loss_scale * continuation
             metrics["continuation_loss"] = continuation
         for i, ((weight, free_nats), post, prior) in enumerate(
@@ -216,9 +214,7 @@ class IFactorWorldModel(WorldModel):
                 loss = loss - sign * cfg.mi_weight * estimate.clamp(min=0.0)
                 metrics[f"mi_{name}"] = estimate
         metrics["model_loss"] = loss
-        start = tuple(
-            LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in part)) for part in self.select_policy(stacked)
-        )
+        start = self.imagination_start(stacked)
         return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
 
 
@@ -226,8 +222,5 @@ class IFactorAgent(WorldModelAgent):
     """IFactor's agent: Dreamer-style actor-critic on s1 and s2."""
 
     config_class: ClassVar[type[IFactorConfig]] = IFactorConfig
+    world_model_class: ClassVar[type[WorldModel]] = IFactorWorldModel
     agent_name: ClassVar[str] = "ifactor"
-
-    @classmethod
-    def build_world_model(cls, image_size: int, action_size: int, config: IFactorConfig) -> WorldModel:
-        return IFactorWorldModel(image_size, action_size, config)

@@ -159,10 +159,8 @@ class TIAWorldModel(WorldModel):
         ]
         model_loss = task_weight * kls[0].clamp(min=free_nats) + joint + cfg.reward_loss_scale * reward_loss
         metrics = {"reconstruction": joint, "reward_loss": reward_loss, "kl_0": kls[0], "kl_1": kls[1]}
-        if self.continuation_head is not None:
-            logits = self.continuation_head(self.policy_features(self.select_policy(stacked))).float()
-            alive = torch.ones_like(logits) if is_terminal is None else (~is_terminal).float()
-            continuation = nn.functional.binary_cross_entropy_with_logits(logits, alive)
+        continuation = self.continuation_loss(stacked, is_terminal)
+        if continuation is not None:
             model_loss = model_loss + cfg.continuation_loss_scale * continuation
             metrics["continuation_loss"] = continuation
         distractor_features = RSSM.features(stacked[1])
@@ -183,9 +181,7 @@ class TIAWorldModel(WorldModel):
             distractor_reward_fit=fitted, distractor_reward_loss=adversarial,
             distractor_only_reconstruction=distractor_only, model_loss=model_loss, distractor_loss=distractor_loss,
         )  # fmt: skip
-        start = tuple(
-            LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in part)) for part in self.select_policy(stacked)
-        )
+        start = self.imagination_start(stacked)
         losses = {
             "model_loss": model_loss,
             "distractor_loss": distractor_loss,
@@ -198,8 +194,5 @@ class TIAAgent(WorldModelAgent):
     """TIA's agent: Dreamer v1's actor-critic on the task stream."""
 
     config_class: ClassVar[type[TIAConfig]] = TIAConfig
+    world_model_class: ClassVar[type[WorldModel]] = TIAWorldModel
     agent_name: ClassVar[str] = "tia"
-
-    @classmethod
-    def build_world_model(cls, image_size: int, action_size: int, config: TIAConfig) -> WorldModel:
-        return TIAWorldModel(image_size, action_size, config)

@@ -142,6 +142,13 @@ class WorldModel(nn.Module, abc.ABC):
             for part, lat in zip(parts, latents, strict=True)
         )
 
+    def group_losses(
+        self, model_loss: torch.Tensor, latents: Latents, rewards: torch.Tensor
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        """Losses of optimiser groups other than ``model`` (named as in ``optimizer_groups``), and
+        their metrics; none by default. ``latents``: the posterior latents (T, B, ...) per part."""
+        return {}, {}
+
     # -- shared -------------------------------------------------------------------------------
     def predict_reward(self, latents: Latents, parts: tuple[int, ...] | None = None) -> torch.Tensor:
         """The summed reward heads of ``parts`` (default: all of ``reward_parts``); ``latents`` has
@@ -169,6 +176,21 @@ class WorldModel(nn.Module, abc.ABC):
     def select_policy(self, latents: Latents) -> Latents:
         """The policy parts of a full latent tuple."""
         return tuple(latents[i] for i in self.policy_parts)
+
+    def imagination_start(self, stacked: Latents) -> Latents:
+        """The policy parts of posterior latents (T, B, ...), flattened to (T * B, ...) and detached."""
+        return tuple(
+            LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in part)) for part in self.select_policy(stacked)
+        )
+
+    def continuation_loss(self, stacked: Latents, is_terminal: torch.Tensor | None) -> torch.Tensor | None:
+        """Cross-entropy of the continuation head (on the policy parts) against "the episode goes
+        on" (1 - is_terminal); None without the head."""
+        if self.continuation_head is None:
+            return None
+        logits = self.continuation_head(self.policy_features(self.select_policy(stacked))).float()
+        alive = torch.ones_like(logits) if is_terminal is None else (~is_terminal).float()
+        return nn.functional.binary_cross_entropy_with_logits(logits, alive)
 
     def fit_inner(self, name: str, loss_fn: Callable[[], torch.Tensor], steps: int) -> torch.Tensor:
         """Run ``steps`` Adam steps of the inner optimiser ``name`` on ``loss_fn()``; the last loss.
@@ -259,10 +281,8 @@ class WorldModel(nn.Module, abc.ABC):
         reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
         loss = reconstruction + self.config.reward_loss_scale * reward_loss
         metrics: dict[str, Any] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
-        if self.continuation_head is not None:
-            logits = self.continuation_head(self.policy_features(self.select_policy(stacked))).float()
-            alive = torch.ones_like(logits) if is_terminal is None else (~is_terminal).float()
-            continuation = nn.functional.binary_cross_entropy_with_logits(logits, alive)
+        continuation = self.continuation_loss(stacked, is_terminal)
+        if continuation is not None:
             loss = loss + self.config.continuation_loss_scale * continuation
             metrics["continuation_loss"] = continuation
         stacked_posteriors = self.stack_gaussians(posteriors)
@@ -276,10 +296,10 @@ class WorldModel(nn.Module, abc.ABC):
         loss = loss + extra
         metrics.update(extra_metrics)
         metrics["model_loss"] = loss
-        start = tuple(
-            LatentState(*(x.detach().reshape(-1, x.shape[-1]) for x in part)) for part in self.select_policy(stacked)
-        )
-        return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
+        start = self.imagination_start(stacked)
+        losses, more_metrics = self.group_losses(loss, stacked, rewards)
+        metrics.update(more_metrics)
+        return {"model_loss": loss, **losses}, {k: float(v.detach()) for k, v in metrics.items()}, start
 
     @torch.no_grad()
     def probe_features(self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor) -> list[torch.Tensor]:

@@ -1,6 +1,7 @@
 """The shared base of every world-model agent: training loop, predict, save/load.
 
-Subclasses give only ``config_class`` and ``build_world_model``. Env steps count decisions x
+Subclasses give only ``config_class``, ``agent_name`` and ``world_model_class`` (and, where
+their papers differ, ``build_actor_critic``). Env steps count decisions x
 action repeat (``env.unwrapped.action_repeat`` if present, else 1), as in the paper.
 """
 
@@ -80,6 +81,7 @@ class WorldModelAgent:
 
     config_class: ClassVar[type[WorldModelConfig]] = WorldModelConfig
     agent_name: ClassVar[str] = "world-model"
+    world_model_class: ClassVar[type[WorldModel] | None] = None
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
@@ -89,7 +91,10 @@ class WorldModelAgent:
 
     @classmethod
     def build_world_model(cls, image_size: int, action_size: int, config: Any) -> WorldModel:
-        raise NotImplementedError
+        """The agent's world model (``world_model_class`` built on the config)."""
+        if cls.world_model_class is None:
+            raise NotImplementedError(f"{cls.__name__} names no world_model_class")
+        return cls.world_model_class(image_size, action_size, config)
 
     @classmethod
     def build_actor_critic(cls, feature_size: int, action_size: int, config: Any) -> ActorCritic:

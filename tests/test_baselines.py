@@ -14,6 +14,7 @@ import dataclasses
 import gymnasium as gym
 import pytest
 import torch
+from resume_check import assert_resume_is_exact
 
 from agents.config import DenoisedMDPConfig, IFactorConfig, TIAConfig
 from agents.denoised_mdp import DenoisedMDPAgent, DenoisedMDPWorldModel
@@ -225,32 +226,5 @@ def test_resume_is_identical_to_an_uninterrupted_run(agent_class, tmp_path) -> N
     """Killed at an evaluation point and resumed from its checkpoint, a run ends with the same
     weights as one that never stopped (every optimiser's state, TIA's and IFactor's inner ones
     included, and IFactor's count of updates that starts its MI terms)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        base = {DenoisedMDPAgent: DENOISED, TIAAgent: TIA, IFactorAgent: IFACTOR}[agent_class]
-        cfg = dataclasses.replace(base, prefill=300, train_every=100, train_steps=2, pretrain_updates=3)
-
-        def make_env() -> gym.Env:
-            return gym.make("NoisySynthetic/Dot-diverse-v0", num_distractors=2)
-
-        straight = agent_class.build(make_env(), cfg)
-        straight.learn(800, eval_every=400)
-
-        def stop_at_400(steps: int, agent) -> bool:
-            if steps == 400:
-                agent.save(tmp_path / "ckpt")
-                return False
-            return True
-
-        agent_class.build(make_env(), cfg).learn(800, callback=stop_at_400, eval_every=400)
-        resumed = agent_class.load(tmp_path / "ckpt", make_env())
-        resumed.learn(800, eval_every=400)
-        assert resumed.updates == straight.updates == 3 + 2 * 5  # bursts at 300 (pretraining), 400, ..., 800
-        pairs = [
-            *zip(straight.world_model.parameters(), resumed.world_model.parameters(), strict=True),
-            *zip(straight.actor_critic.parameters(), resumed.actor_critic.parameters(), strict=True),
-        ]
-        assert all(torch.allclose(p, q, atol=1e-6) for p, q in pairs)
-    finally:
-        torch.set_num_threads(threads)
+    base = {DenoisedMDPAgent: DENOISED, TIAAgent: TIA, IFactorAgent: IFACTOR}[agent_class]
+    assert_resume_is_exact(agent_class, base, tmp_path)

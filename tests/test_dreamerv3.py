@@ -4,12 +4,11 @@ critic, save/load/resume)."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from resume_check import assert_resume_is_exact
 from torch import nn
 
 from agents.config import DreamerV3Config
@@ -146,38 +145,12 @@ def _env() -> gym.Env:
 
 
 def test_slow_critic_follows_by_its_rate_and_resume_is_exact(tmp_path) -> None:
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        cfg = dataclasses.replace(DEBUG, prefill=300, train_every=100, train_steps=2, pretrain_updates=3)
-        straight = DreamerV3Agent.build(_env(), cfg)
-        critic = straight.actor_critic
-        slow_before = [p.clone() for p in critic.slow_value.parameters()]
-        fast = list(critic.value.parameters())
-        critic.after_update()
-        expected = [
-            (1 - cfg.slow_critic_rate) * s + cfg.slow_critic_rate * f for s, f in zip(slow_before, fast, strict=True)
-        ]
-        assert all(torch.allclose(s, e) for s, e in zip(critic.slow_value.parameters(), expected, strict=True))
-        straight = DreamerV3Agent.build(_env(), cfg)
-        straight.learn(800, eval_every=400)
-        assert straight.metrics()["return_scale"] >= 1.0
-
-        def stop_at_400(steps: int, agent) -> bool:
-            if steps == 400:
-                agent.save(tmp_path / "ckpt")
-                return False
-            return True
-
-        DreamerV3Agent.build(_env(), cfg).learn(800, callback=stop_at_400, eval_every=400)
-        resumed = DreamerV3Agent.load(tmp_path / "ckpt", _env())
-        resumed.learn(800, eval_every=400)
-        assert resumed.updates == straight.updates == 3 + 2 * 5
-        pairs = [
-            *zip(straight.world_model.parameters(), resumed.world_model.parameters(), strict=True),
-            *zip(straight.actor_critic.parameters(), resumed.actor_critic.parameters(), strict=True),
-            *zip(straight.actor_critic.buffers(), resumed.actor_critic.buffers(), strict=True),
-        ]
-        assert all(torch.allclose(p, q, atol=1e-6) for p, q in pairs)
-    finally:
-        torch.set_num_threads(threads)
+    critic = DreamerV3Agent.build(_env(), DEBUG).actor_critic
+    slow_before = [p.clone() for p in critic.slow_value.parameters()]
+    fast = list(critic.value.parameters())
+    critic.after_update()
+    rate = DEBUG.slow_critic_rate
+    expected = [(1 - rate) * s + rate * f for s, f in zip(slow_before, fast, strict=True)]
+    assert all(torch.allclose(s, e) for s, e in zip(critic.slow_value.parameters(), expected, strict=True))
+    straight = assert_resume_is_exact(DreamerV3Agent, DEBUG, tmp_path)
+    assert straight.metrics()["return_scale"] >= 1.0
