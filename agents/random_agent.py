@@ -45,6 +45,8 @@ class RandomAgent:
         self._rng = np.random.default_rng(config.seed)
         self._episodes = 0  # training episodes begun (each reset with the next seed of the rule)
         self._last_return = float("nan")
+        space = getattr(env, "observation_space", None)
+        self._obs_ndim = len(space.shape) if getattr(space, "shape", None) is not None else None
 
     @classmethod
     def config_preset(cls, name: str) -> RandomConfig:
@@ -57,8 +59,17 @@ class RandomAgent:
         space = env.action_space
         return cls(config, space.low, space.high, action_repeat_of(env), env)
 
-    def _sample(self) -> np.ndarray:
-        return self._rng.uniform(self._low, self._high).astype(np.float32)
+    def _sample(self, batch: int | None = None) -> np.ndarray:
+        size = None if batch is None else (batch, *self._low.shape)
+        return self._rng.uniform(self._low, self._high, size=size).astype(np.float32)
+
+    def _batch(self, observation: Any, episode_start: Any) -> int | None:
+        """N for a batch of N observations (a vector env's), None for one observation."""
+        obs = np.asarray(observation)
+        if self._obs_ndim is not None:
+            return int(obs.shape[0]) if obs.ndim == self._obs_ndim + 1 else None
+        starts = None if episode_start is None else np.asarray(episode_start)
+        return len(starts) if starts is not None and starts.ndim == 1 and len(starts) > 1 else None
 
     def predict(
         self,
@@ -67,9 +78,11 @@ class RandomAgent:
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, Any | None]:
+        batch = self._batch(observation, episode_start)
         if deterministic and self.config.deterministic_action == "center":
-            return ((self._low + self._high) / 2).astype(np.float32), state
-        return self._sample(), state
+            center = ((self._low + self._high) / 2).astype(np.float32)
+            return (center if batch is None else np.tile(center, (batch, 1))), state
+        return self._sample(batch), state
 
     def metrics(self) -> dict[str, float]:
         return {"episodes": float(self._episodes), "last_train_return": self._last_return}

@@ -20,7 +20,7 @@ from pathlib import Path
 from leaderboard.harness.factory import apply_overrides, check_env_kwargs, parse_value
 from leaderboard.harness.progress import summary_table
 from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
-from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.harness.workers import RunSpec, available_cores, run_all
 from leaderboard.rundir import RunDir
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 
@@ -109,6 +109,12 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--resume", action="store_true", help="continue runs from their last checkpoint")
     out.add_argument("--force", action="store_true", help="wipe run directories holding another config")
     out.add_argument("--workers", type=int, default=1, help="parallel runs (processes or Ray tasks)")
+    out.add_argument(
+        "--eval-workers",
+        type=int,
+        default=None,
+        help="processes playing an evaluation's episodes side by side (default: the cores available; 1: serial)",
+    )
     out.add_argument("--backend", choices=("local", "ray"), default="local")
     out.add_argument("--ray-address", default=None, help="Ray cluster address (e.g. auto); default: a local Ray")
     out.add_argument("--tensorboard", action="store_true", help="write TensorBoard scalars per run")
@@ -198,6 +204,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
                     sb3_algo=args.sb3_algo,
                     policy=args.policy,
                     probe_checkpoints=args.probe_checkpoints,
+                    eval_workers=args.eval_workers if args.eval_workers is not None else available_cores(),
                 )
             )
     return specs

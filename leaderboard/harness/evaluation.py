@@ -3,12 +3,15 @@
 One evaluation = ``episodes`` full episodes with the deterministic policy. Episode ``k`` of
 evaluation ``i`` in the run of seed ``s`` resets with a seed derived from (s, i, k), so an
 evaluation is reproducible on its own: a resumed run, another worker or a Ray node draws the same
-videos and initial states.
+videos and initial states. The episodes run one after another on one env (``run_episodes``) or
+side by side in a Gymnasium async vector env, one process per env, with one batched ``predict``
+per step (``run_episodes_parallel``): the same seeds, so the same episodes.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -98,6 +101,60 @@ def run_episodes(
     return returns, lengths
 
 
+def make_vector_env(factory: Callable[[], Any], workers: int) -> Any:
+    """``workers`` copies of the env from ``factory``, each in its own spawned process (never
+    forked: MuJoCo's GL contexts and torch's threads must not be copied), autoreset off."""
+    import gymnasium as gym
+    from gymnasium.vector import AutoresetMode
+
+    return gym.vector.AsyncVectorEnv([factory] * workers, context="spawn", autoreset_mode=AutoresetMode.DISABLED)
+
+
+def run_episodes_parallel(
+    policy: Any,
+    vector_env: Any,
+    run_seed: int,
+    eval_index: int,
+    episodes: int,
+    deterministic: bool = True,
+    action_repeat: int = 1,
+) -> tuple[list[float], list[int]]:
+    """``run_episodes`` on a vector env of N copies: each copy plays episodes k, k + N, ... with
+    their own seeds, every step one batched ``predict`` (its ``episode_start`` marks the copies
+    that just began an episode). Copies with no episode left play a spare one that is discarded."""
+    n = vector_env.num_envs
+    queue = list(range(episodes))
+    current = [queue.pop(0) if queue else -1 for _ in range(n)]
+
+    def seed_of(episode: int) -> int:
+        return episode_seed(run_seed, eval_index, episode if episode >= 0 else episodes + 10**6)
+
+    obs, _ = vector_env.reset(seed=[seed_of(e) for e in current])
+    returns, lengths = [0.0] * episodes, [0] * episodes
+    totals, steps = np.zeros(n), np.zeros(n, dtype=np.int64)
+    starts, state = np.ones(n, dtype=bool), None
+    shape = vector_env.single_action_space.shape
+    while any(e >= 0 for e in current):
+        action, state = policy.predict(obs, state=state, episode_start=starts, deterministic=deterministic)
+        obs, reward, terminated, truncated, _ = vector_env.step(np.asarray(action).reshape(n, *shape))
+        totals += reward
+        steps += 1
+        starts = np.zeros(n, dtype=bool)
+        done = np.asarray(terminated) | np.asarray(truncated)
+        if not done.any():
+            continue
+        for i in np.flatnonzero(done):
+            if current[i] >= 0:
+                returns[current[i]], lengths[current[i]] = float(totals[i]), int(steps[i]) * action_repeat
+            current[i] = queue.pop(0) if queue else -1
+        if not any(e >= 0 for e in current):
+            break
+        fresh, _ = vector_env.reset(seed=[seed_of(e) for e in current], options={"reset_mask": done})
+        obs = np.where(done.reshape(n, *[1] * (np.ndim(obs) - 1)), fresh, obs)
+        totals[done], steps[done], starts = 0.0, 0, done
+    return returns, lengths
+
+
 def evaluate(
     policy: Any,
     env: Any,
@@ -107,10 +164,17 @@ def evaluate(
     episodes: int,
     elapsed_before: float = 0.0,
     deterministic: bool = True,
+    vector_env: Any = None,
 ) -> EvalRecord:
-    """One evaluation point: ``episodes`` test episodes summarised as an EvalRecord."""
+    """One evaluation point: ``episodes`` test episodes summarised as an EvalRecord (side by side
+    on ``vector_env`` when given, copies of ``env``)."""
     start = time.perf_counter()
-    returns, lengths = run_episodes(policy, env, run_seed, eval_index, episodes, deterministic)
+    if vector_env is not None:
+        returns, lengths = run_episodes_parallel(
+            policy, vector_env, run_seed, eval_index, episodes, deterministic, action_repeat_of(env)
+        )
+    else:
+        returns, lengths = run_episodes(policy, env, run_seed, eval_index, episodes, deterministic)
     seconds = time.perf_counter() - start
     values = np.asarray(returns, dtype=np.float64)
     return EvalRecord(

@@ -7,7 +7,9 @@ path), so one broken run cannot stop the others, whatever the backend.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
+import os
 import shutil
 import time
 import traceback
@@ -16,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from leaderboard.harness.evaluation import evaluate
+from leaderboard.harness.evaluation import evaluate, make_vector_env
 from leaderboard.harness.factory import (
     ProgressWrapper,
     load_policy,
@@ -53,6 +55,25 @@ class RunSpec:
     sb3_algo: str = "ppo"
     policy: str | None = None
     probe_checkpoints: bool = False
+    eval_workers: int = 1
+    """Processes playing an evaluation's episodes side by side (1: one after another in this one)."""
+
+
+def available_cores() -> int:
+    """The CPU cores this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def _eval_vector_env(spec: RunSpec) -> Any:
+    """The vector env of the run's evaluations (None: serial), copies of its test env."""
+    protocol = spec.protocol
+    workers = min(spec.eval_workers, protocol.eval_episodes)
+    if workers <= 1:
+        return None
+    factory = functools.partial(
+        make_env, spec.env_id, protocol.test_split, protocol.episode_steps, dict(spec.env_kwargs)
+    )
+    return make_vector_env(factory, workers)
 
 
 @dataclass
@@ -131,6 +152,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     env_kwargs = dict(spec.env_kwargs)
     train_env = make_env(spec.env_id, protocol.train_split, protocol.episode_steps, env_kwargs)
     test_env = make_env(spec.env_id, protocol.test_split, protocol.episode_steps, env_kwargs)
+    vector_env = None  # made just before training starts, closed with the other envs
     config_json = resolved_config(spec, protocol, config, train_env, test_env)
     resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
     eval_index, elapsed = 0, 0.0
@@ -173,6 +195,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             protocol.eval_episodes,
             elapsed + train_seconds,
             protocol.deterministic,
+            vector_env,
         )
         run.append_eval(record.to_row())
         metrics = {"env_step": env_steps, "train_seconds": train_seconds, **learner.metrics()}
@@ -202,6 +225,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         return True
 
     try:
+        vector_env = _eval_vector_env(spec)
         if int(agent.env_steps) < protocol.total_steps:
             agent.learn(protocol.total_steps, callback=callback, eval_every=protocol.eval_every)
         if last_step < int(agent.env_steps):  # budget not a multiple of eval_every: a final point
@@ -213,6 +237,8 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         scalars.close()
         train_env.close()
         test_env.close()
+        if vector_env is not None:
+            vector_env.close()
     rows, problems = run.read_evals()
     result.problems += [str(p) for p in problems]
     result.env_steps = int(agent.env_steps)
@@ -224,7 +250,9 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
 def _evaluate_only(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger) -> None:
     protocol = spec.protocol
     test_env = make_env(spec.env_id, protocol.test_split, protocol.episode_steps, dict(spec.env_kwargs))
+    vector_env = None
     try:
+        vector_env = _eval_vector_env(spec)
         policy, env_steps, source = load_policy(spec, test_env)
         config_json = resolved_config(spec, protocol, None, None, test_env)
         config_json["eval_only"] = source
@@ -238,10 +266,13 @@ def _evaluate_only(spec: RunSpec, run: RunDir, result: RunResult, logger: loggin
             0,
             protocol.eval_episodes,
             deterministic=protocol.deterministic,
+            vector_env=vector_env,
         )
         run.append_eval(record.to_row())
     finally:
         test_env.close()
+        if vector_env is not None:
+            vector_env.close()
     logger.info("evaluated %s: mean %.3f %s", source, record.mean, record.returns)
     result.state, result.env_steps, result.final_mean = "done", env_steps, record.mean
     run.write_status("done", env_step=env_steps, final_mean=record.mean, eval_only=True)

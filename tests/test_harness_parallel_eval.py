@@ -1,0 +1,64 @@
+"""Evaluation in parallel: a vector env of spawned copies plays the same seeded episodes as the
+serial loop, with one batched predict per step."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from agents.zoo import agent_class
+from leaderboard.harness import cli
+from leaderboard.harness.evaluation import make_vector_env, run_episodes, run_episodes_parallel
+from leaderboard.harness.factory import make_env
+
+ENV_ID, KWARGS = "NoisySynthetic/Dot-diverse-v0", {"num_distractors": 2}
+
+
+def _envs(workers: int):
+    env = make_env(ENV_ID, "test", None, KWARGS)
+    return env, make_vector_env(functools.partial(make_env, ENV_ID, "test", None, KWARGS), workers)
+
+
+def test_parallel_episodes_match_the_serial_loop() -> None:
+    """5 episodes on 2 copies (the last round has a spare episode): the same episodes, returns equal
+    up to the float rounding of a batched forward pass."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    env, vector_env = _envs(2)
+    try:
+        cls = agent_class("ours")
+        agent = cls.build(env, cls.config_preset("debug"))
+        serial, serial_lengths = run_episodes(agent, env, 0, 3, 5)
+        parallel, parallel_lengths = run_episodes_parallel(agent, vector_env, 0, 3, 5, True, 2)
+        assert parallel_lengths == serial_lengths == [200] * 5
+        np.testing.assert_allclose(parallel, serial, rtol=1e-5)
+        assert len(set(np.round(serial, 3))) == 5  # five different episodes, not one repeated
+        # A policy without recurrent state, exactly: the random agent's deterministic action.
+        random = agent_class("random")
+        centre = random.build(env, dataclasses.replace(random.config_preset("debug"), deterministic_action="center"))
+        assert run_episodes_parallel(centre, vector_env, 1, 0, 3, True, 2)[0] == run_episodes(centre, env, 1, 0, 3)[0]
+        # The random agent samples a batch of actions for a batch of observations.
+        sampled, _ = run_episodes_parallel(random.build(env, random.config_preset("debug")), vector_env, 1, 0, 2, False)
+        assert len(sampled) == 2 and all(np.isfinite(sampled))
+    finally:
+        vector_env.close()
+        env.close()
+        torch.set_num_threads(threads)
+
+
+def test_harness_evaluates_in_parallel_with_the_serial_returns(tmp_path: Path) -> None:
+    rows = {}
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        argv = ["--protocol", "smoke", "--out", str(out), "--no-progress", "--eval-workers", str(workers)]
+        assert cli.main([*argv, "--probe-episodes", "0"]) == 0
+        path = next(out.rglob("evals.jsonl"))
+        rows[workers] = [json.loads(line) for line in path.read_text().splitlines()]
+    assert [r["env_step"] for r in rows[1]] == [r["env_step"] for r in rows[2]]
+    for serial, parallel in zip(rows[1], rows[2], strict=True):
+        np.testing.assert_allclose(parallel["returns"], serial["returns"], rtol=1e-5)
