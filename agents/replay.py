@@ -53,8 +53,12 @@ class ReplayBuffer:
         arrays = (self.obs, self.action, self.reward, self.is_first, self.is_terminal)
         return sum(a[0].nbytes for a in arrays)
 
-    def sample(self, batch_size: int, length: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        """``batch_size`` windows of ``length`` consecutive steps, uniformly over valid starts.
+    def sample(
+        self, batch_size: int, length: int, rng: np.random.Generator, time_major: bool = False
+    ) -> dict[str, np.ndarray]:
+        """``batch_size`` windows of ``length`` consecutive steps, uniformly over valid starts:
+        arrays (B, T, ...), or (T, B, ...) with ``time_major`` (gathered so, contiguous: no
+        transposed copy later).
 
         The first step of every window is flagged ``is_first`` (the model starts from a zero
         latent there, as Dreamer does). Windows never cross the ring's write position.
@@ -64,8 +68,10 @@ class ReplayBuffer:
         starts = rng.integers(0, self.size - length + 1, batch_size)
         oldest = self.position if self.size == self.capacity else 0
         index = (oldest + starts[:, None] + np.arange(length)[None]) % self.capacity
+        if time_major:
+            index = np.ascontiguousarray(index.T)
         is_first = self.is_first[index].copy()
-        is_first[:, 0] = True
+        is_first[0 if time_major else (slice(None), 0)] = True
         return {
             "obs": self.obs[index],
             "action": self.action[index],

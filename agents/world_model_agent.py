@@ -232,8 +232,11 @@ class WorldModelAgent:
 
     def sample_batch(self) -> dict[str, torch.Tensor]:
         """A replay batch as time-major tensors (T, B, ...) on the device."""
-        batch = self.replay.sample(self.config.batch_size, self.config.sequence_length, self.rng)
-        return {k: torch.as_tensor(np.swapaxes(v, 0, 1), device=self.device) for k, v in batch.items()}
+        batch = self.replay.sample(self.config.batch_size, self.config.sequence_length, self.rng, time_major=True)
+        if self.device.type != "cuda":
+            return {k: torch.from_numpy(v) for k, v in batch.items()}
+        # Pinned host memory lets the copy to the GPU run asynchronously.
+        return {k: torch.from_numpy(v).pin_memory().to(self.device, non_blocking=True) for k, v in batch.items()}
 
     def update(self) -> dict[str, float]:
         """One world-model update and one actor-critic update; returns the metrics."""

@@ -88,3 +88,15 @@ def test_every_parameter_in_exactly_one_optimiser() -> None:
         )
     with pytest.raises(ValueError, match="in no optimiser group"):
         _check_groups(model, [OptimizerGroup("model", every[1:], "model_loss", 1e-3, 100.0)])
+
+
+def test_replay_gathers_time_major_batches_contiguously() -> None:
+    buffer = ReplayBuffer(100, (2, 2, 3), 2)
+    for i in range(50):
+        buffer.add(np.full((2, 2, 3), i, np.uint8), np.full(2, i, np.float32), float(i), i % 7 == 0, i % 9 == 0)
+    batch_major = buffer.sample(4, 5, np.random.default_rng(0))
+    time_major = buffer.sample(4, 5, np.random.default_rng(0), time_major=True)
+    for key, value in time_major.items():
+        np.testing.assert_array_equal(value, np.swapaxes(batch_major[key], 0, 1))
+        assert value.flags.c_contiguous, key
+    assert time_major["is_first"][0].all()
