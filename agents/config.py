@@ -184,6 +184,11 @@ class OursConfig(WorldModelConfig):
     noise_reconstruction_weight: float = 0.0
     """Weight of TIA's distractor-only reconstruction: the noise decoder's image alone must also
     explain the observation (pulls what the video shows into z). 0 turns it off."""
+    adversarial_reward_weight: float = 0.0
+    """Weight of TIA's adversarial reward term on z: the noise RSSM (its own optimiser) is pushed
+    to raise the NLL of the reward under a head fitted on detached z features. 0 turns it off."""
+    adversarial_reward_iterations: int = 5
+    """Adam steps fitting that head before each update (TIA: 20)."""
     independence_weight: float = 0.0
     """Weight of the statistical-independence term between s and z (the paper's abstract speaks
     of a correlation-coefficient objective): the mean squared cross-correlation of the

@@ -8,7 +8,9 @@
 - two decoders, state 8 layers and noise 4 (``symmetric_decoders``: both 8), composed by a learned
   mask (TIA) or additively;
 - loss (Eq. 4-5): reconstruction + alpha KL_s + beta KL_z - log p(r_t | s_t), plus, when their
-  weights are set, TIA's noise-only reconstruction and an s-z independence term;
+  weights are set, TIA's noise-only reconstruction, an s-z independence term and TIA's
+  adversarial reward term on z (the noise RSSM alone is pushed to make the reward unpredictable
+  from z by a reward head fitted on detached z features; its own optimiser);
 - actor and critic on imagined state-only trajectories (part 0).
 """
 
@@ -19,10 +21,10 @@ from typing import ClassVar
 import torch
 
 from agents.config import OursConfig
-from agents.losses import compose_images, cross_correlation, image_nll
-from agents.networks import ConvDecoder
+from agents.losses import compose_images, cross_correlation, image_nll, scalar_nll
+from agents.networks import ConvDecoder, ScalarHead
 from agents.rssm import RSSM, Gaussian, LatentState
-from agents.world_model import Latents, WorldModel
+from agents.world_model import Latents, OptimizerGroup, WorldModel
 from agents.world_model_agent import WorldModelAgent
 
 
@@ -53,7 +55,46 @@ class OursWorldModel(WorldModel):
             cfg.embedding_size, 0, cfg.noise_deterministic_size, cfg.noise_stochastic_size,
             cfg.hidden_size, cfg.min_std, condition_size=cfg.deterministic_size,
         )  # fmt: skip
+        if cfg.adversarial_reward_weight > 0:
+            self.noise_reward_head = ScalarHead(noise_features, cfg.head_hidden_size, cfg.reward_layers)
         return [state, noise]
+
+    def optimizer_groups(self) -> list[OptimizerGroup]:
+        cfg = self.config
+        if cfg.adversarial_reward_weight <= 0:
+            return super().optimizer_groups()
+        noise = {id(p) for p in self.parts[1].parameters()}
+        head = {id(p) for p in self.noise_reward_head.parameters()}
+        rest = tuple(p for p in self.parameters() if id(p) not in noise | head)
+        return [
+            OptimizerGroup("model", rest, "model_loss", cfg.model_lr, cfg.grad_clip),
+            OptimizerGroup("noise", tuple(self.parts[1].parameters()), "noise_loss", cfg.model_lr, cfg.grad_clip),
+        ]
+
+    def inner_groups(self) -> list[OptimizerGroup]:
+        cfg = self.config
+        if cfg.adversarial_reward_weight <= 0:
+            return []
+        head = tuple(self.noise_reward_head.parameters())
+        return [OptimizerGroup("noise_reward", head, "noise_reward", cfg.model_lr, cfg.grad_clip)]
+
+    def group_losses(
+        self, model_loss: torch.Tensor, latents: Latents, rewards: torch.Tensor
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        """TIA's adversarial term for the noise RSSM: its loss is the model's minus the weighted NLL
+        of the reward from z, under a head first fitted on detached z features."""
+        cfg = self.config
+        if cfg.adversarial_reward_weight <= 0:
+            return {}, {}
+        features = RSSM.features(latents[1])
+        fitted = self.fit_inner(
+            "noise_reward",
+            lambda: scalar_nll(self.noise_reward_head(features.detach()), rewards),
+            cfg.adversarial_reward_iterations,
+        )
+        adversarial = scalar_nll(self.noise_reward_head(features), rewards)
+        noise_loss = model_loss - cfg.adversarial_reward_weight * adversarial
+        return {"noise_loss": noise_loss}, {"noise_reward_fit": fitted, "noise_reward_loss": adversarial}
 
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
@@ -104,11 +145,8 @@ class OursAgent(WorldModelAgent):
     """The paper's disentangling agent (asymmetric decoders unless ``symmetric_decoders``)."""
 
     config_class: ClassVar[type[OursConfig]] = OursConfig
+    world_model_class: ClassVar[type[WorldModel]] = OursWorldModel
     agent_name: ClassVar[str] = "ours"
-
-    @classmethod
-    def build_world_model(cls, image_size: int, action_size: int, config: OursConfig) -> WorldModel:
-        return OursWorldModel(image_size, action_size, config)
 
 
 class OursSymmetricAgent(OursAgent):

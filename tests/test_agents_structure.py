@@ -136,3 +136,26 @@ def test_auxiliary_terms_enter_the_loss_only_when_weighted(model: OursWorldModel
     assert "noise_only_reconstruction" not in plain and "sz_cross_correlation" not in plain
     expected = plain["model_loss"] + 0.5 * metrics["noise_only_reconstruction"] + 2.0 * metrics["sz_cross_correlation"]
     assert np.isclose(metrics["model_loss"], expected, rtol=1e-5)
+
+
+def test_adversarial_reward_term_reaches_the_noise_rssm_only() -> None:
+    """With ``adversarial_reward_weight`` the noise RSSM has its own optimiser and loss (the model
+    loss minus the weighted reward NLL from z); the shared encoder and s never see that term."""
+    torch.manual_seed(0)
+    weighted = OursWorldModel(32, 2, dataclasses.replace(CONFIG, adversarial_reward_weight=10.0))
+    weighted.inner_optimizers = {g.name: torch.optim.Adam(g.parameters, lr=g.lr) for g in weighted.inner_groups()}
+    groups = {g.name: g for g in weighted.optimizer_groups()}
+    assert set(groups) == {"model", "noise"} and groups["noise"].loss == "noise_loss"
+    assert {id(p) for p in groups["noise"].parameters} == {id(p) for p in weighted.parts[1].parameters()}
+    losses, metrics, _ = weighted.loss(*_batch())
+    expected = losses["model_loss"] - 10.0 * metrics["noise_reward_loss"]
+    assert torch.allclose(losses["noise_loss"], expected)
+    head_grad = torch.autograd.grad(
+        losses["noise_loss"] - losses["model_loss"], list(weighted.encoder.parameters()), allow_unused=True,
+        retain_graph=True,
+    )  # fmt: skip
+    # The adversarial term alone does reach the encoder through z ...
+    assert any(g is not None and float(g.abs().max()) > 0 for g in head_grad)
+    # ... which is why only the noise RSSM's optimiser reads noise_loss.
+    assert not {id(p) for p in weighted.encoder.parameters()} & {id(p) for p in groups["noise"].parameters}
+    assert OursWorldModel(32, 2, CONFIG).optimizer_groups()[0].name == "model"  # off by default: one optimiser
