@@ -36,6 +36,10 @@ from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
 
+# The learning check's floor: uniformly random actions also in the evaluations (the random
+# agent's deterministic action, the centre of the box, would measure standing still instead).
+RANDOM_ACTIONS = (("deterministic_action", "sample"),)
+
 COLUMNS = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 PROBES = {"linear": "r2_", "non-linear": "mlp_r2_"}
 
@@ -183,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
             seed=seed,
             protocol=protocol,
             run_dir=str(RunDir.for_run(out, args.env, agent, seed).root),
-            overrides=tuple(args.overrides) if agent != "random" else (),
+            overrides=tuple(args.overrides) if agent != "random" else RANDOM_ACTIONS,
             env_kwargs=env_kwargs,
             force=True,
             progress=False,

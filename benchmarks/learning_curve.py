@@ -32,6 +32,10 @@ from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
 
+# The learning check's floor: uniformly random actions also in the evaluations (the random
+# agent's deterministic action, the centre of the box, would measure standing still instead).
+RANDOM_ACTIONS = (("deterministic_action", "sample"),)
+
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -107,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
             seed=seed,
             protocol=protocol,
             run_dir=str(RunDir.for_run(out, args.env, agent, seed).root),
-            overrides=_pairs(args.overrides) if agent != "random" else (),
+            overrides=_pairs(args.overrides) if agent != "random" else RANDOM_ACTIONS,
             env_kwargs=env_kwargs,
             force=True,
             progress=False,

@@ -54,7 +54,7 @@ def test_suites_come_from_the_registry() -> None:
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        (["--agent", "ourz"], "choose from denoised-mdp, dreamer, ours"),
+        (["--agent", "ourz"], "choose from denoised-mdp, dreamer, dreamerv3, ifactor, ours"),
         (["--agent", "random", "--env", "NoisyDMC/CheetahRunn-diverse-v0"], "NoisyDMC/CheetahRun-diverse-v0"),
         (["--agent", "random", "--suite", "nope"], "choose from paper-diverse"),
     ],
