@@ -56,7 +56,9 @@ def test_ppo_run_then_eval_only_of_its_zip(tmp_path: Path, capsys: pytest.Captur
     model = load_sb3_model(zip_path, "ppo")
     env = gymnasium.make(ENV_ID, split="test", episode_length=20)
     expected = evaluate(model, env, env_step=256, run_seed=0, eval_index=0, episodes=2)
-    assert row["env_step"] == 256 and row["returns"] == expected.returns
+    # The harness plays the episodes side by side (one batched predict per step): the same
+    # episodes, equal to float rounding of the batched forward pass.
+    assert row["env_step"] == 256 and row["returns"] == pytest.approx(expected.returns, rel=1e-6)
 
 
 def test_sac_learn_save_load_keeps_env_steps(tmp_path: Path) -> None:

@@ -163,5 +163,6 @@ def test_unusable_cache_folder_falls_back_to_memory_with_one_warning(
         env = gym.make("NoisyDMC/CheetahRun-diverse-v0", procedural_videos=3, size=16, render_quality="fast")
         for seed in range(3):
             env.reset(seed=seed)
+            np.asarray(env.unwrapped.background._clip)  # a clip drawn whole goes to the cache
     messages = [str(w.message) for w in caught if "cannot be written" in str(w.message)]
     assert len(messages) == 1 and "memory only" in messages[0]
