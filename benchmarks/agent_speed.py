@@ -50,6 +50,40 @@ def _time_predict(agent, n: int = 50) -> float:
     return (time.perf_counter() - start) / n
 
 
+def update_flops(agent) -> int:
+    """FLOPs of one update (world model and actor-critic, forward and backward), counted by
+    ``torch.utils.flop_counter`` (matmuls and convolutions; element-wise work is not counted)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    with FlopCounterMode(display=False) as counter:
+        agent.update()
+    return int(counter.get_total_flops())
+
+
+def dense_throughput(device: torch.device, batch: int, seconds: float = 1.0) -> dict[str, float]:
+    """The machine's FLOP/s on the update's kinds of work, measured now: a 1024 x 1024 matmul over
+    ``batch`` rows (the decoder's linear layer, an RSSM at the paper's widths) and the encoder's
+    first convolution (32 filters 4x4 stride 2 over ``batch`` 64x64x3 images)."""
+    out = {}
+    x, w = torch.randn(batch, 1024, device=device), torch.randn(1024, 1024, device=device)
+    images, conv = torch.randn(batch, 3, 64, 64, device=device), torch.nn.Conv2d(3, 32, 4, 2).to(device)
+    work = {
+        "matmul": (lambda: x @ w, 2 * batch * 1024 * 1024),
+        "conv": (lambda: conv(images), 2 * batch * 32 * 31 * 31 * 3 * 16),
+    }
+    with torch.no_grad():
+        for name, (fn, flops) in work.items():
+            fn()
+            _sync(device)
+            count, start = 0, time.perf_counter()
+            while time.perf_counter() - start < seconds:
+                fn()
+                count += 1
+            _sync(device)
+            out[name] = flops * count / (time.perf_counter() - start)
+    return out
+
+
 def _rss_bytes() -> int:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * resource.getpagesize()
@@ -78,6 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--noise-width", type=float, default=None, help="ours' noise decoder width (default 0.5)")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--agents", default=None, help="comma-separated zoo names (default: every world-model agent)")
+    parser.add_argument(
+        "--flops", action="store_true", help="also count each update's FLOPs and the share of the dense throughput"
+    )
     args = parser.parse_args(argv)
     from agents.zoo import world_model_agents
 
@@ -143,6 +180,15 @@ def main(argv: list[str] | None = None) -> int:
             ratio = results[name]["seconds"] / results["dreamer"]["seconds"]
             target = " (target <= 1.6x)" if name == "ours" else ""
             print(f"{name} / dreamer time per update: {ratio:.2f}x{target}")
+    if args.flops:
+        dense = dense_throughput(any_agent.device, cfg.batch_size * cfg.sequence_length)
+        best = max(dense.values())
+        print("dense throughput now: " + ", ".join(f"{k} {v / 1e9:.1f} GFLOP/s" for k, v in dense.items()))
+        for name, agent in agents.items():
+            flops = update_flops(agent)
+            achieved = flops / results[name]["seconds"]
+            print(f"{name:14s} {flops / 1e9:8.1f} GFLOP per update, {achieved / 1e9:6.1f} GFLOP/s achieved = "
+                  f"{achieved / best:.0%} of the best dense kernel (target >= 50 %)")  # fmt: skip
     layout, measured = replay_memory(args.size, len(any_agent.action_low))
     raw = args.size * args.size * 3
     print(f"replay: {layout * 1e6 / 2**30:.2f} GiB per 1M frames by layout ({layout / raw:.4f}x raw frames), "
