@@ -23,7 +23,7 @@ from torch import nn
 
 from agents.config import DenoisedMDPConfig
 from agents.networks import ConvDecoder, ConvEncoder
-from agents.rssm import RSSM, Gaussian, LatentState
+from agents.rssm import RSSM, Gaussian, LatentState, split_gaussians
 from agents.world_model import Latents, WorldModel
 from agents.world_model_agent import WorldModelAgent
 
@@ -82,13 +82,8 @@ class DenoisedMDPWorldModel(WorldModel):
         y_belief = y_rssm.transition(latents[1], None)
         priors = [x_rssm.prior(x_belief), y_rssm.prior(y_belief)]
         previous_z = [RSSM.features(latents[2])] if cfg.z_part else []
-        raw = self.joint_posterior(torch.cat([x_belief, y_belief, *previous_z, embedding], -1)).float()
-        mean, raw_std = raw.chunk(2, -1)
-        sizes = [cfg.stochastic_size, cfg.y_stochastic_size]
-        x_post, y_post = (
-            Gaussian(m, nn.functional.softplus(s) + cfg.min_std)
-            for m, s in zip(mean.split(sizes, -1), raw_std.split(sizes, -1), strict=True)
-        )
+        raw = self.joint_posterior(torch.cat([x_belief, y_belief, *previous_z, embedding], -1))
+        x_post, y_post = split_gaussians(raw, [cfg.stochastic_size, cfg.y_stochastic_size], cfg.min_std)
         posteriors = [x_post, y_post]
         x = x_post.rsample() if sample else x_post.mean
         y = y_post.rsample() if sample else y_post.mean

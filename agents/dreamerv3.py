@@ -25,7 +25,7 @@ from torch.distributions import Independent, Normal
 
 from agents.config import DreamerV3Config
 from agents.dreamerv3_networks import CategoricalRSSM, Decoder, Encoder, mlp, zero_output
-from agents.dreamerv3_ops import kl_balance, normalise_returns, twohot_bins, twohot_loss, twohot_mean
+from agents.dreamerv3_ops import TWOHOT_BINS, kl_balance, normalise_returns, twohot_bins, twohot_loss, twohot_mean
 from agents.imagination import ActorCritic, frozen
 from agents.losses import lambda_returns
 from agents.networks import preprocess
@@ -39,7 +39,7 @@ class TwoHotHead(nn.Module):
 
     def __init__(self, feature_size: int, units: int, layers: int) -> None:
         super().__init__()
-        self.net = zero_output(mlp(feature_size, len(twohot_bins()), units, layers))
+        self.net = zero_output(mlp(feature_size, TWOHOT_BINS, units, layers))
         self.register_buffer("bins", twohot_bins(), persistent=False)
 
     def logits(self, features: torch.Tensor) -> torch.Tensor:
@@ -142,8 +142,11 @@ class V3Actor(nn.Module):
 
     def act(self, features: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         dist = self.distribution(features)
-        if deterministic:
-            return dist.mean
+        return dist.mean if deterministic else self.sample(dist)
+
+    @staticmethod
+    def sample(dist: Independent) -> torch.Tensor:
+        """A reparameterised action from ``dist``, clipped to [-1, 1] with a straight-through gradient."""
         sample = dist.rsample()
         return sample / torch.clamp(sample.abs(), min=1.0).detach()
 
@@ -170,8 +173,9 @@ class ActorCriticV3(ActorCritic):
         with frozen(model, self.value):
             latents, features, entropies = start, [model.policy_features(start)], []
             for _ in range(cfg.imagination_horizon):
-                entropies.append(self.actor.distribution(features[-1].detach()).entropy())
-                latents = model.imagine_step(latents, self.actor.act(features[-1].detach()))
+                dist = self.actor.distribution(features[-1].detach())  # one actor pass: entropy and action
+                entropies.append(dist.entropy())
+                latents = model.imagine_step(latents, self.actor.sample(dist))
                 features.append(model.policy_features(latents))
             features = torch.stack(features)
             rewards = model.reward_head.heads[0](features[1:])

@@ -12,7 +12,7 @@ from torch import nn
 
 from agents.dreamerv3_ops import straight_through_sample, unimix_probs
 from agents.networks import check_image_size
-from agents.rssm import LatentState
+from agents.rssm import LatentState, zero_latent
 
 
 def mlp(in_size: int, out_size: int | None, units: int, layers: int) -> nn.Sequential:
@@ -146,10 +146,7 @@ class CategoricalRSSM(nn.Module):
         return self.deterministic_size + self.stochastic_size
 
     def initial(self, batch_size: int, device: torch.device | str) -> LatentState:
-        return LatentState(
-            torch.zeros(batch_size, self.deterministic_size, device=device),
-            torch.zeros(batch_size, self.stochastic_size, device=device),
-        )
+        return zero_latent(batch_size, self.deterministic_size, self.stochastic_size, device)
 
     def _probs(self, raw: torch.Tensor) -> torch.Tensor:
         return unimix_probs(raw.float().reshape(*raw.shape[:-1], self.groups, self.classes), self.unimix)

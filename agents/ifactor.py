@@ -30,7 +30,7 @@ from torch import nn
 from agents.config import IFactorConfig
 from agents.losses import gaussian_kl, image_nll, scalar_nll
 from agents.networks import MLP, ConvDecoder, ScalarHead, preprocess
-from agents.rssm import RSSM, Gaussian, LatentState
+from agents.rssm import RSSM, Gaussian, LatentState, split_gaussians
 from agents.world_model import Latents, OptimizerGroup, SummedHeads, WorldModel
 from agents.world_model_agent import WorldModelAgent
 
@@ -132,13 +132,8 @@ class IFactorWorldModel(WorldModel):
             b4.transition(latents[3], None),
         ]
         priors = [block.prior(h) for block, h in zip(self.parts, beliefs, strict=True)]
-        raw = self.joint_posterior(torch.cat([beliefs[0], beliefs[1], embedding], -1)).float()
-        sizes = [cfg.stochastic_size, cfg.other_stochastic_size]
-        mean, raw_std = raw.chunk(2, -1)
-        joint = [
-            Gaussian(m, nn.functional.softplus(r) + cfg.min_std)
-            for m, r in zip(mean.split(sizes, -1), raw_std.split(sizes, -1), strict=True)
-        ]
+        raw = self.joint_posterior(torch.cat([beliefs[0], beliefs[1], embedding], -1))
+        joint = split_gaussians(raw, [cfg.stochastic_size, cfg.other_stochastic_size], cfg.min_std)
         posteriors = [*joint, b3.posterior(beliefs[2], embedding), b4.posterior(beliefs[3], embedding)]
         states = [p.rsample() if sample else p.mean for p in posteriors]
         return tuple(LatentState(h, z) for h, z in zip(beliefs, states, strict=True)), priors, posteriors

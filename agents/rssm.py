@@ -30,6 +30,26 @@ class Gaussian(NamedTuple):
         return self.mean + self.std * torch.randn_like(self.std)
 
 
+def zero_latent(
+    batch_size: int, deterministic_size: int, stochastic_size: int, device: torch.device | str
+) -> LatentState:
+    """The all-zero latent (batch_size, ...): every RSSM's state before the first observation."""
+    return LatentState(
+        torch.zeros(batch_size, deterministic_size, device=device),
+        torch.zeros(batch_size, stochastic_size, device=device),
+    )
+
+
+def split_gaussians(raw: torch.Tensor, sizes: list[int], min_std: float) -> list[Gaussian]:
+    """One joint posterior network's output (..., 2 * sum(sizes)), means first, then raw stds,
+    -> one Gaussian per part (std = softplus(raw) + min_std), as ``RSSM`` builds its own."""
+    mean, raw_std = raw.float().chunk(2, -1)
+    return [
+        Gaussian(m, nn.functional.softplus(s) + min_std)
+        for m, s in zip(mean.split(sizes, -1), raw_std.split(sizes, -1), strict=True)
+    ]
+
+
 class RSSM(nn.Module):
     """GRU belief h_t = f(h_{t-1}, x_{t-1}, a_{t-1}), prior p(x_t | h_t), posterior q(x_t | h_t, e_t, c_t).
 
@@ -84,18 +104,10 @@ class RSSM(nn.Module):
 
     def initial(self, batch_size: int, device: torch.device | str) -> LatentState:
         """All-zero latent of batch ``batch_size`` (the state before the first observation)."""
-        return LatentState(
-            torch.zeros(batch_size, self.deterministic_size, device=device),
-            torch.zeros(batch_size, self.stochastic_size, device=device),
-        )
-
-    def gaussian(self, raw: torch.Tensor) -> Gaussian:
-        """Raw network output (..., 2 * stochastic_size) -> Gaussian(mean, softplus + min_std)."""
-        return self._gaussian(raw)
+        return zero_latent(batch_size, self.deterministic_size, self.stochastic_size, device)
 
     def _gaussian(self, raw: torch.Tensor) -> Gaussian:
-        mean, raw_std = raw.float().chunk(2, -1)
-        return Gaussian(mean, nn.functional.softplus(raw_std) + self.min_std)
+        return split_gaussians(raw, [self.stochastic_size], self.min_std)[0]
 
     def transition(
         self, state: LatentState, action: torch.Tensor | None, condition: torch.Tensor | None = None

@@ -46,14 +46,12 @@ class OptimizerGroup:
 
 
 class SummedHeads(nn.Module):
-    """One scalar head per part, their outputs summed: features [(..., F_i)] -> (...,)."""
+    """One scalar head per reward part (features (..., F_i) -> (...,)); the world model sums the
+    heads of the parts it asks about (``predict_reward``, ``imagined_reward``)."""
 
     def __init__(self, heads: list[nn.Module]) -> None:
         super().__init__()
         self.heads = nn.ModuleList(heads)
-
-    def forward(self, features: list[torch.Tensor]) -> torch.Tensor:
-        return sum(head(f) for head, f in zip(self.heads, features, strict=True))
 
 
 class WorldModel(nn.Module, abc.ABC):
@@ -154,15 +152,18 @@ class WorldModel(nn.Module, abc.ABC):
         """The summed reward heads of ``parts`` (default: all of ``reward_parts``); ``latents`` has
         one entry per part of the model."""
         chosen = self.reward_parts if parts is None else parts
-        return sum(
-            self.reward_head.heads[k](RSSM.features(latents[i])) for k, i in enumerate(self.reward_parts) if i in chosen
-        )
+        return self._summed_heads({i: latents[i] for i in chosen})
 
     def imagined_reward(self, policy_latents: Latents) -> torch.Tensor:
         """Reward of imagined policy-part latents: the heads of the policy parts that have one."""
-        heads = dict(zip(self.reward_parts, self.reward_head.heads, strict=True))
+        return self._summed_heads(dict(zip(self.policy_parts, policy_latents, strict=True)))
+
+    def _summed_heads(self, latents: dict[int, LatentState]) -> torch.Tensor:
+        """The sum of the reward heads of the parts (part index -> latent) that have one."""
         return sum(
-            heads[i](RSSM.features(lat)) for i, lat in zip(self.policy_parts, policy_latents, strict=True) if i in heads
+            head(RSSM.features(latents[i]))
+            for i, head in zip(self.reward_parts, self.reward_head.heads, strict=True)
+            if i in latents
         )
 
     def policy_features(self, policy_latents: Latents) -> torch.Tensor:
@@ -200,13 +201,14 @@ class WorldModel(nn.Module, abc.ABC):
         if not torch.is_grad_enabled():
             return loss_fn().detach()
         optimizer = self.inner_optimizers[name]
-        group = next(g for g in self.inner_groups() if g.name == name)
+        clip = next(g.grad_clip for g in self.inner_groups() if g.name == name)
+        parameters = optimizer.param_groups[0]["params"]  # the group's, as the agent built it
         loss = torch.zeros(())
         for _ in range(steps):
             loss = loss_fn()
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(group.parameters, group.grad_clip)
+            torch.nn.utils.clip_grad_norm_(parameters, clip)
             optimizer.step()
         return loss.detach()
 

@@ -139,9 +139,9 @@ NOISE_STREAM = 0x5E45  # mixed into each frame's sensor-noise seed, apart from t
 class ProceduralClip:
     """One procedural clip with random access: frame ``t`` depends on the seed and ``t`` alone.
 
-    The scene and the camera's paths are drawn once from ``seed`` (about 15 ms); each frame then
-    costs one drawing (about 3 ms at 64x64), its sensor noise from its own generator seeded by
-    (seed, t). So a first reset needs only the frames it shows, not the whole clip.
+    The scene and the camera's paths are drawn once from ``seed``; each frame then costs one
+    drawing, its sensor noise from its own generator seeded by (seed, t). So a first reset needs
+    only the frames it shows, not the whole clip.
     """
 
     def __init__(
