@@ -25,6 +25,10 @@ class WorldModelConfig:
     """'auto' (CUDA if available, else CPU), 'cpu', 'cuda' or 'cuda:N'."""
     precision: Literal["auto", "fp32", "bf16"] = "auto"
     """'auto' (bf16 autocast on CUDA, fp32 on CPU), 'fp32' or 'bf16'."""
+    compile: bool = False
+    """``torch.compile`` the world model's recurrent step (``step``) and its imagination step
+    (``imagine_step``): fewer kernel launches per step on a GPU; the first updates pay the
+    compilation. Results equal the eager ones within floating-point tolerance."""
     encoder_channels: tuple[int, ...] = (32, 64, 128, 256)
     """Channels of the 4 stride-2 conv layers of the encoder (kernel 4, ReLU)."""
     embedding_size: int = 1024
@@ -93,6 +97,10 @@ class WorldModelConfig:
     """Lambda of the lambda-returns."""
     replay_capacity: int = 1_000_000
     """Frames (decisions) the replay holds; the oldest are overwritten beyond it."""
+    replay_on_device: bool = False
+    """Keep the replay in the agent's device memory (``agents.device_replay``): on a GPU batches
+    are gathered there with no host copy; the capacity is allocated up front (1M 64x64x3 frames:
+    11.5 GiB)."""
     pretrain_updates: int = 0
     """Updates of the first burst, in place of train_steps (Dreamer v1's and TIA's ``pretrain``; 0:
     train_steps as in every burst)."""

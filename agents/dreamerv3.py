@@ -27,7 +27,7 @@ from agents.config import DreamerV3Config
 from agents.dreamerv3_networks import CategoricalRSSM, Decoder, Encoder, mlp, zero_output
 from agents.dreamerv3_ops import TWOHOT_BINS, kl_balance, normalise_returns, twohot_bins, twohot_loss, twohot_mean
 from agents.imagination import ActorCritic, frozen
-from agents.losses import lambda_returns
+from agents.losses import detached_metrics, lambda_returns
 from agents.networks import preprocess
 from agents.rssm import RSSM, LatentState
 from agents.world_model import Latents, SummedHeads, WorldModel
@@ -102,7 +102,7 @@ class DreamerV3WorldModel(WorldModel):
     def loss(
         self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
         is_terminal: torch.Tensor | None = None,
-    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
         cfg = self.config
         latents, priors, posteriors = self.observe(obs, actions, is_first)
         stacked = self.stack(latents)
@@ -123,7 +123,7 @@ class DreamerV3WorldModel(WorldModel):
             metrics["continuation_loss"] = continuation
         metrics["model_loss"] = loss
         start = self.imagination_start(stacked)
-        return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
+        return {"model_loss": loss}, detached_metrics(metrics), start
 
 
 class V3Actor(nn.Module):
@@ -168,7 +168,7 @@ class ActorCriticV3(ActorCritic):
             for slow, fast in zip(self.slow_value.parameters(), self.value.parameters(), strict=True):
                 slow.mul_(1 - rate).add_(rate * fast)
 
-    def losses(self, model: WorldModel, start: Latents) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
+    def losses(self, model: WorldModel, start: Latents) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
         cfg = self.config
         with frozen(model, self.value):
             latents, features, entropies = start, [model.policy_features(start)], []
@@ -197,11 +197,10 @@ class ActorCriticV3(ActorCritic):
         slow_loss = twohot_loss(logits, slow, bins)  # stay close to the slow critic
         value_loss = (weights * (critic_loss + cfg.slow_critic_regularizer * slow_loss)).mean()
         metrics = {
-            "actor_loss": float(actor_loss.detach()), "value_loss": float(value_loss.detach()),
-            "imagined_return": float(returns[0].mean().detach()), "return_scale": float(scale),
-            "actor_entropy": float(entropy.mean().detach()),
+            "actor_loss": actor_loss, "value_loss": value_loss, "imagined_return": returns[0].mean(),
+            "return_scale": scale, "actor_entropy": entropy.mean(),
         }  # fmt: skip
-        return actor_loss, value_loss, metrics
+        return actor_loss, value_loss, detached_metrics(metrics)
 
 
 class DreamerV3Agent(WorldModelAgent):

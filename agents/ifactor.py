@@ -28,7 +28,7 @@ import torch
 from torch import nn
 
 from agents.config import IFactorConfig
-from agents.losses import gaussian_kl, image_nll, scalar_nll
+from agents.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
 from agents.networks import MLP, ConvDecoder, ScalarHead, preprocess
 from agents.rssm import RSSM, Gaussian, LatentState, split_gaussians
 from agents.world_model import Latents, OptimizerGroup, SummedHeads, WorldModel
@@ -177,7 +177,7 @@ class IFactorWorldModel(WorldModel):
     def loss(
         self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
         is_terminal: torch.Tensor | None = None,
-    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
         cfg = self.config
         latents, priors, posteriors = self.observe(obs, actions, is_first)
         stacked = self.stack(latents)
@@ -210,7 +210,7 @@ class IFactorWorldModel(WorldModel):
                 metrics[f"mi_{name}"] = estimate
         metrics["model_loss"] = loss
         start = self.imagination_start(stacked)
-        return {"model_loss": loss}, {k: float(v.detach()) for k, v in metrics.items()}, start
+        return {"model_loss": loss}, detached_metrics(metrics), start
 
 
 class IFactorAgent(WorldModelAgent):

@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from agents.config import WorldModelConfig
-from agents.losses import lambda_returns
+from agents.losses import detached_metrics, lambda_returns
 from agents.networks import Actor, ScalarHead
 from agents.rssm import LatentState
 from agents.world_model import Latents, WorldModel
@@ -64,7 +64,7 @@ class ActorCritic(nn.Module):
             features.append(model.policy_features(latents))
         return torch.stack(features), trajectory
 
-    def losses(self, model: WorldModel, start: Latents) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
+    def losses(self, model: WorldModel, start: Latents) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
         """(actor loss, value loss, metrics) from imagined rollouts of ``start`` (policy parts, (N, ...))."""
         cfg = self.config
         with frozen(model, self.value):
@@ -92,9 +92,5 @@ class ActorCritic(nn.Module):
         actor_loss = -(weights * returns).mean()
         value_pred = self.value(features[:-1].detach()).float()
         value_loss = 0.5 * (weights * (value_pred - returns.detach()) ** 2).mean()
-        metrics = {
-            "actor_loss": float(actor_loss.detach()),
-            "value_loss": float(value_loss.detach()),
-            "imagined_return": float(returns[0].mean().detach()),
-        }
-        return actor_loss, value_loss, metrics
+        metrics = {"actor_loss": actor_loss, "value_loss": value_loss, "imagined_return": returns[0].mean()}
+        return actor_loss, value_loss, detached_metrics(metrics)

@@ -88,3 +88,11 @@ def lambda_returns(
         last = rewards[k] + d * ((1 - lambda_) * values[k + 1] + lambda_ * last)
         returns.append(last)
     return torch.stack(returns[::-1])
+
+
+def detached_metrics(metrics: dict[str, torch.Tensor | float]) -> dict[str, torch.Tensor]:
+    """Scalar metrics kept on their device, cut from the graph: reading them is left to whoever
+    needs them (``WorldModelAgent.metrics``), so an update never waits for the device."""
+    return {
+        k: (v.detach().float() if isinstance(v, torch.Tensor) else torch.tensor(float(v))) for k, v in metrics.items()
+    }

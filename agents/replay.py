@@ -63,15 +63,24 @@ class ReplayBuffer:
         The first step of every window is flagged ``is_first`` (the model starts from a zero
         latent there, as Dreamer does). Windows never cross the ring's write position.
         """
+        index = self.window_index(batch_size, length, rng, time_major)
+        return self.gather(index, 0 if time_major else (slice(None), 0))
+
+    def window_index(
+        self, batch_size: int, length: int, rng: np.random.Generator, time_major: bool = False
+    ) -> np.ndarray:
+        """Ring indices of ``sample``'s windows: (B, T), or (T, B) contiguous with ``time_major``."""
         if self.size < length:
             raise ValueError(f"replay holds {self.size} steps, fewer than the sequence length {length}")
         starts = rng.integers(0, self.size - length + 1, batch_size)
         oldest = self.position if self.size == self.capacity else 0
         index = (oldest + starts[:, None] + np.arange(length)[None]) % self.capacity
-        if time_major:
-            index = np.ascontiguousarray(index.T)
-        is_first = self.is_first[index].copy()
-        is_first[0 if time_major else (slice(None), 0)] = True
+        return np.ascontiguousarray(index.T) if time_major else index
+
+    def gather(self, index: np.ndarray, first: int | tuple) -> dict[str, np.ndarray]:
+        """The arrays at ``index``, with ``is_first`` set at ``first`` (each window's first step)."""
+        is_first = self.is_first[index]  # fancy indexing copies: the stored flags stay as they are
+        is_first[first] = True
         return {
             "obs": self.obs[index],
             "action": self.action[index],
@@ -96,14 +105,17 @@ class ReplayBuffer:
     def load(cls, path: str | Path) -> ReplayBuffer:
         with np.load(path, allow_pickle=False) as data:
             buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1])
-            n = len(data["reward"])
-            buffer.obs[:n] = data["obs"]
-            buffer.action[:n] = data["action"]
-            buffer.reward[:n] = data["reward"]
-            buffer.is_first[:n] = data["is_first"]
-            if "is_terminal" in data:  # replays written before the flag existed hold no terminations
-                buffer.is_terminal[:n] = data["is_terminal"]
-            position = int(data["position"]) if "position" in data else n % buffer.capacity
-        buffer.size = n
-        buffer.position = position
+            buffer._fill_from(data)
         return buffer
+
+    def _fill_from(self, data: np.lib.npyio.NpzFile) -> None:
+        n = len(data["reward"])
+        for key in ("obs", "action", "reward", "is_first"):
+            self._write(key, n, data[key])
+        if "is_terminal" in data:  # replays written before the flag existed hold no terminations
+            self._write("is_terminal", n, data["is_terminal"])
+        self.position = int(data["position"]) if "position" in data else n % self.capacity
+        self.size = n
+
+    def _write(self, key: str, n: int, values: np.ndarray) -> None:
+        getattr(self, key)[:n] = values

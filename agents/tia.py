@@ -31,7 +31,7 @@ import torch
 from torch import nn
 
 from agents.config import TIAConfig
-from agents.losses import gaussian_kl, image_nll, scalar_nll
+from agents.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
 from agents.networks import ConvDecoder, ConvEncoder, ScalarHead, preprocess
 from agents.rssm import RSSM, Gaussian, LatentState
 from agents.world_model import Latents, OptimizerGroup, WorldModel
@@ -144,7 +144,7 @@ class TIAWorldModel(WorldModel):
     def loss(
         self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
         is_terminal: torch.Tensor | None = None,
-    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
         cfg = self.config
         latents, priors, posteriors = self.observe(obs, actions, is_first)
         stacked = self.stack(latents)
@@ -187,7 +187,7 @@ class TIAWorldModel(WorldModel):
             "distractor_loss": distractor_loss,
             "decoder_loss": model_loss + distractor_loss,
         }
-        return losses, {k: float(v.detach()) for k, v in metrics.items()}, start
+        return losses, detached_metrics(metrics), start
 
 
 class TIAAgent(WorldModelAgent):

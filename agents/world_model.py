@@ -27,7 +27,7 @@ import torch
 from torch import nn
 
 from agents.config import WorldModelConfig
-from agents.losses import free_nats_kl, gaussian_kl, image_nll, scalar_nll
+from agents.losses import detached_metrics, free_nats_kl, gaussian_kl, image_nll, scalar_nll
 from agents.networks import ConvEncoder, ScalarHead, preprocess
 from agents.rssm import RSSM, Gaussian, LatentState
 
@@ -268,12 +268,13 @@ class WorldModel(nn.Module, abc.ABC):
     def loss(
         self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
         is_terminal: torch.Tensor | None = None,
-    ) -> tuple[dict[str, torch.Tensor], dict[str, float], Latents]:  # fmt: skip
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
         """Eq. 4-5: reconstruction + sum_parts weight * KL - log p(r | reward parts) (+ continuation).
 
         Returns (losses, metrics, start): ``losses`` maps each optimiser group's loss name to its
         tensor (``model_loss`` always); ``start`` holds the policy parts' posterior latents
-        flattened to (T * B, ...) and detached, the start states of imagination.
+        flattened to (T * B, ...) and detached, the start states of imagination; ``metrics`` are
+        0-d tensors on the device (``detached_metrics``).
         """
         latents, priors, posteriors = self.observe(obs, actions, is_first)
         stacked = self.stack(latents)
@@ -301,7 +302,7 @@ class WorldModel(nn.Module, abc.ABC):
         start = self.imagination_start(stacked)
         losses, more_metrics = self.group_losses(loss, stacked, rewards)
         metrics.update(more_metrics)
-        return {"model_loss": loss, **losses}, {k: float(v.detach()) for k, v in metrics.items()}, start
+        return {"model_loss": loss, **losses}, detached_metrics(metrics), start
 
     @torch.no_grad()
     def probe_features(self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor) -> list[torch.Tensor]:

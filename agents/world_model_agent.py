@@ -7,6 +7,7 @@ action repeat (``env.unwrapped.action_repeat`` if present, else 1), as in the pa
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, ClassVar
@@ -17,6 +18,7 @@ import torch
 
 from agents.base import EvalCallback, training_episode_seed
 from agents.config import WorldModelConfig
+from agents.device_replay import DeviceReplayBuffer
 from agents.imagination import ActorCritic
 from agents.networks import SUPPORTED_SIZES
 from agents.replay import ReplayBuffer
@@ -75,6 +77,15 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def compile_steps(model: WorldModel) -> None:
+    """Replace the model's per-step methods (``step``: one filtering step of every part,
+    ``imagine_step``: one prior step of the policy parts) by ``torch.compile``d versions on this
+    instance. They run once per time step in Python loops, so fusing each one's small kernels is
+    where compilation pays; the conv encoder and decoders run once per batch and stay eager."""
+    model.step = torch.compile(model.step)
+    model.imagine_step = torch.compile(model.imagine_step)
+
+
 class WorldModelAgent:
     """Dreamer-style agent: random prefill, then act/learn; ``update`` = one world-model step plus
     one actor-critic step on imagined trajectories of the policy part."""
@@ -126,6 +137,8 @@ class WorldModelAgent:
         self.world_model = self.build_world_model(image_size, action_size, config).to(self.device)
         self.actor_critic = self.build_actor_critic(self.world_model.policy_feature_size, action_size, config)
         self.actor_critic = self.actor_critic.to(self.device)
+        if config.compile:
+            compile_steps(self.world_model)
         adam = dict(eps=config.adam_eps)
         self.model_groups = self.world_model.optimizer_groups()
         inner = self.world_model.inner_groups()
@@ -136,13 +149,18 @@ class WorldModelAgent:
         self.policy_grad_clip = config.grad_clip if config.policy_grad_clip is None else config.policy_grad_clip
         self.actor_optimizer = torch.optim.Adam(self.actor_critic.actor.parameters(), lr=config.actor_lr, **policy_eps)
         self.value_optimizer = torch.optim.Adam(self.actor_critic.value.parameters(), lr=config.value_lr, **policy_eps)
-        self.replay = ReplayBuffer(config.replay_capacity, env.observation_space.shape, action_size)
+        shape = env.observation_space.shape
+        self.replay = (
+            DeviceReplayBuffer(config.replay_capacity, shape, action_size, self.device)
+            if config.replay_on_device
+            else ReplayBuffer(config.replay_capacity, shape, action_size)
+        )
         self.rng = np.random.default_rng(np.random.SeedSequence([config.seed, 1]))
         self.env_steps = 0
         self.episodes = 0
         self.updates = 0
         self.next_train = config.prefill
-        self._metrics: dict[str, float] = {}
+        self._metrics: dict[str, torch.Tensor] = {}
         self._obs: np.ndarray | None = None  # current observation while learning; None = reset
         self._act_state: Any = None
 
@@ -160,7 +178,8 @@ class WorldModelAgent:
     ) -> tuple[np.ndarray, Any]:  # fmt: skip
         """SB3-style: obs (H, W, 3) or (N, H, W, 3) uint8 -> (action (A,) or (N, A), state).
 
-        ``state`` is the recurrent state (a tuple of arrays); ``episode_start`` (N,) resets it.
+        ``state`` is the recurrent state (a tuple of tensors on the agent's device, or arrays);
+        ``episode_start`` (N,) resets it.
         ``deterministic`` uses posterior means and the actor's mode (tanh of the mean).
         """
         obs = np.asarray(observation)
@@ -183,7 +202,8 @@ class WorldModelAgent:
             )  # fmt: skip
             features = self.world_model.policy_features(self.world_model.select_policy(latents))
             action = self.actor_critic.actor.act(features, deterministic).float()
-        new_state = (*(t.float().cpu().numpy() for lat in latents for t in lat), action.cpu().numpy())
+        # The state stays on the device: the next call feeds it back without a host round trip.
+        new_state = (*(t.float() for lat in latents for t in lat), action)
         out = self._to_env(action.cpu().numpy()).astype(np.float32)
         return (out[0] if single else out), new_state
 
@@ -207,10 +227,11 @@ class WorldModelAgent:
                 action = self.rng.uniform(-1.0, 1.0, action_size).astype(np.float32)
             else:
                 _, self._act_state = self.predict(self._obs, self._act_state, np.array([episode_start]))
-                action = self._act_state[-1][0]
+                action = self._act_state[-1][0].cpu().numpy()
                 noise = self.rng.normal(0.0, cfg.exploration_noise, action_size)
                 action = np.clip(action + noise, -1.0, 1.0).astype(np.float32)
-                self._act_state = (*self._act_state[:-1], action[None])  # the action really taken
+                taken = torch.from_numpy(action[None]).to(self.device)  # the action really taken
+                self._act_state = (*self._act_state[:-1], taken)
             obs, reward, terminated, truncated, _ = self.env.step(self._to_env(action))
             self.env_steps += self.action_repeat
             self.replay.add(obs, action, float(reward), False, bool(terminated))
@@ -220,8 +241,7 @@ class WorldModelAgent:
                 self._obs = obs
             if self.env_steps >= self.next_train and len(self.replay) >= cfg.sequence_length:
                 first = self.updates == 0 and cfg.pretrain_updates > 0
-                for _ in range(cfg.pretrain_updates if first else cfg.train_steps):
-                    self.update()
+                self.train_burst(cfg.pretrain_updates if first else cfg.train_steps)
                 while self.next_train <= self.env_steps:
                     self.next_train += cfg.train_every
             if self.env_steps >= next_eval:
@@ -230,17 +250,35 @@ class WorldModelAgent:
                 if callback is not None and callback(self.env_steps, self) is False:
                     return
 
+    def train_burst(self, updates: int) -> None:
+        """``updates`` updates, each next batch gathered (and copied to the device) by a worker
+        thread while the current update computes. Batches are drawn in the serial order and none
+        beyond the burst, so the generator's state after a burst is the serial loop's."""
+        if updates <= 0:
+            return
+        with ThreadPoolExecutor(1, thread_name_prefix="replay-prefetch") as pool:
+            pending = pool.submit(self.sample_batch)
+            for i in range(updates):
+                batch = pending.result()
+                if i + 1 < updates:
+                    pending = pool.submit(self.sample_batch)
+                self.update(batch)
+
     def sample_batch(self) -> dict[str, torch.Tensor]:
         """A replay batch as time-major tensors (T, B, ...) on the device."""
         batch = self.replay.sample(self.config.batch_size, self.config.sequence_length, self.rng, time_major=True)
+        if isinstance(self.replay, DeviceReplayBuffer):
+            return batch
         if self.device.type != "cuda":
             return {k: torch.from_numpy(v) for k, v in batch.items()}
         # Pinned host memory lets the copy to the GPU run asynchronously.
         return {k: torch.from_numpy(v).pin_memory().to(self.device, non_blocking=True) for k, v in batch.items()}
 
-    def update(self) -> dict[str, float]:
-        """One world-model update and one actor-critic update; returns the metrics."""
-        batch = self.sample_batch()
+    def update(self, batch: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+        """One world-model update and one actor-critic update on ``batch`` (default: a new
+        ``sample_batch()``); returns the metrics as 0-d tensors on the device (no host sync:
+        ``metrics()`` reads them when asked)."""
+        batch = self.sample_batch() if batch is None else batch
         with self._autocast():
             losses, metrics, start = self.world_model.loss(
                 batch["obs"], batch["action"], batch["reward"], batch["is_first"], batch["is_terminal"]
@@ -280,8 +318,12 @@ class WorldModelAgent:
             self.model_optimizers[group.name].step()
 
     def metrics(self) -> dict[str, float]:
-        """The last update's metrics as plain floats ({} before the first update)."""
-        return {key: float(value) for key, value in self._metrics.items()}
+        """The last update's metrics as plain floats ({} before the first update), read from the
+        device in one copy."""
+        if not self._metrics:
+            return {}
+        values = torch.stack([value.float().reshape(()) for value in self._metrics.values()]).tolist()
+        return dict(zip(self._metrics, values, strict=True))
 
     # -- persistence --------------------------------------------------------------------------
     def save(self, path: str | Path) -> None:
@@ -346,7 +388,10 @@ class WorldModelAgent:
         torch.set_rng_state(tensors["torch_rng"].cpu())
         if "cuda_rng" in tensors and torch.cuda.is_available():
             torch.cuda.set_rng_state_all([t.cpu() for t in tensors["cuda_rng"]])
-        agent.replay = ReplayBuffer.load(path / "replay.npz")
+        replay = path / "replay.npz"
+        agent.replay = (
+            DeviceReplayBuffer.load(replay, agent.device) if config.replay_on_device else ReplayBuffer.load(replay)
+        )
         state = read_json(path / "state.json")
         agent.env_steps, agent.updates = int(state["env_steps"]), int(state["updates"])
         agent.episodes = int(state["episodes"]) + int(state["in_episode"])

@@ -10,12 +10,14 @@ import numpy as np
 import pytest
 import torch
 
+from agents.device_replay import DeviceReplayBuffer
 from agents.dreamer import DreamerAgent, DreamerWorldModel
 from agents.imagination import ActorCritic
 from agents.losses import lambda_returns
 from agents.replay import ReplayBuffer
 from agents.world_model import OptimizerGroup
 from agents.world_model_agent import _check_groups
+from agents.zoo import agent_class, world_model_agents
 
 DEBUG = DreamerAgent.config_preset("debug")
 
@@ -100,3 +102,69 @@ def test_replay_gathers_time_major_batches_contiguously() -> None:
         np.testing.assert_array_equal(value, np.swapaxes(batch_major[key], 0, 1))
         assert value.flags.c_contiguous, key
     assert time_major["is_first"][0].all()
+
+
+@pytest.mark.parametrize("name", world_model_agents())
+def test_update_keeps_metrics_on_the_device_until_read(name: str) -> None:
+    cls = agent_class(name)
+    cfg = dataclasses.replace(
+        cls.config_preset("debug"), prefill=40, train_every=1000, train_steps=1, pretrain_updates=0
+    )
+    agent = cls.build(gym.make("NoisySynthetic/Dot-diverse-v0", num_distractors=1), cfg)
+    agent.learn(40)
+    metrics = agent.update()
+    assert metrics and all(
+        isinstance(v, torch.Tensor) and v.ndim == 0 and not v.requires_grad for v in metrics.values()
+    )
+    read = agent.metrics()
+    assert read.keys() == metrics.keys()
+    assert all(isinstance(v, float) and v == pytest.approx(float(metrics[k])) for k, v in read.items())
+
+
+def test_device_replay_gives_the_host_replays_batches_and_files(tmp_path) -> None:
+    host, device = ReplayBuffer(40, (2, 2, 3), 2), DeviceReplayBuffer(40, (2, 2, 3), 2, "cpu")
+    for i in range(55):  # past the capacity: the ring wraps
+        step = (np.full((2, 2, 3), i, np.uint8), np.full(2, i, np.float32), float(i), i % 7 == 0, i % 9 == 0)
+        host.add(*step)
+        device.add(*step)
+    assert device.bytes_per_step() == host.bytes_per_step()
+    for time_major in (False, True):
+        expected = host.sample(4, 5, np.random.default_rng(0), time_major=time_major)
+        got = device.sample(4, 5, np.random.default_rng(0), time_major=time_major)
+        for key, value in expected.items():
+            assert isinstance(got[key], torch.Tensor)
+            np.testing.assert_array_equal(got[key].numpy(), value, err_msg=key)
+    device.save(tmp_path / "device.npz")
+    host.save(tmp_path / "host.npz")
+    for path in ("device.npz", "host.npz"):  # either file loads into either buffer
+        again_host, again_device = ReplayBuffer.load(tmp_path / path), DeviceReplayBuffer.load(tmp_path / path)
+        assert (again_host.position, again_device.position) == (host.position, host.position)
+        np.testing.assert_array_equal(again_device.obs.numpy(), host.obs)
+        np.testing.assert_array_equal(again_host.is_terminal, host.is_terminal)
+
+
+def _dreamer_with_replay(**overrides) -> DreamerAgent:
+    cfg = dataclasses.replace(DEBUG, prefill=100, train_every=1000, train_steps=1, **overrides)
+    agent = DreamerAgent.build(gym.make("NoisySynthetic/Dot-diverse-v0", num_distractors=1), cfg)
+    agent.learn(60)
+    return agent
+
+
+def test_prefetched_burst_and_device_replay_equal_serial_updates() -> None:
+    serial, prefetched, on_device = (
+        _dreamer_with_replay(),
+        _dreamer_with_replay(),
+        _dreamer_with_replay(replay_on_device=True),
+    )
+    assert isinstance(on_device.replay, DeviceReplayBuffer)
+    torch.manual_seed(3)
+    for _ in range(3):
+        serial.update()
+    for agent in (prefetched, on_device):
+        torch.manual_seed(3)
+        agent.train_burst(3)
+    for agent in (prefetched, on_device):
+        assert agent.updates == 3
+        assert agent.rng.bit_generator.state == serial.rng.bit_generator.state  # no batch drawn beyond the burst
+        for a, b in zip(serial.world_model.parameters(), agent.world_model.parameters(), strict=True):
+            torch.testing.assert_close(b.detach(), a.detach(), rtol=0, atol=0)
