@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 import torch
+from torch.profiler import record_function
 
 from agents.base import EvalCallback, training_episode_seed
 from agents.config import WorldModelConfig
@@ -75,6 +76,16 @@ def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     return torch.device(name)
+
+
+# The phases of an update, as torch.profiler ranges (``benchmarks/agent_speed.py --phases`` reads
+# them; a range costs microseconds when no profiler runs).
+UPDATE_PHASES = (
+    "update/sample_batch",
+    "update/world_model_forward",
+    "update/world_model_backward_and_step",
+    "update/actor_critic",
+)
 
 
 def compile_steps(model: WorldModel) -> None:
@@ -278,22 +289,25 @@ class WorldModelAgent:
         """One world-model update and one actor-critic update on ``batch`` (default: a new
         ``sample_batch()``); returns the metrics as 0-d tensors on the device (no host sync:
         ``metrics()`` reads them when asked)."""
-        batch = self.sample_batch() if batch is None else batch
-        with self._autocast():
+        with record_function(UPDATE_PHASES[0]):
+            batch = self.sample_batch() if batch is None else batch
+        with record_function(UPDATE_PHASES[1]), self._autocast():
             losses, metrics, start = self.world_model.loss(
                 batch["obs"], batch["action"], batch["reward"], batch["is_first"], batch["is_terminal"]
             )
-        self._step_model(losses)
-        with self._autocast():
-            actor_loss, value_loss, ac_metrics = self.actor_critic.losses(self.world_model, start)
-        self.actor_optimizer.zero_grad(set_to_none=True)
-        actor_loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.actor_critic.actor.parameters(), self.policy_grad_clip)
-        self.actor_optimizer.step()
-        self.value_optimizer.zero_grad(set_to_none=True)
-        value_loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.actor_critic.value.parameters(), self.policy_grad_clip)
-        self.value_optimizer.step()
+        with record_function(UPDATE_PHASES[2]):
+            self._step_model(losses)
+        with record_function(UPDATE_PHASES[3]):
+            with self._autocast():
+                actor_loss, value_loss, ac_metrics = self.actor_critic.losses(self.world_model, start)
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            torch.nn.utils.clip_grad_norm_(self.actor_critic.actor.parameters(), self.policy_grad_clip)
+            self.actor_optimizer.step()
+            self.value_optimizer.zero_grad(set_to_none=True)
+            value_loss.backward()
+            torch.nn.utils.clip_grad_norm_(self.actor_critic.value.parameters(), self.policy_grad_clip)
+            self.value_optimizer.step()
         self.actor_critic.after_update()
         self.updates += 1
         self._metrics = {**metrics, **ac_metrics}

@@ -3,12 +3,19 @@ counts, and replay memory.
 
     python benchmarks/agent_speed.py                     # 2 updates each, 50 x 50 at 64x64
     python benchmarks/agent_speed.py --updates 5 --batch 16 --length 50 --agents ours,dreamer,tia
+    python benchmarks/agent_speed.py --reference-dir ~/src/denoised_mdp   # + the official code's two
 
 One update = one world-model step + one actor-critic step in imagination (batch x length
 sequences). Runs on CUDA where present (bf16 autocast, the configs' precision 'auto'), else CPU.
 The projected hours per 1M env steps add the acting cost (one ``predict`` per decision) to the
 update cost of the paper schedule (100 updates every 1000 env steps, action repeat 2); with a
 --batch/--length override the update time is scaled linearly in batch x length to the paper size.
+
+--reference-dir PATH (a checkout of facebookresearch/denoised_mdp, imported from PATH, never copied)
+also times one training iteration of that code's Dreamer and DenoisedMDP at the same batch, length,
+image size, action size, device and torch threads, interleaved with ours (reference_denoised_mdp.py
+says what is timed and which configs), and prints our dreamer / its Dreamer and our ours / its
+DenoisedMDP per update and, with --flops, per FLOP.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ import argparse
 import dataclasses
 import resource
 import time
+from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -53,10 +61,15 @@ def _time_predict(agent, n: int = 50) -> float:
 def update_flops(agent) -> int:
     """FLOPs of one update (world model and actor-critic, forward and backward), counted by
     ``torch.utils.flop_counter`` (matmuls and convolutions; element-wise work is not counted)."""
+    return call_flops(agent.update)
+
+
+def call_flops(update: Callable[[], object]) -> int:
+    """FLOPs of one call of ``update``, counted as ``update_flops`` counts an agent's."""
     from torch.utils.flop_counter import FlopCounterMode
 
     with FlopCounterMode(display=False) as counter:
-        agent.update()
+        update()
     return int(counter.get_total_flops())
 
 
@@ -103,6 +116,61 @@ def replay_memory(size: int, action_size: int, frames: int = 20_000) -> tuple[fl
     return float(buffer.bytes_per_step()), measured
 
 
+class WideAction(gym.ActionWrapper):
+    """The synthetic env with a ``dims``-dimensional action (the first two move the dot; the rest
+    are ignored), so the agents' heads have the action size of the paper's tasks (cheetah: 6)."""
+
+    def __init__(self, env: gym.Env, dims: int) -> None:
+        super().__init__(env)
+        low, high = env.action_space.low, env.action_space.high
+        pad = dims - low.shape[0]
+        self.action_space = gym.spaces.Box(
+            np.concatenate([low, -np.ones(pad, np.float32)]), np.concatenate([high, np.ones(pad, np.float32)])
+        )
+        self._used = low.shape[0]
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        return np.asarray(action)[..., : self._used]
+
+
+def update_phases(agent) -> dict[str, float]:
+    """Seconds of each phase of one update (``agents.world_model_agent.UPDATE_PHASES``), from
+    torch.profiler's ranges: host time, which on a CPU is the time (on a GPU the launches only)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    from agents.world_model_agent import UPDATE_PHASES
+
+    activities = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if agent.device.type == "cuda" else [])
+    with profile(activities=activities) as prof:
+        agent.update()
+        _sync(agent.device)
+    totals = {event.key: event.cpu_time_total / 1e6 for event in prof.key_averages()}
+    return {phase.split("/", 1)[1]: totals.get(phase, 0.0) for phase in UPDATE_PHASES}
+
+
+def _reference_module():
+    """benchmarks/reference_denoised_mdp.py, run as a script (benchmarks/ on sys.path) or as a module."""
+    try:
+        import reference_denoised_mdp
+    except ImportError:
+        from benchmarks import reference_denoised_mdp
+    return reference_denoised_mdp
+
+
+def _build_references(reference, path: str, dreamer, size: int) -> dict:
+    """The official code's updates, labelled ``ref:<name>``, at our dreamer's batch, length, image
+    size, action size and device (the torch threads are the process's)."""
+    cfg = dreamer.config
+    built = reference.build_reference_updates(
+        path, cfg.batch_size, cfg.sequence_length, size, len(dreamer.action_low), dreamer.device
+    )
+    return {f"ref:{name}": update for name, update in built.items()}
+
+
+# (our agent, the official model it is held against, the target of their time ratio)
+REFERENCE_PAIRS = (("dreamer", "ref:dreamer", " (target <= 0.9x)"), ("ours", "ref:denoised_mdp", ""))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--updates", type=int, default=2, help="timed updates per agent (after 1 warm-up)")
@@ -115,8 +183,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--flops", action="store_true", help="also count each update's FLOPs and the share of the dense throughput"
     )
+    parser.add_argument("--action-dims", type=int, default=6, help="action size of the agents (cheetah: 6)")
+    parser.add_argument("--phases", action="store_true", help="also time the phases of one update (torch.profiler)")
+    parser.add_argument(
+        "--reference-dir",
+        default=None,
+        metavar="PATH",
+        help="a checkout of facebookresearch/denoised_mdp: also time its Dreamer and DenoisedMDP",
+    )
     args = parser.parse_args(argv)
     from agents.zoo import world_model_agents
+
+    reference = _reference_module() if args.reference_dir else None
+    if reference is not None:  # fail before the minutes of building ours
+        try:
+            reference.check_reference(args.reference_dir, args.size)
+        except (reference.ReferenceImportError, ValueError) as error:
+            parser.error(str(error))
 
     names = [a.strip() for a in args.agents.split(",") if a.strip()] if args.agents else world_model_agents()
     names = [*names, *(["dreamer"] if "dreamer" not in names else [])]  # the reference of the ratios
@@ -127,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     results = {}
     agents = {}
     for name in names:
-        env = gym.make("NoisySynthetic/Dot-diverse-v0", **env_kwargs)
+        env = WideAction(gym.make("NoisySynthetic/Dot-diverse-v0", **env_kwargs), args.action_dims)
         cls = agent_class(name)
         cfg = cls.config_preset("paper")
         overrides = {k: v for k, v in (("batch_size", args.batch), ("sequence_length", args.length)) if v}
@@ -143,13 +226,18 @@ def main(argv: list[str] | None = None) -> int:
             "policy_params": sum(p.numel() for p in agent.actor_critic.parameters()),
             "times": [],
         }
-    # Interleave the timed updates so both agents see the same machine load.
+    references = _build_references(reference, args.reference_dir, agents["dreamer"], args.size) if reference else {}
+    for label, ref in references.items():
+        results[label] = {"params": ref.params, "policy_params": ref.policy_params, "times": []}
+    timed = [(name, agent.update, agent.device) for name, agent in agents.items()]
+    timed += [(label, ref.update, agents["dreamer"].device) for label, ref in references.items()]
+    # Interleave the timed updates so all agents (and the reference code's) see the same machine load.
     for _ in range(args.updates):
-        for name, agent in agents.items():
-            _sync(agent.device)
+        for name, update, device in timed:
+            _sync(device)
             start = time.perf_counter()
-            agent.update()
-            _sync(agent.device)
+            update()
+            _sync(device)
             results[name]["times"].append(time.perf_counter() - start)
 
     any_agent = agents["dreamer"]
@@ -159,7 +247,8 @@ def main(argv: list[str] | None = None) -> int:
     decisions = 1_000_000 / 2
     updates_per_million = 1_000_000 / paper.train_every * paper.train_steps
     precision = "bf16 autocast" if any_agent.use_bf16 else "fp32"
-    print(f"device: {any_agent.device} ({precision}), torch threads {torch.get_num_threads()}")
+    ref_precision = ", reference code fp32 (it has no autocast)" if references else ""
+    print(f"device: {any_agent.device} ({precision}{ref_precision}), torch threads {torch.get_num_threads()}")
     if "ours" in agents:
         ours = agents["ours"].config
         channels, depth = ours.resolved_noise_decoder_channels, ours.resolved_noise_decoder_depth
@@ -171,24 +260,47 @@ def main(argv: list[str] | None = None) -> int:
         results[name]["seconds"] = seconds
         act = _time_predict(agent)
         hours = (updates_per_million * seconds * scale + decisions * act) / 3600
-        print(f"{name:14s} model {results[name]['params'] / 1e6:6.2f}M  actor-critic "
+        print(f"{name:16s} model {results[name]['params'] / 1e6:6.2f}M  actor-critic "
               f"{results[name]['policy_params'] / 1e6:5.2f}M  {1 / seconds:8.3f} updates/s "
               f"({seconds:7.3f} s/update)  predict {act * 1e3:6.2f} ms  "
               f"projected {hours:7.1f} h per 1M env steps (paper schedule)")  # fmt: skip
+    for label, ref in references.items():
+        seconds = results[label]["seconds"] = float(np.median(results[label]["times"]))
+        print(f"{label:16s} model {ref.params / 1e6:6.2f}M  actor-critic {ref.policy_params / 1e6:5.2f}M  "
+              f"{1 / seconds:8.3f} updates/s ({seconds:7.3f} s/update)  its code: {ref.description}")  # fmt: skip
     for name in agents:
         if name != "dreamer":
             ratio = results[name]["seconds"] / results["dreamer"]["seconds"]
             target = " (target <= 1.6x)" if name == "ours" else ""
             print(f"{name} / dreamer time per update: {ratio:.2f}x{target}")
+    for name, label, target in REFERENCE_PAIRS:
+        if name in results and label in results:
+            ratio = results[name]["seconds"] / results[label]["seconds"]
+            print(f"{name} / {label} time per update: {ratio:.2f}x{target}")
+    if args.phases:
+        for name, agent in agents.items():
+            phases = update_phases(agent)
+            total = sum(phases.values())
+            print(f"{name:16s} phases of one update: " + ", ".join(
+                f"{phase} {seconds:.3f} s ({seconds / total:.0%})" for phase, seconds in phases.items()
+            ))  # fmt: skip
     if args.flops:
         dense = dense_throughput(any_agent.device, cfg.batch_size * cfg.sequence_length)
         best = max(dense.values())
         print("dense throughput now: " + ", ".join(f"{k} {v / 1e9:.1f} GFLOP/s" for k, v in dense.items()))
-        for name, agent in agents.items():
-            flops = update_flops(agent)
+        counted = [(name, agent.update) for name, agent in agents.items()]
+        counted += [(label, ref.update) for label, ref in references.items()]
+        for name, update in counted:
+            flops = results[name]["flops"] = call_flops(update)
             achieved = flops / results[name]["seconds"]
-            print(f"{name:14s} {flops / 1e9:8.1f} GFLOP per update, {achieved / 1e9:6.1f} GFLOP/s achieved = "
+            print(f"{name:16s} {flops / 1e9:8.1f} GFLOP per update, {achieved / 1e9:6.1f} GFLOP/s achieved = "
                   f"{achieved / best:.0%} of the best dense kernel (target >= 50 %)")  # fmt: skip
+        for name, label, _ in REFERENCE_PAIRS[1:]:  # ours against its DenoisedMDP
+            if name in results and label in results:
+                per_flop = (results[name]["seconds"] / results[name]["flops"]) / (
+                    results[label]["seconds"] / results[label]["flops"]
+                )
+                print(f"{name} / {label} time per FLOP: {per_flop:.2f}x")
     layout, measured = replay_memory(args.size, len(any_agent.action_low))
     raw = args.size * args.size * 3
     print(f"replay: {layout * 1e6 / 2**30:.2f} GiB per 1M frames by layout ({layout / raw:.4f}x raw frames), "
