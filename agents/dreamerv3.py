@@ -104,10 +104,10 @@ class DreamerV3WorldModel(WorldModel):
         is_terminal: torch.Tensor | None = None,
     ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
         cfg = self.config
-        latents, priors, posteriors = self.observe(obs, actions, is_first)
+        target = preprocess(obs)
+        latents, priors, posteriors = self.observe(obs, actions, is_first, target)
         stacked = self.stack(latents)
         features = RSSM.features(stacked[0])
-        target = preprocess(obs)
         image = (self.decoder(features).float() - target).pow(2).sum((-3, -2, -1)).mean()
         head = self.reward_head.heads[0]
         reward = twohot_loss(head.logits(features), rewards, head.bins).mean()

@@ -179,9 +179,10 @@ class IFactorWorldModel(WorldModel):
         is_terminal: torch.Tensor | None = None,
     ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
         cfg = self.config
-        latents, priors, posteriors = self.observe(obs, actions, is_first)
+        target = preprocess(obs)
+        latents, priors, posteriors = self.observe(obs, actions, is_first, target)
         stacked = self.stack(latents)
-        reconstruction = image_nll(self.decode(stacked)["observation"], preprocess(obs))
+        reconstruction = image_nll(self.decode(stacked)["observation"], target)
         reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
         loss = reconstruction + cfg.reward_loss_scale * reward_loss
         metrics: dict[str, torch.Tensor] = {"reconstruction": reconstruction, "reward_loss": reward_loss}

@@ -146,10 +146,10 @@ class TIAWorldModel(WorldModel):
         is_terminal: torch.Tensor | None = None,
     ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
         cfg = self.config
-        latents, priors, posteriors = self.observe(obs, actions, is_first)
+        target = preprocess(obs)
+        latents, priors, posteriors = self.observe(obs, actions, is_first, target)
         stacked = self.stack(latents)
         images = self.decode(stacked)
-        target = preprocess(obs)
         joint = image_nll(images["observation"], target)
         reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
         (task_weight, free_nats), (distractor_weight, _) = self.kl_weights()

@@ -231,10 +231,13 @@ class WorldModel(nn.Module, abc.ABC):
         return new, posteriors
 
     def observe(
-        self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor
+        self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor, images: torch.Tensor | None = None
     ) -> tuple[list[Latents], list[list[Gaussian]], list[list[Gaussian]]]:
-        """Filter a batch of sequences from zero latents: per time step, latents, priors, posteriors."""
-        embeddings = self.encoder(preprocess(obs))
+        """Filter a batch of sequences from zero latents: per time step, latents, priors, posteriors.
+
+        ``images``: ``preprocess(obs)`` when the caller has it already (the loss's target).
+        """
+        embeddings = self.encoder(preprocess(obs) if images is None else images)
         keep = (~is_first).float().unsqueeze(-1)
         latents = self.initial(obs.shape[1], obs.device)
         all_latents, all_priors, all_posteriors = [], [], []
@@ -276,10 +279,10 @@ class WorldModel(nn.Module, abc.ABC):
         flattened to (T * B, ...) and detached, the start states of imagination; ``metrics`` are
         0-d tensors on the device (``detached_metrics``).
         """
-        latents, priors, posteriors = self.observe(obs, actions, is_first)
+        target = preprocess(obs)
+        latents, priors, posteriors = self.observe(obs, actions, is_first, target)
         stacked = self.stack(latents)
         images = self.decode(stacked)
-        target = preprocess(obs)
         reconstruction = image_nll(images["observation"], target)
         reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
         loss = reconstruction + self.config.reward_loss_scale * reward_loss
