@@ -101,6 +101,11 @@ class _SB3Agent:
     _ALGO_KEYS: ClassVar[frozenset[str]] = frozenset({"policy", "net_arch", "seed", "device", "save_replay_buffer"})
 
     def __init__(self, model: Any, config: Any, repeat: int) -> None:
+        from stable_baselines3.common.logger import Logger
+
+        # An in-memory logger: SB3's default one makes an empty folder in the system's temp
+        # directory on every learn(); the harness writes the run's own logs.
+        model.set_logger(Logger(folder=None, output_formats=[]))
         self.model = model
         self.config = config
         self._repeat = repeat

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
 
 import gymnasium
@@ -61,7 +62,10 @@ def test_ppo_run_then_eval_only_of_its_zip(tmp_path: Path, capsys: pytest.Captur
     assert row["env_step"] == 256 and row["returns"] == pytest.approx(expected.returns, rel=1e-6)
 
 
-def test_sac_learn_save_load_keeps_env_steps(tmp_path: Path) -> None:
+def test_sac_learn_save_load_keeps_env_steps(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    scratch = tmp_path / "system-temp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where SB3's default logger makes folders
     env = gymnasium.make(ENV_ID, split="train", episode_length=20)
     agent = SACAgent.build(env, SACAgent.config_preset("debug"))
     seen: list[int] = []
@@ -72,4 +76,5 @@ def test_sac_learn_save_load_keeps_env_steps(tmp_path: Path) -> None:
     assert loaded.env_steps == 120 and loaded.config == agent.config
     loaded.learn(160, callback=lambda steps, _: seen.append(steps), eval_every=60)
     assert seen[-1] == 160 and loaded.env_steps == 160
+    assert not list(scratch.iterdir())  # learning leaves nothing in the system's temp directory
     assert PPOAgent.config_preset("paper").policy == "CnnPolicy"
