@@ -6,6 +6,7 @@ without torch, so the harness can be tested end to end in seconds.
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -43,6 +44,7 @@ class RandomAgent:
         self._high = np.asarray(high, dtype=np.float32)
         self._repeat = repeat
         self._rng = np.random.default_rng(config.seed)
+        self._streams: list[np.random.Generator | None] = []  # per slot of predict: its episode's actions
         self._episodes = 0  # training episodes begun (each reset with the next seed of the rule)
         self._last_return = float("nan")
         space = getattr(env, "observation_space", None)
@@ -82,7 +84,26 @@ class RandomAgent:
         if deterministic and self.config.deterministic_action == "center":
             center = ((self._low + self._high) / 2).astype(np.float32)
             return (center if batch is None else np.tile(center, (batch, 1))), state
-        return self._sample(batch), state
+        if episode_start is None:
+            return self._sample(batch), state
+        return self._sample_episodes(np.asarray(observation), np.asarray(episode_start, bool), batch), state
+
+    def _sample_episodes(self, observation: np.ndarray, episode_start: np.ndarray, batch: int | None) -> np.ndarray:
+        """One action per slot from that slot's episode stream, seeded at the episode's start by
+        the agent's seed and a hash of the episode's first observation. The episode's seed fixes
+        that observation, so an evaluation's actions do not depend on how many episodes are played
+        side by side, nor in which order (episodes with identical first frames share a stream)."""
+        n = 1 if batch is None else batch
+        frames = observation.reshape(n, -1)
+        starts = episode_start.reshape(n) if episode_start.size == n else np.ones(n, bool)
+        if len(self._streams) != n:
+            self._streams = [None] * n
+        for i in np.flatnonzero(starts):
+            self._streams[i] = np.random.default_rng([self.config.seed, zlib.crc32(frames[i].tobytes())])
+        actions = np.stack([
+            (stream or self._rng).uniform(self._low, self._high).astype(np.float32) for stream in self._streams
+        ])  # fmt: skip
+        return actions[0] if batch is None else actions
 
     def metrics(self) -> dict[str, float]:
         return {"episodes": float(self._episodes), "last_train_return": self._last_return}

@@ -42,9 +42,11 @@ def test_parallel_episodes_match_the_serial_loop() -> None:
         random = agent_class("random")
         centre = random.build(env, dataclasses.replace(random.config_preset("debug"), deterministic_action="center"))
         assert run_episodes_parallel(centre, vector_env, 1, 0, 3, True, 2)[0] == run_episodes(centre, env, 1, 0, 3)[0]
-        # The random agent samples a batch of actions for a batch of observations.
-        sampled, _ = run_episodes_parallel(random.build(env, random.config_preset("debug")), vector_env, 1, 0, 2, False)
-        assert len(sampled) == 2 and all(np.isfinite(sampled))
+        # The sampling random agent too: each episode's actions come from its own stream.
+        sampling = functools.partial(random.build, env, random.config_preset("debug"))
+        sampled, _ = run_episodes_parallel(sampling(), vector_env, 1, 0, 3, False, 2)
+        assert sampled == run_episodes(sampling(), env, 1, 0, 3, False)[0]
+        assert len(set(sampled)) == 3
     finally:
         vector_env.close()
         env.close()
