@@ -50,7 +50,10 @@ def test_compiled_update_equals_eager(name: str, monkeypatch: pytest.MonkeyPatch
         assert results[0].keys() == results[1].keys()
         for key, value in results[0].items():
             assert results[1][key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+        # Adam's step m / (sqrt(v) + eps) turns float-level differences of a near-zero gradient
+        # into up to a whole step (the debug learning rates: 1e-3 to 6e-3): the weights agree to
+        # a tenth of the smallest step (measured: 2.5e-5 at most, in IFactor's MINE critics).
         for a, b in zip(eager.world_model.parameters(), compiled.world_model.parameters(), strict=True):
-            torch.testing.assert_close(b.detach(), a.detach(), rtol=1e-4, atol=1e-5)
+            torch.testing.assert_close(b.detach(), a.detach(), rtol=1e-4, atol=1e-4)
     finally:
         torch.set_num_threads(threads)
