@@ -157,3 +157,25 @@ class OursSymmetricAgent(OursAgent):
     @classmethod
     def config_preset(cls, name: str) -> OursConfig:
         return OursConfig(**{**OursConfig.preset_overrides(name), "symmetric_decoders": True})
+
+
+# What separates s and z on the disentanglement benchmark (docs/agents.md, the trial table): equal
+# KL prices with free nats on both parts (no latent collapses), TIA's distractor-only
+# reconstruction (the noise lands in z) and TIA's adversarial reward term on z (the state stays out).
+SEPARATION: dict[str, float] = {
+    "kl_noise_weight": 1.0, "noise_reconstruction_weight": 1.0, "adversarial_reward_weight": 10.0,
+}  # fmt: skip
+
+
+class OursSeparatedAgent(OursAgent):
+    """``ours`` with the remedies of ``SEPARATION`` on: the paper's model, not its loss weights
+    (the paper keeps Denoised-MDP's alpha and beta). Free nats: 1 on both parts in ``debug`` (as
+    measured), the state part's 3 on both in ``paper`` (not measured at that size)."""
+
+    agent_name: ClassVar[str] = "ours-separated"
+
+    @classmethod
+    def config_preset(cls, name: str) -> OursConfig:
+        overrides = OursConfig.preset_overrides(name)
+        free_nats = 1.0 if name == "debug" else overrides.get("free_nats", OursConfig.free_nats)
+        return OursConfig(**{**overrides, **SEPARATION, "free_nats": free_nats, "free_nats_noise": free_nats})

@@ -11,6 +11,7 @@ from typing import Any
 AGENTS: dict[str, str] = {
     "ours": "agents.ours:OursAgent",
     "ours-symmetric": "agents.ours:OursSymmetricAgent",
+    "ours-separated": "agents.ours:OursSeparatedAgent",
     "dreamer": "agents.dreamer:DreamerAgent",
     "denoised-mdp": "agents.denoised_mdp:DenoisedMDPAgent",
     "tia": "agents.tia:TIAAgent",

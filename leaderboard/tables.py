@@ -14,7 +14,7 @@ from leaderboard.records import Run
 from leaderboard.reported import PAPER_METHOD, ReportedCell, methods, task_labels
 
 # First columns, in the paper's order of its compared agents; the rest alphabetically.
-AGENT_ORDER: tuple[str, ...] = ("ours", "dreamerv3", "tia", "denoised-mdp", "ifactor", "dreamer")
+AGENT_ORDER: tuple[str, ...] = ("ours", "ours-separated", "dreamerv3", "tia", "denoised-mdp", "ifactor", "dreamer")
 
 
 @dataclass

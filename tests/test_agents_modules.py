@@ -8,12 +8,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from resume_check import assert_resume_is_exact
 
 from agents.config import DreamerConfig, OursConfig
 from agents.imagination import ActorCritic
 from agents.losses import compose_images, free_nats_kl, gaussian_kl, image_nll, lambda_returns
 from agents.networks import Actor, ConvDecoder, ConvEncoder, ScalarHead, preprocess
-from agents.ours import OursAgent, OursSymmetricAgent, OursWorldModel
+from agents.ours import SEPARATION, OursAgent, OursSeparatedAgent, OursSymmetricAgent, OursWorldModel
 from agents.replay import ReplayBuffer
 from agents.rssm import RSSM, Gaussian
 from agents.zoo import agent_class
@@ -134,6 +135,20 @@ def test_symmetric_switch_and_zoo() -> None:
     assert model.noise_decoder.depth == 8 and model.noise_decoder.conv_layers() == 8
     with pytest.raises(ValueError, match="composition"):
         OursConfig(composition="max")
+
+
+def test_separated_variant_is_ours_with_the_separation_remedies(tmp_path) -> None:
+    """``ours-separated`` changes only the loss weights of SEPARATION and the free nats (equal on
+    both parts), and resumes exactly (its noise optimiser and inner reward head included)."""
+    for preset, free_nats in (("debug", 1.0), ("paper", 3.0)):
+        ours, separated = OursAgent.config_preset(preset), OursSeparatedAgent.config_preset(preset)
+        differing = {f.name for f in dataclasses.fields(ours) if getattr(ours, f.name) != getattr(separated, f.name)}
+        assert differing <= {*SEPARATION, "free_nats", "free_nats_noise"}
+        assert {k: getattr(separated, k) for k in SEPARATION} == SEPARATION
+        assert separated.free_nats == separated.free_nats_noise == free_nats
+    assert agent_class("ours-separated") is OursSeparatedAgent
+    agent = assert_resume_is_exact(OursSeparatedAgent, OursSeparatedAgent.config_preset("debug"), tmp_path)
+    assert set(agent.model_optimizers) == {"model", "noise"}
 
 
 def test_paper_preset_matches_denoised_mdp_defaults() -> None:
