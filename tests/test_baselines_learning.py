@@ -1,9 +1,9 @@
 """Each baseline learns: its final return beats uniformly random actions' return over three seeds (slow).
 
 Runs the disentanglement benchmark's own measurement (``benchmarks/disentanglement.py``: the
-harness trains the agent and the random agent on seeds 0-2 of the synthetic env for 6000 env
-steps and evaluates each on 10 test-split episodes), so the test and the docs' numbers are one
-measurement. About 10-30 minutes per agent on one core.
+harness trains the agent and the random agent on seeds 0-2 of the synthetic env for the agent's
+budget of env steps and evaluates each on 10 test-split episodes), so the test and the docs'
+numbers are one measurement. About 10-75 minutes per agent on one core.
 """
 
 from __future__ import annotations
@@ -17,14 +17,15 @@ import pytest
 
 BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "disentanglement.py"
 MIN_RATIO = 1.1  # the margin over uniformly random actions (mean final return over seeds 0-2)
-# Measured (docs/agents.md, the learning check): denoised-mdp 1.22x; tia 1.00x (188.7 / 64.7 /
-# 114.1), ifactor and dreamerv3 about 1.0x at this budget: those are expected to fail the margin.
+# Measured (docs/agents.md, the learning check): denoised-mdp 1.22x at 6000 env steps; tia 1.00x
+# at 6000 and 1.33x at 12000 (192.2 / 115.1 / 169.8 against 119.1 for random actions); ifactor
+# 1.08x and dreamerv3 0.97x at 6000: those are expected to fail the margin at that budget.
 NOT_YET = "measured below the margin at 6000 env steps of the debug preset (docs/agents.md)"
 AGENTS = [
-    "denoised-mdp",
-    pytest.param("tia", marks=pytest.mark.xfail(reason=NOT_YET, raises=AssertionError, strict=False)),
-    pytest.param("ifactor", marks=pytest.mark.xfail(reason=NOT_YET, raises=AssertionError, strict=False)),
-    pytest.param("dreamerv3", marks=pytest.mark.xfail(reason=NOT_YET, raises=AssertionError, strict=False)),
+    ("denoised-mdp", 6000),
+    ("tia", 12000),
+    pytest.param("ifactor", 6000, marks=pytest.mark.xfail(reason=NOT_YET, raises=AssertionError, strict=False)),
+    pytest.param("dreamerv3", 6000, marks=pytest.mark.xfail(reason=NOT_YET, raises=AssertionError, strict=False)),
 ]
 
 
@@ -36,10 +37,13 @@ def _benchmark():
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(3600)
-@pytest.mark.parametrize("agent", AGENTS)
-def test_baseline_beats_random_over_seeds(agent: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    code = _benchmark().main(["--agents", agent, "--seeds", "3", "--workers", "1", "--json", "--out", str(tmp_path)])
+@pytest.mark.timeout(7200)
+@pytest.mark.parametrize(("agent", "steps"), AGENTS)
+def test_baseline_beats_random_over_seeds(
+    agent: str, steps: int, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    argv = ["--agents", agent, "--seeds", "3", "--steps", str(steps), "--workers", "1", "--json"]
+    code = _benchmark().main([*argv, "--out", str(tmp_path)])
     assert code == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     returns = {name: np.array(values) for name, values in report["returns"].items()}
