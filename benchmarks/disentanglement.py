@@ -8,7 +8,7 @@ with one latent (``dreamer``) have only the ``from s`` columns: their one latent
 It also trains the random agent on the same seeds and prints every agent's final return beside
 the random policy's (the learning check of each agent).
 
-    python benchmarks/disentanglement.py                       # about 30 min on 2 cores
+    python benchmarks/disentanglement.py                       # the whole zoo: over an hour on 2 cores
     python benchmarks/disentanglement.py --seeds 1 --steps 3000 --agents ours
     python benchmarks/disentanglement.py --json --out runs/disentanglement
     python benchmarks/disentanglement.py --set kl_noise_weight=0.5 --env-kwarg num_distractors=4
