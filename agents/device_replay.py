@@ -11,7 +11,7 @@ the whole capacity is allocated up front: 1M 64x64x3 frames take 11.5 GiB of dev
 
 from __future__ import annotations
 
-from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -25,51 +25,17 @@ class DeviceReplayBuffer(ReplayBuffer):
     def __init__(
         self, capacity: int, obs_shape: tuple[int, ...], action_size: int, device: torch.device | str = "cpu"
     ) -> None:
-        if capacity < 2:
-            raise ValueError(f"replay capacity must be >= 2 (got {capacity})")
-        self.capacity = int(capacity)
         self.device = torch.device(device)
-        zeros = lambda shape, dtype: torch.zeros(shape, dtype=dtype, device=self.device)  # noqa: E731
-        self.obs = zeros((self.capacity, *obs_shape), torch.uint8)
-        self.action = zeros((self.capacity, action_size), torch.float32)
-        self.reward = zeros(self.capacity, torch.float32)
-        self.is_first = zeros(self.capacity, torch.bool)
-        self.is_terminal = zeros(self.capacity, torch.bool)
-        self.position = 0
-        self.size = 0
+        super().__init__(capacity, obs_shape, action_size)
 
-    def add(
-        self, obs: np.ndarray, action: np.ndarray, reward: float, is_first: bool, is_terminal: bool = False
-    ) -> None:
-        i = self.position
-        self.obs[i] = torch.from_numpy(np.asarray(obs))
-        self.action[i] = torch.from_numpy(np.asarray(action, np.float32))
-        self.reward[i] = reward
-        self.is_first[i] = is_first
-        self.is_terminal[i] = is_terminal
-        self.position = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
+    def _allocate(self, shape: tuple[int, ...], dtype: type) -> torch.Tensor:  # type: ignore[override]
+        return torch.zeros(shape, dtype=torch.from_numpy(np.zeros(0, dtype)).dtype, device=self.device)
 
-    def bytes_per_step(self) -> int:
-        arrays = (self.obs, self.action, self.reward, self.is_first, self.is_terminal)
-        return sum(a[0].numel() * a.element_size() for a in arrays)
+    def _stored(self, values: Any) -> torch.Tensor:  # type: ignore[override]
+        return torch.as_tensor(np.asarray(values), device=self.device)
+
+    def _host(self, array: torch.Tensor) -> np.ndarray:  # type: ignore[override]
+        return array.cpu().numpy()
 
     def gather(self, index: np.ndarray, first: int | tuple) -> dict[str, torch.Tensor]:  # type: ignore[override]
         return super().gather(torch.from_numpy(index).to(self.device), first)
-
-    def save(self, path: str | Path) -> None:
-        n = self.size
-        host = {
-            key: getattr(self, key)[:n].cpu().numpy() for key in ("obs", "action", "reward", "is_first", "is_terminal")
-        }
-        np.savez(path, **host, capacity=np.int64(self.capacity), position=np.int64(self.position))
-
-    @classmethod
-    def load(cls, path: str | Path, device: torch.device | str = "cpu") -> DeviceReplayBuffer:  # type: ignore[override]
-        with np.load(path, allow_pickle=False) as data:
-            buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1], device)
-            buffer._fill_from(data)
-        return buffer
-
-    def _write(self, key: str, n: int, values: np.ndarray) -> None:
-        getattr(self, key)[:n] = torch.from_numpy(values).to(self.device)

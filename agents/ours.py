@@ -21,7 +21,7 @@ from typing import ClassVar
 import torch
 
 from agents.config import OursConfig
-from agents.losses import compose_images, cross_correlation, image_nll, scalar_nll
+from agents.losses import compose_images, cross_correlation, image_nll
 from agents.networks import ConvDecoder, ScalarHead
 from agents.rssm import RSSM, Gaussian, LatentState
 from agents.world_model import Latents, OptimizerGroup, WorldModel
@@ -86,13 +86,10 @@ class OursWorldModel(WorldModel):
         cfg = self.config
         if cfg.adversarial_reward_weight <= 0:
             return {}, {}
-        features = RSSM.features(latents[1])
-        fitted = self.fit_inner(
-            "noise_reward",
-            lambda: scalar_nll(self.noise_reward_head(features.detach()), rewards),
+        fitted, adversarial = self.adversarial_reward_nll(
+            "noise_reward", self.noise_reward_head, RSSM.features(latents[1]), rewards,
             cfg.adversarial_reward_iterations,
-        )
-        adversarial = scalar_nll(self.noise_reward_head(features), rewards)
+        )  # fmt: skip
         noise_loss = model_loss - cfg.adversarial_reward_weight * adversarial
         return {"noise_loss": noise_loss}, {"noise_reward_fit": fitted, "noise_reward_loss": adversarial}
 

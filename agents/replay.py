@@ -14,6 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+# The stored arrays, one row per step, as `save` writes them.
+ARRAYS = ("obs", "action", "reward", "is_first", "is_terminal")
+
 
 class ReplayBuffer:
     """Ring buffer of ``capacity`` steps. Arrays: obs (N, H, W, 3) uint8, action (N, A) float32,
@@ -26,20 +29,32 @@ class ReplayBuffer:
         self.capacity = int(capacity)
         # np.zeros maps untouched pages lazily (calloc/mmap): resident memory follows the steps
         # actually stored (1.0x the frames), with no copies; the capacity must fit in RAM.
-        self.obs = np.zeros((self.capacity, *obs_shape), np.uint8)
-        self.action = np.zeros((self.capacity, action_size), np.float32)
-        self.reward = np.zeros(self.capacity, np.float32)
-        self.is_first = np.zeros(self.capacity, bool)
-        self.is_terminal = np.zeros(self.capacity, bool)
+        self.obs = self._allocate((self.capacity, *obs_shape), np.uint8)
+        self.action = self._allocate((self.capacity, action_size), np.float32)
+        self.reward = self._allocate((self.capacity,), np.float32)
+        self.is_first = self._allocate((self.capacity,), np.bool_)
+        self.is_terminal = self._allocate((self.capacity,), np.bool_)
         self.position = 0  # next index written
         self.size = 0
+
+    # -- where the arrays live (``agents.device_replay`` keeps them on a torch device) -----------
+    def _allocate(self, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+        return np.zeros(shape, dtype)
+
+    def _stored(self, values: np.ndarray) -> np.ndarray:
+        """``values`` as the arrays hold them (what ``add`` and ``load`` write)."""
+        return values
+
+    def _host(self, array: np.ndarray) -> np.ndarray:
+        """A stored slice as a NumPy array (what ``save`` writes)."""
+        return array
 
     def add(
         self, obs: np.ndarray, action: np.ndarray, reward: float, is_first: bool, is_terminal: bool = False
     ) -> None:
         i = self.position
-        self.obs[i] = obs
-        self.action[i] = action
+        self.obs[i] = self._stored(obs)
+        self.action[i] = self._stored(action)
         self.reward[i] = reward
         self.is_first[i] = is_first
         self.is_terminal[i] = is_terminal
@@ -50,8 +65,7 @@ class ReplayBuffer:
         return self.size
 
     def bytes_per_step(self) -> int:
-        arrays = (self.obs, self.action, self.reward, self.is_first, self.is_terminal)
-        return sum(a[0].nbytes for a in arrays)
+        return sum(getattr(self, key)[0].nbytes for key in ARRAYS)
 
     def sample(
         self, batch_size: int, length: int, rng: np.random.Generator, time_major: bool = False
@@ -96,26 +110,22 @@ class ReplayBuffer:
         ``path`` may be a path or an open binary file.
         """
         n = self.size
-        np.savez(
-            path, obs=self.obs[:n], action=self.action[:n], reward=self.reward[:n], is_first=self.is_first[:n],
-            is_terminal=self.is_terminal[:n], capacity=np.int64(self.capacity), position=np.int64(self.position),
-        )  # fmt: skip
+        arrays = {key: self._host(getattr(self, key)[:n]) for key in ARRAYS}
+        np.savez(path, **arrays, capacity=np.int64(self.capacity), position=np.int64(self.position))
 
     @classmethod
-    def load(cls, path: str | Path) -> ReplayBuffer:
+    def load(cls, path: str | Path, **kwargs: object) -> ReplayBuffer:
+        """A buffer of ``cls`` (built with ``kwargs`` besides the saved sizes) holding ``save``'s file."""
         with np.load(path, allow_pickle=False) as data:
-            buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1])
+            buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1], **kwargs)
             buffer._fill_from(data)
         return buffer
 
     def _fill_from(self, data: np.lib.npyio.NpzFile) -> None:
         n = len(data["reward"])
-        for key in ("obs", "action", "reward", "is_first"):
-            self._write(key, n, data[key])
-        if "is_terminal" in data:  # replays written before the flag existed hold no terminations
-            self._write("is_terminal", n, data["is_terminal"])
+        for key in ARRAYS:
+            if key == "is_terminal" and key not in data:  # replays from before the flag: no terminations
+                continue
+            getattr(self, key)[:n] = self._stored(data[key])
         self.position = int(data["position"]) if "position" in data else n % self.capacity
         self.size = n
-
-    def _write(self, key: str, n: int, values: np.ndarray) -> None:
-        getattr(self, key)[:n] = values

@@ -163,13 +163,10 @@ class TIAWorldModel(WorldModel):
         if continuation is not None:
             model_loss = model_loss + cfg.continuation_loss_scale * continuation
             metrics["continuation_loss"] = continuation
-        distractor_features = RSSM.features(stacked[1])
-        fitted = self.fit_inner(
-            "distractor_reward",
-            lambda: scalar_nll(self.distractor_reward_head(distractor_features.detach()), rewards),
+        fitted, adversarial = self.adversarial_reward_nll(
+            "distractor_reward", self.distractor_reward_head, RSSM.features(stacked[1]), rewards,
             cfg.distractor_reward_iterations,
-        )
-        adversarial = scalar_nll(self.distractor_reward_head(distractor_features), rewards)
+        )  # fmt: skip
         distractor_only = image_nll(images["noise_only"], target)
         distractor_loss = (
             distractor_weight * kls[1].clamp(min=free_nats)

@@ -212,6 +212,16 @@ class WorldModel(nn.Module, abc.ABC):
             optimizer.step()
         return loss.detach()
 
+    def adversarial_reward_nll(
+        self, name: str, head: nn.Module, features: torch.Tensor, rewards: torch.Tensor, steps: int
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """TIA's adversarial reward term: ``steps`` steps of the inner optimiser ``name`` fit
+        ``head`` to the rewards (T, B) from detached ``features`` (T, B, F); then the reward's NLL
+        under that head with gradients into the features, for the caller's part to raise.
+        Returns (the fitted loss, that NLL)."""
+        fitted = self.fit_inner(name, lambda: scalar_nll(head(features.detach()), rewards), steps)
+        return fitted, scalar_nll(head(features), rewards)
+
     def initial(self, batch_size: int, device: torch.device | str) -> Latents:
         return tuple(part.initial(batch_size, device) for part in self.parts)
 

@@ -336,7 +336,7 @@ class WorldModelAgent:
         device in one copy."""
         if not self._metrics:
             return {}
-        values = torch.stack([value.float().reshape(()) for value in self._metrics.values()]).tolist()
+        values = torch.stack([value.reshape(()).to(self.device) for value in self._metrics.values()]).tolist()
         return dict(zip(self._metrics, values, strict=True))
 
     # -- persistence --------------------------------------------------------------------------
@@ -404,7 +404,9 @@ class WorldModelAgent:
             torch.cuda.set_rng_state_all([t.cpu() for t in tensors["cuda_rng"]])
         replay = path / "replay.npz"
         agent.replay = (
-            DeviceReplayBuffer.load(replay, agent.device) if config.replay_on_device else ReplayBuffer.load(replay)
+            DeviceReplayBuffer.load(replay, device=agent.device)
+            if config.replay_on_device
+            else ReplayBuffer.load(replay)
         )
         state = read_json(path / "state.json")
         agent.env_steps, agent.updates = int(state["env_steps"]), int(state["updates"])

@@ -58,14 +58,10 @@ def _time_predict(agent, n: int = 50) -> float:
     return (time.perf_counter() - start) / n
 
 
-def update_flops(agent) -> int:
-    """FLOPs of one update (world model and actor-critic, forward and backward), counted by
-    ``torch.utils.flop_counter`` (matmuls and convolutions; element-wise work is not counted)."""
-    return call_flops(agent.update)
-
-
 def call_flops(update: Callable[[], object]) -> int:
-    """FLOPs of one call of ``update``, counted as ``update_flops`` counts an agent's."""
+    """FLOPs of one call of ``update`` (an agent's or the reference code's: world model and
+    actor-critic, forward and backward), counted by ``torch.utils.flop_counter`` (matmuls and
+    convolutions; element-wise work is not counted)."""
     from torch.utils.flop_counter import FlopCounterMode
 
     with FlopCounterMode(display=False) as counter:

@@ -31,14 +31,11 @@ import numpy as np
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned workers
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from leaderboard.harness.against_random import specs_against_random
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
-
-# The learning check's floor: uniformly random actions also in the evaluations (the random
-# agent's deterministic action, the centre of the box, would measure standing still instead).
-RANDOM_ACTIONS = (("deterministic_action", "sample"),)
 
 COLUMNS = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 PROBES = {"linear": "r2_", "non-linear": "mlp_r2_"}
@@ -167,7 +164,6 @@ def main(argv: list[str] | None = None) -> int:
     from agents.zoo import world_model_agents
 
     agents = [a.strip() for a in args.agents.split(",") if a.strip()] if args.agents else world_model_agents()
-    trained = [*agents, "random"]  # the random policy's return on the same episodes: the learning check
     out = args.out or Path(tempfile.mkdtemp(prefix="disentanglement-"))
     protocol = Protocol(
         name="disentanglement",
@@ -180,21 +176,8 @@ def main(argv: list[str] | None = None) -> int:
         probe_episodes=args.probe_episodes,
     )
     env_kwargs = tuple((k, parse_value(v)) for k, v in dict(args.env_kwarg).items())
-    specs = [
-        RunSpec(
-            env_id=args.env,
-            agent=agent,
-            seed=seed,
-            protocol=protocol,
-            run_dir=str(RunDir.for_run(out, args.env, agent, seed).root),
-            overrides=tuple(args.overrides) if agent != "random" else RANDOM_ACTIONS,
-            env_kwargs=env_kwargs,
-            force=True,
-            progress=False,
-        )
-        for agent in trained
-        for seed in range(args.seeds)
-    ]
+    # Beside the random policy on the same episodes: the learning check.
+    specs = specs_against_random(args.env, agents, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
     start = time.perf_counter()
     if args.reprobe:
         from leaderboard.harness.workers import RunResult

@@ -27,14 +27,11 @@ import numpy as np
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from leaderboard.harness.against_random import specs_against_random
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
-
-# The learning check's floor: uniformly random actions also in the evaluations (the random
-# agent's deterministic action, the centre of the box, would measure standing still instead).
-RANDOM_ACTIONS = (("deterministic_action", "sample"),)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -104,21 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         probe_episodes=0,
     )  # fmt: skip
     env_kwargs = tuple((k, parse_value(v)) for k, v in _pairs(args.env_kwarg))
-    specs = [
-        RunSpec(
-            env_id=args.env,
-            agent=agent,
-            seed=seed,
-            protocol=protocol,
-            run_dir=str(RunDir.for_run(out, args.env, agent, seed).root),
-            overrides=_pairs(args.overrides) if agent != "random" else RANDOM_ACTIONS,
-            env_kwargs=env_kwargs,
-            force=True,
-            progress=False,
-        )
-        for agent in (args.agent, "random")
-        for seed in range(args.seeds)
-    ]
+    specs = specs_against_random(args.env, [args.agent], args.seeds, protocol, out, _pairs(args.overrides), env_kwargs)
     start = time.perf_counter()
     results = run_all(specs, workers=args.workers)
     minutes = (time.perf_counter() - start) / 60
