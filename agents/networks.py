@@ -80,6 +80,25 @@ def refinement_stages(depth: int, stages: int = 3) -> list[int]:
     return [extra // stages + (1 if i < extra % stages else 0) for i in range(stages)]
 
 
+class PointTransposedConv(nn.ConvTranspose2d):
+    """A transposed conv whose input is 1x1 (the decoder's first layer), computed as the matmul it is.
+
+    (N, C_in, 1, 1) -> (N, C_out, k, k): out[n, :, i, j] = x[n] @ weight[:, :, i, j] + bias (no
+    padding, dilation or groups; the stride plays no part). The same module, parameters and state-dict keys as
+    ``nn.ConvTranspose2d``; a CPU's oneDNN runs this shape as a convolution at about a tenth of
+    the rate of the equivalent matmul (forward and backward), and it is one of the decoder's
+    largest layers. Other input sizes fall back to the convolution.
+    """
+
+    def forward(self, x: torch.Tensor, output_size: list[int] | None = None) -> torch.Tensor:
+        plain = self.padding == (0, 0) and self.dilation == (1, 1) and self.groups == 1
+        if x.dim() != 4 or x.shape[-2:] != (1, 1) or not plain or output_size is not None:
+            return super().forward(x, output_size)
+        out = x.flatten(1) @ self.weight.flatten(1)
+        out = out.view(x.shape[0], self.out_channels, *self.kernel_size)
+        return out if self.bias is None else out + self.bias.view(1, -1, 1, 1)
+
+
 class ConvDecoder(nn.Module):
     """Features (..., feature_size) -> images (..., out_channels, H, W) (mean of a unit Normal).
 
@@ -120,7 +139,8 @@ class ConvDecoder(nn.Module):
         refinements = refinement_stages(depth)
         layers: list[nn.Module] = []
         for i, (kernel, stride, padding) in enumerate(specs):
-            layers.append(nn.ConvTranspose2d(sizes[i], sizes[i + 1], kernel, stride, padding))
+            deconv = PointTransposedConv if i == 0 else nn.ConvTranspose2d  # the first one's input is 1x1
+            layers.append(deconv(sizes[i], sizes[i + 1], kernel, stride, padding))
             if i < len(specs) - 1:
                 layers.append(nn.ReLU())
                 layers += [_Refine(sizes[i + 1]) for _ in range(refinements[i])]

@@ -13,7 +13,7 @@ from resume_check import assert_resume_is_exact
 from agents.config import DreamerConfig, OursConfig
 from agents.imagination import ActorCritic
 from agents.losses import compose_images, free_nats_kl, gaussian_kl, image_nll, lambda_returns
-from agents.networks import Actor, ConvDecoder, ConvEncoder, ScalarHead, preprocess
+from agents.networks import Actor, ConvDecoder, ConvEncoder, PointTransposedConv, ScalarHead, preprocess
 from agents.ours import SEPARATION, OursAgent, OursSeparatedAgent, OursSymmetricAgent, OursWorldModel
 from agents.replay import ReplayBuffer
 from agents.rssm import RSSM, Gaussian
@@ -39,6 +39,25 @@ def test_paper_geometry_at_64() -> None:
     decoder = ConvDecoder(140, 64, (128, 64, 32), depth=4)
     kernels = [m.kernel_size[0] for m in decoder.modules() if isinstance(m, torch.nn.ConvTranspose2d)]
     assert kernels == [5, 5, 6, 6]
+
+
+@pytest.mark.parametrize("kernel,stride", [(5, 2), (8, 1)])
+def test_point_transposed_conv_is_the_transposed_conv(kernel: int, stride: int) -> None:
+    torch.manual_seed(0)
+    point = PointTransposedConv(16, 8, kernel, stride)
+    plain = torch.nn.ConvTranspose2d(16, 8, kernel, stride)
+    plain.load_state_dict(point.state_dict())
+    x = torch.randn(5, 16, 1, 1, requires_grad=True)
+    out, expected = point(x), plain(x)
+    assert out.shape == expected.shape == (5, 8, kernel, kernel)
+    torch.testing.assert_close(out, expected)
+    grad = torch.randn_like(out)
+    got = torch.autograd.grad(out, [x, point.weight, point.bias], grad)
+    want = torch.autograd.grad(expected, [x, plain.weight, plain.bias], grad)
+    for a, b in zip(got, want, strict=True):
+        torch.testing.assert_close(a, b)
+    wide = torch.randn(2, 16, 3, 3)  # not 1x1: the convolution itself
+    torch.testing.assert_close(point(wide), plain(wide))
 
 
 def test_bad_image_size() -> None:
