@@ -146,6 +146,11 @@ class ConvDecoder(nn.Module):
                 layers += [_Refine(sizes[i + 1]) for _ in range(refinements[i])]
         self.deconvs = nn.Sequential(*layers)
         self.depth = depth
+        # The last transposed conv of a mask decoder (4 channels at the full resolution) runs
+        # faster on a channels-last copy of its input under a CPU's oneDNN, forward and backward,
+        # copies included (an `ours` update 0.91x); with 3 channels, and for the inner layers,
+        # the default layout is as fast or faster.
+        self.last_layer_channels_last = out_channels == 4
 
     def conv_layers(self) -> int:
         """Conv layers actually built (the depth the config asked for)."""
@@ -154,7 +159,13 @@ class ConvDecoder(nn.Module):
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         flat, lead = _flatten_leading(features, 1)
         x = self.linear(flat).reshape(-1, self.embedding_size, 1, 1)
-        x = self.deconvs(x)
+        *inner, last = self.deconvs
+        for layer in inner:
+            x = layer(x)
+        if self.last_layer_channels_last:
+            x = last(x.contiguous(memory_format=torch.channels_last)).contiguous()
+        else:
+            x = last(x)
         return x.reshape(*lead, self.out_channels, self.image_size, self.image_size)
 
 

@@ -60,6 +60,21 @@ def test_point_transposed_conv_is_the_transposed_conv(kernel: int, stride: int) 
     torch.testing.assert_close(point(wide), plain(wide))
 
 
+def test_mask_decoder_channels_last_last_layer_is_the_same_map() -> None:
+    torch.manual_seed(0)
+    decoder = ConvDecoder(20, 64, (32, 16, 8), depth=5, out_channels=4, embedding_size=64)
+    assert decoder.last_layer_channels_last and not ConvDecoder(20, 64, (32, 16, 8)).last_layer_channels_last
+    features = torch.randn(2, 3, 20)
+    results = []
+    for flag in (True, False):
+        decoder.last_layer_channels_last = flag
+        out = decoder(features)
+        assert out.shape == (2, 3, 4, 64, 64) and out.is_contiguous()
+        results.append((out, *torch.autograd.grad(out.square().sum(), list(decoder.parameters()))))
+    for a, b in zip(*results, strict=True):  # sums over 24,576 pixels in another order
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+
+
 def test_bad_image_size() -> None:
     with pytest.raises(ValueError, match="side"):
         ConvEncoder(48, (8, 16, 32, 32), 128)
