@@ -6,7 +6,8 @@ counts, and replay memory.
     python benchmarks/agent_speed.py --reference-dir ~/src/denoised_mdp   # + the official code's two
 
 One update = one world-model step + one actor-critic step in imagination (batch x length
-sequences). Runs on CUDA where present (bf16 autocast, the configs' precision 'auto'), else CPU.
+sequences). Runs on CUDA where present (bf16 autocast, the configs' precision 'auto'), else CPU
+(fp32; ``--precision bf16`` for bf16 autocast there too, which CPUs with AMX run much faster).
 The projected hours per 1M env steps add the acting cost (one ``predict`` per decision) to the
 update cost of the paper schedule (100 updates every 1000 env steps, action repeat 2); with a
 --batch/--length override the update time is scaled linearly in batch x length to the paper size.
@@ -69,13 +70,17 @@ def call_flops(update: Callable[[], object]) -> int:
     return int(counter.get_total_flops())
 
 
-def dense_throughput(device: torch.device, batch: int, seconds: float = 1.0) -> dict[str, float]:
-    """The machine's FLOP/s on the update's kinds of work, measured now: a 1024 x 1024 matmul over
-    ``batch`` rows (the decoder's linear layer, an RSSM at the paper's widths) and the encoder's
-    first convolution (32 filters 4x4 stride 2 over ``batch`` 64x64x3 images)."""
+def dense_throughput(
+    device: torch.device, batch: int, seconds: float = 1.0, dtype: torch.dtype = torch.float32
+) -> dict[str, float]:
+    """The machine's FLOP/s on the update's kinds of work, measured now in ``dtype`` (the
+    precision of the updates' matmuls and convolutions): a 1024 x 1024 matmul over ``batch`` rows
+    (the decoder's linear layer, an RSSM at the paper's widths) and the encoder's first convolution
+    (32 filters 4x4 stride 2 over ``batch`` 64x64x3 images)."""
     out = {}
-    x, w = torch.randn(batch, 1024, device=device), torch.randn(1024, 1024, device=device)
-    images, conv = torch.randn(batch, 3, 64, 64, device=device), torch.nn.Conv2d(3, 32, 4, 2).to(device)
+    like = dict(device=device, dtype=dtype)
+    x, w = torch.randn(batch, 1024, **like), torch.randn(1024, 1024, **like)
+    images, conv = torch.randn(batch, 3, 64, 64, **like), torch.nn.Conv2d(3, 32, 4, 2).to(**like)
     work = {
         "matmul": (lambda: x @ w, 2 * batch * 1024 * 1024),
         "conv": (lambda: conv(images), 2 * batch * 32 * 31 * 31 * 3 * 16),
@@ -155,10 +160,10 @@ def _reference_module():
 
 def _build_references(reference, path: str, dreamer, size: int) -> dict:
     """The official code's updates, labelled ``ref:<name>``, at our dreamer's batch, length, image
-    size, action size and device (the torch threads are the process's)."""
+    size, action size, device and precision (the torch threads are the process's)."""
     cfg = dreamer.config
     built = reference.build_reference_updates(
-        path, cfg.batch_size, cfg.sequence_length, size, len(dreamer.action_low), dreamer.device
+        path, cfg.batch_size, cfg.sequence_length, size, len(dreamer.action_low), dreamer.device, dreamer.use_bf16
     )
     return {f"ref:{name}": update for name, update in built.items()}
 
@@ -181,6 +186,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--action-dims", type=int, default=6, help="action size of the agents (cheetah: 6)")
     parser.add_argument("--phases", action="store_true", help="also time the phases of one update (torch.profiler)")
+    parser.add_argument(
+        "--precision",
+        default="auto",
+        choices=("auto", "fp32", "bf16"),
+        help="the agents' precision (auto: bf16 autocast on CUDA, fp32 on a CPU); the reference code gets the same",
+    )
     parser.add_argument(
         "--reference-dir",
         default=None,
@@ -210,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         cls = agent_class(name)
         cfg = cls.config_preset("paper")
         overrides = {k: v for k, v in (("batch_size", args.batch), ("sequence_length", args.length)) if v}
+        overrides["precision"] = args.precision
         if name == "ours" and args.noise_width:
             overrides["noise_decoder_width"] = args.noise_width
         cfg = dataclasses.replace(cfg, **overrides)
@@ -243,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
     decisions = 1_000_000 / 2
     updates_per_million = 1_000_000 / paper.train_every * paper.train_steps
     precision = "bf16 autocast" if any_agent.use_bf16 else "fp32"
-    ref_precision = ", reference code fp32 (it has no autocast)" if references else ""
+    ref_precision = f", reference code {precision} (wrapped around its update)" if references else ""
     print(f"device: {any_agent.device} ({precision}{ref_precision}), torch threads {torch.get_num_threads()}")
     if "ours" in agents:
         ours = agents["ours"].config
@@ -281,7 +293,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{phase} {seconds:.3f} s ({seconds / total:.0%})" for phase, seconds in phases.items()
             ))  # fmt: skip
     if args.flops:
-        dense = dense_throughput(any_agent.device, cfg.batch_size * cfg.sequence_length)
+        dtype = torch.bfloat16 if any_agent.use_bf16 else torch.float32
+        dense = dense_throughput(any_agent.device, cfg.batch_size * cfg.sequence_length, dtype=dtype)
         best = max(dense.values())
         print("dense throughput now: " + ", ".join(f"{k} {v / 1e9:.1f} GFLOP/s" for k, v in dense.items()))
         counted = [(name, agent.update) for name, agent in agents.items()]

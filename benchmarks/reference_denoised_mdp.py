@@ -276,9 +276,18 @@ def _adam(parameters: Any, lr: float, eps: float = 1e-7) -> torch.optim.Optimize
 
 
 def build_reference_update(
-    ref: types.SimpleNamespace, name: str, batch: int, length: int, env: Any, device: torch.device, seed: int
+    ref: types.SimpleNamespace,
+    name: str,
+    batch: int,
+    length: int,
+    env: Any,
+    device: torch.device,
+    seed: int,
+    bf16: bool = False,
 ) -> ReferenceUpdate:
-    """World model, model learning, policy learning and replay of ``name``, and its update."""
+    """World model, model learning, policy learning and replay of ``name``, and its update (with
+    ``bf16``, run under ``torch.autocast`` in bf16 as our agents' updates are: the code has no
+    precision option of its own, so the same autocast is wrapped around it)."""
     world_model = _instantiate(model_config(ref, name))(env=env).to(device)
     model_learning = _instantiate(ref.agents.VariationalModelLearning.Config())(
         world_model=world_model, optimizer_ctor=_adam
@@ -290,8 +299,9 @@ def build_reference_update(
 
     def update() -> dict[str, float]:  # main.py ModelTrainer.train, one iteration
         data = replay.sample(batch, length).to(device)
-        train_out, model_terms = model_learning.train_step(data, world_model, grad_update=True)
-        policy_terms = policy_learning.train_step(data, train_out, world_model)
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+            train_out, model_terms = model_learning.train_step(data, world_model, grad_update=True)
+            policy_terms = policy_learning.train_step(data, train_out, world_model)
         # float() of each term as its loop logs them (detached: the same read, without torch's warning)
         return {k: float(v.detach()) for k, v in {**model_terms, **policy_terms}.items()}
 
@@ -316,17 +326,23 @@ def check_reference(path: str | Path, size: int) -> None:
 
 
 def build_reference_updates(
-    path: str | Path, batch: int, length: int, size: int, action_size: int, device: torch.device | str
+    path: str | Path,
+    batch: int,
+    length: int,
+    size: int,
+    action_size: int,
+    device: torch.device | str,
+    bf16: bool = False,
 ) -> dict[str, ReferenceUpdate]:
     """Its Dreamer and its DenoisedMDP at the DMC defaults, each warmed up (see the module
-    docstring); the torch thread count is left as it was found."""
+    docstring), under bf16 autocast with ``bf16``; the torch thread count is left as it was found."""
     check_reference(path, size)
     threads = torch.get_num_threads()
     ref = import_reference(path)
     env = _storage_env(ref, size, action_size)
     device = torch.device(device)
     updates = {
-        name: build_reference_update(ref, name, batch, length, env, device, seed)
+        name: build_reference_update(ref, name, batch, length, env, device, seed, bf16)
         for seed, name in enumerate(LATENT_SIZES)
     }
     torch.set_num_threads(threads)  # its replay's saver threads set theirs to 1
