@@ -94,9 +94,12 @@ class PointTransposedConv(nn.ConvTranspose2d):
         plain = self.padding == (0, 0) and self.dilation == (1, 1) and self.groups == 1
         if x.dim() != 4 or x.shape[-2:] != (1, 1) or not plain or output_size is not None:
             return super().forward(x, output_size)
-        out = x.flatten(1) @ self.weight.flatten(1)
-        out = out.view(x.shape[0], self.out_channels, *self.kernel_size)
-        return out if self.bias is None else out + self.bias.view(1, -1, 1, 1)
+        # One linear map (cin -> cout * k * k, in the output's channel-major order), so autocast
+        # treats it as it treats the convolution (one bf16 matmul, bias included).
+        taps = self.kernel_size[0] * self.kernel_size[1]
+        bias = None if self.bias is None else self.bias.repeat_interleave(taps)
+        out = nn.functional.linear(x.flatten(1), self.weight.flatten(1).t(), bias)
+        return out.view(x.shape[0], self.out_channels, *self.kernel_size)
 
 
 class ConvDecoder(nn.Module):

@@ -58,6 +58,8 @@ def test_point_transposed_conv_is_the_transposed_conv(kernel: int, stride: int) 
         torch.testing.assert_close(a, b)
     wide = torch.randn(2, 16, 3, 3)  # not 1x1: the convolution itself
     torch.testing.assert_close(point(wide), plain(wide))
+    with torch.autocast("cpu", dtype=torch.bfloat16):  # autocast treats it as the convolution
+        assert point(x).dtype == plain(x).dtype == torch.bfloat16
 
 
 def test_mask_decoder_channels_last_last_layer_is_the_same_map() -> None:
