@@ -4,6 +4,7 @@ counts, and replay memory.
     python benchmarks/agent_speed.py                     # 2 updates each, 50 x 50 at 64x64
     python benchmarks/agent_speed.py --updates 5 --batch 16 --length 50 --agents ours,dreamer,tia
     python benchmarks/agent_speed.py --reference-dir ~/src/denoised_mdp   # + the official code's two
+    python benchmarks/agent_speed.py --agents ours,dreamer --also-bf16     # fp32 and bf16 side by side
 
 One update = one world-model step + one actor-critic step in imagination (batch x length
 sequences). Runs on CUDA where present (bf16 autocast, the configs' precision 'auto'), else CPU
@@ -168,6 +169,7 @@ def _build_references(reference, path: str, dreamer, size: int) -> dict:
     return {f"ref:{name}": update for name, update in built.items()}
 
 
+BF16 = "@bf16"  # the label suffix of --also-bf16's agents
 # (our agent, the official model it is held against, the target of their time ratio)
 REFERENCE_PAIRS = (("dreamer", "ref:dreamer", " (target <= 0.9x)"), ("ours", "ref:denoised_mdp", ""))
 
@@ -193,12 +195,19 @@ def main(argv: list[str] | None = None) -> int:
         help="the agents' precision (auto: bf16 autocast on CUDA, fp32 on a CPU); the reference code gets the same",
     )
     parser.add_argument(
+        "--also-bf16",
+        action="store_true",
+        help="also time each agent under bf16 autocast (labelled NAME@bf16) beside its --precision self",
+    )
+    parser.add_argument(
         "--reference-dir",
         default=None,
         metavar="PATH",
         help="a checkout of facebookresearch/denoised_mdp: also time its Dreamer and DenoisedMDP",
     )
     args = parser.parse_args(argv)
+    if args.also_bf16 and args.precision == "bf16":
+        parser.error("--also-bf16 adds bf16 agents beside fp32 ones; leave it out with --precision bf16")
     from agents.zoo import world_model_agents
 
     reference = _reference_module() if args.reference_dir else None
@@ -216,20 +225,22 @@ def main(argv: list[str] | None = None) -> int:
     env_kwargs = dict(size=args.size, action_repeat=2, episode_length=1000)
     results = {}
     agents = {}
-    for name in names:
+    builds = [(name, name, args.precision) for name in names]
+    builds += [(f"{name}{BF16}", name, "bf16") for name in names if args.also_bf16]
+    for label, name, precision in builds:
         env = WideAction(gym.make("NoisySynthetic/Dot-diverse-v0", **env_kwargs), args.action_dims)
         cls = agent_class(name)
         cfg = cls.config_preset("paper")
         overrides = {k: v for k, v in (("batch_size", args.batch), ("sequence_length", args.length)) if v}
-        overrides["precision"] = args.precision
+        overrides["precision"] = precision
         if name == "ours" and args.noise_width:
             overrides["noise_decoder_width"] = args.noise_width
         cfg = dataclasses.replace(cfg, **overrides)
         agent = cls.build(env, cfg)
         _fill(agent, max(2 * cfg.sequence_length, 600), np.random.default_rng(0))
         agent.update()  # warm-up (allocations, cuDNN autotune)
-        agents[name] = agent
-        results[name] = {
+        agents[label] = agent
+        results[label] = {
             "params": sum(p.numel() for p in agent.world_model.parameters()),
             "policy_params": sum(p.numel() for p in agent.actor_critic.parameters()),
             "times": [],
@@ -276,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
         seconds = results[label]["seconds"] = float(np.median(results[label]["times"]))
         print(f"{label:16s} model {ref.params / 1e6:6.2f}M  actor-critic {ref.policy_params / 1e6:5.2f}M  "
               f"{1 / seconds:8.3f} updates/s ({seconds:7.3f} s/update)  its code: {ref.description}")  # fmt: skip
-    for name in agents:
+    for name in names:
         if name != "dreamer":
             ratio = results[name]["seconds"] / results["dreamer"]["seconds"]
             target = " (target <= 1.6x)" if name == "ours" else ""
@@ -285,6 +296,9 @@ def main(argv: list[str] | None = None) -> int:
         if name in results and label in results:
             ratio = results[name]["seconds"] / results[label]["seconds"]
             print(f"{name} / {label} time per update: {ratio:.2f}x{target}")
+    for name in names if args.also_bf16 else ():
+        ratio = results[f"{name}{BF16}"]["seconds"] / results[name]["seconds"]
+        print(f"{name}{BF16} / {name} ({precision}) time per update: {ratio:.2f}x")
     if args.phases:
         for name, agent in agents.items():
             phases = update_phases(agent)
@@ -297,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
         dense = dense_throughput(any_agent.device, cfg.batch_size * cfg.sequence_length, dtype=dtype)
         best = max(dense.values())
         print("dense throughput now: " + ", ".join(f"{k} {v / 1e9:.1f} GFLOP/s" for k, v in dense.items()))
-        counted = [(name, agent.update) for name, agent in agents.items()]
+        counted = [(name, agents[name].update) for name in names]  # in the dtype of the dense kernels
         counted += [(label, ref.update) for label, ref in references.items()]
         for name, update in counted:
             flops = results[name]["flops"] = call_flops(update)
