@@ -33,13 +33,22 @@ from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
 
+DEFAULT_ENV = "NoisyDMC/CartpoleBalance-noiseless-v0"
+DEFAULT_ENV_KWARGS = ["render_quality=fast"]
+
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--agent", default="dreamerv3")
     p.add_argument("--preset", default="debug", help="the agent's config preset")
-    p.add_argument("--env", default="NoisyDMC/CartpoleBalance-noiseless-v0")
-    p.add_argument("--env-kwarg", action="append", default=["render_quality=fast"], metavar="KEY=VALUE")
+    p.add_argument("--env", default=DEFAULT_ENV)
+    p.add_argument(
+        "--env-kwarg",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help=f"the env's keyword arguments (default: {' '.join(DEFAULT_ENV_KWARGS)} for {DEFAULT_ENV}, none else)",
+    )
     p.add_argument("--steps", type=int, default=10_000, help="env steps of training")
     p.add_argument("--eval-every", type=int, default=2_000)
     p.add_argument("--eval-episodes", type=int, default=3)
@@ -49,7 +58,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--png", type=Path, default=None, help="also draw the curves")
     p.add_argument("--json", action="store_true")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.env_kwarg is None:  # the default env's fast visuals; other envs may not take them
+        args.env_kwarg = list(DEFAULT_ENV_KWARGS) if args.env == DEFAULT_ENV else []
+    return args
 
 
 def _pairs(items: list[str]) -> tuple[tuple[str, str], ...]:
@@ -109,6 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     for r in failed:
         print(f"{r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
     curve = curves(specs)
+    if args.agent not in curve or "random" not in curve:
+        print(f"no curve to print: {len(failed)} of {len(results)} runs failed (see above)", file=sys.stderr)
+        return 1
     title = (
         f"{args.env} ({', '.join(f'{k}={v}' for k, v in env_kwargs)}), {args.agent} {args.preset} preset, "
         f"seeds 0-{args.seeds - 1}, {args.eval_episodes} test episodes per point; {minutes:.1f} min"
