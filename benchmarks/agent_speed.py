@@ -266,7 +266,8 @@ def main(argv: list[str] | None = None) -> int:
     decisions = 1_000_000 / 2
     updates_per_million = 1_000_000 / paper.train_every * paper.train_steps
     precision = "bf16 autocast" if any_agent.use_bf16 else "fp32"
-    ref_precision = f", reference code {precision} (wrapped around its update)" if references else ""
+    wrapped = " (the same autocast wrapped around its update)" if any_agent.use_bf16 else ""
+    ref_precision = f", reference code {precision}{wrapped}" if references else ""
     print(f"device: {any_agent.device} ({precision}{ref_precision}), torch threads {torch.get_num_threads()}")
     if "ours" in agents:
         ours = agents["ours"].config
