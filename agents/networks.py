@@ -84,10 +84,10 @@ class PointTransposedConv(nn.ConvTranspose2d):
     """A transposed conv whose input is 1x1 (the decoder's first layer), computed as the matmul it is.
 
     (N, C_in, 1, 1) -> (N, C_out, k, k): out[n, :, i, j] = x[n] @ weight[:, :, i, j] + bias (no
-    padding, dilation or groups; the stride plays no part). The same module, parameters and state-dict keys as
-    ``nn.ConvTranspose2d``; a CPU's oneDNN runs this shape as a convolution at about a tenth of
-    the rate of the equivalent matmul (forward and backward), and it is one of the decoder's
-    largest layers. Other input sizes fall back to the convolution.
+    padding, dilation or groups; the stride plays no part). The same module, parameters and
+    state-dict keys as ``nn.ConvTranspose2d``; a CPU's oneDNN runs this shape as a convolution far
+    below the rate of the equivalent matmul, forward and backward, and it is one of the decoder's
+    largest layers (docs/agents.md, Speed). Other input sizes fall back to the convolution.
     """
 
     def forward(self, x: torch.Tensor, output_size: list[int] | None = None) -> torch.Tensor:
@@ -151,8 +151,8 @@ class ConvDecoder(nn.Module):
         self.depth = depth
         # The last transposed conv of a mask decoder (4 channels at the full resolution) runs
         # faster on a channels-last copy of its input under a CPU's oneDNN, forward and backward,
-        # copies included (an `ours` update 0.91x); with 3 channels, and for the inner layers,
-        # the default layout is as fast or faster.
+        # copies included; with 3 channels, and for the inner layers, the default layout is as
+        # fast or faster (docs/agents.md, Speed).
         self.last_layer_channels_last = out_channels == 4
 
     def conv_layers(self) -> int:
