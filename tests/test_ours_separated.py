@@ -42,11 +42,11 @@ def _per_seed(report: dict, measure: str) -> np.ndarray:
 @pytest.mark.timeout(5400)
 def test_state_in_s_out_of_z_and_noise_out_of_s(report: dict) -> None:
     values = {m: _per_seed(report, m) for m in MEASURES}
-    print({m: np.round(v, 3).tolist() for m, v in values.items()})
+    returns = report["returns"]
+    print({m: np.round(v, 3).tolist() for m, v in values.items()}, "returns", returns)
     assert values["state_from_s"].mean() >= 0.8
     assert values["state_from_z"].mean() <= 0.2
     assert values["noise_from_s"].mean() <= 0.2
-    returns = report["returns"]
     assert np.mean(returns["ours-separated"]) > 1.1 * np.mean(returns["random"])
 
 
