@@ -52,7 +52,7 @@ def test_state_in_s_out_of_z_and_noise_out_of_s(report: dict) -> None:
 
 @pytest.mark.slow
 @pytest.mark.timeout(5400)
-@pytest.mark.xfail(reason="measured 0.35 +- 0.11, seed 0 outside the spread (docs/agents.md)", raises=AssertionError)
+@pytest.mark.xfail(reason="measured 0.33 +- 0.11, seed 0 outside the spread (docs/agents.md)", raises=AssertionError)
 def test_noise_in_z_and_every_seed_near_the_mean(report: dict) -> None:
     values = {m: _per_seed(report, m) for m in MEASURES}
     assert values["noise_from_z"].mean() >= 0.6
