@@ -19,7 +19,7 @@ BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "disentanglemen
 MIN_RATIO = 1.1  # the margin over uniformly random actions (mean final return over seeds 0-2)
 # Measured (docs/agents.md, the learning check), mean over seeds against random actions' at the
 # same budget: denoised-mdp 1.16x at 6000 env steps (126.1 / 131.6 / 144.6); tia 1.00x at 6000,
-# 1.33x at 12000 (192.2 / 115.1 / 169.8, before the decoder's first layer became a matmul);
+# 1.40x at 12000 (196.0 / 112.9 / 176.6);
 # ifactor 1.35x at 12000 (164.0 / 152.9 / 151.7); dreamerv3 0.97x at 6000, 1.50x at 12000
 # (170.5 / 184.0 / 181.2).
 AGENTS = [("denoised-mdp", 6000), ("tia", 12000), ("ifactor", 12000), ("dreamerv3", 12000)]
