@@ -8,28 +8,19 @@ numbers are one measurement. About 10-75 minutes per agent on one core.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from benchmark_script import load_benchmark
 
-BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "disentanglement.py"
 MIN_RATIO = 1.1  # the margin over uniformly random actions (mean final return over seeds 0-2)
 # Measured (docs/agents.md, the learning check), mean over seeds against random actions' at the
 # same budget: denoised-mdp 1.16x at 6000 env steps (126.1 / 131.6 / 144.6); tia 1.00x at 6000,
-# 1.40x at 12000 (196.0 / 112.9 / 176.6);
-# ifactor 1.35x at 12000 (164.0 / 152.9 / 151.7); dreamerv3 0.97x at 6000, 1.50x at 12000
-# (170.5 / 184.0 / 181.2).
+# 1.40x at 12000 (196.0 / 112.9 / 176.6); ifactor 1.35x at 12000 (164.0 / 152.9 / 151.7);
+# dreamerv3 0.97x at 6000, 1.50x at 12000 (170.5 / 184.0 / 181.2).
 AGENTS = [("denoised-mdp", 6000), ("tia", 12000), ("ifactor", 12000), ("dreamerv3", 12000)]
-
-
-def _benchmark():
-    spec = importlib.util.spec_from_file_location("disentanglement_benchmark", BENCHMARK)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.mark.slow
@@ -39,7 +30,7 @@ def test_baseline_beats_random_over_seeds(
     agent: str, steps: int, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
     argv = ["--agents", agent, "--seeds", "3", "--steps", str(steps), "--workers", "1", "--json"]
-    code = _benchmark().main([*argv, "--out", str(tmp_path)])
+    code = load_benchmark("disentanglement").main([*argv, "--out", str(tmp_path)])
     assert code == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     returns = {name: np.array(values) for name, values in report["returns"].items()}

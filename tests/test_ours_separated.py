@@ -8,24 +8,20 @@ s <= 0.2, noise from z >= 0.6, every seed within 0.15 of the mean.
 
 from __future__ import annotations
 
-import importlib.util
 import io
 import json
 from contextlib import redirect_stdout
-from pathlib import Path
 
 import numpy as np
 import pytest
+from benchmark_script import load_benchmark
 
-BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "disentanglement.py"
 MEASURES = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    spec = importlib.util.spec_from_file_location("disentanglement_benchmark", BENCHMARK)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_benchmark("disentanglement")
     out = tmp_path_factory.mktemp("separated")
     argv = ["--agents", "ours-separated", "--seeds", "3", "--steps", "12000", "--workers", "1", "--json"]
     stream = io.StringIO()
