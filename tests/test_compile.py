@@ -35,25 +35,35 @@ def _agent(name: str, compile_steps: bool):
 
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize("name", AGENTS)
-def test_compiled_update_equals_eager(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(inductor_config, "fallback_random", True)
+def test_compiled_update_equals_eager(name: str) -> None:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    # Inductor's own patch context, not pytest's monkeypatch (whose undo on the config module
+    # left the attribute gone for the next test on torch 2.13): the setting ends with the test.
     try:
-        eager, compiled = _agent(name, False), _agent(name, True)
-        assert "step" in vars(compiled.world_model) and "step" not in vars(eager.world_model)
-        results = []
-        for agent in (eager, compiled):
-            torch.manual_seed(1)
-            metrics = agent.update()
-            results.append({k: float(v) for k, v in metrics.items()})
-        assert results[0].keys() == results[1].keys()
-        for key, value in results[0].items():
-            assert results[1][key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
-        # Adam's step m / (sqrt(v) + eps) turns float-level differences of a near-zero gradient
-        # into up to a whole step (the debug learning rates: 1e-3 to 6e-3): the weights agree to
-        # a tenth of the smallest step (measured: 2.5e-5 at most, in IFactor's MINE critics).
-        for a, b in zip(eager.world_model.parameters(), compiled.world_model.parameters(), strict=True):
-            torch.testing.assert_close(b.detach(), a.detach(), rtol=1e-4, atol=1e-4)
+        with inductor_config.patch(fallback_random=True):
+            eager, compiled = _agent(name, False), _agent(name, True)
+            assert "step" in vars(compiled.world_model) and "step" not in vars(eager.world_model)
+            results = []
+            for agent in (eager, compiled):
+                torch.manual_seed(1)
+                metrics = agent.update()
+                results.append({k: float(v) for k, v in metrics.items()})
     finally:
         torch.set_num_threads(threads)
+    assert results[0].keys() == results[1].keys()
+    for key, value in results[0].items():
+        assert results[1][key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+    # Adam's step m / (sqrt(v) + eps) turns float-level differences of a near-zero gradient into
+    # up to a whole step (the debug learning rates: 1e-3 to 6e-3): the weights agree to a tenth of
+    # the smallest step (measured: 2.5e-5 at most, in IFactor's MINE critics).
+    for a, b in zip(eager.world_model.parameters(), compiled.world_model.parameters(), strict=True):
+        torch.testing.assert_close(b.detach(), a.detach(), rtol=1e-4, atol=1e-4)
+
+
+def test_the_inductor_patch_restores_the_setting() -> None:
+    """What lets the compile tests run in any order: the patch leaves the setting as it was."""
+    before = inductor_config.fallback_random
+    with inductor_config.patch(fallback_random=not before):
+        assert inductor_config.fallback_random is (not before)
+    assert inductor_config.fallback_random is before

@@ -8,8 +8,11 @@ import functools
 import json
 from pathlib import Path
 
+import gymnasium
 import numpy as np
+import pytest
 import torch
+from test_harness_tinyenv import ENV_ID as TINY_ENV_ID
 
 from agents.zoo import agent_class
 from leaderboard.harness import cli
@@ -64,3 +67,21 @@ def test_harness_evaluates_in_parallel_with_the_serial_returns(tmp_path: Path) -
     assert [r["env_step"] for r in rows[1]] == [r["env_step"] for r in rows[2]]
     for serial, parallel in zip(rows[1], rows[2], strict=True):
         np.testing.assert_allclose(parallel["returns"], serial["returns"], rtol=1e-5)
+
+
+class _Still:
+    """A policy without state: the zero action for every copy."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(obs), 2), np.float32), None
+
+
+def test_copies_that_do_not_answer_fail_with_what_was_awaited(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("NOISY_EVAL_WORKER_TIMEOUT", "0.5")
+    factory = functools.partial(gymnasium.make, TINY_ENV_ID, step_delay=5.0)
+    vector_env = make_vector_env(factory, 2)
+    try:
+        with pytest.raises(TimeoutError, match=r"2 evaluation processes did not answer step within 0.5 s"):
+            run_episodes_parallel(_Still(), vector_env, 0, 0, 2)
+    finally:
+        vector_env.close(terminate=True)

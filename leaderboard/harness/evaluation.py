@@ -10,6 +10,8 @@ per step (``run_episodes_parallel``): the same seeds, so the same episodes.
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -110,6 +112,29 @@ def make_vector_env(factory: Callable[[], Any], workers: int) -> Any:
     return gym.vector.AsyncVectorEnv([factory] * workers, context="spawn", autoreset_mode=AutoresetMode.DISABLED)
 
 
+def worker_timeout() -> float:
+    """Seconds to wait for the evaluation copies' answer to one reset or step (the first reset
+    includes each spawned process's start-up): ``NOISY_EVAL_WORKER_TIMEOUT``, default 900. A
+    copy that hangs then fails the evaluation with a message instead of blocking the run."""
+    return float(os.environ.get("NOISY_EVAL_WORKER_TIMEOUT", "900"))
+
+
+def _call_copies(vector_env: Any, method: str, *args: Any, **kwargs: Any) -> Any:
+    """``vector_env.reset`` or ``.step`` with a bounded wait on an async vector env; other
+    vector envs are called directly."""
+    if not hasattr(vector_env, f"{method}_wait"):
+        return getattr(vector_env, method)(*args, **kwargs)
+    getattr(vector_env, f"{method}_async")(*args, **kwargs)
+    timeout = worker_timeout()
+    try:
+        return getattr(vector_env, f"{method}_wait")(timeout=timeout)
+    except multiprocessing.TimeoutError:
+        raise TimeoutError(
+            f"the {vector_env.num_envs} evaluation processes did not answer {method} within {timeout:g} s "
+            "(an overloaded machine starts and steps them slowly: raise NOISY_EVAL_WORKER_TIMEOUT)"
+        ) from None
+
+
 def run_episodes_parallel(
     policy: Any,
     vector_env: Any,
@@ -129,14 +154,14 @@ def run_episodes_parallel(
     def seed_of(episode: int) -> int:
         return episode_seed(run_seed, eval_index, episode if episode >= 0 else episodes + 10**6)
 
-    obs, _ = vector_env.reset(seed=[seed_of(e) for e in current])
+    obs, _ = _call_copies(vector_env, "reset", seed=[seed_of(e) for e in current])
     returns, lengths = [0.0] * episodes, [0] * episodes
     totals, steps = np.zeros(n), np.zeros(n, dtype=np.int64)
     starts, state = np.ones(n, dtype=bool), None
     shape = vector_env.single_action_space.shape
     while any(e >= 0 for e in current):
         action, state = policy.predict(obs, state=state, episode_start=starts, deterministic=deterministic)
-        obs, reward, terminated, truncated, _ = vector_env.step(np.asarray(action).reshape(n, *shape))
+        obs, reward, terminated, truncated, _ = _call_copies(vector_env, "step", np.asarray(action).reshape(n, *shape))
         totals += reward
         steps += 1
         starts = np.zeros(n, dtype=bool)
@@ -149,7 +174,7 @@ def run_episodes_parallel(
             current[i] = queue.pop(0) if queue else -1
         if not any(e >= 0 for e in current):
             break
-        fresh, _ = vector_env.reset(seed=[seed_of(e) for e in current], options={"reset_mask": done})
+        fresh, _ = _call_copies(vector_env, "reset", seed=[seed_of(e) for e in current], options={"reset_mask": done})
         obs = np.where(done.reshape(n, *[1] * (np.ndim(obs) - 1)), fresh, obs)
         totals[done], steps[done], starts = 0.0, 0, done
     return returns, lengths
