@@ -11,21 +11,57 @@ One joint posterior q(x_t, y_t | h^x_t, h^y_t, h^z_{t-1}, z_{t-1}, o_t) (an MLP 
 two beliefs); one decoder p(o_t | x_t, y_t, z_t); reward r_t = f_x(x_t) + f_y(y_t) (a head per
 part, summed); loss = reconstruction + reward NLL + alpha * (max(KL_x, free nats) + beta_y KL_y
 + beta_z KL_z). Policy, value and imagination use x only (with the x term of the reward).
-Shapes as in ``agents.world_model``: beliefs (B, D_part), states (B, S_part), embedding (B, E).
+Shapes as in ``agents.kit.world_model``: beliefs (B, D_part), states (B, S_part), embedding (B, E).
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
 
-from agents.config import DenoisedMDPConfig
-from agents.networks import ConvDecoder, ConvEncoder
-from agents.rssm import RSSM, Gaussian, LatentState, split_gaussians
-from agents.world_model import Latents, WorldModel
-from agents.world_model_agent import WorldModelAgent
+from agents.kit.agent import WorldModelAgent
+from agents.kit.config import ScaledKL, WorldModelConfig
+from agents.kit.networks import ConvDecoder, ConvEncoder
+from agents.kit.rssm import RSSM, Gaussian, LatentState, split_gaussians
+from agents.kit.world_model import Latents, WorldModel
+
+
+@dataclass(frozen=True)
+class DenoisedMDPConfig(WorldModelConfig, ScaledKL):
+    """DenoisedMDP (Wang et al., ICML 2022; defaults: its official code's DMC settings).
+
+    Parts x (its prior takes the action) and y (without), optionally z (``z_part``, its Fig. 2c
+    variant for noise the action moves but the reward ignores). ``deterministic_size`` and
+    ``stochastic_size`` are x's; every part's MLPs are as wide as its belief (its code).
+    """
+
+    deterministic_size: int = 120
+    """Size of x's GRU belief."""
+    stochastic_size: int = 20
+    """Size of x's Gaussian state."""
+    y_deterministic_size: int = 120
+    """Size of y's GRU belief (its RoboDesk setting with z: 70)."""
+    y_stochastic_size: int = 20
+    """Size of y's Gaussian state (with z: 10)."""
+    z_part: bool = False
+    """Add the z part: prior on [x, y, z_{t-1}, action], posterior on [x, y, z belief, embedding]."""
+    z_deterministic_size: int = 70
+    """Size of z's GRU belief (when z_part)."""
+    z_stochastic_size: int = 10
+    """Size of z's Gaussian state (when z_part)."""
+    kl_y_weight: float = 0.25
+    """beta of y: its KL is weighted kl_scale * kl_y_weight (0.125 in its RoboDesk example)."""
+    kl_z_weight: float = 0.25
+    """beta of z: its KL is weighted kl_scale * kl_z_weight (when z_part)."""
+
+    RETIRED_FIELDS: ClassVar[frozenset[str]] = frozenset({"hidden_size"})
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": dict(y_deterministic_size=32, y_stochastic_size=8, z_deterministic_size=16, z_stochastic_size=4),
+    }
 
 
 class DenoisedMDPWorldModel(WorldModel):

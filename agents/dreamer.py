@@ -6,15 +6,26 @@ closest contrast to it. The paper's Dreamer column is DreamerV3 (``agents.dreame
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 
-from agents.config import DreamerConfig
-from agents.networks import ConvDecoder
-from agents.rssm import RSSM, Gaussian, LatentState
-from agents.world_model import Latents, WorldModel
-from agents.world_model_agent import WorldModelAgent
+from agents.kit.agent import WorldModelAgent
+from agents.kit.config import ScaledKL, WorldModelConfig
+from agents.kit.networks import ConvDecoder
+from agents.kit.rssm import RSSM, Gaussian, LatentState
+from agents.kit.world_model import Latents, WorldModel
+
+
+@dataclass(frozen=True)
+class DreamerConfig(WorldModelConfig, ScaledKL):
+    """The no-disentanglement baseline: one RSSM (Dreamer v1 sizes 200/30) and one decoder."""
+
+    hidden_size: int = 200
+    """Width of the ELU MLPs inside the RSSM (prior and posterior)."""
+
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"paper": {}, "debug": dict(hidden_size=64)}
 
 
 class DreamerWorldModel(WorldModel):

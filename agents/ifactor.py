@@ -22,17 +22,66 @@ Shapes: beliefs (B, D_i), states (B, S_i), embedding (B, E).
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
 
-from agents.config import IFactorConfig
-from agents.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
-from agents.networks import MLP, ConvDecoder, ScalarHead, preprocess
-from agents.rssm import RSSM, Gaussian, LatentState, split_gaussians
-from agents.world_model import Latents, OptimizerGroup, SummedHeads, WorldModel
-from agents.world_model_agent import WorldModelAgent
+from agents.kit.agent import WorldModelAgent
+from agents.kit.config import WorldModelConfig
+from agents.kit.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
+from agents.kit.networks import MLP, ConvDecoder, ScalarHead, preprocess
+from agents.kit.rssm import RSSM, Gaussian, LatentState, split_gaussians
+from agents.kit.world_model import Latents, OptimizerGroup, SummedHeads, WorldModel
+
+
+@dataclass(frozen=True)
+class IFactorConfig(WorldModelConfig):
+    """IFactor (Liu et al., NeurIPS 2023), re-implemented: block s1 has ``deterministic_size`` /
+    ``stochastic_size``, blocks s2-s4 ``other_*`` (the authors' RoboDesk sizes: 120/20 and
+    40/10); loss weights from the same source."""
+
+    deterministic_size: int = 120
+    """Size of s1's GRU belief (Denoised-MDP's size for the controllable reward-relevant part)."""
+    stochastic_size: int = 20
+    """Size of s1's Gaussian state."""
+    other_deterministic_size: int = 40
+    """Size of the GRU beliefs of s2, s3 and s4."""
+    other_stochastic_size: int = 10
+    """Size of the Gaussian states of s2, s3 and s4."""
+    hidden_size: int = 400
+    """Width of the blocks' MLPs and of the joint posterior of (s1, s2)."""
+    block_kl_weights: tuple[float, float, float, float] = (2.0, 2.0, 0.25, 0.25)
+    """KL weight of each block (reward-relevant blocks 2, the others 0.25)."""
+    kl_balance: float = 0.8
+    """DreamerV2's KL balancing: this share trains the prior, the rest the posterior."""
+    free_nats: float = 0.0
+    """Free nats per block KL (none in the authors' setting)."""
+    reward_loss_scale: float = 5.0
+    """Weight of the reward NLL."""
+    continuation_loss_scale: float = 10.0
+    """Weight of the continuation NLL (when continuation_head)."""
+    mi_weight: float = 0.1
+    """Weight of each of the four mutual-information terms."""
+    mi_critic_hidden_size: int = 256
+    """Width of the MINE critics (2 hidden ELU layers; the authors' module is not public)."""
+    mi_critic_lr_scale: float = 2.0
+    """The critics' learning rate as a multiple of model_lr."""
+    mi_critic_steps: int = 1
+    """Adam steps of the critics per world-model update, on the same batch."""
+    mi_warmup_updates: int = 300
+    """World-model updates before the MI terms join the loss (the critics train from the start)."""
+
+    RETIRED_FIELDS: ClassVar[frozenset[str]] = frozenset({"kl_scale"})
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": dict(
+            hidden_size=64, other_deterministic_size=16, other_stochastic_size=4, mi_critic_hidden_size=32,
+            mi_warmup_updates=100, free_nats=0.0,
+        ),
+    }  # fmt: skip
+
 
 # The four terms: (name, sign in the loss, blocks whose states carry the information, what they
 # inform about, blocks at t-1 in the condition). +1 raises the information, -1 lowers it.

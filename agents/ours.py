@@ -16,16 +16,80 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
 
 import torch
 
-from agents.config import OursConfig
-from agents.losses import compose_images, cross_correlation, image_nll
-from agents.networks import ConvDecoder, ScalarHead
-from agents.rssm import RSSM, Gaussian, LatentState
-from agents.world_model import Latents, OptimizerGroup, WorldModel
-from agents.world_model_agent import WorldModelAgent
+from agents.kit.agent import WorldModelAgent
+from agents.kit.config import ScaledKL, WorldModelConfig
+from agents.kit.losses import compose_images, cross_correlation, image_nll
+from agents.kit.networks import ConvDecoder, ScalarHead
+from agents.kit.rssm import RSSM, Gaussian, LatentState
+from agents.kit.world_model import Latents, OptimizerGroup, WorldModel
+
+
+@dataclass(frozen=True)
+class OursConfig(WorldModelConfig, ScaledKL):
+    """The paper's agent: a state RSSM and an action-free noise RSSM, two asymmetric decoders."""
+
+    deterministic_size: int = 120
+    """Size of the GRU belief of the state RSSM (Denoised-MDP: 120)."""
+    stochastic_size: int = 20
+    """Size of the Gaussian state s of the state RSSM (Denoised-MDP: 20)."""
+    noise_deterministic_size: int = 120
+    """Size of the GRU belief of the noise RSSM."""
+    noise_stochastic_size: int = 20
+    """Size of the Gaussian noise state z."""
+    hidden_size: int = 200
+    """Width of the ELU MLPs inside the RSSM (prior and posterior)."""
+    decoder_depth: int = 8
+    """Conv layers of the state decoder (paper section 4.4: 8)."""
+    noise_decoder_depth: int = 4
+    """Conv layers of the noise decoder (paper: 4; ignored when symmetric_decoders)."""
+    noise_decoder_width: float = 0.5
+    """Channels of the noise decoder as a fraction of decoder_channels (the paper gives only the
+    depths; half width keeps an update of ``ours`` within 1.6x Dreamer's, docs/agents.md)."""
+    symmetric_decoders: bool = False
+    """The paper's ablation: the noise decoder as deep as the state decoder (both 8 layers)."""
+    composition: Literal["mask", "additive"] = "mask"
+    """How the two decoder images make the observation: 'mask' (TIA's learned mask) or 'additive'."""
+    kl_state_weight: float = 1.0
+    """alpha = kl_scale * kl_state_weight multiplies KL_s (Denoised-MDP: 1)."""
+    kl_noise_weight: float = 0.25
+    """beta = kl_scale * kl_noise_weight multiplies KL_z (Denoised-MDP: 0.25; 0.125 for RoboDesk)."""
+    free_nats_noise: float = 0.0
+    """Free nats of the noise KL (Denoised-MDP gives free nats to the signal part only)."""
+    noise_reconstruction_weight: float = 0.0
+    """Weight of TIA's distractor-only reconstruction: the noise decoder's image alone must also
+    explain the observation (pulls what the video shows into z). 0 turns it off."""
+    adversarial_reward_weight: float = 0.0
+    """Weight of TIA's adversarial reward term on z: the noise RSSM (its own optimiser) is pushed
+    to raise the NLL of the reward under a head fitted on detached z features. 0 turns it off."""
+    adversarial_reward_iterations: int = 5
+    """Adam steps fitting that head before each update (TIA: 20)."""
+    independence_weight: float = 0.0
+    """Weight of the statistical-independence term between s and z (the paper's abstract speaks
+    of a correlation-coefficient objective): the mean squared cross-correlation of the
+    standardised posterior means of s and z over the batch. 0 turns it off."""
+
+    # No free nats on KL_s in debug: the synthetic dot's state is worth far less than a nat per
+    # step, so free nats would let s hold the distractors at no cost, while every nat in z is paid
+    # for (measured in docs/agents.md: the state is then in s more reliably).
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": dict(hidden_size=64, noise_deterministic_size=32, noise_stochastic_size=8, free_nats=0.0),
+    }
+
+    @property
+    def resolved_noise_decoder_depth(self) -> int:
+        return self.decoder_depth if self.symmetric_decoders else self.noise_decoder_depth
+
+    @property
+    def resolved_noise_decoder_channels(self) -> tuple[int, ...]:
+        # The width is its own knob: the symmetric ablation changes the depth only (the paper's
+        # table 2 varies decoder depth at equal width).
+        return tuple(max(1, round(c * self.noise_decoder_width)) for c in self.decoder_channels)
 
 
 class OursWorldModel(WorldModel):
@@ -146,14 +210,19 @@ class OursAgent(WorldModelAgent):
     agent_name: ClassVar[str] = "ours"
 
 
+@dataclass(frozen=True)
+class OursSymmetricConfig(OursConfig):
+    """``ours``'s config with the paper's ablation on by default."""
+
+    symmetric_decoders: bool = True
+    """The paper's ablation (section 4.4): the noise decoder as deep as the state decoder (8)."""
+
+
 class OursSymmetricAgent(OursAgent):
     """The paper's ablation (section 4.4): ``ours`` with both decoders 8 layers deep."""
 
+    config_class: ClassVar[type[OursConfig]] = OursSymmetricConfig
     agent_name: ClassVar[str] = "ours-symmetric"
-
-    @classmethod
-    def config_preset(cls, name: str) -> OursConfig:
-        return OursConfig(**{**OursConfig.preset_overrides(name), "symmetric_decoders": True})
 
 
 # What separates s and z on the disentanglement benchmark (docs/agents.md, the trial table): equal
@@ -164,15 +233,26 @@ SEPARATION: dict[str, float] = {
 }  # fmt: skip
 
 
+@dataclass(frozen=True)
+class OursSeparatedConfig(OursConfig):
+    """``ours``'s config with the remedies of ``SEPARATION`` on by default: the paper's model, not
+    its loss weights (the paper keeps Denoised-MDP's alpha and beta). Free nats: 1 on both parts
+    in ``debug`` (as measured), the state part's 3 on both in ``paper`` (not measured at that size)."""
+
+    kl_noise_weight: float = SEPARATION["kl_noise_weight"]
+    """beta = kl_scale * kl_noise_weight: the state's price (alpha's weight 1) for z too."""
+    noise_reconstruction_weight: float = SEPARATION["noise_reconstruction_weight"]
+    """Weight of TIA's distractor-only reconstruction."""
+    adversarial_reward_weight: float = SEPARATION["adversarial_reward_weight"]
+    """Weight of TIA's adversarial reward term on z."""
+    free_nats_noise: float = 3.0
+    """Free nats of the noise KL: the state part's."""
+
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"paper": {}, "debug": dict(free_nats=1.0, free_nats_noise=1.0)}
+
+
 class OursSeparatedAgent(OursAgent):
-    """``ours`` with the remedies of ``SEPARATION`` on: the paper's model, not its loss weights
-    (the paper keeps Denoised-MDP's alpha and beta). Free nats: 1 on both parts in ``debug`` (as
-    measured), the state part's 3 on both in ``paper`` (not measured at that size)."""
+    """``ours`` with the remedies of ``SEPARATION`` on (``OursSeparatedConfig``)."""
 
+    config_class: ClassVar[type[OursConfig]] = OursSeparatedConfig
     agent_name: ClassVar[str] = "ours-separated"
-
-    @classmethod
-    def config_preset(cls, name: str) -> OursConfig:
-        overrides = OursConfig.preset_overrides(name)
-        free_nats = 1.0 if name == "debug" else overrides.get("free_nats", OursConfig.free_nats)
-        return OursConfig(**{**overrides, **SEPARATION, "free_nats": free_nats, "free_nats_noise": free_nats})

@@ -166,7 +166,7 @@ def supports_probe(agent: Any) -> bool:
 def supports_class(cls: Any) -> bool:
     """True for the zoo's world-model agents: the only ones probed, and the only ones whose
     checkpoints are opened here (tensors with ``weights_only=True``, arrays without pickle)."""
-    from agents.world_model_agent import WorldModelAgent
+    from agents.kit.agent import WorldModelAgent
 
     return isinstance(cls, type) and issubclass(cls, WorldModelAgent)
 

@@ -25,17 +25,64 @@ Policy, value and imagination use the task stream only.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
 
-from agents.config import TIAConfig
-from agents.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
-from agents.networks import ConvDecoder, ConvEncoder, ScalarHead, preprocess
-from agents.rssm import RSSM, Gaussian, LatentState
-from agents.world_model import Latents, OptimizerGroup, WorldModel
-from agents.world_model_agent import WorldModelAgent
+from agents.kit.agent import WorldModelAgent
+from agents.kit.config import ScaledKL, WorldModelConfig
+from agents.kit.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
+from agents.kit.networks import ConvDecoder, ConvEncoder, ScalarHead, preprocess
+from agents.kit.rssm import RSSM, Gaussian, LatentState
+from agents.kit.world_model import Latents, OptimizerGroup, WorldModel
+
+
+@dataclass(frozen=True)
+class TIAConfig(WorldModelConfig, ScaledKL):
+    """TIA, Task Informed Abstractions (Fu et al., ICML 2021; defaults: its official DMC config).
+
+    Two full streams, task and distractor, each with its own encoder, RSSM (both priors take the
+    action) and mask decoder; the shared fields (encoder_channels, decoder_channels, ...) size
+    both streams, as its config sizes them alike (cnn depth 26, RSSM 200/30).
+    """
+
+    encoder_channels: tuple[int, ...] = (26, 52, 104, 208)
+    """Conv channels of each stream's encoder (TIA's cnn depth 26: 1, 2, 4, 8 x 26)."""
+    embedding_size: int = 832
+    """Each stream's embedding (32 x cnn depth: the flattened conv output, no linear layer)."""
+    decoder_channels: tuple[int, ...] = (104, 52, 26)
+    """Transposed-conv channels of every decoder (4, 2, 1 x cnn depth)."""
+    hidden_size: int = 200
+    """Width of the RSSM MLPs (TIA: the belief size)."""
+    kl_scale: float | None = 1.0
+    """Weight of the task stream's KL (TIA: 1 at every image size)."""
+    distractor_deterministic_size: int = 200
+    """Size of the distractor stream's GRU belief."""
+    distractor_stochastic_size: int = 30
+    """Size of the distractor stream's Gaussian state."""
+    distractor_kl_scale: float = 1.0
+    """Weight of the distractor stream's KL (free nats as the task stream's)."""
+    adversarial_reward_scale: float = 20000.0
+    """Weight of the adversarial term: the distractor stream is pushed to raise the fitted
+    distractor reward head's NLL (TIA's disen_neg_rew_scale)."""
+    distractor_reconstruction_scale: float = 1.5
+    """Weight of the distractor-only reconstruction (TIA's disen_rec_scale)."""
+    distractor_reward_iterations: int = 20
+    """Adam steps fitting the distractor reward head on detached features before each update."""
+    distractor_reward_lr: float = 6e-4
+    """Learning rate of the distractor reward head's optimiser."""
+    pretrain_updates: int = 100
+    """Updates of the first burst (TIA: pretrain 100)."""
+
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": dict(
+            embedding_size=128, hidden_size=32, distractor_deterministic_size=32, distractor_stochastic_size=8,
+            distractor_reward_iterations=5, adversarial_reward_scale=100.0, pretrain_updates=0,
+        ),
+    }  # fmt: skip
 
 
 class TwoEncoders(nn.Module):

@@ -15,11 +15,11 @@ AGENTS: dict[str, str] = {
     "dreamer": "agents.dreamer:DreamerAgent",
     "denoised-mdp": "agents.denoised_mdp:DenoisedMDPAgent",
     "tia": "agents.tia:TIAAgent",
-    "dreamerv3": "agents.dreamerv3:DreamerV3Agent",
+    "dreamerv3": "agents.dreamerv3.agent:DreamerV3Agent",
     "ifactor": "agents.ifactor:IFactorAgent",
-    "random": "agents.random_agent:RandomAgent",
-    "sb3-ppo": "agents.sb3:PPOAgent",
-    "sb3-sac": "agents.sb3:SACAgent",
+    "random": "agents.adapters.random_agent:RandomAgent",
+    "sb3-ppo": "agents.adapters.sb3:PPOAgent",
+    "sb3-sac": "agents.adapters.sb3:SACAgent",
 }
 
 
@@ -35,6 +35,6 @@ def agent_class(name: str) -> Any:
 
 def world_model_agents() -> list[str]:
     """Zoo names of the world-model agents (the ones the probe and the benchmarks train), in zoo order."""
-    from agents.world_model_agent import WorldModelAgent
+    from agents.kit.agent import WorldModelAgent
 
     return [name for name in AGENTS if issubclass(agent_class(name), WorldModelAgent)]

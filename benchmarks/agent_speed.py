@@ -106,7 +106,7 @@ def _rss_bytes() -> int:
 
 def replay_memory(size: int, action_size: int, frames: int = 20_000) -> tuple[float, float]:
     """(bytes per step from the layout, resident bytes per step measured while filling ``frames``)."""
-    from agents.replay import ReplayBuffer
+    from agents.kit.replay import ReplayBuffer
 
     before = _rss_bytes()
     buffer = ReplayBuffer(1_000_000, (size, size, 3), action_size)
@@ -136,11 +136,11 @@ class WideAction(gym.ActionWrapper):
 
 
 def update_phases(agent) -> dict[str, float]:
-    """Seconds of each phase of one update (``agents.world_model_agent.UPDATE_PHASES``), from
+    """Seconds of each phase of one update (``agents.kit.agent.UPDATE_PHASES``), from
     torch.profiler's ranges: host time, which on a CPU is the time (on a GPU the launches only)."""
     from torch.profiler import ProfilerActivity, profile
 
-    from agents.world_model_agent import UPDATE_PHASES
+    from agents.kit.agent import UPDATE_PHASES
 
     activities = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if agent.device.type == "cuda" else [])
     with profile(activities=activities) as prof:

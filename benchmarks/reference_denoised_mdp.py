@@ -134,7 +134,7 @@ def _gym_as_gymnasium() -> Iterator[None]:
 
 @contextlib.contextmanager
 def _no_jit_fuser() -> Iterator[None]:
-    """``denoised_mdp.agents.networks.utils.no_jit_fuser`` without the removed nvfuser switch."""
+    """``denoised_mdp.agents.kit.networks.utils.no_jit_fuser`` without the removed nvfuser switch."""
     c = torch._C
     old = (c._jit_can_fuse_on_cpu(), c._jit_can_fuse_on_gpu(), c._jit_texpr_fuser_enabled())
     c._jit_override_can_fuse_on_cpu(False)
@@ -177,7 +177,7 @@ def import_reference(path: str | Path) -> types.SimpleNamespace:
             memory=importlib.import_module("denoised_mdp.memory"),
             agents=importlib.import_module("denoised_mdp.agents"),
             spec=importlib.import_module("denoised_mdp.agents.denoised_mdp"),
-            transition=importlib.import_module("denoised_mdp.agents.networks.transition"),
+            transition=importlib.import_module("denoised_mdp.agents.kit.networks.transition"),
         )
     except ImportError as error:
         missing = getattr(error, "name", None) or "?"

@@ -10,13 +10,13 @@ import pytest
 import torch
 from resume_check import assert_resume_is_exact
 
-from agents.config import DreamerConfig, OursConfig
-from agents.imagination import ActorCritic
-from agents.losses import compose_images, free_nats_kl, gaussian_kl, image_nll, lambda_returns
-from agents.networks import Actor, ConvDecoder, ConvEncoder, PointTransposedConv, ScalarHead, preprocess
-from agents.ours import SEPARATION, OursAgent, OursSeparatedAgent, OursSymmetricAgent, OursWorldModel
-from agents.replay import ReplayBuffer
-from agents.rssm import RSSM, Gaussian
+from agents.dreamer import DreamerConfig
+from agents.kit.imagination import ActorCritic
+from agents.kit.losses import compose_images, free_nats_kl, gaussian_kl, image_nll, lambda_returns
+from agents.kit.networks import Actor, ConvDecoder, ConvEncoder, PointTransposedConv, ScalarHead, preprocess
+from agents.kit.replay import ReplayBuffer
+from agents.kit.rssm import RSSM, Gaussian
+from agents.ours import SEPARATION, OursAgent, OursConfig, OursSeparatedAgent, OursSymmetricAgent, OursWorldModel
 from agents.zoo import agent_class
 
 

@@ -9,12 +9,11 @@ import pytest
 import torch
 from torch.distributions import Normal, kl_divergence
 
-from agents.config import OursConfig
-from agents.imagination import ActorCritic
-from agents.losses import cross_correlation, gaussian_kl
-from agents.networks import ConvDecoder, refinement_stages
-from agents.ours import OursWorldModel
-from agents.rssm import Gaussian
+from agents.kit.imagination import ActorCritic
+from agents.kit.losses import cross_correlation, gaussian_kl
+from agents.kit.networks import ConvDecoder, refinement_stages
+from agents.kit.rssm import Gaussian
+from agents.ours import OursConfig, OursWorldModel
 
 # s and z of different sizes, so that a reward head or an imagination fed z fails the shapes.
 CONFIG = dataclasses.replace(

@@ -16,13 +16,12 @@ import pytest
 import torch
 from resume_check import assert_resume_is_exact
 
-from agents.config import DenoisedMDPConfig, IFactorConfig, TIAConfig
-from agents.denoised_mdp import DenoisedMDPAgent, DenoisedMDPWorldModel
-from agents.ifactor import IFactorAgent
-from agents.imagination import ActorCritic
-from agents.losses import scalar_nll
-from agents.rssm import RSSM, LatentState
-from agents.tia import TIAAgent, TIAWorldModel
+from agents.denoised_mdp import DenoisedMDPAgent, DenoisedMDPConfig, DenoisedMDPWorldModel
+from agents.ifactor import IFactorAgent, IFactorConfig
+from agents.kit.imagination import ActorCritic
+from agents.kit.losses import scalar_nll
+from agents.kit.rssm import RSSM, LatentState
+from agents.tia import TIAAgent, TIAConfig, TIAWorldModel
 
 # Unequal part sizes: a part read in place of another fails on shape, not silently.
 DENOISED = dataclasses.replace(DenoisedMDPConfig.preset("debug"), y_deterministic_size=24, y_stochastic_size=6)

@@ -11,9 +11,9 @@ import torch
 from resume_check import assert_resume_is_exact
 from torch import nn
 
-from agents.config import DreamerV3Config
-from agents.dreamerv3 import DreamerV3Agent, DreamerV3WorldModel, TwoHotHead
-from agents.dreamerv3_ops import (
+from agents.dreamerv3.agent import DreamerV3Agent, DreamerV3WorldModel, TwoHotHead
+from agents.dreamerv3.config import DreamerV3Config
+from agents.dreamerv3.ops import (
     kl_balance,
     normalise_returns,
     straight_through_sample,

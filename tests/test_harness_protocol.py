@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from test_harness_tinyenv import ENV_ID
 
-from agents.random_agent import RandomAgent
-from agents.sb3 import PPOAgent
+from agents.adapters.random_agent import RandomAgent
+from agents.adapters.sb3 import PPOAgent
 from leaderboard.harness import cli
 from leaderboard.harness.evaluation import episode_seed, evaluate
 from leaderboard.harness.factory import apply_overrides

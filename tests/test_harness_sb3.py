@@ -10,7 +10,7 @@ import gymnasium
 import pytest
 from test_harness_tinyenv import ENV_ID
 
-from agents.sb3 import PPOAgent, SACAgent, load_sb3_model
+from agents.adapters.sb3 import PPOAgent, SACAgent, load_sb3_model
 from leaderboard.harness import cli
 from leaderboard.harness.evaluation import evaluate
 from leaderboard.harness.protocol import get_protocol

@@ -9,10 +9,9 @@ import pytest
 import torch
 from torch import nn
 
-from agents.config import IFactorConfig
-from agents.ifactor import MI_TERMS, IFactorWorldModel, mine_lower_bound
-from agents.imagination import ActorCritic
-from agents.rssm import LatentState
+from agents.ifactor import MI_TERMS, IFactorConfig, IFactorWorldModel, mine_lower_bound
+from agents.kit.imagination import ActorCritic
+from agents.kit.rssm import LatentState
 
 # Blocks of unequal sizes: a block read in place of another fails on shape.
 CONFIG = dataclasses.replace(IFactorConfig.preset("debug"), other_deterministic_size=12, other_stochastic_size=3)

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 import torch
 
-from agents.device_replay import DeviceReplayBuffer
 from agents.dreamer import DreamerAgent, DreamerWorldModel
-from agents.imagination import ActorCritic
-from agents.losses import lambda_returns
-from agents.replay import ReplayBuffer
-from agents.world_model import OptimizerGroup
-from agents.world_model_agent import _check_groups
+from agents.kit.agent import _check_groups
+from agents.kit.device_replay import DeviceReplayBuffer
+from agents.kit.imagination import ActorCritic
+from agents.kit.losses import lambda_returns
+from agents.kit.replay import ReplayBuffer
+from agents.kit.world_model import OptimizerGroup
 from agents.zoo import agent_class, world_model_agents
 
 DEBUG = DreamerAgent.config_preset("debug")

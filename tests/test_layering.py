@@ -1,4 +1,8 @@
-"""The layers point one way: noisy_control <- agents <- leaderboard, and no torch in noisy_control."""
+"""The layers point one way: noisy_control <- agents <- leaderboard, and no torch in noisy_control.
+
+Inside ``agents``: the kit (``agents.kit``) imports no agent; each method (a module or package
+beside the kit) and the adapters import the kit and ``agents.base``, never each other; only the
+zoo and the probe, which serve every agent, look agents up (by name, through the zoo)."""
 
 from __future__ import annotations
 
@@ -43,6 +47,47 @@ def upward_imports() -> list[str]:
                 if package == "noisy_control" and head == "torch":
                     problems.append(where)
     return problems
+
+
+# Top-level modules of agents/ that every agent may import, and those that may import any agent.
+SHARED = {"base", "kit"}
+SERVING = {"zoo", "probe", "__init__"}
+
+
+def _agents_unit(path: Path) -> str:
+    """The unit a file of agents/ belongs to: its top-level module or package ('kit', 'ours', ...)."""
+    return path.relative_to(ROOT / "agents").with_suffix("").parts[0]
+
+
+def cross_agent_imports() -> list[str]:
+    problems = []
+    for path in sorted((ROOT / "agents").rglob("*.py")):
+        unit = _agents_unit(path)
+        if unit in SERVING:
+            continue
+        for line, module in _imported_modules(path, "agents"):
+            parts = module.split(".")
+            if parts[0] != "agents" or len(parts) < 2:
+                continue
+            target = parts[1]
+            allowed = {"base"} if unit in SHARED else {*SHARED, unit}
+            if target != unit and target not in allowed:
+                problems.append(f"{path.relative_to(ROOT)}:{line} imports {module}")
+    return problems
+
+
+def test_agents_import_the_kit_never_each_other_and_the_kit_imports_no_agent() -> None:
+    assert cross_agent_imports() == []
+
+
+def test_the_check_sees_an_agent_importing_another(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    agents = tmp_path / "agents"
+    (agents / "kit").mkdir(parents=True)
+    (agents / "ours.py").write_text("from agents.kit.rssm import RSSM\nfrom agents.tia import TIAWorldModel\n")
+    (agents / "kit" / "losses.py").write_text("from agents.base import Agent\nfrom agents.ours import OursConfig\n")
+    (agents / "zoo.py").write_text("import agents.ours\n")
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
+    assert [p.split(" imports ")[1] for p in cross_agent_imports()] == ["agents.ours", "agents.tia"]
 
 
 def test_no_module_imports_a_higher_layer_or_torch_below_agents() -> None:

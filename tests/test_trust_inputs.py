@@ -11,7 +11,7 @@ import pytest
 from test_harness_smoke import noisy_eval
 from video_files import kinetics_folder
 
-from agents.fields import parse_override
+from agents.kit.fields import parse_override
 from agents.ours import OursConfig
 from leaderboard.harness import cli
 from noisy_control.videos import VideoPool, VideoSourceError

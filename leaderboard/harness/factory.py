@@ -13,7 +13,7 @@ from typing import Any
 
 import gymnasium
 
-from agents.fields import parse_override
+from agents.kit.fields import parse_override
 from leaderboard.harness.protocol import Protocol, check_env_id
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import json_default
@@ -145,7 +145,7 @@ def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]
             raise TypeError(f"{spec.policy} is neither a Policy (has predict) nor a factory of one")
         return policy, int(getattr(policy, "env_steps", 0)), {"policy": spec.policy}
     if spec.sb3_zip:
-        from agents.sb3 import load_sb3_model
+        from agents.adapters.sb3 import load_sb3_model
 
         model = load_sb3_model(spec.sb3_zip, spec.sb3_algo)
         return (

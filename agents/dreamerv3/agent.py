@@ -23,15 +23,15 @@ import torch
 from torch import nn
 from torch.distributions import Independent, Normal
 
-from agents.config import DreamerV3Config
-from agents.dreamerv3_networks import CategoricalRSSM, Decoder, Encoder, mlp, zero_output
-from agents.dreamerv3_ops import TWOHOT_BINS, kl_balance, normalise_returns, twohot_bins, twohot_loss, twohot_mean
-from agents.imagination import ActorCritic, frozen
-from agents.losses import detached_metrics, lambda_returns
-from agents.networks import preprocess
-from agents.rssm import RSSM, LatentState
-from agents.world_model import Latents, SummedHeads, WorldModel
-from agents.world_model_agent import WorldModelAgent
+from agents.dreamerv3.config import DreamerV3Config
+from agents.dreamerv3.networks import CategoricalRSSM, Decoder, Encoder, mlp, zero_output
+from agents.dreamerv3.ops import TWOHOT_BINS, kl_balance, normalise_returns, twohot_bins, twohot_loss, twohot_mean
+from agents.kit.agent import WorldModelAgent
+from agents.kit.imagination import ActorCritic, frozen
+from agents.kit.losses import detached_metrics, lambda_returns
+from agents.kit.networks import preprocess
+from agents.kit.rssm import RSSM, LatentState
+from agents.kit.world_model import Latents, SummedHeads, WorldModel
 
 
 class TwoHotHead(nn.Module):

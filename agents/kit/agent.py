@@ -18,13 +18,13 @@ import torch
 from torch.profiler import record_function
 
 from agents.base import EvalCallback, training_episode_seed
-from agents.config import WorldModelConfig
-from agents.device_replay import DeviceReplayBuffer
-from agents.imagination import ActorCritic
-from agents.networks import SUPPORTED_SIZES
-from agents.replay import ReplayBuffer
-from agents.rssm import LatentState
-from agents.world_model import OptimizerGroup, WorldModel
+from agents.kit.config import WorldModelConfig
+from agents.kit.device_replay import DeviceReplayBuffer
+from agents.kit.imagination import ActorCritic
+from agents.kit.networks import SUPPORTED_SIZES
+from agents.kit.replay import ReplayBuffer
+from agents.kit.rssm import LatentState
+from agents.kit.world_model import OptimizerGroup, WorldModel
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write, atomic_write_json, read_json
 from noisy_control.registry import lookup

@@ -37,7 +37,7 @@ class ReplayBuffer:
         self.position = 0  # next index written
         self.size = 0
 
-    # -- where the arrays live (``agents.device_replay`` keeps them on a torch device) -----------
+    # -- where the arrays live (``agents.kit.device_replay`` keeps them on a torch device) -----------
     def _allocate(self, shape: tuple[int, ...], dtype: type) -> np.ndarray:
         return np.zeros(shape, dtype)
 

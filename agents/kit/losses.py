@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from agents.rssm import Gaussian
+from agents.kit.rssm import Gaussian
 
 
 def gaussian_kl(posterior: Gaussian, prior: Gaussian) -> torch.Tensor:

@@ -26,10 +26,10 @@ from typing import Any, ClassVar
 import torch
 from torch import nn
 
-from agents.config import WorldModelConfig
-from agents.losses import detached_metrics, free_nats_kl, gaussian_kl, image_nll, scalar_nll
-from agents.networks import ConvEncoder, ScalarHead, preprocess
-from agents.rssm import RSSM, Gaussian, LatentState
+from agents.kit.config import WorldModelConfig
+from agents.kit.losses import detached_metrics, free_nats_kl, gaussian_kl, image_nll, scalar_nll
+from agents.kit.networks import ConvEncoder, ScalarHead, preprocess
+from agents.kit.rssm import RSSM, Gaussian, LatentState
 
 Latents = tuple[LatentState, ...]
 

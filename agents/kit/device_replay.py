@@ -2,7 +2,7 @@
 gathered where it is used, with no host gather and no host-to-device copy of 2,500 frames per
 update.
 
-Same layout, windows and file format as ``agents.replay.ReplayBuffer`` (the window indices come
+Same layout, windows and file format as ``agents.kit.replay.ReplayBuffer`` (the window indices come
 from the same generator draws, so a run gives the same batches either way, and a replay saved by
 one loads into the other); arrays are torch tensors: obs (N, H, W, 3) uint8, action (N, A)
 float32, reward (N,) float32, is_first (N,) bool, is_terminal (N,) bool. Unlike the host replay,
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from agents.replay import ReplayBuffer
+from agents.kit.replay import ReplayBuffer
 
 
 class DeviceReplayBuffer(ReplayBuffer):

@@ -9,18 +9,18 @@ from __future__ import annotations
 import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
 from agents.base import EvalCallback, training_episode_seed
-from agents.fields import check_fields
+from agents.kit.config import Config
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write_json, read_json
 
 
 @dataclass(frozen=True)
-class RandomConfig:
+class RandomConfig(Config):
     """Config of the random agent (nothing to learn: only where its randomness comes from)."""
 
     seed: int = 0
@@ -29,8 +29,7 @@ class RandomConfig:
     """Action of ``predict(deterministic=True)``: "center" (the mean of the uniform policy, the box
     centre) or "sample" (keep sampling: the stochastic policy)."""
 
-    def __post_init__(self) -> None:
-        check_fields(self)
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"paper": {}, "debug": {}}
 
 
 class RandomAgent:
@@ -52,9 +51,7 @@ class RandomAgent:
 
     @classmethod
     def config_preset(cls, name: str) -> RandomConfig:
-        if name not in ("paper", "debug"):
-            raise ValueError(f"unknown preset {name!r} for random; choose from paper, debug")
-        return RandomConfig()
+        return RandomConfig.preset(name)
 
     @classmethod
     def build(cls, env: Any, config: RandomConfig) -> RandomAgent:

@@ -10,9 +10,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from agents.dreamerv3_ops import straight_through_sample, unimix_probs
-from agents.networks import check_image_size
-from agents.rssm import LatentState, zero_latent
+from agents.dreamerv3.ops import straight_through_sample, unimix_probs
+from agents.kit.networks import check_image_size
+from agents.kit.rssm import LatentState, zero_latent
 
 
 def mlp(in_size: int, out_size: int | None, units: int, layers: int) -> nn.Sequential:

@@ -6,21 +6,22 @@ repeat, so every conversion below goes through the env's ``action_repeat``.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
 from agents.base import EvalCallback
-from agents.fields import check_fields
+from agents.kit.config import Config
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write_json, read_json
 
 
 @dataclass(frozen=True)
-class PPOConfig:
-    """PPO hyper-parameters (SB3 names); "paper" = SB3's defaults with the Nature CNN."""
+class PPOConfig(Config):
+    """PPO hyper-parameters (SB3 names); "paper" = SB3's defaults with the Nature CNN, "debug" a tiny
+    MLP on few-step rollouts for CPU tests."""
 
     policy: str = "CnnPolicy"
     """SB3 policy name: CnnPolicy for 64x64 pixels (needs >= 36 px), MlpPolicy for tiny images."""
@@ -43,13 +44,16 @@ class PPOConfig:
     device: str = "cpu"
     """Torch device ("cpu", "cuda", "auto")."""
 
-    def __post_init__(self) -> None:
-        check_fields(self)
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": dict(policy="MlpPolicy", n_steps=64, batch_size=32, n_epochs=1, net_arch=(16,)),
+    }
 
 
 @dataclass(frozen=True)
-class SACConfig:
-    """SAC hyper-parameters (SB3 names); the replay buffer is sized for 64x64x3 pixels."""
+class SACConfig(Config):
+    """SAC hyper-parameters (SB3 names); the replay buffer is sized for 64x64x3 pixels, "debug" is a
+    tiny MLP with a small buffer for CPU tests."""
 
     policy: str = "CnnPolicy"
     """SB3 policy name (see PPOConfig.policy)."""
@@ -78,8 +82,16 @@ class SACConfig:
     device: str = "cpu"
     """Torch device."""
 
-    def __post_init__(self) -> None:
-        check_fields(self)
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": {
+            "policy": "MlpPolicy",
+            "buffer_size": 2_000,
+            "learning_starts": 50,
+            "batch_size": 16,
+            "net_arch": (16,),
+        },
+    }
 
 
 def load_sb3_model(path: str | Path, algo: str = "ppo", device: str = "cpu") -> Any:
@@ -97,7 +109,6 @@ class _SB3Agent:
 
     ALGO: ClassVar[str]
     CONFIG: ClassVar[type]
-    PRESETS: ClassVar[dict[str, dict[str, Any]]]
     _ALGO_KEYS: ClassVar[frozenset[str]] = frozenset({"policy", "net_arch", "seed", "device", "save_replay_buffer"})
 
     def __init__(self, model: Any, config: Any, repeat: int) -> None:
@@ -116,9 +127,7 @@ class _SB3Agent:
 
     @classmethod
     def config_preset(cls, name: str) -> Any:
-        if name not in cls.PRESETS:
-            raise ValueError(f"unknown preset {name!r} for {cls.__name__}; choose from {', '.join(cls.PRESETS)}")
-        return replace(cls.CONFIG(), **cls.PRESETS[name])
+        return cls.CONFIG.preset(name)
 
     @classmethod
     def _algo(cls) -> Any:
@@ -198,28 +207,14 @@ class _SB3Agent:
 
 
 class PPOAgent(_SB3Agent):
-    """SB3 PPO (on-policy): "debug" is a tiny MLP on few-step rollouts for CPU tests."""
+    """SB3 PPO (on-policy)."""
 
     ALGO = "PPO"
     CONFIG = PPOConfig
-    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
-        "paper": {},
-        "debug": {"policy": "MlpPolicy", "n_steps": 64, "batch_size": 32, "n_epochs": 1, "net_arch": (16,)},
-    }
 
 
 class SACAgent(_SB3Agent):
-    """SB3 SAC (off-policy): "debug" is a tiny MLP with a small buffer for CPU tests."""
+    """SB3 SAC (off-policy)."""
 
     ALGO = "SAC"
     CONFIG = SACConfig
-    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
-        "paper": {},
-        "debug": {
-            "policy": "MlpPolicy",
-            "buffer_size": 2_000,
-            "learning_starts": 50,
-            "batch_size": 16,
-            "net_arch": (16,),
-        },
-    }

@@ -15,11 +15,11 @@ from contextlib import contextmanager
 import torch
 from torch import nn
 
-from agents.config import WorldModelConfig
-from agents.losses import detached_metrics, lambda_returns
-from agents.networks import Actor, ScalarHead
-from agents.rssm import LatentState
-from agents.world_model import Latents, WorldModel
+from agents.kit.config import WorldModelConfig
+from agents.kit.losses import detached_metrics, lambda_returns
+from agents.kit.networks import Actor, ScalarHead
+from agents.kit.rssm import LatentState
+from agents.kit.world_model import Latents, WorldModel
 
 
 @contextmanager

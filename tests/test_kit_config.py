@@ -1,0 +1,60 @@
+"""The config layers: each agent's config holds only the fields it reads, presets are one
+mechanism, ``--set`` refuses a field the agent does not have, and old saved configs still load."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from agents.dreamerv3.config import DreamerV3Config
+from agents.ifactor import IFactorConfig
+from agents.kit.config import TrainingConfig, WorldModelConfig
+from agents.kit.fields import parse_override
+from agents.zoo import AGENTS, agent_class, world_model_agents
+
+
+def _fields(cls: type) -> set[str]:
+    return {f.name for f in dataclasses.fields(cls)}
+
+
+@pytest.mark.parametrize("name", list(AGENTS))
+def test_every_agent_has_the_paper_and_debug_presets_as_config_data(name: str) -> None:
+    cls = agent_class(name)
+    for preset in ("paper", "debug"):
+        config = cls.config_preset(preset)
+        assert config == type(config).preset(preset)  # one mechanism: the config class's PRESETS
+    with pytest.raises(ValueError, match=r"unknown preset 'nope' .* choose from paper, debug"):
+        cls.config_preset("nope")
+
+
+def test_dreamerv3_carries_the_loop_fields_and_its_own_not_the_kits_gaussian_model() -> None:
+    assert _fields(TrainingConfig) <= _fields(DreamerV3Config)
+    kit_model_only = _fields(WorldModelConfig) - _fields(TrainingConfig) - {"deterministic_size", "free_nats"}
+    assert kit_model_only.isdisjoint(_fields(DreamerV3Config)), kit_model_only & _fields(DreamerV3Config)
+    assert "kl_scale" not in _fields(IFactorConfig)  # its KL weights are per block
+    assert "hidden_size" not in _fields(agent_class("denoised-mdp").config_class)  # widths follow beliefs
+
+
+@pytest.mark.parametrize(("name", "field"), [("dreamerv3", "encoder_channels"), ("ifactor", "kl_scale")])
+def test_set_refuses_a_field_the_agent_does_not_have_by_name(name: str, field: str) -> None:
+    config_class = agent_class(name).config_class
+    with pytest.raises(ValueError, match=rf"{config_class.__name__} has no field '{field}'"):
+        parse_override(config_class, field, "1")
+
+
+def test_a_saved_config_with_retired_fields_still_loads_and_unknown_ones_do_not() -> None:
+    saved = DreamerV3Config.preset("debug").to_dict()
+    old = {**saved, "encoder_channels": [32, 64, 128, 256], "kl_scale": None, "min_std": 0.1}
+    assert DreamerV3Config.from_dict(old) == DreamerV3Config.preset("debug")
+    with pytest.raises(ValueError, match="unknown config fields"):
+        DreamerV3Config.from_dict({**saved, "encoder_chanels": [1]})
+
+
+def test_presets_merge_from_the_base_class_up() -> None:
+    debug = agent_class("ours").config_preset("debug")
+    assert debug.batch_size == 16  # TrainingConfig's debug
+    assert debug.encoder_channels == (8, 16, 32, 32)  # WorldModelConfig's debug
+    assert debug.free_nats == 0.0  # OursConfig's debug, over WorldModelConfig's 1.0
+    assert agent_class("ours-separated").config_preset("debug").free_nats == 1.0
+    assert set(world_model_agents()) <= set(AGENTS)
