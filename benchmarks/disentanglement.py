@@ -12,6 +12,14 @@ the random policy's (the learning check of each agent).
     python benchmarks/disentanglement.py --seeds 1 --steps 3000 --agents ours
     python benchmarks/disentanglement.py --json --out runs/disentanglement
     python benchmarks/disentanglement.py --set kl_noise_weight=0.5 --env-kwarg num_distractors=4
+    python benchmarks/disentanglement.py --env NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0 \
+        --steps 10000 --eval-every 2500 --out runs/dmc --resume   # again after a kill: finished runs stay
+
+Each env family gets its defaults unless ``--env-kwarg`` sets them: the synthetic env 2
+distractors, NoisyDMC the fast visuals (``render_quality=fast``, recorded in each run's config).
+With ``--resume`` every run continues from its last checkpoint (one per evaluation, so
+``--eval-every`` below ``--steps`` is what makes a long set resumable in pieces) and finished runs
+are only read back.
 
 Each worker uses one intra-op thread (two threads per process thrash on a shared 2-core machine).
 """
@@ -19,6 +27,7 @@ Each worker uses one intra-op thread (two threads per process thrash on a shared
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -37,6 +46,11 @@ from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
 
+# Each env family's defaults (``--env-kwarg`` overrides them).
+FAMILY_KWARGS: dict[str, dict[str, str]] = {
+    "NoisySynthetic": {"num_distractors": "2"},
+    "NoisyDMC": {"render_quality": "fast"},
+}
 COLUMNS = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 PROBES = {"linear": "r2_", "non-linear": "mlp_r2_"}
 
@@ -51,16 +65,16 @@ def _key_value(text: str) -> tuple[str, str]:
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--agents", default=None, help="comma-separated zoo names (default: every world-model agent)")
-    p.add_argument("--env", default="NoisySynthetic/Dot-diverse-v0")
+    p.add_argument("--env", default="NoisySynthetic/Dot-diverse-v0", help="an env ID, or several comma-separated")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
     p.add_argument("--steps", type=int, default=6000, help="env steps of training per run")
     p.add_argument("--probe-episodes", type=int, default=30, help="test-split episodes of the probe")
-    p.add_argument("--eval-episodes", type=int, default=10, help="test-split episodes of the final evaluation")
+    p.add_argument("--eval-episodes", type=int, default=10, help="test-split episodes of each evaluation")
+    p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations (default: --steps)")
+    p.add_argument("--resume", action="store_true", help="continue the runs under --out instead of restarting them")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--set", dest="overrides", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
-    p.add_argument(
-        "--env-kwarg", action="append", type=_key_value, default=[("num_distractors", "2")], metavar="KEY=VALUE"
-    )
+    p.add_argument("--env-kwarg", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.add_argument(
@@ -164,20 +178,30 @@ def main(argv: list[str] | None = None) -> int:
     from agents.zoo import world_model_agents
 
     agents = [a.strip() for a in args.agents.split(",") if a.strip()] if args.agents else world_model_agents()
+    envs = [e.strip() for e in args.env.split(",") if e.strip()]
+    if args.resume and args.out is None:
+        raise SystemExit("--resume needs --out, the folder of the earlier runs")
     out = args.out or Path(tempfile.mkdtemp(prefix="disentanglement-"))
     protocol = Protocol(
         name="disentanglement",
         total_steps=args.steps,
-        eval_every=args.steps,
+        eval_every=args.eval_every or args.steps,
         eval_episodes=args.eval_episodes,
         episode_steps=None,
         seeds=args.seeds,
         agent_preset="debug",
         probe_episodes=args.probe_episodes,
     )
-    env_kwargs = tuple((k, parse_value(v)) for k, v in dict(args.env_kwarg).items())
-    # Beside the random policy on the same episodes: the learning check.
-    specs = specs_against_random(args.env, agents, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
+    specs = []
+    for env_id in envs:
+        given = {**FAMILY_KWARGS.get(env_id.split("/")[0], {}), **dict(args.env_kwarg)}
+        env_kwargs = tuple((k, parse_value(v)) for k, v in given.items())
+        # Beside the random policy on the same episodes: the learning check.
+        specs += specs_against_random(env_id, agents, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
+    if args.resume:
+        specs = [dataclasses.replace(spec, resume=True, force=False) for spec in specs]
+    # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
+    specs.sort(key=lambda spec: spec.seed)
     start = time.perf_counter()
     if args.reprobe:
         from leaderboard.harness.workers import RunResult
@@ -198,36 +222,51 @@ def main(argv: list[str] | None = None) -> int:
     minutes = (time.perf_counter() - start) / 60
     failed = [r for r in results if r.state != "done"]
     for r in failed:
-        print(f"{r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
+        print(f"{r.env_id} {r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
+    reports = {}
+    for env_id in envs:
+        pairs = [(spec, result) for spec, result in zip(specs, results, strict=True) if spec.env_id == env_id]
+        reports[env_id] = report_env(args, env_id, agents, pairs, minutes, out)
+    if args.json:
+        print(json.dumps(reports if len(envs) > 1 else reports[envs[0]]))
+    else:
+        for report in reports.values():
+            print(render(report["summary"], report["title"]))
+            print("\n".join(render_returns(report["returns"])))
+            for name, values in report["diagnostics"].items():
+                print(f"diagnostics {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in values.items()))
+    return 1 if failed else 0
+
+
+def report_env(
+    args: argparse.Namespace, env_id: str, agents: list[str], pairs: list, minutes: float, out: Path
+) -> dict:
+    """One env's table: the probes and final returns of its finished runs, and the diagnostics."""
     probes: dict[str, list[dict]] = {agent: [] for agent in agents}
-    for spec, result in zip(specs, results, strict=True):
-        if spec.agent not in probes:
-            continue
-        probe = RunDir(spec.run_dir).read_probe() if result.state == "done" else None
+    for spec, result in pairs:
+        probe = RunDir(spec.run_dir).read_probe() if result.state == "done" and spec.agent in probes else None
         if probe and probe.get("supported"):
             probes[spec.agent].append(probe)
-    summary = summarise(probes)
     diagnostics = {}
     if args.diagnose:
-        for spec, result in zip(specs, results, strict=True):
+        for spec, result in pairs:
             if result.state == "done" and spec.agent.startswith("ours"):
                 diagnostics[f"{spec.agent} seed {spec.seed}"] = diagnose(RunDir(spec.run_dir))
-    kwargs = ", ".join(f"{k}={v}" for k, v in env_kwargs)
+    env_kwargs = dict(pairs[0][0].env_kwargs) if pairs else {}
+    kwargs = ", ".join(f"{k}={v}" for k, v in env_kwargs.items())
     title = (
-        f"{args.env} ({kwargs}), {args.steps} env steps, seeds 0-{args.seeds - 1}, debug preset"
+        f"{env_id} ({kwargs}), {args.steps} env steps, seeds 0-{args.seeds - 1}, debug preset"
         + (f", --set {' '.join(f'{k}={v}' for k, v in args.overrides)}" if args.overrides else "")
         + f"; {minutes:.1f} min with {args.workers} workers; runs in {out}"
     )
-    returns = final_returns(specs, results)
-    if args.json:
-        report = {"title": title, "summary": summary, "per_seed": probes, "returns": returns}
-        print(json.dumps({**report, "diagnostics": diagnostics}))
-    else:
-        print(render(summary, title))
-        print("\n".join(render_returns(returns)))
-        for name, values in diagnostics.items():
-            print(f"diagnostics {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in values.items()))
-    return 1 if failed else 0
+    specs, results = [spec for spec, _ in pairs], [result for _, result in pairs]
+    return {
+        "title": title,
+        "summary": summarise(probes),
+        "per_seed": probes,
+        "returns": final_returns(specs, results),
+        "diagnostics": diagnostics,
+    }
 
 
 if __name__ == "__main__":
