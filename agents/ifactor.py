@@ -30,10 +30,10 @@ from torch import nn
 
 from agents.kit.agent import WorldModelAgent
 from agents.kit.config import WorldModelConfig
-from agents.kit.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
-from agents.kit.networks import MLP, ConvDecoder, ScalarHead, preprocess
+from agents.kit.losses import balanced_kl, gaussian_kl
+from agents.kit.networks import MLP, ConvDecoder, ScalarHead
 from agents.kit.rssm import RSSM, Gaussian, LatentState, split_gaussians
-from agents.kit.world_model import Latents, OptimizerGroup, SummedHeads, WorldModel
+from agents.kit.world_model import Latents, LossTerm, ObservedBatch, OptimizerGroup, SummedHeads, WorldModel
 
 
 @dataclass(frozen=True)
@@ -100,12 +100,6 @@ def mine_lower_bound(critic: nn.Module, x: torch.Tensor, y: torch.Tensor) -> tor
     shuffled = torch.roll(y, shifts=max(1, len(y) // 2), dims=0)
     marginal = critic(torch.cat([x, shuffled], -1)).squeeze(-1)
     return joint.mean() - (torch.logsumexp(marginal, 0) - math.log(len(marginal)))
-
-
-def balanced_kl(posterior: Gaussian, prior: Gaussian, balance: float) -> torch.Tensor:
-    """DreamerV2's KL balancing: balance KL(sg(q) || p) + (1 - balance) KL(q || sg(p)), (...)."""
-    detached = lambda g: Gaussian(g.mean.detach(), g.std.detach())  # noqa: E731
-    return balance * gaussian_kl(detached(posterior), prior) + (1 - balance) * gaussian_kl(posterior, detached(prior))
 
 
 class IFactorWorldModel(WorldModel):
@@ -223,44 +217,35 @@ class IFactorWorldModel(WorldModel):
             )
         return out
 
-    def loss(
-        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
-        is_terminal: torch.Tensor | None = None,
-    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
+    def part_kl(self, posterior: Gaussian, prior: Gaussian) -> torch.Tensor:
+        """DreamerV2's KL balancing: balance KL(sg(q) || p) + (1 - balance) KL(q || sg(p)), (T, B)."""
+        balance = self.config.kl_balance
+        prior_side, posterior_side = balanced_kl(gaussian_kl, posterior, prior)
+        return balance * prior_side + (1 - balance) * posterior_side
+
+    def auxiliary_terms(
+        self, batch: ObservedBatch, images: dict[str, torch.Tensor]
+    ) -> tuple[dict[str, LossTerm], dict[str, torch.Tensor]]:
+        """The four MI terms, after ``mi_warmup_updates`` world-model updates: each MINE estimate,
+        clamped at 0, raised (sign +1) or lowered (-1) with weight ``mi_weight``; the metric is the
+        estimate itself. The critics first take their step on detached inputs, then the world
+        model reads them."""
         cfg = self.config
-        target = preprocess(obs)
-        latents, priors, posteriors = self.observe(obs, actions, is_first, target)
-        stacked = self.stack(latents)
-        reconstruction = image_nll(self.decode(stacked)["observation"], target)
-        reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
-        loss = reconstruction + cfg.reward_loss_scale * reward_loss
-        metrics: dict[str, torch.Tensor] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
-        continuation = self.continuation_loss(stacked, is_terminal)
-        if continuation is not None:
-            loss = loss + cfg.continuation_loss_scale * continuation
-            metrics["continuation_loss"] = continuation
-        for i, ((weight, free_nats), post, prior) in enumerate(
-            zip(self.kl_weights(), self.stack_gaussians(posteriors), self.stack_gaussians(priors), strict=True)
-        ):
-            kl = balanced_kl(post, prior, cfg.kl_balance)
-            loss = loss + weight * (kl.clamp(min=free_nats) if free_nats > 0 else kl).mean()
-            metrics[f"kl_{i}"] = kl.mean()
-        # The critics first take their step on detached inputs, then the world model reads them.
-        detached = tuple(LatentState(lat.belief.detach(), lat.stochastic.detach()) for lat in stacked)
+        detached = tuple(LatentState(lat.belief.detach(), lat.stochastic.detach()) for lat in batch.latents)
         self.fit_inner(
-            "mi_critics", lambda: -sum(self.mi_terms(detached, actions, rewards).values()), cfg.mi_critic_steps
-        )
+            "mi_critics", lambda: -sum(self.mi_terms(detached, batch.actions, batch.rewards).values()),
+            cfg.mi_critic_steps,
+        )  # fmt: skip
         if torch.is_grad_enabled():
             self.updates_seen += 1
-        if int(self.updates_seen) > cfg.mi_warmup_updates:
-            for (name, sign, *_), estimate in zip(
-                MI_TERMS, self.mi_terms(stacked, actions, rewards).values(), strict=True
-            ):
-                loss = loss - sign * cfg.mi_weight * estimate.clamp(min=0.0)
-                metrics[f"mi_{name}"] = estimate
-        metrics["model_loss"] = loss
-        start = self.imagination_start(stacked)
-        return {"model_loss": loss}, detached_metrics(metrics), start
+        if int(self.updates_seen) <= cfg.mi_warmup_updates:
+            return {}, {}
+        estimates = self.mi_terms(batch.latents, batch.actions, batch.rewards)
+        terms = {
+            f"mi_{name}": LossTerm(estimates[name].clamp(min=0.0), -sign * cfg.mi_weight, metric=estimates[name])
+            for name, sign, *_ in MI_TERMS
+        }
+        return terms, {}
 
 
 class IFactorAgent(WorldModelAgent):

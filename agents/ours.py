@@ -26,7 +26,7 @@ from agents.kit.config import ScaledKL, WorldModelConfig
 from agents.kit.losses import compose_images, cross_correlation, image_nll
 from agents.kit.networks import ConvDecoder, ScalarHead
 from agents.kit.rssm import RSSM, Gaussian, LatentState
-from agents.kit.world_model import Latents, OptimizerGroup, WorldModel
+from agents.kit.world_model import Latents, LossTerm, ObservedBatch, OptimizerGroup, WorldModel
 
 
 @dataclass(frozen=True)
@@ -142,20 +142,10 @@ class OursWorldModel(WorldModel):
         head = tuple(self.noise_reward_head.parameters())
         return [OptimizerGroup("noise_reward", head, "noise_reward", cfg.model_lr, cfg.grad_clip)]
 
-    def group_losses(
-        self, model_loss: torch.Tensor, latents: Latents, rewards: torch.Tensor
-    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
-        """TIA's adversarial term for the noise RSSM: its loss is the model's minus the weighted NLL
-        of the reward from z, under a head first fitted on detached z features."""
-        cfg = self.config
-        if cfg.adversarial_reward_weight <= 0:
-            return {}, {}
-        fitted, adversarial = self.adversarial_reward_nll(
-            "noise_reward", self.noise_reward_head, RSSM.features(latents[1]), rewards,
-            cfg.adversarial_reward_iterations,
-        )  # fmt: skip
-        noise_loss = model_loss - cfg.adversarial_reward_weight * adversarial
-        return {"noise_loss": noise_loss}, {"noise_reward_fit": fitted, "noise_reward_loss": adversarial}
+    @property
+    def derived_losses(self) -> dict[str, tuple[str, ...]]:  # type: ignore[override]
+        """With TIA's adversarial term, the noise RSSM's own loss: the model loss and that term."""
+        return {"noise_loss": ("model_loss",)} if self.config.adversarial_reward_weight > 0 else {}
 
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
@@ -178,20 +168,28 @@ class OursWorldModel(WorldModel):
         observation, state_img, noise_img, mask = compose_images(state_out, noise_out, self.config.composition)
         return {"observation": observation, "state": state_img, "noise": noise_img, "mask": mask}
 
-    def auxiliary_loss(
-        self, images: dict[str, torch.Tensor], target: torch.Tensor, posteriors: list[Gaussian]
-    ) -> tuple[torch.Tensor | float, dict[str, torch.Tensor]]:
-        """TIA's distractor-only reconstruction and the s-z independence term, each if weighted."""
-        cfg, total, metrics = self.config, 0.0, {}
+    def auxiliary_terms(
+        self, batch: ObservedBatch, images: dict[str, torch.Tensor]
+    ) -> tuple[dict[str, LossTerm], dict[str, torch.Tensor]]:
+        """TIA's distractor-only reconstruction, the s-z independence term and TIA's adversarial
+        reward term on z (the noise loss raises the NLL of the reward from z under a head first
+        fitted on detached z features), each if weighted."""
+        cfg, terms, metrics = self.config, {}, {}
         if cfg.noise_reconstruction_weight > 0:
-            noise_only = image_nll(images["noise"], target)
-            total = total + cfg.noise_reconstruction_weight * noise_only
-            metrics["noise_only_reconstruction"] = noise_only
+            noise_only = image_nll(images["noise"], batch.target)
+            terms["noise_only_reconstruction"] = LossTerm(noise_only, cfg.noise_reconstruction_weight)
         if cfg.independence_weight > 0:
+            posteriors = self.stack_gaussians(batch.posteriors)
             correlation = cross_correlation(posteriors[0].mean, posteriors[1].mean)
-            total = total + cfg.independence_weight * correlation
-            metrics["sz_cross_correlation"] = correlation
-        return total, metrics
+            terms["sz_cross_correlation"] = LossTerm(correlation, cfg.independence_weight)
+        if cfg.adversarial_reward_weight > 0:
+            fitted, adversarial = self.adversarial_reward_nll(
+                "noise_reward", self.noise_reward_head, RSSM.features(batch.latents[1]), batch.rewards,
+                cfg.adversarial_reward_iterations,
+            )  # fmt: skip
+            terms["noise_reward_loss"] = LossTerm(adversarial, -cfg.adversarial_reward_weight, ("noise_loss",))
+            metrics["noise_reward_fit"] = fitted
+        return terms, metrics
 
     def kl_weights(self) -> list[tuple[float, float]]:
         cfg = self.config

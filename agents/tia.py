@@ -25,6 +25,7 @@ Policy, value and imagination use the task stream only.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -33,10 +34,10 @@ from torch import nn
 
 from agents.kit.agent import WorldModelAgent
 from agents.kit.config import ScaledKL, WorldModelConfig
-from agents.kit.losses import detached_metrics, gaussian_kl, image_nll, scalar_nll
-from agents.kit.networks import ConvDecoder, ConvEncoder, ScalarHead, preprocess
+from agents.kit.losses import image_nll
+from agents.kit.networks import ConvDecoder, ConvEncoder, ScalarHead
 from agents.kit.rssm import RSSM, Gaussian, LatentState
-from agents.kit.world_model import Latents, OptimizerGroup, WorldModel
+from agents.kit.world_model import Latents, LossTerm, ObservedBatch, OptimizerGroup, WorldModel
 
 
 @dataclass(frozen=True)
@@ -188,50 +189,32 @@ class TIAWorldModel(WorldModel):
             )
         ]
 
-    def loss(
-        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
-        is_terminal: torch.Tensor | None = None,
-    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
+    derived_losses: ClassVar[dict[str, tuple[str, ...]]] = {"decoder_loss": ("model_loss", "distractor_loss")}
+    free_nats_after_mean: ClassVar[bool] = True
+
+    def loss_terms(self, batch: ObservedBatch) -> tuple[dict[str, LossTerm], dict[str, torch.Tensor]]:
+        """The task stream's terms on ``model_loss``, the distractor stream's on
+        ``distractor_loss``, the joint reconstruction on both (TIA's order of summation)."""
         cfg = self.config
-        target = preprocess(obs)
-        latents, priors, posteriors = self.observe(obs, actions, is_first, target)
-        stacked = self.stack(latents)
-        images = self.decode(stacked)
-        joint = image_nll(images["observation"], target)
-        reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
-        (task_weight, free_nats), (distractor_weight, _) = self.kl_weights()
-        kls = [
-            gaussian_kl(post, prior).mean()
-            for post, prior in zip(self.stack_gaussians(posteriors), self.stack_gaussians(priors), strict=True)
-        ]
-        model_loss = task_weight * kls[0].clamp(min=free_nats) + joint + cfg.reward_loss_scale * reward_loss
-        metrics = {"reconstruction": joint, "reward_loss": reward_loss, "kl_0": kls[0], "kl_1": kls[1]}
-        continuation = self.continuation_loss(stacked, is_terminal)
-        if continuation is not None:
-            model_loss = model_loss + cfg.continuation_loss_scale * continuation
-            metrics["continuation_loss"] = continuation
+        images = self.decode(batch.latents)
+        kl = self.kl_terms(batch)
         fitted, adversarial = self.adversarial_reward_nll(
-            "distractor_reward", self.distractor_reward_head, RSSM.features(stacked[1]), rewards,
+            "distractor_reward", self.distractor_reward_head, RSSM.features(batch.latents[1]), batch.rewards,
             cfg.distractor_reward_iterations,
         )  # fmt: skip
-        distractor_only = image_nll(images["noise_only"], target)
-        distractor_loss = (
-            distractor_weight * kls[1].clamp(min=free_nats)
-            - cfg.adversarial_reward_scale * adversarial
-            + joint
-            + cfg.distractor_reconstruction_scale * distractor_only
-        )
-        metrics.update(
-            distractor_reward_fit=fitted, distractor_reward_loss=adversarial,
-            distractor_only_reconstruction=distractor_only, model_loss=model_loss, distractor_loss=distractor_loss,
-        )  # fmt: skip
-        start = self.imagination_start(stacked)
-        losses = {
-            "model_loss": model_loss,
-            "distractor_loss": distractor_loss,
-            "decoder_loss": model_loss + distractor_loss,
+        distractor, both = ("distractor_loss",), ("model_loss", "distractor_loss")
+        joint = image_nll(images["observation"], batch.target)
+        distractor_only = image_nll(images["noise_only"], batch.target)
+        drs = cfg.distractor_reconstruction_scale
+        terms = {
+            "kl_0": kl["kl_0"],
+            "kl_1": dataclasses.replace(kl["kl_1"], losses=distractor),
+            "distractor_reward_loss": LossTerm(adversarial, -cfg.adversarial_reward_scale, distractor),
+            "reconstruction": LossTerm(joint, losses=both),
+            **self.reward_terms(batch),
+            "distractor_only_reconstruction": LossTerm(distractor_only, drs, distractor),
         }
-        return losses, detached_metrics(metrics), start
+        return terms, {"distractor_reward_fit": fitted}
 
 
 class TIAAgent(WorldModelAgent):

@@ -11,8 +11,9 @@ made smaller (100 prefill steps, 2 updates every 100 env steps, 400 env steps: 8
 record holds every update's metrics, a digest of each parameter tensor (SHA-256 of its bytes,
 compared as a multiset so that renamed or reordered modules still match) and the returns of two
 deterministic test episodes. ``compare`` exits 1 when any number differs by more than
-``--rtol`` (0: bit for bit) and, with ``--checkpoints``, also loads each checkpoint saved by
-``record`` into the current code (old checkpoints must keep loading). The numbers depend on the
+``--rtol`` (0: bit for bit) or a metric is gone (a new one is fine) and, with ``--checkpoints``,
+also loads each checkpoint saved by ``record`` into the current code (old checkpoints must keep
+loading). The numbers depend on the
 machine's CPU kernels and thread count: record and compare on one machine, one thread.
 """
 
@@ -48,13 +49,13 @@ def _digests(agent: Any) -> list[str]:
     return sorted(hashlib.sha256(t.detach().cpu().contiguous().numpy().tobytes()).hexdigest()[:16] for t in tensors)
 
 
-def fingerprint(name: str, checkpoint: Path | None) -> dict[str, Any]:
+def fingerprint(name: str, checkpoint: Path | None, extra: tuple[tuple[str, str], ...] = ()) -> dict[str, Any]:
     """One agent's seeded short training: metrics per evaluation point, returns, parameter digests."""
     from leaderboard.harness.evaluation import run_episodes
     from leaderboard.harness.factory import make_env, resolve_agent
 
     overrides = OVERRIDES if name not in ("random",) and not name.startswith("sb3-") else ()
-    cls, config = resolve_agent(name, "debug", overrides, seed=3)
+    cls, config = resolve_agent(name, "debug", (*overrides, *extra), seed=3)
     env = make_env(ENV_ID, "train", None, ENV_KWARGS)
     test_env = make_env(ENV_ID, "test", None, ENV_KWARGS)
     torch.manual_seed(3)
@@ -74,7 +75,9 @@ def fingerprint(name: str, checkpoint: Path | None) -> dict[str, Any]:
 
 def _differences(name: str, before: Any, after: Any, rtol: float, where: str = "") -> list[str]:
     if isinstance(before, dict) and isinstance(after, dict):
-        if before.keys() != after.keys():
+        # A metric the code now also records is no change of behaviour; one it lost is.
+        extra_ok = where.endswith(".metrics")
+        if not set(before) <= set(after) or (not extra_ok and before.keys() != after.keys()):
             return [f"{name}{where}: keys {sorted(set(before) ^ set(after))} differ"]
         return [d for key in before for d in _differences(name, before[key], after[key], rtol, f"{where}.{key}")]
     if isinstance(before, list) and isinstance(after, list):
@@ -99,18 +102,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--agents", default=",".join(zoo_agents()), help="comma-separated zoo names")
     parser.add_argument("--checkpoints", type=Path, help="record: save each agent here; compare: load them")
     parser.add_argument("--rtol", type=float, default=0.0, help="relative tolerance of compare (0: bit for bit)")
+    parser.add_argument(
+        "--set", dest="extra", action="append", default=[], metavar="KEY=VALUE",
+        help="a further config override (for paths the debug presets leave off, e.g. mi_warmup_updates=0)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     names = args.agents.split(",")
+    extra = tuple(tuple(item.split("=", 1)) for item in args.extra)
     if args.mode == "record":
-        record = {name: fingerprint(name, args.checkpoints) for name in names}
+        record = {name: fingerprint(name, args.checkpoints, extra) for name in names}
         args.file.write_text(json.dumps(record, indent=1))
         print(f"recorded {len(record)} agents in {args.file}")
         return 0
     before = json.loads(args.file.read_text())
     problems: list[str] = []
     for name in names:
-        after = json.loads(json.dumps(fingerprint(name, None)))
+        after = json.loads(json.dumps(fingerprint(name, None, extra)))
         found = _differences(name, before[name], after, args.rtol)
         if args.checkpoints is not None:
             from agents.zoo import agent_class

@@ -11,12 +11,13 @@ import pytest
 import torch
 
 from agents.dreamer import DreamerAgent, DreamerWorldModel
+from agents.ifactor import MI_TERMS
 from agents.kit.agent import _check_groups
 from agents.kit.device_replay import DeviceReplayBuffer
 from agents.kit.imagination import ActorCritic
-from agents.kit.losses import lambda_returns
+from agents.kit.losses import lambda_returns, total_losses
 from agents.kit.replay import ReplayBuffer
-from agents.kit.world_model import OptimizerGroup
+from agents.kit.world_model import LossTerm, OptimizerGroup
 from agents.zoo import agent_class, world_model_agents
 
 DEBUG = DreamerAgent.config_preset("debug")
@@ -168,3 +169,50 @@ def test_prefetched_burst_and_device_replay_equal_serial_updates() -> None:
         assert agent.rng.bit_generator.state == serial.rng.bit_generator.state  # no batch drawn beyond the burst
         for a, b in zip(serial.world_model.parameters(), agent.world_model.parameters(), strict=True):
             torch.testing.assert_close(b.detach(), a.detach(), rtol=0, atol=0)
+
+
+def test_the_loss_scaffold_sums_each_optimisers_terms_in_order() -> None:
+    """``total_losses``: scale * value per term into each loss it names, derived losses from others."""
+    one, two, three = torch.tensor(1.0), torch.tensor(2.0), torch.tensor(4.0)
+    terms = {
+        "a": LossTerm(one),
+        "b": LossTerm(two, 3.0, ("model_loss", "other_loss")),
+        "c": LossTerm(three, -0.5, ("other_loss",)),
+        "d": LossTerm(three, 10.0, ("derived_loss",)),
+    }
+    losses = total_losses(terms, {"derived_loss": ("model_loss", "other_loss")})
+    assert {k: float(v) for k, v in losses.items()} == {
+        "model_loss": 1.0 + 6.0, "other_loss": 6.0 - 2.0, "derived_loss": 7.0 + 4.0 + 40.0,
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["ours-separated", "tia", "ifactor", "dreamerv3"])
+def test_every_agents_losses_are_the_sums_of_their_recorded_terms(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """What the scaffold promises every agent: each loss is its terms' weighted sum (a derived
+    loss: the sum of its parts and its own terms), and the metrics record every loss."""
+    cls = agent_class(name)
+    overrides = {"mi_warmup_updates": 0} if name == "ifactor" else {}
+    config = dataclasses.replace(
+        cls.config_preset("debug"), prefill=100, train_every=1000, pretrain_updates=0, **overrides
+    )
+    agent = cls.build(gym.make("NoisySynthetic/Dot-diverse-v0", num_distractors=1), config)
+    agent.learn(60)
+    batch = agent.sample_batch()
+    model, captured = agent.world_model, {}
+    original = model.loss_terms
+
+    def capture(observed):
+        captured["terms"], extra = original(observed)
+        return captured["terms"], extra
+
+    monkeypatch.setattr(model, "loss_terms", capture)
+    losses, metrics, _ = model.loss(batch["obs"], batch["action"], batch["reward"], batch["is_first"])
+    terms = captured["terms"]
+    assert set(losses) <= set(metrics) and "model_loss" in losses
+    if name == "ifactor":
+        assert {k for k in terms if k.startswith("mi_")} == {f"mi_{t[0]}" for t in MI_TERMS}
+    for loss_name, total in losses.items():
+        parts = model.derived_losses.get(loss_name, ())
+        expected = sum(losses[p].item() for p in parts)
+        expected += sum(t.scale * t.value.item() for t in terms.values() if loss_name in t.losses)
+        assert total.item() == pytest.approx(expected, rel=1e-5), loss_name

@@ -29,9 +29,8 @@ from agents.dreamerv3.ops import TWOHOT_BINS, kl_balance, normalise_returns, two
 from agents.kit.agent import WorldModelAgent
 from agents.kit.imagination import ActorCritic, frozen
 from agents.kit.losses import detached_metrics, lambda_returns
-from agents.kit.networks import preprocess
 from agents.kit.rssm import RSSM, LatentState
-from agents.kit.world_model import Latents, SummedHeads, WorldModel
+from agents.kit.world_model import Latents, LossTerm, ObservedBatch, SummedHeads, WorldModel
 
 
 class TwoHotHead(nn.Module):
@@ -99,31 +98,27 @@ class DreamerV3WorldModel(WorldModel):
         cfg = self.config
         return [(cfg.dyn_scale, cfg.free_nats)]
 
-    def loss(
-        self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
-        is_terminal: torch.Tensor | None = None,
-    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
+    def loss_terms(self, batch: ObservedBatch) -> tuple[dict[str, LossTerm], dict[str, torch.Tensor]]:
+        """DreamerV3's terms: the image's squared error summed over pixels (its MSE decoder), the
+        two-hot reward loss, the balanced categorical KL, the continuation loss."""
         cfg = self.config
-        target = preprocess(obs)
-        latents, priors, posteriors = self.observe(obs, actions, is_first, target)
-        stacked = self.stack(latents)
-        features = RSSM.features(stacked[0])
-        image = (self.decoder(features).float() - target).pow(2).sum((-3, -2, -1)).mean()
+        features = RSSM.features(batch.latents[0])
+        image = (self.decoder(features).float() - batch.target).pow(2).sum((-3, -2, -1)).mean()
         head = self.reward_head.heads[0]
-        reward = twohot_loss(head.logits(features), rewards, head.bins).mean()
+        reward = twohot_loss(head.logits(features), batch.rewards, head.bins).mean()
         kl, dyn, rep = kl_balance(
-            torch.stack([p[0] for p in posteriors]), torch.stack([p[0] for p in priors]),
+            torch.stack([p[0] for p in batch.posteriors]), torch.stack([p[0] for p in batch.priors]),
             cfg.dyn_scale, cfg.rep_scale, cfg.free_nats,
         )  # fmt: skip
-        loss = image + cfg.reward_loss_scale * reward + kl.mean()
-        metrics = {"reconstruction": image, "reward_loss": reward, "kl_dyn": dyn.mean(), "kl_rep": rep.mean()}
-        continuation = self.continuation_loss(stacked, is_terminal)
+        terms = {
+            "reconstruction": LossTerm(image),
+            "reward_loss": LossTerm(reward, cfg.reward_loss_scale),
+            "kl": LossTerm(kl.mean(), record=False),
+        }
+        continuation = self.continuation_loss(batch.latents, batch.is_terminal)
         if continuation is not None:
-            loss = loss + cfg.continuation_loss_scale * continuation
-            metrics["continuation_loss"] = continuation
-        metrics["model_loss"] = loss
-        start = self.imagination_start(stacked)
-        return {"model_loss": loss}, detached_metrics(metrics), start
+            terms["continuation_loss"] = LossTerm(continuation, cfg.continuation_loss_scale)
+        return terms, {"kl_dyn": dyn.mean(), "kl_rep": rep.mean()}
 
 
 class V3Actor(nn.Module):

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import torch
 
+from agents.kit.losses import balanced_kl
+
 TWOHOT_BINS = 255
 """Bins of the two-hot reward and critic heads."""
 TWOHOT_LIMIT = 20.0
@@ -82,8 +84,7 @@ def kl_balance(
     KL(q || sg(p))) the posterior towards the prior; loss = dyn_scale dyn + rep_scale rep.
     ``posterior``, ``prior``: probabilities (..., groups, classes).
     """
-    dyn = categorical_kl(posterior.detach(), prior).clamp(min=free_bits)
-    rep = categorical_kl(posterior, prior.detach()).clamp(min=free_bits)
+    dyn, rep = (kl.clamp(min=free_bits) for kl in balanced_kl(categorical_kl, posterior, prior))
     return dyn_scale * dyn + rep_scale * rep, dyn, rep
 
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, TypeVar
+
 import torch
 
 from agents.kit.rssm import Gaussian
@@ -14,11 +17,54 @@ def gaussian_kl(posterior: Gaussian, prior: Gaussian) -> torch.Tensor:
     return 0.5 * (var_ratio + mean_term - 1.0 - torch.log(var_ratio)).sum(-1)
 
 
-def free_nats_kl(kl: torch.Tensor, free_nats: float) -> torch.Tensor:
-    """Mean of KL (T, B) clamped below at ``free_nats`` per time step and batch element."""
+def free_nats_kl(kl: torch.Tensor, free_nats: float, after_mean: bool = False) -> torch.Tensor:
+    """Mean of KL (T, B) clamped below at ``free_nats``: per time step and batch element
+    (Denoised-MDP, IFactor; no clamp at 0 free nats), or the mean itself (``after_mean``: TIA's
+    ``max(mean KL, free_nats)``)."""
+    if after_mean:
+        return kl.mean().clamp(min=free_nats)
     if free_nats > 0:
         kl = kl.clamp(min=free_nats)
     return kl.mean()
+
+
+D = TypeVar("D")
+
+
+def balanced_kl(
+    kl: Callable[[D, D], torch.Tensor], posterior: D, prior: D, detach: Callable[[D], D] = lambda d: d.detach()
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """KL balancing (DreamerV2, DreamerV3): (KL(sg(q) || p), KL(q || sg(p))), each (...).
+
+    The first trains the prior towards the posterior, the second the posterior towards the prior;
+    the agent weighs them (IFactor: balance and 1 - balance; DreamerV3: its dyn and rep scales).
+    ``kl`` is the divergence of the distributions' kind (``gaussian_kl``, a categorical one).
+    """
+    return kl(detach(posterior), prior), kl(posterior, detach(prior))
+
+
+def total_losses(terms: dict[str, Any], derived: dict[str, tuple[str, ...]]) -> dict[str, torch.Tensor]:
+    """Each optimiser loss as the sum, in the terms' order, of ``scale * value`` of the terms
+    (``LossTerm``) that name it; a loss in ``derived`` starts as the sum of the losses it names
+    and then adds its own terms. Scale 1 adds the value itself."""
+    losses: dict[str, torch.Tensor] = {}
+
+    def add(name: str, value: torch.Tensor) -> None:
+        losses[name] = value if name not in losses else losses[name] + value
+
+    for term in terms.values():
+        for name in term.losses:
+            if name not in derived:
+                add(name, term.value if term.scale == 1.0 else term.scale * term.value)
+    for name, parts in derived.items():
+        total = losses[parts[0]]
+        for part in parts[1:]:
+            total = total + losses[part]
+        for term in terms.values():
+            if name in term.losses:
+                total = total + (term.value if term.scale == 1.0 else term.scale * term.value)
+        losses[name] = total
+    return losses
 
 
 def image_nll(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

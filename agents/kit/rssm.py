@@ -29,6 +29,10 @@ class Gaussian(NamedTuple):
     def rsample(self) -> torch.Tensor:
         return self.mean + self.std * torch.randn_like(self.std)
 
+    def detach(self) -> Gaussian:
+        """The same Gaussian cut from the graph (the stop-gradient of KL balancing)."""
+        return Gaussian(self.mean.detach(), self.std.detach())
+
 
 def zero_latent(
     batch_size: int, deterministic_size: int, stochastic_size: int, device: torch.device | str

@@ -1,10 +1,16 @@
-"""The shared world-model skeleton: encoder, latent parts (RSSMs), decoder(s), heads, optimisers.
+"""The shared world-model skeleton: encoder, latent parts (RSSMs), decoder(s), heads, optimisers,
+and the one loss scaffold.
 
 A world model's latent is a tuple of ``LatentState``, one per RSSM part (Dreamer has one part;
 ``ours`` has state and noise; DenoisedMDP x, y and optionally z; TIA task and distractor).
 Subclasses define ``step`` (one filtering step of all parts), ``decode`` (latents -> images) and
 ``kl_weights``; what differs between agents beyond that is declared, not re-coded:
 
+- the loss: ``loss`` filters the batch and sums each optimiser's loss from the named terms of
+  ``loss_terms`` (``LossTerm``: value, scale, the losses it joins), in their order. The default
+  terms are reconstruction, reward (and continuation), each part's KL (``kl_terms``, with
+  ``part_kl`` and free nats per element or after the mean) and ``auxiliary_terms``; agents
+  override only the piece their paper changes;
 - ``reward_parts``: the parts with a reward head; the predicted reward is the sum of their heads
   (DenoisedMDP: x and y; everyone else: part 0);
 - ``policy_parts``: the parts the actor and critic read and imagination steps (part 0, or
@@ -12,7 +18,7 @@ Subclasses define ``step`` (one filtering step of all parts), ``decode`` (latent
   policy parts only;
 - ``probe_parts``: which parts the disentanglement probe reads as s and as z;
 - ``optimizer_groups`` / ``inner_groups``: several optimisers, each on its own loss (TIA), and
-  optimisers for inner fitting loops run inside ``loss`` (``fit_inner``);
+  optimisers for inner fitting loops run inside the loss (``fit_inner``);
 - a continuation head (``continuation_head``; off for DMC, whose episodes never terminate).
 """
 
@@ -27,7 +33,7 @@ import torch
 from torch import nn
 
 from agents.kit.config import WorldModelConfig
-from agents.kit.losses import detached_metrics, free_nats_kl, gaussian_kl, image_nll, scalar_nll
+from agents.kit.losses import detached_metrics, free_nats_kl, gaussian_kl, image_nll, scalar_nll, total_losses
 from agents.kit.networks import ConvEncoder, ScalarHead, preprocess
 from agents.kit.rssm import RSSM, Gaussian, LatentState
 
@@ -43,6 +49,39 @@ class OptimizerGroup:
     loss: str
     lr: float
     grad_clip: float
+
+
+@dataclass(frozen=True)
+class LossTerm:
+    """One named term of a world model's loss: ``scale * value`` is added, in the order the terms
+    come, to each optimiser loss named in ``losses``. The metrics record ``metric`` under the
+    term's name (the value when None), or nothing when ``record`` is False."""
+
+    value: torch.Tensor
+    scale: float = 1.0
+    losses: tuple[str, ...] = ("model_loss",)
+    metric: torch.Tensor | None = None
+    record: bool = True
+
+
+@dataclass(frozen=True)
+class ObservedBatch:
+    """A replay batch filtered by the world model, what every loss term reads (time-major)."""
+
+    target: torch.Tensor
+    """The observations as the decoders' target, ``preprocess(obs)``: (T, B, 3, H, W)."""
+    actions: torch.Tensor
+    """a_{t-1}, the action that led to o_t (zero at episode starts): (T, B, A)."""
+    rewards: torch.Tensor
+    """(T, B)."""
+    is_terminal: torch.Tensor | None
+    """(T, B) bool: o_t ended its episode by termination (None: no terminations)."""
+    latents: Latents
+    """The posterior latents, one per part, with tensors (T, B, ...)."""
+    priors: list
+    """Per time step, per part, the prior of ``step`` (Gaussians for the kit's RSSMs)."""
+    posteriors: list
+    """Per time step, per part, the posterior."""
 
 
 class SummedHeads(nn.Module):
@@ -116,12 +155,6 @@ class WorldModel(nn.Module, abc.ABC):
     def kl_weights(self) -> list[tuple[float, float]]:
         """(weight, free nats) of each part's KL."""
 
-    def auxiliary_loss(
-        self, images: dict[str, torch.Tensor], target: torch.Tensor, posteriors: list[Gaussian]
-    ) -> tuple[torch.Tensor | float, dict[str, torch.Tensor]]:
-        """Agent-specific terms added to the loss (0 by default); ``posteriors`` per part, (T, B, S)."""
-        return 0.0, {}
-
     def optimizer_groups(self) -> list[OptimizerGroup]:
         """The optimisers of the world model: one Adam on ``model_loss`` over every parameter."""
         cfg = self.config
@@ -139,13 +172,6 @@ class WorldModel(nn.Module, abc.ABC):
             part.imagine_step(lat, action if part.action_size else None)
             for part, lat in zip(parts, latents, strict=True)
         )
-
-    def group_losses(
-        self, model_loss: torch.Tensor, latents: Latents, rewards: torch.Tensor
-    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
-        """Losses of optimiser groups other than ``model`` (named as in ``optimizer_groups``), and
-        their metrics; none by default. ``latents``: the posterior latents (T, B, ...) per part."""
-        return {}, {}
 
     # -- shared -------------------------------------------------------------------------------
     def predict_reward(self, latents: Latents, parts: tuple[int, ...] | None = None) -> torch.Tensor:
@@ -278,44 +304,83 @@ class WorldModel(nn.Module, abc.ABC):
             for i in range(len(per_step[0]))
         ]
 
+    # The optimiser losses that are sums of others (TIA's joint decoder: model + distractor); a
+    # derived loss may add terms of its own (``ours``'s noise loss: the model loss and its
+    # adversarial term).
+    derived_losses: ClassVar[dict[str, tuple[str, ...]]] = {}
+
     def loss(
         self, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor, is_first: torch.Tensor,
         is_terminal: torch.Tensor | None = None,
     ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], Latents]:  # fmt: skip
-        """Eq. 4-5: reconstruction + sum_parts weight * KL - log p(r | reward parts) (+ continuation).
+        """The loss scaffold: filter the batch, ask ``loss_terms`` for the named terms, sum each
+        optimiser's loss from them (``total_losses``).
 
-        Returns (losses, metrics, start): ``losses`` maps each optimiser group's loss name to its
-        tensor (``model_loss`` always); ``start`` holds the policy parts' posterior latents
-        flattened to (T * B, ...) and detached, the start states of imagination; ``metrics`` are
-        0-d tensors on the device (``detached_metrics``).
+        Inputs as the class docstring says. Returns (losses, metrics, start): ``losses`` maps
+        each optimiser group's loss name to its tensor (``model_loss`` always); ``start`` holds
+        the policy parts' posterior latents flattened to (T * B, ...) and detached, the start
+        states of imagination; ``metrics`` are 0-d tensors on the device (``detached_metrics``):
+        each recorded term and each loss.
         """
         target = preprocess(obs)
         latents, priors, posteriors = self.observe(obs, actions, is_first, target)
-        stacked = self.stack(latents)
-        images = self.decode(stacked)
-        reconstruction = image_nll(images["observation"], target)
-        reward_loss = scalar_nll(self.predict_reward(stacked), rewards)
-        loss = reconstruction + self.config.reward_loss_scale * reward_loss
-        metrics: dict[str, Any] = {"reconstruction": reconstruction, "reward_loss": reward_loss}
-        continuation = self.continuation_loss(stacked, is_terminal)
-        if continuation is not None:
-            loss = loss + self.config.continuation_loss_scale * continuation
-            metrics["continuation_loss"] = continuation
-        stacked_posteriors = self.stack_gaussians(posteriors)
-        for i, ((weight, free_nats), post, prior) in enumerate(
-            zip(self.kl_weights(), stacked_posteriors, self.stack_gaussians(priors), strict=True)
-        ):
-            kl = gaussian_kl(post, prior)
-            loss = loss + weight * free_nats_kl(kl, free_nats)
-            metrics[f"kl_{i}"] = kl.mean()
-        extra, extra_metrics = self.auxiliary_loss(images, target, stacked_posteriors)
-        loss = loss + extra
+        batch = ObservedBatch(target, actions, rewards, is_terminal, self.stack(latents), priors, posteriors)
+        terms, extra_metrics = self.loss_terms(batch)
+        losses = total_losses(terms, self.derived_losses)
+        metrics: dict[str, Any] = {
+            name: term.value if term.metric is None else term.metric for name, term in terms.items() if term.record
+        }
         metrics.update(extra_metrics)
-        metrics["model_loss"] = loss
-        start = self.imagination_start(stacked)
-        losses, more_metrics = self.group_losses(loss, stacked, rewards)
-        metrics.update(more_metrics)
-        return {"model_loss": loss, **losses}, detached_metrics(metrics), start
+        metrics.update(losses)
+        return losses, detached_metrics(metrics), self.imagination_start(batch.latents)
+
+    def loss_terms(self, batch: ObservedBatch) -> tuple[dict[str, LossTerm], dict[str, torch.Tensor]]:
+        """The named terms of Eq. 4-5 in the order they are summed: reconstruction, reward (and
+        continuation), each part's KL (``kl_terms``), then ``auxiliary_terms``; and metrics that
+        are no term. Agents whose papers add or weigh terms differently override the pieces."""
+        images = self.decode(batch.latents)
+        terms = {
+            "reconstruction": LossTerm(image_nll(images["observation"], batch.target)),
+            **self.reward_terms(batch),
+            **self.kl_terms(batch),
+        }
+        auxiliary, metrics = self.auxiliary_terms(batch, images)
+        return {**terms, **auxiliary}, metrics
+
+    def reward_terms(self, batch: ObservedBatch, losses: tuple[str, ...] = ("model_loss",)) -> dict[str, LossTerm]:
+        """The reward NLL (weighted ``reward_loss_scale``) and, with the head, the continuation
+        cross-entropy (``continuation_loss_scale``), added to ``losses``."""
+        cfg = self.config
+        reward = scalar_nll(self.predict_reward(batch.latents), batch.rewards)
+        terms = {"reward_loss": LossTerm(reward, cfg.reward_loss_scale, losses)}
+        continuation = self.continuation_loss(batch.latents, batch.is_terminal)
+        if continuation is not None:
+            terms["continuation_loss"] = LossTerm(continuation, cfg.continuation_loss_scale, losses)
+        return terms
+
+    # Free nats on the KL's mean (TIA) instead of per time step and batch element.
+    free_nats_after_mean: ClassVar[bool] = False
+
+    def part_kl(self, posterior: Gaussian, prior: Gaussian) -> torch.Tensor:
+        """The KL of one part, (T, B): KL(q || p) (IFactor balances it)."""
+        return gaussian_kl(posterior, prior)
+
+    def kl_terms(self, batch: ObservedBatch) -> dict[str, LossTerm]:
+        """Each part's KL (``part_kl``) with its weight and free nats (``kl_weights``); the
+        metric is the KL's mean before the free nats."""
+        terms = {}
+        posteriors, priors = self.stack_gaussians(batch.posteriors), self.stack_gaussians(batch.priors)
+        for i, ((weight, free_nats), post, prior) in enumerate(zip(self.kl_weights(), posteriors, priors, strict=True)):
+            kl = self.part_kl(post, prior)
+            value = free_nats_kl(kl, free_nats, self.free_nats_after_mean)
+            terms[f"kl_{i}"] = LossTerm(value, weight, metric=kl.mean())
+        return terms
+
+    def auxiliary_terms(
+        self, batch: ObservedBatch, images: dict[str, torch.Tensor]
+    ) -> tuple[dict[str, LossTerm], dict[str, torch.Tensor]]:
+        """Agent-specific terms after the KLs, and metrics that are no term (none by default)."""
+        return {}, {}
 
     @torch.no_grad()
     def probe_features(self, obs: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor) -> list[torch.Tensor]:
