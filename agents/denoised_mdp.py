@@ -65,11 +65,20 @@ class DenoisedMDPConfig(WorldModelConfig, ScaledKL):
 
 
 class DenoisedMDPWorldModel(WorldModel):
-    """Parts: 0 = x, 1 = y, 2 = z (when ``z_part``). One decoder on all parts."""
+    """Parts x, y and z (when ``z_part``). One decoder on all parts."""
 
     config: DenoisedMDPConfig
-    reward_parts: ClassVar[tuple[int, ...]] = (0, 1)
-    policy_parts: ClassVar[tuple[int, ...]] = (0,)
+    reward_parts: ClassVar[tuple[str, ...]] = ("x", "y")
+    policy_parts: ClassVar[tuple[str, ...]] = ("x",)
+
+    @property
+    def part_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        return ("x", "y", "z") if self.config.z_part else ("x", "y")
+
+    @property
+    def probe_parts(self) -> dict[str, tuple[str, ...]]:  # type: ignore[override]
+        """s is x; z is everything else (y, and z when on)."""
+        return {"s": ("x",), "z": self.part_names[1:]}
 
     def build_encoder(self) -> nn.Module:
         cfg = self.config
@@ -106,18 +115,18 @@ class DenoisedMDPWorldModel(WorldModel):
             sum(p.feature_size for p in parts), self.image_size, cfg.decoder_channels, cfg.decoder_depth, 3,
             cfg.embedding_size,
         )  # fmt: skip
-        self.probe_parts = {"s": (0,), "z": tuple(range(1, len(parts)))}
         return parts
 
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
     ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
         cfg = self.config
-        x_rssm, y_rssm = self.parts[0], self.parts[1]
-        x_belief = x_rssm.transition(latents[0], action)
-        y_belief = y_rssm.transition(latents[1], None)
+        x_rssm, y_rssm = self.parts["x"], self.parts["y"]
+        x_latent, y_latent, *z_latent = latents
+        x_belief = x_rssm.transition(x_latent, action)
+        y_belief = y_rssm.transition(y_latent, None)
         priors = [x_rssm.prior(x_belief), y_rssm.prior(y_belief)]
-        previous_z = [RSSM.features(latents[2])] if cfg.z_part else []
+        previous_z = [RSSM.features(z_latent[0])] if cfg.z_part else []
         raw = self.joint_posterior(torch.cat([x_belief, y_belief, *previous_z, embedding], -1))
         x_post, y_post = split_gaussians(raw, [cfg.stochastic_size, cfg.y_stochastic_size], cfg.min_std)
         posteriors = [x_post, y_post]
@@ -125,9 +134,9 @@ class DenoisedMDPWorldModel(WorldModel):
         y = y_post.rsample() if sample else y_post.mean
         new = [LatentState(x_belief, x), LatentState(y_belief, y)]
         if cfg.z_part:
-            z_rssm = self.parts[2]
+            z_rssm = self.parts["z"]
             xy = torch.cat([RSSM.features(new[0]), RSSM.features(new[1])], -1)
-            z_belief = z_rssm.transition(latents[2], action, condition=xy)
+            z_belief = z_rssm.transition(z_latent[0], action, condition=xy)
             z_post = z_rssm.posterior(z_belief, embedding, condition=xy)
             priors.append(z_rssm.prior(z_belief))
             posteriors.append(z_post)

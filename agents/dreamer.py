@@ -47,15 +47,15 @@ class DreamerWorldModel(WorldModel):
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
     ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
-        rssm = self.parts[0]
-        belief = rssm.transition(latents[0], action)
+        rssm, (state,) = self.parts["state"], latents
+        belief = rssm.transition(state, action)
         prior = rssm.prior(belief)
         posterior = rssm.posterior(belief, embedding)
         stochastic = posterior.rsample() if sample else posterior.mean
         return (LatentState(belief, stochastic),), [prior], [posterior]
 
     def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
-        image = self.decoder(RSSM.features(latents[0]))
+        image = self.decoder(RSSM.features(self.latent(latents, "state")))
         return {"observation": image}
 
     def kl_weights(self) -> list[tuple[float, float]]:

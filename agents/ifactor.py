@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import torch
 from torch import nn
@@ -83,13 +83,22 @@ class IFactorConfig(WorldModelConfig):
     }  # fmt: skip
 
 
-# The four terms: (name, sign in the loss, blocks whose states carry the information, what they
-# inform about, blocks at t-1 in the condition). +1 raises the information, -1 lowers it.
-MI_TERMS: tuple[tuple[str, int, tuple[int, ...], str, tuple[int, ...]], ...] = (
-    ("reward_s1s2", +1, (0, 1), "reward", (0, 1)),
-    ("action_s1s3", +1, (0, 2), "action", (0, 1, 2, 3)),
-    ("reward_s3s4", -1, (2, 3), "reward", (2, 3)),
-    ("action_s2s4", -1, (1, 3), "action", (0, 1, 2, 3)),
+class MITerm(NamedTuple):
+    """One of IFactor's four mutual-information terms: I(states of ``blocks`` at t; ``target``
+    | states of ``condition`` at t-1), raised (``sign`` +1) or lowered (-1) by the loss."""
+
+    name: str
+    sign: int
+    blocks: tuple[str, ...]
+    target: str
+    condition: tuple[str, ...]
+
+
+MI_TERMS: tuple[MITerm, ...] = (
+    MITerm("reward_s1s2", +1, ("s1", "s2"), "reward", ("s1", "s2")),
+    MITerm("action_s1s3", +1, ("s1", "s3"), "action", ("s1", "s2", "s3", "s4")),
+    MITerm("reward_s3s4", -1, ("s3", "s4"), "reward", ("s3", "s4")),
+    MITerm("action_s2s4", -1, ("s2", "s4"), "action", ("s1", "s2", "s3", "s4")),
 )
 
 
@@ -103,13 +112,14 @@ def mine_lower_bound(critic: nn.Module, x: torch.Tensor, y: torch.Tensor) -> tor
 
 
 class IFactorWorldModel(WorldModel):
-    """Parts 0-3 = blocks s1-s4."""
+    """Parts: the blocks s1-s4."""
 
     config: IFactorConfig
-    reward_parts: ClassVar[tuple[int, ...]] = (0, 1)
-    policy_parts: ClassVar[tuple[int, ...]] = (0, 1)
-    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {
-        "s": (0, 1), "z": (2, 3), "s1": (0,), "s2": (1,), "s3": (2,), "s4": (3,),
+    part_names: ClassVar[tuple[str, ...]] = ("s1", "s2", "s3", "s4")
+    reward_parts: ClassVar[tuple[str, ...]] = ("s1", "s2")
+    policy_parts: ClassVar[tuple[str, ...]] = ("s1", "s2")
+    probe_parts: ClassVar[dict[str, tuple[str, ...]]] = {
+        "s": ("s1", "s2"), "z": ("s3", "s4"), "s1": ("s1",), "s2": ("s2",), "s3": ("s3",), "s4": ("s4",),
     }  # fmt: skip
 
     def build_parts(self) -> list[RSSM]:
@@ -130,51 +140,53 @@ class IFactorWorldModel(WorldModel):
             sum(b.feature_size for b in blocks), self.image_size, cfg.decoder_channels, cfg.decoder_depth, 3, e
         )
         sizes = {"reward": 1, "action": self.action_size}
+        states = dict(zip(self.part_names, (block.stochastic_size for block in blocks), strict=True))
 
-        def critic_inputs(x_blocks: tuple[int, ...], target: str, c_blocks: tuple[int, ...]) -> int:
-            states = sum(blocks[i].stochastic_size for i in (*x_blocks, *c_blocks))
-            return states + (a if target == "reward" else 0) + sizes[target]
+        def critic_inputs(term: MITerm) -> int:
+            inputs = sum(states[name] for name in (*term.blocks, *term.condition))
+            return inputs + (a if term.target == "reward" else 0) + sizes[term.target]
 
         self.mi_critics = nn.ModuleDict(
-            {
-                name: MLP(critic_inputs(x_blocks, target, c_blocks), 1, cfg.mi_critic_hidden_size, 2)
-                for name, _, x_blocks, target, c_blocks in MI_TERMS
-            }
+            {term.name: MLP(critic_inputs(term), 1, cfg.mi_critic_hidden_size, 2) for term in MI_TERMS}
         )
         self.register_buffer("updates_seen", torch.zeros((), dtype=torch.long))
         return blocks
 
     def build_heads(self) -> tuple[SummedHeads, nn.Module | None]:
         cfg = self.config
-        size = self.parts[0].feature_size + self.parts[1].feature_size
+        size = self.parts["s1"].feature_size + self.parts["s2"].feature_size
         continuation = ScalarHead(size, cfg.head_hidden_size, cfg.reward_layers) if cfg.continuation_head else None
-        return SummedHeads([ScalarHead(size, cfg.head_hidden_size, cfg.reward_layers)]), continuation
+        return SummedHeads({"s1_s2": ScalarHead(size, cfg.head_hidden_size, cfg.reward_layers)}), continuation
 
-    def predict_reward(self, latents: Latents, parts: tuple[int, ...] | None = None) -> torch.Tensor:
-        """One head on [h1, s1, h2, s2] (the reward-relevant blocks together)."""
-        return self.reward_head.heads[0](torch.cat([RSSM.features(latents[0]), RSSM.features(latents[1])], -1))
+    def predict_reward(self, latents: Latents, parts: tuple[str, ...] | None = None) -> torch.Tensor:
+        """One head on [h1, s1, h2, s2] (the reward-relevant blocks together); ``latents`` starts
+        with s1 and s2 (a full latent tuple, or the policy parts')."""
+        s1, s2 = latents[self.index("s1")], latents[self.index("s2")]
+        return self.reward_head.heads["s1_s2"](torch.cat([RSSM.features(s1), RSSM.features(s2)], -1))
 
     def imagined_reward(self, policy_latents: Latents) -> torch.Tensor:
         return self.predict_reward(policy_latents)
 
     def imagine_step(self, latents: Latents, action: torch.Tensor) -> Latents:
-        b1, b2 = self.parts[0], self.parts[1]
-        h1 = b1.transition(latents[0], action, condition=latents[1].stochastic)
-        h2 = b2.transition(latents[1], None, condition=latents[0].stochastic)
+        b1, b2 = self.parts["s1"], self.parts["s2"]
+        s1, s2 = latents
+        h1 = b1.transition(s1, action, condition=s2.stochastic)
+        h2 = b2.transition(s2, None, condition=s1.stochastic)
         return LatentState(h1, b1.prior(h1).rsample()), LatentState(h2, b2.prior(h2).rsample())
 
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
     ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
         cfg = self.config
-        b1, b2, b3, b4 = self.parts
+        b1, b2, b3, b4 = self.parts.values()
+        s1, s2, s3, s4 = latents
         beliefs = [
-            b1.transition(latents[0], action, condition=latents[1].stochastic),
-            b2.transition(latents[1], None, condition=latents[0].stochastic),
-            b3.transition(latents[2], action),
-            b4.transition(latents[3], None),
+            b1.transition(s1, action, condition=s2.stochastic),
+            b2.transition(s2, None, condition=s1.stochastic),
+            b3.transition(s3, action),
+            b4.transition(s4, None),
         ]
-        priors = [block.prior(h) for block, h in zip(self.parts, beliefs, strict=True)]
+        priors = [block.prior(h) for block, h in zip(self.parts.values(), beliefs, strict=True)]
         raw = self.joint_posterior(torch.cat([beliefs[0], beliefs[1], embedding], -1))
         joint = split_gaussians(raw, [cfg.stochastic_size, cfg.other_stochastic_size], cfg.min_std)
         posteriors = [*joint, b3.posterior(beliefs[2], embedding), b4.posterior(beliefs[3], embedding)]
@@ -203,9 +215,9 @@ class IFactorWorldModel(WorldModel):
         """Each term's MINE estimate at the steps t >= 1 of the sequences, with the conditioning
         variables (blocks at t-1 and, for reward terms, a_{t-1}) detached, as the critics' input."""
         out = {}
-        for name, _, x_blocks, target, c_blocks in MI_TERMS:
-            x = [stacked[i].stochastic[1:] for i in x_blocks]
-            condition = [stacked[i].stochastic[:-1].detach() for i in c_blocks]
+        for name, _, blocks, target, condition_blocks in MI_TERMS:
+            x = [self.latent(stacked, block).stochastic[1:] for block in blocks]
+            condition = [self.latent(stacked, block).stochastic[:-1].detach() for block in condition_blocks]
             if target == "reward":
                 condition.append(actions[1:].detach())
                 y = rewards[1:].unsqueeze(-1)

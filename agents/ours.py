@@ -93,10 +93,11 @@ class OursConfig(WorldModelConfig, ScaledKL):
 
 
 class OursWorldModel(WorldModel):
-    """Parts: 0 = state RSSM (s), 1 = noise RSSM (z). Decoders: state (o^s | s), noise (o^z | z)."""
+    """Parts: the state RSSM (s) and the noise RSSM (z). Decoders: state (o^s | s), noise (o^z | z)."""
 
     config: OursConfig
-    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {"s": (0,), "z": (1,)}
+    part_names: ClassVar[tuple[str, ...]] = ("state", "noise")
+    probe_parts: ClassVar[dict[str, tuple[str, ...]]] = {"s": ("state",), "z": ("noise",)}
 
     def build_parts(self) -> list[RSSM]:
         cfg = self.config
@@ -127,12 +128,12 @@ class OursWorldModel(WorldModel):
         cfg = self.config
         if cfg.adversarial_reward_weight <= 0:
             return super().optimizer_groups()
-        noise = {id(p) for p in self.parts[1].parameters()}
+        noise = {id(p) for p in self.parts["noise"].parameters()}
         head = {id(p) for p in self.noise_reward_head.parameters()}
         rest = tuple(p for p in self.parameters() if id(p) not in noise | head)
         return [
             OptimizerGroup("model", rest, "model_loss", cfg.model_lr, cfg.grad_clip),
-            OptimizerGroup("noise", tuple(self.parts[1].parameters()), "noise_loss", cfg.model_lr, cfg.grad_clip),
+            OptimizerGroup("noise", tuple(self.parts["noise"].parameters()), "noise_loss", cfg.model_lr, cfg.grad_clip),
         ]
 
     def inner_groups(self) -> list[OptimizerGroup]:
@@ -150,9 +151,10 @@ class OursWorldModel(WorldModel):
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
     ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
-        state_rssm, noise_rssm = self.parts
-        state_belief = state_rssm.transition(latents[0], action)  # h^s_t from (s_{t-1}, a_{t-1})
-        noise_belief = noise_rssm.transition(latents[1], None)  # h^z_t from z_{t-1} only
+        state_rssm, noise_rssm = self.parts["state"], self.parts["noise"]
+        state_latent, noise_latent = latents
+        state_belief = state_rssm.transition(state_latent, action)  # h^s_t from (s_{t-1}, a_{t-1})
+        noise_belief = noise_rssm.transition(noise_latent, None)  # h^z_t from z_{t-1} only
         state_prior, noise_prior = state_rssm.prior(state_belief), noise_rssm.prior(noise_belief)
         # Eq. 3: z first, conditioned on (s_{t-1}, a_{t-1}) via h^s_t; then s given z_t.
         noise_post = noise_rssm.posterior(noise_belief, embedding, condition=state_belief)
@@ -163,8 +165,8 @@ class OursWorldModel(WorldModel):
         return latents, [state_prior, noise_prior], [state_post, noise_post]
 
     def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
-        state_out = self.state_decoder(RSSM.features(latents[0]))
-        noise_out = self.noise_decoder(RSSM.features(latents[1]))
+        state_out = self.state_decoder(RSSM.features(self.latent(latents, "state")))
+        noise_out = self.noise_decoder(RSSM.features(self.latent(latents, "noise")))
         observation, state_img, noise_img, mask = compose_images(state_out, noise_out, self.config.composition)
         return {"observation": observation, "state": state_img, "noise": noise_img, "mask": mask}
 
@@ -180,13 +182,14 @@ class OursWorldModel(WorldModel):
             terms["noise_only_reconstruction"] = LossTerm(noise_only, cfg.noise_reconstruction_weight)
         if cfg.independence_weight > 0:
             posteriors = self.stack_gaussians(batch.posteriors)
-            correlation = cross_correlation(posteriors[0].mean, posteriors[1].mean)
+            state, noise = (posteriors[self.index(name)] for name in ("state", "noise"))
+            correlation = cross_correlation(state.mean, noise.mean)
             terms["sz_cross_correlation"] = LossTerm(correlation, cfg.independence_weight)
         if cfg.adversarial_reward_weight > 0:
+            noise = RSSM.features(self.latent(batch.latents, "noise"))
             fitted, adversarial = self.adversarial_reward_nll(
-                "noise_reward", self.noise_reward_head, RSSM.features(batch.latents[1]), batch.rewards,
-                cfg.adversarial_reward_iterations,
-            )  # fmt: skip
+                "noise_reward", self.noise_reward_head, noise, batch.rewards, cfg.adversarial_reward_iterations
+            )
             terms["noise_reward_loss"] = LossTerm(adversarial, -cfg.adversarial_reward_weight, ("noise_loss",))
             metrics["noise_reward_fit"] = fitted
         return terms, metrics

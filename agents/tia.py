@@ -99,10 +99,13 @@ class TwoEncoders(nn.Module):
 
 
 class TIAWorldModel(WorldModel):
-    """Parts: 0 = task stream, 1 = distractor stream."""
+    """Parts: the task stream and the distractor stream."""
 
     config: TIAConfig
-    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {"s": (0,), "z": (1,)}
+    part_names: ClassVar[tuple[str, ...]] = ("task", "distractor")
+    reward_parts: ClassVar[tuple[str, ...]] = ("task",)
+    policy_parts: ClassVar[tuple[str, ...]] = ("task",)
+    probe_parts: ClassVar[dict[str, tuple[str, ...]]] = {"s": ("task",), "z": ("distractor",)}
 
     def build_encoder(self) -> nn.Module:
         cfg = self.config
@@ -136,7 +139,7 @@ class TIAWorldModel(WorldModel):
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
     ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
         new, priors, posteriors = [], [], []
-        for rssm, latent, part_embedding in zip(self.parts, latents, embedding.chunk(2, -1), strict=True):
+        for rssm, latent, part_embedding in zip(self.parts.values(), latents, embedding.chunk(2, -1), strict=True):
             belief = rssm.transition(latent, action)
             posterior = rssm.posterior(belief, part_embedding)
             priors.append(rssm.prior(belief))
@@ -145,8 +148,9 @@ class TIAWorldModel(WorldModel):
         return tuple(new), priors, posteriors
 
     def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
-        task_out = self.task_decoder(RSSM.features(latents[0]))
-        distractor_out = self.distractor_decoder(RSSM.features(latents[1]))
+        task, distractor = (RSSM.features(self.latent(latents, name)) for name in ("task", "distractor"))
+        task_out = self.task_decoder(task)
+        distractor_out = self.distractor_decoder(distractor)
         mask_features = torch.cat([task_out[..., 3:, :, :], distractor_out[..., 3:, :, :]], -3)
         lead = mask_features.shape[:-3]
         logits = self.mask_conv(mask_features.reshape(-1, *mask_features.shape[-3:]))
@@ -157,7 +161,9 @@ class TIAWorldModel(WorldModel):
             "state": task_img,
             "noise": distractor_img,
             "mask": mask,
-            "noise_only": self.distractor_only_decoder(RSSM.features(latents[1])),
+            # A features tensor of its own: sharing the one above changes the order in which the
+            # gradients accumulate, and the trained weights in their last bits (measured).
+            "noise_only": self.distractor_only_decoder(RSSM.features(self.latent(latents, "distractor"))),
         }
 
     def kl_weights(self) -> list[tuple[float, float]]:
@@ -166,11 +172,11 @@ class TIAWorldModel(WorldModel):
 
     def optimizer_groups(self) -> list[OptimizerGroup]:
         cfg = self.config
-        task = [*self.encoder.task.parameters(), *self.parts[0].parameters(), *self.reward_head.parameters()]
+        task = [*self.encoder.task.parameters(), *self.parts["task"].parameters(), *self.reward_head.parameters()]
         if self.continuation_head is not None:
             task += list(self.continuation_head.parameters())
         distractor = [
-            *self.encoder.distractor.parameters(), *self.parts[1].parameters(),
+            *self.encoder.distractor.parameters(), *self.parts["distractor"].parameters(),
             *self.distractor_only_decoder.parameters(),
         ]  # fmt: skip
         joint = [*self.task_decoder.parameters(), *self.distractor_decoder.parameters(), *self.mask_conv.parameters()]
@@ -199,7 +205,8 @@ class TIAWorldModel(WorldModel):
         images = self.decode(batch.latents)
         kl = self.kl_terms(batch)
         fitted, adversarial = self.adversarial_reward_nll(
-            "distractor_reward", self.distractor_reward_head, RSSM.features(batch.latents[1]), batch.rewards,
+            "distractor_reward", self.distractor_reward_head, RSSM.features(self.latent(batch.latents, "distractor")),
+            batch.rewards,
             cfg.distractor_reward_iterations,
         )  # fmt: skip
         distractor, both = ("distractor_loss",), ("model_loss", "distractor_loss")

@@ -136,7 +136,7 @@ def test_world_model_loss_and_imagination_shapes() -> None:
     cfg = OursConfig.preset("debug")
     model = OursWorldModel(32, 2, cfg)
     assert model.state_decoder.depth == 8 and model.noise_decoder.depth == 4
-    assert model.parts[0].action_size == 2 and model.parts[1].action_size == 0
+    assert model.parts["state"].action_size == 2 and model.parts["noise"].action_size == 0
     obs = torch.randint(0, 256, (6, 3, 32, 32, 3), dtype=torch.uint8)
     is_first = torch.zeros(6, 3, dtype=torch.bool)
     is_first[0] = True
@@ -148,7 +148,7 @@ def test_world_model_loss_and_imagination_shapes() -> None:
     assert images["mask"].shape == (6, 3, 1, 32, 32)
     ac = ActorCritic(model.policy_feature_size, 2, cfg)
     features, _ = ac.imagine(model, start, 4)
-    assert features.shape == (5, 18, model.parts[0].feature_size)  # state-only features
+    assert features.shape == (5, 18, model.parts["state"].feature_size)  # state-only features
     actor_loss, _, _ = ac.losses(model, start)
     actor_loss.backward()
     # The actor learns through the dynamics; the world model is not changed by the actor loss.

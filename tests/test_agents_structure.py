@@ -55,7 +55,7 @@ def test_reward_prediction_has_no_gradient_to_any_z_tensor(model: OursWorldModel
     latents, _, _ = model.observe(obs, actions, is_first)
     stacked = model.stack(latents)
     z_tensors = [stacked[1].belief, stacked[1].stochastic]
-    assert model.reward_parts == (0,) and len(model.reward_head.heads) == 1
+    assert model.reward_parts == ("state",) and list(model.reward_head.heads) == ["state"]
     grads = torch.autograd.grad(model.predict_reward(stacked).sum(), z_tensors, allow_unused=True)
     assert all(g is None for g in grads)
 
@@ -66,7 +66,7 @@ def test_imagination_touches_only_the_state_rssm(model: OursWorldModel) -> None:
     actor_critic = ActorCritic(model.policy_feature_size, 2, CONFIG)
     calls = []
     # Hooks on the noise RSSM's layers (its own methods are called directly, not through forward).
-    handles = [m.register_forward_hook(lambda *args: calls.append(1)) for m in model.parts[1].modules()]
+    handles = [m.register_forward_hook(lambda *args: calls.append(1)) for m in model.parts["noise"].modules()]
     features, _ = actor_critic.imagine(model, start, 4)
     for handle in handles:
         handle.remove()
@@ -93,7 +93,7 @@ def test_eq3_dependencies_by_perturbation(model: OursWorldModel) -> None:
         assert torch.allclose(priors[1].mean, priors_a[1].mean)  # z's prior: no action
         assert not torch.allclose(priors[0].mean, priors_a[0].mean)  # s's prior: the action
         assert not torch.allclose(posts[1].mean, posts_a[1].mean)  # z's posterior: via h^s_t
-        state_rssm = model.parts[0]
+        state_rssm = model.parts["state"]
         belief = state_rssm.transition(latents[0], action)
         z_t = posts[1].mean
         base = state_rssm.posterior(belief, embedding, condition=z_t).mean
@@ -145,7 +145,7 @@ def test_adversarial_reward_term_reaches_the_noise_rssm_only() -> None:
     weighted.inner_optimizers = {g.name: torch.optim.Adam(g.parameters, lr=g.lr) for g in weighted.inner_groups()}
     groups = {g.name: g for g in weighted.optimizer_groups()}
     assert set(groups) == {"model", "noise"} and groups["noise"].loss == "noise_loss"
-    assert {id(p) for p in groups["noise"].parameters} == {id(p) for p in weighted.parts[1].parameters()}
+    assert {id(p) for p in groups["noise"].parameters} == {id(p) for p in weighted.parts["noise"].parameters()}
     losses, metrics, _ = weighted.loss(*_batch())
     expected = losses["model_loss"] - 10.0 * metrics["noise_reward_loss"]
     assert torch.allclose(losses["noise_loss"], expected)

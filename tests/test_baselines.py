@@ -46,7 +46,7 @@ def _latents(model, batch: int = 3, seed: int = 1):
             torch.randn(batch, p.deterministic_size, generator=generator),
             torch.randn(batch, p.stochastic_size, generator=generator),
         )
-        for p in model.parts
+        for p in model.parts.values()
     )
 
 
@@ -64,7 +64,7 @@ def test_y_prior_ignores_the_action_and_x_prior_reads_it(denoised: DenoisedMDPWo
     _, priors_b, _ = denoised.step(latents, b, embedding, sample=False)
     assert torch.equal(priors_a[1].mean, priors_b[1].mean) and torch.equal(priors_a[1].std, priors_b[1].std)
     assert not torch.allclose(priors_a[0].mean, priors_b[0].mean)
-    assert denoised.parts[1].action_size == 0
+    assert denoised.parts["y"].action_size == 0
 
 
 def test_joint_posterior_reads_both_beliefs(denoised: DenoisedMDPWorldModel) -> None:
@@ -79,10 +79,10 @@ def test_joint_posterior_reads_both_beliefs(denoised: DenoisedMDPWorldModel) -> 
 
 def test_reward_is_the_sum_of_the_part_heads(denoised: DenoisedMDPWorldModel) -> None:
     latents = _latents(denoised)
-    x_head, y_head = denoised.reward_head.heads
+    x_head, y_head = denoised.reward_head.heads.values()
     expected = x_head(RSSM.features(latents[0])) + y_head(RSSM.features(latents[1]))
     assert torch.allclose(denoised.predict_reward(latents), expected)
-    assert torch.allclose(denoised.predict_reward(latents, parts=(0,)), x_head(RSSM.features(latents[0])))
+    assert torch.allclose(denoised.predict_reward(latents, parts=("x",)), x_head(RSSM.features(latents[0])))
     # Imagination (x only) is rewarded by the x head alone.
     assert torch.allclose(denoised.imagined_reward((latents[0],)), x_head(RSSM.features(latents[0])))
 
@@ -93,7 +93,7 @@ def test_policy_never_reads_or_imagines_y(denoised: DenoisedMDPWorldModel) -> No
     actor_critic = ActorCritic(denoised.policy_feature_size, 2, DENOISED)
     assert denoised.policy_feature_size == DENOISED.deterministic_size + DENOISED.stochastic_size
     calls: list[int] = []
-    y_modules = [*denoised.parts[1].modules(), *denoised.reward_head.heads[1].modules()]
+    y_modules = [*denoised.parts["y"].modules(), *denoised.reward_head.heads["y"].modules()]
     handles = [m.register_forward_hook(lambda *args: calls.append(1)) for m in y_modules]
     actor_loss, _, _ = actor_critic.losses(denoised, start)
     actor_loss.backward()
@@ -119,7 +119,7 @@ def test_actor_input_ignores_y() -> None:
 def test_z_part_prior_reads_x_y_and_the_action() -> None:
     torch.manual_seed(0)
     model = DenoisedMDPWorldModel(32, 2, dataclasses.replace(DENOISED, z_part=True))
-    assert len(model.parts) == 3 and model.probe_parts == {"s": (0,), "z": (1, 2)}
+    assert list(model.parts) == ["x", "y", "z"] and model.probe_parts == {"s": ("x",), "z": ("y", "z")}
     latents = _latents(model)
     embedding = torch.randn(3, DENOISED.embedding_size)
     _, priors_a, _ = model.step(latents, torch.zeros(3, 2), embedding, sample=False)
@@ -148,7 +148,7 @@ def test_tia_mask_is_a_convex_combination(tia: TIAWorldModel) -> None:
 
 
 def test_tia_streams_have_their_own_encoders_and_action_priors(tia: TIAWorldModel) -> None:
-    assert tia.parts[0].action_size == tia.parts[1].action_size == 2
+    assert tia.parts["task"].action_size == tia.parts["distractor"].action_size == 2
     latents = _latents(tia)
     embedding = torch.randn(3, 2 * TIA.embedding_size)
     moved = embedding.clone()

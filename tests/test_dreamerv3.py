@@ -110,9 +110,9 @@ def test_world_model_structure() -> None:
     kinds = {type(m) for m in model.modules()}
     assert nn.LayerNorm in kinds and nn.SiLU in kinds and nn.ELU not in kinds and nn.ReLU not in kinds
     assert model.continuation_head is not None
-    head = model.reward_head.heads[0]
+    head = model.reward_head.heads["state"]
     assert isinstance(head, TwoHotHead)
-    features = torch.randn(5, model.parts[0].feature_size)
+    features = torch.randn(5, model.parts["state"].feature_size)
     assert torch.allclose(head(features), torch.zeros(5), atol=1e-6)  # zero-initialised output: predicts 0
     obs = torch.randint(0, 256, (4, 2, 32, 32, 3), dtype=torch.uint8)
     is_first = torch.zeros(4, 2, dtype=torch.bool)

@@ -30,7 +30,7 @@ def _latents(model: IFactorWorldModel, seed: int = 1):
             torch.randn(3, p.deterministic_size, generator=generator),
             torch.randn(3, p.stochastic_size, generator=generator),
         )
-        for p in model.parts
+        for p in model.parts.values()
     )
 
 
@@ -81,9 +81,11 @@ def test_policy_imagines_s1_and_s2_together_and_never_s3_s4(model: IFactorWorldM
     with torch.no_grad():  # no agent here: no critic optimiser to fit with
         _, _, start = model.loss(obs, torch.zeros(5, 3, 2), torch.rand(5, 3), is_first)
     assert len(start) == 2
-    assert model.policy_feature_size == model.parts[0].feature_size + model.parts[1].feature_size
+    assert model.policy_feature_size == model.parts["s1"].feature_size + model.parts["s2"].feature_size
     calls: list[int] = []
-    handles = [m.register_forward_hook(lambda *a: calls.append(1)) for b in (2, 3) for m in model.parts[b].modules()]
+    handles = [
+        m.register_forward_hook(lambda *a: calls.append(1)) for b in ("s3", "s4") for m in model.parts[b].modules()
+    ]
     actor_critic = ActorCritic(model.policy_feature_size, 2, CONFIG)
     actor_critic.losses(model, start)
     for handle in handles:

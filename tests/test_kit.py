@@ -216,3 +216,30 @@ def test_every_agents_losses_are_the_sums_of_their_recorded_terms(name: str, mon
         expected = sum(losses[p].item() for p in parts)
         expected += sum(t.scale * t.value.item() for t in terms.values() if loss_name in t.losses)
         assert total.item() == pytest.approx(expected, rel=1e-5), loss_name
+
+
+@pytest.mark.parametrize("name", ["ours", "denoised-mdp", "ifactor"])
+def test_parts_and_reward_heads_are_named_and_positional_checkpoints_still_load(name: str) -> None:
+    """State-dict keys ``parts.<name>.`` and ``reward_head.heads.<name>.``; a checkpoint from
+    before the names (``parts.0.``, ``reward_head.heads.0.``) loads into the same weights."""
+    cls = agent_class(name)
+    env = gym.make("NoisySynthetic/Dot-diverse-v0", num_distractors=1)
+    model = cls.build(env, cls.config_preset("debug")).world_model
+    keys = list(model.state_dict())
+    assert {k.split(".")[1] for k in keys if k.startswith("parts.")} == set(model.part_names)
+    assert {k.split(".")[2] for k in keys if k.startswith("reward_head.heads.")} == set(model.reward_head.heads)
+    positions = {n: str(i) for i, n in enumerate(model.part_names)}
+    heads = {n: str(i) for i, n in enumerate(model.reward_head.heads)}
+    old = {}
+    for key, value in model.state_dict().items():
+        parts = key.split(".")
+        if parts[0] == "parts":
+            parts[1] = positions[parts[1]]
+        elif parts[:2] == ["reward_head", "heads"]:
+            parts[2] = heads[parts[2]]
+        old[".".join(parts)] = value + 1.0 if value.is_floating_point() else value
+    other = cls.build(env, cls.config_preset("debug")).world_model
+    other.load_state_dict(old)
+    for key, value in other.state_dict().items():
+        if value.is_floating_point():
+            torch.testing.assert_close(value, model.state_dict()[key] + 1.0)

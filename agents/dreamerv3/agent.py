@@ -60,7 +60,7 @@ class LogitHead(nn.Module):
 
 
 class DreamerV3WorldModel(WorldModel):
-    """One categorical RSSM (part 0), one decoder, two-hot reward and continuation heads."""
+    """One categorical RSSM (the part "state"), one decoder, two-hot reward and continuation heads."""
 
     config: DreamerV3Config
 
@@ -78,21 +78,21 @@ class DreamerV3WorldModel(WorldModel):
 
     def build_heads(self) -> tuple[SummedHeads, nn.Module | None]:
         cfg = self.config
-        size = self.parts[0].feature_size
-        reward = SummedHeads([TwoHotHead(size, cfg.head_hidden_size, cfg.reward_layers)])
+        size = self.parts["state"].feature_size
+        reward = SummedHeads({"state": TwoHotHead(size, cfg.head_hidden_size, cfg.reward_layers)})
         continuation = LogitHead(size, cfg.head_hidden_size, cfg.reward_layers) if cfg.continuation_head else None
         return reward, continuation
 
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
     ) -> tuple[Latents, list[torch.Tensor], list[torch.Tensor]]:  # type: ignore[override]
-        rssm = self.parts[0]
-        belief = rssm.transition(latents[0], action)
+        rssm, (state,) = self.parts["state"], latents
+        belief = rssm.transition(state, action)
         prior, posterior = rssm.prior(belief), rssm.posterior(belief, embedding)
         return (LatentState(belief, rssm.sample(posterior, mode=not sample)),), [prior], [posterior]
 
     def decode(self, latents: Latents) -> dict[str, torch.Tensor]:
-        return {"observation": self.decoder(RSSM.features(latents[0]))}
+        return {"observation": self.decoder(RSSM.features(self.latent(latents, "state")))}
 
     def kl_weights(self) -> list[tuple[float, float]]:
         cfg = self.config
@@ -102,9 +102,9 @@ class DreamerV3WorldModel(WorldModel):
         """DreamerV3's terms: the image's squared error summed over pixels (its MSE decoder), the
         two-hot reward loss, the balanced categorical KL, the continuation loss."""
         cfg = self.config
-        features = RSSM.features(batch.latents[0])
+        features = RSSM.features(self.latent(batch.latents, "state"))
         image = (self.decoder(features).float() - batch.target).pow(2).sum((-3, -2, -1)).mean()
-        head = self.reward_head.heads[0]
+        head = self.reward_head.heads["state"]
         reward = twohot_loss(head.logits(features), batch.rewards, head.bins).mean()
         kl, dyn, rep = kl_balance(
             torch.stack([p[0] for p in batch.posteriors]), torch.stack([p[0] for p in batch.priors]),
@@ -173,7 +173,7 @@ class ActorCriticV3(ActorCritic):
                 latents = model.imagine_step(latents, self.actor.sample(dist))
                 features.append(model.policy_features(latents))
             features = torch.stack(features)
-            rewards = model.reward_head.heads[0](features[1:])
+            rewards = model.reward_head.heads["state"](features[1:])
             discount = cfg.discount * torch.sigmoid(model.continuation_head(features[1:]).float())
             values = self.value(features)
         returns = lambda_returns(rewards, values, discount, cfg.return_lambda)

@@ -85,12 +85,12 @@ class ObservedBatch:
 
 
 class SummedHeads(nn.Module):
-    """One scalar head per reward part (features (..., F_i) -> (...,)); the world model sums the
-    heads of the parts it asks about (``predict_reward``, ``imagined_reward``)."""
+    """One scalar head per reward part, by the part's name (features (..., F_i) -> (...,)); the
+    world model sums the heads of the parts it asks about (``predict_reward``, ``imagined_reward``)."""
 
-    def __init__(self, heads: list[nn.Module]) -> None:
+    def __init__(self, heads: dict[str, nn.Module]) -> None:
         super().__init__()
-        self.heads = nn.ModuleList(heads)
+        self.heads = nn.ModuleDict(heads)
 
 
 class WorldModel(nn.Module, abc.ABC):
@@ -101,9 +101,11 @@ class WorldModel(nn.Module, abc.ABC):
     is_terminal (T, B) bool (o_t ended its episode by termination).
     """
 
-    reward_parts: ClassVar[tuple[int, ...]] = (0,)
-    policy_parts: ClassVar[tuple[int, ...]] = (0,)
-    probe_parts: ClassVar[dict[str, tuple[int, ...]]] = {"s": (0,)}
+    part_names: ClassVar[tuple[str, ...]] = ("state",)
+    """The RSSM parts' names, in the order of ``build_parts`` and of every latent tuple."""
+    reward_parts: ClassVar[tuple[str, ...]] = ("state",)
+    policy_parts: ClassVar[tuple[str, ...]] = ("state",)
+    probe_parts: ClassVar[dict[str, tuple[str, ...]]] = {"s": ("state",)}
 
     def __init__(self, image_size: int, action_size: int, config: WorldModelConfig) -> None:
         super().__init__()
@@ -111,7 +113,10 @@ class WorldModel(nn.Module, abc.ABC):
         self.action_size = action_size
         self.config = config
         self.encoder = self.build_encoder()
-        self.parts = nn.ModuleList(self.build_parts())
+        parts = self.build_parts()
+        if len(parts) != len(self.part_names):
+            raise ValueError(f"{type(self).__name__} built {len(parts)} parts for the names {self.part_names}")
+        self.parts = nn.ModuleDict(zip(self.part_names, parts, strict=True))
         self.reward_head, self.continuation_head = self.build_heads()
         self.inner_optimizers: dict[str, torch.optim.Optimizer] = {}  # set by the agent (inner_groups)
 
@@ -125,8 +130,12 @@ class WorldModel(nn.Module, abc.ABC):
         """The reward heads (one per reward part, each mapping features to the predicted reward)
         and the continuation head (features -> logit) if ``continuation_head``."""
         cfg = self.config
-        sizes = [self.parts[i].feature_size for i in self.reward_parts]
-        heads = SummedHeads([ScalarHead(size, cfg.head_hidden_size, cfg.reward_layers) for size in sizes])
+        heads = SummedHeads(
+            {
+                name: ScalarHead(self.parts[name].feature_size, cfg.head_hidden_size, cfg.reward_layers)
+                for name in self.reward_parts
+            }
+        )
         continuation = (
             ScalarHead(self.policy_feature_size, cfg.head_hidden_size, cfg.reward_layers)
             if cfg.continuation_head
@@ -136,7 +145,7 @@ class WorldModel(nn.Module, abc.ABC):
 
     @abc.abstractmethod
     def build_parts(self) -> list[RSSM]:
-        """The RSSMs, part 0 being the policy/reward state."""
+        """The RSSMs, in the order of ``part_names``."""
 
     @abc.abstractmethod
     def step(
@@ -167,29 +176,35 @@ class WorldModel(nn.Module, abc.ABC):
     def imagine_step(self, latents: Latents, action: torch.Tensor) -> Latents:
         """One prior step of the policy parts (a tuple in ``policy_parts`` order), each by its own
         prior; models whose policy parts depend on each other override this."""
-        parts = [self.parts[i] for i in self.policy_parts]
+        parts = [self.parts[name] for name in self.policy_parts]
         return tuple(
             part.imagine_step(lat, action if part.action_size else None)
             for part, lat in zip(parts, latents, strict=True)
         )
 
     # -- shared -------------------------------------------------------------------------------
-    def predict_reward(self, latents: Latents, parts: tuple[int, ...] | None = None) -> torch.Tensor:
+    def index(self, name: str) -> int:
+        """The position of part ``name`` in the latent tuples."""
+        return self.part_names.index(name)
+
+    def latent(self, latents: Latents, name: str) -> LatentState:
+        """Part ``name``'s entry of a full latent tuple."""
+        return latents[self.index(name)]
+
+    def predict_reward(self, latents: Latents, parts: tuple[str, ...] | None = None) -> torch.Tensor:
         """The summed reward heads of ``parts`` (default: all of ``reward_parts``); ``latents`` has
         one entry per part of the model."""
         chosen = self.reward_parts if parts is None else parts
-        return self._summed_heads({i: latents[i] for i in chosen})
+        return self._summed_heads({name: self.latent(latents, name) for name in chosen})
 
     def imagined_reward(self, policy_latents: Latents) -> torch.Tensor:
         """Reward of imagined policy-part latents: the heads of the policy parts that have one."""
         return self._summed_heads(dict(zip(self.policy_parts, policy_latents, strict=True)))
 
-    def _summed_heads(self, latents: dict[int, LatentState]) -> torch.Tensor:
-        """The sum of the reward heads of the parts (part index -> latent) that have one."""
+    def _summed_heads(self, latents: dict[str, LatentState]) -> torch.Tensor:
+        """The sum of the reward heads of the parts (part name -> latent) that have one."""
         return sum(
-            head(RSSM.features(latents[i]))
-            for i, head in zip(self.reward_parts, self.reward_head.heads, strict=True)
-            if i in latents
+            head(RSSM.features(latents[name])) for name, head in self.reward_head.heads.items() if name in latents
         )
 
     def policy_features(self, policy_latents: Latents) -> torch.Tensor:
@@ -198,11 +213,11 @@ class WorldModel(nn.Module, abc.ABC):
 
     @property
     def policy_feature_size(self) -> int:
-        return sum(self.parts[i].feature_size for i in self.policy_parts)
+        return sum(self.parts[name].feature_size for name in self.policy_parts)
 
     def select_policy(self, latents: Latents) -> Latents:
         """The policy parts of a full latent tuple."""
-        return tuple(latents[i] for i in self.policy_parts)
+        return tuple(self.latent(latents, name) for name in self.policy_parts)
 
     def imagination_start(self, stacked: Latents) -> Latents:
         """The policy parts of posterior latents (T, B, ...), flattened to (T * B, ...) and detached."""
@@ -249,7 +264,7 @@ class WorldModel(nn.Module, abc.ABC):
         return fitted, scalar_nll(head(features), rewards)
 
     def initial(self, batch_size: int, device: torch.device | str) -> Latents:
-        return tuple(part.initial(batch_size, device) for part in self.parts)
+        return tuple(part.initial(batch_size, device) for part in self.parts.values())
 
     def filter_step(
         self,
@@ -393,4 +408,27 @@ class WorldModel(nn.Module, abc.ABC):
         """
         latents, _, _ = self.observe(obs, actions, is_first)
         stacked = self.stack(latents)
-        return [torch.cat([RSSM.features(stacked[i]) for i in parts], -1) for parts in self.probe_parts.values()]
+        return [
+            torch.cat([RSSM.features(self.latent(stacked, name)) for name in parts], -1)
+            for parts in self.probe_parts.values()
+        ]
+
+    # Checkpoints from before the parts and reward heads had names hold ``parts.<i>.`` and
+    # ``reward_head.heads.<i>.`` (positions in part_names and reward_parts order).
+    def load_state_dict(self, state_dict: Any, strict: bool = True, assign: bool = False) -> Any:
+        return super().load_state_dict(self.named_state_dict(state_dict), strict, assign)
+
+    def named_state_dict(self, state_dict: dict[str, Any]) -> dict[str, Any]:
+        """``state_dict`` with positional part and reward-head keys renamed to the names."""
+        heads = list(self.reward_head.heads)
+        renamed = {}
+        for key, value in state_dict.items():
+            prefix, _, rest = key.partition(".")
+            if prefix == "parts" and rest.split(".")[0].isdigit():
+                position, _, tail = rest.partition(".")
+                key = f"parts.{self.part_names[int(position)]}.{tail}"
+            elif key.startswith("reward_head.heads.") and key.split(".")[2].isdigit():
+                position, tail = key.split(".")[2], ".".join(key.split(".")[3:])
+                key = f"reward_head.heads.{heads[int(position)]}.{tail}"
+            renamed[key] = value
+        return renamed
