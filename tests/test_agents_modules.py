@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from resume_check import assert_resume_is_exact
+from support.resume import assert_resume_is_exact
 
 from agents.dreamer import DreamerConfig
 from agents.kit.imagination import ActorCritic

@@ -14,7 +14,7 @@ import dataclasses
 import gymnasium as gym
 import pytest
 import torch
-from resume_check import assert_resume_is_exact
+from support.resume import assert_resume_is_exact
 
 from agents.denoised_mdp import DenoisedMDPAgent, DenoisedMDPConfig, DenoisedMDPWorldModel
 from agents.ifactor import IFactorAgent, IFactorConfig

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from benchmark_script import load_benchmark
+from support.benchmarks import load_benchmark
 
 MIN_RATIO = 1.1  # the margin over uniformly random actions (mean final return over seeds 0-2)
 # Measured (docs/agents.md, the learning check), mean over seeds against random actions' at the

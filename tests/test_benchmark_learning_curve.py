@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from benchmark_script import load_benchmark
+from support.benchmarks import load_benchmark
 
 
 def test_env_kwargs_default_to_the_default_envs_only() -> None:

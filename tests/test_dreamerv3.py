@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from resume_check import assert_resume_is_exact
+from support.resume import assert_resume_is_exact
 from torch import nn
 
 from agents.dreamerv3.agent import DreamerV3Agent, DreamerV3WorldModel, TwoHotHead

@@ -12,7 +12,7 @@ import gymnasium
 import numpy as np
 import pytest
 import torch
-from test_harness_tinyenv import ENV_ID as TINY_ENV_ID
+from support.tinyenv import ENV_ID as TINY_ENV_ID
 
 from agents.zoo import agent_class
 from leaderboard.harness import cli

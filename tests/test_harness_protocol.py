@@ -8,7 +8,7 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 import pytest
-from test_harness_tinyenv import ENV_ID
+from support.tinyenv import ENV_ID
 
 from agents.adapters.random_agent import RandomAgent
 from agents.adapters.sb3 import PPOAgent

@@ -6,8 +6,8 @@ import os
 from pathlib import Path
 
 import pytest
-from test_harness_smoke import TESTS
-from test_harness_tinyenv import ENV_ID
+from support.commands import TESTS
+from support.tinyenv import ENV_ID
 
 from leaderboard.harness.protocol import get_protocol
 from leaderboard.harness.workers import RunSpec, run_all

@@ -9,8 +9,8 @@ import subprocess
 import time
 from pathlib import Path
 
-from test_harness_smoke import TESTS, script
-from test_harness_tinyenv import ENV_ID
+from support.commands import TESTS, script
+from support.tinyenv import ENV_ID
 
 from noisy_control.fileio import append_jsonl, read_jsonl
 
@@ -47,7 +47,7 @@ def _run(out: Path, *extra: str) -> subprocess.Popen:
 def test_resume_after_kill_has_no_gap_or_duplicate(tmp_path: Path) -> None:
     slow = ("--env-kwarg", "step_delay=0.003")  # ~3 s of training: time to kill it mid-way
     killed = _run(tmp_path / "a", *slow)
-    run = tmp_path / "a" / "test_harness_tinyenv--HarnessTiny-v0" / "random" / "seed_0"
+    run = tmp_path / "a" / "support.tinyenv--HarnessTiny-v0" / "random" / "seed_0"
     deadline = time.time() + 120
     while not (run / "checkpoint.json").exists() and killed.poll() is None and time.time() < deadline:
         time.sleep(0.02)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import gymnasium
 import pytest
-from test_harness_tinyenv import ENV_ID
+from support.tinyenv import ENV_ID
 
 from agents.adapters.sb3 import PPOAgent, SACAgent, load_sb3_model
 from leaderboard.harness import cli

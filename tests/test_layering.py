@@ -119,3 +119,14 @@ def test_making_and_stepping_an_env_imports_no_torch_and_no_agents() -> None:
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr[-2000:]
+
+
+def test_no_test_module_imports_another() -> None:
+    """Shared test helpers live in tests/support (or conftest.py), never in another test module."""
+    found = [
+        f"{path.relative_to(ROOT)}:{line} imports {module}"
+        for path in sorted((ROOT / "tests").rglob("*.py"))
+        for line, module in _imported_modules(path, "tests")
+        if module.split(".")[-1].startswith("test_") or module.startswith("test_")
+    ]
+    assert found == []

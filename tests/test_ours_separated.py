@@ -14,7 +14,7 @@ from contextlib import redirect_stdout
 
 import numpy as np
 import pytest
-from benchmark_script import load_benchmark
+from support.benchmarks import load_benchmark
 
 MEASURES = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 

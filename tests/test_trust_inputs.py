@@ -8,8 +8,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from test_harness_smoke import noisy_eval
-from video_files import kinetics_folder
+from support.commands import noisy_eval
+from support.videos import kinetics_folder
 
 from agents.kit.fields import parse_override
 from agents.ours import OursConfig

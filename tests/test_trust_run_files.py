@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_harness_smoke import TESTS, leaderboard, noisy_eval, script
-from test_harness_tinyenv import ENV_ID
+from support.commands import TESTS, leaderboard, noisy_eval, script
+from support.tinyenv import ENV_ID
 
 from leaderboard.harness.protocol import get_protocol
 from leaderboard.harness.workers import RunSpec, run_all
@@ -182,7 +182,7 @@ def test_two_noisy_eval_processes_never_interleave(tmp_path: Path) -> None:
         text=True,
         env=env,
     )
-    run = out / "test_harness_tinyenv--HarnessTiny-v0" / "random" / "seed_0"
+    run = out / "support.tinyenv--HarnessTiny-v0" / "random" / "seed_0"
     deadline = time.time() + 120
     while not (run / "evals.jsonl").exists() and first.poll() is None and time.time() < deadline:
         time.sleep(0.02)

@@ -8,7 +8,7 @@ import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
-from video_files import kinetics_folder, write_video
+from support.videos import kinetics_folder, write_video
 
 from noisy_control.videos import VideoPool, VideoSourceError, files, procedural
 from noisy_control.videos.pool import SPLIT_SALT, LazyClip
