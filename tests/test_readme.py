@@ -1,20 +1,68 @@
-"""The README's ID table and quick start stay in step with the code."""
+"""The README is what a newcomer runs: its commands parse and exist, its task table is the
+registry's, and everything it links is there."""
 
 from __future__ import annotations
 
-from pathlib import Path
+import re
+import shlex
 
-from noisy_control import registry
+import pytest
+from support.benchmarks import BENCHMARKS
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+from leaderboard import cli as leaderboard_cli
+from leaderboard.harness import cli as eval_cli
+
+ROOT = BENCHMARKS.parent
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+PARSERS = {"noisy-eval": eval_cli.build_parser, "noisy-leaderboard": leaderboard_cli.build_parser}
 
 
-def test_readme_names_every_task_of_the_table() -> None:
-    missing = [entry.name for entry in registry.TABLE if entry.name not in README]
-    assert not missing, f"README's ID table lacks {missing}"
+def _load_script(name: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def test_quick_start_commands_exist() -> None:
-    assert "noisy-eval --protocol smoke && noisy-leaderboard runs/" in README
-    assert "bash scripts/test.sh" in README
-    assert "scripts/test.sh" in (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
+def _bash_blocks(section: str) -> list[str]:
+    """The commands of the bash blocks of a README section, one per ``&&``-separated part."""
+    body = README.split(f"## {section}\n", 1)[1].split("\n## ", 1)[0]
+    commands = []
+    for block in re.findall(r"```bash\n(.*?)```", body, re.S):
+        for line in block.splitlines():
+            code = line.split("#", 1)[0].strip()
+            commands += [part.strip() for part in code.split("&&") if part.strip()]
+    return commands
+
+
+def test_the_task_table_is_the_registrys() -> None:
+    tables = _load_script("readme_tables")
+    assert tables.readme_table(README) == tables.task_table(), "run python scripts/readme_tables.py"
+
+
+def test_the_quick_start_is_the_two_commands_ci_runs() -> None:
+    commands = _bash_blocks("Quick start")
+    setup, *main_job = commands[:3]
+    assert setup == "pip install torch==2.13.0 -e ."
+    assert main_job == ["noisy-eval --protocol smoke", "noisy-leaderboard runs/"]
+    assert commands[3:] == ["bash scripts/test.sh"]
+    assert "torch==2.13.0" in (ROOT / "scripts" / "test.sh").read_text()
+    assert "bash scripts/test.sh" in (ROOT / ".ci" / "run").read_text()
+
+
+@pytest.mark.parametrize("section", ["Quick start", "Evaluation"])
+def test_every_console_command_of_the_readme_parses(section: str) -> None:
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    for command in _bash_blocks(section):
+        name, *args = shlex.split(command)
+        if name in PARSERS:
+            assert f'{name} = "' in pyproject, f"{name} is no console script"
+            PARSERS[name]().parse_args(args)  # argparse exits on a flag that does not exist
+
+
+def test_every_file_the_readme_links_exists() -> None:
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README)
+    missing = [link for link in links if "://" not in link and not (ROOT / link).exists()]
+    assert links and missing == []
