@@ -102,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--agents", default=",".join(zoo_agents()), help="comma-separated zoo names")
     parser.add_argument("--checkpoints", type=Path, help="record: save each agent here; compare: load them")
     parser.add_argument("--rtol", type=float, default=0.0, help="relative tolerance of compare (0: bit for bit)")
+    parser.add_argument("--results", help="compare: also write benchmarks/results/NAME.json with the outcome")
+    parser.add_argument("--baseline-commit", help="the commit the record was made on (stored in --results)")
     parser.add_argument(
         "--set", dest="extra", action="append", default=[], metavar="KEY=VALUE",
         help="a further config override (for paths the debug presets leave off, e.g. mi_warmup_updates=0)",
@@ -117,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     before = json.loads(args.file.read_text())
     problems: list[str] = []
+    outcome: dict[str, Any] = {}
     for name in names:
         after = json.loads(json.dumps(fingerprint(name, None, extra)))
         found = _differences(name, before[name], after, args.rtol)
@@ -128,9 +131,18 @@ def main(argv: list[str] | None = None) -> int:
             except Exception as error:  # reported per agent
                 found.append(f"{name}: the old checkpoint does not load: {type(error).__name__}: {error}")
         print(f"{name}: {'same' if not found else f'{len(found)} differences'}", flush=True)
+        outcome[name] = {"same": not found, "differences": found[:20]}
         problems += found
     for line in problems[:50]:
         print("  " + line)
+    if args.results:
+        from results import write_result
+
+        values = {
+            "baseline_commit": args.baseline_commit, "overrides": [*map("=".join, OVERRIDES), *args.extra],
+            "rtol": args.rtol, "checkpoints_loaded": args.checkpoints is not None, "agents": outcome,
+        }  # fmt: skip
+        print(f"wrote {write_result(args.results, values)}")
     return 1 if problems else 0
 
 

@@ -1,5 +1,5 @@
-"""The README is what a newcomer runs: its commands parse and exist, its task table is the
-registry's, and everything it links is there."""
+"""The README is what a newcomer runs: its commands parse and exist, and everything it links is
+there (its task table is checked with the other generated tables, tests/test_doc_tables.py)."""
 
 from __future__ import annotations
 
@@ -17,15 +17,6 @@ README = (ROOT / "README.md").read_text(encoding="utf-8")
 PARSERS = {"noisy-eval": eval_cli.build_parser, "noisy-leaderboard": leaderboard_cli.build_parser}
 
 
-def _load_script(name: str):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def _bash_blocks(section: str) -> list[str]:
     """The commands of the bash blocks of a README section, one per ``&&``-separated part."""
     body = README.split(f"## {section}\n", 1)[1].split("\n## ", 1)[0]
@@ -35,11 +26,6 @@ def _bash_blocks(section: str) -> list[str]:
             code = line.split("#", 1)[0].strip()
             commands += [part.strip() for part in code.split("&&") if part.strip()]
     return commands
-
-
-def test_the_task_table_is_the_registrys() -> None:
-    tables = _load_script("readme_tables")
-    assert tables.readme_table(README) == tables.task_table(), "run python scripts/readme_tables.py"
 
 
 def test_the_quick_start_is_the_two_commands_ci_runs() -> None:

@@ -1,0 +1,77 @@
+"""Benchmark results as data: one JSON file per measurement under ``benchmarks/results/``.
+
+Every file holds what produced it (the command, the commit, the date, the machine and the library
+versions) beside the measured values, so a docs table generated from it says where each number
+came from. A new measurement replaces the old file; git keeps the history.
+
+    from results import write_result        # a benchmark script's directory is on its path
+    write_result("behaviour", {"agents": {...}})
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parent / "results"
+LIBRARIES = ("torch", "numpy", "mujoco", "dm-control", "gymnasium", "scikit-learn", "noisy-control")
+
+
+def _commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(RESULTS.parent), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() or None
+
+
+def provenance() -> dict[str, Any]:
+    """The command, commit, date (UTC), machine and library versions of this process."""
+    versions = {}
+    for name in LIBRARIES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    cpu = platform.processor() or platform.machine()
+    try:
+        model = next(
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        )
+    except (OSError, StopIteration):
+        model = cpu
+    return {
+        "command": " ".join(["python", *sys.argv]),
+        "commit": _commit(),
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "machine": {
+            "cpu": model,
+            "cores": os.cpu_count(),
+            "system": platform.system(),
+            "python": sys.version.split()[0],
+        },
+        "versions": versions,
+    }
+
+
+def write_result(name: str, values: dict[str, Any], folder: Path = RESULTS) -> Path:
+    """Write ``folder/name.json``: the provenance and ``values``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.json"
+    path.write_text(json.dumps({**provenance(), **values}, indent=1, sort_keys=False) + "\n", encoding="utf-8")
+    return path
+
+
+def read_result(name: str, folder: Path = RESULTS) -> dict[str, Any]:
+    return json.loads((folder / f"{name}.json").read_text(encoding="utf-8"))

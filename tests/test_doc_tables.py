@@ -1,0 +1,51 @@
+"""Every generated docs table is what scripts/doc_tables.py writes from the code or the committed
+result files: a table and its source cannot drift apart."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+from support.benchmarks import BENCHMARKS
+
+ROOT = BENCHMARKS.parent
+
+
+def _doc_tables():
+    spec = importlib.util.spec_from_file_location("doc_tables", ROOT / "scripts" / "doc_tables.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+TABLES = _doc_tables().TABLES
+
+
+@pytest.mark.parametrize(("file", "name"), list(TABLES))
+def test_the_table_is_the_generated_one(file: str, name: str) -> None:
+    doc_tables = _doc_tables()
+    current = doc_tables.current_table((ROOT / file).read_text(encoding="utf-8"), name)
+    assert current is not None, f"{file} lacks the markers of {name!r}"
+    assert current == TABLES[(file, name)](), f"{file}: {name} is stale; run python scripts/doc_tables.py"
+
+
+def test_a_changed_result_file_makes_its_table_stale(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    doc_tables = _doc_tables()
+    for path in (ROOT / "benchmarks" / "results").glob("behaviour_*.json"):
+        (tmp_path / path.name).write_text(path.read_text())
+    first = next(tmp_path.glob("behaviour_*.json"))
+    result = json.loads(first.read_text())
+    table = doc_tables.behaviour_table()
+    monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
+    assert doc_tables.behaviour_table() == table
+    result["agents"][next(iter(result["agents"]))]["same"] = False
+    first.write_text(json.dumps(result))
+    assert doc_tables.behaviour_table() != table
+
+
+def test_every_result_file_says_where_it_came_from() -> None:
+    for path in sorted((ROOT / "benchmarks" / "results").glob("*.json")):
+        result = json.loads(path.read_text())
+        assert {"command", "commit", "date", "machine", "versions"} <= set(result), path.name
