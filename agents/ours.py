@@ -49,7 +49,7 @@ class OursConfig(WorldModelConfig, ScaledKL):
     """Conv layers of the noise decoder (paper: 4; ignored when symmetric_decoders)."""
     noise_decoder_width: float = 0.5
     """Channels of the noise decoder as a fraction of decoder_channels (the paper gives only the
-    depths; half width keeps an update of ``ours`` within 1.6x Dreamer's, docs/agents.md)."""
+    depths; half width keeps an update of ``ours`` within its speed budget, docs/agents.md)."""
     symmetric_decoders: bool = False
     """The paper's ablation: the noise decoder as deep as the state decoder (both 8 layers)."""
     composition: Literal["mask", "additive"] = "mask"
