@@ -196,3 +196,42 @@ def test_info_noise_is_the_background_frame_shown() -> None:
         _, _, _, _, info = env.step(np.zeros(6, np.float32))
     assert info["noise"].shape == (64,) and info["noise"].dtype == np.float32
     assert gym.make("NoisyDMC/CheetahRun-noiseless-v0").reset(seed=0)[1]["noise"].shape == (0,)
+
+
+@pytest.mark.parametrize("variant", ["noiseless", "uniform", "diverse"])
+def test_layers_are_the_ground_truth_the_observation_is_composed_of(variant: str) -> None:
+    """``layers=True``: the observation is exactly where(background_mask, video_frame, render),
+    bit for bit, and equals the observation of the same env without layers."""
+    env_id = f"NoisyDMC/CheetahRun-{variant}-v0"
+    kwargs = {"render_quality": "fast", "procedural_videos": 2}
+    with_layers = gym.make(env_id, layers=True, **kwargs)
+    plain = gym.make(env_id, **kwargs)
+    assert "layers" not in plain.spec.kwargs and "layers" not in plain.unwrapped.noise_setup()
+    assert with_layers.spec.kwargs["layers"] is True
+    obs, info = with_layers.reset(seed=5)
+    plain_obs, plain_info = plain.reset(seed=5)
+    assert "layers" not in plain_info
+    rng = np.random.default_rng(0)
+    for step in range(4):
+        layers = info["layers"]
+        mask, render = layers["background_mask"], layers["render"]
+        assert mask.shape == obs.shape[:2] and mask.dtype == bool and render.shape == obs.shape
+        if variant == "noiseless":
+            assert "video_frame" not in layers
+            np.testing.assert_array_equal(obs, render)
+        else:
+            frame = layers["video_frame"]
+            assert frame.shape == obs.shape[:2] and frame.dtype == np.uint8
+            np.testing.assert_array_equal(obs, np.where(mask[..., None], frame[..., None], render))
+            assert mask.any() and (~mask).any()  # both the video and the agent are in the frame
+        np.testing.assert_array_equal(obs, plain_obs)
+        np.testing.assert_array_equal(info["state"], plain_info["state"])
+        if step == 3:
+            break
+        action = rng.uniform(-1, 1, with_layers.action_space.shape).astype(np.float32)
+        obs, *_, info = with_layers.step(action)
+        plain_obs, *_, plain_info = plain.step(action)
+    copy = pickle.loads(pickle.dumps(with_layers.unwrapped))
+    assert "layers" in copy.reset(seed=1)[1]
+    with pytest.raises(ValueError, match="layers must be True or False"):
+        gym.make(env_id, layers=1)

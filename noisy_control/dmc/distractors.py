@@ -61,7 +61,8 @@ class VideoBackground:
         small = cv2.resize(self.current_frame(), (side, side), interpolation=cv2.INTER_AREA)
         return small.reshape(-1).astype(np.float32) / 255.0
 
-    def composite(self, image: np.ndarray) -> np.ndarray:
-        """(H, W, 3) uint8 image with its blue pixels replaced by the current grey frame."""
-        frame = self.current_frame()
-        return np.where(blue_screen_mask(image)[..., None], frame[..., None], image)
+    def composite(self, image: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """(H, W, 3) uint8 image with its background pixels (``mask``, default the blue-screen rule
+        on ``image``) replaced by the current grey frame."""
+        mask = blue_screen_mask(image) if mask is None else mask
+        return np.where(mask[..., None], self.current_frame()[..., None], image)

@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from noisy_control import keywords as kw
 from noisy_control.dmc import physics as dmc_physics
-from noisy_control.dmc.distractors import VideoBackground
+from noisy_control.dmc.distractors import VideoBackground, blue_screen_mask
 from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, configure_quality
 from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS
@@ -33,6 +33,14 @@ class NoisyDMCEnv(NoisyEnv):
     ``info["state"]``: the flattened dm_control observation (true low-dimensional state);
     ``info["noise"]``: the true noise, an 8x8 grey thumbnail of the background frame shown at this
     step, (64,) float32 in [0, 1] (empty for ``noiseless``); ``info["video_index"]``: the clip.
+
+    ``layers=True`` (off by default, and then nothing is computed or recorded) adds the frame's
+    layers, the ground truth behind the observation, as ``info["layers"]``: ``render`` (H, W, 3)
+    uint8, the camera's image before any video; ``background_mask`` (H, W) bool, the pixels the
+    background rule assigns to the video (sky, floor, backdrop); and, with a video (``uniform``
+    and ``diverse``), ``video_frame`` (H, W) uint8, the whole grey frame behind them. The
+    observation is exactly ``where(background_mask, video_frame, render)`` (``noiseless``: the
+    render itself, the mask still marking what the rule would replace).
     """
 
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
@@ -44,6 +52,7 @@ class NoisyDMCEnv(NoisyEnv):
         "camera_id": kw.Integer(-1),
         "render_quality": kw.Choice(RENDER_QUALITIES),
         "procedural_videos": kw.Optional(kw.Integer(1)),
+        "layers": kw.Flag(),
     }
     STREAMS = ("physics", "video")
 
@@ -63,6 +72,7 @@ class NoisyDMCEnv(NoisyEnv):
         uniform_video: int = 0,
         procedural_videos: int | None = None,
         render_mode: str | None = None,
+        layers: bool = False,
     ) -> None:
         kw.check_choice("dm_control task", f"{domain}/{task}", [f"{d}/{t}" for d, t in DMC_SUITE_TASKS])
         values = self._setup(
@@ -70,7 +80,11 @@ class NoisyDMCEnv(NoisyEnv):
             action_repeat=action_repeat, episode_length=episode_length, render_quality=render_quality,
             video_dir=video_dir, video_classes=video_classes, uniform_video=uniform_video,
             procedural_videos=procedural_videos, render_mode=render_mode,
+            **({"layers": layers} if layers is not False else {}),
         )  # fmt: skip
+        # Recorded (in env.spec, noise_setup and pickles) only when on: every ID without it stays
+        # exactly as it was.
+        self._layers: dict[str, np.ndarray] | None = {} if values.get("layers") else None
         self.domain, self.task_name, self.size = domain, task, values["size"]
 
         self._env = dmc_physics.load_task(domain, task)
@@ -133,13 +147,22 @@ class NoisyDMCEnv(NoisyEnv):
         if self._camera is None:
             self._camera = KeptCamera(self._env.physics, *self.size, camera_id=self._camera_id)
         image = self._camera.render()
-        return image if self.background is None else self.background.composite(image)
+        if self._layers is None:
+            return image if self.background is None else self.background.composite(image)
+        mask = blue_screen_mask(image)
+        self._layers = {"render": image, "background_mask": mask}
+        if self.background is None:
+            return image
+        self._layers["video_frame"] = self.background.current_frame().copy()
+        return self.background.composite(image, mask)
 
     def _info(self) -> dict[str, Any]:
         info: dict[str, Any] = {"state": dmc_physics.flat_state(self._observation), "noise": NO_NOISE}
         if self.background is not None:
             info["noise"] = self.background.thumbnail()
             info["video_index"] = self.background.clip_index
+        if self._layers is not None:
+            info["layers"] = {name: layer.copy() for name, layer in self._layers.items()}
         return info
 
     def close(self) -> None:
