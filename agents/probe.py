@@ -4,7 +4,9 @@
 from the posterior features ([belief, posterior sample]) of s and of z to the true state
 (``info["state"]``) and, where the env exposes it, the true noise (``info["noise"]``); it reports
 R2 on held-out episodes. ``reconstruction_grid(agent, env, out_png)`` draws observation,
-state-decoder image, noise-decoder image and mask of one episode (the paper's appendix table 5).
+state-decoder image, noise-decoder image and mask of one episode (the paper's appendix table 5);
+``reconstruction_numbers(agent, env)`` makes that table measurable against the frame's true
+layers (NoisyDMC).
 ``load_saved_agent(path)`` rebuilds what ``Agent.save(path)`` wrote, through the zoo's table.
 
 The harness runs these at the end of a run and writes ``probe.json``; ``noisy-probe`` (in the
@@ -31,15 +33,18 @@ def collect_episodes(agent: Any, env: Any, episodes: int, seed: int = 12345) -> 
 
     Returns obs (E, T, H, W, 3) uint8, action (E, T, A) (a_{t-1}, zero at t = 0, in the model's
     [-1, 1] range), reward (E, T) (r_t, zero at t = 0), is_first (E, T), state (E, T, S) and
-    noise (E, T, K) (K = 0 if absent).
+    noise (E, T, K) (K = 0 if absent); with an env that gives ``info["layers"]`` (NoisyDMC's
+    ``layers=True``) also ``layer_<name>`` (E, T, ...) for each layer.
     """
     runs: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "reward", "state", "noise")}
+    layers: dict[str, list[np.ndarray]] = {}
     for e in range(episodes):
         obs, info = env.reset(seed=seed + e)
         action_size = env.action_space.shape[0]
         rows = {"obs": [obs], "action": [np.zeros(action_size, np.float32)], "reward": [np.float32(0)]}
         rows["state"] = [np.asarray(info.get("state", np.zeros(0)), np.float32)]
         rows["noise"] = [np.asarray(info.get("noise", np.zeros(0)), np.float32)]
+        episode_layers = {name: [layer] for name, layer in info.get("layers", {}).items()}
         state, done = None, False
         while not done:
             action, state = agent.predict(obs, state, np.array([state is None]), deterministic=False)
@@ -50,8 +55,13 @@ def collect_episodes(agent: Any, env: Any, episodes: int, seed: int = 12345) -> 
             rows["action"].append(state[-1][0])
             rows["state"].append(np.asarray(info.get("state", np.zeros(0)), np.float32))
             rows["noise"].append(np.asarray(info.get("noise", np.zeros(0)), np.float32))
+            for name, layer in info.get("layers", {}).items():
+                episode_layers[name].append(layer)
         for key in runs:
             runs[key].append(np.stack(rows[key]))
+        for name, frames in episode_layers.items():
+            layers.setdefault(f"layer_{name}", []).append(np.stack(frames))
+    runs.update(layers)
     length = min(len(r) for r in runs["obs"])  # equal-length episodes; trim defensively
     out = {k: np.stack([r[:length] for r in v]) for k, v in runs.items()}
     out["is_first"] = np.zeros(out["obs"].shape[:2], bool)
@@ -190,6 +200,71 @@ def load_saved_agent(path: str | Path, env: Any | None = None) -> Any:
 
 
 # ---------------------------------------------------------------------------------------------
+# Reconstruction in numbers: what each decoder draws, against the frame's true layers
+
+
+def layered_env(env: Any) -> Any | None:
+    """A copy of ``env`` that also returns its frame's layers (NoisyDMC's ``layers=True``), or
+    None when the env has no such keyword."""
+    import gymnasium as gym
+
+    spec = getattr(env, "spec", None)
+    keywords = getattr(type(getattr(env, "unwrapped", env)), "KEYWORDS", {})
+    if spec is None or "layers" not in keywords:
+        return None
+    return gym.make(spec.id, **{**spec.kwargs, "layers": True})
+
+
+def _mse(image: np.ndarray, target: np.ndarray, where: np.ndarray) -> float | None:
+    """Mean squared error in [0, 1] units over the pixels ``where`` (..., H, W) of (..., H, W, 3)."""
+    if not where.any():
+        return None
+    return float((((image.astype(np.float64) - target) / 255.0) ** 2)[where].mean())
+
+
+def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 777) -> dict[str, float | None]:
+    """How much of the agent and of the video each decoder image draws, on ``episodes`` test
+    episodes of an env with true layers (NoisyDMC; {} for other envs).
+
+    Keys (mean squared error per pixel and channel, images in [0, 1]): ``recon_mse_observation``
+    (the reconstruction against the observation, every agent); for models that draw a state and a
+    noise image, ``recon_mse_agent_from_{state,noise}_image`` (against the true render on the
+    pixels the background rule leaves to the agent and the scene's structure: low for the image
+    that draws the agent) and ``recon_mse_video_from_{state,noise}_image`` (against the true video
+    frame on the background: low for the image that draws the video; absent for ``noiseless``);
+    for mask-composing models ``recon_mask_iou``, the intersection over union of the learned mask
+    (> 0.5: the state image's pixels) with the true non-background pixels.
+    """
+    layered = layered_env(env)
+    if layered is None:
+        return {}
+    try:
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            data = collect_episodes(agent, layered, episodes, seed)
+            images = [decoded_images(agent, data, episode) for episode in range(episodes)]
+    finally:
+        layered.close()
+    stacked = {key: np.stack([image[key] for image in images]) for key in images[0]}
+    render, background = data["layer_render"], data["layer_background_mask"]
+    agent_pixels = ~background
+    out: dict[str, float | None] = {
+        "recon_mse_observation": _mse(stacked["reconstruction"], data["obs"], agent_pixels | background)
+    }
+    if "state" in stacked and "noise" in stacked:
+        for name in ("state", "noise"):
+            out[f"recon_mse_agent_from_{name}_image"] = _mse(stacked[name], render, agent_pixels)
+            if "layer_video_frame" in data:
+                video = np.repeat(data["layer_video_frame"][..., None], 3, -1)
+                out[f"recon_mse_video_from_{name}_image"] = _mse(stacked[name], video, background)
+    if "mask" in stacked:
+        learned = stacked["mask"][..., 0] > 127
+        union = (learned | agent_pixels).sum()
+        out["recon_mask_iou"] = float((learned & agent_pixels).sum() / union) if union else None
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
 # Reconstruction grid
 
 
@@ -259,6 +334,7 @@ __all__ = [
     "load_saved_agent",
     "probe_agent",
     "reconstruction_grid",
+    "reconstruction_numbers",
     "supports_class",
     "supports_probe",
 ]

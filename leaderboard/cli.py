@@ -144,6 +144,9 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
         )
         shown = ", ".join(f"{k}={float(probe[k]):.3f}" for k in r2)
         lines.append(f"- probe {name}: {shown} (env step {probe.get('env_step')}, split {probe.get('split')})")
+        recon = sorted(k for k in probe if k.startswith("recon_") and isinstance(probe[k], int | float))
+        if recon:
+            lines.append("  reconstruction: " + ", ".join(f"{k}={float(probe[k]):.4f}" for k in recon))
         grid = run.run_dir.grid_path
         if plots is not None and grid.exists():
             png = plots / f"reconstruction_{slug(run.env_id)}_{run.agent}_s{run.seed}.png"

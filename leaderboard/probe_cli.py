@@ -44,6 +44,7 @@ def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> d
     try:
         agent = cls.load(run.agent_path(pointer), env=env)
         numbers = probe.probe_agent(agent, env, episodes=episodes, seed=seed)
+        numbers.update(probe.reconstruction_numbers(agent, env))
         probe.reconstruction_grid(agent, env, grid or run.grid_path, seed=seed)
     finally:
         env.close()
@@ -59,6 +60,7 @@ def probe_saved_agent(path: Path, episodes: int, seed: int, grid: Path | None) -
     agent = probe.load_saved_agent(path)
     try:
         numbers = probe.probe_agent(agent, agent.env, episodes=episodes, seed=seed)
+        numbers.update(probe.reconstruction_numbers(agent, agent.env))
         if grid is not None:
             probe.reconstruction_grid(agent, agent.env, grid, seed=seed)
     finally:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from agents.probe import probe_r2
 
@@ -30,3 +31,65 @@ def test_features_without_the_target_score_near_zero() -> None:
     for kind in ("linear", "mlp"):
         mean, _ = probe_r2(noise[:900], y[:900], noise[900:], y[900:], kind=kind)
         assert mean < 0.05, (kind, mean)
+
+
+def _debug_agent(name: str, env):
+    from agents.zoo import agent_class
+
+    cls = agent_class(name)
+    return cls.build(env, cls.config_preset("debug"))
+
+
+DMC_KWARGS = {"render_quality": "fast", "procedural_videos": 2, "episode_length": 16}
+
+
+def test_reconstruction_numbers_of_a_two_image_model_on_noisydmc() -> None:
+    import gymnasium as gym
+
+    from agents import probe
+
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", split="test", **DMC_KWARGS)
+    numbers = probe.reconstruction_numbers(_debug_agent("ours", env), env, episodes=2)
+    assert set(numbers) == {
+        "recon_mse_observation", "recon_mask_iou", "recon_mse_agent_from_state_image",
+        "recon_mse_agent_from_noise_image", "recon_mse_video_from_state_image", "recon_mse_video_from_noise_image",
+    }  # fmt: skip
+    assert all(0.0 <= value <= 1.0 for value in numbers.values())
+    one_image = probe.reconstruction_numbers(_debug_agent("dreamer", env), env, episodes=1)
+    assert set(one_image) == {"recon_mse_observation"}
+    dot = gym.make("NoisySynthetic/Dot-diverse-v0")
+    assert probe.reconstruction_numbers(_debug_agent("ours", dot), dot) == {}  # no true layers there
+
+
+def test_reconstruction_numbers_score_decoders_that_draw_the_truth(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Decoders drawing exactly the true layers score 0 error and IoU 1; swapped, they score the
+    error of the other layer and the complement's IoU: the numbers tell the two apart."""
+    import gymnasium as gym
+
+    from agents import probe
+
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", split="test", **DMC_KWARGS)
+    agent = _debug_agent("ours", env)
+    collect = probe.collect_episodes
+
+    def truth(swapped: bool):
+        def decoded(agent, data, episode=0):
+            render = data["layer_render"][episode]
+            video = np.repeat(data["layer_video_frame"][episode][..., None], 3, -1)
+            agent_mask = np.repeat((~data["layer_background_mask"][episode])[..., None], 3, -1)
+            state, noise = (video, render) if swapped else (render, video)
+            mask = (~agent_mask if swapped else agent_mask).astype(np.uint8) * 255
+            return {"observation": data["obs"][episode], "reconstruction": data["obs"][episode],
+                    "state": state, "noise": noise, "mask": mask}  # fmt: skip
+
+        return decoded
+
+    monkeypatch.setattr(probe, "collect_episodes", collect)
+    monkeypatch.setattr(probe, "decoded_images", truth(False))
+    right = probe.reconstruction_numbers(agent, env, episodes=1)
+    assert right["recon_mse_observation"] == 0.0 and right["recon_mask_iou"] == 1.0
+    assert right["recon_mse_agent_from_state_image"] == 0.0 and right["recon_mse_video_from_noise_image"] == 0.0
+    monkeypatch.setattr(probe, "decoded_images", truth(True))
+    wrong = probe.reconstruction_numbers(agent, env, episodes=1)
+    assert wrong["recon_mse_agent_from_noise_image"] == 0.0 and wrong["recon_mse_video_from_state_image"] == 0.0
+    assert wrong["recon_mse_agent_from_state_image"] > 0.01 and wrong["recon_mask_iou"] == 0.0

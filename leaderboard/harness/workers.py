@@ -290,6 +290,7 @@ def _probe(
     start = time.perf_counter()
     try:
         numbers = probe.probe_agent(agent, env, episodes=max(protocol.probe_episodes, 2))
+        numbers.update(probe.reconstruction_numbers(agent, env))
         if grid is not None:
             probe.reconstruction_grid(agent, env, grid)
     except Exception as error:  # the run's results stand; noisy-probe RUN_DIR can try again
