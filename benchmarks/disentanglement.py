@@ -77,6 +77,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--env-kwarg", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json (per-run values)")
     p.add_argument(
         "--reprobe",
         action="store_true",
@@ -227,6 +228,14 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in envs:
         pairs = [(spec, result) for spec, result in zip(specs, results, strict=True) if spec.env_id == env_id]
         reports[env_id] = report_env(args, env_id, agents, pairs, minutes, out)
+    if args.results:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from results import write_result
+
+        settings = {"steps": args.steps, "eval_every": protocol.eval_every, "eval_episodes": args.eval_episodes,
+                    "probe_episodes": args.probe_episodes, "seeds": args.seeds, "agent_preset": "debug",
+                    "overrides": [f"{k}={v}" for k, v in args.overrides]}  # fmt: skip
+        print(f"wrote {write_result(args.results, {'settings': settings, 'envs': reports})}", file=sys.stderr)
     if args.json:
         print(json.dumps(reports if len(envs) > 1 else reports[envs[0]]))
     else:
@@ -260,8 +269,24 @@ def report_env(
         + f"; {minutes:.1f} min with {args.workers} workers; runs in {out}"
     )
     specs, results = [spec for spec, _ in pairs], [result for _, result in pairs]
+    runs = []
+    for spec, result in pairs:
+        run = RunDir(spec.run_dir)
+        rows = run.read_evals()[0] if result.state == "done" else []
+        probe = run.read_probe() if result.state == "done" else None
+        runs.append(
+            {
+                "agent": spec.agent, "seed": spec.seed, "state": result.state,
+                "final_return": float(rows[-1]["mean"]) if rows else None,
+                "returns": rows[-1]["returns"] if rows else None,
+                "train_and_eval_seconds": float(rows[-1]["elapsed_seconds"]) if rows else None,
+                "probe": {k: v for k, v in (probe or {}).items() if not k.startswith("dims_")},
+            }
+        )  # fmt: skip
     return {
         "title": title,
+        "env_kwargs": env_kwargs,
+        "runs": runs,
         "summary": summarise(probes),
         "per_seed": probes,
         "returns": final_returns(specs, results),
