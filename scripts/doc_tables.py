@@ -4,9 +4,9 @@
     python scripts/doc_tables.py --check  # exit 1 when a table is not the generated one
 
 Each table sits between ``<!-- generated: NAME ... -->`` and ``<!-- end: NAME -->`` in its file:
-the README's task table from the registry (``noisy_control.registry.TABLE``), the behaviour
-check's table from ``benchmarks/results/behaviour_*.json``. ``tests/test_doc_tables.py`` fails
-when a table differs from what this script writes.
+the README's task table from the registry (``noisy_control.registry.TABLE``), the harness's
+protocol presets, the behaviour check's table from ``benchmarks/results/behaviour_*.json``.
+``tests/test_doc_tables.py`` fails when a table differs from what this script writes.
 """
 
 from __future__ import annotations
@@ -78,10 +78,33 @@ def behaviour_table() -> str:
     return "\n".join(lines)
 
 
+def protocol_table() -> str:
+    """The harness's protocol presets (``leaderboard.harness.protocol.PROTOCOLS``)."""
+    from leaderboard.harness.protocol import PROTOCOLS
+
+    def short(n: int) -> str:
+        return f"{n // 1_000_000}M" if n >= 1_000_000 else f"{n // 1_000}k" if n >= 1_000 else str(n)
+
+    lines = [
+        "| preset | env steps | eval every | episodes x env steps | seeds | agent preset | probe episodes "
+        "| default envs |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, p in PROTOCOLS.items():
+        envs = ", ".join(f"`{e}`" for e in p.default_envs) or "suite `paper-diverse`"
+        label = f"`{name}`" + (" (default)" if name == "paper" else "")
+        lines.append(
+            f"| {label} | {short(p.total_steps)} | {short(p.eval_every)} | {p.eval_episodes} x {p.episode_steps} | "
+            f"{p.seeds} | {p.agent_preset} | {p.probe_episodes} | {envs} |"
+        )
+    return "\n".join(lines)
+
+
 # (file, table name) -> the generator of its table
 TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("README.md", "task table"): task_table,
     ("docs/development.md", "behaviour checks"): behaviour_table,
+    ("docs/harness.md", "protocol presets"): protocol_table,
 }
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 import gymnasium
@@ -109,3 +110,21 @@ def test_tensorboard_scalars_and_summary(tmp_path: Path) -> None:
     assert list(run.tensorboard_dir.glob("events.out.tfevents.*"))
     table = summary_table([result])
     assert "final mean" in table.splitlines()[0] and f"{result.final_mean:.2f}" in table
+
+
+def test_local_workers_share_the_cores_unless_the_user_set_threads(monkeypatch: pytest.MonkeyPatch) -> None:
+    import torch
+
+    from leaderboard.harness.workers import share_cores
+
+    threads = torch.get_num_threads()
+    try:
+        for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            monkeypatch.delenv(name, raising=False)
+        share_cores(1)
+        assert os.environ["OMP_NUM_THREADS"] == "1" and torch.get_num_threads() == 1
+        monkeypatch.setenv("OMP_NUM_THREADS", "2")
+        share_cores(1)
+        assert os.environ["OMP_NUM_THREADS"] == "2" and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(threads)

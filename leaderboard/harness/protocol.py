@@ -108,6 +108,8 @@ PROTOCOLS: Mapping[str, Protocol] = {
         seeds=1,
         agent_preset="debug",
         default_envs=(SMOKE_ENV,),
+        # A pipeline check: enough held-out episodes for the probe to run, not to rank agents.
+        probe_episodes=6,
     ),
 }
 

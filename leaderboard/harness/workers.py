@@ -11,6 +11,7 @@ import functools
 import logging
 import os
 import shutil
+import sys
 import time
 import traceback
 from collections.abc import Sequence
@@ -62,6 +63,16 @@ class RunSpec:
 def available_cores() -> int:
     """The CPU cores this process may use."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def share_cores(threads: int) -> None:
+    """Give this worker process ``threads`` intra-op threads (torch, OpenMP, MKL), unless the
+    user set them: N runs side by side on C cores each take C // N, as N processes with C threads
+    each thrash (measured: a smoke run's updates several times slower)."""
+    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, str(threads))
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
 
 def _eval_vector_env(spec: RunSpec) -> Any:
@@ -334,7 +345,10 @@ def _run_local(specs: Sequence[RunSpec], workers: int) -> list[RunResult]:
 
     # spawn, not fork: torch/MuJoCo/EGL state must not be copied into the children.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    threads = max(1, available_cores() // workers)
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=share_cores, initargs=(threads,)
+    ) as pool:
         futures = [pool.submit(execute_run, s) for s in specs]
         results = []
         for spec, future in zip(specs, futures, strict=True):
