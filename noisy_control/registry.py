@@ -17,7 +17,7 @@ SPLITS: tuple[str, ...] = ("train", "test")
 VERSION = 0
 
 # dm_control 1.0.41's suite.ALL_TASKS, written out so registering needs no dm_control import;
-# tests/test_registry.py checks it against the installed suite.
+# tests/noisy_control/test_registry.py checks it against the installed suite.
 DMC_SUITE_TASKS: tuple[tuple[str, str], ...] = (
     ("acrobot", "swingup"), ("acrobot", "swingup_sparse"), ("ball_in_cup", "catch"),
     ("cartpole", "balance"), ("cartpole", "balance_sparse"), ("cartpole", "swingup"),

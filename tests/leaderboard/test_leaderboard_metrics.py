@@ -16,7 +16,7 @@ from leaderboard.reported import REPORTED_DIR, TABLES, load_reported
 # default is the project's shared reference folder beside a checkout) to check the transcription.
 PAPER = Path(
     os.environ.get(
-        "NOISY_CONTROL_PAPER_TEXT", Path(__file__).resolve().parents[2] / "shared" / "reference" / "paper.txt"
+        "NOISY_CONTROL_PAPER_TEXT", Path(__file__).resolve().parents[3] / "shared" / "reference" / "paper.txt"
     )
 )
 
