@@ -11,7 +11,7 @@
   weights are set, TIA's noise-only reconstruction, an s-z independence term and TIA's
   adversarial reward term on z (the noise RSSM alone is pushed to make the reward unpredictable
   from z by a reward head fitted on detached z features; its own optimiser);
-- actor and critic on imagined state-only trajectories (part 0).
+- actor and critic on imagined state-only trajectories (the part "state").
 """
 
 from __future__ import annotations

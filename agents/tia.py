@@ -1,7 +1,7 @@
 """TIA, Task Informed Abstractions (Fu et al., ICML 2021) on the shared kit.
 
 Two full streams, each with its own conv encoder and RSSM (both priors take the action):
-part 0 = task stream, part 1 = distractor stream. Decoders:
+parts "task" and "distractor". Decoders:
 
 - each stream's mask decoder gives RGB (..., 3, H, W) and 3 mask-feature channels; a learned
   1x1 conv + sigmoid over the 6 mask features of both gives m (..., 1, H, W) and the joint image

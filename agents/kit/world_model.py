@@ -1,8 +1,10 @@
 """The shared world-model skeleton: encoder, latent parts (RSSMs), decoder(s), heads, optimisers,
 and the one loss scaffold.
 
-A world model's latent is a tuple of ``LatentState``, one per RSSM part (Dreamer has one part;
-``ours`` has state and noise; DenoisedMDP x, y and optionally z; TIA task and distractor).
+A world model's latent is a tuple of ``LatentState``, one per RSSM part in the order of its
+``part_names`` (Dreamer: state; ``ours``: state and noise; DenoisedMDP: x, y and optionally z;
+TIA: task and distractor; IFactor: s1-s4); ``parts[name]``, ``latent(latents, name)`` and
+``index(name)`` address a part by its name.
 Subclasses define ``step`` (one filtering step of all parts), ``decode`` (latents -> images) and
 ``kl_weights``; what differs between agents beyond that is declared, not re-coded:
 
@@ -12,8 +14,8 @@ Subclasses define ``step`` (one filtering step of all parts), ``decode`` (latent
   ``part_kl`` and free nats per element or after the mean) and ``auxiliary_terms``; agents
   override only the piece their paper changes;
 - ``reward_parts``: the parts with a reward head; the predicted reward is the sum of their heads
-  (DenoisedMDP: x and y; everyone else: part 0);
-- ``policy_parts``: the parts the actor and critic read and imagination steps (part 0, or
+  (DenoisedMDP: x and y; IFactor: s1 and s2 through one head; everyone else: the first part);
+- ``policy_parts``: the parts the actor and critic read and imagination steps (one, or
   several imagined together through ``imagine_step``); imagined rewards sum the heads of the
   policy parts only;
 - ``probe_parts``: which parts the disentanglement probe reads as s and as z;
@@ -94,7 +96,7 @@ class SummedHeads(nn.Module):
 
 
 class WorldModel(nn.Module, abc.ABC):
-    """Encoder + RSSM parts + decoders + reward head p(r_t | part-0 features).
+    """Encoder + RSSM parts (named by ``part_names``) + decoders + reward heads on ``reward_parts``.
 
     Inputs of ``loss``: observations (T, B, H, W, 3) uint8, actions (T, B, A) (a_{t-1}, the action
     that led to o_t, zero at episode starts), rewards (T, B), is_first (T, B) bool and
