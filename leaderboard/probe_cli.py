@@ -22,8 +22,9 @@ from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.registry import lookup
 
 
-def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> dict[str, Any]:
-    """Probe a harness run's newest checkpoint; writes probe.json (and the grid) into the run."""
+def load_run_agent(run: RunDir) -> tuple[Any, Any, Protocol, dict[str, Any]]:
+    """A harness run's newest checkpoint as (agent, its test env, protocol, checkpoint pointer);
+    the class comes from the zoo's table and the env must be one of this package's IDs."""
     from agents import probe
     from agents.zoo import agent_class
 
@@ -42,7 +43,18 @@ def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> d
     protocol = Protocol.from_dict(config["protocol"])
     env = make_env(env_id, protocol.test_split, protocol.episode_steps, dict(config.get("env_kwargs") or {}))
     try:
-        agent = cls.load(run.agent_path(pointer), env=env)
+        return cls.load(run.agent_path(pointer), env=env), env, protocol, pointer
+    except Exception:
+        env.close()
+        raise
+
+
+def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> dict[str, Any]:
+    """Probe a harness run's newest checkpoint; writes probe.json (and the grid) into the run."""
+    from agents import probe
+
+    agent, env, protocol, pointer = load_run_agent(run)
+    try:
         numbers = probe.probe_agent(agent, env, episodes=episodes, seed=seed)
         numbers.update(probe.reconstruction_numbers(agent, env))
         probe.reconstruction_grid(agent, env, grid or run.grid_path, seed=seed)

@@ -1,0 +1,109 @@
+"""The paper's table 5 as a picture per task: a row per agent of a set of runs, columns
+observation | reconstruction | state image | noise image | mask, at a few time steps of one
+test-split episode (the same episode, by seed, for every agent).
+
+    python scripts/table5_figures.py runs/dmc-10k --out assets/dmc_evidence     # seed 0 of each agent
+    python scripts/table5_figures.py runs/dmc-10k --seed 1 --steps 3
+
+Each agent is its run's newest checkpoint (``noisy-probe``'s loading: zoo classes only, this
+package's env IDs only). An agent with one image (``dreamer``, ``dreamerv3``, ``denoised-mdp``,
+``ifactor``) has its state, noise and mask cells blank. Writes ``OUT/table5_<Task>.png`` per task.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+COLUMNS = ("observation", "reconstruction", "state", "noise", "mask")
+LABEL_WIDTH, SCALE, BLANK = 110, 2, 40  # pixels; cells are scaled 2x; grey level of a blank cell
+
+
+def agent_row(run_dir: Path, steps: int, episode_seed: int) -> tuple[str, str, list[np.ndarray]]:
+    """(env id, agent name, cells): each column's image at ``steps`` evenly spaced time steps."""
+    import torch
+
+    from agents import probe
+    from leaderboard.probe_cli import load_run_agent
+    from leaderboard.rundir import RunDir
+
+    run = RunDir(run_dir)
+    config = run.read_config() or {}
+    agent, env, _, _ = load_run_agent(run)
+    try:
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(episode_seed)
+            data = probe.collect_episodes(agent, env, 1, episode_seed)
+            images = probe.decoded_images(agent, data)
+    finally:
+        env.close()
+    times = np.linspace(0, data["obs"].shape[1] - 1, steps + 2).astype(int)[1:-1]
+    size = data["obs"].shape[2:4]
+    cells = []
+    for column in COLUMNS:
+        frames = images.get(column)
+        strip = [frames[t] if frames is not None else np.full((*size, 3), BLANK, np.uint8) for t in times]
+        cells.append(np.concatenate([np.pad(f, ((1, 1), (1, 1), (0, 0))) for f in strip], 1))
+    return str(config["env_id"]), str(config["agent"]), cells
+
+
+def _label(text: str, height: int, width: int) -> np.ndarray:
+    image = np.zeros((height, width, 3), np.uint8)
+    cv2.putText(image, text, (3, height // 2 + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+    return image
+
+
+def figure(rows: list[tuple[str, list[np.ndarray]]]) -> np.ndarray:
+    """The grid: a header row of column names, then a labelled row per agent."""
+    scaled = [(name, [cv2.resize(c, None, fx=SCALE, fy=SCALE, interpolation=cv2.INTER_NEAREST) for c in cells])
+              for name, cells in rows]  # fmt: skip
+    widths = [cell.shape[1] for cell in scaled[0][1]]
+    header = np.concatenate(
+        [_label("", 20, LABEL_WIDTH), *(_label(c, 20, w) for c, w in zip(COLUMNS, widths, strict=True))], 1
+    )
+    body = [np.concatenate([_label(name, cells[0].shape[0], LABEL_WIDTH), *cells], 1) for name, cells in scaled]
+    return np.concatenate([header, *body], 0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path, help="a folder of noisy-eval run directories")
+    parser.add_argument("--out", type=Path, default=Path("assets/dmc_evidence"))
+    parser.add_argument("--seed", type=int, default=0, help="which seed's run of each agent")
+    parser.add_argument("--steps", type=int, default=2, help="time steps shown per column")
+    parser.add_argument("--episode-seed", type=int, default=12345)
+    args = parser.parse_args(argv)
+    from agents.zoo import AGENTS
+    from leaderboard.rundir import RunDir
+
+    order = {name: i for i, name in enumerate(AGENTS)}
+    by_env: dict[str, list[tuple[str, list[np.ndarray]]]] = {}
+    for run in RunDir.find(args.runs):
+        config = run.read_config() or {}
+        if config.get("seed") != args.seed or config.get("agent") not in order or run.read_checkpoint() is None:
+            continue
+        try:
+            env_id, agent, cells = agent_row(run.root, args.steps, args.episode_seed)
+        except ValueError as error:  # an agent without a world model (random, SB3): no row
+            print(f"skipped {run.root}: {error}", file=sys.stderr)
+            continue
+        by_env.setdefault(env_id, []).append((agent, cells))
+    args.out.mkdir(parents=True, exist_ok=True)
+    for env_id, rows in by_env.items():
+        rows.sort(key=lambda row: order[row[0]])
+        task = env_id.split("/")[-1].split("-")[0]
+        path = args.out / f"table5_{task}.png"
+        ok, encoded = cv2.imencode(".png", cv2.cvtColor(figure(rows), cv2.COLOR_RGB2BGR))
+        if not ok:
+            raise RuntimeError("OpenCV could not encode the figure")
+        path.write_bytes(encoded.tobytes())
+        print(f"wrote {path} ({len(rows)} agents)")
+    return 0 if by_env else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
