@@ -7,6 +7,7 @@ zoo and the probe, which serve every agent, look agents up (by name, through the
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -128,6 +129,12 @@ def test_no_test_module_imports_another() -> None:
         for path in sorted((ROOT / "tests").rglob("*.py"))
         for line, module in _imported_modules(path, "tests")
         if module.split(".")[-1].startswith("test_") or module.startswith("test_")
+    ]
+    # Code a test hands to a subprocess as a string is imported there: the same rule holds.
+    found += [
+        f"{path.relative_to(ROOT)} hands a subprocess an import of a test module"
+        for path in sorted((ROOT / "tests").rglob("*.py"))
+        if path.name != "test_layering.py" and re.search(r"(from|import) test_\w+", path.read_text(encoding="utf-8"))
     ]
     assert found == []
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import pickle
 import subprocess
 import sys
@@ -11,27 +10,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from support.commands import TESTS
+from support.rollouts import rollout_digest
 
 import noisy_control
 from noisy_control import registry
 
 # The paper's IDs at default visuals here; every registered ID (fast visuals) in test_every_task.py.
 PAPER_IDS = noisy_control.list_ids(tag="paper")
-
-
-def rollout_digest(env: gym.Env, seed: int, steps: int = 4) -> tuple[str, list[np.ndarray]]:
-    """Hash of every observation and the true states of a short seeded rollout."""
-    digest = hashlib.sha256()
-    obs, info = env.reset(seed=seed)
-    action_rng = np.random.default_rng(seed)
-    digest.update(obs.tobytes())
-    states = [info["state"]]
-    for _ in range(steps):
-        action = action_rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
-        obs, _, _, _, info = env.step(action)
-        digest.update(obs.tobytes())
-        states.append(info["state"])
-    return digest.hexdigest(), states
 
 
 @pytest.mark.parametrize("env_id", PAPER_IDS)
@@ -54,8 +40,8 @@ def test_same_seed_same_bytes(env_id: str) -> None:
 def test_same_bytes_in_another_process() -> None:
     env_id = "NoisyDMC/FingerSpin-diverse-v0"
     code = (
-        "import gymnasium as gym, sys; sys.path.insert(0, 'tests')\n"
-        "from test_dmc_env import rollout_digest\n"
+        f"import gymnasium as gym, sys; sys.path.insert(0, {str(TESTS)!r})\n"
+        "from support.rollouts import rollout_digest\n"
         f"print(rollout_digest(gym.make({env_id!r}), 3)[0])\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
