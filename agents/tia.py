@@ -125,7 +125,7 @@ class TIAWorldModel(WorldModel):
         def decoder(features: int, channels: int) -> ConvDecoder:
             return ConvDecoder(
                 features, self.image_size, cfg.decoder_channels, cfg.decoder_depth, channels, cfg.embedding_size,
-                relu_after_linear=False,
+                activation_after_linear=False,
             )  # fmt: skip
 
         self.task_decoder = decoder(task.feature_size, 6)

@@ -24,7 +24,7 @@ from torch import nn
 from torch.distributions import Independent, Normal
 
 from agents.dreamerv3.config import DreamerV3Config
-from agents.dreamerv3.networks import CategoricalRSSM, Decoder, Encoder, mlp, zero_output
+from agents.dreamerv3.networks import CategoricalRSSM, Decoder, encoder, mlp, zero_output
 from agents.dreamerv3.ops import TWOHOT_BINS, kl_balance, normalise_returns, twohot_bins, twohot_loss, twohot_mean
 from agents.kit.agent import WorldModelAgent
 from agents.kit.imagination import ActorCritic, frozen
@@ -65,7 +65,7 @@ class DreamerV3WorldModel(WorldModel):
     config: DreamerV3Config
 
     def build_encoder(self) -> nn.Module:
-        return Encoder(self.image_size, self.config.cnn_depth)
+        return encoder(self.image_size, self.config.cnn_depth)
 
     def build_parts(self) -> list[CategoricalRSSM]:  # type: ignore[override]
         cfg = self.config

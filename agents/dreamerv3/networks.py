@@ -1,5 +1,9 @@
-"""DreamerV3's networks: LayerNorm + SiLU everywhere, a categorical RSSM with a LayerNorm GRU.
+"""DreamerV3's networks: the kit's blocks with LayerNorm + SiLU, a categorical RSSM with a
+LayerNorm GRU.
 
+The encoder is the kit's ``ConvEncoder`` with DreamerV3's channels (depth, 2 depth, ... down to
+``min_resolution``), padding 1 and no projection; the decoder mirrors it from a linear layer to
+the coarsest map (DreamerV3's layout, where the kit's decoder starts from a 1x1 map).
 Shapes: images (..., 3, H, W) float; features (..., F); the categorical state is kept flat,
 (..., groups * classes) one-hot samples, so the kit's ``LatentState`` and ``RSSM.features``
 serve it unchanged.
@@ -11,20 +15,16 @@ import torch
 from torch import nn
 
 from agents.dreamerv3.ops import straight_through_sample, unimix_probs
-from agents.kit.networks import check_image_size
+from agents.kit import networks
+from agents.kit.networks import ConvEncoder, block, check_image_size
 from agents.kit.rssm import LatentState, zero_latent
+
+NORM, ACTIVATION = "layer", "silu"
 
 
 def mlp(in_size: int, out_size: int | None, units: int, layers: int) -> nn.Sequential:
-    """``layers`` x (Linear, LayerNorm, SiLU), then a Linear to ``out_size`` (none if None)."""
-    modules: list[nn.Module] = []
-    size = in_size
-    for _ in range(layers):
-        modules += [nn.Linear(size, units, bias=False), nn.LayerNorm(units), nn.SiLU()]
-        size = units
-    if out_size is not None:
-        modules.append(nn.Linear(size, out_size))
-    return nn.Sequential(*modules)
+    """The kit's ``mlp`` with LayerNorm + SiLU blocks."""
+    return networks.mlp(in_size, out_size, units, layers, NORM, ACTIVATION)
 
 
 def zero_output(module: nn.Sequential) -> nn.Sequential:
@@ -35,17 +35,6 @@ def zero_output(module: nn.Sequential) -> nn.Sequential:
     return module
 
 
-class ChannelNorm(nn.Module):
-    """LayerNorm over the channels of each pixel: (N, C, H, W)."""
-
-    def __init__(self, channels: int) -> None:
-        super().__init__()
-        self.norm = nn.LayerNorm(channels)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.norm(x.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)
-
-
 def _stages(image_size: int, min_resolution: int) -> int:
     stages, side = 0, image_size
     while side // 2 >= min_resolution:
@@ -53,30 +42,17 @@ def _stages(image_size: int, min_resolution: int) -> int:
     return stages
 
 
-class Encoder(nn.Module):
-    """Images (..., 3, H, W) -> (..., E): k4 s2 convs (depth, 2 depth, ...) with ChannelNorm + SiLU
-    down to ``min_resolution``, flattened."""
-
-    def __init__(self, image_size: int, depth: int, min_resolution: int = 4) -> None:
-        super().__init__()
-        check_image_size(image_size)
-        layers: list[nn.Module] = []
-        channels, side = 3, image_size
-        for i in range(_stages(image_size, min_resolution)):
-            out = depth * 2**i
-            layers += [nn.Conv2d(channels, out, 4, 2, 1, bias=False), ChannelNorm(out), nn.SiLU()]
-            channels, side = out, side // 2
-        self.convs = nn.Sequential(*layers, nn.Flatten())
-        self.embedding_size = channels * side * side
-
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
-        lead = images.shape[:-3]
-        return self.convs(images.reshape(-1, *images.shape[-3:])).reshape(*lead, self.embedding_size)
+def encoder(image_size: int, depth: int, min_resolution: int = 4) -> ConvEncoder:
+    """Images (..., 3, H, W) -> (..., E): k4 s2 p1 conv blocks (depth, 2 depth, ...) with
+    ChannelNorm + SiLU down to ``min_resolution``, flattened."""
+    check_image_size(image_size)
+    channels = tuple(depth * 2**i for i in range(_stages(image_size, min_resolution)))
+    return ConvEncoder(image_size, channels, None, norm=NORM, activation=ACTIVATION, padding=1)
 
 
 class Decoder(nn.Module):
     """Features (..., F) -> images (..., 3, H, W): a linear layer to the coarsest map, then k4 s2
-    transposed convs with ChannelNorm + SiLU (the last plain), mirroring the encoder."""
+    transposed-conv blocks with ChannelNorm + SiLU (the last plain), mirroring the encoder."""
 
     def __init__(self, feature_size: int, image_size: int, depth: int, min_resolution: int = 4) -> None:
         super().__init__()
@@ -90,9 +66,8 @@ class Decoder(nn.Module):
         for i in reversed(range(stages)):
             last = i == 0
             out = 3 if last else depth * 2 ** (i - 1)
-            layers.append(nn.ConvTranspose2d(channels, out, 4, 2, 1, bias=last))
-            if not last:
-                layers += [ChannelNorm(out), nn.SiLU()]
+            deconv = nn.ConvTranspose2d(channels, out, 4, 2, 1, bias=last)
+            layers += [deconv] if last else block(deconv, NORM, ACTIVATION)
             channels = out
         self.deconvs = nn.Sequential(*layers)
 

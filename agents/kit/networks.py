@@ -1,4 +1,12 @@
-"""Encoder, decoders and MLP heads of the world-model agents.
+"""Encoder, decoders and MLP heads of every world-model agent: one stack, configured by norm and
+activation.
+
+Each hidden layer is ``block(layer, norm, activation)``: the linear or conv layer, then a norm
+(``"none"``, or ``"layer"``: LayerNorm over the features, or over the channels of each pixel for a
+conv) and an activation (``"relu"``, ``"elu"`` or ``"silu"``). A layer followed by a norm has no
+bias (the norm's shift replaces it). Dreamer v1, TIA, Denoised-MDP, IFactor and ours use no norm
+(ReLU convs, ELU MLPs); DreamerV3 uses LayerNorm and SiLU everywhere (``agents.dreamerv3.networks``
+builds its encoder, decoder and MLPs from these blocks).
 
 Geometry is picked from the image side (32, 64 or 96 px): at 64 px the layers are exactly
 Denoised-MDP's/Dreamer's (encoder k4 s2 without padding, decoder k5 k5 k6 k6 stride 2); at 32 and
@@ -27,6 +35,53 @@ def preprocess(obs: torch.Tensor) -> torch.Tensor:
     return obs.movedim(-1, -3).float() / 255.0 - 0.5
 
 
+ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "elu": nn.ELU, "silu": nn.SiLU}
+NORMS = ("none", "layer")
+
+
+class ChannelNorm(nn.Module):
+    """LayerNorm over the channels of each pixel: (N, C, H, W)."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.norm(x.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)
+
+
+def check_norm_activation(norm: str, activation: str) -> None:
+    if norm not in NORMS:
+        raise ValueError(f"norm {norm!r} is not one of {NORMS}")
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation {activation!r} is not one of {tuple(ACTIVATIONS)}")
+
+
+def block(layer: nn.Linear | nn.Conv2d | nn.ConvTranspose2d, norm: str, activation: str) -> list[nn.Module]:
+    """A hidden layer: ``layer``, its norm (none, or LayerNorm over features or channels) and activation."""
+    check_norm_activation(norm, activation)
+    size = layer.out_features if isinstance(layer, nn.Linear) else layer.out_channels
+    norms: list[nn.Module] = []
+    if norm == "layer":
+        norms = [nn.LayerNorm(size) if isinstance(layer, nn.Linear) else ChannelNorm(size)]
+    return [layer, *norms, ACTIVATIONS[activation]()]
+
+
+def mlp(
+    in_size: int, out_size: int | None, hidden_size: int, layers: int, norm: str = "none", activation: str = "elu"
+) -> nn.Sequential:
+    """(..., in_size) -> (..., out_size): ``layers`` hidden blocks of width ``hidden_size``, then a
+    linear output layer (none when ``out_size`` is None: the last block's features)."""
+    modules: list[nn.Module] = []
+    size = in_size
+    for _ in range(layers):
+        modules += block(nn.Linear(size, hidden_size, bias=norm == "none"), norm, activation)
+        size = hidden_size
+    if out_size is not None:
+        modules.append(nn.Linear(size, out_size))
+    return nn.Sequential(*modules)
+
+
 def _flatten_leading(x: torch.Tensor, keep: int) -> tuple[torch.Tensor, tuple[int, ...]]:
     lead = x.shape[: x.dim() - keep]
     return x.reshape(-1, *x.shape[x.dim() - keep :]), tuple(lead)
@@ -35,24 +90,36 @@ def _flatten_leading(x: torch.Tensor, keep: int) -> tuple[torch.Tensor, tuple[in
 class ConvEncoder(nn.Module):
     """Images (..., 3, H, W) float -> embeddings (..., embedding_size).
 
-    Four conv layers, kernel 4 stride 2, ReLU (channels e.g. 32-64-128-256), then a linear layer
-    to ``embedding_size`` when the conv stack gives another size or ``always_project`` (as
-    Denoised-MDP's encoder, which has the linear layer even at 1024 -> 1024).
+    One conv block per entry of ``channels`` (kernel 4, stride 2; e.g. 32-64-128-256), then a
+    linear layer to ``embedding_size`` when the conv stack gives another size or
+    ``always_project`` (as Denoised-MDP's encoder, which has the linear layer even at 1024 ->
+    1024); ``embedding_size=None`` keeps the flattened conv output (DreamerV3). ``padding``
+    defaults to 1 at 32 px and 0 otherwise (Dreamer's 64-px layers).
     """
 
     def __init__(
-        self, image_size: int, channels: tuple[int, ...], embedding_size: int, always_project: bool = False
+        self,
+        image_size: int,
+        channels: tuple[int, ...],
+        embedding_size: int | None,
+        always_project: bool = False,
+        norm: str = "none",
+        activation: str = "relu",
+        padding: int | None = None,
     ) -> None:
         super().__init__()
         check_image_size(image_size)
-        padding = 1 if image_size == 32 else 0
+        if padding is None:
+            padding = 1 if image_size == 32 else 0
         layers: list[nn.Module] = []
         in_channels, side = 3, image_size
         for out_channels in channels:
-            layers += [nn.Conv2d(in_channels, out_channels, 4, 2, padding), nn.ReLU()]
+            conv = nn.Conv2d(in_channels, out_channels, 4, 2, padding, bias=norm == "none")
+            layers += block(conv, norm, activation)
             in_channels, side = out_channels, (side + 2 * padding - 4) // 2 + 1
         flat = in_channels * side * side
         self.convs = nn.Sequential(*layers, nn.Flatten())
+        embedding_size = flat if embedding_size is None else embedding_size
         same = flat == embedding_size and not always_project
         self.project = nn.Identity() if same else nn.Linear(flat, embedding_size)
         self.embedding_size = embedding_size
@@ -63,14 +130,15 @@ class ConvEncoder(nn.Module):
 
 
 class _Refine(nn.Module):
-    """A residual stride-1 3x3 conv layer (ReLU) that adds depth without changing resolution."""
+    """A residual stride-1 3x3 conv layer that adds depth without changing resolution."""
 
-    def __init__(self, channels: int) -> None:
+    def __init__(self, channels: int, activation: str = "relu") -> None:
         super().__init__()
         self.conv = nn.Conv2d(channels, channels, 3, 1, 1)
+        self.activation = ACTIVATIONS[activation]()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + nn.functional.relu(self.conv(x))
+        return x + self.activation(self.conv(x))
 
 
 def refinement_stages(depth: int, stages: int = 3) -> list[int]:
@@ -105,9 +173,10 @@ class PointTransposedConv(nn.ConvTranspose2d):
 class ConvDecoder(nn.Module):
     """Features (..., feature_size) -> images (..., out_channels, H, W) (mean of a unit Normal).
 
-    A linear layer and a ReLU (as Denoised-MDP's decoder: without it the linear layer and the
-    first transposed conv would collapse into one linear map; ``relu_after_linear=False`` for
-    TIA's and Dreamer v1's decoders, which have none), then the 4 up-sampling transposed convs.
+    A linear layer and its activation (as Denoised-MDP's decoder: without it the linear layer and
+    the first transposed conv would collapse into one linear map; ``activation_after_linear=False``
+    for TIA's decoders, which have none), then the 4 up-sampling transposed convs,
+    each but the last a ``block`` (ReLU and no norm by default).
     ``depth`` counts conv layers: the 4 up-sampling ones plus ``depth - 4`` residual 3x3
     layers spread over the three inner resolutions (``refinement_stages``). ``out_channels`` is
     3 (RGB) or 4 (RGB + a mask logit for the two-decoder composition).
@@ -121,10 +190,13 @@ class ConvDecoder(nn.Module):
         depth: int = 4,
         out_channels: int = 3,
         embedding_size: int = 1024,
-        relu_after_linear: bool = True,
+        activation_after_linear: bool = True,
+        norm: str = "none",
+        activation: str = "relu",
     ) -> None:
         super().__init__()
         check_image_size(image_size)
+        check_norm_activation(norm, activation)
         if len(channels) != 3:
             raise ValueError(f"decoder_channels needs 3 entries (got {channels})")
         if depth < 4:
@@ -133,7 +205,8 @@ class ConvDecoder(nn.Module):
         self.out_channels = out_channels
         self.image_size = image_size
         linear = nn.Linear(feature_size, embedding_size)
-        self.linear = nn.Sequential(linear, nn.ReLU()) if relu_after_linear else nn.Sequential(linear)
+        after = [ACTIVATIONS[activation]()] if activation_after_linear else []
+        self.linear = nn.Sequential(linear, *after)
         sizes = [embedding_size, *channels, out_channels]
         if image_size == 64:
             specs = [(5, 2, 0), (5, 2, 0), (6, 2, 0), (6, 2, 0)]
@@ -142,11 +215,14 @@ class ConvDecoder(nn.Module):
         refinements = refinement_stages(depth)
         layers: list[nn.Module] = []
         for i, (kernel, stride, padding) in enumerate(specs):
-            deconv = PointTransposedConv if i == 0 else nn.ConvTranspose2d  # the first one's input is 1x1
-            layers.append(deconv(sizes[i], sizes[i + 1], kernel, stride, padding))
-            if i < len(specs) - 1:
-                layers.append(nn.ReLU())
-                layers += [_Refine(sizes[i + 1]) for _ in range(refinements[i])]
+            kind = PointTransposedConv if i == 0 else nn.ConvTranspose2d  # the first one's input is 1x1
+            last = i == len(specs) - 1
+            deconv = kind(sizes[i], sizes[i + 1], kernel, stride, padding, bias=last or norm == "none")
+            if last:
+                layers.append(deconv)
+            else:
+                layers += block(deconv, norm, activation)
+                layers += [_Refine(sizes[i + 1], activation) for _ in range(refinements[i])]
         self.deconvs = nn.Sequential(*layers)
         self.depth = depth
         # The last transposed conv of a mask decoder (4 channels at the full resolution) runs
@@ -173,17 +249,13 @@ class ConvDecoder(nn.Module):
 
 
 class MLP(nn.Module):
-    """(..., in_size) -> (..., out_size): ``layers`` hidden ELU layers of width ``hidden_size``."""
+    """(..., in_size) -> (..., out_size): ``mlp`` as a module (ELU blocks without norm by default)."""
 
-    def __init__(self, in_size: int, out_size: int, hidden_size: int, layers: int) -> None:
+    def __init__(
+        self, in_size: int, out_size: int, hidden_size: int, layers: int, norm: str = "none", activation: str = "elu"
+    ) -> None:
         super().__init__()
-        modules: list[nn.Module] = []
-        size = in_size
-        for _ in range(layers):
-            modules += [nn.Linear(size, hidden_size), nn.ELU()]
-            size = hidden_size
-        modules.append(nn.Linear(size, out_size))
-        self.net = nn.Sequential(*modules)
+        self.net = mlp(in_size, out_size, hidden_size, layers, norm, activation)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
