@@ -1,12 +1,14 @@
 """NoisyDMC stepping speed against the naive dm_control pixel loop, measured side by side.
 
-    python benchmarks/env_speed.py [--task cheetah/run] [--steps 200] [--repeats 3]
+    python benchmarks/env_speed.py [--task cheetah/run] [--steps 200] [--repeats 3] [--results env_speed]
 
 The naive loop is what most pixel-DMC code does: ``suite.load`` then, per decision, two
 ``step`` calls and ``physics.render(64, 64)`` (a new camera per frame). Each measurement is
 repeated and interleaved with the others, and the median is kept, because this machine is shared.
 Targets: diverse at default visuals >= 0.95x naive; diverse at fast visuals >= 5x naive;
-a reset that switches video adds < 5 ms.
+a reset that switches video adds < 5 ms; every noise axis at ``hard`` (camera, colour, jitter,
+sensor; dynamic, the costlier mode) costs <= 1.15x the time per decision of diverse alone at the
+same visuals.
 """
 
 from __future__ import annotations
@@ -20,6 +22,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import gymnasium as gym
 import numpy as np
+
+# Every axis of noisy_control.dmc.axes at hard, walking per step.
+HARD = {
+    **{f"{axis}_noise": "hard" for axis in ("camera", "colour", "jitter", "sensor")},
+    **{f"{axis}_mode": "dynamic" for axis in ("camera", "colour", "jitter", "sensor")},
+}
 
 
 def naive_loop(domain: str, task: str, steps: int) -> float:
@@ -69,6 +77,7 @@ def main() -> None:
     parser.add_argument("--task", default="cheetah/run")
     parser.add_argument("--steps", type=int, default=200, help="decisions per measurement")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
     args = parser.parse_args()
     domain, task = args.task.split("/")
     from noisy_control.registry import camel_case
@@ -84,6 +93,17 @@ def main() -> None:
         "diverse, render_quality=fast": lambda: our_loop(
             f"NoisyDMC/{name}-diverse-v0", args.steps, render_quality="fast"
         ),
+        "diverse + every axis hard, default visuals": lambda: our_loop(
+            f"NoisyDMC/{name}-diverse-v0", args.steps, **HARD
+        ),
+        "diverse + every axis hard, render_quality=fast": lambda: our_loop(
+            f"NoisyDMC/{name}-diverse-v0", args.steps, render_quality="fast", **HARD
+        ),
+    }
+    # Time per decision of every axis at hard over diverse alone, at the same visuals.
+    axis_pairs = {
+        "default visuals": ("diverse + every axis hard, default visuals", "diverse, default visuals"),
+        "render_quality=fast": ("diverse + every axis hard, render_quality=fast", "diverse, render_quality=fast"),
     }
     our_loop(f"NoisyDMC/{name}-diverse-v0", 2)  # build the clips the diverse runs will draw
     samples: dict[str, list[float]] = {label: [] for label in loops}
@@ -96,12 +116,32 @@ def main() -> None:
     print(f"{'loop':<52} {'decisions/s':>12} {'vs naive':>9}")
     for label, speed in speeds.items():
         print(f"{label:<52} {speed:>12.1f} {speed / naive:>8.2f}x")
+    axis_cost = {quality: speeds[base] / speeds[hard] for quality, (hard, base) in axis_pairs.items()}
+    for quality, cost in axis_cost.items():
+        print(f"every axis hard / diverse alone, {quality}: {cost:.3f}x time per decision (target <= 1.15x)")
     noiseless_reset = reset_cost(f"NoisyDMC/{name}-noiseless-v0", 20)
     diverse_reset = reset_cost(f"NoisyDMC/{name}-diverse-v0", 20)
     print(
         f"reset, noiseless: {noiseless_reset * 1e3:.2f} ms; diverse (switches video): {diverse_reset * 1e3:.2f} ms;"
         f" switching video adds {(diverse_reset - noiseless_reset) * 1e3:.2f} ms (target < 5 ms)"
     )
+    if args.results:
+        from results import write_result
+
+        write_result(
+            args.results,
+            {
+                "task": args.task,
+                "decisions": args.steps,
+                "repeats": args.repeats,
+                "baseline": next(iter(loops)),
+                "decisions_per_second": samples,
+                "median_decisions_per_second": speeds,
+                "ratio_to_baseline": {label: speed / naive for label, speed in speeds.items()},
+                "axes_cost": axis_cost,
+                "reset_ms": {"noiseless": noiseless_reset * 1e3, "diverse": diverse_reset * 1e3},
+            },
+        )
 
 
 if __name__ == "__main__":

@@ -86,7 +86,8 @@ def task_name(env_id: str) -> str:
 
 
 def env_variant(env_id: str) -> str:
-    """``noiseless``, ``uniform`` or ``diverse`` for this package's IDs, '' for any other."""
+    """The registered variant of this package's IDs (``noiseless``, ``uniform``, ``diverse``,
+    ``distracting-{level}``), '' for any other."""
     try:
         return lookup(env_id)[1]
     except ValueError:

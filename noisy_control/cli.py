@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     listing = commands.add_parser("list", help="print registered environment IDs")
     listing.add_argument("--tag", choices=registry.all_tags(), help="e.g. paper, dmc, robodesk, cheetah")
-    listing.add_argument("--variant", choices=registry.VARIANTS)
+    listing.add_argument("--variant", choices=registry.ALL_VARIANTS)
     listing.set_defaults(run=_list)
     videos = commands.add_parser("videos", help="background video tools")
     video_commands = videos.add_subparsers(dest="video_command", required=True)

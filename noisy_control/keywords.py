@@ -75,6 +75,24 @@ class Number:
 
 
 @dataclass(frozen=True)
+class Strength:
+    """A noise strength: a number in [0, 1] or one of ``levels`` (kept as given: a name stays a name)."""
+
+    levels: tuple[str, ...]
+
+    def __call__(self, name: str, value: Any) -> float | str:
+        if isinstance(value, str):
+            check_choice(name, value, self.levels)
+            return value
+        try:
+            return Number(0.0, 1.0)(name, value)
+        except ValueError:
+            raise ValueError(
+                f"{name} must be a number in [0, 1] or one of {', '.join(self.levels)}, got {_shown(value)}"
+            ) from None
+
+
+@dataclass(frozen=True)
 class Flag:
     """True or False (not 0, 1 or a string)."""
 

@@ -16,6 +16,23 @@ VARIANTS: tuple[str, ...] = ("noiseless", "uniform", "diverse")
 SPLITS: tuple[str, ...] = ("train", "test")
 VERSION = 0
 
+# NoisyDMC's noise beyond the background (noisy_control.dmc.axes), and the registered levels of
+# all of them together: ``distracting-{level}`` is the diverse background plus every axis at the
+# level (static), registered for the paper's six tasks.
+NOISE_AXES: tuple[str, ...] = ("camera", "colour", "jitter", "sensor")
+NOISE_LEVELS: tuple[str, ...] = ("easy", "medium", "hard")
+DISTRACTING_VARIANTS: tuple[str, ...] = tuple(f"distracting-{level}" for level in NOISE_LEVELS)
+ALL_VARIANTS: tuple[str, ...] = (*VARIANTS, *DISTRACTING_VARIANTS)
+
+
+def variant_kwargs(variant: str) -> dict[str, Any]:
+    """The env keywords a registered variant name stands for."""
+    if variant in DISTRACTING_VARIANTS:
+        level = variant.removeprefix("distracting-")
+        return {"variant": "diverse", **{f"{axis}_noise": level for axis in NOISE_AXES}}
+    return {"variant": variant}
+
+
 # dm_control 1.0.41's suite.ALL_TASKS, written out so registering needs no dm_control import;
 # tests/noisy_control/test_registry.py checks it against the installed suite.
 DMC_SUITE_TASKS: tuple[tuple[str, str], ...] = (
@@ -98,8 +115,10 @@ def _dmc_entries() -> list[TaskEntry]:
     entries = []
     for domain, task in DMC_SUITE_TASKS:
         tags = {"dmc", domain}
+        variants = VARIANTS
         if (domain, task) in PAPER_DMC_TASKS:
             tags.add("paper")
+            variants = ALL_VARIANTS
         entries.append(
             TaskEntry(
                 namespace="NoisyDMC",
@@ -109,6 +128,7 @@ def _dmc_entries() -> list[TaskEntry]:
                     {"domain": domain, "task": task, **DMC_DEFAULTS, "camera_id": dmc_camera(domain, task)}
                 ),
                 tags=frozenset(tags),
+                variants=variants,
                 description=f"dm_control suite {domain}/{task}",
             )
         )
@@ -162,8 +182,8 @@ def entries(tag: str | None = None) -> list[TaskEntry]:
 
 def list_ids(tag: str | None = None, variant: str | None = None) -> list[str]:
     """Every registered ID, optionally filtered by tag (``paper``, ``dmc``, ``cheetah``...) and variant."""
-    if variant is not None and variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; choose from {VARIANTS}")
+    if variant is not None and variant not in ALL_VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; choose from {ALL_VARIANTS}")
     return [entry.env_id(v) for entry in entries(tag) for v in entry.variants if variant is None or v == variant]
 
 
@@ -194,7 +214,7 @@ def register_envs() -> None:
             register(
                 id=env_id,
                 entry_point=entry.entry_point,
-                kwargs={**entry.kwargs, "variant": variant},
+                kwargs={**entry.kwargs, **variant_kwargs(variant)},
                 max_episode_steps=entry.max_episode_steps,
                 disable_env_checker=False,
             )

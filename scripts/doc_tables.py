@@ -40,8 +40,10 @@ def task_table() -> str:
     variants = ", ".join(f"`{v}`" for v in registry.VARIANTS)
     lines = [
         f"IDs are `{{namespace}}/{{Task}}-{{variant}}-v{registry.VERSION}`, variants {variants}; "
-        "**bold**: the paper's six tasks (tag `paper`); each task links a picture (noiseless, "
-        "diverse, the background rule's classes).",
+        "**bold**: the paper's six tasks (tag `paper`), also registered as "
+        f"{', '.join(f'`{v}`' for v in registry.DISTRACTING_VARIANTS)} (every noise axis at the level, "
+        "[docs/noisydmc.md](docs/noisydmc.md#noise-beyond-the-background-camera-colour-jitter-sensor)); "
+        "each task links a picture (noiseless, diverse, the background rule's classes).",
         "",
         "| namespace | domain | camera | tasks |",
         "|---|---|---|---|",

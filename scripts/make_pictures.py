@@ -1,7 +1,8 @@
 """Pictures for the README: the six paper tasks in the three variants, a procedural video strip,
-and one picture of every registered NoisyDMC task (noiseless | diverse | the background rule).
+one picture of every registered NoisyDMC task (noiseless | diverse | the background rule), and one
+picture per paper task of the noise levels (noiseless | distracting easy | medium | hard).
 
-python scripts/make_pictures.py [--out assets] [--only-tasks]
+python scripts/make_pictures.py [--out assets] [--only-tasks] [--only-levels]
 """
 
 from __future__ import annotations
@@ -86,6 +87,36 @@ def task_pictures(out: Path, steps: int = 20, size: int = 64, scale: int = 2) ->
     return written
 
 
+LEVEL_COLUMNS = ("noiseless", *registry.DISTRACTING_VARIANTS)
+
+
+def level_pictures(out: Path, steps: int = 30, scale: int = 3) -> list[Path]:
+    """``out/<Task>.png`` for each paper task: noiseless and the three ``distracting-*`` levels
+    after the same seed and actions, at default visuals."""
+    import cv2
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for entry in registry.entries("paper"):
+        if "dmc" not in entry.tags:
+            continue
+        frames = []
+        for variant in LEVEL_COLUMNS:
+            env = gym.make(entry.env_id(variant))
+            obs, _ = env.reset(seed=0)
+            rng = np.random.default_rng(0)
+            for _ in range(steps):
+                obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+            env.close()
+            frames.append(cv2.resize(obs, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST))
+        gap = np.full((frames[0].shape[0], 4, 3), 255, np.uint8)
+        row = np.concatenate([part for frame in frames for part in (frame, gap)][:-1], axis=1)
+        path = out / f"{entry.name}.png"
+        cv2.imwrite(str(path), cv2.cvtColor(row, cv2.COLOR_RGB2BGR))
+        written.append(path)
+    return written
+
+
 def procedural_strip(out: Path, frames: int = 8, every: int = 20) -> None:
     figure, axes = plt.subplots(2, frames, figsize=(frames * 1.1, 2.5))
     for row, seed in enumerate(((0x7EA1, 0), (0x7EA1, 1))):  # two clips of the training pool
@@ -104,8 +135,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=Path("assets"))
     parser.add_argument("--only-tasks", action="store_true", help="only the per-task pictures")
+    parser.add_argument("--only-levels", action="store_true", help="only the noise-level pictures")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    levels = level_pictures(args.out / "levels")
+    print(f"wrote {len(levels)} noise-level pictures to {args.out / 'levels'}")
+    if args.only_levels:
+        return
     tasks = task_pictures(args.out / "tasks")
     print(f"wrote {len(tasks)} task pictures to {args.out / 'tasks'}")
     if args.only_tasks:

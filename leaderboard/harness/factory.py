@@ -18,7 +18,7 @@ from leaderboard.harness.protocol import Protocol, check_env_id
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import json_default
 from noisy_control.keywords import check_keywords
-from noisy_control.registry import lookup
+from noisy_control.registry import lookup, variant_kwargs
 
 
 def make_env(env_id: str, split: str, episode_steps: int | None, env_kwargs: dict[str, Any]) -> gymnasium.Env:
@@ -56,7 +56,7 @@ def check_env_kwargs(env_id: str, split: str, episode_steps: int | None, env_kwa
         return
     module_name, class_name = entry.entry_point.split(":")
     env_class = getattr(importlib.import_module(module_name), class_name)
-    given = {**entry.kwargs, "variant": variant, **env_kwargs, "split": split}
+    given = {**entry.kwargs, **variant_kwargs(variant), **env_kwargs, "split": split}
     if episode_steps is not None:
         given.setdefault("episode_length", episode_steps)
     try:

@@ -160,13 +160,21 @@ def _paper_dmc(variant: str) -> tuple[str, ...]:
 
 def suites() -> dict[str, Suite]:
     """Every suite by name, built from ``noisy_control.registry``."""
-    from noisy_control.registry import list_ids
+    from noisy_control.registry import DISTRACTING_VARIANTS, list_ids
 
     robodesk = tuple(i for i in list_ids(tag="robodesk", variant="diverse"))
     return {
         "paper-diverse": Suite("paper-diverse", _paper_dmc("diverse"), "table 1: six DMC tasks, diverse videos"),
         "paper-uniform": Suite("paper-uniform", _paper_dmc("uniform"), "table 4: six DMC tasks, one video"),
         "paper-noiseless": Suite("paper-noiseless", _paper_dmc("noiseless"), "table 3: six DMC tasks, clean"),
+        **{
+            f"paper-{variant}": Suite(
+                f"paper-{variant}",
+                _paper_dmc(variant),
+                f"six DMC tasks, diverse videos and every noise axis {variant.removeprefix('distracting-')}",
+            )
+            for variant in DISTRACTING_VARIANTS
+        },
         "robodesk": Suite("robodesk", robodesk, "RoboDesk TV-green with distractors (figure 7)"),
         "smoke": Suite("smoke", (SMOKE_ENV,), "the synthetic dot env (CPU quick start)"),
     }

@@ -15,8 +15,9 @@ import numpy as np
 from gymnasium import spaces
 
 from noisy_control import keywords as kw
+from noisy_control.dmc import axes
 from noisy_control.dmc import physics as dmc_physics
-from noisy_control.dmc.distractors import VideoBackground, blue_screen_mask
+from noisy_control.dmc.distractors import THUMBNAIL_SIDE, VideoBackground, blue_screen_mask
 from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, configure_quality
 from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS
@@ -41,6 +42,14 @@ class NoisyDMCEnv(NoisyEnv):
     and ``diverse``), ``video_frame`` (H, W) uint8, the whole grey frame behind them. The
     observation is exactly ``where(background_mask, video_frame, render)`` (``noiseless``: the
     render itself, the mask still marking what the rule would replace).
+
+    Noise beyond the background (``noisy_control.dmc.axes``): ``camera_noise``, ``colour_noise``,
+    ``jitter_noise`` and ``sensor_noise``, each a strength in [0, 1] or a level (``easy``,
+    ``medium``, ``hard``), 0 (off) by default, with ``{axis}_mode`` ``static`` (drawn per episode)
+    or ``dynamic`` (walking per step). Each active axis appends its values to ``info["noise"]``
+    (``noise_layout()`` gives the slices) and, with ``layers=True``, jitter and sensor noise add
+    their ``shift`` and ``sensor_noise`` layers: the observation is then exactly
+    ``axes.compose(info["layers"])``.
     """
 
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
@@ -53,8 +62,12 @@ class NoisyDMCEnv(NoisyEnv):
         "render_quality": kw.Choice(RENDER_QUALITIES),
         "procedural_videos": kw.Optional(kw.Integer(1)),
         "layers": kw.Flag(),
+        **{f"{axis}_noise": kw.Strength(tuple(axes.LEVELS)) for axis in axes.AXES},
+        **{f"{axis}_mode": kw.Choice(axes.MODES) for axis in axes.AXES},
     }
-    STREAMS = ("physics", "video")
+    # One stream per axis; SeedSequence children depend on their index only, so the streams
+    # added after "video" left the physics' and the video's draws as they were.
+    STREAMS = ("physics", "video", *axes.AXES)
 
     def __init__(
         self,
@@ -73,7 +86,20 @@ class NoisyDMCEnv(NoisyEnv):
         procedural_videos: int | None = None,
         render_mode: str | None = None,
         layers: bool = False,
+        camera_noise: float | str = 0.0,
+        camera_mode: str = "static",
+        colour_noise: float | str = 0.0,
+        colour_mode: str = "static",
+        jitter_noise: float | str = 0.0,
+        jitter_mode: str = "static",
+        sensor_noise: float | str = 0.0,
+        sensor_mode: str = "static",
     ) -> None:
+        given_axes = {
+            "camera_noise": camera_noise, "camera_mode": camera_mode, "colour_noise": colour_noise,
+            "colour_mode": colour_mode, "jitter_noise": jitter_noise, "jitter_mode": jitter_mode,
+            "sensor_noise": sensor_noise, "sensor_mode": sensor_mode,
+        }  # fmt: skip
         kw.check_choice("dm_control task", f"{domain}/{task}", [f"{d}/{t}" for d, t in DMC_SUITE_TASKS])
         values = self._setup(
             domain=domain, task=task, variant=variant, split=split, size=size, camera_id=camera_id,
@@ -81,9 +107,10 @@ class NoisyDMCEnv(NoisyEnv):
             video_dir=video_dir, video_classes=video_classes, uniform_video=uniform_video,
             procedural_videos=procedural_videos, render_mode=render_mode,
             **({"layers": layers} if layers is not False else {}),
+            **{key: value for key, value in given_axes.items() if value not in (0, 0.0, "static")},
         )  # fmt: skip
-        # Recorded (in env.spec, noise_setup and pickles) only when on: every ID without it stays
-        # exactly as it was.
+        # Layers and noise axes are recorded (in env.spec, noise_setup and pickles) only when on:
+        # every ID without them stays exactly as it was.
         self._layers: dict[str, np.ndarray] | None = {} if values.get("layers") else None
         self.domain, self.task_name, self.size = domain, task, values["size"]
 
@@ -104,6 +131,7 @@ class NoisyDMCEnv(NoisyEnv):
         # a throwaway env in the parent before forking, and a forked GL context deadlocks.
         self._camera: KeptCamera | None = None
         self._camera_id = values["camera_id"]
+        self._axes = self._build_axes(values, variant)
 
         spec = self._env.action_spec()
         self._action_low, self._action_high = dmc_physics.action_bounds(spec)
@@ -124,7 +152,47 @@ class NoisyDMCEnv(NoisyEnv):
         return self._env
 
     def _resolved_noise(self) -> dict[str, Any]:
-        return {"size": list(self.size), "videos": self.background.pool.describe() if self.background else None}
+        resolved = {"size": list(self.size), "videos": self.background.pool.describe() if self.background else None}
+        if self._axes:
+            resolved["axes"] = {
+                name: {"strength": axis.strength, "mode": "dynamic" if axis.dynamic else "static"}
+                for name, axis in self._axes.items()
+            }
+        return resolved
+
+    @property
+    def noise_axes(self) -> dict[str, Any]:
+        """The active noise axes by name (``noisy_control.dmc.axes``), in ``info["noise"]``'s order."""
+        return dict(self._axes)
+
+    def noise_layout(self) -> dict[str, tuple[int, int]]:
+        """Where each source of noise sits in ``info["noise"]``: name -> (start, stop)."""
+        sizes = {"video": axes_thumbnail_size(self.background)}
+        sizes.update({name: len(axis.values()) for name, axis in self._axes.items()})
+        layout, start = {}, 0
+        for name, size in sizes.items():
+            if size:
+                layout[name] = (start, start + size)
+                start += size
+        return layout
+
+    def _build_axes(self, values: dict[str, Any], variant: str) -> dict[str, Any]:
+        built: dict[str, Any] = {}
+        model = self._env.physics.model
+        for name in axes.AXES:
+            strength = axes.strength_of(values.get(f"{name}_noise", 0.0))
+            if strength == 0:
+                continue
+            dynamic = values.get(f"{name}_mode", "static") == "dynamic"
+            if name == "camera":
+                built[name] = axes.CameraNoise(strength, dynamic, self._camera_id, model)
+            elif name == "colour":
+                built[name] = axes.ColourNoise(strength, dynamic, model, keep_rule=variant != "noiseless")
+            elif name == "jitter":
+                built[name] = axes.JitterNoise(strength, dynamic, min(self.size))
+            else:
+                built[name] = axes.SensorNoise(strength, dynamic, (*self.size, 3))
+        return built
 
     # -- the skeleton's hooks ------------------------------------------------------------------
     def _begin_episode(self, rngs: dict[str, np.random.Generator]) -> None:
@@ -133,6 +201,11 @@ class NoisyDMCEnv(NoisyEnv):
         self._observation = self._env.reset().observation
         if self.background is not None:
             self.background.new_episode(rngs["video"])
+        for name, axis in self._axes.items():
+            if name == "camera":
+                axis.new_episode(rngs[name], self._env.physics.data)
+            else:
+                axis.new_episode(rngs[name])
 
     def _substep(self, action: np.ndarray) -> tuple[float, bool]:
         scaled = self._action_low + (action.astype(np.float64) + 1.0) * 0.5 * (self._action_high - self._action_low)
@@ -140,27 +213,52 @@ class NoisyDMCEnv(NoisyEnv):
         self._observation = timestep.observation
         if self.background is not None:
             self.background.advance()
+        for axis in self._axes.values():
+            axis.advance()
         # Only tasks with a termination rule (e.g. lqr) reach a last step: time limits are ours.
         return float(timestep.reward or 0.0), bool(timestep.last())
 
     def _observe(self) -> np.ndarray:
         if self._camera is None:
             self._camera = KeptCamera(self._env.physics, *self.size, camera_id=self._camera_id)
-        image = self._camera.render()
+        camera = self._axes.get("camera")
+        if camera is None:
+            image = self._camera.render()
+        else:
+            with camera.moved(self._env.physics.data):
+                image = self._camera.render()
         if self._layers is None:
-            return image if self.background is None else self.background.composite(image)
-        mask = blue_screen_mask(image)
-        self._layers = {"render": image, "background_mask": mask}
-        if self.background is None:
-            return image
-        self._layers["video_frame"] = self.background.current_frame().copy()
-        return self.background.composite(image, mask)
+            composite = image if self.background is None else self.background.composite(image)
+        else:
+            mask = blue_screen_mask(image)
+            self._layers = {"render": image, "background_mask": mask}
+            composite = image
+            if self.background is not None:
+                self._layers["video_frame"] = self.background.current_frame().copy()
+                composite = self.background.composite(image, mask)
+        return self._after_render(composite)
+
+    def _after_render(self, image: np.ndarray) -> np.ndarray:
+        """Jitter, then sensor noise, on the composited frame."""
+        jitter, sensor = self._axes.get("jitter"), self._axes.get("sensor")
+        if jitter is not None:
+            image = jitter.apply(image)
+            if self._layers is not None:
+                self._layers["shift"] = jitter.shift
+        if sensor is not None:
+            noise = sensor.noise()
+            image = axes.add_sensor_noise(image, noise)
+            if self._layers is not None:
+                self._layers["sensor_noise"] = noise.copy()
+        return image
 
     def _info(self) -> dict[str, Any]:
         info: dict[str, Any] = {"state": dmc_physics.flat_state(self._observation), "noise": NO_NOISE}
         if self.background is not None:
             info["noise"] = self.background.thumbnail()
             info["video_index"] = self.background.clip_index
+        if self._axes:
+            info["noise"] = np.concatenate([info["noise"], *(axis.values() for axis in self._axes.values())])
         if self._layers is not None:
             info["layers"] = {name: layer.copy() for name, layer in self._layers.items()}
         return info
@@ -169,3 +267,8 @@ class NoisyDMCEnv(NoisyEnv):
         if getattr(self, "_camera", None) is not None:
             self._camera.close()
             self._camera = None
+
+
+def axes_thumbnail_size(background: VideoBackground | None) -> int:
+    """Entries of the video's thumbnail in ``info["noise"]`` (0 without a video)."""
+    return 0 if background is None else THUMBNAIL_SIDE * THUMBNAIL_SIDE

@@ -5,8 +5,8 @@ agree, so anti-aliased edges count for no side): the agent is in view of the tas
 camera, at least 99 % of background pixels (sky, floor, terrain, backdrop: see
 ``noisy_control.dmc.physics``) show the video in the noisy variants, under 1 % of the agent's
 pixels are touched, and so are under 1 % of the static structure's (arena walls, rails) where it
-spans enough pixels to judge. Every ID also passes Gymnasium's env checker, same-seed determinism
-and pickling.
+spans enough pixels to judge. Every ID (the ``distracting-*`` levels too) also passes Gymnasium's
+env checker, same-seed determinism and pickling.
 """
 
 from __future__ import annotations
@@ -79,9 +79,10 @@ def test_background_is_replaced_and_agent_spared_on_the_default_camera(entry, qu
 
 
 ONE_VARIANT_EACH = [entry.env_id(registry.VARIANTS[i % 3]) for i, entry in enumerate(DMC_ENTRIES)]
+DISTRACTING_IDS = [i for v in registry.DISTRACTING_VARIANTS for i in registry.list_ids(tag="dmc", variant=v)]
 
 
-@pytest.mark.parametrize("env_id", ONE_VARIANT_EACH)
+@pytest.mark.parametrize("env_id", ONE_VARIANT_EACH + DISTRACTING_IDS)
 def test_every_id_passes_the_env_checker_determinism_and_pickling(env_id: str) -> None:
     make = {"render_quality": "fast", "procedural_videos": 2, "episode_length": 40}
     env = gym.make(env_id, **make)

@@ -20,9 +20,9 @@ def test_table_matches_installed_dm_control_suite() -> None:
     assert set(registry.DMC_SUITE_TASKS) == set(suite.ALL_TASKS)
 
 
-def test_paper_tag_lists_the_six_tasks_in_three_variants() -> None:
+def test_paper_tag_lists_the_six_tasks_in_three_variants_and_three_levels() -> None:
     ids = noisy_control.list_ids(tag="paper")
-    assert len(ids) == 18
+    assert len(ids) == 6 * (len(registry.VARIANTS) + len(registry.DISTRACTING_VARIANTS)) == 36
     assert {i.split("/")[1].split("-")[0] for i in ids} == PAPER_NAMES
     assert noisy_control.list_ids(tag="paper", variant="diverse") == [
         f"NoisyDMC/{name}-diverse-v0" for name in [e.name for e in registry.entries("paper")]
