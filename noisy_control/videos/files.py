@@ -1,4 +1,5 @@
-"""Real video files (Kinetics-400 or any folder), decoded with OpenCV into grey or RGB clips."""
+"""Real videos decoded with OpenCV into grey or RGB clips: video files (Kinetics-400 or any
+folder) or DAVIS 2017's JPEG sequences (the Distracting Control Suite's background source)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,28 @@ DEFAULT_CLASSES = ("driving_car", "driving car")  # the paper's Kinetics-400 cla
 KINETICS_SPLITS = {"train": "train", "test": "val"}
 TEST_FRACTION_DENOMINATOR = 5  # flat folders: 1 file in 5 (by name hash) is a test video
 MAX_FRAMES = 1000  # frames kept per clip: one per control step of a full episode
+FRAME_SUFFIXES = (".jpg", ".jpeg", ".png")
+DAVIS_FRAMES = ("JPEGImages", "480p")  # DAVIS 2017's layout: JPEGImages/480p/<sequence>/<frame>.jpg
+
+# DAVIS 2017's sequences of its train and validation sets, the split the Distracting Control
+# Suite uses (training episodes see the first, evaluation the second).
+DAVIS17_TRAIN = (
+    "bear", "bmx-bumps", "boat", "boxing-fisheye", "breakdance-flare", "bus", "car-turn", "cat-girl",
+    "classic-car", "color-run", "crossing", "dance-jump", "dancing", "disc-jockey", "dog-agility",
+    "dog-gooses", "dogs-scale", "drift-turn", "drone", "elephant", "flamingo", "hike", "hockey",
+    "horsejump-low", "kid-football", "kite-walk", "koala", "lady-running", "lindy-hop", "longboard",
+    "lucia", "mallard-fly", "mallard-water", "miami-surf", "motocross-bumps", "motorbike", "night-race",
+    "paragliding", "planes-water", "rallye", "rhino", "rollerblade", "schoolgirls", "scooter-board",
+    "scooter-gray", "sheep", "skate-park", "snowboard", "soccerball", "stroller", "stunt", "surf", "swing",
+    "tennis", "tractor-sand", "train", "tuk-tuk", "upside-down", "varanus-cage", "walking",
+)  # fmt: skip
+DAVIS17_VALIDATION = (
+    "bike-packing", "blackswan", "bmx-trees", "breakdance", "camel", "car-roundabout", "car-shadow", "cows",
+    "dance-twirl", "dog", "dogs-jump", "drift-chicane", "drift-straight", "goat", "gold-fish",
+    "horsejump-high", "india", "judo", "kite-surf", "lab-coat", "libby", "loading", "mbike-trick",
+    "motocross-jump", "paragliding-launch", "parkour", "pigs", "scooter-black", "shooting", "soapbox",
+)  # fmt: skip
+DAVIS_SPLITS = {"train": DAVIS17_TRAIN, "test": DAVIS17_VALIDATION}
 
 
 class VideoSourceError(ValueError):
@@ -23,7 +46,8 @@ class VideoSourceError(ValueError):
 
 HOW_TO_FIX = (
     "Pass video_dir=PATH to gymnasium.make (or set NOISY_CONTROL_VIDEO_DIR=PATH) to a folder of videos "
-    "(Kinetics-400 layout train/<class>/*.mp4 and val/<class>/*.mp4, or a flat folder), then run "
+    "(Kinetics-400 layout train/<class>/*.mp4 and val/<class>/*.mp4, DAVIS 2017's "
+    "JPEGImages/480p/<sequence>/*.jpg, or a flat folder), then run "
     "`noisy-control videos prepare --video-dir PATH` to decode them once; leave both unset to use the "
     "embedded procedural videos."
 )
@@ -37,6 +61,41 @@ def is_kinetics_layout(video_dir: Path) -> bool:
     return all((video_dir / sub).is_dir() for sub in KINETICS_SPLITS.values())
 
 
+def davis_frames_root(video_dir: Path) -> Path | None:
+    """The folder of DAVIS sequence folders: ``video_dir/JPEGImages/480p``, ``video_dir/480p`` or
+    ``video_dir`` itself when it holds a folder of frames named as a DAVIS 2017 sequence (a
+    Kinetics ``train`` folder holds class folders, not frames); else None."""
+    names = (*DAVIS17_TRAIN, *DAVIS17_VALIDATION)
+    for root in (video_dir.joinpath(*DAVIS_FRAMES), video_dir / DAVIS_FRAMES[1], video_dir):
+        if root.is_dir() and any((root / name).is_dir() and sequence_frames(root / name) for name in names):
+            return root
+    return None
+
+
+def sequence_frames(folder: Path) -> list[Path]:
+    """The image files of one frame sequence, in name order."""
+    return sorted(p for p in folder.iterdir() if p.suffix.lower() in FRAME_SUFFIXES and p.is_file())
+
+
+def _davis_sequences(root: Path, split: str, classes: Sequence[str] | None) -> list[Path]:
+    wanted = DAVIS_SPLITS[split]
+    if classes:  # a subset of the split's sequences, by name
+        unknown = [name for name in classes if name not in wanted]
+        if unknown:
+            raise VideoSourceError(
+                f"{unknown} are not DAVIS 2017 {'train' if split == 'train' else 'validation'} sequences "
+                f"(the {split} split); choose from {', '.join(wanted)}"
+            )
+        wanted = tuple(classes)
+    found = [root / name for name in wanted if (root / name).is_dir() and sequence_frames(root / name)]
+    if not found:
+        raise VideoSourceError(
+            f"no DAVIS 2017 {'train' if split == 'train' else 'validation'} sequence (split {split!r}) "
+            f"with frames under {root}. {HOW_TO_FIX}"
+        )
+    return found
+
+
 def stable_split(path: Path) -> str:
     """``test`` for one file name in five, chosen by a hash that never changes between runs."""
     digest = hashlib.sha1(path.name.encode()).digest()
@@ -44,10 +103,15 @@ def stable_split(path: Path) -> str:
 
 
 def list_video_files(video_dir: str | Path, split: str, classes: Sequence[str] | None = None) -> list[Path]:
-    """The files of one split. Kinetics layout: ``train``/``val`` class folders; else a hash split."""
+    """The clips of one split: Kinetics layout ``train``/``val`` class folders; DAVIS 2017 sequence
+    folders split as the Distracting Control Suite does (``classes`` picks sequences); else a
+    hash split of the video files."""
     root = Path(video_dir).expanduser()
     if not root.is_dir():
         raise VideoSourceError(f"video folder {str(root)!r} does not exist. {HOW_TO_FIX}")
+    davis = davis_frames_root(root)
+    if davis is not None:
+        return _davis_sequences(davis, split, classes)
     if is_kinetics_layout(root):
         split_dir = root / KINETICS_SPLITS[split]
         wanted = tuple(classes) if classes else DEFAULT_CLASSES
@@ -79,19 +143,31 @@ def _center_crop(frame: np.ndarray, aspect: float) -> np.ndarray:
     return frame[start : start + new_height]
 
 
-def decode_clip(path: str | Path, size: tuple[int, int], color: bool, max_frames: int = MAX_FRAMES) -> np.ndarray:
-    """Decode a video: (T, H, W) uint8 grey or (T, H, W, 3) uint8 RGB; raises VideoSourceError."""
+def _fit(frame: np.ndarray, size: tuple[int, int], color: bool) -> np.ndarray:
     height, width = size
-    capture = cv2.VideoCapture(str(path))
+    frame = cv2.resize(_center_crop(frame, width / height), (width, height), interpolation=cv2.INTER_AREA)
+    return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB if color else cv2.COLOR_BGR2GRAY)
+
+
+def decode_clip(path: str | Path, size: tuple[int, int], color: bool, max_frames: int = MAX_FRAMES) -> np.ndarray:
+    """Decode a video file or a folder of frames: (T, H, W) uint8 grey or (T, H, W, 3) uint8 RGB;
+    raises VideoSourceError."""
     frames = []
+    if Path(path).is_dir():
+        for frame_path in sequence_frames(Path(path))[:max_frames]:
+            frame = cv2.imread(str(frame_path), cv2.IMREAD_COLOR)
+            if frame is not None:
+                frames.append(_fit(frame, size, color))
+        if not frames:
+            raise VideoSourceError(f"could not decode any frame of {path}")
+        return np.stack(frames)
+    capture = cv2.VideoCapture(str(path))
     try:
         while capture.isOpened() and len(frames) < max_frames:
             ok, frame = capture.read()
             if not ok:
                 break
-            frame = cv2.resize(_center_crop(frame, width / height), (width, height), interpolation=cv2.INTER_AREA)
-            code = cv2.COLOR_BGR2RGB if color else cv2.COLOR_BGR2GRAY
-            frames.append(cv2.cvtColor(frame, code))
+            frames.append(_fit(frame, size, color))
     finally:
         capture.release()
     if not frames:

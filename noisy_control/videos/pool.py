@@ -94,11 +94,14 @@ class _FileClip:
     path: Path
 
     def key(self, size: tuple[int, int], color: bool) -> str:
-        stat = self.path.stat()
+        # A frame folder (DAVIS) is keyed by its frames: a changed, added or removed frame is a new clip.
+        folder = self.path.is_dir()
+        stats = [p.stat() for p in files.sequence_frames(self.path)] if folder else [self.path.stat()]
         return cache_key(
             source=str(self.path.resolve()),
-            mtime=stat.st_mtime_ns,
-            bytes=stat.st_size,
+            mtime=max((stat.st_mtime_ns for stat in stats), default=0),
+            bytes=sum(stat.st_size for stat in stats),
+            **({"frames": len(stats)} if folder else {}),
             size=size,
             color=color,
             max_frames=files.MAX_FRAMES,

@@ -8,7 +8,7 @@ import cv2
 import gymnasium as gym
 import numpy as np
 import pytest
-from support.videos import kinetics_folder, write_video
+from support.videos import davis_folder, kinetics_folder, write_video
 
 from noisy_control.videos import VideoPool, VideoSourceError, files, procedural
 from noisy_control.videos.pool import SPLIT_SALT, LazyClip
@@ -174,3 +174,51 @@ def test_a_cold_reset_draws_one_frame_not_the_clip(tmp_path, monkeypatch) -> Non
     background = env.unwrapped.background
     assert isinstance(background._clip, LazyClip) and background._clip.frames_drawn <= 2
     env.close()
+
+
+def test_davis_layout_is_split_as_the_distracting_control_suite_splits_it(tmp_path: Path) -> None:
+    # two train sequences, one validation sequence, and a folder DAVIS 2017 does not list
+    root = davis_folder(tmp_path / "DAVIS", {"bear": 6, "boat": 4, "blackswan": 5, "not-davis": 3})
+    train = VideoPool.create("train", (16, 16), False, video_dir=root, progress=False)
+    test = VideoPool.create("test", (16, 16), True, video_dir=root, progress=False)
+    assert sorted(c.path.name for c in train._clips) == ["bear", "boat"]
+    assert [c.path.name for c in test._clips] == ["blackswan"]
+    assert train.clip(0).shape == (6, 16, 16) and test.clip(0).shape == (5, 16, 16, 3)
+    first = cv2.imread(str(root / "JPEGImages" / "480p" / "blackswan" / "00000.jpg"))
+    expected = cv2.cvtColor(
+        cv2.resize(files._center_crop(first, 1.0), (16, 16), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB
+    )
+    np.testing.assert_array_equal(test.clip(0)[0], expected)
+    # the 480p folder itself (the Distracting Control Suite's dataset_path) works too
+    assert len(VideoPool.create("train", (16, 16), False, video_dir=root / "JPEGImages" / "480p", progress=False)) == 2
+    assert len(files.DAVIS17_TRAIN) == 60 and len(files.DAVIS17_VALIDATION) == 30
+    assert not set(files.DAVIS17_TRAIN) & set(files.DAVIS17_VALIDATION)
+
+
+def test_davis_sequences_are_chosen_by_name_and_a_wrong_name_is_refused(tmp_path: Path) -> None:
+    root = davis_folder(tmp_path / "DAVIS", {"bear": 3, "boat": 3, "blackswan": 3})
+    chosen = VideoPool.create("train", (16, 16), False, video_dir=root, classes=["boat"], progress=False)
+    assert [c.path.name for c in chosen._clips] == ["boat"]
+    with pytest.raises(VideoSourceError, match=r"blackswan.*not DAVIS 2017 train"):
+        VideoPool.create("train", (16, 16), False, video_dir=root, classes=["blackswan"], progress=False)
+    only_train = davis_folder(tmp_path / "train-only", {"bear": 3})
+    with pytest.raises(VideoSourceError, match="no DAVIS 2017 validation sequence"):
+        VideoPool.create("test", (16, 16), False, video_dir=only_train, progress=False)
+
+
+def test_a_changed_davis_frame_is_a_new_clip(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(tmp_path / "cache"))
+    root = davis_folder(tmp_path / "DAVIS", {"bear": 3})
+    pool = VideoPool.create("train", (16, 16), False, video_dir=root, progress=False)
+    key = pool._clips[0].key((16, 16), False)
+    cv2.imwrite(str(root / "JPEGImages" / "480p" / "bear" / "00003.jpg"), np.zeros((48, 64, 3), np.uint8))
+    assert pool._clips[0].key((16, 16), False) != key
+
+
+def test_a_noisydmc_env_shows_davis_videos(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(tmp_path / "cache"))
+    root = davis_folder(tmp_path / "DAVIS", {"bear": 4, "blackswan": 4})
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", video_dir=str(root), render_quality="fast")
+    env.reset(seed=0)
+    videos = env.unwrapped.noise_setup()["videos"]
+    assert videos["clips"] == 1 and videos["source"] == str(root)

@@ -28,3 +28,16 @@ def kinetics_folder(root: Path, per_split: int = 3, frames: int = 12, class_name
         for index in range(per_split):
             write_video(root / split / class_name / f"{split}_{index}.mp4", frames, seed=100 * split_index + index)
     return root
+
+
+def davis_folder(root: Path, sequences: dict[str, int], size: tuple[int, int] = (48, 64)) -> Path:
+    """A DAVIS-2017-shaped folder: JPEGImages/480p/<sequence>/00000.jpg ... (frames per sequence)."""
+    height, width = size
+    for index, (name, frames) in enumerate(sequences.items()):
+        folder = root / "JPEGImages" / "480p" / name
+        folder.mkdir(parents=True, exist_ok=True)
+        rng = np.random.default_rng(index)
+        base = rng.integers(30, 220, size=(height, width // 8, 3), dtype=np.uint8).repeat(8, axis=1)
+        for frame in range(frames):
+            assert cv2.imwrite(str(folder / f"{frame:05d}.jpg"), np.roll(base, 3 * frame, axis=1))
+    return root
