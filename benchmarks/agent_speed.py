@@ -205,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="PATH",
         help="a checkout of facebookresearch/denoised_mdp: also time its Dreamer and DenoisedMDP",
     )
+    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
     args = parser.parse_args(argv)
     if args.also_bf16 and args.precision == "bf16":
         parser.error("--also-bf16 adds bf16 agents beside fp32 ones; leave it out with --precision bf16")
@@ -329,6 +330,27 @@ def main(argv: list[str] | None = None) -> int:
     raw = args.size * args.size * 3
     print(f"replay: {layout * 1e6 / 2**30:.2f} GiB per 1M frames by layout ({layout / raw:.4f}x raw frames), "
           f"{measured * 1e6 / 2**30:.2f} GiB measured resident ({measured / raw:.3f}x)")  # fmt: skip
+    if args.results:
+        from results import write_result
+
+        write_result(
+            args.results,
+            {
+                "device": str(any_agent.device),
+                "precision": precision,
+                "threads": torch.get_num_threads(),
+                "batch_size": cfg.batch_size,
+                "sequence_length": cfg.sequence_length,
+                "image_size": args.size,
+                "action_dims": len(any_agent.action_low),
+                "baseline": "dreamer",
+                "agents": results,
+                "ratio_to_baseline": {
+                    name: results[name]["seconds"] / results["dreamer"]["seconds"] for name in results
+                },
+                "replay_bytes_per_frame": {"layout": layout, "measured": measured, "raw": raw},
+            },
+        )
     return 0
 
 

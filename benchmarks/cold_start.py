@@ -45,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resets", type=int, default=20)
     parser.add_argument("--pool", type=int, default=100_000, help="procedural clips in the pool (fresh ones per reset)")
     parser.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
     args = parser.parse_args(argv)
     kwargs: dict = {"procedural_videos": args.pool, "split": "train"}
     for item in args.env_kwarg:
@@ -61,6 +62,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"cold reset, whole clip generated:    {eager_ms:7.1f} ms")
     print(f"warm reset, clip cached:             {warm_ms:7.1f} ms")
     print(f"whole clip / drawn as shown: {eager_ms / lazy_ms:.1f}x;  drawn as shown / warm: {lazy_ms / warm_ms:.2f}x")
+    if args.results:
+        from results import write_result
+
+        ms = {"cold_drawn_as_shown": lazy, "cold_whole_clip": eager, "warm": warm}
+        write_result(
+            args.results,
+            {
+                "env": args.env,
+                "kwargs": kwargs,
+                "resets": args.resets,
+                "reset_ms": {name: [1e3 * t for t in times] for name, times in ms.items()},
+                "mean_reset_ms": {name: 1e3 * float(np.mean(times)) for name, times in ms.items()},
+            },
+        )
     return 0
 
 

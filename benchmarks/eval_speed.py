@@ -37,6 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--episode-steps", type=int, default=None, help="env steps per episode (default: the env's)")
     parser.add_argument("--eval-workers", type=int, default=None, help="default: the cores available")
+    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
     args = parser.parse_args(argv)
     import torch
 
@@ -63,8 +64,27 @@ def main(argv: list[str] | None = None) -> int:
     print(f"parallel {parallel_seconds:7.1f} s")
     print(f"speed-up {speedup:.2f}x = {speedup / workers:.2f} x workers (target >= 0.8)")
     agree = np.allclose(parallel, serial, rtol=1e-5)
-    print(f"returns agree (rtol 1e-5): {agree}; largest relative difference "
-          f"{float(np.max(np.abs(np.subtract(parallel, serial)) / np.maximum(np.abs(serial), 1e-9))):.1e}")  # fmt: skip
+    largest = float(np.max(np.abs(np.subtract(parallel, serial)) / np.maximum(np.abs(serial), 1e-9)))
+    print(f"returns agree (rtol 1e-5): {agree}; largest relative difference {largest:.1e}")
+    if args.results:
+        from results import write_result
+
+        write_result(
+            args.results,
+            {
+                "env": args.env,
+                "agent": args.agent,
+                "episodes": args.episodes,
+                "episode_steps": args.episode_steps,
+                "eval_workers": workers,
+                "serial_seconds": serial_seconds,
+                "parallel_seconds": parallel_seconds,
+                "speedup": speedup,
+                "speedup_per_worker": speedup / workers,
+                "returns_agree": bool(agree),
+                "largest_relative_difference": largest,
+            },
+        )
     return 0 if agree else 1
 
 

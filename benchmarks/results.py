@@ -34,8 +34,21 @@ def _commit() -> str | None:
     return out.stdout.strip() or None
 
 
+def _dirty() -> bool | None:
+    """Whether tracked files differ from the commit (then the commit alone did not give the numbers)."""
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(RESULTS.parent), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, timeout=10,
+        )  # fmt: skip
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return bool(out.stdout.strip()) if out.returncode == 0 else None
+
+
 def provenance() -> dict[str, Any]:
-    """The command, commit, date (UTC), machine and library versions of this process."""
+    """The command, commit (and whether the tree had uncommitted changes), date (UTC), machine and
+    library versions of this process."""
     versions = {}
     for name in LIBRARIES:
         try:
@@ -54,6 +67,7 @@ def provenance() -> dict[str, Any]:
     return {
         "command": " ".join(["python", *sys.argv]),
         "commit": _commit(),
+        "dirty": _dirty(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "machine": {
             "cpu": model,

@@ -94,6 +94,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=40, help="steps per timed block")
     parser.add_argument("--rounds", type=int, default=6, help="interleaved blocks per env")
     parser.add_argument("--qualities", nargs="+", default=["default", "fast"], choices=["default", "fast"])
+    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
     args = parser.parse_args()
 
     results: dict[tuple[str, str], tuple[float, float]] = {}
@@ -118,12 +119,24 @@ def main() -> None:
     print(f"{'render quality':<15} {'env':<30} {'steps/s (wall)':>15} {'steps/CPU-s':>12}")
     for (quality, name), (wall, cpu) in results.items():
         print(f"{quality:<15} {name:<30} {wall:15.1f} {cpu:12.1f}")
+    ratios = []
     for quality in args.qualities:
         for lift in ("Lift 96x96 agentview", "Lift 96x96 frontview"):
             lift_wall, lift_cpu = results[(quality, lift)]
             for name in ("NoisyRoboDesk diverse", "NoisyRoboDesk noiseless"):
                 wall, cpu = results[(quality, name)]
                 print(f"ratio {quality:<8} {name} / {lift}: {wall / lift_wall:.2f}x wall, {cpu / lift_cpu:.2f}x CPU")
+                ratios.append(
+                    {"quality": quality, "env": name, "baseline": lift, "wall": wall / lift_wall, "cpu": cpu / lift_cpu}
+                )
+    if args.results:
+        from results import write_result
+
+        rows = [
+            {"quality": quality, "env": name, "steps_per_second": wall, "steps_per_cpu_second": cpu}
+            for (quality, name), (wall, cpu) in results.items()
+        ]
+        write_result(args.results, {"steps": args.steps, "rounds": args.rounds, "medians": rows, "ratios": ratios})
 
 
 if __name__ == "__main__":

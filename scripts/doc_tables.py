@@ -5,7 +5,9 @@
 
 Each table sits between ``<!-- generated: NAME ... -->`` and ``<!-- end: NAME -->`` in its file:
 the README's task table from the registry (``noisy_control.registry.TABLE``), the harness's
-protocol presets, the behaviour check's table from ``benchmarks/results/behaviour_*.json``.
+protocol presets, and each benchmark's table from its file in ``benchmarks/results/`` (behaviour
+checks, env, RoboDesk, evaluation and agent speed, cold starts, parameter counts), each with the
+commit, date and machine it was measured on.
 ``tests/test_doc_tables.py`` fails when a table differs from what this script writes.
 """
 
@@ -80,6 +82,130 @@ def behaviour_table() -> str:
     return "\n".join(lines)
 
 
+def _read(name: str) -> dict:
+    return json.loads((RESULTS / f"{name}.json").read_text(encoding="utf-8"))
+
+
+def _measured(name: str, result: dict) -> str:
+    machine = result["machine"]
+    return (
+        f"From [`{name}.json`](../benchmarks/results/{name}.json): `{result['command']}` on "
+        f"{result['commit'][:7]}{' with uncommitted changes' if result.get('dirty') else ''}, "
+        f"{result['date'][:10]}, {machine['cpu']} ({machine['cores']} cores)."
+    )
+
+
+def env_speed_table() -> str:
+    """Decisions per second of each loop of ``benchmarks/env_speed.py`` and its ratio to the naive loop."""
+    result = _read("env_speed")
+    lines = [
+        f"`{result['task']}`, 64x64, {result['decisions']} decisions per measurement, median of "
+        f"{result['repeats']} interleaved repeats.",
+        "",
+        "| loop | decisions/s | vs the naive loop |",
+        "|---|---|---|",
+    ]
+    for label, speed in result["median_decisions_per_second"].items():
+        lines.append(f"| {label} | {speed:.1f} | {result['ratio_to_baseline'][label]:.2f}x |")
+    reset = result["reset_ms"]
+    lines += ["", "| every noise axis at hard (dynamic) / diverse alone | time per decision |", "|---|---|"]
+    lines += [f"| {quality} | {cost:.3f}x |" for quality, cost in result.get("axes_cost", {}).items()]
+    lines += [
+        "",
+        f"A reset takes {reset['noiseless']:.2f} ms noiseless and {reset['diverse']:.2f} ms diverse (which switches "
+        f"video). {_measured('env_speed', result)}",
+    ]
+    return "\n".join(lines)
+
+
+def cold_start_table() -> str:
+    """Mean and largest reset times of ``benchmarks/cold_start.py``."""
+    result = _read("cold_start")
+    labels = {
+        "cold_drawn_as_shown": "cold, frames drawn as shown (`LazyClip`)",
+        "cold_whole_clip": "cold, whole clip generated first",
+        "warm": "warm, clip cached",
+    }
+    lines = [
+        f"`{result['env']}`, {result['resets']} resets each, on an empty clip cache.",
+        "",
+        "| reset | mean ms | largest ms |",
+        "|---|---|---|",
+    ]
+    for name, times in result["reset_ms"].items():
+        lines.append(f"| {labels.get(name, name)} | {result['mean_reset_ms'][name]:.1f} | {max(times):.1f} |")
+    lines += ["", _measured("cold_start", result)]
+    return "\n".join(lines)
+
+
+def robodesk_speed_table() -> str:
+    """Steps per second of our RoboDesk tasks and robosuite's Lift, and their ratios."""
+    result = _read("robodesk_speed")
+    lines = [
+        f"Medians of {result['rounds']} interleaved blocks of {result['steps']} steps.",
+        "",
+        "| render quality | env | steps/s | steps per CPU-second |",
+        "|---|---|---|---|",
+    ]
+    for row in result["medians"]:
+        lines.append(
+            f"| {row['quality']} | {row['env']} | {row['steps_per_second']:.1f} | {row['steps_per_cpu_second']:.1f} |"
+        )
+    lines += ["", "| render quality | ratio | wall | CPU |", "|---|---|---|---|"]
+    for row in result["ratios"]:
+        ratio = f"{row['env']} / {row['baseline']}"
+        lines.append(f"| {row['quality']} | {ratio} | {row['wall']:.2f}x | {row['cpu']:.2f}x |")
+    lines += ["", _measured("robodesk_speed", result)]
+    return "\n".join(lines)
+
+
+def eval_speed_table() -> str:
+    """One evaluation point serial and in parallel (``benchmarks/eval_speed.py``)."""
+    result = _read("eval_speed")
+    steps = result["episode_steps"] or "the env's"
+    agree = "yes" if result["returns_agree"] else "no"
+    return "\n".join(
+        [
+            "| env | agent | episodes x env steps | workers | serial s | parallel s | speed-up | per worker "
+            "| returns agree (largest relative difference) |",
+            "|---|---|---|---|---|---|---|---|---|",
+            f"| `{result['env']}` | `{result['agent']}` | {result['episodes']} x {steps} | {result['eval_workers']} | "
+            f"{result['serial_seconds']:.1f} | {result['parallel_seconds']:.1f} | {result['speedup']:.2f}x | "
+            f"{result['speedup_per_worker']:.2f} | {agree} ({result['largest_relative_difference']:.1e}) |",
+            "",
+            _measured("eval_speed", result),
+        ]
+    )
+
+
+def agent_speed_table() -> str:
+    """Time per update of every agent and its ratio to Dreamer's (``benchmarks/agent_speed.py``)."""
+    result = _read("agent_speed")
+    lines = [
+        f"Paper presets, batch {result['batch_size']} x length {result['sequence_length']}, "
+        f"{result['image_size']}x{result['image_size']}x3, {result['action_dims']} action dims, "
+        f"{result['device']} ({result['precision']}, {result['threads']} torch threads); median of "
+        f"{len(next(iter(result['agents'].values()))['times'])} interleaved updates.",
+        "",
+        "| agent | s per update | vs `dreamer` |",
+        "|---|---|---|",
+    ]
+    for name, values in result["agents"].items():
+        lines.append(f"| `{name}` | {values['seconds']:.3f} | {result['ratio_to_baseline'][name]:.2f}x |")
+    lines += ["", _measured("agent_speed", result)]
+    return "\n".join(lines)
+
+
+def parameter_table() -> str:
+    """Parameter counts of every agent at its paper preset, from ``benchmarks/agent_speed.py``'s file."""
+    result = _read("agent_speed")
+    lines = ["| agent | world model | actor + value |", "|---|---|---|"]
+    for name, values in result["agents"].items():
+        lines.append(f"| `{name}` | {values['params'] / 1e6:.2f}M | {values['policy_params'] / 1e6:.2f}M |")
+    lines += ["", _measured("agent_speed", result)]
+    return "\n".join(lines)
+
+
 def protocol_table() -> str:
     """The harness's protocol presets (``leaderboard.harness.protocol.PROTOCOLS``)."""
     from leaderboard.harness.protocol import PROTOCOLS
@@ -107,6 +233,12 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("README.md", "task table"): task_table,
     ("docs/development.md", "behaviour checks"): behaviour_table,
     ("docs/harness.md", "protocol presets"): protocol_table,
+    ("docs/harness.md", "evaluation speed"): eval_speed_table,
+    ("docs/noisydmc.md", "env speed"): env_speed_table,
+    ("docs/noisydmc.md", "cold start"): cold_start_table,
+    ("docs/robodesk.md", "robodesk speed"): robodesk_speed_table,
+    ("docs/agents.md", "parameter counts"): parameter_table,
+    ("docs/agents.md", "agent speed"): agent_speed_table,
 }
 
 

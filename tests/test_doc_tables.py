@@ -49,3 +49,35 @@ def test_every_result_file_says_where_it_came_from() -> None:
     for path in sorted((ROOT / "benchmarks" / "results").glob("*.json")):
         result = json.loads(path.read_text())
         assert {"command", "commit", "date", "machine", "versions"} <= set(result), path.name
+
+
+RESULT_TABLES = {
+    "env_speed": "env_speed_table",
+    "cold_start": "cold_start_table",
+    "robodesk_speed": "robodesk_speed_table",
+    "eval_speed": "eval_speed_table",
+    "agent_speed": "agent_speed_table",
+}
+
+
+def _scaled(value, factor: float):
+    """Every float inside ``value`` multiplied by ``factor`` (ints, strings and flags kept)."""
+    if isinstance(value, float):
+        return value * factor
+    if isinstance(value, dict):
+        return {key: _scaled(item, factor) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_scaled(item, factor) for item in value]
+    return value
+
+
+@pytest.mark.parametrize(("name", "generator"), list(RESULT_TABLES.items()))
+def test_a_benchmarks_table_follows_its_measurements(
+    name: str, generator: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    doc_tables = _doc_tables()
+    result = json.loads((ROOT / "benchmarks" / "results" / f"{name}.json").read_text())
+    table = getattr(doc_tables, generator)()
+    (tmp_path / f"{name}.json").write_text(json.dumps(_scaled(result, 1.5)))
+    monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
+    assert getattr(doc_tables, generator)() != table

@@ -52,3 +52,11 @@ def test_every_file_the_readme_links_exists() -> None:
     links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README)
     missing = [link for link in links if "://" not in link and not (ROOT / link).exists()]
     assert links and missing == []
+
+
+@pytest.mark.parametrize("doc", sorted(path.name for path in (ROOT / "docs").glob("*.md")))
+def test_every_file_a_doc_links_exists(doc: str) -> None:
+    text = (ROOT / "docs" / doc).read_text(encoding="utf-8")
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text)
+    missing = [link for link in links if "://" not in link and not (ROOT / "docs" / link).exists()]
+    assert missing == [], f"docs/{doc} links files that do not exist: {missing}"
