@@ -84,6 +84,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="train nothing: probe the finished runs under --out again (the current probe) and report",
     )
     p.add_argument(
+        "--probe-missing",
+        action="store_true",
+        help="train nothing: probe only the finished runs whose probe.json lacks the reconstruction numbers",
+    )
+    p.add_argument(
         "--diagnose", action="store_true", help="also: KL per part, and where each decoder branch draws (mask)"
     )
     return p.parse_args(argv)
@@ -204,18 +209,20 @@ def main(argv: list[str] | None = None) -> int:
     # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
     specs.sort(key=lambda spec: spec.seed)
     start = time.perf_counter()
-    if args.reprobe:
+    if args.reprobe or args.probe_missing:
         from leaderboard.harness.workers import RunResult
         from leaderboard.probe_cli import probe_run_dir
 
         if args.out is None:
-            raise SystemExit("--reprobe needs --out, the folder of the earlier runs")
+            raise SystemExit("--reprobe and --probe-missing need --out, the folder of the earlier runs")
         results = []
         for spec in specs:
             run = RunDir(spec.run_dir)
             pointer = run.read_checkpoint() if run.config_path.exists() else None
             done = pointer is not None and int(pointer["env_step"]) >= args.steps
-            if done:
+            probe = run.read_probe() if done else None
+            has_numbers = probe is not None and (not probe.get("supported") or "recon_mse_observation" in probe)
+            if done and (args.reprobe or not has_numbers):
                 probe_run_dir(run, args.probe_episodes, 12345, None)
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:
