@@ -4,6 +4,8 @@ noisy-leaderboard runs/                      # Markdown tables + rliable aggrega
 noisy-leaderboard runs/ --format latex
 noisy-leaderboard runs/ --format csv > results.csv
 noisy-leaderboard runs/ --plots figures/     # learning curves, reconstruction grids
+noisy-leaderboard runs/ --format html --out site/   # one static page (site/index.html), offline
+noisy-leaderboard --results benchmarks/results --format html --out site/   # the committed results
 
 It only reads run directories (through leaderboard.rundir.RunDir): probe numbers and grids are
 what noisy-eval wrote there; nothing is trained, built or played here.
@@ -19,13 +21,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from leaderboard import metrics
+from leaderboard import aggregates, web
 from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
-from leaderboard.tables import Table, build_table, render_csv, render_latex, render_markdown
+from leaderboard.tables import Table, build_table, md, render_csv, render_latex, render_markdown, tex
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import atomic_write_text
 
@@ -35,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="noisy-leaderboard", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("runs", nargs="*", help="directories holding run dirs (searched recursively)")
-    p.add_argument("--format", choices=("markdown", "latex", "csv"), default="markdown")
+    p.add_argument("--format", choices=("markdown", "latex", "csv", "html"), default="markdown")
     p.add_argument("--plots", metavar="DIR", help="write learning curves (and reconstruction grids) here")
     p.add_argument(
         "--reported",
@@ -52,7 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-aggregates", action="store_true", help="skip the rliable aggregates")
     p.add_argument("--no-probes", action="store_true", help="leave out the runs' probe numbers and grids")
-    p.add_argument("--out", help="write the report to this file instead of stdout")
+    p.add_argument("--out", help="write the report to this file instead of stdout (html: the page's folder)")
+    p.add_argument(
+        "--results", metavar="DIR", help="with --format html: a page of the benchmark result files in DIR (*.json)"
+    )
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     return p
 
@@ -86,74 +89,63 @@ def _render(tables: list[Table], fmt: str) -> str:
 
 
 def _aggregates(runs: list[Run], reps: int, fmt: str) -> str:
-    """IQM with 95 % CIs and P(ours > X) over the tasks of one table (finite returns only)."""
-    flagged = [r for r in runs if not np.isfinite(r.final)]
-    runs = [r for r in runs if np.isfinite(r.final)]
-    scale = {r.task: metrics.score_scale(r.env_id) for r in runs}
-    finals: dict[tuple[str, str], list[float]] = {}
-    for r in sorted(runs, key=lambda r: r.seed):
-        finals.setdefault((r.agent, r.task), []).append(r.final / scale[r.task])
-    tasks = sorted(scale)
-    agents = sorted({r.agent for r in runs})
-    matrices, notes = metrics.score_matrices(finals, agents, tasks)
-    notes += [f"left out (NaN or infinite final return): {r.run_dir.evals_path}" for r in flagged]
-    if not matrices:
+    """IQM, mean and optimality gap with 95 % CIs, and P(ours > X), over the tasks of one table."""
+    result = aggregates.compute(runs, reps)
+    if result is None:
         return ""
-    unit = (
-        "return / 1000"
-        if all(s == 1000 for s in scale.values())
-        else "raw return"
-        if all(s == 1 for s in scale.values())
-        else "return / scale"
-    )
-    iqms = metrics.aggregate_iqm(matrices, reps=reps)
-    pois = metrics.improvement_over(matrices, "ours", reps=reps)
     if fmt == "latex":
-        lines = [f"% IQM ({unit}) with 95% stratified-bootstrap CIs over {len(tasks)} task(s)"]
-        lines += [f"% {a}: {v:.3f} [{lo:.3f}, {hi:.3f}]" for a, (v, lo, hi) in iqms.items()]
-        lines += [f"% P(ours > {a}): {v:.2f} [{lo:.2f}, {hi:.2f}]" for a, (v, lo, hi) in pois.items()]
-        return "\n".join(lines + [f"% {n}" for n in notes])
+        lines = [f"% aggregates ({result.unit}) with 95% stratified-bootstrap CIs over {len(result.tasks)} task(s)"]
+        for name, values in result.values.items():
+            lines += [f"% {name} {tex(a)}: {v:.3f} [{lo:.3f}, {hi:.3f}]" for a, (v, lo, hi) in values.items()]
+        improvement = result.improvement.items()
+        lines += [f"% P(ours > {tex(a)}): {v:.2f} [{lo:.2f}, {hi:.2f}]" for a, (v, lo, hi) in improvement]
+        return "\n".join(lines + [f"% {tex(n)}" for n in result.notes])
     lines = [
-        f"Aggregates over {len(tasks)} task(s) (rliable; scores = {unit}, 95 % stratified-bootstrap CIs):",
-        "",
-        "| Agent | IQM | 95 % CI |",
-        "|---|---|---|",
+        f"Aggregates over {len(result.tasks)} task(s) (rliable; scores = {result.unit}, 95 % "
+        "stratified-bootstrap CIs):",
     ]
-    lines += [f"| {a} | {v:.3f} | [{lo:.3f}, {hi:.3f}] |" for a, (v, lo, hi) in iqms.items()]
-    if pois:
+    for name, values in result.values.items():
+        lines += ["", f"| Agent | {name} | 95 % CI |", "|---|---|---|"]
+        lines += [f"| {md(a)} | {v:.3f} | [{lo:.3f}, {hi:.3f}] |" for a, (v, lo, hi) in values.items()]
+    if result.improvement:
         lines += ["", "| P(ours > X) | value | 95 % CI |", "|---|---|---|"]
-        lines += [f"| {a} | {v:.2f} | [{lo:.2f}, {hi:.2f}] |" for a, (v, lo, hi) in pois.items()]
-    return "\n".join(lines + [f"- {n}" for n in notes])
+        lines += [f"| {md(a)} | {v:.2f} | [{lo:.2f}, {hi:.2f}] |" for a, (v, lo, hi) in result.improvement.items()]
+    return "\n".join(lines + [f"- {md(n)}" for n in result.notes])
 
 
 def _probes(runs: list[Run], plots: Path | None) -> list[str]:
     """Probe numbers and reconstruction grids the harness left in each run directory."""
     lines, missing = [], {}
     for run in runs:
-        name = f"{run.env_id} {run.agent} seed {run.seed}"
+        name = md(f"{run.env_id} {run.agent} seed {run.seed}")
         probe = run.probe
         if probe is None:
             missing.setdefault(run.agent, "no probe.json in the run directory")
             continue
         if not probe.get("supported", True):
-            missing.setdefault(run.agent, str(probe.get("reason", "not supported")))
+            missing.setdefault(run.agent, md(probe.get("reason", "not supported")))
             continue
         r2 = sorted(
             (k for k in probe if k.startswith(("r2_", "mlp_r2_")) and isinstance(probe[k], int | float)),
             key=lambda k: (k.startswith("mlp"), "noise" in k, k),
         )
-        shown = ", ".join(f"{k}={float(probe[k]):.3f}" for k in r2)
-        lines.append(f"- probe {name}: {shown} (env step {probe.get('env_step')}, split {probe.get('split')})")
+        shown = ", ".join(f"{md(k)}={float(probe[k]):.3f}" for k in r2)
+        where = md(f"env step {probe.get('env_step')}, split {probe.get('split')}")
+        lines.append(f"- probe {name}: {shown} ({where})")
         recon = sorted(k for k in probe if k.startswith("recon_") and isinstance(probe[k], int | float))
         if recon:
-            lines.append("  reconstruction: " + ", ".join(f"{k}={float(probe[k]):.4f}" for k in recon))
+            lines.append("  reconstruction: " + ", ".join(f"{md(k)}={float(probe[k]):.4f}" for k in recon))
         grid = run.run_dir.grid_path
-        if plots is not None and grid.exists():
-            png = plots / f"reconstruction_{slug(run.env_id)}_{run.agent}_s{run.seed}.png"
+        if plots is not None and (grid.exists() or grid.is_symlink()):
+            if grid.is_symlink() or not grid.is_file():  # a link could copy any file of the machine
+                lines.append(f"  reconstruction grid skipped: {md(grid)} is a link or not a regular file")
+                continue
+            # The file name is made of slugs: a run's strings cannot walk out of the plots folder.
+            png = plots / f"reconstruction_{slug(run.env_id)}_{slug(run.agent)}_s{int(run.seed)}.png"
             png.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(grid, png)
-            lines.append(f"  reconstruction grid: {png}")
-    lines += [f"- probes not available for agent {a}: {msg}" for a, msg in missing.items()]
+            lines.append(f"  reconstruction grid: {md(png)}")
+    lines += [f"- probes not available for agent {md(a)}: {msg}" for a, msg in missing.items()]
     return lines
 
 
@@ -165,6 +157,15 @@ def _main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     if args.paper:
         print(_paper_tables(args.format))
+        return 0
+    if args.format == "html" and not args.out:
+        print("noisy-leaderboard: error: --format html writes a folder: give it with --out DIR", file=sys.stderr)
+        return 2
+    if args.results:
+        if args.format != "html":
+            print("noisy-leaderboard: error: --results builds a page: add --format html --out DIR", file=sys.stderr)
+            return 2
+        print(f"wrote {web.write_results_page(Path(args.out), Path(args.results))}")
         return 0
     if not args.runs:
         print("noisy-leaderboard: error: give one or more run directories (or --paper)", file=sys.stderr)
@@ -184,7 +185,7 @@ def _main(argv: list[str]) -> int:
         )
         return 1
     plots = Path(args.plots) if args.plots else None
-    tables, sections = [], []
+    tables, sections, groups = [], [], []
     incomplete = [r for r in runs if not r.complete]
     if incomplete and not args.include_incomplete:
         # A killed run's last evaluation is at a smaller budget: never mix it into a table.
@@ -211,6 +212,9 @@ def _main(argv: list[str]) -> int:
             if args.reported == "auto" and not paper_budget and hidden:
                 table.notes.append("below the paper's budget: reported numbers hidden (--reported all shows them)")
             tables.append(table)
+            groups.append(chosen)
+            if args.format == "html":
+                continue
             parts = [_render([table], args.format)] if args.format != "csv" else []
             if not args.no_aggregates and args.format != "csv":
                 parts.append(_aggregates(chosen, args.bootstrap_reps, args.format))
@@ -218,6 +222,11 @@ def _main(argv: list[str]) -> int:
                 png = learning_curves(chosen, title, plots / f"curves_{slug(title)}.png")
                 parts.append(f"learning curves: {png}" if args.format == "markdown" else f"% curves: {png}")
             sections.append("\n\n".join(p for p in parts if p))
+    if args.format == "html":
+        results = [None if args.no_aggregates else aggregates.compute(g, args.bootstrap_reps) for g in groups]
+        shown = [] if args.no_probes else runs
+        print(f"wrote {web.write_runs_page(Path(args.out), tables, groups, results, shown)}")
+        return 0
     if not args.no_probes and args.format == "markdown":
         sections.append("\n".join(["Probes (probe.json of each run):", *_probes(runs, plots)]))
     text = render_csv(tables) if args.format == "csv" else "\n\n".join(sections) + "\n"

@@ -45,6 +45,16 @@ def iqm(scores: np.ndarray) -> float:
     return float(rly_metrics.aggregate_iqm(np.asarray(scores, dtype=np.float64)))
 
 
+def mean_score(scores: np.ndarray) -> float:
+    """Mean over all runs x tasks of the per-task means (rliable.metrics.aggregate_mean)."""
+    return float(rly_metrics.aggregate_mean(np.asarray(scores, dtype=np.float64)))
+
+
+def optimality_gap(scores: np.ndarray, gamma: float = 1.0) -> float:
+    """Mean shortfall of the scores below ``gamma`` (rliable.metrics.aggregate_optimality_gap)."""
+    return float(rly_metrics.aggregate_optimality_gap(np.asarray(scores, dtype=np.float64), gamma))
+
+
 def probability_of_improvement(scores_x: np.ndarray, scores_y: np.ndarray) -> float:
     """P(X > Y) averaged over tasks (Mann-Whitney U / (n_x n_y), ties count 1/2)."""
     return float(rly_metrics.probability_of_improvement(np.asarray(scores_x, float), np.asarray(scores_y, float)))
@@ -103,7 +113,22 @@ def aggregate_iqm(
     score_dict: Mapping[str, np.ndarray], reps: int = 2000, seed: int = 0
 ) -> dict[str, tuple[float, float, float]]:
     """Per method: (IQM, 95 % CI low, high) of its (n_runs, n_tasks) score matrix."""
-    return {name: (iqm(s), *interval((s,), iqm, reps, seed)) for name, s in score_dict.items()}
+    return aggregate(score_dict, iqm, reps, seed)
+
+
+# The aggregates every leaderboard reports, by name (rliable's recommended set).
+AGGREGATES: dict[str, Callable[[np.ndarray], float]] = {
+    "IQM": iqm,
+    "mean": mean_score,
+    "optimality gap": optimality_gap,
+}
+
+
+def aggregate(
+    score_dict: Mapping[str, np.ndarray], func: Callable[[np.ndarray], float], reps: int = 2000, seed: int = 0
+) -> dict[str, tuple[float, float, float]]:
+    """Per method: (func(scores), 95 % CI low, high) of its (n_runs, n_tasks) score matrix."""
+    return {name: (func(s), *interval((s,), func, reps, seed)) for name, s in score_dict.items()}
 
 
 def improvement_over(

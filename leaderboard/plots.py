@@ -1,4 +1,5 @@
-"""Learning curves as PNG (the paper's figure 2: mean return over seeds +- std vs env steps)."""
+"""Learning curves (the paper's figure 2: mean return over seeds +- std vs env steps) and the
+rliable aggregates' interval estimates, as PNG or SVG (by the file's suffix)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from leaderboard.aggregates import Aggregates
 from leaderboard.records import Run
 from leaderboard.tables import _order
 
@@ -58,3 +60,37 @@ def learning_curves(runs: list[Run], title: str, out_png: str | Path) -> Path:
     fig.savefig(out_png, dpi=100)
     plt.close(fig)
     return out_png
+
+
+def interval_plot(result: Aggregates, out_path: str | Path) -> Path:
+    """rliable's interval estimates: one panel per aggregate (and P(ours > X)), a bar per agent
+    from the CI's low to its high end with the point estimate marked; writes ``out_path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [(name, values) for name, values in result.values.items()]
+    if result.improvement:
+        panels.append(("P(ours > X)", result.improvement))
+    rows = max(len(values) for _, values in panels)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 0.45 * rows + 1.2), squeeze=False)
+    for ax, (name, values) in zip(axes.flat, panels, strict=True):
+        labels = list(values)
+        for row, label in enumerate(labels):
+            point, low, high = values[label]
+            ax.barh(row, high - low, left=low, height=0.6, color="C0", alpha=0.35)
+            ax.plot([point, point], [row - 0.3, row + 0.3], color="k", linewidth=1.5)
+        ax.set_yticks(range(len(labels)), labels, fontsize=8)
+        ax.invert_yaxis()
+        ax.set_title(name, fontsize=9)
+        ax.grid(axis="x", alpha=0.3)
+    for ax in list(axes.flat)[1:]:
+        ax.tick_params(labelleft=True)
+    fig.suptitle(f"scores = {result.unit}; 95 % stratified-bootstrap CIs", fontsize=8)
+    fig.tight_layout()
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_path)
+    plt.close(fig)
+    return out_path

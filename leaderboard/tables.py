@@ -130,18 +130,34 @@ def _fmt(cell: Cell | None, bold: tuple[str, str], pm: str) -> str:
     return text + ("†" if cell.incomplete else "") + (f"‡{cell.nonfinite}" if cell.nonfinite else "")
 
 
+def md(text: object) -> str:
+    """A string from a result file as one line of Markdown text: ``|`` cannot open a cell, a
+    newline cannot start a row, HTML tags show as text and ``](`` cannot make a link."""
+    text = " ".join(str(text).splitlines())
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return text.replace("|", "\\|").replace("](", "]\\(")
+
+
 def render_markdown(table: Table) -> str:
-    head = ["Task", *table.columns]
-    lines = [f"### {table.title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    head = ["Task", *map(md, table.columns)]
+    lines = [f"### {md(table.title)}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for task in table.rows:
         cells = [_fmt(table.cells.get((task, c)), ("**", "**"), "±") for c in table.columns]
-        lines.append("| " + " | ".join([table.row_labels[task], *cells]) + " |")
-    lines += [""] + [f"- {note}" for note in table.notes]
+        lines.append("| " + " | ".join([md(table.row_labels[task]), *cells]) + " |")
+    lines += [""] + [f"- {md(note)}" for note in table.notes]
     return "\n".join(lines)
 
 
-def _tex(text: str) -> str:
-    return text.replace("\\", r"\textbackslash{}").replace("&", r"\&").replace("_", r"\_").replace("%", r"\%")
+_TEX = {
+    "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
+    "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
+}  # fmt: skip
+
+
+def tex(text: object) -> str:
+    """A string as LaTeX text: the ten special characters escaped (so TeX's ``^^`` notation cannot
+    spell a command), newlines as spaces."""
+    return "".join(_TEX.get(char, char) for char in " ".join(str(text).splitlines()))
 
 
 def render_latex(table: Table) -> str:
@@ -150,17 +166,24 @@ def render_latex(table: Table) -> str:
         r"\centering",
         r"\begin{tabular}{l" + "c" * len(table.columns) + "}",
         r"\toprule",
-        " & ".join(["Task", *map(_tex, table.columns)]) + r" \\",
+        " & ".join(["Task", *map(tex, table.columns)]) + r" \\",
         r"\midrule",
     ]
     for task in table.rows:
         cells = [_fmt(table.cells.get((task, c)), (r"\textbf{", "}"), r"$\pm$") for c in table.columns]
         lines.append(
-            " & ".join([_tex(table.row_labels[task]), *(c.replace("†", r"$^\dagger$") for c in cells)]) + r" \\"
+            " & ".join([tex(table.row_labels[task]), *(c.replace("†", r"$^\dagger$") for c in cells)]) + r" \\"
         )
-    caption = _tex(table.title + ". " + " ".join(table.notes))
+    caption = tex(table.title + ". " + " ".join(table.notes))
     lines += [r"\bottomrule", r"\end{tabular}", rf"\caption{{{caption}}}", r"\end{table}"]
     return "\n".join(lines)
+
+
+def csv_text(text: object) -> str:
+    """A string as a CSV cell a spreadsheet shows as text: a leading ``= + - @`` (or tab, CR)
+    that would start a formula gets a ``'`` before it."""
+    text = str(text)
+    return "'" + text if text[:1] in ("=", "+", "-", "@", "\t", "\r") else text
 
 
 def render_csv(tables: list[Table]) -> str:
@@ -177,9 +200,9 @@ def render_csv(tables: list[Table]) -> str:
                 source = "measured" if column in table.measured else "reported"
                 writer.writerow(
                     [
-                        table.title,
-                        task,
-                        column,
+                        csv_text(table.title),
+                        csv_text(task),
+                        csv_text(column),
                         source,
                         f"{cell.mean:.4f}",
                         f"{cell.std:.4f}",

@@ -66,6 +66,14 @@ def test_smoke_run_then_leaderboard(tmp_path: Path) -> None:
     for fmt, marker in (("latex", r"\begin{tabular}"), ("csv", "table,task,column,source")):
         other = leaderboard(str(out), "--format", fmt, "--no-probes", "--bootstrap-reps", "100")
         assert other.returncode == 0 and marker in other.stdout
+    site = tmp_path / "site"
+    page = leaderboard(str(out), "--format", "html", "--out", str(site), "--bootstrap-reps", "100")
+    assert page.returncode == 0, page.stderr[-3000:]
+    html = (site / "index.html").read_text(encoding="utf-8")
+    for section in ("budget: 600 steps", "learning curves", "IQM", "optimality gap", "P(ours &gt; X)",
+                    "r2_state_from_s", "reconstruction grid of", "config and noise setup"):  # fmt: skip
+        assert section in html, section
+    assert sorted(p.suffix for p in (site / "assets").iterdir()) == [".png", ".svg", ".svg"]
 
 
 def test_empty_runs_folder_says_so(tmp_path: Path) -> None:

@@ -39,6 +39,15 @@ def test_iqm_by_hand() -> None:
     assert metrics.iqm(ours) == pytest.approx(0.485)
 
 
+def test_mean_and_optimality_gap_by_hand() -> None:
+    # 2 runs x 2 tasks: mean of the task means; the gap is the mean shortfall below 1 (1.2 counts as 1)
+    scores = np.array([[0.2, 1.2], [0.4, 0.6]])
+    assert metrics.mean_score(scores) == pytest.approx((0.3 + 0.9) / 2)
+    assert metrics.optimality_gap(scores) == pytest.approx((0.8 + 0.0 + 0.6 + 0.4) / 4)
+    low, high = metrics.aggregate({"x": scores}, metrics.optimality_gap, reps=200)["x"][1:]
+    assert low <= metrics.optimality_gap(scores) <= high
+
+
 def test_probability_of_improvement_by_hand() -> None:
     x = np.array([[0.50, 0.40], [0.52, 0.44], [0.54, 0.48]])
     y = np.array([[0.10, 0.50], [0.15, 0.50], [0.20, 0.50]])

@@ -7,13 +7,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from support.rundirs import make_run
 
 from leaderboard import cli
-from leaderboard.harness.protocol import get_protocol
 from leaderboard.records import load_runs
 from leaderboard.rundir import RunDir
 from leaderboard.tables import build_table, render_csv, render_latex, render_markdown
-from noisy_control.fileio import append_jsonl, atomic_write_json
+from noisy_control.fileio import atomic_write_json
 
 FINALS = {  # (env, agent) -> final mean return of seeds 0, 1, 2
     ("NoisyDMC/CheetahRun-diverse-v0", "ours"): [500.0, 520.0, 540.0],
@@ -21,33 +21,6 @@ FINALS = {  # (env, agent) -> final mean return of seeds 0, 1, 2
     ("NoisyDMC/WalkerRun-diverse-v0", "ours"): [400.0, 440.0, 480.0],
     ("NoisyDMC/WalkerRun-diverse-v0", "dreamer"): [500.0, 500.0, 500.0],
 }
-
-
-def make_run(
-    out: Path,
-    env_id: str,
-    agent: str,
-    seed: int,
-    final: float,
-    protocol_name: str = "paper",
-    last_step: int | None = None,
-) -> RunDir:
-    protocol = get_protocol(protocol_name)
-    run = RunDir.for_run(out, env_id, agent, seed)
-    atomic_write_json(
-        run.config_path,
-        {
-            "env_id": env_id,
-            "agent": agent,
-            "seed": seed,
-            "protocol": protocol.to_dict(),
-            "budget": protocol.label,
-        },
-    )
-    last = last_step or protocol.total_steps
-    for step, mean in ((last // 2, final / 2), (last, final)):
-        append_jsonl(run.evals_path, {"env_step": step, "mean": mean, "returns": [mean] * 10})
-    return run
 
 
 @pytest.fixture

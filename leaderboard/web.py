@@ -1,0 +1,243 @@
+"""The leaderboard as one static folder: ``index.html`` and ``assets/``, opened offline from ``file://``.
+
+    noisy-leaderboard runs/ --format html --out site/            # from run directories
+    noisy-leaderboard --results benchmarks/results --format html --out site/   # from result files
+
+The page holds what the text formats hold and no other numbers: per variant and budget the
+paper's table layout (mean ± std over seeds, best in bold, † and ‡ flags, the paper's columns
+labelled ``[paper]``), the learning curves (SVG) with the seed spread, the rliable aggregates as
+interval plots (SVG) beside their numbers, each run's probe and reconstruction numbers with its
+reconstruction grid, and each run's resolved config (noise setup included) in a ``<details>``.
+
+Safe with folders someone else made: every string from a result file goes through
+``html.escape`` (attributes too); the page has no script, no external stylesheet, font or
+image; file names under ``assets/`` are made here (never from a run's strings); a run's grid is
+decoded and written again only when it is a regular file inside its run directory (not a link);
+nothing else of a run directory is read but its JSON.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from leaderboard import plots
+from leaderboard.aggregates import Aggregates
+from leaderboard.records import Run
+from leaderboard.tables import Cell, Table
+
+STYLE = """
+body { font: 14px/1.45 system-ui, sans-serif; margin: 2rem auto; max-width: 1100px; padding: 0 1rem; color: #222; }
+table { border-collapse: collapse; margin: .5rem 0 1rem; }
+th, td { border: 1px solid #ccc; padding: .25rem .5rem; text-align: right; }
+th:first-child, td:first-child { text-align: left; }
+th { background: #f3f3f3; }
+td.paper { color: #666; font-style: italic; }
+img { max-width: 100%; height: auto; }
+pre { background: #f7f7f7; padding: .5rem; overflow-x: auto; font-size: 12px; }
+.note { color: #555; }
+"""
+
+
+def escape(value: Any) -> str:
+    """Any value as HTML text (quotes escaped too, so it is safe in attributes)."""
+    return html.escape(str(value), quote=True)
+
+
+def cell_text(cell: Cell | None) -> str:
+    """What the Markdown table shows for a cell, as plain text (bold is the <b> around it)."""
+    if cell is None:
+        return "–"
+    text = f"{cell.mean:.2f} ± {cell.std:.2f}" if cell.n else "NaN/inf"
+    return text + ("†" if cell.incomplete else "") + (f"‡{cell.nonfinite}" if cell.nonfinite else "")
+
+
+def table_html(table: Table, index: int) -> str:
+    head = "".join(f"<th>{escape(c)}</th>" for c in ["Task", *table.columns])
+    rows = []
+    for task in table.rows:
+        cells = [f"<td>{escape(table.row_labels[task])}</td>"]
+        for column in table.columns:
+            cell = table.cells.get((task, column))
+            text = escape(cell_text(cell))
+            text = f"<b>{text}</b>" if cell is not None and cell.bold else text
+            kind = "measured" if column in table.measured else "paper"
+            cells.append(f'<td class="{kind}" data-task="{escape(task)}" data-column="{escape(column)}">{text}</td>')
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    notes = "".join(f"<li>{escape(note)}</li>" for note in table.notes)
+    return (
+        f'<table class="leaderboard" id="table-{index}" data-title="{escape(table.title)}">'
+        f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+        f'<ul class="note">{notes}</ul>'
+    )
+
+
+def aggregates_html(result: Aggregates, figure: str | None) -> str:
+    parts = [
+        f"<p>Aggregates over {len(result.tasks)} task(s) (rliable; scores = {escape(result.unit)}, "
+        "95 % stratified-bootstrap CIs).</p>"
+    ]
+    if figure:
+        parts.append(f'<figure><img src="{figure}" alt="aggregate interval estimates"></figure>')
+    for name, values in result.values.items():
+        rows = "".join(
+            f"<tr><td>{escape(a)}</td><td>{v:.3f}</td><td>[{lo:.3f}, {hi:.3f}]</td></tr>"
+            for a, (v, lo, hi) in values.items()
+        )
+        parts.append(f"<table><tr><th>Agent</th><th>{escape(name)}</th><th>95 % CI</th></tr>{rows}</table>")
+    if result.improvement:
+        rows = "".join(
+            f"<tr><td>{escape(a)}</td><td>{v:.2f}</td><td>[{lo:.2f}, {hi:.2f}]</td></tr>"
+            for a, (v, lo, hi) in result.improvement.items()
+        )
+        parts.append(f"<table><tr><th>P(ours &gt; X)</th><th>value</th><th>95 % CI</th></tr>{rows}</table>")
+    parts += [f'<p class="note">{escape(note)}</p>' for note in result.notes]
+    return "".join(parts)
+
+
+def copy_grid(run: Run, assets: Path, name: str) -> str | None:
+    """The run's reconstruction grid copied to ``assets/name`` when it is a regular file inside
+    its run directory; its page-relative path, or None."""
+    import cv2
+
+    grid = run.run_dir.grid_path
+    try:
+        inside = grid.resolve().parent == run.run_dir.root.resolve()
+        if grid.is_symlink() or not grid.is_file() or not inside:
+            return None
+        # Decoded and written again (maximum PNG compression): only pixels reach the page.
+        image = cv2.imread(str(grid), cv2.IMREAD_COLOR)
+        if image is None or not cv2.imwrite(str(assets / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
+            return None
+    except (OSError, cv2.error):
+        return None
+    return f"assets/{name}"
+
+
+def probe_rows(run: Run) -> list[tuple[str, str]]:
+    """The probe's and reconstruction's numbers of one run, as the text output shows them."""
+    probe = run.probe or {}
+    keys = sorted(
+        (k for k in probe if k.startswith(("r2_", "mlp_r2_", "recon_")) and isinstance(probe[k], int | float)),
+        key=lambda k: (k.startswith("recon_"), k.startswith("mlp"), "noise" in k, k),
+    )
+    return [(k, f"{float(probe[k]):.4f}" if k.startswith("recon_") else f"{float(probe[k]):.3f}") for k in keys]
+
+
+def run_html(run: Run, index: int, assets: Path) -> str:
+    title = f"{run.env_id} · {run.agent} · seed {run.seed}"
+    parts = [f'<section class="run" id="run-{index}"><h3>{escape(title)}</h3>']
+    probe = run.probe
+    if probe is None:
+        parts.append('<p class="note">no probe.json in the run directory</p>')
+    elif not probe.get("supported", True):
+        parts.append(f'<p class="note">probe not available: {escape(probe.get("reason", "not supported"))}</p>')
+    else:
+        rows = "".join(f"<tr><td>{escape(k)}</td><td>{v}</td></tr>" for k, v in probe_rows(run))
+        where = f"env step {escape(probe.get('env_step'))}, split {escape(probe.get('split'))}"
+        parts.append(f'<table class="probe"><tr><th>probe ({where})</th><th>value</th></tr>{rows}</table>')
+    grid = copy_grid(run, assets, f"grid_{index}.png")
+    if grid:
+        parts.append(f'<figure><img src="{grid}" alt="reconstruction grid of {escape(title)}"></figure>')
+    config = json.dumps(run.config, indent=1, sort_keys=True, default=str)
+    parts.append(f"<details><summary>config and noise setup</summary><pre>{escape(config)}</pre></details>")
+    return "".join(parts) + "</section>"
+
+
+def page(title: str, sections: Iterable[tuple[str, str, str]]) -> str:
+    """The whole document from (anchor, heading, body HTML) sections."""
+    sections = list(sections)
+    nav = " · ".join(f'<a href="#{anchor}">{escape(heading)}</a>' for anchor, heading, _ in sections)
+    body = "".join(
+        f'<section id="{anchor}"><h2>{escape(heading)}</h2>{content}</section>' for anchor, heading, content in sections
+    )
+    return (
+        '<!doctype html><html lang="en"><head><meta charset="utf-8">'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>{escape(title)}</title><style>{STYLE}</style></head>"
+        f"<body><h1>{escape(title)}</h1><nav>{nav}</nav>{body}</body></html>\n"
+    )
+
+
+def write_runs_page(
+    out: Path,
+    tables: list[Table],
+    groups: list[list[Run]],
+    results: list[Aggregates | None],
+    runs: list[Run],
+) -> Path:
+    """``out/index.html`` for a set of runs: one section per table (with its curves and
+    aggregates), then the runs' probes, grids and configs."""
+    assets = _fresh_assets(out)
+    sections = []
+    for index, (table, chosen, result) in enumerate(zip(tables, groups, results, strict=True)):
+        curves = plots.learning_curves(chosen, table.title, assets / f"curves_{index}.svg")
+        body = table_html(table, index) + f'<figure><img src="assets/{curves.name}" alt="learning curves"></figure>'
+        if result is not None:
+            figure = plots.interval_plot(result, assets / f"aggregates_{index}.svg")
+            body += aggregates_html(result, f"assets/{figure.name}")
+        sections.append((f"t{index}", table.title, body))
+    probes = "".join(run_html(run, index, assets) for index, run in enumerate(runs))
+    sections.append(("runs", "Runs: probes, reconstruction grids, configs", probes))
+    return _write(out, page("noisy-control leaderboard", sections))
+
+
+def value_html(value: Any) -> str:
+    """A JSON value as nested HTML: objects as two-column tables, lists of scalars inline."""
+    if isinstance(value, dict):
+        rows = "".join(f"<tr><td>{escape(k)}</td><td>{value_html(v)}</td></tr>" for k, v in value.items())
+        return f'<table class="value">{rows}</table>'
+    if isinstance(value, list):
+        if all(not isinstance(v, dict | list) for v in value):
+            return escape(", ".join(_scalar(v) for v in value))
+        return "<ol>" + "".join(f"<li>{value_html(v)}</li>" for v in value) + "</ol>"
+    return escape(_scalar(value))
+
+
+def _scalar(value: Any) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+PROVENANCE = ("command", "commit", "dirty", "date", "machine", "versions")
+
+
+def write_results_page(out: Path, folder: Path) -> Path:
+    """``out/index.html`` from the benchmark result files in ``folder`` (``*.json``, regular
+    files only): each file's provenance, then its values."""
+    _fresh_assets(out)
+    sections = []
+    for index, path in enumerate(sorted(folder.glob("*.json"))):
+        if path.is_symlink() or not path.is_file():
+            continue
+        try:
+            result = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as error:
+            sections.append((f"r{index}", path.name, f'<p class="note">unreadable: {escape(error)}</p>'))
+            continue
+        if not isinstance(result, dict):
+            continue
+        head = {k: result[k] for k in PROVENANCE if k in result}
+        values = {k: v for k, v in result.items() if k not in PROVENANCE}
+        body = value_html(head) + "<details open><summary>values</summary>" + value_html(values) + "</details>"
+        sections.append((f"r{index}", path.stem, body))
+    return _write(out, page("noisy-control measured results", sections))
+
+
+def _fresh_assets(out: Path) -> Path:
+    assets = out / "assets"
+    if assets.is_symlink():
+        raise ValueError(f"{assets} is a link; give an --out folder of your own")
+    assets.mkdir(parents=True, exist_ok=True)
+    return assets
+
+
+def _write(out: Path, text: str) -> Path:
+    from noisy_control.fileio import atomic_write_text
+
+    path = out / "index.html"
+    atomic_write_text(path, text)
+    path.chmod(0o644)  # a page to share: readable like the assets beside it
+    return path
