@@ -186,5 +186,12 @@ def test_in_a_real_browser_from_file(runs_dir: Path, tmp_path: Path, capsys: pyt
         shot = Path(os.environ.get("NOISY_PAGE_SCREENSHOT", tmp_path / "page.png"))
         shot.parent.mkdir(parents=True, exist_ok=True)
         assert browser.save_screenshot(str(shot))
+        results = tmp_path / "results"
+        folder = ROOT / "benchmarks" / "results"
+        assert cli.main(["--results", str(folder), "--format", "html", "--out", str(results)]) == 0
+        browser.get((results / "index.html").as_uri())
+        assert [e for e in browser.get_log("browser") if e["level"] == "SEVERE"] == []
+        headings = browser.execute_script("return Array.from(document.querySelectorAll('h2')).map(h => h.textContent)")
+        assert headings == sorted(path.stem for path in folder.glob("*.json"))
     finally:
         browser.quit()
