@@ -2,10 +2,20 @@
 
 SB3 counts ``num_timesteps`` in decisions; the paper (and ``env_steps``) counts decisions x action
 repeat, so every conversion below goes through the env's ``action_repeat``.
+
+Saved agents load without pickle: ``save`` writes SB3's zip, our config as JSON and the replay
+buffer as arrays (``.replay.npz``); ``load`` builds a fresh model from the config and takes from
+the zip only its tensors (``torch.load(weights_only=True)``) and the counters of its plain-JSON
+``data`` entry (its pickled objects are never decoded), so a crafted checkpoint cannot run code.
+Training after a load starts from a fresh env reset. ``load_sb3_model`` (SB3's own ``load`` of a
+zip from elsewhere) unpickles, so the harness calls it only behind ``--trust-sb3-zip``.
 """
 
 from __future__ import annotations
 
+import json
+import warnings
+import zipfile
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar
@@ -191,19 +201,64 @@ class _SB3Agent:
     def save(self, path: str | Path) -> None:
         path = Path(path)
         self.model.save(str(path) + ".zip")
-        if getattr(self.config, "save_replay_buffer", False) and hasattr(self.model, "save_replay_buffer"):
-            self.model.save_replay_buffer(str(path) + ".replay.pkl")
+        buffer = getattr(self.model, "replay_buffer", None)
+        if getattr(self.config, "save_replay_buffer", False) and buffer is not None:
+            arrays = {name: getattr(buffer, name) for name in REPLAY_ARRAYS if getattr(buffer, name, None) is not None}
+            np.savez(str(path) + ".replay.npz", pos=buffer.pos, full=buffer.full, **arrays)
         atomic_write_json(str(path) + ".json", {"config": asdict(self.config), "repeat": self._repeat})
 
     @classmethod
     def load(cls, path: str | Path, env: Any | None = None) -> _SB3Agent:
+        from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
+
+        if env is None:
+            raise ValueError(f"loading {path} needs the env to rebuild the model on")
         meta = read_json(str(path) + ".json")
         config = cls.CONFIG(**meta["config"])  # __post_init__ checks the types (lists become tuples)
-        model = cls._algo().load(str(path) + ".zip", env=env, device=config.device)
-        replay = Path(str(path) + ".replay.pkl")
-        if replay.exists() and hasattr(model, "load_replay_buffer"):
-            model.load_replay_buffer(str(replay))
-        return cls(model, config, int(meta["repeat"]))
+        agent = cls.build(env, config)
+        model, zip_path = agent.model, str(path) + ".zip"
+        _, params, variables = load_from_zip_file(zip_path, device=config.device, load_data=False)
+        model.set_parameters(params, exact_match=True, device=config.device)
+        for name, value in (variables or {}).items():  # SAC's log_ent_coef
+            recursive_setattr(model, f"{name}.data", value.data)
+        for name, value in _counters(zip_path).items():
+            setattr(model, name, value)
+        replay = Path(str(path) + ".replay.npz")
+        if replay.exists() and getattr(model, "replay_buffer", None) is not None:
+            _load_replay(model.replay_buffer, replay)
+        if Path(str(path) + ".replay.pkl").exists():
+            message = f"{path}.replay.pkl is a pickle and is not loaded; the replay buffer starts empty"
+            warnings.warn(message, stacklevel=2)
+        agent._repeat = int(meta["repeat"])
+        return agent
+
+
+REPLAY_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+COUNTERS = ("num_timesteps", "_n_updates", "_episode_num")
+
+
+def _counters(zip_path: str) -> dict[str, int]:
+    """The training counters of an SB3 zip, read from its ``data`` entry as plain JSON."""
+    with zipfile.ZipFile(zip_path) as archive:
+        data = json.loads(archive.read("data"))
+    found = {name: data.get(name) for name in COUNTERS}
+    return {name: value for name, value in found.items() if isinstance(value, int) and not isinstance(value, bool)}
+
+
+def _load_replay(buffer: Any, path: Path) -> None:
+    """A replay buffer's arrays from ``path`` (no pickle), each checked against the buffer's shape."""
+    with np.load(path, allow_pickle=False) as saved:
+        for name in REPLAY_ARRAYS:
+            current = getattr(buffer, name, None)
+            if current is None or name not in saved:
+                continue
+            if saved[name].shape != current.shape or saved[name].dtype != current.dtype:
+                raise ValueError(
+                    f"{path}: {name} is {saved[name].dtype}{saved[name].shape}, the buffer holds "
+                    f"{current.dtype}{current.shape}; the config and the saved buffer disagree"
+                )
+            setattr(buffer, name, saved[name].copy())
+        buffer.pos, buffer.full = int(saved["pos"]), bool(saved["full"])
 
 
 class PPOAgent(_SB3Agent):

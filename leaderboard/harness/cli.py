@@ -129,7 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev = p.add_argument_group("evaluate a given policy (no training)")
     ev.add_argument("--eval-only", action="store_true", help="one evaluation of a saved policy")
     ev.add_argument("--checkpoint", help="path an agent's save() wrote (with --agent)")
-    ev.add_argument("--sb3-zip", help="a stable-baselines3 model zip")
+    ev.add_argument("--sb3-zip", help="a stable-baselines3 model zip (needs --trust-sb3-zip)")
+    ev.add_argument(
+        "--trust-sb3-zip",
+        action="store_true",
+        help="load --sb3-zip with stable-baselines3's load, which unpickles objects from the zip and "
+        "so can run code from it: only for zips you trust",
+    )
     ev.add_argument("--sb3-algo", default="ppo", help="its algorithm class (ppo, sac, a2c, td3, ...)")
     ev.add_argument("--policy", help="MODULE:ATTR: an object with predict, or a factory of one")
     return p
@@ -157,6 +163,11 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         episode_steps=args.episode_steps,
         probe_episodes=args.probe_episodes,
     )
+    if args.sb3_zip and not args.trust_sb3_zip:
+        raise ValueError(
+            "--sb3-zip loads the zip with stable-baselines3's load, which unpickles objects from it and can "
+            "run code; add --trust-sb3-zip if the file comes from someone you trust"
+        )
     eval_source = args.sb3_zip or args.policy
     agent = args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours")
     if not (args.eval_only and eval_source):

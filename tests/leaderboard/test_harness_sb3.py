@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import tempfile
+import warnings
 from pathlib import Path
 
 import gymnasium
@@ -35,6 +36,7 @@ def test_ppo_run_then_eval_only_of_its_zip(tmp_path: Path, capsys: pytest.Captur
             "--eval-only",
             "--sb3-zip",
             str(zip_path),
+            "--trust-sb3-zip",
             "--sb3-algo",
             "ppo",
             "--env",
@@ -78,3 +80,52 @@ def test_sac_learn_save_load_keeps_env_steps(tmp_path: Path, monkeypatch: pytest
     assert seen[-1] == 160 and loaded.env_steps == 160
     assert not list(scratch.iterdir())  # learning leaves nothing in the system's temp directory
     assert PPOAgent.config_preset("paper").policy == "CnnPolicy"
+
+
+def test_a_zip_from_outside_needs_the_trust_flag(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    args = ["--eval-only", "--sb3-zip", str(tmp_path / "model.zip"), "--env", ENV_ID, "--out", str(tmp_path / "o")]
+    assert cli.main(args) != 0
+    assert "--trust-sb3-zip" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+class _Marker:
+    """Unpickling this writes a file: the proof that a load ran code from a file."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        return (Path.write_text, (self.path, "ran"))
+
+
+def test_a_crafted_checkpoint_runs_no_code_on_load(tmp_path: Path) -> None:
+    import base64
+    import pickle
+    import zipfile
+
+    env = gymnasium.make(ENV_ID, split="train", episode_length=20)
+    agent = SACAgent.build(env, SACAgent.config_preset("debug"))
+    agent.learn(60)
+    agent.save(tmp_path / "sac")
+    marker = tmp_path / "ran.txt"
+    payload = base64.b64encode(pickle.dumps(_Marker(marker))).decode()
+    crafted = tmp_path / "crafted.zip"
+    with zipfile.ZipFile(tmp_path / "sac.zip") as source, zipfile.ZipFile(crafted, "w") as target:
+        for item in source.infolist():
+            content = source.read(item.filename)
+            if item.filename == "data":
+                data = json.loads(content)
+                data["lr_schedule"] = {":type:": "<class 'function'>", ":serialized:": payload}
+                content = json.dumps(data).encode()
+            target.writestr(item, content)
+    crafted.replace(tmp_path / "sac.zip")
+    (tmp_path / "sac.replay.pkl").write_bytes(pickle.dumps(_Marker(marker)))
+    with pytest.warns(UserWarning, match="is a pickle and is not loaded"):
+        loaded = SACAgent.load(tmp_path / "sac", env=env)
+    assert not marker.exists() and loaded.env_steps == agent.env_steps
+    assert loaded.model.replay_buffer.pos == agent.model.replay_buffer.pos  # from the .replay.npz arrays
+    # The same file through stable-baselines3's own load runs the code: the check above can fail.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # SB3 warns that the object it unpickled is no schedule
+        SACAgent._algo().load(tmp_path / "sac.zip", env=env)
+    assert marker.exists()
