@@ -6,7 +6,7 @@ Examples::
     noisy-eval --agent ours --seeds 3                            # table 1: six diverse DMC tasks
     noisy-eval --agent dreamer --env NoisyDMC/CheetahRun-diverse-v0 --seeds 3 --workers 3
     noisy-eval --agent ours --suite paper-diverse --backend ray --ray-address auto
-    noisy-eval --agent sb3-ppo --eval-only --sb3-zip model.zip --env NoisyDMC/WalkerRun-diverse-v0
+    noisy-eval --agent sb3-ppo --eval-only --sb3-zip model.zip --trust-sb3-zip --env NoisyDMC/WalkerRun-diverse-v0
 """
 
 from __future__ import annotations
