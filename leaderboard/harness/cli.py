@@ -126,6 +126,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="also probe the agent at every checkpoint (rows of probes.jsonl); the final probe always runs",
     )
     proto.add_argument("--probe-episodes", type=int, help="episodes of the final probe (0: no probe)")
+    p.add_argument(
+        "--allow-env-imports",
+        action="store_true",
+        help="accept env IDs of Gymnasium's module:Name form, which import (run) the module first",
+    )
     ev = p.add_argument_group("evaluate a given policy (no training)")
     ev.add_argument("--eval-only", action="store_true", help="one evaluation of a saved policy")
     ev.add_argument("--checkpoint", help="path an agent's save() wrote (with --agent)")
@@ -181,6 +186,12 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     if not env_ids:
         env_ids = list(protocol.default_envs or get_suite("paper-diverse").env_ids)
     for env_id in env_ids:
+        if ":" in env_id and not args.allow_env_imports:
+            module = env_id.split(":", 1)[0]
+            raise ValueError(
+                f"env ID {env_id!r} imports the module {module!r} first (Gymnasium's module:Name form), which "
+                "runs its code; add --allow-env-imports to allow it, or use a registered ID (noisy-control list)"
+            )
         check_env_id(env_id)
     if args.eval_only and not (args.checkpoint or eval_source):
         raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")

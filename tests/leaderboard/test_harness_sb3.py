@@ -41,6 +41,7 @@ def test_ppo_run_then_eval_only_of_its_zip(tmp_path: Path, capsys: pytest.Captur
             "ppo",
             "--env",
             ENV_ID,
+            "--allow-env-imports",
             "--protocol",
             "smoke",
             "--eval-episodes",

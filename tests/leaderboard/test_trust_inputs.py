@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
 from pathlib import Path
 
@@ -166,3 +167,17 @@ def test_unusable_cache_folder_falls_back_to_memory_with_one_warning(
             np.asarray(env.unwrapped.background._clip)  # a clip drawn whole goes to the cache
     messages = [str(w.message) for w in caught if "cannot be written" in str(w.message)]
     assert len(messages) == 1 and "memory only" in messages[0]
+
+
+def test_an_env_id_that_imports_a_module_needs_the_flag(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    marker = tmp_path / "imported.txt"
+    module = tmp_path / "hostile_env_module.py"
+    module.write_text(f"open({str(marker)!r}, 'w').write('ran')\n")
+    sys.path.insert(0, str(tmp_path))
+    try:
+        args = ["--env", "hostile_env_module:Anything-v0", "--agent", "random", "--out", str(tmp_path / "o")]
+        assert cli.main(args) != 0
+    finally:
+        sys.path.remove(str(tmp_path))
+    assert "--allow-env-imports" in capsys.readouterr().err
+    assert not marker.exists() and not (tmp_path / "o").exists()

@@ -168,7 +168,19 @@ def test_lock_of_another_host_is_never_broken(tmp_path: Path) -> None:
     assert result.state == "refused" and "on host elsewhere.example" in result.error and "delete" in result.error
 
 
-ARGS = ("--agent", "random", "--env", ENV_ID, "--protocol", "smoke", "--total-steps", "1200", "--eval-every", "200")
+ARGS = (
+    "--agent",
+    "random",
+    "--env",
+    ENV_ID,
+    "--allow-env-imports",
+    "--protocol",
+    "smoke",
+    "--total-steps",
+    "1200",
+    "--eval-every",
+    "200",
+)
 
 
 def test_two_noisy_eval_processes_never_interleave(tmp_path: Path) -> None:
