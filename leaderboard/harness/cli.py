@@ -66,6 +66,16 @@ def _output_root(text: str) -> Path:
     return out
 
 
+# Env keywords the run's record fixes: set there, they would put a run under the wrong label.
+PROTOCOL_KWARGS = {
+    "split": "the protocol fixes (training on the train split, evaluation on the test split)",
+    "variant": "the env ID names (choose another ID)",
+    "domain": "the env ID names (choose another ID)",
+    "task": "the env ID names (choose another ID)",
+    "episode_length": "the protocol fixes (use --episode-steps)",
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="noisy-eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -196,6 +206,9 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     if args.eval_only and not (args.checkpoint or eval_source):
         raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")
     seeds = args.seeds if args.seeds is not None else list(range(protocol.seeds))
+    for key, _ in args.env_kwarg:
+        if key in PROTOCOL_KWARGS:
+            raise ValueError(f"--env-kwarg {key}=...: {key} is what {PROTOCOL_KWARGS[key]}")
     env_kwargs = tuple((k, parse_value(v)) for k, v in args.env_kwarg)
     for env_id in dict.fromkeys(env_ids):
         for split in {protocol.train_split, protocol.test_split}:

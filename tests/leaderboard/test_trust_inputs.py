@@ -181,3 +181,16 @@ def test_an_env_id_that_imports_a_module_needs_the_flag(tmp_path: Path, capsys: 
         sys.path.remove(str(tmp_path))
     assert "--allow-env-imports" in capsys.readouterr().err
     assert not marker.exists() and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("kwarg", "hint"),
+    [("split=test", "the train split"), ("variant=noiseless", "another ID"), ("task=walk", "another ID"),
+     ("domain=walker", "another ID"), ("episode_length=6", "--episode-steps")],
+)  # fmt: skip
+def test_env_kwargs_that_the_record_fixes_are_refused(
+    kwarg: str, hint: str, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    args = ["--env", "NoisyDMC/CartpoleSwingup-diverse-v0", "--env-kwarg", kwarg, "--out", str(tmp_path / "o")]
+    assert cli.main(args) != 0
+    assert hint in capsys.readouterr().err and not (tmp_path / "o").exists()
