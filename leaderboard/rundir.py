@@ -151,9 +151,26 @@ class RunDir:
                 raise RunExistsError(
                     f"{self.root} already has results of this config; --resume continues it, --force restarts"
                 )
+        pointer = self._resumable() if resume and existing is not None else None
         self.root.mkdir(parents=True, exist_ok=True)
         atomic_write_json(self.config_path, dict(config))
-        return resume and self.read_checkpoint() is not None
+        return pointer is not None
+
+    def _resumable(self) -> dict[str, Any] | None:
+        """The checkpoint ``--resume`` continues from; None when the run never wrote a pointer (it
+        stopped before its first checkpoint, so restarting loses nothing that is not replayed).
+        A pointer that is malformed, or whose checkpoint is gone, raises RunExistsError: resuming
+        would have to delete evaluation rows it cannot replace."""
+        if not self.pointer_path.exists():
+            return None
+        way_out = "nothing was deleted; restore the checkpoint or pass --force to restart the run"
+        try:
+            pointer = self.read_checkpoint()
+        except (OSError, ValueError) as error:
+            raise RunExistsError(f"{error}; {way_out}") from None
+        if pointer is None:
+            raise RunExistsError(f"{self.pointer_path}: its checkpoint folder is gone; {way_out}")
+        return pointer
 
     # evaluations and metrics ------------------------------------------------------------------
     def append_eval(self, row: Mapping[str, Any]) -> None:

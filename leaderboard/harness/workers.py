@@ -29,7 +29,7 @@ from leaderboard.harness.factory import (
 )
 from leaderboard.harness.progress import RunProgress, Scalars
 from leaderboard.harness.protocol import Protocol
-from leaderboard.rundir import AGENT, RunDir, RunExistsError
+from leaderboard.rundir import AGENT, RunDir, RunExistsError, config_difference
 from leaderboard.runlock import RunLock, RunLockedError
 
 
@@ -157,6 +157,19 @@ def execute_run(spec: RunSpec) -> RunResult:
     return result
 
 
+def _check_same_config(agent: Any, config: Any, path: Path) -> None:
+    """A resumed agent goes on with the config ``config.json`` records, or the resume is refused."""
+    loaded = getattr(agent, "config", None)
+    if not (dataclasses.is_dataclass(loaded) and dataclasses.is_dataclass(config)):
+        return
+    diff = config_difference(dataclasses.asdict(config), dataclasses.asdict(loaded))
+    if diff:
+        raise RunExistsError(
+            f"the checkpoint {path} holds another agent config than config.json ({diff}); "
+            "nothing was changed: --force restarts the run with config.json's"
+        )
+
+
 def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger) -> None:
     protocol = spec.protocol
     agent_cls, config = resolve_agent(spec.agent, spec.agent_preset or protocol.agent_preset, spec.overrides, spec.seed)
@@ -173,6 +186,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         dropped = run.rollback_to(int(pointer["env_step"]))
         logger.info("resuming from env step %s (%d later records dropped)", pointer["env_step"], dropped)
         agent = agent_cls.load(run.agent_path(pointer), env=wrapped)
+        _check_same_config(agent, config, run.agent_path(pointer))
         eval_index, elapsed = int(pointer["eval_index"]) + 1, float(pointer.get("elapsed_seconds", 0.0))
     else:
         run.clear_results()

@@ -19,6 +19,7 @@ ARGS = (
     "random",
     "--env",
     ENV_ID,
+    "--allow-env-imports",
     "--protocol",
     "smoke",
     "--total-steps",

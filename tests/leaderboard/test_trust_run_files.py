@@ -231,3 +231,43 @@ def test_warnings_name_the_file_and_line(tmp_path: Path) -> None:
     assert f"{run.evals_path}:3: row lacks env_step/mean" in board.stderr
     assert f"{run.evals_path}:4: corrupt line skipped" in board.stderr
     assert np.isclose(float(board.stdout.split("| Dot | ")[1].split(" ")[0]), 2.0)
+
+
+def _half_run(tmp_path: Path) -> RunDir:
+    """A run stopped after its first evaluation: one row, one checkpoint, a pointer to it."""
+    run = RunDir(tmp_path / "run")
+    [result] = run_all([_spec(run)], workers=1)
+    assert result.state == "done", result
+    rows, _ = read_jsonl(run.evals_path)
+    assert len(rows) == 2
+    return run
+
+
+@pytest.mark.parametrize("damage", ["bad pointer value", "checkpoints deleted"])
+def test_resume_never_deletes_rows_it_cannot_replace(tmp_path: Path, damage: str) -> None:
+    import shutil
+
+    run = _half_run(tmp_path)
+    before = run.evals_path.read_text(), run.metrics_path.read_text() if run.metrics_path.exists() else ""
+    if damage == "bad pointer value":
+        pointer = json.loads(run.pointer_path.read_text())
+        atomic_write_json(run.pointer_path, {**pointer, "env_step": "many"})
+    else:
+        shutil.rmtree(run.root / "checkpoints")
+    [result] = run_all([_spec(run, resume=True)], workers=1)
+    assert result.state == "refused", result
+    assert "--force" in result.error and str(run.pointer_path) in result.error
+    after = run.evals_path.read_text(), run.metrics_path.read_text() if run.metrics_path.exists() else ""
+    assert after == before  # nothing deleted
+
+
+def test_resume_goes_on_with_config_json_or_refuses(tmp_path: Path) -> None:
+    run = _half_run(tmp_path)
+    (first, pointer) = (run.evals_path.read_text(), json.loads(run.pointer_path.read_text()))
+    saved = run.agent_path(pointer)
+    state = json.loads(saved.read_text())
+    state["config"]["seed"] = 99  # the checkpoint now says another config than config.json
+    saved.write_text(json.dumps(state))
+    [result] = run_all([_spec(run, resume=True)], workers=1)
+    assert result.state == "refused" and "another agent config than config.json" in result.error, result
+    assert "seed" in result.error and run.evals_path.read_text() == first
