@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import logging
+import math
 import os
 import shutil
 import sys
@@ -225,6 +226,9 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         run.append_eval(record.to_row())
         metrics = {"env_step": env_steps, "train_seconds": train_seconds, **learner.metrics()}
         run.append_metrics(metrics)
+        broken = [f"{k}={v}" for k, v in metrics.items() if "loss" in k and not math.isfinite(float(v))]
+        if broken:  # a diverged run must not end "done" with its last numbers in the tables
+            raise FloatingPointError(f"non-finite training loss at env step {env_steps}: {', '.join(broken)}")
         # Records first, checkpoint pointer last: a kill in between leaves records ahead of the
         # checkpoint, which resume truncates; the other order would lose this point.
         folder = run.checkpoint_dir(env_steps)

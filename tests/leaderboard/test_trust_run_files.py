@@ -271,3 +271,16 @@ def test_resume_goes_on_with_config_json_or_refuses(tmp_path: Path) -> None:
     [result] = run_all([_spec(run, resume=True)], workers=1)
     assert result.state == "refused" and "another agent config than config.json" in result.error, result
     assert "seed" in result.error and run.evals_path.read_text() == first
+
+
+def test_a_run_whose_loss_turns_non_finite_fails_with_the_step_and_the_term(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from agents.adapters.random_agent import RandomAgent
+
+    monkeypatch.setattr(RandomAgent, "metrics", lambda self: {"model_loss": float("nan"), "kl": 1.0})
+    run = RunDir(tmp_path / "run")
+    [result] = run_all([_spec(run)], workers=1)
+    assert result.state == "failed", result
+    assert "non-finite training loss at env step 100: model_loss=nan" in result.error
+    assert json.loads(run.status_path.read_text())["state"] == "failed"
