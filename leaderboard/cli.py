@@ -29,6 +29,8 @@ from leaderboard.tables import Table, build_table, md, render_csv, render_latex,
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import atomic_write_text
 
+SKIPPED_EXIT = 3  # the tables were written, but some run directory could not be read
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -177,6 +179,7 @@ def _main(argv: list[str]) -> int:
         problems += trouble
     for problem in problems:
         print(f"warning: {problem}", file=sys.stderr)
+    skipped = [p for p in problems if "unreadable" in p and p.endswith("run skipped")]
     if not runs:
         print(
             f"noisy-leaderboard: no runs found under {', '.join(args.runs)} (a run is a directory with "
@@ -229,12 +232,14 @@ def _main(argv: list[str]) -> int:
         return 0
     if not args.no_probes and args.format == "markdown":
         sections.append("\n".join(["Probes (probe.json of each run):", *_probes(runs, plots)]))
+    if skipped and args.format == "markdown":
+        sections.append("\n".join(["Skipped run directories (unreadable):", *(f"- {md(p)}" for p in skipped)]))
     text = render_csv(tables) if args.format == "csv" else "\n\n".join(sections) + "\n"
     if args.out:
         atomic_write_text(args.out, text)
     else:
         sys.stdout.write(text)
-    return 0
+    return SKIPPED_EXIT if skipped else 0
 
 
 if __name__ == "__main__":

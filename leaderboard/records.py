@@ -143,7 +143,13 @@ def load_runs(root: str | Path) -> tuple[list[Run], list[str]]:
     for run_dir in RunDir.find(root):
         if not run_dir.is_run():
             continue  # some other tool's config.json, not a noisy-eval run
-        run, trouble = read_run(run_dir)
+        try:
+            run, trouble = read_run(run_dir)
+        except (OSError, ValueError, TypeError, KeyError, AttributeError, RecursionError, OverflowError) as error:
+            # One bad run directory (a mistyped or absurdly nested value, a FIFO for a file) is
+            # listed and skipped; every other run is still read.
+            problems.append(f"{run_dir.root}: unreadable ({type(error).__name__}: {error}); run skipped")
+            continue
         problems += trouble
         if run is not None:
             runs.append(run)

@@ -106,8 +106,9 @@ def read_jsonl_lines(path: str | Path) -> tuple[list[tuple[int, dict[str, Any]]]
     but callers may treat it as benign. Corrupt lines in the middle are skipped, not fatal.
     """
     path = Path(path)
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         return [], []
+    check_regular_file(path)
     rows: list[tuple[int, dict[str, Any]]] = []
     problems: list[JsonlProblem] = []
     lines = path.read_bytes().split(b"\n")
@@ -127,10 +128,24 @@ def read_jsonl_lines(path: str | Path) -> tuple[list[tuple[int, dict[str, Any]]]
     return rows, problems
 
 
+MAX_READ_BYTES = 256 * 2**20  # a result file beyond this is not one of ours
+
+
+def check_regular_file(path: Path) -> None:
+    """ValueError unless ``path`` is a regular file of a sane size: a FIFO or a device would block
+    the reader (or never end), and a link could lead anywhere."""
+    if path.is_symlink() or not path.is_file():
+        raise ValueError(f"{path}: not a regular file (a link, FIFO, device or folder); not read")
+    if path.stat().st_size > MAX_READ_BYTES:
+        raise ValueError(f"{path}: larger than {MAX_READ_BYTES // 2**20} MiB; not read")
+
+
 def read_json(path: str | Path) -> Any:
-    """A JSON file's content (ValueError naming the file when it is not JSON)."""
+    """A JSON file's content (ValueError naming the file when it is not JSON, is nested too deep
+    to parse, or is not a regular file)."""
     path = Path(path)
+    check_regular_file(path)
     try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except (ValueError, UnicodeDecodeError) as error:
-        raise ValueError(f"{path}: not valid JSON ({error})") from error
+    except (ValueError, UnicodeDecodeError, RecursionError) as error:
+        raise ValueError(f"{path}: not valid JSON ({type(error).__name__}: {error})") from None

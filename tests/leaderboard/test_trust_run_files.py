@@ -284,3 +284,30 @@ def test_a_run_whose_loss_turns_non_finite_fails_with_the_step_and_the_term(
     assert result.state == "failed", result
     assert "non-finite training loss at env step 100: model_loss=nan" in result.error
     assert json.loads(run.status_path.read_text())["state"] == "failed"
+
+
+@pytest.mark.parametrize("damage", ["mistyped seed", "nested too deep", "fifo for evals"])
+def test_one_bad_run_directory_is_listed_and_the_others_tabled(
+    tmp_path: Path, damage: str, capsys: pytest.CaptureFixture
+) -> None:
+    from support.rundirs import make_run
+
+    from leaderboard import cli
+
+    runs = tmp_path / "runs"
+    for seed in range(2):
+        make_run(runs, "NoisyDMC/CheetahRun-diverse-v0", "ours", seed, 100.0 + seed)
+    bad = make_run(runs, "NoisyDMC/WalkerRun-diverse-v0", "ours", 0, 50.0)
+    if damage == "mistyped seed":
+        bad.config_path.write_text(json.dumps(bad.read_config() | {"seed": "zero"}))
+    elif damage == "nested too deep":
+        bad.config_path.write_text(json.dumps(bad.read_config())[:-1] + ', "x": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    else:
+        bad.evals_path.unlink()
+        os.mkfifo(bad.evals_path)  # reading it would block forever
+    capsys.readouterr()
+    code = cli.main([str(runs), "--bootstrap-reps", "50"])
+    out = capsys.readouterr().out
+    assert code == cli.SKIPPED_EXIT
+    assert "| Cheetah Run |" in out and "Skipped run directories (unreadable):" in out
+    assert str(bad.root) in out.split("Skipped run directories")[1]
