@@ -17,6 +17,8 @@ import types
 import typing
 from typing import Any, Literal, Union
 
+from agents.kit.bounds import check_range
+
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 
 
@@ -108,7 +110,8 @@ def parse_override(config_class: type, key: str, text: str) -> Any:
 
 
 def check_fields(config: Any) -> None:
-    """Validate and normalise every field of a frozen dataclass in place (for ``__post_init__``)."""
+    """Validate and normalise every field of a frozen dataclass in place (for ``__post_init__``):
+    the declared type, then the range the field's name gives (``agents.kit.bounds``)."""
     for key, hint in field_types(type(config)).items():
         value = getattr(config, key)
         try:
@@ -119,3 +122,4 @@ def check_fields(config: Any) -> None:
             ) from None
         if normalised is not value:
             object.__setattr__(config, key, normalised)
+        check_range(type(config).__name__, key, normalised)

@@ -58,3 +58,43 @@ def test_presets_merge_from_the_base_class_up() -> None:
     assert debug.free_nats == 0.0  # OursConfig's debug, over WorldModelConfig's 1.0
     assert agent_class("ours-separated").config_preset("debug").free_nats == 1.0
     assert set(world_model_agents()) <= set(AGENTS)
+
+
+def _numeric(hint) -> bool:
+    import typing
+
+    args = set(typing.get_args(hint)) - {type(None), Ellipsis}
+    return hint in (int, float) or (bool(args) and args <= {int, float})
+
+
+@pytest.mark.parametrize("name", list(AGENTS))
+def test_every_numeric_field_has_a_range_from_its_name(name: str) -> None:
+    from agents.kit.bounds import bounds
+    from agents.kit.fields import field_types
+
+    config = agent_class(name).config_preset("debug")
+    fields = field_types(type(config))
+    unbounded = [key for key, hint in fields.items() if _numeric(hint) and bounds(key) is None]
+    assert unbounded == [], f"{name}: no range for {unbounded} (add one to agents/kit/bounds.py)"
+
+
+@pytest.mark.parametrize(
+    ("name", "override", "message"),
+    [
+        ("ours", "batch_size=0", r"batch_size must be in \[1, 4096\], got 0"),
+        ("ours", "deterministic_size=-4", "deterministic_size must be in"),
+        ("ours", "discount=1.5", r"discount must be in \(0, 1\], got 1.5"),
+        ("ours", "free_nats=-1", "free_nats must be in"),
+        ("ours", "train_steps=-1", "train_steps must be in"),
+        ("ours", "train_every=0", "train_every must be in"),
+        ("tia", "model_lr=0", r"model_lr must be in \(0, 1\]"),
+        ("ifactor", "block_kl_weights=[1,-1,1,1]", "block_kl_weights must be in"),
+        ("sb3-ppo", "n_steps=0", "n_steps must be in"),
+    ],
+)
+def test_values_outside_their_meaning_are_refused_by_name(name: str, override: str, message: str) -> None:
+    cls = agent_class(name)
+    key, text = override.split("=", 1)
+    config = cls.config_preset("debug")
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(config, **{key: parse_override(type(config), key, text)})
