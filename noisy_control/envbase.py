@@ -36,8 +36,8 @@ from noisy_control.registry import SPLITS, VARIANTS
 SKELETON_KEYWORDS: dict[str, Keyword] = {
     "variant": kw.Choice(VARIANTS),
     "split": kw.Choice(SPLITS),
-    "action_repeat": kw.Integer(1),
-    "episode_length": kw.Integer(1),
+    "action_repeat": kw.Integer(1, 1_000),
+    "episode_length": kw.Integer(1, 10**7),
     "render_mode": kw.Choice((None, "rgb_array")),
 }
 VIDEO_KEYWORDS: dict[str, Keyword] = {

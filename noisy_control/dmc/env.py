@@ -21,7 +21,7 @@ from noisy_control.dmc.distractors import THUMBNAIL_SIDE, VideoBackground, blue_
 from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, configure_quality
 from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS
-from noisy_control.videos import VideoPool, fixed_clip_for
+from noisy_control.videos import MAX_PROCEDURAL_CLIPS, VideoPool, fixed_clip_for
 
 
 class NoisyDMCEnv(NoisyEnv):
@@ -60,7 +60,8 @@ class NoisyDMCEnv(NoisyEnv):
         "size": kw.Size(1, MAX_SIZE),
         "camera_id": kw.Integer(-1),
         "render_quality": kw.Choice(RENDER_QUALITIES),
-        "procedural_videos": kw.Optional(kw.Integer(1)),
+        # 10^6 clips: a pool entry each (a few hundred bytes); every clip used caches its frames.
+        "procedural_videos": kw.Optional(kw.Integer(1, MAX_PROCEDURAL_CLIPS)),
         "layers": kw.Flag(),
         **{f"{axis}_noise": kw.Strength(tuple(axes.LEVELS)) for axis in axes.AXES},
         **{f"{axis}_mode": kw.Choice(axes.MODES) for axis in axes.AXES},

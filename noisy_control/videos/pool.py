@@ -114,6 +114,9 @@ class _FileClip:
         return ClipShape((*size, 3) if color else size, (1, files.MAX_FRAMES))
 
 
+MAX_PROCEDURAL_CLIPS = 1_000_000
+
+
 def fixed_clip_for(variant: str, split: str, uniform_video: int) -> int | None:
     """The variants' video rule: ``uniform`` training episodes all show one clip; every other
     noisy setting (``diverse``, and any test split) draws a clip per episode."""
@@ -171,8 +174,11 @@ class VideoPool:
         if not video_dir:
             if procedural_pool_size is None:
                 procedural_pool_size = PROCEDURAL_POOL_SIZE[split]
-            if procedural_pool_size <= 0:
-                raise ValueError(f"procedural_videos must be positive, got {procedural_pool_size}")
+            if not 0 < procedural_pool_size <= MAX_PROCEDURAL_CLIPS:
+                raise ValueError(
+                    f"procedural_videos must be in [1, {MAX_PROCEDURAL_CLIPS}], got {procedural_pool_size} (the pool "
+                    "holds an entry per clip, and every clip shown caches its frames)"
+                )
             clips = [_ProceduralClip(split, index) for index in range(procedural_pool_size)]
             return cls(split, size, color, clips, "procedural", cache, source_from)
         try:

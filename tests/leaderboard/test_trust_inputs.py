@@ -67,12 +67,22 @@ def test_duplicate_and_negative_seeds_are_refused(tmp_path: Path) -> None:
     ("env_id", "kwargs", "message"),
     [
         ("NoisyDMC/CheetahRun-noiseless-v0", {"size": "64"}, "size must be an integer or (height, width)"),
-        ("NoisyDMC/CheetahRun-noiseless-v0", {"action_repeat": 2.5}, "action_repeat must be an integer >= 1"),
-        ("NoisyDMC/CheetahRun-diverse-v0", {"procedural_videos": 0}, "procedural_videos must be an integer >= 1"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"action_repeat": 2.5}, "action_repeat must be an integer in [1, 1000]"),
+        (
+            "NoisyDMC/CheetahRun-diverse-v0",
+            {"procedural_videos": 0},
+            "procedural_videos must be an integer in [1, 1000000]",
+        ),
+        (
+            "NoisyDMC/CheetahRun-diverse-v0",
+            {"procedural_videos": 10**7},
+            "procedural_videos must be an integer in [1, ",
+        ),
         ("NoisyDMC/CheetahRun-noiseless-v0", {"camera_id": 99}, "camera_id=99 but cheetah has cameras -1 (free) to"),
         ("NoisyDMC/CheetahRun-noiseless-v0", {"episode_length": True}, "episode_length must be an integer"),
         ("NoisyDMC/CheetahRun-noiseless-v0", {"video_classes": [1]}, "video_classes must be a name or a list"),
-        ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": "2"}, "num_distractors must be an integer >= 0"),
+        ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": "2"}, "num_distractors must be an integer in [0, 256]"),
+        ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": 10**7}, "num_distractors must be an integer in [0, 256]"),
         ("NoisySynthetic/Dot-diverse-v0", {"random_target": 1}, "random_target must be True or False"),
     ],
 )
