@@ -128,3 +128,26 @@ def test_local_workers_share_the_cores_unless_the_user_set_threads(monkeypatch: 
         assert os.environ["OMP_NUM_THREADS"] == "2" and torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(threads)
+
+
+def test_the_same_seed_gives_the_same_evaluations(tmp_path: Path) -> None:
+    """Two trainings of one seed on one machine write identical evaluation rows (timings aside)."""
+    from leaderboard.harness.workers import RunSpec, run_all
+    from leaderboard.rundir import RunDir
+    from noisy_control.fileio import read_jsonl
+
+    protocol = get_protocol(
+        "smoke", total_steps=200, eval_every=100, eval_episodes=1, episode_steps=20, probe_episodes=0
+    )
+    rows = []
+    for name in ("a", "b"):
+        run = RunDir.for_run(tmp_path / name, "NoisySynthetic/Dot-diverse-v0", "ours", 0)
+        spec = RunSpec(
+            "NoisySynthetic/Dot-diverse-v0", "ours", 0, protocol, str(run.root), progress=False,
+            overrides=(("prefill", "60"), ("train_every", "60"), ("train_steps", "1")),
+        )  # fmt: skip
+        [result] = run_all([spec], workers=1)
+        assert result.state == "done", result.error
+        timed = ("seconds", "time")  # when it ran, not what it computed
+        rows.append([{k: v for k, v in r.items() if not k.endswith(timed)} for r in read_jsonl(run.evals_path)[0]])
+    assert len(rows[0]) == 2 and rows[0] == rows[1]
