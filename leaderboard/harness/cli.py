@@ -178,6 +178,11 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         episode_steps=args.episode_steps,
         probe_episodes=args.probe_episodes,
     )
+    if any(key == "seed" for key, _ in args.overrides):
+        raise ValueError(
+            "--set seed=...: a run's seed is its --seeds entry (the harness writes it into the config); "
+            "use --seeds N or --seeds 0,4,7"
+        )
     if args.sb3_zip and not args.trust_sb3_zip:
         raise ValueError(
             "--sb3-zip loads the zip with stable-baselines3's load, which unpickles objects from it and can "

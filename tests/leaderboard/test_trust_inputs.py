@@ -204,3 +204,8 @@ def test_env_kwargs_that_the_record_fixes_are_refused(
     args = ["--env", "NoisyDMC/CartpoleSwingup-diverse-v0", "--env-kwarg", kwarg, "--out", str(tmp_path / "o")]
     assert cli.main(args) != 0
     assert hint in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_set_seed_is_refused_with_the_flag_that_sets_it(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert cli.main(["--agent", "random", "--set", "seed=5", "--out", str(tmp_path / "o")]) != 0
+    assert "use --seeds" in capsys.readouterr().err and not (tmp_path / "o").exists()
