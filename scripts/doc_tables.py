@@ -82,6 +82,12 @@ def behaviour_table() -> str:
     return "\n".join(lines)
 
 
+def _rows(headers: list[str], rows: list[list[str]]) -> list[str]:
+    """A Markdown table's lines."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    return lines + ["| " + " | ".join(row) + " |" for row in rows]
+
+
 def _read(name: str) -> dict:
     return json.loads((RESULTS / f"{name}.json").read_text(encoding="utf-8"))
 
@@ -126,15 +132,12 @@ def cold_start_table() -> str:
         "cold_whole_clip": "cold, whole clip generated first",
         "warm": "warm, clip cached",
     }
-    lines = [
-        f"`{result['env']}`, {result['resets']} resets each, on an empty clip cache.",
-        "",
-        "| reset | mean ms | largest ms |",
-        "|---|---|---|",
+    rows = [
+        [labels.get(name, name), f"{result['mean_reset_ms'][name]:.1f}", f"{max(times):.1f}"]
+        for name, times in result["reset_ms"].items()
     ]
-    for name, times in result["reset_ms"].items():
-        lines.append(f"| {labels.get(name, name)} | {result['mean_reset_ms'][name]:.1f} | {max(times):.1f} |")
-    lines += ["", _measured("cold_start", result)]
+    lines = [f"`{result['env']}`, {result['resets']} resets each, on an empty clip cache.", ""]
+    lines += [*_rows(["reset", "mean ms", "largest ms"], rows), "", _measured("cold_start", result)]
     return "\n".join(lines)
 
 
@@ -187,12 +190,12 @@ def agent_speed_table() -> str:
         f"{result['device']} ({result['precision']}, {result['threads']} torch threads); median of "
         f"{len(next(iter(result['agents'].values()))['times'])} interleaved updates.",
         "",
-        "| agent | s per update | vs `dreamer` |",
-        "|---|---|---|",
     ]
-    for name, values in result["agents"].items():
-        lines.append(f"| `{name}` | {values['seconds']:.3f} | {result['ratio_to_baseline'][name]:.2f}x |")
-    lines += ["", _measured("agent_speed", result)]
+    rows = [
+        [f"`{name}`", f"{values['seconds']:.3f}", f"{result['ratio_to_baseline'][name]:.2f}x"]
+        for name, values in result["agents"].items()
+    ]
+    lines += [*_rows(["agent", "s per update", "vs `dreamer`"], rows), "", _measured("agent_speed", result)]
     return "\n".join(lines)
 
 
