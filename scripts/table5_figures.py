@@ -5,7 +5,7 @@ test-split episode (the same episode, by seed, for every agent).
     python scripts/table5_figures.py runs/dmc-10k --out assets/dmc_evidence     # seed 0 of each agent
     python scripts/table5_figures.py runs/dmc-10k --seed 1 --steps 3
 
-Each agent is its run's newest checkpoint (``noisy-probe``'s loading: zoo classes only, this
+Each agent is its finished run's newest checkpoint (``noisy-probe``'s loading: zoo classes only, this
 package's env IDs only). An agent with one image (``dreamer``, ``dreamerv3``, ``denoised-mdp``,
 ``ifactor``) has its state, noise and mask cells blank. Writes ``OUT/table5_<Task>.png`` per task.
 """
@@ -84,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     by_env: dict[str, list[tuple[str, list[np.ndarray]]]] = {}
     for run in RunDir.find(args.runs):
         config = run.read_config() or {}
-        if config.get("seed") != args.seed or config.get("agent") not in order or run.read_checkpoint() is None:
+        finished = (run.read_status() or {}).get("state") == "done"  # a live run's checkpoint is no result
+        if config.get("seed") != args.seed or config.get("agent") not in order or not finished:
             continue
         try:
             env_id, agent, cells = agent_row(run.root, args.steps, args.episode_seed)
