@@ -15,10 +15,13 @@ from __future__ import annotations
 
 import argparse
 import collections
+import functools
 import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from noisy_control import registry
 
@@ -209,6 +212,141 @@ def parameter_table() -> str:
     return "\n".join(lines)
 
 
+EVIDENCE_COLUMNS = (
+    ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
+    ("noise from s", "mlp_r2_noise_from_s", 2), ("noise from z", "mlp_r2_noise_from_z", 2),
+    ("agent MSE, state image", "recon_mse_agent_from_state_image", 3),
+    ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
+    ("video MSE, state image", "recon_mse_video_from_state_image", 3),
+    ("video MSE, noise image", "recon_mse_video_from_noise_image", 3),
+    ("mask IoU", "recon_mask_iou", 2), ("image MSE", "recon_mse_observation", 3),
+)  # fmt: skip
+
+
+def _mean_std(values: list[float], digits: int) -> str:
+    if not values:
+        return "–"
+    mean, std = float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+    return f"{mean:.{digits}f} ± {std:.{digits}f}" if len(values) > 1 else f"{mean:.{digits}f}"
+
+
+def dmc_evidence_table() -> str:
+    """Per paper task and agent of ``dmc_evidence_10k.json``: finished seeds, final return beside
+    the random policy's, the non-linear probe's R2s and the reconstruction numbers (mean ± std
+    over the finished seeds), and the minutes a run took."""
+    result = _read("dmc_evidence_10k")
+    settings = result["settings"]
+    lines = [
+        f"{settings['steps']} env steps, `{settings['agent_preset']}` preset, an evaluation every "
+        f"{settings['eval_every']} env steps of {settings['eval_episodes']} test episodes, "
+        f"{settings['probe_episodes']} probe episodes; seeds 0-{settings['seeds'] - 1}; – = no finished run "
+        "or not drawn by the agent's model.",
+    ]
+    for env_id, env in result["envs"].items():
+        by_agent: dict[str, list[dict]] = {}
+        for run in env["runs"]:
+            by_agent.setdefault(run["agent"], []).append(run)
+        rows = []
+        for agent, runs in by_agent.items():
+            done = [r for r in runs if r["state"] == "done"]
+            probes = [r["probe"] for r in done if r["probe"].get("supported")]
+            cells = [f"`{agent}`", f"{len(done)} of {len(runs)}", _mean_std([r["final_return"] for r in done], 1)]
+            for _, key, digits in EVIDENCE_COLUMNS:
+                cells.append(_mean_std([p[key] for p in probes if isinstance(p.get(key), int | float)], digits))
+            minutes = [r["train_and_eval_seconds"] / 60 for r in done if r.get("train_and_eval_seconds")]
+            cells.append(_mean_std(minutes, 0))
+            rows.append(cells)
+        headers = ["agent", "seeds done", "final return", *(name for name, _, _ in EVIDENCE_COLUMNS), "minutes"]
+        lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+    lines += ["", _measured("dmc_evidence_10k", result)]
+    return "\n".join(lines)
+
+
+def _per_seed(env: dict, *, agent: str, key: str) -> dict[int, float]:
+    """Seed -> a finished run's value (``final_return`` or a probe key) for one agent."""
+    values = {}
+    for run in env["runs"]:
+        if run["agent"] != agent or run["state"] != "done":
+            continue
+        value = run["final_return"] if key == "final_return" else run["probe"].get(key)
+        if isinstance(value, int | float):
+            values[run["seed"]] = float(value)
+    return values
+
+
+def _separation(env: dict, *, agent: str) -> dict[int, float]:
+    """Seed -> (state from s - state from z) + (noise from z - noise from s), non-linear probe."""
+    keys = ("mlp_r2_state_from_s", "mlp_r2_state_from_z", "mlp_r2_noise_from_z", "mlp_r2_noise_from_s")
+    parts = [_per_seed(env, agent=agent, key=key) for key in keys]
+    seeds = set.intersection(*(set(p) for p in parts))
+    return {s: parts[0][s] - parts[1][s] + parts[2][s] - parts[3][s] for s in seeds}
+
+
+def _value_of(agent: str, key: str) -> Callable[[dict], dict[int, float]]:
+    return functools.partial(_per_seed, agent=agent, key=key)
+
+
+def _separation_of(agent: str) -> Callable[[dict], dict[int, float]]:
+    return functools.partial(_separation, agent=agent)
+
+
+# The paper's claims as comparisons of two per-seed quantities: (claim, left, right), each side a
+# function of an env's results giving seed -> value; the claim says left < right.
+CLAIMS = (
+    ("the state image holds the agent (`ours`: agent MSE of the state image < of the noise image)",
+     _value_of("ours", "recon_mse_agent_from_state_image"), _value_of("ours", "recon_mse_agent_from_noise_image")),
+    ("the noise image holds the video (`ours`: video MSE of the noise image < of the state image)",
+     _value_of("ours", "recon_mse_video_from_noise_image"), _value_of("ours", "recon_mse_video_from_state_image")),
+    ("asymmetric decoders separate better than symmetric ones (separation of `ours-symmetric` < `ours`)",
+     _separation_of("ours-symmetric"), _separation_of("ours")),
+    *((f"`ours` separates better than `{b}` (separation of `{b}` < `ours`)", _separation_of(b), _separation_of("ours"))
+      for b in ("tia", "denoised-mdp", "ifactor")),
+    *((f"`ours` returns more than `{b}` at this budget (final return of `{b}` < `ours`)",
+       _value_of(b, "final_return"), _value_of("ours", "final_return"))
+      for b in ("tia", "denoised-mdp", "ifactor", "dreamerv3")),
+)  # fmt: skip
+CLAIM_SEEDS, FURTHER_SEEDS = (0, 1, 2), (3, 4)
+
+
+def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable) -> str:
+    """What the runs say of ``left < right``, by the rule of the DMC evidence: supported only if
+    it holds on the mean of seeds 0-2 of every task and on seeds 3 and 4; contradicted if the
+    opposite holds on every task with seeds 0-2 complete; else what is missing (with the seeds
+    that are in)."""
+    holds, opposite, missing = [], [], []
+    complete = True
+    for env_id, env in envs.items():
+        task = env_id.split("/")[-1].split("-")[0]
+        lows, highs = left(env), right(env)
+        seeds = [s for s in CLAIM_SEEDS if s in lows and s in highs]
+        if len(seeds) < len(CLAIM_SEEDS):
+            complete = False
+            shown = ", ".join(f"seed {s}: {lows[s]:.3g} vs {highs[s]:.3g}" for s in seeds)
+            missing.append(f"{task}: {len(seeds)} of {len(CLAIM_SEEDS)} seeds" + (f" ({shown})" if shown else ""))
+            continue
+        low, high = np.mean([lows[s] for s in seeds]), np.mean([highs[s] for s in seeds])
+        (holds if low < high else opposite).append(f"{task}: {low:.3g} vs {high:.3g}")
+        further = [s for s in FURTHER_SEEDS if s in lows and s in highs]
+        if len(further) < len(FURTHER_SEEDS):
+            missing.append(f"{task}: seeds 3-4 not run")
+        elif not all(lows[s] < highs[s] for s in further):
+            missing.append(f"{task}: not on seeds 3-4")
+    if opposite and not holds and complete:
+        return "contradicted (" + "; ".join(opposite) + ")"
+    if holds and not opposite and not missing:
+        return "supported (" + "; ".join(holds) + ")"
+    said = [f"holds on {h}" for h in holds] + [f"opposite on {o}" for o in opposite]
+    return "cannot tell yet (" + "; ".join([*said, *missing]) + ")"
+
+
+def dmc_claims_table() -> str:
+    """The paper's claims against ``dmc_evidence_10k.json``, verdicts by ``claim_verdict``."""
+    result = _read("dmc_evidence_10k")
+    rows = [[claim, claim_verdict(result["envs"], left, right)] for claim, left, right in CLAIMS]
+    return "\n".join([*_rows(["claim", "what the runs say (mean over seeds 0-2, per task)"], rows), "",
+                      _measured("dmc_evidence_10k", result)])  # fmt: skip
+
+
 def protocol_table() -> str:
     """The harness's protocol presets (``leaderboard.harness.protocol.PROTOCOLS``)."""
     from leaderboard.harness.protocol import PROTOCOLS
@@ -242,6 +380,8 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/robodesk.md", "robodesk speed"): robodesk_speed_table,
     ("docs/agents.md", "parameter counts"): parameter_table,
     ("docs/agents.md", "agent speed"): agent_speed_table,
+    ("docs/agents.md", "dmc evidence"): dmc_evidence_table,
+    ("docs/agents.md", "dmc claims"): dmc_claims_table,
 }
 
 

@@ -57,6 +57,7 @@ RESULT_TABLES = {
     "robodesk_speed": "robodesk_speed_table",
     "eval_speed": "eval_speed_table",
     "agent_speed": "agent_speed_table",
+    "dmc_evidence_10k": "dmc_evidence_table",
 }
 
 
@@ -81,3 +82,32 @@ def test_a_benchmarks_table_follows_its_measurements(
     (tmp_path / f"{name}.json").write_text(json.dumps(_scaled(result, 1.5)))
     monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
     assert getattr(doc_tables, generator)() != table
+
+
+def _envs(values: dict[str, dict[int, tuple[float, float]]]) -> dict:
+    """Env id -> results whose agents "a" and "b" have final returns per seed."""
+    envs = {}
+    for env_id, by_seed in values.items():
+        runs = [
+            {"agent": agent, "seed": seed, "state": "done", "final_return": pair[i], "probe": {}}
+            for seed, pair in by_seed.items()
+            for i, agent in enumerate(("a", "b"))
+        ]
+        envs[env_id] = {"runs": runs}
+    return envs
+
+
+def test_a_claim_is_supported_only_on_both_tasks_and_the_further_seeds() -> None:
+    doc_tables = _doc_tables()
+    left, right = doc_tables._value_of("a", "final_return"), doc_tables._value_of("b", "final_return")
+    below = {s: (1.0, 2.0) for s in range(5)}
+    verdict = doc_tables.claim_verdict
+    assert verdict(_envs({"X/One-v0": below, "X/Two-v0": below}), left, right).startswith("supported")
+    three = {s: (1.0, 2.0) for s in range(3)}
+    assert "seeds 3-4 not run" in verdict(_envs({"X/One-v0": three, "X/Two-v0": below}), left, right)
+    above = {s: (3.0, 2.0) for s in range(3)}
+    assert verdict(_envs({"X/One-v0": above, "X/Two-v0": above}), left, right).startswith("contradicted")
+    mixed = verdict(_envs({"X/One-v0": below, "X/Two-v0": above}), left, right)
+    assert mixed.startswith("cannot tell yet") and "opposite on Two" in mixed
+    partial = verdict(_envs({"X/One-v0": {0: (1.0, 2.0)}, "X/Two-v0": below}), left, right)
+    assert "One: 1 of 3 seeds (seed 0: 1 vs 2)" in partial
