@@ -19,6 +19,8 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _prepare(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from noisy_control.videos import VideoPool, VideoSourceError
     from noisy_control.videos.cache import cache_root
 
@@ -34,11 +36,16 @@ def _prepare(args: argparse.Namespace) -> int:
                 procedural_pool_size=args.procedural_videos,
             )
             for index in tqdm(range(len(pool)), desc=f"{split} clips ({pool.source})", unit="clip"):
-                pool.clip(index)
-            print(
-                f"{split}: {len(pool)} clips from {pool.source} at {size[0]}x{size[1]}"
-                f" {'RGB' if args.color else 'grey'}, cached in {cache_root()}"
+                np.asarray(pool.clip(index))  # every frame: a procedural clip is drawn lazily otherwise
+            where = (
+                f"cached in {cache_root()}"
+                if pool.cache_writable
+                else (
+                    f"NOT cached: {cache_root()} cannot be written (set NOISY_CONTROL_CACHE_DIR to a writable folder)"
+                )
             )
+            kind = "RGB" if args.color else "grey"
+            print(f"{split}: {len(pool)} clips from {pool.source} at {size[0]}x{size[1]} {kind}, {where}")
     except VideoSourceError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

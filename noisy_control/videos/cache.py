@@ -97,6 +97,11 @@ class ClipCache:
                 stacklevel=4,
             )
 
+    @property
+    def writable(self) -> bool:
+        """False once a write to the folder failed (the clips are then kept in memory only)."""
+        return self.directory not in _UNWRITABLE
+
     def get(self, key: str, build: Callable[[], np.ndarray], shape: ClipShape) -> np.ndarray:
         if key in self._memory:
             self._memory.move_to_end(key)

@@ -222,6 +222,11 @@ class VideoPool:
     def __len__(self) -> int:
         return len(self._clips)
 
+    @property
+    def cache_writable(self) -> bool:
+        """Whether the clips reach the on-disk cache (False: a write failed; memory only)."""
+        return self._cache.writable
+
     def clip(self, index: int) -> np.ndarray | LazyClip:
         """Clip number ``index``: a read-only array, or, for a procedural clip on its first use, a
         ``LazyClip`` that draws the frames as they are shown (a cold reset then waits for one frame,

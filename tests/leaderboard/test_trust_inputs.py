@@ -209,3 +209,24 @@ def test_env_kwargs_that_the_record_fixes_are_refused(
 def test_set_seed_is_refused_with_the_flag_that_sets_it(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert cli.main(["--agent", "random", "--set", "seed=5", "--out", str(tmp_path / "o")]) != 0
     assert "use --seeds" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_prepare_says_when_the_cache_cannot_be_written(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    from noisy_control import cli as control_cli
+
+    blocker = tmp_path / "cache-is-a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(blocker))  # a folder below a file: no write succeeds
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        code = control_cli.main(["videos", "prepare", "--size", "16", "--procedural-videos", "2", "--splits", "train"])
+    out = capsys.readouterr().out
+    assert code == 0 and "NOT cached" in out and "cached in" not in out
+
+
+def test_prepare_fills_the_cache_with_procedural_clips(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from noisy_control import cli as control_cli
+
+    monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(tmp_path / "cache"))
+    assert control_cli.main(["videos", "prepare", "--size", "16", "--procedural-videos", "2", "--splits", "train"]) == 0
+    assert len(list((tmp_path / "cache").rglob("*.npy"))) == 2  # each clip drawn whole and stored
