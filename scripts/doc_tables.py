@@ -275,11 +275,13 @@ def _per_seed(env: dict, *, agent: str, key: str) -> dict[int, float]:
 
 
 def _separation(env: dict, *, agent: str) -> dict[int, float]:
-    """Seed -> (state from s - state from z) + (noise from z - noise from s), non-linear probe."""
+    """Seed -> (state from s - state from z) + (noise from z - noise from s), non-linear probe,
+    each R2 floored at 0: a negative R2 means no information, not less than none."""
     keys = ("mlp_r2_state_from_s", "mlp_r2_state_from_z", "mlp_r2_noise_from_z", "mlp_r2_noise_from_s")
     parts = [_per_seed(env, agent=agent, key=key) for key in keys]
     seeds = set.intersection(*(set(p) for p in parts))
-    return {s: parts[0][s] - parts[1][s] + parts[2][s] - parts[3][s] for s in seeds}
+    floor = {s: [max(part[s], 0.0) for part in parts] for s in seeds}
+    return {s: v[0] - v[1] + v[2] - v[3] for s, v in floor.items()}
 
 
 def _value_of(agent: str, key: str) -> Callable[[dict], dict[int, float]]:
