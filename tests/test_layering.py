@@ -142,6 +142,6 @@ def test_no_test_module_imports_another() -> None:
 def test_tests_mirror_the_package_layout() -> None:
     """tests/<package>/ holds each package's tests; only project-wide checks sit in tests/ itself."""
     folders = {path.name for path in (ROOT / "tests").iterdir() if path.is_dir() and path.name != "__pycache__"}
-    assert folders <= {*LAYERS, "benchmarks", "support"}, folders
+    assert folders <= {*LAYERS, "benchmarks", "scripts", "support"}, folders
     top = {path.stem for path in (ROOT / "tests").glob("test_*.py")}
     assert top <= {"test_layering", "test_readme", "test_doc_tables"}, top

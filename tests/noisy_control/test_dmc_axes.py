@@ -76,11 +76,16 @@ def test_the_distracting_ids_are_registered_and_recorded() -> None:
     assert setup == {axis: {"strength": 0.2, "mode": "static"} for axis in axes.AXES}
 
 
-@pytest.mark.parametrize("env_id", PAPER_IDS)
+LEVEL_IDS = [i for v in registry.DISTRACTING_VARIANTS for i in registry.list_ids(tag="dmc", variant=v)]
+
+
+@pytest.mark.parametrize("env_id", LEVEL_IDS)
 def test_noise_never_changes_the_dynamics_nor_the_other_streams(env_id: str) -> None:
-    diverse_id = env_id.replace("distracting-hard", "diverse")
+    diverse_id = env_id.rsplit("-", 3)[0] + "-diverse-v0"
     _, base = _rollout(gym.make(diverse_id, **FAST), 9, 8)
-    for kwargs in ({}, DYNAMIC, {"camera_noise": 1.0, "colour_noise": 0.5}):
+    # every level as registered; at hard also walking and at strengths beyond the levels
+    extra = (DYNAMIC, {"camera_noise": 1.0, "colour_noise": 0.5}) if "-hard-" in env_id else ()
+    for kwargs in ({}, *extra):
         env = gym.make(env_id, **FAST, **kwargs)
         _, noisy = _rollout(env, 9, 8)
         layout = env.unwrapped.noise_layout()

@@ -149,7 +149,7 @@ def test_stable_baselines3_subproc_vec_env() -> None:
         ({"domain": "cheetah", "task": "run", "variant": "divers"}, "diverse"),
         ({"domain": "cheetah", "task": "run", "split": "val"}, "train"),
         ({"domain": "cheetah", "task": "run", "size": 0}, "size must be an integer"),
-        ({"domain": "cheetah", "task": "run", "action_repeat": 0}, ">= 1"),
+        ({"domain": "cheetah", "task": "run", "action_repeat": 0}, r"in \[1, 1000\]"),
         ({"domain": "cheetah", "task": "run", "render_quality": "ultra"}, "fast"),
     ],
 )
