@@ -217,11 +217,15 @@ class _SB3Agent:
         config = cls.CONFIG(**meta["config"])  # __post_init__ checks the types (lists become tuples)
         agent = cls.build(env, config)
         model, zip_path = agent.model, str(path) + ".zip"
-        _, params, variables = load_from_zip_file(zip_path, device=config.device, load_data=False)
-        model.set_parameters(params, exact_match=True, device=config.device)
+        try:
+            _, params, variables = load_from_zip_file(zip_path, device=config.device, load_data=False)
+            model.set_parameters(params, exact_match=True, device=config.device)
+            counters = _counters(zip_path)
+        except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError) as error:
+            raise ValueError(f"{zip_path}: not a checkpoint of this agent ({type(error).__name__}: {error})") from None
         for name, value in (variables or {}).items():  # SAC's log_ent_coef
             recursive_setattr(model, f"{name}.data", value.data)
-        for name, value in _counters(zip_path).items():
+        for name, value in counters.items():
             setattr(model, name, value)
         replay = Path(str(path) + ".replay.npz")
         if replay.exists() and getattr(model, "replay_buffer", None) is not None:

@@ -100,4 +100,15 @@ def check_range(owner: str, name: str, value: object) -> None:
     low, high, low_open = bound
     if (value <= low if low_open else value < low) or value > high:
         left = "(" if low_open else "["
-        raise ValueError(f"{owner}.{name} must be in {left}{low:g}, {high:g}], got {value!r}")
+        why = f" ({WHY_HIGH[high]})" if value > high and high in WHY_HIGH else ""
+        raise ValueError(f"{owner}.{name} must be in {left}{low:g}, {high:g}], got {value!r}{why}")
+
+
+# What a value above each upper bound would cost, named in the error.
+WHY_HIGH = {
+    MAX_WIDTH: "one layer of that width holds a width x width float32 matrix: 1 GiB at 16384",
+    MAX_LAYERS: "every layer adds its activations to each update's memory",
+    MAX_BATCH: "an update holds batch x sequence frames and their activations",
+    MAX_LENGTH: "an update holds batch x sequence frames and their activations",
+    MAX_STEPS: "beyond any budget this package runs",
+}

@@ -90,6 +90,7 @@ def test_every_numeric_field_has_a_range_from_its_name(name: str) -> None:
         ("tia", "model_lr=0", r"model_lr must be in \(0, 1\]"),
         ("ifactor", "block_kl_weights=[1,-1,1,1]", "block_kl_weights must be in"),
         ("sb3-ppo", "n_steps=0", "n_steps must be in"),
+        ("ours", "hidden_size=100000", r"in \[1, 16384\], got 100000 \(one layer .* 1 GiB"),
     ],
 )
 def test_values_outside_their_meaning_are_refused_by_name(name: str, override: str, message: str) -> None:

@@ -130,3 +130,13 @@ def test_a_crafted_checkpoint_runs_no_code_on_load(tmp_path: Path) -> None:
         warnings.simplefilter("ignore")  # SB3 warns that the object it unpickled is no schedule
         SACAgent._algo().load(tmp_path / "sac.zip", env=env)
     assert marker.exists()
+
+
+def test_a_truncated_checkpoint_is_an_error_naming_the_file(tmp_path: Path) -> None:
+    env = gymnasium.make(ENV_ID, split="train", episode_length=20)
+    agent = PPOAgent.build(env, PPOAgent.config_preset("debug"))
+    agent.save(tmp_path / "ppo")
+    zip_path = tmp_path / "ppo.zip"
+    zip_path.write_bytes(zip_path.read_bytes()[:200])
+    with pytest.raises(ValueError, match=f"{zip_path}: not a checkpoint of this agent"):
+        PPOAgent.load(tmp_path / "ppo", env=env)
