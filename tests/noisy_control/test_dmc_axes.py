@@ -162,7 +162,7 @@ def test_the_colour_projection_keeps_each_material_on_its_side_of_the_rule() -> 
 
 
 SUPERSAMPLE = 4
-MIN_AGENT_KEPT = 0.3  # of the agent's pixels from the task camera, in every sampled frame at hard
+MIN_AGENT_KEPT = 0.3  # of the agent's pixels from the task camera, in every sampled frame (hard: 40 % measured)
 
 
 def _shares(segmentation: np.ndarray, model) -> np.ndarray:
@@ -172,7 +172,7 @@ def _shares(segmentation: np.ndarray, model) -> np.ndarray:
     return shares.reshape(64, SUPERSAMPLE, 64, SUPERSAMPLE, 2).mean(axis=(1, 3))
 
 
-@pytest.mark.parametrize("env_id", PAPER_IDS)
+@pytest.mark.parametrize("env_id", LEVEL_IDS)
 def test_with_the_camera_moved_the_rule_still_holds_and_the_agent_stays_in_view(env_id: str) -> None:
     env = gym.make(env_id, **FAST, layers=True, episode_length=40)
     inner = env.unwrapped
