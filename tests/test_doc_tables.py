@@ -3,21 +3,17 @@ result files: a table and its source cannot drift apart."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
-from support.benchmarks import BENCHMARKS
+from support.benchmarks import BENCHMARKS, load_script
 
 ROOT = BENCHMARKS.parent
 
 
 def _doc_tables():
-    spec = importlib.util.spec_from_file_location("doc_tables", ROOT / "scripts" / "doc_tables.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("doc_tables")
 
 
 TABLES = _doc_tables().TABLES

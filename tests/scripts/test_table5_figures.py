@@ -3,19 +3,12 @@ each cell a strip of time steps scaled 2x (the layout of the paper's table 5).""
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
-from support.benchmarks import BENCHMARKS
-
-ROOT = BENCHMARKS.parent
+from support.benchmarks import load_script
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("table5_figures", ROOT / "scripts" / "table5_figures.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("table5_figures")
 
 
 def test_the_grid_has_a_header_and_a_row_per_agent_in_the_columns_order() -> None:
