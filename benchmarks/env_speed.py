@@ -23,10 +23,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium as gym
 import numpy as np
 
+from noisy_control.registry import NOISE_AXES
+
 # Every axis of noisy_control.dmc.axes at hard, walking per step.
 HARD = {
-    **{f"{axis}_noise": "hard" for axis in ("camera", "colour", "jitter", "sensor")},
-    **{f"{axis}_mode": "dynamic" for axis in ("camera", "colour", "jitter", "sensor")},
+    **{f"{axis}_noise": "hard" for axis in NOISE_AXES},
+    **{f"{axis}_mode": "dynamic" for axis in NOISE_AXES},
 }
 
 

@@ -25,7 +25,16 @@ from leaderboard import aggregates, web
 from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
-from leaderboard.tables import Table, build_table, md, render_csv, render_latex, render_markdown, tex
+from leaderboard.tables import (
+    Table,
+    build_table,
+    md,
+    probe_numbers,
+    render_csv,
+    render_latex,
+    render_markdown,
+    tex,
+)
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import atomic_write_text
 
@@ -127,16 +136,12 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
         if not probe.get("supported", True):
             missing.setdefault(run.agent, md(probe.get("reason", "not supported")))
             continue
-        r2 = sorted(
-            (k for k in probe if k.startswith(("r2_", "mlp_r2_")) and isinstance(probe[k], int | float)),
-            key=lambda k: (k.startswith("mlp"), "noise" in k, k),
-        )
-        shown = ", ".join(f"{md(k)}={float(probe[k]):.3f}" for k in r2)
+        r2, recon = probe_numbers(probe)
+        shown = ", ".join(f"{md(k)}={v}" for k, v in r2)
         where = md(f"env step {probe.get('env_step')}, split {probe.get('split')}")
         lines.append(f"- probe {name}: {shown} ({where})")
-        recon = sorted(k for k in probe if k.startswith("recon_") and isinstance(probe[k], int | float))
         if recon:
-            lines.append("  reconstruction: " + ", ".join(f"{md(k)}={float(probe[k]):.4f}" for k in recon))
+            lines.append("  reconstruction: " + ", ".join(f"{md(k)}={v}" for k, v in recon))
         grid = run.run_dir.grid_path
         if plots is not None and (grid.exists() or grid.is_symlink()):
             if grid.is_symlink() or not grid.is_file():  # a link could copy any file of the machine

@@ -138,6 +138,23 @@ def md(text: object) -> str:
     return text.replace("|", "\\|").replace("](", "]\\(")
 
 
+def cell_text(cell: Cell | None) -> str:
+    """A cell as plain text (the Markdown table's text without its bold marks)."""
+    return _fmt(cell, ("", ""), "±")
+
+
+def probe_numbers(probe: dict) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+    """A probe's R2s (3 decimals) and reconstruction numbers (4 decimals), as every output shows
+    them: (key, text) pairs, R2s linear first, then state before noise."""
+
+    def numbers(prefixes: tuple[str, ...]) -> list[str]:
+        return [k for k in probe if k.startswith(prefixes) and isinstance(probe[k], int | float)]
+
+    r2 = sorted(numbers(("r2_", "mlp_r2_")), key=lambda k: (k.startswith("mlp"), "noise" in k, k))
+    recon = sorted(numbers(("recon_",)))
+    return [(k, f"{float(probe[k]):.3f}") for k in r2], [(k, f"{float(probe[k]):.4f}") for k in recon]
+
+
 def render_markdown(table: Table) -> str:
     head = ["Task", *map(md, table.columns)]
     lines = [f"### {md(table.title)}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

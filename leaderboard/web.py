@@ -27,7 +27,7 @@ from typing import Any
 from leaderboard import plots
 from leaderboard.aggregates import Aggregates
 from leaderboard.records import Run
-from leaderboard.tables import Cell, Table
+from leaderboard.tables import Table, cell_text, probe_numbers
 
 STYLE = """
 body { font: 14px/1.45 system-ui, sans-serif; margin: 2rem auto; max-width: 1100px; padding: 0 1rem; color: #222; }
@@ -45,14 +45,6 @@ pre { background: #f7f7f7; padding: .5rem; overflow-x: auto; font-size: 12px; }
 def escape(value: Any) -> str:
     """Any value as HTML text (quotes escaped too, so it is safe in attributes)."""
     return html.escape(str(value), quote=True)
-
-
-def cell_text(cell: Cell | None) -> str:
-    """What the Markdown table shows for a cell, as plain text (bold is the <b> around it)."""
-    if cell is None:
-        return "–"
-    text = f"{cell.mean:.2f} ± {cell.std:.2f}" if cell.n else "NaN/inf"
-    return text + ("†" if cell.incomplete else "") + (f"‡{cell.nonfinite}" if cell.nonfinite else "")
 
 
 def table_html(table: Table, index: int) -> str:
@@ -117,16 +109,6 @@ def copy_grid(run: Run, assets: Path, name: str) -> str | None:
     return f"assets/{name}"
 
 
-def probe_rows(run: Run) -> list[tuple[str, str]]:
-    """The probe's and reconstruction's numbers of one run, as the text output shows them."""
-    probe = run.probe or {}
-    keys = sorted(
-        (k for k in probe if k.startswith(("r2_", "mlp_r2_", "recon_")) and isinstance(probe[k], int | float)),
-        key=lambda k: (k.startswith("recon_"), k.startswith("mlp"), "noise" in k, k),
-    )
-    return [(k, f"{float(probe[k]):.4f}" if k.startswith("recon_") else f"{float(probe[k]):.3f}") for k in keys]
-
-
 def run_html(run: Run, index: int, assets: Path) -> str:
     title = f"{run.env_id} · {run.agent} · seed {run.seed}"
     parts = [f'<section class="run" id="run-{index}"><h3>{escape(title)}</h3>']
@@ -136,7 +118,8 @@ def run_html(run: Run, index: int, assets: Path) -> str:
     elif not probe.get("supported", True):
         parts.append(f'<p class="note">probe not available: {escape(probe.get("reason", "not supported"))}</p>')
     else:
-        rows = "".join(f"<tr><td>{escape(k)}</td><td>{v}</td></tr>" for k, v in probe_rows(run))
+        r2, recon = probe_numbers(probe)
+        rows = "".join(f"<tr><td>{escape(k)}</td><td>{v}</td></tr>" for k, v in [*r2, *recon])
         where = f"env step {escape(probe.get('env_step'))}, split {escape(probe.get('split'))}"
         parts.append(f'<table class="probe"><tr><th>probe ({where})</th><th>value</th></tr>{rows}</table>')
     grid = copy_grid(run, assets, f"grid_{index}.png")

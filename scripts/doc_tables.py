@@ -224,9 +224,12 @@ EVIDENCE_COLUMNS = (
 
 
 def _mean_std(values: list[float], digits: int) -> str:
+    """Mean ± sample std over seeds (``leaderboard.metrics.mean_std``); one seed: the value alone."""
+    from leaderboard.metrics import mean_std
+
     if not values:
         return "–"
-    mean, std = float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+    mean, std = mean_std(np.asarray(values))
     return f"{mean:.{digits}f} ± {std:.{digits}f}" if len(values) > 1 else f"{mean:.{digits}f}"
 
 

@@ -24,17 +24,24 @@ from noisy_control import registry
 from noisy_control.videos import procedural
 
 
+def frame_after(env_id: str, steps: int) -> np.ndarray:
+    """The observation after ``steps`` seeded random actions from ``reset(seed=0)``: the same seed
+    and actions give the same pose in every variant of a task."""
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+    env.close()
+    return obs
+
+
 def variant_grid(out: Path, steps: int = 30) -> None:
     entries = registry.entries("paper")
     figure, axes = plt.subplots(len(entries), 3, figsize=(5.4, 1.9 * len(entries)))
     for row, entry in enumerate(entries):
         for column, variant in enumerate(registry.VARIANTS):
-            env = gym.make(entry.env_id(variant))
-            obs, _ = env.reset(seed=0)
-            rng = np.random.default_rng(0)
-            for _ in range(steps):  # same seed and actions: same pose in every variant
-                obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
-            env.close()
+            obs = frame_after(entry.env_id(variant), steps)
             axis = axes[row, column]
             axis.imshow(obs, interpolation="nearest")
             axis.set_xticks([])
@@ -102,12 +109,7 @@ def level_pictures(out: Path, steps: int = 30, scale: int = 3) -> list[Path]:
             continue
         frames = []
         for variant in LEVEL_COLUMNS:
-            env = gym.make(entry.env_id(variant))
-            obs, _ = env.reset(seed=0)
-            rng = np.random.default_rng(0)
-            for _ in range(steps):
-                obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
-            env.close()
+            obs = frame_after(entry.env_id(variant), steps)
             frames.append(cv2.resize(obs, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST))
         gap = np.full((frames[0].shape[0], 4, 3), 255, np.uint8)
         row = np.concatenate([part for frame in frames for part in (frame, gap)][:-1], axis=1)
