@@ -89,6 +89,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="train nothing: probe only the finished runs whose probe.json lacks the reconstruction numbers",
     )
     p.add_argument(
+        "--without-random", action="store_true", help="no random-policy runs beside the agents (no learning check)"
+    )
+    p.add_argument(
         "--diagnose", action="store_true", help="also: KL per part, and where each decoder branch draws (mask)"
     )
     return p.parse_args(argv)
@@ -204,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs = tuple((k, parse_value(v)) for k, v in given.items())
         # Beside the random policy on the same episodes: the learning check.
         specs += specs_against_random(env_id, agents, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
+    if args.without_random:
+        specs = [spec for spec in specs if spec.agent != "random"]
     if args.resume:
         specs = [dataclasses.replace(spec, resume=True, force=False) for spec in specs]
     # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.

@@ -1,0 +1,147 @@
+"""The paper's objective alone, tuned within its own knobs: which setting separates best?
+
+``ours`` trains on the paper's loss (Eq. 4-5: reconstruction + alpha KL_s + beta KL_z - log p(r|s))
+with no term borrowed from TIA. This script trains one run per trial setting of the paper's knobs
+only (alpha = ``kl_state_weight``, beta = ``kl_noise_weight``, the free nats of each part, the
+decoders' depths) through ``benchmarks/disentanglement.py`` (the same budget, env and probe as the
+evidence set), then ranks the trials by the issue's targets on the non-linear probe:
+
+    state from s >= 0.6, state from z <= 0.2, noise from z >= 0.6, noise from s <= 0.2, mask IoU >= 0.7
+
+first by how many targets a trial meets, then by its margin (state from s - state from z + noise
+from z - noise from s + IoU). The baseline row is ``ours`` itself (the paper's alpha 1 and beta
+0.25), read from the evidence set's run of the same seed when ``--baseline-runs`` names it.
+
+    python benchmarks/tune_paper_objective.py --out runs/tune --resume \\
+        --baseline-runs runs/dmc-10k --results paper_objective_tuning
+
+One trial is about as costly as one ``ours`` run of the evidence set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import disentanglement  # the benchmark beside this file
+
+# name -> the paper's knobs it sets on top of ``ours``'s debug preset (alpha weight 1, beta 0.25,
+# no free nats). Only knobs of the paper's objective: no TIA term is ever switched on here.
+TRIALS: dict[str, dict[str, str]] = {
+    "free-nats-1": {"free_nats": "1"},
+    "free-nats-3": {"free_nats": "3"},
+    "equal-prices": {"kl_noise_weight": "1", "free_nats": "1", "free_nats_noise": "1"},
+    "dear-noise": {"kl_noise_weight": "4", "free_nats": "1"},
+}
+TARGETS = {  # column -> (threshold, at least?)
+    "mlp_r2_state_from_s": (0.6, True),
+    "mlp_r2_state_from_z": (0.2, False),
+    "mlp_r2_noise_from_z": (0.6, True),
+    "mlp_r2_noise_from_s": (0.2, False),
+    "recon_mask_iou": (0.7, True),
+}
+
+
+def score(probe: dict) -> tuple[int, float]:
+    """(targets met, margin) of one probe.json; the higher the better."""
+    met = sum(
+        int(probe[key] >= bound if at_least else probe[key] <= bound)
+        for key, (bound, at_least) in TARGETS.items()
+        if key in probe
+    )
+    margin = (
+        probe["mlp_r2_state_from_s"] - probe["mlp_r2_state_from_z"]
+        + probe["mlp_r2_noise_from_z"] - probe["mlp_r2_noise_from_s"]
+        + probe.get("recon_mask_iou", 0.0)
+    )  # fmt: skip
+    return met, float(margin)
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--env", default="NoisyDMC/CheetahRun-diverse-v0")
+    p.add_argument("--seed", type=int, default=0, help="the one seed every trial trains")
+    p.add_argument("--steps", type=int, default=10_000)
+    p.add_argument("--eval-every", type=int, default=5_000)
+    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--probe-episodes", type=int, default=10)
+    p.add_argument("--trials", default=",".join(TRIALS), help="comma-separated trial names")
+    p.add_argument("--out", type=Path, required=True, help="one folder per trial goes here")
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--baseline-runs", type=Path, help="the evidence set's --out, for the `ours` row")
+    p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    return p.parse_args(argv)
+
+
+def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) -> dict:
+    """One trial through the disentanglement benchmark; its run's row of the JSON report."""
+    argv = [
+        "--env", args.env, "--agents", "ours", "--seeds", str(args.seed + 1), "--steps", str(args.steps),
+        "--eval-every", str(args.eval_every), "--eval-episodes", str(args.eval_episodes),
+        "--probe-episodes", str(args.probe_episodes), "--workers", "1", "--without-random",
+        "--out", str(args.out / name), "--json",
+        *(["--resume"] if args.resume else []),
+        *[item for key, value in overrides.items() for item in ("--set", f"{key}={value}")],
+    ]  # fmt: skip
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = disentanglement.main(argv)
+    report = json.loads(printed.getvalue())
+    runs = [run for run in report["runs"] if run["agent"] == "ours" and run["seed"] == args.seed]
+    if code or not runs or runs[0]["state"] != "done":
+        raise SystemExit(f"trial {name} did not finish (see {args.out / name})")
+    return runs[0]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    names = [n.strip() for n in args.trials.split(",") if n.strip()]
+    unknown = sorted(set(names) - set(TRIALS))
+    if unknown:
+        raise SystemExit(f"unknown trial(s) {', '.join(unknown)}; choose from {', '.join(TRIALS)}")
+    rows = {}
+    if args.baseline_runs:
+        from leaderboard.rundir import RunDir
+
+        run = RunDir.for_run(args.baseline_runs, args.env, "ours", args.seed)
+        evals, probe = run.read_evals()[0], run.read_probe()
+        if evals and probe:
+            rows["ours (paper: alpha 1, beta 0.25)"] = {
+                "overrides": {}, "final_return": float(evals[-1]["mean"]),
+                "probe": {k: v for k, v in probe.items() if not k.startswith("dims_")},
+                "run_dir": str(run.root),
+            }  # fmt: skip
+    for name in names:
+        run = run_trial(args, name, TRIALS[name])
+        rows[name] = {"overrides": TRIALS[name], "final_return": run["final_return"], "probe": run["probe"]}
+    for row in rows.values():
+        row["targets_met"], row["margin"] = score(row["probe"])
+    best = max(rows, key=lambda name: (rows[name]["targets_met"], rows[name]["margin"]))
+    print(f"{'trial':36} {'met':>3} {'margin':>7} {'return':>7}  state s/z  noise z/s  IoU")
+    for name, row in rows.items():
+        p = row["probe"]
+        print(
+            f"{name:36} {row['targets_met']:>3} {row['margin']:>7.3f} {row['final_return']:>7.1f}  "
+            f"{p['mlp_r2_state_from_s']:.2f}/{p['mlp_r2_state_from_z']:.2f}  "
+            f"{p['mlp_r2_noise_from_z']:.2f}/{p['mlp_r2_noise_from_s']:.2f}  "
+            f"{p.get('recon_mask_iou', float('nan')):.2f}"
+        )
+    print(f"best: {best}")
+    if args.results:
+        from results import write_result
+
+        settings = {key: getattr(args, key) for key in ("env", "seed", "steps", "eval_every", "eval_episodes",
+                                                          "probe_episodes")}  # fmt: skip
+        payload = {"settings": settings, "targets": TARGETS, "trials": rows, "best": best}
+        print(f"wrote {write_result(args.results, payload)}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
