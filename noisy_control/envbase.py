@@ -36,8 +36,12 @@ from noisy_control.registry import SPLITS, VARIANTS
 SKELETON_KEYWORDS: dict[str, Keyword] = {
     "variant": kw.Choice(VARIANTS),
     "split": kw.Choice(SPLITS),
-    "action_repeat": kw.Integer(1, 1_000),
-    "episode_length": kw.Integer(1, 10**7),
+    "action_repeat": kw.Integer(1, 1_000, "each decision steps the physics that many times"),
+    "episode_length": kw.Integer(
+        1,
+        10**7,
+        "the probe keeps every frame of its episodes: 12 KiB a step at 64x64 and action repeat 1, 115 GiB at the bound",
+    ),
     "render_mode": kw.Choice((None, "rgb_array")),
 }
 VIDEO_KEYWORDS: dict[str, Keyword] = {

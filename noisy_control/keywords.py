@@ -41,11 +41,18 @@ class Integer:
 
     low: int | None = None
     high: int | None = None
+    why_high: str = ""
+    """What a value above ``high`` would cost (memory or time), named in the error."""
 
     def __call__(self, name: str, value: Any) -> int:
         integer = isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
         if not integer or (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
-            raise ValueError(f"{name} must be an integer{_bounds(self.low, self.high)}, got {_shown(value)}")
+            why = (
+                f" ({self.why_high})"
+                if self.why_high and integer and self.high is not None and value > self.high
+                else ""
+            )
+            raise ValueError(f"{name} must be an integer{_bounds(self.low, self.high)}, got {_shown(value)}{why}")
         return int(value)
 
 

@@ -44,7 +44,7 @@ class NoisyDotEnv(NoisyEnv):
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
         **SKELETON_KEYWORDS,
         "size": kw.Size(16, 512, square_only=True),
-        "num_distractors": kw.Integer(0, 256),  # discs drawn per frame: 256 fill a 512-px frame many times
+        "num_distractors": kw.Integer(0, 256, "every disc is drawn on every frame; 256 fill a 512-px frame many times"),
         "dot_speed": kw.Number(0.0),
         "random_target": kw.Flag(),
     }

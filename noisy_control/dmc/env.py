@@ -21,7 +21,7 @@ from noisy_control.dmc.distractors import THUMBNAIL_SIDE, VideoBackground, blue_
 from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, configure_quality
 from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS
-from noisy_control.videos import MAX_PROCEDURAL_CLIPS, VideoPool, fixed_clip_for
+from noisy_control.videos import MAX_PROCEDURAL_CLIPS, PROCEDURAL_POOL_MEMORY, VideoPool, fixed_clip_for
 
 
 class NoisyDMCEnv(NoisyEnv):
@@ -61,7 +61,7 @@ class NoisyDMCEnv(NoisyEnv):
         "camera_id": kw.Integer(-1),
         "render_quality": kw.Choice(RENDER_QUALITIES),
         # 10^6 clips: a pool entry each (a few hundred bytes); every clip used caches its frames.
-        "procedural_videos": kw.Optional(kw.Integer(1, MAX_PROCEDURAL_CLIPS)),
+        "procedural_videos": kw.Optional(kw.Integer(1, MAX_PROCEDURAL_CLIPS, PROCEDURAL_POOL_MEMORY)),
         "layers": kw.Flag(),
         **{f"{axis}_noise": kw.Strength(tuple(axes.LEVELS)) for axis in axes.AXES},
         **{f"{axis}_mode": kw.Choice(axes.MODES) for axis in axes.AXES},

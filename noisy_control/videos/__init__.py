@@ -1,6 +1,19 @@
 """Background videos: the embedded procedural source and real files, cached as uint8 clips."""
 
 from noisy_control.videos.files import VideoSourceError
-from noisy_control.videos.pool import MAX_PROCEDURAL_CLIPS, VIDEO_DIR_ENV_VAR, VideoPool, fixed_clip_for
+from noisy_control.videos.pool import (
+    MAX_PROCEDURAL_CLIPS,
+    PROCEDURAL_POOL_MEMORY,
+    VIDEO_DIR_ENV_VAR,
+    VideoPool,
+    fixed_clip_for,
+)
 
-__all__ = ["MAX_PROCEDURAL_CLIPS", "VIDEO_DIR_ENV_VAR", "VideoPool", "VideoSourceError", "fixed_clip_for"]
+__all__ = [
+    "MAX_PROCEDURAL_CLIPS",
+    "PROCEDURAL_POOL_MEMORY",
+    "VIDEO_DIR_ENV_VAR",
+    "VideoPool",
+    "VideoSourceError",
+    "fixed_clip_for",
+]

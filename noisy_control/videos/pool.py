@@ -115,6 +115,8 @@ class _FileClip:
 
 
 MAX_PROCEDURAL_CLIPS = 1_000_000
+# Measured with tracemalloc: about 130 bytes per pool entry.
+PROCEDURAL_POOL_MEMORY = "the pool holds an entry per clip (130 MB at the bound) and every clip shown caches its frames"
 
 
 def fixed_clip_for(variant: str, split: str, uniform_video: int) -> int | None:
@@ -176,8 +178,8 @@ class VideoPool:
                 procedural_pool_size = PROCEDURAL_POOL_SIZE[split]
             if not 0 < procedural_pool_size <= MAX_PROCEDURAL_CLIPS:
                 raise ValueError(
-                    f"procedural_videos must be in [1, {MAX_PROCEDURAL_CLIPS}], got {procedural_pool_size} (the pool "
-                    "holds an entry per clip, and every clip shown caches its frames)"
+                    f"procedural_videos must be in [1, {MAX_PROCEDURAL_CLIPS}], got {procedural_pool_size} "
+                    f"({PROCEDURAL_POOL_MEMORY})"
                 )
             clips = [_ProceduralClip(split, index) for index in range(procedural_pool_size)]
             return cls(split, size, color, clips, "procedural", cache, source_from)

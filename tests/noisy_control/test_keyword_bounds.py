@@ -1,0 +1,26 @@
+"""Count keywords are bounded, and a value above a bound is told what it would cost."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import pytest
+
+CHEETAH = "NoisyDMC/CheetahRun-diverse-v0"
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "cost"),
+    [
+        (CHEETAH, {"episode_length": 10**8}, "115 GiB at the bound"),
+        (CHEETAH, {"action_repeat": 10**4}, "steps the physics that many times"),
+        (CHEETAH, {"procedural_videos": 10**7}, "130 MB at the bound"),
+        ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": 10**7}, "drawn on every frame"),
+    ],
+)
+def test_a_count_above_its_bound_names_what_it_would_cost(env_id: str, kwargs: dict, cost: str) -> None:
+    with pytest.raises(ValueError, match=cost):
+        gym.make(env_id, **kwargs)
+    name = next(iter(kwargs))
+    with pytest.raises(ValueError, match=f"{name} must be an integer") as below:
+        gym.make(env_id, **{name: -1})
+    assert "(" + cost not in str(below.value)  # the cost is named only above the bound
