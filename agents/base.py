@@ -14,13 +14,28 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
 # Called by Agent.learn every `eval_every` env steps with (env_steps_so_far, agent); returning
 # False stops training early. The harness evaluates and checkpoints inside it.
 EvalCallback = Callable[[int, "Agent"], bool | None]
+
+
+class Memory(NamedTuple):
+    """What an agent's run holds beyond its networks (``memory_needed``, an optional classmethod
+    the harness checks before a run starts): the buffer named by config field ``field``."""
+
+    field: str
+    """The config field that sizes the buffer (what to lower)."""
+    reserved_bytes: int
+    """Allocated at once when the agent is built (numpy maps the pages lazily)."""
+    filled_bytes: int
+    """Resident by the end of the run: the part the run's steps fill."""
+    where: str
+    """'host' (RAM) or 'device' (the accelerator's memory)."""
+
 
 _TRAINING_STREAM = 2  # mixed into training seeds; evaluation seeds use a stream of their own
 

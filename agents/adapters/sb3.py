@@ -22,7 +22,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from agents.base import EvalCallback
+from agents.base import EvalCallback, Memory
 from agents.kit.config import Config
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write_json, read_json
@@ -277,3 +277,11 @@ class SACAgent(_SB3Agent):
 
     ALGO = "SAC"
     CONFIG = SACConfig
+
+    @classmethod
+    def memory_needed(cls, config: SACConfig, observation_shape: tuple[int, ...], decisions: int) -> Memory:
+        """SB3's replay buffer: each of ``buffer_size`` decisions keeps the observation and the next
+        one (``optimize_memory_usage`` off), reserved at once by numpy."""
+        per_step = 2 * int(np.prod(observation_shape)) + 160  # the frames; action, reward, done
+        filled = min(config.buffer_size, decisions) * per_step
+        return Memory("buffer_size", config.buffer_size * per_step, filled, "host")

@@ -17,6 +17,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from leaderboard.harness import preflight
 from leaderboard.harness.factory import apply_overrides, check_env_kwargs, parse_value
 from leaderboard.harness.progress import summary_table
 from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
@@ -190,11 +191,12 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         )
     eval_source = args.sb3_zip or args.policy
     agent = args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours")
+    cls = config = None
     if not (args.eval_only and eval_source):
         # Unknown agent, preset or --set field, or a value of the wrong type: refused here,
         # before any run directory exists (the workers resolve the same config again).
         cls = agent_class(agent)
-        apply_overrides(cls.config_preset(args.agent_preset or protocol.agent_preset), tuple(args.overrides))
+        config = apply_overrides(cls.config_preset(args.agent_preset or protocol.agent_preset), tuple(args.overrides))
     env_ids = [e.strip() for item in args.env for e in item.split(",") if e.strip()]
     for name in args.suite:
         env_ids += get_suite(name).env_ids
@@ -215,9 +217,17 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         if key in PROTOCOL_KWARGS:
             raise ValueError(f"--env-kwarg {key}=...: {key} is what {PROTOCOL_KWARGS[key]}")
     env_kwargs = tuple((k, parse_value(v)) for k, v in args.env_kwarg)
+    seeds_per_env = len(seeds)
+    concurrent = max(1, min(args.workers, seeds_per_env * len(set(env_ids))))
     for env_id in dict.fromkeys(env_ids):
-        for split in {protocol.train_split, protocol.test_split}:
-            check_env_kwargs(env_id, split, protocol.episode_steps, dict(env_kwargs))
+        for split in (protocol.train_split, protocol.test_split):
+            keywords = check_env_kwargs(env_id, split, protocol.episode_steps, dict(env_kwargs))
+        if keywords is not None and config is not None and not args.eval_only:
+            # Memory the run could never have, refused before its directory exists.
+            preflight.check_memory(cls, config, protocol, keywords, concurrent)
+            warning = preflight.never_trains(config, protocol, keywords)
+            if warning:
+                print(f"noisy-eval: warning: {env_id}: {warning}", file=sys.stderr)
     out = _output_root(args.out)
     # An evaluation of a saved policy never shares a directory with the training run it came from.
     folder = f"{agent}-eval-only" if args.eval_only else agent

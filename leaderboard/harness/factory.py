@@ -47,20 +47,23 @@ def apply_overrides(config: Any, overrides: tuple[tuple[str, str], ...]) -> Any:
     return dataclasses.replace(config, **changes)
 
 
-def check_env_kwargs(env_id: str, split: str, episode_steps: int | None, env_kwargs: dict[str, Any]) -> None:
+def check_env_kwargs(
+    env_id: str, split: str, episode_steps: int | None, env_kwargs: dict[str, Any]
+) -> dict[str, Any] | None:
     """The env's own keyword checks on what the run would pass, without building the env
-    (ValueError naming the keyword); IDs from outside this package are left to ``gymnasium.make``."""
+    (ValueError naming the keyword): the checked keywords, registry defaults included (``size``
+    as (height, width)); None for IDs from outside this package (left to ``gymnasium.make``)."""
     try:
         entry, variant = lookup(env_id)
     except ValueError:
-        return
+        return None
     module_name, class_name = entry.entry_point.split(":")
     env_class = getattr(importlib.import_module(module_name), class_name)
-    given = {**entry.kwargs, **variant_kwargs(variant), **env_kwargs, "split": split}
-    if episode_steps is not None:
-        given.setdefault("episode_length", episode_steps)
+    # As make_env passes them: the protocol's episode length over the registered one.
+    length = {"episode_length": episode_steps} if episode_steps is not None else {}
+    given = {**entry.kwargs, **variant_kwargs(variant), **length, **env_kwargs, "split": split}
     try:
-        check_keywords(env_id, env_class.KEYWORDS, given)
+        return check_keywords(env_id, env_class.KEYWORDS, given)
     except ValueError as error:
         raise ValueError(f"--env-kwarg: {error}") from None
 
