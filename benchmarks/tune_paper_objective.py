@@ -11,6 +11,9 @@ evidence set), then ranks the trials by the issue's targets on the non-linear pr
 first by how many targets a trial meets, then by its margin (state from s - state from z + noise
 from z - noise from s + IoU). The baseline row is ``ours`` itself (the paper's alpha 1 and beta
 0.25), read from the evidence set's run of the same seed when ``--baseline-runs`` names it.
+Beside them, one row per term ``ours-separated`` borrows from TIA (its noise-only reconstruction
+and its adversarial reward on z), each added alone to the paper's knobs of ``ours-separated``:
+what each term adds (they are not candidates for the best setting).
 
     python benchmarks/tune_paper_objective.py --out runs/tune --resume \\
         --baseline-runs runs/dmc-10k --results paper_objective_tuning
@@ -33,12 +36,19 @@ import disentanglement  # the benchmark beside this file
 
 # name -> the paper's knobs it sets on top of ``ours``'s debug preset (alpha weight 1, beta 0.25,
 # no free nats). Only knobs of the paper's objective: no TIA term is ever switched on here.
-TRIALS: dict[str, dict[str, str]] = {
+PAPER_TRIALS: dict[str, dict[str, str]] = {
     "free-nats-1": {"free_nats": "1"},
     "free-nats-3": {"free_nats": "3"},
     "equal-prices": {"kl_noise_weight": "1", "free_nats": "1", "free_nats_noise": "1"},
     "dear-noise": {"kl_noise_weight": "4", "free_nats": "1"},
 }
+# What each term borrowed from TIA adds: ``equal-prices`` (the paper's knobs of ``ours-separated``)
+# with one term at ``ours-separated``'s weight; both terms together are ``ours-separated`` itself.
+BORROWED_TRIALS: dict[str, dict[str, str]] = {
+    "equal-prices+noise-only-reconstruction": {**PAPER_TRIALS["equal-prices"], "noise_reconstruction_weight": "1"},
+    "equal-prices+adversarial-reward": {**PAPER_TRIALS["equal-prices"], "adversarial_reward_weight": "10"},
+}
+TRIALS = {**PAPER_TRIALS, **BORROWED_TRIALS}
 TARGETS = {  # column -> (threshold, at least?)
     "mlp_r2_state_from_s": (0.6, True),
     "mlp_r2_state_from_z": (0.2, False),
@@ -122,12 +132,14 @@ def main(argv: list[str] | None = None) -> int:
         rows[name] = {"overrides": TRIALS[name], "final_return": run["final_return"], "probe": run["probe"]}
     for row in rows.values():
         row["targets_met"], row["margin"] = score(row["probe"])
-    best = max(rows, key=lambda name: (rows[name]["targets_met"], rows[name]["margin"]))
-    print(f"{'trial':36} {'met':>3} {'margin':>7} {'return':>7}  state s/z  noise z/s  IoU")
+    # The best of the paper's objective alone: the borrowed terms are rows beside it, not candidates.
+    paper_rows = [name for name in rows if name not in BORROWED_TRIALS]
+    best = max(paper_rows, key=lambda name: (rows[name]["targets_met"], rows[name]["margin"]))
+    print(f"{'trial':42} {'met':>3} {'margin':>7} {'return':>7}  state s/z  noise z/s  IoU")
     for name, row in rows.items():
         p = row["probe"]
         print(
-            f"{name:36} {row['targets_met']:>3} {row['margin']:>7.3f} {row['final_return']:>7.1f}  "
+            f"{name:42} {row['targets_met']:>3} {row['margin']:>7.3f} {row['final_return']:>7.1f}  "
             f"{p['mlp_r2_state_from_s']:.2f}/{p['mlp_r2_state_from_z']:.2f}  "
             f"{p['mlp_r2_noise_from_z']:.2f}/{p['mlp_r2_noise_from_s']:.2f}  "
             f"{p.get('recon_mask_iou', float('nan')):.2f}"
@@ -138,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
 
         settings = {key: getattr(args, key) for key in ("env", "seed", "steps", "eval_every", "eval_episodes",
                                                           "probe_episodes")}  # fmt: skip
-        payload = {"settings": settings, "targets": TARGETS, "trials": rows, "best": best}
+        payload = {"settings": settings, "targets": TARGETS, "trials": rows, "borrowed": list(BORROWED_TRIALS),
+                   "best": best}  # fmt: skip
         print(f"wrote {write_result(args.results, payload)}", file=sys.stderr)
     return 0
 
