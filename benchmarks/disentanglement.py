@@ -32,7 +32,6 @@ import json
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -213,7 +212,6 @@ def main(argv: list[str] | None = None) -> int:
         specs = [dataclasses.replace(spec, resume=True, force=False) for spec in specs]
     # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
     specs.sort(key=lambda spec: spec.seed)
-    start = time.perf_counter()
     if args.reprobe or args.probe_missing:
         from leaderboard.harness.workers import RunResult
         from leaderboard.probe_cli import probe_run_dir
@@ -232,14 +230,13 @@ def main(argv: list[str] | None = None) -> int:
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:
         results = run_all(specs, workers=args.workers)
-    minutes = (time.perf_counter() - start) / 60
     failed = [r for r in results if r.state != "done"]
     for r in failed:
         print(f"{r.env_id} {r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
     reports = {}
     for env_id in envs:
         pairs = [(spec, result) for spec, result in zip(specs, results, strict=True) if spec.env_id == env_id]
-        reports[env_id] = report_env(args, env_id, agents, pairs, minutes, out)
+        reports[env_id] = report_env(args, env_id, agents, pairs, out)
     if args.results:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from results import write_result
@@ -259,9 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     return 1 if failed else 0
 
 
-def report_env(
-    args: argparse.Namespace, env_id: str, agents: list[str], pairs: list, minutes: float, out: Path
-) -> dict:
+def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: list, out: Path) -> dict:
     """One env's table: the probes and final returns of its finished runs, and the diagnostics."""
     probes: dict[str, list[dict]] = {agent: [] for agent in agents}
     for spec, result in pairs:
@@ -278,7 +273,7 @@ def report_env(
     title = (
         f"{env_id} ({kwargs}), {args.steps} env steps, seeds 0-{args.seeds - 1}, debug preset"
         + (f", --set {' '.join(f'{k}={v}' for k, v in args.overrides)}" if args.overrides else "")
-        + f"; {minutes:.1f} min with {args.workers} workers; runs in {out}"
+        + f"; runs in {out}"
     )
     specs, results = [spec for spec, _ in pairs], [result for _, result in pairs]
     runs = []
