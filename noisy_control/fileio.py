@@ -131,13 +131,15 @@ def read_jsonl_lines(path: str | Path) -> tuple[list[tuple[int, dict[str, Any]]]
 MAX_READ_BYTES = 256 * 2**20  # a result file beyond this is not one of ours
 
 
-def check_regular_file(path: Path) -> None:
-    """ValueError unless ``path`` is a regular file of a sane size: a FIFO or a device would block
-    the reader (or never end), and a link could lead anywhere."""
+def check_regular_file(path: str | Path, max_bytes: int | None = MAX_READ_BYTES) -> None:
+    """ValueError unless ``path`` is a regular file of at most ``max_bytes`` (None: any size, for
+    weights and replays): a FIFO or a device would block the reader (or never end), and a link
+    could lead anywhere."""
+    path = Path(path)
     if path.is_symlink() or not path.is_file():
         raise ValueError(f"{path}: not a regular file (a link, FIFO, device or folder); not read")
-    if path.stat().st_size > MAX_READ_BYTES:
-        raise ValueError(f"{path}: larger than {MAX_READ_BYTES // 2**20} MiB; not read")
+    if max_bytes is not None and path.stat().st_size > max_bytes:
+        raise ValueError(f"{path}: larger than {max_bytes // 2**20} MiB; not read")
 
 
 def read_json(path: str | Path) -> Any:

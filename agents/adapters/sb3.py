@@ -25,7 +25,7 @@ import numpy as np
 from agents.base import EvalCallback, Memory
 from agents.kit.config import Config
 from noisy_control.conventions import action_repeat_of
-from noisy_control.fileio import atomic_write_json, read_json
+from noisy_control.fileio import atomic_write_json, check_regular_file, read_json
 
 
 @dataclass(frozen=True)
@@ -217,6 +217,7 @@ class _SB3Agent:
         config = cls.CONFIG(**meta["config"])  # __post_init__ checks the types (lists become tuples)
         agent = cls.build(env, config)
         model, zip_path = agent.model, str(path) + ".zip"
+        check_regular_file(zip_path, max_bytes=None)  # a FIFO there would block the load
         try:
             _, params, variables = load_from_zip_file(zip_path, device=config.device, load_data=False)
             model.set_parameters(params, exact_match=True, device=config.device)
@@ -251,6 +252,7 @@ def _counters(zip_path: str) -> dict[str, int]:
 
 def _load_replay(buffer: Any, path: Path) -> None:
     """A replay buffer's arrays from ``path`` (no pickle), each checked against the buffer's shape."""
+    check_regular_file(path, max_bytes=None)
     with np.load(path, allow_pickle=False) as saved:
         for name in REPLAY_ARRAYS:
             current = getattr(buffer, name, None)

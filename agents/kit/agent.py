@@ -26,7 +26,7 @@ from agents.kit.replay import ReplayBuffer
 from agents.kit.rssm import LatentState
 from agents.kit.world_model import OptimizerGroup, WorldModel
 from noisy_control.conventions import action_repeat_of
-from noisy_control.fileio import atomic_write, atomic_write_json, read_json
+from noisy_control.fileio import atomic_write, atomic_write_json, check_regular_file, read_json
 from noisy_control.registry import lookup
 
 # A replay step beyond its frame: the action (up to 38 float32, dm_control's largest), the reward
@@ -404,6 +404,7 @@ class WorldModelAgent:
             lookup(env_id)  # only this package's IDs: a "module:Name" ID would import that module
             env = gym.make(env_id, **meta.get("env_kwargs", {}))
         agent = cls(env, config)
+        check_regular_file(path / "agent.pt", max_bytes=None)  # a FIFO there would block the load
         tensors = torch.load(path / "agent.pt", map_location=agent.device, weights_only=True)
         agent.world_model.load_state_dict(tensors["world_model"])
         agent.actor_critic.load_state_dict(tensors["actor_critic"])

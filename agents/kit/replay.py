@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from noisy_control.fileio import check_regular_file
+
 # The stored arrays, one row per step, as `save` writes them.
 ARRAYS = ("obs", "action", "reward", "is_first", "is_terminal")
 
@@ -116,6 +118,7 @@ class ReplayBuffer:
     @classmethod
     def load(cls, path: str | Path, **kwargs: object) -> ReplayBuffer:
         """A buffer of ``cls`` (built with ``kwargs`` besides the saved sizes) holding ``save``'s file."""
+        check_regular_file(path, max_bytes=None)  # a FIFO there would block the load
         with np.load(path, allow_pickle=False) as data:
             buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1], **kwargs)
             buffer._fill_from(data)

@@ -126,6 +126,30 @@ def test_probe_never_unpickles_a_checkpoint(tmp_path: Path) -> None:
     assert refused.returncode == 2 and "has no world model to probe" in refused.stderr
 
 
+@pytest.mark.parametrize("name", ["agent.pt", "replay.npz"])
+def test_a_fifo_in_a_checkpoint_is_refused_not_waited_on(tmp_path: Path, name: str) -> None:
+    """Opening a FIFO blocks until someone writes to it: the probe (and every load) names the file."""
+    import gymnasium as gym
+
+    from agents.ours import OursAgent
+
+    config = dataclasses.replace(OursAgent.config_preset("debug"), device="cpu")
+    agent = OursAgent.build(gym.make("NoisySynthetic/Dot-diverse-v0"), config)
+    run = _crafted_run(tmp_path / "runs", "ours", "NoisySynthetic/Dot-diverse-v0", "checkpoints/step_1")
+    saved = run.root / "checkpoints" / "step_1" / "agent"
+    agent.save(saved)
+    (saved / name).unlink()
+    os.mkfifo(saved / name)
+    with pytest.raises(ValueError, match=f"{name}: not a regular file"):
+        OursAgent.load(saved)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    result = subprocess.run(
+        [*script("noisy-probe", "leaderboard.probe_cli"), str(run.root)], capture_output=True, text=True, env=env,
+        timeout=120,
+    )  # fmt: skip
+    assert result.returncode == 2 and f"{name}: not a regular file" in result.stderr, result.stderr[-2000:]
+
+
 def _spec(run: RunDir, **extra) -> RunSpec:
     return RunSpec(ENV_ID, "random", 0, SMOKE, str(run.root), progress=False, **extra)
 
