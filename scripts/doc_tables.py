@@ -244,8 +244,8 @@ def dmc_evidence_table() -> str:
         f"{settings['eval_every']} env steps of {settings['eval_episodes']} test episodes, "
         f"{settings['probe_episodes']} probe episodes; seeds 0-{settings['seeds'] - 1}; – = no finished run "
         "or not drawn by the agent's model. Minutes: wall-clock of a run's training and evaluations on the "
-        "machine named below, shared with two other runs of the set, so a cost to compare agents by, "
-        "not a speed.",
+        "machine named below, shared with one or two other runs and paused while benchmarks ran, so an "
+        "upper bound on a run's cost, not a speed.",
     ]
     for env_id, env in result["envs"].items():
         by_agent: dict[str, list[dict]] = {}
