@@ -82,6 +82,14 @@ class IFactorConfig(WorldModelConfig):
         ),
     }  # fmt: skip
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.sequence_length < 2:  # the MI terms pair each step with the next
+            raise ValueError(
+                f"IFactorConfig.sequence_length must be >= 2 (the MI terms pair each step with the next), "
+                f"got {self.sequence_length}"
+            )
+
 
 class MITerm(NamedTuple):
     """One of IFactor's four mutual-information terms: I(states of ``blocks`` at t; ``target``

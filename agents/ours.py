@@ -81,6 +81,13 @@ class OursConfig(WorldModelConfig, ScaledKL):
         "debug": dict(hidden_size=64, noise_deterministic_size=32, noise_stochastic_size=8, free_nats=0.0),
     }
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.resolved_noise_decoder_depth < 4:
+            raise ValueError(
+                f"noise_decoder_depth must be >= 4 (the up-sampling layers), got {self.noise_decoder_depth}"
+            )
+
     @property
     def resolved_noise_decoder_depth(self) -> int:
         return self.decoder_depth if self.symmetric_decoders else self.noise_decoder_depth

@@ -122,3 +122,8 @@ class DreamerV3Config(TrainingConfig):
             for size, (deter, units, layers, depth) in DREAMERV3_SIZES.items()
         },
     }  # fmt: skip
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.continuation_head:  # imagination discounts by the head's predictions
+            raise ValueError("DreamerV3Config.continuation_head must be true: DreamerV3 always has the head")

@@ -157,6 +157,11 @@ class TrainingConfig(Config):
         device = self.device
         if not (device in ("auto", "cpu", "cuda") or (device.startswith("cuda:") and device[5:].isdigit())):
             raise ValueError(f"device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+        if self.replay_capacity < self.sequence_length:  # no window could ever be sampled: no update
+            raise ValueError(
+                f"replay_capacity ({self.replay_capacity}) must hold one sequence_length ({self.sequence_length}) "
+                "window, or the agent never trains"
+            )
 
 
 @dataclass(frozen=True)

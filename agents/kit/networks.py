@@ -113,7 +113,12 @@ class ConvEncoder(nn.Module):
             padding = 1 if image_size == 32 else 0
         layers: list[nn.Module] = []
         in_channels, side = 3, image_size
-        for out_channels in channels:
+        for index, out_channels in enumerate(channels):
+            if side + 2 * padding < 4:  # the kernel would not fit: torch fails only on the first forward
+                raise ValueError(
+                    f"encoder_channels has {len(channels)} stride-2 conv layers, but a {image_size}-px image "
+                    f"is {side} px after {index}: at most {index} layers at this size"
+                )
             conv = nn.Conv2d(in_channels, out_channels, 4, 2, padding, bias=norm == "none")
             layers += block(conv, norm, activation)
             in_channels, side = out_channels, (side + 2 * padding - 4) // 2 + 1

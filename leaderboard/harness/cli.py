@@ -223,7 +223,9 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         for split in (protocol.train_split, protocol.test_split):
             keywords = check_env_kwargs(env_id, split, protocol.episode_steps, dict(env_kwargs))
         if keywords is not None and config is not None and not args.eval_only:
-            # Memory the run could never have, refused before its directory exists.
+            # Networks it cannot build and memory it could never have, refused before its directory exists.
+            preflight.check_device(config)
+            preflight.check_builds(cls, config, keywords)
             preflight.check_memory(cls, config, protocol, keywords, concurrent)
             warning = preflight.never_trains(config, protocol, keywords)
             if warning:

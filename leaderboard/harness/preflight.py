@@ -3,8 +3,11 @@
 A run whose buffers cannot fit in this machine's memory fails only after its directory, its
 config and perhaps hours of training exist (numpy's ``MemoryError`` at the agent's construction,
 or the kernel's OOM killer once the replay fills). ``check_memory`` refuses it up front, with the
-memory it would need and the field to lower; ``never_trains`` warns of a run whose whole budget is
-random prefill (it would evaluate an untrained agent under the agent's name).
+memory it would need and the field to lower. ``check_builds`` builds the agent's networks on
+torch's ``meta`` device (shapes only, no memory, milliseconds): a config that cannot make networks
+for the env's images fails there, before any directory, and networks whose weights, gradients and
+Adam moments outgrow the machine are refused. ``never_trains`` warns of a run that would make no
+update (its evaluations would score an untrained agent under the agent's name).
 
 Shapes come from the registry's keywords (no env is built); the agent says what its buffers hold
 (``memory_needed``, an optional classmethod returning ``agents.base.Memory``). The machine is the
@@ -104,16 +107,73 @@ def check_memory(
         )
 
 
+def check_device(config: Any) -> None:
+    """ValueError when the config asks for a device this torch cannot use (CUDA without CUDA)."""
+    import torch
+
+    device = getattr(config, "device", None)
+    if not isinstance(device, str) or device == "auto":
+        return
+    try:
+        parsed = torch.device(device)
+    except RuntimeError:
+        raise ValueError(f"--set device={device}: not a torch device; use auto, cpu or cuda") from None
+    if parsed.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"--set device={device}: this torch sees no CUDA device; use device=auto (a GPU when present)")
+    if parsed.type not in ("cpu", "cuda"):
+        raise ValueError(f"--set device={device}: only cpu and cuda are supported; use auto, cpu or cuda")
+
+
+def check_builds(agent_class: Any, config: Any, env_keywords: dict[str, Any]) -> None:
+    """Build the agent's world model and actor-critic on the ``meta`` device for the env's images:
+    ValueError naming the image size when the config cannot make them, or naming the parameter
+    count when their training state could not fit in this machine's memory."""
+    build = getattr(agent_class, "build_world_model", None)
+    if build is None:
+        return
+    import torch
+
+    from agents.kit.networks import check_image_size
+
+    height, width = env_keywords["size"]
+    if height != width:
+        raise ValueError(f"world-model agents need square images; the env makes {height}x{width} (--env-kwarg size)")
+    try:
+        check_image_size(height)
+        with torch.device("meta"):
+            world_model = build(height, 1, config)
+            actor_critic = agent_class.build_actor_critic(world_model.policy_feature_size, 1, config)
+    except (ValueError, RuntimeError, TypeError) as error:
+        raise ValueError(f"{agent_class.agent_name} cannot be built for {height}-px images: {error}") from None
+    parameters = sum(p.numel() for module in (world_model, actor_critic) for p in module.parameters())
+    # Weights, their gradients and Adam's two moments, float32 each.
+    training_bytes = 16 * parameters
+    host = host_memory()
+    if host is not None and training_bytes > host[0]:
+        raise ValueError(
+            f"{agent_class.agent_name}'s networks have {parameters / 1e6:,.0f}M parameters: {_gib(training_bytes)} "
+            f"with gradients and Adam's moments, more than this machine's {_gib(host[0])}; lower the widths, "
+            "layer counts or channels (--set)"
+        )
+
+
 def never_trains(config: Any, protocol: Protocol, env_keywords: dict[str, Any]) -> str | None:
     """A warning when the run's whole budget is random prefill (``prefill`` in env steps, SB3's
     ``learning_starts`` in decisions): its evaluations would score an untrained agent."""
     _, decisions, _, _ = run_shape(env_keywords, protocol)
-    budgets = (("prefill", protocol.total_steps, "env steps"), ("learning_starts", decisions, "decisions"))
+    budgets = (
+        ("prefill", protocol.total_steps, "env steps"),
+        ("learning_starts", decisions, "decisions"),
+        ("n_steps", decisions, "decisions"),  # PPO's rollout: no update before one is full
+        ("sequence_length", decisions, "decisions"),  # no replay window before one fits
+    )
     for field, budget, unit in budgets:
         value = getattr(config, field, None)
         if isinstance(value, int) and value >= budget:
             return (
                 f"{field}={value} is not below the run's {budget} {unit}: the agent never trains, so its "
-                "evaluations score random actions under its name"
+                "evaluations score an untrained agent under its name"
             )
+    if getattr(config, "train_steps", None) == 0 and getattr(config, "pretrain_updates", 0) == 0:
+        return "train_steps=0 (and no pretrain_updates): the agent never trains"
     return None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -102,3 +103,51 @@ def test_the_command_refuses_before_any_directory(tmp_path: Path) -> None:
     assert result.returncode == 2 and "reserves 11" in result.stderr and "TiB" not in result.stderr, result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    ("agent", "overrides", "message"),
+    [
+        ("ours", ("encoder_channels=[8,16,32,32,32,32]",), "encoder_channels has 6 stride-2 conv layers"),
+        ("ours", ("noise_decoder_depth=3",), "noise_decoder_depth must be >= 4"),
+        ("ifactor", ("sequence_length=1",), "sequence_length must be >= 2"),
+        ("dreamerv3", ("continuation_head=false",), "continuation_head must be true"),
+        ("ours", ("replay_capacity=3",), "replay_capacity (3) must hold one sequence_length (16)"),
+        ("ours", ("device=cuda:0",), "sees no CUDA device"),
+        ("sb3-ppo", ("device=nonsense",), "not a torch device"),
+        ("ours", ("head_hidden_size=16384", "actor_layers=64", "value_layers=64"), "with gradients and Adam's"),
+    ],
+)
+def test_a_config_that_cannot_build_or_fit_is_refused_naming_the_field(
+    tmp_path: Path, agent: str, overrides: tuple[str, ...], message: str
+) -> None:
+    import torch
+
+    if "CUDA" in message and torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    args = ["--agent", agent, "--protocol", "smoke"]
+    for override in overrides:
+        args += ["--set", override]
+    with pytest.raises(ValueError, match=re.escape(message)):
+        specs(tmp_path / "runs", *args)
+    assert not (tmp_path / "runs" / "runs").exists()
+
+
+def test_images_the_networks_cannot_take_are_refused_naming_the_size(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="ours cannot be built for 48-px images"):
+        specs(tmp_path, "--agent", "ours", "--protocol", "smoke", "--env-kwarg", "size=48")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [(("train_steps=0",), "train_steps=0"), (("sequence_length=600", "replay_capacity=1000"), "sequence_length=600")],
+)
+def test_a_run_that_makes_no_update_is_warned_of(overrides: tuple[str, ...], field: str) -> None:
+    from leaderboard.harness.factory import apply_overrides
+
+    keywords = check_env_kwargs(CHEETAH, "train", 100, {})
+    config = apply_overrides(
+        replace(OursAgent.config_preset("debug"), prefill=100), tuple(o.split("=", 1) for o in overrides)
+    )
+    warning = preflight.never_trains(config, get_protocol("smoke"), keywords)
+    assert warning is not None and field in warning
