@@ -24,6 +24,7 @@ from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, 
 from leaderboard.harness.workers import RunSpec, available_cores, run_all
 from leaderboard.rundir import RunDir
 from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.fileio import read_json
 
 
 def _key_value(text: str) -> tuple[str, str]:
@@ -48,9 +49,57 @@ def _seeds(text: str) -> list[int]:
     repeated = sorted({s for s in seeds if seeds.count(s) > 1})
     if repeated:
         raise argparse.ArgumentTypeError(f"--seeds lists seed(s) {', '.join(map(str, repeated))} more than once")
-    if not seeds or min(seeds) < 0:
-        raise argparse.ArgumentTypeError(f"--seeds must be non-negative integers, got {text!r}")
+    if not seeds or min(seeds) < 0 or max(seeds) > MAX_SEED:
+        raise argparse.ArgumentTypeError(f"--seeds must be integers in [0, {MAX_SEED}], got {text!r}")
     return seeds
+
+
+MAX_SEED = 2**32 - 1  # numpy's SeedSequence entropy and every config's seed field
+MAX_EVAL_EPISODES = 10_000  # the paper's protocol plays 10
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """ValueError naming the flag for combinations argparse cannot see, before anything runs."""
+    if args.workers < 1:
+        raise ValueError(f"--workers takes a count >= 1, got {args.workers}")
+    if args.eval_workers is not None and args.eval_workers < 1:
+        raise ValueError(f"--eval-workers takes a count >= 1 (1: serial), got {args.eval_workers}")
+    if args.eval_episodes is not None and args.eval_episodes > MAX_EVAL_EPISODES:
+        raise ValueError(f"--eval-episodes takes at most {MAX_EVAL_EPISODES} (the paper: 10), got {args.eval_episodes}")
+    if args.env and not any(e.strip() for item in args.env for e in item.split(",")):
+        raise ValueError("--env names no env ID")
+    if args.checkpoint and not args.eval_only:
+        raise ValueError("--checkpoint is read only with --eval-only (to continue a run, use --resume)")
+    if args.probe_checkpoints and args.probe_episodes == 0:
+        raise ValueError("--probe-checkpoints needs probe episodes; --probe-episodes 0 turns the probe off")
+    if args.sb3_zip and not Path(args.sb3_zip).is_file():
+        raise ValueError(f"--sb3-zip {args.sb3_zip}: no such file")
+    if args.checkpoint:
+        saved = Path(args.checkpoint)
+        if not (saved / "agent_config.json").is_file() and not Path(str(saved) + ".json").is_file():
+            raise ValueError(
+                f"--checkpoint {saved}: not a saved agent (an agent's save() folder, such as a run's "
+                "checkpoints/step_N/agent)"
+            )
+        if (saved / "agent_config.json").is_file():
+            from agents.zoo import agent_class
+
+            saved_name = read_json(saved / "agent_config.json").get("agent_name")
+            wanted = getattr(agent_class(args.agent or "ours"), "agent_name", None)
+            if isinstance(saved_name, str) and isinstance(wanted, str) and saved_name != wanted:
+                raise ValueError(f"--checkpoint {saved} is a saved {saved_name!r} agent; pass --agent {saved_name}")
+    if args.policy:
+        module_name, sep, attr = args.policy.partition(":")
+        if not (sep and module_name and attr):
+            raise ValueError(f"--policy takes MODULE:ATTR (an object with predict, or a factory), got {args.policy!r}")
+        import importlib
+
+        try:
+            getattr(importlib.import_module(module_name), attr)
+        except ImportError as error:
+            raise ValueError(f"--policy {args.policy}: cannot import {module_name!r} ({error})") from None
+        except AttributeError:
+            raise ValueError(f"--policy {args.policy}: module {module_name!r} has no {attr!r}") from None
 
 
 def _output_root(text: str) -> Path:
@@ -170,6 +219,8 @@ def _list_everything() -> str:
 def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     """One RunSpec per (env, seed) from the parsed arguments; ValueError on bad input."""
     from agents.zoo import agent_class
+
+    check_arguments(args)
 
     protocol = get_protocol(
         args.protocol,

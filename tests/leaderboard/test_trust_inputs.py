@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -58,7 +59,8 @@ def test_set_values_keep_their_declared_types() -> None:
 
 
 def test_duplicate_and_negative_seeds_are_refused(tmp_path: Path) -> None:
-    for seeds, message in (("0,0", "seed(s) 0 more than once"), ("0,-1", "non-negative"), ("0", "count >= 1")):
+    cases = (("0,0", "seed(s) 0 more than once"), ("0,-1", "integers in [0, 4294967295]"), ("0", "count >= 1"))
+    for seeds, message in cases:
         result = noisy_eval(*SMALL, "--agent", "random", "--seeds", seeds, "--out", str(tmp_path))
         assert result.returncode == 2 and message in result.stderr, result.stderr[-1000:]
 
@@ -230,3 +232,45 @@ def test_prepare_fills_the_cache_with_procedural_clips(tmp_path: Path, monkeypat
     monkeypatch.setenv("NOISY_CONTROL_CACHE_DIR", str(tmp_path / "cache"))
     assert control_cli.main(["videos", "prepare", "--size", "16", "--procedural-videos", "2", "--splits", "train"]) == 0
     assert len(list((tmp_path / "cache").rglob("*.npy"))) == 2  # each clip drawn whole and stored
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (("--workers", "0"), "--workers takes a count >= 1"),
+        (("--eval-workers", "-3"), "--eval-workers takes a count >= 1"),
+        (("--eval-episodes", "1000000"), "--eval-episodes takes at most 10000"),
+        (("--env", ","), "--env names no env ID"),
+        (("--checkpoint", "x"), "--checkpoint is read only with --eval-only"),
+        (("--probe-checkpoints", "--probe-episodes", "0"), "--probe-checkpoints needs probe episodes"),
+        (("--eval-only", "--checkpoint", "/nonexistent"), "/nonexistent: not a saved agent"),
+        (("--eval-only", "--sb3-zip", "/nonexistent.zip", "--trust-sb3-zip"), "/nonexistent.zip: no such file"),
+        (("--eval-only", "--policy", "justaname"), "--policy takes MODULE:ATTR"),
+        (("--eval-only", "--policy", "os:no_such_attr"), "module 'os' has no 'no_such_attr'"),
+        (("--eval-only", "--policy", "no_such_module_here:x"), "cannot import 'no_such_module_here'"),
+    ],
+)
+def test_flag_combinations_are_refused_naming_the_flag(tmp_path: Path, extra: tuple[str, ...], message: str) -> None:
+    args = cli.build_parser().parse_args([*SMALL, *extra, "--out", str(tmp_path / "runs")])
+    with pytest.raises(ValueError, match=re.escape(message)):
+        cli.make_specs(args)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_seeds_beyond_the_seed_range_are_refused(tmp_path: Path) -> None:
+    result = noisy_eval(*SMALL, "--seeds", "4294967296,", "--out", str(tmp_path / "runs"))
+    assert result.returncode == 2 and "--seeds must be integers in [0, 4294967295]" in result.stderr
+
+
+def test_a_checkpoint_of_another_agent_is_refused_naming_it(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from agents.ours import OursAgent
+
+    agent = OursAgent.build(gym.make("NoisySynthetic/Dot-diverse-v0"), replace(OursAgent.config_preset("debug")))
+    agent.save(tmp_path / "saved")
+    args = cli.build_parser().parse_args(
+        [*SMALL, "--eval-only", "--checkpoint", str(tmp_path / "saved"), "--agent", "tia", "--out", str(tmp_path / "r")]
+    )
+    with pytest.raises(ValueError, match="is a saved 'ours' agent; pass --agent ours"):
+        cli.make_specs(args)
