@@ -405,9 +405,20 @@ class WorldModelAgent:
             env = gym.make(env_id, **meta.get("env_kwargs", {}))
         agent = cls(env, config)
         check_regular_file(path / "agent.pt", max_bytes=None)  # a FIFO there would block the load
-        tensors = torch.load(path / "agent.pt", map_location=agent.device, weights_only=True)
-        agent.world_model.load_state_dict(tensors["world_model"])
-        agent.actor_critic.load_state_dict(tensors["actor_critic"])
+        try:
+            tensors = torch.load(path / "agent.pt", map_location=agent.device, weights_only=True)
+        except (RuntimeError, EOFError, OSError) as error:  # truncated or not torch's format
+            first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            raise ValueError(f"{path / 'agent.pt'}: not readable as saved weights ({first})") from None
+        try:
+            agent.world_model.load_state_dict(tensors["world_model"])
+            agent.actor_critic.load_state_dict(tensors["actor_critic"])
+        except (RuntimeError, KeyError, TypeError) as error:  # torch lists every mismatched tensor
+            saved_env = meta.get("env_id")
+            first = str(error).strip().splitlines()[-1].strip() if str(error).strip() else type(error).__name__
+            raise ValueError(
+                f"{path}: the saved networks (trained on {saved_env}) do not fit this env and config ({first})"
+            ) from None
         for name, optimizer in agent.model_optimizers.items():
             optimizer.load_state_dict(tensors["model_optimizers"][name])
         for name, optimizer in agent.world_model.inner_optimizers.items():

@@ -150,6 +150,21 @@ def test_a_fifo_in_a_checkpoint_is_refused_not_waited_on(tmp_path: Path, name: s
     assert result.returncode == 2 and f"{name}: not a regular file" in result.stderr, result.stderr[-2000:]
 
 
+def test_truncated_weights_or_another_envs_weights_name_the_checkpoint(tmp_path: Path) -> None:
+    import gymnasium as gym
+
+    from agents.ours import OursAgent
+
+    config = dataclasses.replace(OursAgent.config_preset("debug"), device="cpu")
+    OursAgent.build(gym.make("NoisySynthetic/Dot-diverse-v0"), config).save(tmp_path / "dot")
+    with pytest.raises(ValueError, match="do not fit this env and config"):
+        OursAgent.load(tmp_path / "dot", env=gym.make("NoisySynthetic/Dot-diverse-v0", size=64))
+    weights = tmp_path / "dot" / "agent.pt"
+    weights.write_bytes(weights.read_bytes()[: weights.stat().st_size // 2])
+    with pytest.raises(ValueError, match=r"agent\.pt: not readable as saved weights"):
+        OursAgent.load(tmp_path / "dot")
+
+
 def _spec(run: RunDir, **extra) -> RunSpec:
     return RunSpec(ENV_ID, "random", 0, SMOKE, str(run.root), progress=False, **extra)
 
