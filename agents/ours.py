@@ -83,6 +83,11 @@ class OursConfig(WorldModelConfig, ScaledKL):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.adversarial_reward_weight > 0 and self.adversarial_reward_iterations < 1:
+            raise ValueError(
+                "adversarial_reward_iterations must be >= 1 when adversarial_reward_weight > 0 (the head the "
+                "term uses is fitted by those steps)"
+            )
         if self.resolved_noise_decoder_depth < 4:
             raise ValueError(
                 f"noise_decoder_depth must be >= 4 (the up-sampling layers), got {self.noise_decoder_depth}"

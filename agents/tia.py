@@ -85,6 +85,14 @@ class TIAConfig(WorldModelConfig, ScaledKL):
         ),
     }  # fmt: skip
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.adversarial_reward_scale > 0 and self.distractor_reward_iterations < 1:
+            raise ValueError(
+                "distractor_reward_iterations must be >= 1 when adversarial_reward_scale > 0 (the head the "
+                "adversarial term uses is fitted by those steps)"
+            )
+
 
 class TwoEncoders(nn.Module):
     """Images (..., 3, H, W) -> [task embedding, distractor embedding] concatenated (..., 2 E)."""

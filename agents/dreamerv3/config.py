@@ -127,3 +127,8 @@ class DreamerV3Config(TrainingConfig):
         super().__post_init__()
         if not self.continuation_head:  # imagination discounts by the head's predictions
             raise ValueError("DreamerV3Config.continuation_head must be true: DreamerV3 always has the head")
+        if self.actor_min_std > self.actor_max_std:
+            raise ValueError(
+                f"DreamerV3Config.actor_min_std ({self.actor_min_std}) must not exceed actor_max_std "
+                f"({self.actor_max_std})"
+            )

@@ -17,7 +17,9 @@ MAX_WIDTH = 16_384  # units of one layer: a 16k x 16k float32 matrix is already 
 MAX_LAYERS = 64
 MAX_BATCH = 4_096  # sequences per batch
 MAX_LENGTH = 1_000  # steps per sequence or imagined trajectory
-MAX_STEPS = 10**9  # env steps, updates, replay entries
+MAX_STEPS = 10**9  # env steps, replay entries
+MAX_UPDATES = 10**6  # the paper's 1M-step protocol makes 100k
+MAX_NOISE = 100.0  # a std on actions in [-1, 1] (or nats): far beyond, every action is a coin flip
 
 # Exact names first (their meaning is not in a suffix), then suffixes, first match wins.
 EXACT: dict[str, tuple[float, float, bool]] = {
@@ -52,7 +54,7 @@ SUFFIXES: tuple[tuple[str, tuple[float, float, bool]], ...] = (
     ("_layers", (1, MAX_LAYERS, False)),
     ("_depth", (1, MAX_LAYERS, False)),
     ("_iterations", (0, 10_000, False)),
-    ("_updates", (0, MAX_STEPS, False)),
+    ("_updates", (0, MAX_UPDATES, False)),
     ("_steps", (1, 10_000, False)),
     ("_lr", (0, 1, True)),
     ("learning_rate", (0, 1, True)),
@@ -66,7 +68,7 @@ SUFFIXES: tuple[tuple[str, tuple[float, float, bool]], ...] = (
     ("_scale", (0, INF, False)),
     ("free_nats", (0, INF, False)),
     ("free_nats_noise", (0, INF, False)),
-    ("_noise", (0, INF, False)),
+    ("_noise", (0, MAX_NOISE, False)),
     ("_coef", (0, INF, False)),
     ("_regularizer", (0, INF, False)),
     ("_lambda", (0, 1, False)),
@@ -111,4 +113,6 @@ WHY_HIGH = {
     MAX_BATCH: "an update holds batch x sequence frames and their activations",
     MAX_LENGTH: "an update holds batch x sequence frames and their activations",
     MAX_STEPS: "beyond any budget this package runs",
+    MAX_UPDATES: "ten times the updates of the paper's whole protocol, before the first evaluation",
+    MAX_NOISE: "actions in [-1, 1] are then pure chance",
 }

@@ -274,3 +274,28 @@ def test_a_checkpoint_of_another_agent_is_refused_naming_it(tmp_path: Path) -> N
     )
     with pytest.raises(ValueError, match="is a saved 'ours' agent; pass --agent ours"):
         cli.make_specs(args)
+
+
+def test_noise_axes_that_a_distracting_id_sets_are_refused(tmp_path: Path) -> None:
+    env_id = "NoisyDMC/CartpoleSwingup-distracting-hard-v0"
+    args = cli.build_parser().parse_args(
+        [*SMALL, "--env", env_id, "--env-kwarg", "camera_noise=0", "--out", str(tmp_path / "runs")]
+    )
+    with pytest.raises(ValueError, match=re.escape(f"{env_id} sets camera_noise='hard'")):
+        cli.make_specs(args)
+
+
+@pytest.mark.parametrize(
+    ("agent", "override", "message"),
+    [
+        ("ours", "pretrain_updates=1000000000", "pretrain_updates must be in [0, 1e+06]"),
+        ("ours", "exploration_noise=1e300", "exploration_noise must be in [0, 100]"),
+        ("dreamerv3", "actor_min_std=5", "actor_min_std (5.0) must not exceed actor_max_std (1.0)"),
+        ("ours-separated", "adversarial_reward_iterations=0", "adversarial_reward_iterations must be >= 1"),
+        ("tia", "distractor_reward_iterations=0", "distractor_reward_iterations must be >= 1"),
+    ],
+)
+def test_values_that_mean_nothing_are_refused(tmp_path: Path, agent: str, override: str, message: str) -> None:
+    args = cli.build_parser().parse_args([*SMALL, "--agent", agent, "--set", override, "--out", str(tmp_path)])
+    with pytest.raises(ValueError, match=re.escape(message)):
+        cli.make_specs(args)
