@@ -72,8 +72,6 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError("--checkpoint is read only with --eval-only (to continue a run, use --resume)")
     if args.probe_checkpoints and args.probe_episodes == 0:
         raise ValueError("--probe-checkpoints needs probe episodes; --probe-episodes 0 turns the probe off")
-    if args.sb3_zip and not Path(args.sb3_zip).is_file():
-        raise ValueError(f"--sb3-zip {args.sb3_zip}: no such file")
     if args.checkpoint:
         saved = Path(args.checkpoint)
         if not (saved / "agent_config.json").is_file() and not Path(str(saved) + ".json").is_file():
@@ -251,6 +249,8 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
             "--sb3-zip loads the zip with stable-baselines3's load, which unpickles objects from it and can "
             "run code; add --trust-sb3-zip if the file comes from someone you trust"
         )
+    if args.sb3_zip and not Path(args.sb3_zip).is_file():
+        raise ValueError(f"--sb3-zip {args.sb3_zip}: no such file")
     eval_source = args.sb3_zip or args.policy
     agent = args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours")
     cls = config = None
