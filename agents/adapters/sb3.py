@@ -273,6 +273,12 @@ class PPOAgent(_SB3Agent):
     ALGO = "PPO"
     CONFIG = PPOConfig
 
+    @classmethod
+    def memory_needed(cls, config: PPOConfig, observation_shape: tuple[int, ...], decisions: int) -> Memory:
+        """SB3's rollout buffer: ``n_steps`` observations, reserved at once by numpy."""
+        per_step = int(np.prod(observation_shape)) + 160  # the frame; action, value, log-prob, advantage
+        return Memory("n_steps", config.n_steps * per_step, min(config.n_steps, decisions) * per_step, "host")
+
 
 class SACAgent(_SB3Agent):
     """SB3 SAC (off-policy)."""

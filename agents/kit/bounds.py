@@ -46,7 +46,7 @@ EXACT: dict[str, tuple[float, float, bool]] = {
     "adam_eps": (0, 1, True),
     "grad_clip": (0, INF, True),
     "noise_decoder_width": (0, 16, True),
-    "actor_init_std": (0, INF, True),
+    "actor_init_std": (0, MAX_NOISE, True),
     "actor_mean_scale": (0, INF, True),
 }
 SUFFIXES: tuple[tuple[str, tuple[float, float, bool]], ...] = (
@@ -59,7 +59,7 @@ SUFFIXES: tuple[tuple[str, tuple[float, float, bool]], ...] = (
     ("_lr", (0, 1, True)),
     ("learning_rate", (0, 1, True)),
     ("_lr_scale", (0, INF, True)),
-    ("_std", (0, INF, True)),
+    ("_std", (0, MAX_NOISE, True)),
     ("_grad_clip", (0, INF, True)),
     ("_adam_eps", (0, 1, True)),
     ("_weight", (0, INF, False)),
@@ -114,5 +114,5 @@ WHY_HIGH = {
     MAX_LENGTH: "an update holds batch x sequence frames and their activations",
     MAX_STEPS: "beyond any budget this package runs",
     MAX_UPDATES: "ten times the updates of the paper's whole protocol, before the first evaluation",
-    MAX_NOISE: "actions in [-1, 1] are then pure chance",
+    MAX_NOISE: "a std that large on actions in [-1, 1] (or on latents) makes them pure chance",
 }

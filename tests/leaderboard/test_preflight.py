@@ -151,3 +151,13 @@ def test_a_run_that_makes_no_update_is_warned_of(overrides: tuple[str, ...], fie
     )
     warning = preflight.never_trains(config, get_protocol("smoke"), keywords)
     assert warning is not None and field in warning
+
+
+def test_ppo_reserves_its_rollout(tmp_path: Path) -> None:
+    from agents.adapters.sb3 import PPOAgent
+
+    memory = PPOAgent.memory_needed(PPOAgent.config_preset("paper"), (64, 64, 3), 100)
+    assert memory.field == "n_steps" and memory.reserved_bytes == 2048 * (64 * 64 * 3 + 160)
+    # 10^8 rollout steps of 32x32 frames reserve 300 GiB at once: refused, whatever this machine has.
+    with pytest.raises(ValueError, match="n_steps=100000000 reserves"):
+        specs(tmp_path, "--agent", "sb3-ppo", "--protocol", "smoke", "--set", "n_steps=100000000")
