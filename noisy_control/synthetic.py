@@ -45,7 +45,7 @@ class NoisyDotEnv(NoisyEnv):
         **SKELETON_KEYWORDS,
         "size": kw.Size(16, 512, square_only=True),
         "num_distractors": kw.Integer(0, 256, "every disc is drawn on every frame; 256 fill a 512-px frame many times"),
-        "dot_speed": kw.Number(0.0),
+        "dot_speed": kw.Number(0.0, 1.0),  # frame widths per step: beyond 1 the dot jumps across the frame
         "random_target": kw.Flag(),
     }
     STREAMS = ("state", "distractors")

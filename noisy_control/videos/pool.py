@@ -174,6 +174,11 @@ class VideoPool:
         if not video_dir and os.environ.get(VIDEO_DIR_ENV_VAR):
             video_dir, source_from = os.environ[VIDEO_DIR_ENV_VAR], VIDEO_DIR_ENV_VAR
         if not video_dir:
+            if classes:
+                raise ValueError(
+                    f"video_classes={list(classes)} picks classes of video files, but no video_dir (or "
+                    f"${VIDEO_DIR_ENV_VAR}) is given; the embedded procedural videos have no classes"
+                )
             if procedural_pool_size is None:
                 procedural_pool_size = PROCEDURAL_POOL_SIZE[split]
             if not 0 < procedural_pool_size <= MAX_PROCEDURAL_CLIPS:

@@ -83,6 +83,8 @@ def test_duplicate_and_negative_seeds_are_refused(tmp_path: Path) -> None:
         ("NoisyDMC/CheetahRun-noiseless-v0", {"camera_id": 99}, "camera_id=99 but cheetah has cameras -1 (free) to"),
         ("NoisyDMC/CheetahRun-noiseless-v0", {"episode_length": True}, "episode_length must be an integer"),
         ("NoisyDMC/CheetahRun-noiseless-v0", {"video_classes": [1]}, "video_classes must be a name or a list"),
+        ("NoisyDMC/CheetahRun-diverse-v0", {"video_classes": ["zzz"]}, "but no video_dir"),
+        ("NoisySynthetic/Dot-diverse-v0", {"dot_speed": 1e300}, "dot_speed must be"),
         ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": "2"}, "num_distractors must be an integer in [0, 256]"),
         ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": 10**7}, "num_distractors must be an integer in [0, 256]"),
         ("NoisySynthetic/Dot-diverse-v0", {"random_target": 1}, "random_target must be True or False"),
