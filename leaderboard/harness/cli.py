@@ -70,6 +70,9 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError("--env names no env ID")
     if args.checkpoint and not args.eval_only:
         raise ValueError("--checkpoint is read only with --eval-only (to continue a run, use --resume)")
+    for flag, value in (("--sb3-zip", args.sb3_zip), ("--policy", args.policy)):
+        if value and not args.eval_only:
+            raise ValueError(f"{flag} gives a policy to evaluate: add --eval-only (training it is not supported)")
     if args.probe_checkpoints and args.probe_episodes == 0:
         raise ValueError("--probe-checkpoints needs probe episodes; --probe-episodes 0 turns the probe off")
     if args.checkpoint:

@@ -250,6 +250,8 @@ def test_prepare_fills_the_cache_with_procedural_clips(tmp_path: Path, monkeypat
         (("--eval-only", "--policy", "justaname"), "--policy takes MODULE:ATTR"),
         (("--eval-only", "--policy", "os:no_such_attr"), "module 'os' has no 'no_such_attr'"),
         (("--eval-only", "--policy", "no_such_module_here:x"), "cannot import 'no_such_module_here'"),
+        (("--policy", "os:path"), "--policy gives a policy to evaluate: add --eval-only"),
+        (("--sb3-zip", "model.zip", "--trust-sb3-zip"), "--sb3-zip gives a policy to evaluate: add --eval-only"),
     ],
 )
 def test_flag_combinations_are_refused_naming_the_flag(tmp_path: Path, extra: tuple[str, ...], message: str) -> None:
