@@ -155,6 +155,41 @@ def check_builds(agent_class: Any, config: Any, env_keywords: dict[str, Any]) ->
             f"with gradients and Adam's moments, more than this machine's {_gib(host[0])}; lower the widths, "
             "layer counts or channels (--set)"
         )
+    update = update_lower_bound(world_model, config, height)
+    if host is not None and update is not None and training_bytes + update > host[0]:
+        frames = config.batch_size * config.sequence_length
+        raise ValueError(
+            f"one update holds at least {_gib(update)} ({frames:,} frames of batch_size x sequence_length, as "
+            f"float32 images and the encoder's activations kept for the backward pass), more than this machine's "
+            f"{_gib(host[0])}; lower --set batch_size or sequence_length"
+        )
+
+
+def update_lower_bound(world_model: Any, config: Any, side: int) -> int | None:
+    """Bytes one update certainly holds: the batch's frames as float32 and the encoder's
+    activations of each, kept for the backward pass (decoders, RSSM and imagination come on top)."""
+    import torch
+
+    encoder = getattr(world_model, "encoder", None)
+    batch, length = getattr(config, "batch_size", None), getattr(config, "sequence_length", None)
+    if encoder is None or not isinstance(batch, int) or not isinstance(length, int):
+        return None
+    floats = [3 * side * side]
+
+    def count(_module: Any, _inputs: Any, output: Any) -> None:
+        if isinstance(output, torch.Tensor):
+            floats.append(output.numel())
+
+    leaves = [m for m in encoder.modules() if not list(m.children())]
+    hooks = [m.register_forward_hook(count) for m in leaves]
+    try:
+        encoder(torch.empty(1, 3, side, side, device="meta"))
+    except (RuntimeError, ValueError, TypeError):
+        return None
+    finally:
+        for hook in hooks:
+            hook.remove()
+    return 4 * batch * length * sum(floats)
 
 
 def never_trains(config: Any, protocol: Protocol, env_keywords: dict[str, Any]) -> str | None:

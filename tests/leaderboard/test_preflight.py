@@ -116,6 +116,7 @@ def test_the_command_refuses_before_any_directory(tmp_path: Path) -> None:
         ("ours", ("device=cuda:0",), "sees no CUDA device"),
         ("sb3-ppo", ("device=nonsense",), "not a torch device"),
         ("ours", ("head_hidden_size=16384", "actor_layers=64", "value_layers=64"), "with gradients and Adam's"),
+        ("ours", ("batch_size=4096", "sequence_length=1000"), "one update holds at least"),
     ],
 )
 def test_a_config_that_cannot_build_or_fit_is_refused_naming_the_field(
