@@ -84,6 +84,11 @@ class NoisyEnv(gym.Env[np.ndarray, np.ndarray]):
         self.split: str = values["split"]
         self.action_repeat: int = values["action_repeat"]
         self.episode_length: int = values["episode_length"]
+        if self.episode_length % self.action_repeat:  # the last decision would run past the length
+            raise ValueError(
+                f"{type(self).__name__}: episode_length ({self.episode_length}) must be a multiple of "
+                f"action_repeat ({self.action_repeat}): an episode is whole decisions (--episode-steps sets it)"
+            )
         self.render_mode: str | None = values["render_mode"]
         self.env_steps = 0
         self._rngs: dict[str, np.random.Generator] | None = None

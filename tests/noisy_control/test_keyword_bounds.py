@@ -24,3 +24,9 @@ def test_a_count_above_its_bound_names_what_it_would_cost(env_id: str, kwargs: d
     with pytest.raises(ValueError, match=f"{name} must be an integer") as below:
         gym.make(env_id, **{name: -1})
     assert "(" + cost not in str(below.value)  # the cost is named only above the bound
+
+
+def test_an_episode_is_whole_decisions() -> None:
+    with pytest.raises(ValueError, match=r"episode_length \(100\) must be a multiple of action_repeat \(3\)"):
+        gym.make(CHEETAH, episode_length=100, action_repeat=3)
+    assert gym.make(CHEETAH, episode_length=99, action_repeat=3).unwrapped.episode_length == 99
