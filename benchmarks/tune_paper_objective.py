@@ -9,7 +9,7 @@ evidence set), then ranks the trials by the issue's targets on the non-linear pr
     state from s >= 0.6, state from z <= 0.2, noise from z >= 0.6, noise from s <= 0.2, mask IoU >= 0.7
 
 first by how many targets a trial meets, then by its margin (state from s - state from z + noise
-from z - noise from s + IoU). The baseline row is ``ours`` itself (the paper's alpha 1 and beta
+from z - noise from s + IoU, each R2 floored at 0). The baseline row is ``ours`` itself (the paper's alpha 1 and beta
 0.25), read from the evidence set's run of the same seed when ``--baseline-runs`` names it.
 Beside them, one row per term ``ours-separated`` borrows from TIA (its noise-only reconstruction
 and its adversarial reward on z), each added alone to the paper's knobs of ``ours-separated``:
@@ -65,9 +65,11 @@ def score(probe: dict) -> tuple[int, float]:
         for key, (bound, at_least) in TARGETS.items()
         if key in probe
     )
+    # Each R2 floored at 0: a negative R2 says the latent holds none of it, not less than none.
+    r2 = {key: max(0.0, probe[key]) for key in TARGETS if key.startswith("mlp_r2_")}
     margin = (
-        probe["mlp_r2_state_from_s"] - probe["mlp_r2_state_from_z"]
-        + probe["mlp_r2_noise_from_z"] - probe["mlp_r2_noise_from_s"]
+        r2["mlp_r2_state_from_s"] - r2["mlp_r2_state_from_z"]
+        + r2["mlp_r2_noise_from_z"] - r2["mlp_r2_noise_from_s"]
         + probe.get("recon_mask_iou", 0.0)
     )  # fmt: skip
     return met, float(margin)

@@ -354,6 +354,33 @@ def dmc_claims_table() -> str:
                       _measured("dmc_evidence_10k", result)])  # fmt: skip
 
 
+def paper_objective_table() -> str:
+    """The trials of ``paper_objective_tuning.json``: the paper's knobs alone, then each borrowed
+    term added alone; the targets met, the non-linear probe, the mask IoU and the return."""
+    result = _read("paper_objective_tuning")
+    settings, borrowed = result["settings"], set(result.get("borrowed", []))
+    lines = [
+        f"`{settings['env']}`, seed {settings['seed']}, {settings['steps']} env steps, `debug` preset; best of the "
+        f"paper's knobs alone: `{result['best']}`.",
+        "",
+    ]
+    rows = []
+    for name, trial in result["trials"].items():
+        probe = trial["probe"]
+        knobs = ", ".join(f"{k}={v}" for k, v in trial["overrides"].items()) or "the paper's (alpha 1, beta 0.25)"
+        rows.append([
+            f"`{name}`" + (" (borrowed term)" if name in borrowed else ""), knobs,
+            f"{trial['targets_met']} of {len(result['targets'])}",
+            *(f"{probe[key]:.2f}" for key in ("mlp_r2_state_from_s", "mlp_r2_state_from_z",
+                                              "mlp_r2_noise_from_z", "mlp_r2_noise_from_s")),
+            f"{probe['recon_mask_iou']:.2f}" if "recon_mask_iou" in probe else "–",
+            f"{trial['final_return']:.1f}",
+        ])  # fmt: skip
+    headers = ["trial", "knobs", "targets met", "state from s", "state from z", "noise from z", "noise from s",
+               "mask IoU", "final return"]  # fmt: skip
+    return "\n".join([*lines, *_rows(headers, rows), "", _measured("paper_objective_tuning", result)])
+
+
 def protocol_table() -> str:
     """The harness's protocol presets (``leaderboard.harness.protocol.PROTOCOLS``)."""
     from leaderboard.harness.protocol import PROTOCOLS
@@ -389,6 +416,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "agent speed"): agent_speed_table,
     ("docs/agents.md", "dmc evidence"): dmc_evidence_table,
     ("docs/agents.md", "dmc claims"): dmc_claims_table,
+    ("docs/agents.md", "paper objective"): paper_objective_table,
 }
 
 
