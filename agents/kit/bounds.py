@@ -4,21 +4,20 @@ A field's name says what it is, and so what values mean something: a size, layer
 horizon is a whole number of at least 1 (and at most a bound that keeps one update in memory);
 a step or update count may be 0; a learning rate, epsilon, std or clip is positive; a weight,
 scale, free-nats or noise level is non-negative; a discount, lambda, rate or mix is a fraction.
+Every bound is finite, and a value above it is told what it would cost (``WHY_HIGH``).
 ``bounds(name)`` gives (low, high, low_open) or None; ``tests/agents/test_kit_config.py`` checks
 that every numeric field of every zoo config has one, so a new field cannot go unchecked.
 """
 
 from __future__ import annotations
 
-import math
-
-INF = math.inf
 MAX_WIDTH = 16_384  # units of one layer: a 16k x 16k float32 matrix is already 1 GiB
 MAX_LAYERS = 64
 MAX_BATCH = 4_096  # sequences per batch
 MAX_LENGTH = 1_000  # steps per sequence or imagined trajectory
 MAX_STEPS = 10**9  # env steps, replay entries
 MAX_UPDATES = 10**6  # the paper's 1M-step protocol makes 100k
+MAX_WEIGHT = 1e6  # loss weights and scales: TIA's largest (20,000) is 50 times below
 MAX_NOISE = 100.0  # a std on actions in [-1, 1] (or nats): far beyond, every action is a coin flip
 
 # Exact names first (their meaning is not in a suffix), then suffixes, first match wins.
@@ -44,10 +43,10 @@ EXACT: dict[str, tuple[float, float, bool]] = {
     "discount": (0, 1, True),
     "gamma": (0, 1, True),
     "adam_eps": (0, 1, True),
-    "grad_clip": (0, INF, True),
+    "grad_clip": (0, MAX_WEIGHT, True),
     "noise_decoder_width": (0, 16, True),
     "actor_init_std": (0, MAX_NOISE, True),
-    "actor_mean_scale": (0, INF, True),
+    "actor_mean_scale": (0, MAX_NOISE, True),
 }
 SUFFIXES: tuple[tuple[str, tuple[float, float, bool]], ...] = (
     ("_size", (1, MAX_WIDTH, False)),
@@ -58,19 +57,19 @@ SUFFIXES: tuple[tuple[str, tuple[float, float, bool]], ...] = (
     ("_steps", (1, 10_000, False)),
     ("_lr", (0, 1, True)),
     ("learning_rate", (0, 1, True)),
-    ("_lr_scale", (0, INF, True)),
+    ("_lr_scale", (0, MAX_WEIGHT, True)),
     ("_std", (0, MAX_NOISE, True)),
-    ("_grad_clip", (0, INF, True)),
+    ("_grad_clip", (0, MAX_WEIGHT, True)),
     ("_adam_eps", (0, 1, True)),
-    ("_weight", (0, INF, False)),
-    ("_weights", (0, INF, False)),
+    ("_weight", (0, MAX_WEIGHT, False)),
+    ("_weights", (0, MAX_WEIGHT, False)),
     ("_channels", (1, MAX_WIDTH, False)),
-    ("_scale", (0, INF, False)),
-    ("free_nats", (0, INF, False)),
-    ("free_nats_noise", (0, INF, False)),
+    ("_scale", (0, MAX_WEIGHT, False)),
+    ("free_nats", (0, MAX_NOISE, False)),
+    ("free_nats_noise", (0, MAX_NOISE, False)),
     ("_noise", (0, MAX_NOISE, False)),
-    ("_coef", (0, INF, False)),
-    ("_regularizer", (0, INF, False)),
+    ("_coef", (0, MAX_WEIGHT, False)),
+    ("_regularizer", (0, MAX_WEIGHT, False)),
     ("_lambda", (0, 1, False)),
     ("_rate", (0, 1, False)),
     ("_balance", (0, 1, False)),
@@ -114,5 +113,11 @@ WHY_HIGH = {
     MAX_LENGTH: "an update holds batch x sequence frames and their activations",
     MAX_STEPS: "beyond any budget this package runs",
     MAX_UPDATES: "ten times the updates of the paper's whole protocol, before the first evaluation",
-    MAX_NOISE: "a std that large on actions in [-1, 1] (or on latents) makes them pure chance",
+    10_000: "each of them is an optimiser step or more per call: hours of CPU before the next evaluation",
+    100_000: "updates per burst, each seconds long at paper size: days before the next evaluation",
+    1_024: "the latent (groups x classes) or the conv widths grow with it, and with them each update's memory",
+    2**32 - 1: "numpy's seed range",
+    16: "sixteen times the decoder's channels, and its memory per update",
+    MAX_WEIGHT: "50 times the largest weight any of the papers uses: more likely a typo than a setting",
+    MAX_NOISE: "far beyond the papers' stds (at most 5) and free nats (3): actions or latents become pure chance",
 }

@@ -99,3 +99,13 @@ def test_values_outside_their_meaning_are_refused_by_name(name: str, override: s
     config = cls.config_preset("debug")
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(config, **{key: parse_override(type(config), key, text)})
+
+
+def test_every_upper_bound_beyond_a_fraction_says_what_it_would_cost() -> None:
+    import math
+
+    from agents.kit.bounds import EXACT, SUFFIXES, WHY_HIGH
+
+    for name, (_, high, _) in [*EXACT.items(), *SUFFIXES]:
+        assert math.isfinite(high), name
+        assert high <= 1 or high in WHY_HIGH, f"{name}'s bound {high:g} names no cost"
