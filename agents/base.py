@@ -23,6 +23,11 @@ import numpy as np
 EvalCallback = Callable[[int, "Agent"], bool | None]
 
 
+# A buffered step beyond its frame(s): the action (up to 38 float32, dm_control's largest), the
+# reward and a few flags or scalars.
+STEP_EXTRA_BYTES = 160
+
+
 class Memory(NamedTuple):
     """What an agent's run holds beyond its networks (``memory_needed``, an optional classmethod
     the harness checks before a run starts): the buffer named by config field ``field``."""

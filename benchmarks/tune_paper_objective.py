@@ -24,15 +24,14 @@ One trial is about as costly as one ``ours`` run of the evidence set.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
-import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import disentanglement  # the benchmark beside this file
+
+from leaderboard.rundir import RunDir
 
 # name -> the paper's knobs it sets on top of ``ours``'s debug preset (alpha weight 1, beta 0.25,
 # no free nats). Only knobs of the paper's objective: no TIA term is ever switched on here.
@@ -91,24 +90,32 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str]) -> dict | None:
+    """The row of ``ours``'s finished run of ``seed`` under ``root``: its knobs, final return and
+    probe (per-dimension R2s left out); None while the run has no final evaluation and probe."""
+    run = RunDir.for_run(root, env_id, "ours", seed)
+    evals, probe = run.read_evals()[0], run.read_probe()
+    if not evals or not probe:
+        return None
+    probe = {k: v for k, v in probe.items() if not k.startswith("dims_")}
+    return {"overrides": overrides, "final_return": float(evals[-1]["mean"]), "probe": probe}
+
+
 def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) -> dict:
-    """One trial through the disentanglement benchmark; its run's row of the JSON report."""
+    """One trial through the disentanglement benchmark (which prints its own table); its row."""
     argv = [
         "--env", args.env, "--agents", "ours", "--seeds", str(args.seed + 1), "--steps", str(args.steps),
         "--eval-every", str(args.eval_every), "--eval-episodes", str(args.eval_episodes),
         "--probe-episodes", str(args.probe_episodes), "--workers", "1", "--without-random",
-        "--out", str(args.out / name), "--json",
+        "--out", str(args.out / name),
         *(["--resume"] if args.resume else []),
         *[item for key, value in overrides.items() for item in ("--set", f"{key}={value}")],
     ]  # fmt: skip
-    printed = io.StringIO()
-    with contextlib.redirect_stdout(printed):
-        code = disentanglement.main(argv)
-    report = json.loads(printed.getvalue())
-    runs = [run for run in report["runs"] if run["agent"] == "ours" and run["seed"] == args.seed]
-    if code or not runs or runs[0]["state"] != "done":
+    code = disentanglement.main(argv)
+    row = finished_row(args.out / name, args.env, args.seed, overrides)
+    if code or row is None:
         raise SystemExit(f"trial {name} did not finish (see {args.out / name})")
-    return runs[0]
+    return row
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,20 +125,12 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         raise SystemExit(f"unknown trial(s) {', '.join(unknown)}; choose from {', '.join(TRIALS)}")
     rows = {}
-    if args.baseline_runs:
-        from leaderboard.rundir import RunDir
-
-        run = RunDir.for_run(args.baseline_runs, args.env, "ours", args.seed)
-        evals, probe = run.read_evals()[0], run.read_probe()
-        if evals and probe:
-            rows["ours (paper: alpha 1, beta 0.25)"] = {
-                "overrides": {}, "final_return": float(evals[-1]["mean"]),
-                "probe": {k: v for k, v in probe.items() if not k.startswith("dims_")},
-                "run_dir": str(run.root),
-            }  # fmt: skip
+    baseline = finished_row(args.baseline_runs, args.env, args.seed, {}) if args.baseline_runs else None
+    if baseline is not None:
+        run_dir = RunDir.for_run(args.baseline_runs, args.env, "ours", args.seed).root
+        rows["ours (paper: alpha 1, beta 0.25)"] = {**baseline, "run_dir": str(run_dir)}
     for name in names:
-        run = run_trial(args, name, TRIALS[name])
-        rows[name] = {"overrides": TRIALS[name], "final_return": run["final_return"], "probe": run["probe"]}
+        rows[name] = run_trial(args, name, TRIALS[name])
     for row in rows.values():
         row["targets_met"], row["margin"] = score(row["probe"])
     # The best of the paper's objective alone: the borrowed terms are rows beside it, not candidates.

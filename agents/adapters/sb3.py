@@ -22,7 +22,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from agents.base import EvalCallback, Memory
+from agents.base import STEP_EXTRA_BYTES, EvalCallback, Memory
 from agents.kit.config import Config
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write_json, check_regular_file, read_json
@@ -276,7 +276,7 @@ class PPOAgent(_SB3Agent):
     @classmethod
     def memory_needed(cls, config: PPOConfig, observation_shape: tuple[int, ...], decisions: int) -> Memory:
         """SB3's rollout buffer: ``n_steps`` observations, reserved at once by numpy."""
-        per_step = int(np.prod(observation_shape)) + 160  # the frame; action, value, log-prob, advantage
+        per_step = int(np.prod(observation_shape)) + STEP_EXTRA_BYTES
         return Memory("n_steps", config.n_steps * per_step, min(config.n_steps, decisions) * per_step, "host")
 
 
@@ -290,6 +290,6 @@ class SACAgent(_SB3Agent):
     def memory_needed(cls, config: SACConfig, observation_shape: tuple[int, ...], decisions: int) -> Memory:
         """SB3's replay buffer: each of ``buffer_size`` decisions keeps the observation and the next
         one (``optimize_memory_usage`` off), reserved at once by numpy."""
-        per_step = 2 * int(np.prod(observation_shape)) + 160  # the frames; action, reward, done
+        per_step = 2 * int(np.prod(observation_shape)) + STEP_EXTRA_BYTES
         filled = min(config.buffer_size, decisions) * per_step
         return Memory("buffer_size", config.buffer_size * per_step, filled, "host")

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch.profiler import record_function
 
-from agents.base import EvalCallback, Memory, training_episode_seed
+from agents.base import STEP_EXTRA_BYTES, EvalCallback, Memory, training_episode_seed
 from agents.kit.config import WorldModelConfig
 from agents.kit.device_replay import DeviceReplayBuffer
 from agents.kit.imagination import ActorCritic
@@ -29,9 +29,6 @@ from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import atomic_write, atomic_write_json, check_regular_file, read_json
 from noisy_control.registry import lookup
 
-# A replay step beyond its frame: the action (up to 38 float32, dm_control's largest), the reward
-# and two flags.
-REPLAY_STEP_EXTRA_BYTES = 160
 # agent_config.json, not config.json: a checkpoint lives inside a run directory that has its own.
 CHECKPOINT_FILES = ("agent.pt", "replay.npz", "agent_config.json", "state.json")
 
@@ -130,7 +127,7 @@ class WorldModelAgent:
     def memory_needed(cls, config: WorldModelConfig, observation_shape: tuple[int, ...], decisions: int) -> Memory:
         """What a run of ``decisions`` training decisions holds: the replay ring, which numpy
         reserves whole (``replay_capacity`` steps) and fills a step per decision."""
-        per_step = int(np.prod(observation_shape)) + REPLAY_STEP_EXTRA_BYTES
+        per_step = int(np.prod(observation_shape)) + STEP_EXTRA_BYTES
         where = "device" if config.replay_on_device else "host"
         return Memory(
             "replay_capacity", config.replay_capacity * per_step,

@@ -127,17 +127,6 @@ PROTOCOL_KWARGS = {
 }
 
 
-def id_kwargs(env_id: str) -> dict:
-    """The keywords a registered ID's variant sets (a distracting level's noise axes); {} otherwise."""
-    from noisy_control.registry import lookup, variant_kwargs
-
-    try:
-        _, variant = lookup(env_id)
-    except ValueError:
-        return {}
-    return {key: value for key, value in variant_kwargs(variant).items() if key != "variant"}
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="noisy-eval", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -281,24 +270,20 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     for key, _ in args.env_kwarg:
         if key in PROTOCOL_KWARGS:
             raise ValueError(f"--env-kwarg {key}=...: {key} is what {PROTOCOL_KWARGS[key]}")
-    for env_id in dict.fromkeys(env_ids):
-        fixed = id_kwargs(env_id)
-        for key, _ in args.env_kwarg:
-            if key in fixed:
-                raise ValueError(
-                    f"--env-kwarg {key}=...: {env_id} sets {key}={fixed[key]!r} (its results are filed under "
-                    "that ID); choose the ID of the setup you want (noisy-control list)"
-                )
     env_kwargs = tuple((k, parse_value(v)) for k, v in args.env_kwarg)
-    seeds_per_env = len(seeds)
-    concurrent = max(1, min(args.workers, seeds_per_env * len(set(env_ids))))
+    training = config is not None and not args.eval_only
+    if training:
+        preflight.check_device(config)
+    concurrent = max(1, min(args.workers, len(seeds) * len(set(env_ids))))
+    built_sizes = set()
     for env_id in dict.fromkeys(env_ids):
         for split in (protocol.train_split, protocol.test_split):
             keywords = check_env_kwargs(env_id, split, protocol.episode_steps, dict(env_kwargs))
-        if keywords is not None and config is not None and not args.eval_only:
+        if keywords is not None and training:
             # Networks it cannot build and memory it could never have, refused before its directory exists.
-            preflight.check_device(config)
-            preflight.check_builds(cls, config, keywords)
+            if keywords["size"] not in built_sizes:  # the networks depend on the image size alone
+                preflight.check_builds(cls, config, keywords)
+                built_sizes.add(keywords["size"])
             preflight.check_memory(cls, config, protocol, keywords, concurrent)
             warning = preflight.never_trains(config, protocol, keywords)
             if warning:

@@ -59,9 +59,16 @@ def check_env_kwargs(
         return None
     module_name, class_name = entry.entry_point.split(":")
     env_class = getattr(importlib.import_module(module_name), class_name)
+    fixed = variant_kwargs(variant)  # what the ID names (a distracting level's noise axes)
+    for key in env_kwargs:
+        if key in fixed and key != "variant":
+            raise ValueError(
+                f"--env-kwarg {key}=...: {env_id} sets {key}={fixed[key]!r} (its results are filed under that ID); "
+                "choose the ID of the setup you want (noisy-control list)"
+            )
     # As make_env passes them: the protocol's episode length over the registered one.
     length = {"episode_length": episode_steps} if episode_steps is not None else {}
-    given = {**entry.kwargs, **variant_kwargs(variant), **length, **env_kwargs, "split": split}
+    given = {**entry.kwargs, **fixed, **length, **env_kwargs, "split": split}
     try:
         return check_keywords(env_id, env_class.KEYWORDS, given)
     except ValueError as error:
