@@ -18,7 +18,9 @@ what each term adds (they are not candidates for the best setting).
     python benchmarks/tune_paper_objective.py --out runs/tune --resume \\
         --baseline-runs runs/dmc-10k --results paper_objective_tuning
 
-One trial is about as costly as one ``ours`` run of the evidence set.
+One trial is about as costly as one ``ours`` run of the evidence set. ``--confirm ENV[,ENV]`` then
+trains the best paper-knob trial on seeds 0-2 of those envs (the evidence set's tasks), so that its
+result stands on more than the one seed it was picked on.
 """
 
 from __future__ import annotations
@@ -87,6 +89,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true")
     p.add_argument("--baseline-runs", type=Path, help="the evidence set's --out, for the `ours` row")
     p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    p.add_argument(
+        "--confirm",
+        metavar="ENV[,ENV]",
+        help="then train the best paper-knob trial on seeds 0 to --confirm-seeds - 1 of these envs (in the "
+        "best trial's folder; its tuning run is reused) and report them beside the trials",
+    )
+    p.add_argument("--confirm-seeds", type=int, default=3)
     return p.parse_args(argv)
 
 
@@ -118,6 +127,31 @@ def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) ->
     return row
 
 
+def confirm_best(args: argparse.Namespace, name: str) -> dict[str, dict[str, dict]]:
+    """The best trial's knobs on every seed of every ``--confirm`` env: env -> seed -> row ({} when
+    the best is ``ours`` itself, whose seeds are the evidence set's)."""
+    if name not in TRIALS:
+        print(f"the best is {name}: its other seeds and tasks are the evidence set's runs", file=sys.stderr)
+        return {}
+    envs = [e.strip() for e in args.confirm.split(",") if e.strip()]
+    argv = [
+        "--env", ",".join(envs), "--agents", "ours", "--seeds", str(args.confirm_seeds), "--steps", str(args.steps),
+        "--eval-every", str(args.eval_every), "--eval-episodes", str(args.eval_episodes),
+        "--probe-episodes", str(args.probe_episodes), "--workers", "1", "--without-random",
+        "--out", str(args.out / name), "--resume",
+        *[item for key, value in TRIALS[name].items() for item in ("--set", f"{key}={value}")],
+    ]  # fmt: skip
+    if disentanglement.main(argv):
+        raise SystemExit(f"the confirmation of {name} did not finish (see {args.out / name})")
+    rows: dict[str, dict[str, dict]] = {}
+    for env_id in envs:
+        for seed in range(args.confirm_seeds):
+            row = finished_row(args.out / name, env_id, seed, TRIALS[name])
+            if row is not None:
+                rows.setdefault(env_id, {})[str(seed)] = row
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     names = [n.strip() for n in args.trials.split(",") if n.strip()]
@@ -146,13 +180,14 @@ def main(argv: list[str] | None = None) -> int:
             f"{p.get('recon_mask_iou', float('nan')):.2f}"
         )
     print(f"best: {best}")
+    confirmation = confirm_best(args, best) if args.confirm else {}
     if args.results:
         from results import write_result
 
         settings = {key: getattr(args, key) for key in ("env", "seed", "steps", "eval_every", "eval_episodes",
                                                           "probe_episodes")}  # fmt: skip
         payload = {"settings": settings, "targets": TARGETS, "trials": rows, "borrowed": list(BORROWED_TRIALS),
-                   "best": best}  # fmt: skip
+                   "best": best, "confirmation": confirmation}  # fmt: skip
         print(f"wrote {write_result(args.results, payload)}", file=sys.stderr)
     return 0
 

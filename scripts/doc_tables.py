@@ -378,7 +378,19 @@ def paper_objective_table() -> str:
         ])  # fmt: skip
     headers = ["trial", "knobs", "targets met", "state from s", "state from z", "noise from z", "noise from s",
                "mask IoU", "final return"]  # fmt: skip
-    return "\n".join([*lines, *_rows(headers, rows), "", _measured("paper_objective_tuning", result)])
+    lines += _rows(headers, rows)
+    confirmation = result.get("confirmation") or {}
+    if confirmation:
+        keys = ("mlp_r2_state_from_s", "mlp_r2_state_from_z", "mlp_r2_noise_from_z", "mlp_r2_noise_from_s",
+                "recon_mask_iou")  # fmt: skip
+        lines += ["", f"`{result['best']}` on more seeds and the other task (mean ± std over the seeds in):", ""]
+        rows = []
+        for env_id, seeds in confirmation.items():
+            trials = list(seeds.values())
+            cells = [_mean_std([t["probe"][key] for t in trials if key in t["probe"]], 2) for key in keys]
+            rows.append([f"`{env_id}`", ", ".join(seeds), *cells, _mean_std([t["final_return"] for t in trials], 1)])
+        lines += _rows(["env", "seeds", *headers[3:]], rows)
+    return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
 
 
 def protocol_table() -> str:

@@ -107,3 +107,22 @@ def test_a_claim_is_supported_only_on_both_tasks_and_the_further_seeds() -> None
     assert mixed.startswith("cannot tell yet") and "opposite on Two" in mixed
     partial = verdict(_envs({"X/One-v0": {0: (1.0, 2.0)}, "X/Two-v0": below}), left, right)
     assert "One: 1 of 3 seeds (seed 0: 1 vs 2)" in partial
+
+
+def test_the_best_trials_confirmation_is_a_row_per_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    doc_tables = _doc_tables()
+    result = json.loads((ROOT / "benchmarks" / "results" / "paper_objective_tuning.json").read_text())
+    probe = {"mlp_r2_state_from_s": 0.5, "mlp_r2_state_from_z": 0.1, "mlp_r2_noise_from_z": 0.7,
+             "mlp_r2_noise_from_s": 0.0, "recon_mask_iou": 0.4}  # fmt: skip
+    higher = {**probe, "mlp_r2_state_from_s": 0.7}
+    result["confirmation"] = {
+        "X/One-v0": {"0": {"probe": probe, "final_return": 10.0}, "1": {"probe": higher, "final_return": 20.0}}
+    }
+    (tmp_path / "paper_objective_tuning.json").write_text(json.dumps(result))
+    monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
+    table = doc_tables.paper_objective_table()
+    assert f"`{result['best']}` on more seeds" in table
+    assert (
+        "| `X/One-v0` | 0, 1 | 0.60 ± 0.14 | 0.10 ± 0.00 | 0.70 ± 0.00 | 0.00 ± 0.00 | 0.40 ± 0.00 | 15.0 ± 7.1 |"
+        in table
+    )
