@@ -233,7 +233,11 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
     that draws the agent) and ``recon_mse_video_from_{state,noise}_image`` (against the true video
     frame on the background: low for the image that draws the video; absent for ``noiseless``);
     for mask-composing models ``recon_mask_iou``, the intersection over union of the learned mask
-    (> 0.5: the state image's pixels) with the true non-background pixels.
+    (> 0.5: the state image's pixels) with the true non-background pixels. Beside them, from the
+    layers alone, how much of the frame the agent's own policy leaves in view (the paper's SNR):
+    ``recon_foreground_share``, the share of non-background pixels over the episodes' frames, and
+    ``recon_foreground_share_at_reset`` over their first frames, which no policy has moved yet (a
+    policy that parks the agent out of the camera's view shows a share far below the reset's).
     """
     layered = layered_env(env)
     if layered is None:
@@ -249,7 +253,9 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
     render, background = data["layer_render"], data["layer_background_mask"]
     agent_pixels = ~background
     out: dict[str, float | None] = {
-        "recon_mse_observation": _mse(stacked["reconstruction"], data["obs"], agent_pixels | background)
+        "recon_mse_observation": _mse(stacked["reconstruction"], data["obs"], agent_pixels | background),
+        "recon_foreground_share": float(agent_pixels.mean()),
+        "recon_foreground_share_at_reset": float(agent_pixels[:, 0].mean()),
     }
     if "state" in stacked and "noise" in stacked:
         for name in ("state", "noise"):

@@ -85,7 +85,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--probe-missing",
         action="store_true",
-        help="train nothing: probe only the finished runs whose probe.json lacks the reconstruction numbers",
+        help="train nothing: probe only the finished runs whose probe.json lacks the reconstruction numbers "
+        "(and add to the others only the reconstruction numbers they lack)",
     )
     p.add_argument(
         "--without-random", action="store_true", help="no random-policy runs beside the agents (no learning check)"
@@ -214,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     specs.sort(key=lambda spec: spec.seed)
     if args.reprobe or args.probe_missing:
         from leaderboard.harness.workers import RunResult
-        from leaderboard.probe_cli import probe_run_dir
+        from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 
         if args.out is None:
             raise SystemExit("--reprobe and --probe-missing need --out, the folder of the earlier runs")
@@ -227,6 +228,8 @@ def main(argv: list[str] | None = None) -> int:
             has_numbers = probe is not None and (not probe.get("supported") or "recon_mse_observation" in probe)
             if done and (args.reprobe or not has_numbers):
                 probe_run_dir(run, args.probe_episodes, 12345, None)
+            elif done and has_numbers and probe.get("supported") and "recon_foreground_share" not in probe:
+                add_reconstruction_numbers(run)  # a number added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:
         results = run_all(specs, workers=args.workers)

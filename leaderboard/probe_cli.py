@@ -65,6 +65,28 @@ def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> d
     return row
 
 
+def add_reconstruction_numbers(run: RunDir) -> dict[str, Any]:
+    """Recompute only the reconstruction numbers of a probed run (its own seeded episodes, as at
+    the end of the run) and merge them into its probe.json: numbers added to the probe after a
+    run finished, without refitting the probe."""
+    from agents import probe
+
+    row = run.read_probe()
+    if row is None:
+        raise ValueError(f"{run.root} has no probe.json to add to; probe it first")
+    pointer = run.read_checkpoint()
+    if pointer is None or int(row["env_step"]) != int(pointer["env_step"]):
+        step = None if pointer is None else pointer["env_step"]
+        raise ValueError(f"{run.root}: probe.json is of step {row['env_step']}, the newest checkpoint of {step}")
+    agent, env, _, _ = load_run_agent(run)
+    try:
+        row = {**row, **probe.reconstruction_numbers(agent, env)}
+    finally:
+        env.close()
+    run.write_probe(row)
+    return row
+
+
 def probe_saved_agent(path: Path, episodes: int, seed: int, grid: Path | None) -> dict[str, Any]:
     """Probe what ``Agent.save(path)`` wrote, on the env it was built for (rebuilt from its ID)."""
     from agents import probe

@@ -267,6 +267,29 @@ def dmc_evidence_table() -> str:
     return "\n".join(lines)
 
 
+def dmc_visibility_table() -> str:
+    """Per paper task and world-model agent of ``dmc_evidence_10k.json``: how much of the frame the
+    agent's own policy leaves in view on the reconstruction episodes (non-background pixels, mean
+    ± std over the finished seeds), beside the same episodes' first frames, before any action."""
+    result = _read("dmc_evidence_10k")
+    keys = ("recon_foreground_share", "recon_foreground_share_at_reset")
+    lines = ["Share of the frame's pixels that are not background, in percent:"]
+    for env_id, env in result["envs"].items():
+        by_agent: dict[str, list[dict]] = {}
+        for run in env["runs"]:
+            if run["state"] == "done" and all(key in run["probe"] for key in keys):
+                by_agent.setdefault(run["agent"], []).append(run["probe"])
+        rows = []
+        for agent, probes in by_agent.items():
+            shares = [[100 * p[key] for p in probes] for key in keys]
+            ratios = [p[keys[0]] / p[keys[1]] for p in probes if p[keys[1]]]
+            rows.append([f"`{agent}`", str(len(probes)), *(_mean_std(v, 2) for v in shares), _mean_std(ratios, 2)])
+        headers = ["agent", "seeds", "in view, the policy's episodes", "in view, their first frames", "ratio"]
+        lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+    lines += ["", _measured("dmc_evidence_10k", result)]
+    return "\n".join(lines)
+
+
 def _per_seed(env: dict, *, agent: str, key: str) -> dict[int, float]:
     """Seed -> a finished run's value (``final_return`` or a probe key) for one agent."""
     values = {}
@@ -427,6 +450,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "parameter counts"): parameter_table,
     ("docs/agents.md", "agent speed"): agent_speed_table,
     ("docs/agents.md", "dmc evidence"): dmc_evidence_table,
+    ("docs/agents.md", "dmc visibility"): dmc_visibility_table,
     ("docs/agents.md", "dmc claims"): dmc_claims_table,
     ("docs/agents.md", "paper objective"): paper_objective_table,
 }

@@ -53,10 +53,11 @@ def test_reconstruction_numbers_of_a_two_image_model_on_noisydmc() -> None:
     assert set(numbers) == {
         "recon_mse_observation", "recon_mask_iou", "recon_mse_agent_from_state_image",
         "recon_mse_agent_from_noise_image", "recon_mse_video_from_state_image", "recon_mse_video_from_noise_image",
+        "recon_foreground_share", "recon_foreground_share_at_reset",
     }  # fmt: skip
     assert all(0.0 <= value <= 1.0 for value in numbers.values())
     one_image = probe.reconstruction_numbers(_debug_agent("dreamer", env), env, episodes=1)
-    assert set(one_image) == {"recon_mse_observation"}
+    assert set(one_image) == {"recon_mse_observation", "recon_foreground_share", "recon_foreground_share_at_reset"}
     dot = gym.make("NoisySynthetic/Dot-diverse-v0")
     assert probe.reconstruction_numbers(_debug_agent("ours", dot), dot) == {}  # no true layers there
 
@@ -93,3 +94,28 @@ def test_reconstruction_numbers_score_decoders_that_draw_the_truth(monkeypatch: 
     wrong = probe.reconstruction_numbers(agent, env, episodes=1)
     assert wrong["recon_mse_agent_from_noise_image"] == 0.0 and wrong["recon_mse_video_from_state_image"] == 0.0
     assert wrong["recon_mse_agent_from_state_image"] > 0.01 and wrong["recon_mask_iou"] == 0.0
+
+
+def test_foreground_share_counts_frames_and_first_frames(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Episodes whose agent is in view only on the first frame: share 1/T over all frames, 1 at
+    reset (the two axes of the layers are not mixed up)."""
+    import gymnasium as gym
+
+    from agents import probe
+
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", split="test", **DMC_KWARGS)
+    collect = probe.collect_episodes
+    lengths = []
+
+    def out_of_view_after_reset(*args, **kwargs):
+        data = collect(*args, **kwargs)
+        data["layer_background_mask"][:] = True
+        data["layer_background_mask"][:, 0] = False
+        lengths.append(data["layer_background_mask"].shape[1])
+        return data
+
+    monkeypatch.setattr(probe, "collect_episodes", out_of_view_after_reset)
+    numbers = probe.reconstruction_numbers(_debug_agent("ours", env), env, episodes=2)
+    assert lengths[0] > 2
+    assert numbers["recon_foreground_share_at_reset"] == 1.0
+    assert numbers["recon_foreground_share"] == pytest.approx(1 / lengths[0])

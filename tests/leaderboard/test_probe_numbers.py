@@ -1,0 +1,48 @@
+"""Numbers added to a finished run's probe.json without refitting its probe."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from leaderboard.harness.protocol import get_protocol
+from leaderboard.probe_cli import add_reconstruction_numbers
+from leaderboard.rundir import RunDir
+from noisy_control.fileio import atomic_write_json
+
+ENV_ID = "NoisyDMC/CheetahRun-diverse-v0"
+ENV_KWARGS = {"render_quality": "fast", "procedural_videos": 2, "episode_length": 16}
+
+
+def _probed_run(root: Path, probe_step: int) -> RunDir:
+    """A run directory with a saved debug ``ours`` at step 0 and a probe.json of ``probe_step``."""
+    import gymnasium as gym
+
+    from agents.zoo import agent_class
+
+    cls = agent_class("ours")
+    env = gym.make(ENV_ID, split="test", **ENV_KWARGS)
+    run = RunDir(root / "seed_0")
+    protocol = get_protocol("smoke", total_steps=16, eval_every=16, eval_episodes=1)
+    config = {"env_id": ENV_ID, "agent": "ours", "seed": 0, "protocol": protocol.to_dict(), "env_kwargs": ENV_KWARGS}
+    atomic_write_json(run.config_path, config)
+    cls.build(env, cls.config_preset("debug")).save(run.checkpoint_dir(0) / "agent")
+    run.commit_checkpoint(0, 0, {})
+    run.write_probe({"env_step": probe_step, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+    return run
+
+
+def test_reconstruction_numbers_are_merged_and_the_probe_stands(tmp_path: Path) -> None:
+    run = _probed_run(tmp_path, probe_step=0)
+    row = add_reconstruction_numbers(run)
+    assert run.read_probe() == row
+    assert row["r2_state_from_s"] == 0.5 and row["supported"] is True
+    assert 0.0 < row["recon_foreground_share"] < 1.0 and "recon_mask_iou" in row
+
+
+def test_a_probe_of_another_step_is_refused(tmp_path: Path) -> None:
+    run = _probed_run(tmp_path, probe_step=5000)
+    with pytest.raises(ValueError, match="step 5000, the newest checkpoint of 0"):
+        add_reconstruction_numbers(run)
+    assert "recon_foreground_share" not in run.read_probe()
