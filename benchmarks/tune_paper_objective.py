@@ -42,6 +42,11 @@ PAPER_TRIALS: dict[str, dict[str, str]] = {
     "free-nats-3": {"free_nats": "3"},
     "equal-prices": {"kl_noise_weight": "1", "free_nats": "1", "free_nats_noise": "1"},
     "dear-noise": {"kl_noise_weight": "4", "free_nats": "1"},
+    # The prices reversed: s cheap, z dear (does the price, not the posterior's inputs, decide?).
+    "cheap-state": {"kl_state_weight": "0.25", "kl_noise_weight": "1", "free_nats": "1"},
+    # The paper's correlation-coefficient objective between s and z (its abstract), at the weight
+    # the synthetic trials used (docs/notes-2026-12.md).
+    "independence": {"free_nats": "1", "independence_weight": "100"},
 }
 # What each term borrowed from TIA adds: ``equal-prices`` (the paper's knobs of ``ours-separated``)
 # with one term at ``ours-separated``'s weight; both terms together are ``ours-separated`` itself.
