@@ -397,10 +397,12 @@ def paper_objective_table() -> str:
             *(f"{probe[key]:.2f}" for key in ("mlp_r2_state_from_s", "mlp_r2_state_from_z",
                                               "mlp_r2_noise_from_z", "mlp_r2_noise_from_s")),
             f"{probe['recon_mask_iou']:.2f}" if "recon_mask_iou" in probe else "–",
+            *(f"{probe[key]:.3f}" if key in probe else "–" for key in ("recon_mse_agent_from_state_image",
+                                                                      "recon_mse_agent_from_noise_image")),
             f"{trial['final_return']:.1f}",
         ])  # fmt: skip
     headers = ["trial", "knobs", "targets met", "state from s", "state from z", "noise from z", "noise from s",
-               "mask IoU", "final return"]  # fmt: skip
+               "mask IoU", "agent MSE, state image", "agent MSE, noise image", "final return"]  # fmt: skip
     lines += _rows(headers, rows)
     confirmation = result.get("confirmation") or {}
     if confirmation:
@@ -412,7 +414,7 @@ def paper_objective_table() -> str:
             trials = list(seeds.values())
             cells = [_mean_std([t["probe"][key] for t in trials if key in t["probe"]], 2) for key in keys]
             rows.append([f"`{env_id}`", ", ".join(seeds), *cells, _mean_std([t["final_return"] for t in trials], 1)])
-        lines += _rows(["env", "seeds", *headers[3:]], rows)
+        lines += _rows(["env", "seeds", *headers[3:8], headers[-1]], rows)
     return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
 
 
