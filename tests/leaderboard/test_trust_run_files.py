@@ -224,7 +224,10 @@ ARGS = (
 
 def test_two_noisy_eval_processes_never_interleave(tmp_path: Path) -> None:
     out = tmp_path / "runs"
-    slow = ("--env-kwarg", "step_delay=0.005", "--eval-episodes", "1", "--episode-steps", "40", "--no-progress")
+    # The first run lasts about 20 s: the second must still find it writing after its own start-up
+    # (a few seconds idle, over 7 s on a loaded 2-core machine, where 0.005 s a step let the first
+    # run finish first).
+    slow = ("--env-kwarg", "step_delay=0.02", "--eval-episodes", "1", "--episode-steps", "40", "--no-progress")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     first = subprocess.Popen(
         [*script("noisy-eval", "leaderboard.harness.cli"), *ARGS, *slow, "--out", str(out)],
