@@ -222,6 +222,9 @@ def _mse(image: np.ndarray, target: np.ndarray, where: np.ndarray) -> float | No
     return float((((image.astype(np.float64) - target) / 255.0) ** 2)[where].mean())
 
 
+ACTION_BOUND_MARGIN = 0.01  # an action component this close to -1 or 1 counts as at the bound
+
+
 def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 777) -> dict[str, float | None]:
     """How much of the agent and of the video each decoder image draws, on ``episodes`` test
     episodes of an env with true layers (NoisyDMC; {} for other envs).
@@ -237,7 +240,9 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
     layers alone, how much of the frame the agent's own policy leaves in view (the paper's SNR):
     ``recon_foreground_share``, the share of non-background pixels over the episodes' frames, and
     ``recon_foreground_share_at_reset`` over their first frames, which no policy has moved yet (a
-    policy that parks the agent out of the camera's view shows a share far below the reset's).
+    policy that parks the agent out of the camera's view shows a share far below the reset's), and
+    ``recon_actions_at_bound``, the share of the policy's action components within 0.01 of a bound
+    of [-1, 1] (1: a bang-bang policy, whose episodes show few of the task's states).
     """
     layered = layered_env(env)
     if layered is None:
@@ -256,6 +261,7 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
         "recon_mse_observation": _mse(stacked["reconstruction"], data["obs"], agent_pixels | background),
         "recon_foreground_share": float(agent_pixels.mean()),
         "recon_foreground_share_at_reset": float(agent_pixels[:, 0].mean()),
+        "recon_actions_at_bound": float((np.abs(data["action"][:, 1:]) >= 1.0 - ACTION_BOUND_MARGIN).mean()),
     }
     if "state" in stacked and "noise" in stacked:
         for name in ("state", "noise"):

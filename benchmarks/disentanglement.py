@@ -146,6 +146,10 @@ def render(summary: dict, title: str) -> str:
     return "\n".join(lines)
 
 
+# Reconstruction numbers added after the first runs finished: --probe-missing adds them alone.
+ADDED_NUMBERS = {"recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound"}
+
+
 def diagnose(run: RunDir) -> dict[str, float]:
     """KL per part and reconstruction from the run's last metrics row, and the mask's mean weight
     on the state branch over the synthetic env's pixel kinds (dot, target, distractors, empty)."""
@@ -228,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
             has_numbers = probe is not None and (not probe.get("supported") or "recon_mse_observation" in probe)
             if done and (args.reprobe or not has_numbers):
                 probe_run_dir(run, args.probe_episodes, 12345, None)
-            elif done and has_numbers and probe.get("supported") and "recon_foreground_share" not in probe:
+            elif done and has_numbers and probe.get("supported") and not ADDED_NUMBERS.issubset(probe):
                 add_reconstruction_numbers(run)  # a number added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:

@@ -270,10 +270,12 @@ def dmc_evidence_table() -> str:
 def dmc_visibility_table() -> str:
     """Per paper task and world-model agent of ``dmc_evidence_10k.json``: how much of the frame the
     agent's own policy leaves in view on the reconstruction episodes (non-background pixels, mean
-    ± std over the finished seeds), beside the same episodes' first frames, before any action."""
+    ± std over the finished seeds), beside the same episodes' first frames, before any action, and
+    how many of the policy's action components sit at a bound there."""
     result = _read("dmc_evidence_10k")
-    keys = ("recon_foreground_share", "recon_foreground_share_at_reset")
-    lines = ["Share of the frame's pixels that are not background, in percent:"]
+    keys = ("recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound")
+    lines = ["Shares in percent: of the frame's pixels that are not background, and of the policy's action "
+             "components at a bound:"]  # fmt: skip
     for env_id, env in result["envs"].items():
         by_agent: dict[str, list[dict]] = {}
         for run in env["runs"]:
@@ -283,8 +285,10 @@ def dmc_visibility_table() -> str:
         for agent, probes in by_agent.items():
             shares = [[100 * p[key] for p in probes] for key in keys]
             ratios = [p[keys[0]] / p[keys[1]] for p in probes if p[keys[1]]]
-            rows.append([f"`{agent}`", str(len(probes)), *(_mean_std(v, 2) for v in shares), _mean_std(ratios, 2)])
-        headers = ["agent", "seeds", "in view, the policy's episodes", "in view, their first frames", "ratio"]
+            cells = [_mean_std(shares[0], 2), _mean_std(shares[1], 2), _mean_std(ratios, 2), _mean_std(shares[2], 0)]
+            rows.append([f"`{agent}`", str(len(probes)), *cells])
+        headers = ["agent", "seeds", "in view, the policy's episodes", "in view, their first frames", "ratio",
+                   "actions at a bound"]  # fmt: skip
         lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)

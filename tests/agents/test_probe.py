@@ -53,11 +53,13 @@ def test_reconstruction_numbers_of_a_two_image_model_on_noisydmc() -> None:
     assert set(numbers) == {
         "recon_mse_observation", "recon_mask_iou", "recon_mse_agent_from_state_image",
         "recon_mse_agent_from_noise_image", "recon_mse_video_from_state_image", "recon_mse_video_from_noise_image",
-        "recon_foreground_share", "recon_foreground_share_at_reset",
+        "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound",
     }  # fmt: skip
     assert all(0.0 <= value <= 1.0 for value in numbers.values())
     one_image = probe.reconstruction_numbers(_debug_agent("dreamer", env), env, episodes=1)
-    assert set(one_image) == {"recon_mse_observation", "recon_foreground_share", "recon_foreground_share_at_reset"}
+    assert set(one_image) == {
+        "recon_mse_observation", "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound"
+    }  # fmt: skip
     dot = gym.make("NoisySynthetic/Dot-diverse-v0")
     assert probe.reconstruction_numbers(_debug_agent("ours", dot), dot) == {}  # no true layers there
 
@@ -96,9 +98,10 @@ def test_reconstruction_numbers_score_decoders_that_draw_the_truth(monkeypatch: 
     assert wrong["recon_mse_agent_from_state_image"] > 0.01 and wrong["recon_mask_iou"] == 0.0
 
 
-def test_foreground_share_counts_frames_and_first_frames(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_foreground_share_and_actions_at_bound_count_the_right_axes(monkeypatch: pytest.MonkeyPatch) -> None:
     """Episodes whose agent is in view only on the first frame: share 1/T over all frames, 1 at
-    reset (the two axes of the layers are not mixed up)."""
+    reset (the two axes of the layers are not mixed up); one action component of six at a bound
+    after t = 0: a sixth at the bound."""
     import gymnasium as gym
 
     from agents import probe
@@ -112,6 +115,8 @@ def test_foreground_share_counts_frames_and_first_frames(monkeypatch: pytest.Mon
         data["layer_background_mask"][:] = True
         data["layer_background_mask"][:, 0] = False
         lengths.append(data["layer_background_mask"].shape[1])
+        data["action"][:, 1:] = 0.5
+        data["action"][:, 1:, 0] = -0.995  # the first of cheetah's 6 components at a bound
         return data
 
     monkeypatch.setattr(probe, "collect_episodes", out_of_view_after_reset)
@@ -119,3 +124,4 @@ def test_foreground_share_counts_frames_and_first_frames(monkeypatch: pytest.Mon
     assert lengths[0] > 2
     assert numbers["recon_foreground_share_at_reset"] == 1.0
     assert numbers["recon_foreground_share"] == pytest.approx(1 / lengths[0])
+    assert numbers["recon_actions_at_bound"] == pytest.approx(1 / 6)  # t = 0's zero action left out
