@@ -223,6 +223,10 @@ def _mse(image: np.ndarray, target: np.ndarray, where: np.ndarray) -> float | No
 
 
 ACTION_BOUND_MARGIN = 0.01  # an action component this close to -1 or 1 counts as at the bound
+# Reconstruction numbers every agent gets on a layered env, added after the first long runs
+# finished: a probe.json without one of them gets the numbers it lacks, without refitting its
+# probe (leaderboard.probe_cli.add_reconstruction_numbers; ``recon_mask_mean`` comes with them).
+ADDED_NUMBERS = frozenset({"recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound"})
 
 
 def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 777) -> dict[str, float | None]:
@@ -236,13 +240,19 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
     that draws the agent) and ``recon_mse_video_from_{state,noise}_image`` (against the true video
     frame on the background: low for the image that draws the video; absent for ``noiseless``);
     for mask-composing models ``recon_mask_iou``, the intersection over union of the learned mask
-    (> 0.5: the state image's pixels) with the true non-background pixels. Beside them, from the
-    layers alone, how much of the frame the agent's own policy leaves in view (the paper's SNR):
-    ``recon_foreground_share``, the share of non-background pixels over the episodes' frames, and
-    ``recon_foreground_share_at_reset`` over their first frames, which no policy has moved yet (a
-    policy that parks the agent out of the camera's view shows a share far below the reset's), and
-    ``recon_actions_at_bound``, the share of the policy's action components within 0.01 of a bound
-    of [-1, 1] (1: a bang-bang policy, whose episodes show few of the task's states).
+    (> 0.5: the state image's pixels) with the true non-background pixels, and ``recon_mask_mean``,
+    the mask's mean weight on the state image (an IoU near the foreground share below can be a
+    mask of 1 everywhere; this tells it from a mask of 0).
+
+    Beside them, from the episodes alone, what the agent's own policy shows and does there:
+    ``recon_foreground_share``, the share of non-background pixels (the agent and the scene's
+    structure the video does not replace) over the episodes' frames, and
+    ``recon_foreground_share_at_reset`` over their first frames, which no action has moved yet (a
+    policy that parks the agent out of the camera's view shows a share far below the reset's); and
+    ``recon_actions_at_one_bound``, the share of steps each action component spends at the one
+    bound of [-1, 1] it visits more (within ``ACTION_BOUND_MARGIN``), averaged over components and
+    episodes: 1 for a constant push, about half or less for a policy whose noise reaches both
+    bounds.
     """
     layered = layered_env(env)
     if layered is None:
@@ -261,7 +271,7 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
         "recon_mse_observation": _mse(stacked["reconstruction"], data["obs"], agent_pixels | background),
         "recon_foreground_share": float(agent_pixels.mean()),
         "recon_foreground_share_at_reset": float(agent_pixels[:, 0].mean()),
-        "recon_actions_at_bound": float((np.abs(data["action"][:, 1:]) >= 1.0 - ACTION_BOUND_MARGIN).mean()),
+        "recon_actions_at_one_bound": _at_one_bound(data["action"][:, 1:]),  # t = 0 holds no action
     }
     if "state" in stacked and "noise" in stacked:
         for name in ("state", "noise"):
@@ -273,7 +283,16 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
         learned = stacked["mask"][..., 0] > 127
         union = (learned | agent_pixels).sum()
         out["recon_mask_iou"] = float((learned & agent_pixels).sum() / union) if union else None
+        out["recon_mask_mean"] = float(stacked["mask"][..., 0].mean() / 255.0)
     return out
+
+
+def _at_one_bound(actions: np.ndarray) -> float:
+    """Mean over episodes and components of the share of steps at the component's more visited
+    bound; ``actions`` (E, T, A) in [-1, 1]."""
+    high = (actions >= 1.0 - ACTION_BOUND_MARGIN).mean(1)
+    low = (actions <= -1.0 + ACTION_BOUND_MARGIN).mean(1)
+    return float(np.maximum(high, low).mean())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -342,6 +361,8 @@ def reconstruction_grid(
 
 
 __all__ = [
+    "ACTION_BOUND_MARGIN",
+    "ADDED_NUMBERS",
     "collect_episodes",
     "load_saved_agent",
     "probe_agent",

@@ -146,10 +146,6 @@ def render(summary: dict, title: str) -> str:
     return "\n".join(lines)
 
 
-# Reconstruction numbers added after the first runs finished: --probe-missing adds them alone.
-ADDED_NUMBERS = {"recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound"}
-
-
 def diagnose(run: RunDir) -> dict[str, float]:
     """KL per part and reconstruction from the run's last metrics row, and the mask's mean weight
     on the state branch over the synthetic env's pixel kinds (dot, target, distractors, empty)."""
@@ -218,6 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
     specs.sort(key=lambda spec: spec.seed)
     if args.reprobe or args.probe_missing:
+        from agents.probe import ADDED_NUMBERS
         from leaderboard.harness.workers import RunResult
         from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 
@@ -230,10 +227,11 @@ def main(argv: list[str] | None = None) -> int:
             done = pointer is not None and int(pointer["env_step"]) >= args.steps
             probe = run.read_probe() if done else None
             has_numbers = probe is not None and (not probe.get("supported") or "recon_mse_observation" in probe)
-            if done and (args.reprobe or not has_numbers):
+            same_step = probe is not None and probe.get("env_step") == int(pointer["env_step"])
+            if done and (args.reprobe or not has_numbers or not same_step):
                 probe_run_dir(run, args.probe_episodes, 12345, None)
-            elif done and has_numbers and probe.get("supported") and not ADDED_NUMBERS.issubset(probe):
-                add_reconstruction_numbers(run)  # a number added since: the probe itself stands
+            elif done and probe.get("supported") and not ADDED_NUMBERS.issubset(probe):
+                add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:
         results = run_all(specs, workers=args.workers)

@@ -18,9 +18,10 @@ what each term adds (they are not candidates for the best setting).
     python benchmarks/tune_paper_objective.py --out runs/tune --resume \\
         --baseline-runs runs/dmc-10k --results paper_objective_tuning
 
-One trial is about as costly as one ``ours`` run of the evidence set. ``--confirm ENV[,ENV]`` then
-trains the best paper-knob trial on seeds 0-2 of those envs (the evidence set's tasks), so that its
-result stands on more than the one seed it was picked on.
+One trial is about as costly as one ``ours`` run of the evidence set. ``--confirm`` then trains the
+best paper-knob trial on seeds 0-2 of the evidence set's tasks (``--confirm-envs``), so that its
+result stands on more than the one seed it was picked on; the finished ones of those runs are
+reported with or without it.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import disentanglement  # the benchmark beside this file
 
+from agents.probe import ADDED_NUMBERS
+from leaderboard.probe_cli import add_reconstruction_numbers
 from leaderboard.rundir import RunDir
 
 # name -> the paper's knobs it sets on top of ``ours``'s debug preset (alpha weight 1, beta 0.25,
@@ -96,10 +99,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
     p.add_argument(
         "--confirm",
-        metavar="ENV[,ENV]",
-        help="then train the best paper-knob trial on seeds 0 to --confirm-seeds - 1 of these envs (in the "
-        "best trial's folder; its tuning run is reused) and report them beside the trials",
+        action="store_true",
+        help="then train the best paper-knob trial on seeds 0 to --confirm-seeds - 1 of --confirm-envs (in the "
+        "best trial's folder; its tuning run is reused); without it, those of its runs that are finished are "
+        "reported all the same",
     )
+    p.add_argument("--confirm-envs", default="NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0")
     p.add_argument("--confirm-seeds", type=int, default=3)
     return p.parse_args(argv)
 
@@ -111,6 +116,8 @@ def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str]) 
     evals, probe = run.read_evals()[0], run.read_probe()
     if not evals or not probe:
         return None
+    if probe.get("supported") and "recon_mse_observation" in probe and not ADDED_NUMBERS.issubset(probe):
+        probe = add_reconstruction_numbers(run)  # numbers added to the probe since the run finished
     probe = {k: v for k, v in probe.items() if not k.startswith("dims_")}
     return {"overrides": overrides, "final_return": float(evals[-1]["mean"]), "probe": probe}
 
@@ -133,12 +140,13 @@ def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) ->
 
 
 def confirm_best(args: argparse.Namespace, name: str) -> dict[str, dict[str, dict]]:
-    """The best trial's knobs on every seed of every ``--confirm`` env: env -> seed -> row ({} when
-    the best is ``ours`` itself, whose seeds are the evidence set's)."""
+    """The best trial's knobs on every seed of every ``--confirm-envs`` env, trained first with
+    ``--confirm``: env -> seed -> row of the finished runs ({} when the best is ``ours`` itself,
+    whose seeds are the evidence set's)."""
     if name not in TRIALS:
         print(f"the best is {name}: its other seeds and tasks are the evidence set's runs", file=sys.stderr)
         return {}
-    envs = [e.strip() for e in args.confirm.split(",") if e.strip()]
+    envs = [e.strip() for e in args.confirm_envs.split(",") if e.strip()]
     argv = [
         "--env", ",".join(envs), "--agents", "ours", "--seeds", str(args.confirm_seeds), "--steps", str(args.steps),
         "--eval-every", str(args.eval_every), "--eval-episodes", str(args.eval_episodes),
@@ -146,7 +154,7 @@ def confirm_best(args: argparse.Namespace, name: str) -> dict[str, dict[str, dic
         "--out", str(args.out / name), "--resume",
         *[item for key, value in TRIALS[name].items() for item in ("--set", f"{key}={value}")],
     ]  # fmt: skip
-    if disentanglement.main(argv):
+    if args.confirm and disentanglement.main(argv):
         raise SystemExit(f"the confirmation of {name} did not finish (see {args.out / name})")
     rows: dict[str, dict[str, dict]] = {}
     for env_id in envs:
@@ -185,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{p.get('recon_mask_iou', float('nan')):.2f}"
         )
     print(f"best: {best}")
-    confirmation = confirm_best(args, best) if args.confirm else {}
+    confirmation = confirm_best(args, best)
     if args.results:
         from results import write_result
 

@@ -66,23 +66,27 @@ def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> d
 
 
 def add_reconstruction_numbers(run: RunDir) -> dict[str, Any]:
-    """Recompute only the reconstruction numbers of a probed run (its own seeded episodes, as at
-    the end of the run) and merge them into its probe.json: numbers added to the probe after a
-    run finished, without refitting the probe."""
+    """Add to a probed run's probe.json the reconstruction numbers it lacks (numbers added to the
+    probe after the run finished), computed on the same seeded episodes as at the end of a run;
+    every number already there stands, and the probe is not refitted."""
     from agents import probe
 
     row = run.read_probe()
     if row is None:
         raise ValueError(f"{run.root} has no probe.json to add to; probe it first")
     pointer = run.read_checkpoint()
-    if pointer is None or int(row["env_step"]) != int(pointer["env_step"]):
+    if pointer is None or row.get("env_step") != int(pointer["env_step"]):
         step = None if pointer is None else pointer["env_step"]
-        raise ValueError(f"{run.root}: probe.json is of step {row['env_step']}, the newest checkpoint of {step}")
+        raise ValueError(
+            f"{run.root}: probe.json is of step {row.get('env_step')}, the newest checkpoint of {step}; "
+            "probe it again (noisy-probe RUN_DIR)"
+        )
     agent, env, _, _ = load_run_agent(run)
     try:
-        row = {**row, **probe.reconstruction_numbers(agent, env)}
+        numbers = probe.reconstruction_numbers(agent, env)
     finally:
         env.close()
+    row = {**row, **{key: value for key, value in numbers.items() if key not in row}}
     run.write_probe(row)
     return row
 

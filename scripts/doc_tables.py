@@ -219,7 +219,8 @@ EVIDENCE_COLUMNS = (
     ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
     ("video MSE, state image", "recon_mse_video_from_state_image", 3),
     ("video MSE, noise image", "recon_mse_video_from_noise_image", 3),
-    ("mask IoU", "recon_mask_iou", 2), ("image MSE", "recon_mse_observation", 3),
+    ("mask IoU", "recon_mask_iou", 2), ("mask mean", "recon_mask_mean", 2),
+    ("image MSE", "recon_mse_observation", 3),
 )  # fmt: skip
 
 
@@ -271,11 +272,12 @@ def dmc_visibility_table() -> str:
     """Per paper task and world-model agent of ``dmc_evidence_10k.json``: how much of the frame the
     agent's own policy leaves in view on the reconstruction episodes (non-background pixels, mean
     ± std over the finished seeds), beside the same episodes' first frames, before any action, and
-    how many of the policy's action components sit at a bound there."""
+    how long the policy's action components stay at one bound there."""
     result = _read("dmc_evidence_10k")
-    keys = ("recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound")
-    lines = ["Shares in percent: of the frame's pixels that are not background, and of the policy's action "
-             "components at a bound:"]  # fmt: skip
+    keys = ("recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound")
+    lines = ["Shares in percent: of the frame's pixels that are not background (the agent and the scene's "
+             "structure), and of the steps an action component spends at the bound it visits more (100: a "
+             "constant push):"]  # fmt: skip
     for env_id, env in result["envs"].items():
         by_agent: dict[str, list[dict]] = {}
         for run in env["runs"]:
@@ -288,7 +290,7 @@ def dmc_visibility_table() -> str:
             cells = [_mean_std(shares[0], 2), _mean_std(shares[1], 2), _mean_std(ratios, 2), _mean_std(shares[2], 0)]
             rows.append([f"`{agent}`", str(len(probes)), *cells])
         headers = ["agent", "seeds", "in view, the policy's episodes", "in view, their first frames", "ratio",
-                   "actions at a bound"]  # fmt: skip
+                   "actions at one bound"]  # fmt: skip
         lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)
@@ -381,9 +383,24 @@ def dmc_claims_table() -> str:
                       _measured("dmc_evidence_10k", result)])  # fmt: skip
 
 
+TRIAL_COLUMNS = (
+    ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
+    ("noise from z", "mlp_r2_noise_from_z", 2), ("noise from s", "mlp_r2_noise_from_s", 2),
+    ("mask IoU", "recon_mask_iou", 2), ("mask mean", "recon_mask_mean", 2),
+    ("agent MSE, state image", "recon_mse_agent_from_state_image", 3),
+    ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
+)  # fmt: skip
+
+
+def _number(value: object, digits: int) -> str:
+    """A probe's number to ``digits``; – for one it lacks or could not compute (None)."""
+    return f"{value:.{digits}f}" if isinstance(value, int | float) else "–"
+
+
 def paper_objective_table() -> str:
     """The trials of ``paper_objective_tuning.json``: the paper's knobs alone, then each borrowed
-    term added alone; the targets met, the non-linear probe, the mask IoU and the return."""
+    term added alone; the targets met, ``TRIAL_COLUMNS`` and the return; then the best trial's
+    runs on more seeds and the other task, where there are any."""
     result = _read("paper_objective_tuning")
     settings, borrowed = result["settings"], set(result.get("borrowed", []))
     lines = [
@@ -398,27 +415,24 @@ def paper_objective_table() -> str:
         rows.append([
             f"`{name}`" + (" (borrowed term)" if name in borrowed else ""), knobs,
             f"{trial['targets_met']} of {len(result['targets'])}",
-            *(f"{probe[key]:.2f}" for key in ("mlp_r2_state_from_s", "mlp_r2_state_from_z",
-                                              "mlp_r2_noise_from_z", "mlp_r2_noise_from_s")),
-            f"{probe['recon_mask_iou']:.2f}" if "recon_mask_iou" in probe else "–",
-            *(f"{probe[key]:.3f}" if key in probe else "–" for key in ("recon_mse_agent_from_state_image",
-                                                                      "recon_mse_agent_from_noise_image")),
+            *(_number(probe.get(key), digits) for _, key, digits in TRIAL_COLUMNS),
             f"{trial['final_return']:.1f}",
         ])  # fmt: skip
-    headers = ["trial", "knobs", "targets met", "state from s", "state from z", "noise from z", "noise from s",
-               "mask IoU", "agent MSE, state image", "agent MSE, noise image", "final return"]  # fmt: skip
+    headers = ["trial", "knobs", "targets met", *(name for name, _, _ in TRIAL_COLUMNS), "final return"]
     lines += _rows(headers, rows)
     confirmation = result.get("confirmation") or {}
     if confirmation:
-        keys = ("mlp_r2_state_from_s", "mlp_r2_state_from_z", "mlp_r2_noise_from_z", "mlp_r2_noise_from_s",
-                "recon_mask_iou")  # fmt: skip
-        lines += ["", f"`{result['best']}` on more seeds and the other task (mean ± std over the seeds in):", ""]
+        lines += ["", f"`{result['best']}` on more seeds and the other task (mean ± std over the seeds in; seed "
+                      f"{settings['seed']} of `{settings['env']}` is the run it was picked on):", ""]  # fmt: skip
         rows = []
         for env_id, seeds in confirmation.items():
             trials = list(seeds.values())
-            cells = [_mean_std([t["probe"][key] for t in trials if key in t["probe"]], 2) for key in keys]
+            cells = [
+                _mean_std([t["probe"][key] for t in trials if isinstance(t["probe"].get(key), int | float)], digits)
+                for _, key, digits in TRIAL_COLUMNS
+            ]
             rows.append([f"`{env_id}`", ", ".join(seeds), *cells, _mean_std([t["final_return"] for t in trials], 1)])
-        lines += _rows(["env", "seeds", *headers[3:8], headers[-1]], rows)
+        lines += _rows(["env", "seeds", *headers[3:]], rows)
     return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
 
 

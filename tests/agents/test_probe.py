@@ -53,12 +53,13 @@ def test_reconstruction_numbers_of_a_two_image_model_on_noisydmc() -> None:
     assert set(numbers) == {
         "recon_mse_observation", "recon_mask_iou", "recon_mse_agent_from_state_image",
         "recon_mse_agent_from_noise_image", "recon_mse_video_from_state_image", "recon_mse_video_from_noise_image",
-        "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound",
+        "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound", "recon_mask_mean",
     }  # fmt: skip
     assert all(0.0 <= value <= 1.0 for value in numbers.values())
     one_image = probe.reconstruction_numbers(_debug_agent("dreamer", env), env, episodes=1)
     assert set(one_image) == {
-        "recon_mse_observation", "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_bound"
+        "recon_mse_observation", "recon_foreground_share", "recon_foreground_share_at_reset",
+        "recon_actions_at_one_bound",
     }  # fmt: skip
     dot = gym.make("NoisySynthetic/Dot-diverse-v0")
     assert probe.reconstruction_numbers(_debug_agent("ours", dot), dot) == {}  # no true layers there
@@ -100,8 +101,8 @@ def test_reconstruction_numbers_score_decoders_that_draw_the_truth(monkeypatch: 
 
 def test_foreground_share_and_actions_at_bound_count_the_right_axes(monkeypatch: pytest.MonkeyPatch) -> None:
     """Episodes whose agent is in view only on the first frame: share 1/T over all frames, 1 at
-    reset (the two axes of the layers are not mixed up); one action component of six at a bound
-    after t = 0: a sixth at the bound."""
+    reset (the two axes of the layers are not mixed up); of six action components after t = 0,
+    one at one bound throughout and one flipping between the bounds: (1 + about 1/2) / 6."""
     import gymnasium as gym
 
     from agents import probe
@@ -116,7 +117,8 @@ def test_foreground_share_and_actions_at_bound_count_the_right_axes(monkeypatch:
         data["layer_background_mask"][:, 0] = False
         lengths.append(data["layer_background_mask"].shape[1])
         data["action"][:, 1:] = 0.5
-        data["action"][:, 1:, 0] = -0.995  # the first of cheetah's 6 components at a bound
+        data["action"][:, 1:, 0] = -0.995  # the first of cheetah's 6 components pushes constantly
+        data["action"][:, 1:, 1] = np.where(np.arange(lengths[-1] - 1) % 2, 1.0, -1.0)  # the second flips
         return data
 
     monkeypatch.setattr(probe, "collect_episodes", out_of_view_after_reset)
@@ -124,4 +126,6 @@ def test_foreground_share_and_actions_at_bound_count_the_right_axes(monkeypatch:
     assert lengths[0] > 2
     assert numbers["recon_foreground_share_at_reset"] == 1.0
     assert numbers["recon_foreground_share"] == pytest.approx(1 / lengths[0])
-    assert numbers["recon_actions_at_bound"] == pytest.approx(1 / 6)  # t = 0's zero action left out
+    # component 0 all the time at one bound, component 1 half the time at each (t = 0 left out)
+    flips = lengths[0] - 1
+    assert numbers["recon_actions_at_one_bound"] == pytest.approx((1 + (flips + 1) // 2 / flips) / 6)

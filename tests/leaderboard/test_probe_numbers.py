@@ -16,7 +16,8 @@ ENV_KWARGS = {"render_quality": "fast", "procedural_videos": 2, "episode_length"
 
 
 def _probed_run(root: Path, probe_step: int) -> RunDir:
-    """A run directory with a saved debug ``ours`` at step 0 and a probe.json of ``probe_step``."""
+    """A run directory with a saved debug ``ours`` at step 0 and a probe.json of ``probe_step``
+    holding one reconstruction number of its own."""
     import gymnasium as gym
 
     from agents.zoo import agent_class
@@ -29,16 +30,30 @@ def _probed_run(root: Path, probe_step: int) -> RunDir:
     atomic_write_json(run.config_path, config)
     cls.build(env, cls.config_preset("debug")).save(run.checkpoint_dir(0) / "agent")
     run.commit_checkpoint(0, 0, {})
-    run.write_probe({"env_step": probe_step, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+    row = {"env_step": probe_step, "split": "test", "supported": True, "r2_state_from_s": 0.5}
+    run.write_probe({**row, "recon_mse_observation": 0.123})  # a number of the first probe
     return run
 
 
-def test_reconstruction_numbers_are_merged_and_the_probe_stands(tmp_path: Path) -> None:
+def test_missing_numbers_are_added_and_the_others_stand(tmp_path: Path) -> None:
+    """The added numbers are those a fresh probe of the checkpoint computes (same seeded episodes);
+    a number already in probe.json, reconstruction or not, is kept as it was."""
+    import gymnasium as gym
+
+    from agents import probe
+    from agents.zoo import agent_class
+
     run = _probed_run(tmp_path, probe_step=0)
     row = add_reconstruction_numbers(run)
     assert run.read_probe() == row
-    assert row["r2_state_from_s"] == 0.5 and row["supported"] is True
-    assert 0.0 < row["recon_foreground_share"] < 1.0 and "recon_mask_iou" in row
+    assert row["r2_state_from_s"] == 0.5 and row["supported"] is True and row["recon_mse_observation"] == 0.123
+    env = gym.make(ENV_ID, split="test", **ENV_KWARGS)
+    loaded = agent_class("ours").load(run.agent_path(run.read_checkpoint()), env=env)
+    fresh = probe.reconstruction_numbers(loaded, env)
+    assert {key: row[key] for key in fresh if key != "recon_mse_observation"} == {
+        key: value for key, value in fresh.items() if key != "recon_mse_observation"
+    }
+    assert probe.ADDED_NUMBERS.issubset(row)
 
 
 def test_a_probe_of_another_step_is_refused(tmp_path: Path) -> None:

@@ -224,9 +224,8 @@ ARGS = (
 
 def test_two_noisy_eval_processes_never_interleave(tmp_path: Path) -> None:
     out = tmp_path / "runs"
-    # The first run lasts about 20 s: the second must still find it writing after its own start-up
-    # (a few seconds idle, over 7 s on a loaded 2-core machine, where 0.005 s a step let the first
-    # run finish first).
+    # Slow enough steps that the second process still finds the first writing after its own
+    # start-up: at 0.005 s a step the first run finished first on a loaded 2-core machine.
     slow = ("--env-kwarg", "step_delay=0.02", "--eval-episodes", "1", "--episode-steps", "40", "--no-progress")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     first = subprocess.Popen(
