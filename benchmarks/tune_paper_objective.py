@@ -48,7 +48,8 @@ PAPER_TRIALS: dict[str, dict[str, str]] = {
     # The prices reversed: s cheap, z dear (does the price, not the posterior's inputs, decide?).
     "cheap-state": {"kl_state_weight": "0.25", "kl_noise_weight": "1", "free_nats": "1"},
     # The paper's correlation-coefficient objective between s and z (its abstract), at the weight
-    # the synthetic trials used (docs/notes-2026-12.md).
+    # tried on the synthetic env: the term is a mean squared correlation, at most 1, beside a
+    # reconstruction of tens of nats.
     "independence": {"free_nats": "1", "independence_weight": "100"},
 }
 # What each term borrowed from TIA adds: ``equal-prices`` (the paper's knobs of ``ours-separated``)
