@@ -6,6 +6,7 @@ import dataclasses
 import json
 import os
 import pickle
+import signal
 import socket
 import subprocess
 import sys
@@ -224,9 +225,7 @@ ARGS = (
 
 def test_two_noisy_eval_processes_never_interleave(tmp_path: Path) -> None:
     out = tmp_path / "runs"
-    # Slow enough steps that the second process still finds the first writing after its own
-    # start-up: at 0.005 s a step the first run finished first on a loaded 2-core machine.
-    slow = ("--env-kwarg", "step_delay=0.02", "--eval-episodes", "1", "--episode-steps", "40", "--no-progress")
+    slow = ("--env-kwarg", "step_delay=0.005", "--eval-episodes", "1", "--episode-steps", "40", "--no-progress")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     first = subprocess.Popen(
         [*script("noisy-eval", "leaderboard.harness.cli"), *ARGS, *slow, "--out", str(out)],
@@ -234,12 +233,19 @@ def test_two_noisy_eval_processes_never_interleave(tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        start_new_session=True,
     )
     run = out / "support.tinyenv--HarnessTiny-v0" / "random" / "seed_0"
     deadline = time.time() + 120
     while not (run / "evals.jsonl").exists() and first.poll() is None and time.time() < deadline:
         time.sleep(0.02)
-    second = noisy_eval(*ARGS, *slow, "--out", str(out), "--resume")
+    # The first run is held mid-way (stopped, still alive) while the second tries: on a loaded
+    # machine it could otherwise finish before the second process has even started.
+    os.killpg(first.pid, signal.SIGSTOP)
+    try:
+        second = noisy_eval(*ARGS, *slow, "--out", str(out), "--resume")
+    finally:
+        os.killpg(first.pid, signal.SIGCONT)
     _, err = first.communicate(timeout=240)
     assert first.returncode == 0, err[-2000:]
     assert second.returncode == 1 and "is being written by pid" in second.stderr, second.stderr[-2000:]
