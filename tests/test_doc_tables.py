@@ -94,10 +94,10 @@ def _envs(values: dict[str, dict[int, tuple[float, float]]]) -> dict:
 
 
 def test_a_claim_is_supported_only_on_both_tasks_and_the_further_seeds() -> None:
-    doc_tables = _doc_tables()
-    left, right = doc_tables._value_of("a", "final_return"), doc_tables._value_of("b", "final_return")
+    claims = load_script("paper_claims")
+    left, right = claims.value_of("a", "final_return"), claims.value_of("b", "final_return")
     below = {s: (1.0, 2.0) for s in range(5)}
-    verdict = doc_tables.claim_verdict
+    verdict = claims.claim_verdict
     assert verdict(_envs({"X/One-v0": below, "X/Two-v0": below}), left, right).startswith("supported")
     three = {s: (1.0, 2.0) for s in range(3)}
     assert "seeds 3-4 not run" in verdict(_envs({"X/One-v0": three, "X/Two-v0": below}), left, right)
