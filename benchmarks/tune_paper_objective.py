@@ -123,16 +123,23 @@ def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str]) 
     return {"overrides": overrides, "final_return": float(evals[-1]["mean"]), "probe": probe}
 
 
-def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) -> dict:
-    """One trial through the disentanglement benchmark (which prints its own table); its row."""
-    argv = [
-        "--env", args.env, "--agents", "ours", "--seeds", str(args.seed + 1), "--steps", str(args.steps),
+def benchmark_argv(
+    args: argparse.Namespace, envs: list[str], seeds: int, out: Path, overrides: dict[str, str], resume: bool
+) -> list[str]:
+    """The disentanglement benchmark's arguments for ``ours`` at ``overrides`` on seeds 0 to
+    ``seeds`` - 1 of ``envs``, at this script's budget, without random-policy runs."""
+    return [
+        "--env", ",".join(envs), "--agents", "ours", "--seeds", str(seeds), "--steps", str(args.steps),
         "--eval-every", str(args.eval_every), "--eval-episodes", str(args.eval_episodes),
-        "--probe-episodes", str(args.probe_episodes), "--workers", "1", "--without-random",
-        "--out", str(args.out / name),
-        *(["--resume"] if args.resume else []),
+        "--probe-episodes", str(args.probe_episodes), "--workers", "1", "--without-random", "--out", str(out),
+        *(["--resume"] if resume else []),
         *[item for key, value in overrides.items() for item in ("--set", f"{key}={value}")],
     ]  # fmt: skip
+
+
+def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) -> dict:
+    """One trial through the disentanglement benchmark (which prints its own table); its row."""
+    argv = benchmark_argv(args, [args.env], args.seed + 1, args.out / name, overrides, args.resume)
     code = disentanglement.main(argv)
     row = finished_row(args.out / name, args.env, args.seed, overrides)
     if code or row is None:
@@ -148,13 +155,7 @@ def confirm_best(args: argparse.Namespace, name: str) -> dict[str, dict[str, dic
         print(f"the best is {name}: its other seeds and tasks are the evidence set's runs", file=sys.stderr)
         return {}
     envs = [e.strip() for e in args.confirm_envs.split(",") if e.strip()]
-    argv = [
-        "--env", ",".join(envs), "--agents", "ours", "--seeds", str(args.confirm_seeds), "--steps", str(args.steps),
-        "--eval-every", str(args.eval_every), "--eval-episodes", str(args.eval_episodes),
-        "--probe-episodes", str(args.probe_episodes), "--workers", "1", "--without-random",
-        "--out", str(args.out / name), "--resume",
-        *[item for key, value in TRIALS[name].items() for item in ("--set", f"{key}={value}")],
-    ]  # fmt: skip
+    argv = benchmark_argv(args, envs, args.confirm_seeds, args.out / name, TRIALS[name], resume=True)
     if args.confirm and disentanglement.main(argv):
         raise SystemExit(f"the confirmation of {name} did not finish (see {args.out / name})")
     rows: dict[str, dict[str, dict]] = {}
