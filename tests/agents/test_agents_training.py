@@ -1,7 +1,8 @@
 """Short trainings on the synthetic env: the model learns, disentangles, acts; save/load/resume.
 
-One ``ours`` agent is trained once per module (about 1-2 minutes on 2 shared cores) and shared by
-the tests. Thresholds were set from measurements (docs/agents.md gives the numbers).
+One ``ours`` agent is trained once per module and shared by the tests: the longest setup of the
+default run, kept at TRAIN_ENV_STEPS because at 4000 env steps the reward check fails (R2 0.34).
+Thresholds were set from measurements (docs/agents.md gives the numbers).
 """
 
 from __future__ import annotations
