@@ -25,7 +25,7 @@ import numpy as np
 from noisy_control import registry
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from paper_claims import CLAIMS, claim_verdict
+from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -306,6 +306,17 @@ def dmc_claims_table() -> str:
                       _measured("dmc_evidence_10k", result)])  # fmt: skip
 
 
+def dmc_targets_table() -> str:
+    """The issue's targets on ``TARGET_TASK`` against ``dmc_evidence_10k.json`` (``target_rows``)."""
+    result = _read("dmc_evidence_10k")
+    rows = [list(row) for row in target_rows(result["envs"])]
+    header = (
+        f"{TARGET_TASK}-diverse, mean over seeds 0-2, non-linear probe (the R2 targets: the best separating variant):"
+    )
+    return "\n".join([header, "", *_rows(["target", "measured", "verdict"], rows), "",
+                      _measured("dmc_evidence_10k", result)])  # fmt: skip
+
+
 TRIAL_COLUMNS = (
     ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
     ("noise from z", "mlp_r2_noise_from_z", 2), ("noise from s", "mlp_r2_noise_from_s", 2),
@@ -395,6 +406,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dmc evidence"): dmc_evidence_table,
     ("docs/agents.md", "dmc visibility"): dmc_visibility_table,
     ("docs/agents.md", "dmc claims"): dmc_claims_table,
+    ("docs/agents.md", "dmc targets"): dmc_targets_table,
     ("docs/agents.md", "paper objective"): paper_objective_table,
 }
 

@@ -1,8 +1,10 @@
-"""The paper's claims as comparisons of per-seed quantities of the DMC evidence set, and the rule
-that says what the runs say of each (pure functions on ``dmc_evidence_10k.json``'s ``envs``: env
-id -> its runs, each with agent, seed, state, final return and probe).
+"""The paper's claims as comparisons of per-seed quantities of the DMC evidence set, the rule that
+says what the runs say of each, and the set's targets (pure functions on
+``dmc_evidence_10k.json``'s ``envs``: env id -> its runs, each with agent, seed, state, final
+return and probe).
 
-``scripts/doc_tables.py`` renders ``CLAIMS`` with ``claim_verdict`` into docs/agents.md.
+``scripts/doc_tables.py`` renders ``CLAIMS`` with ``claim_verdict``, and ``target_rows``, into
+docs/agents.md.
 """
 
 from __future__ import annotations
@@ -90,3 +92,65 @@ def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable) -> str
         return "supported (" + "; ".join(holds) + ")"
     said = [f"holds on {h}" for h in holds] + [f"opposite on {o}" for o in opposite]
     return "cannot tell yet (" + "; ".join([*said, *missing]) + ")"
+
+
+# The set's targets on one task (mean over seeds 0-2, non-linear probe) for the best separating
+# variant of the paper's agent in the zoo: (what, probe key, direction, threshold).
+TARGET_TASK = "CheetahRun"
+PAPER_VARIANTS = ("ours", "ours-symmetric", "ours-separated")
+PROBE_TARGETS = (
+    ("state from s", "mlp_r2_state_from_s", ">=", 0.6),
+    ("state from z", "mlp_r2_state_from_z", "<=", 0.2),
+    ("noise from z", "mlp_r2_noise_from_z", ">=", 0.6),
+    ("noise from s", "mlp_r2_noise_from_s", "<=", 0.2),
+    ("mask IoU with the true agent mask", "recon_mask_iou", ">=", 0.7),
+)
+
+
+def _claim_seeds_mean(values: dict[int, float]) -> tuple[float, list[int]] | None:
+    seeds = [s for s in CLAIM_SEEDS if s in values]
+    return (float(np.mean([values[s] for s in seeds])), seeds) if seeds else None
+
+
+def _so_far(met: bool, seeds: list[int]) -> str:
+    verdict = "met" if met else "not met"
+    return verdict if len(seeds) == len(CLAIM_SEEDS) else f"{verdict} so far ({len(seeds)} of {len(CLAIM_SEEDS)} seeds)"
+
+
+def best_separating_variant(env: dict) -> str | None:
+    """The variant of ``PAPER_VARIANTS`` with the highest mean separation over the seeds 0-2 in
+    (None before any)."""
+    means = {a: m[0] for a in PAPER_VARIANTS if (m := _claim_seeds_mean(separation(env, agent=a)))}
+    return max(means, key=means.get) if means else None
+
+
+def target_rows(envs: dict[str, dict]) -> list[tuple[str, str, str]]:
+    """(target, measured, verdict) per target on ``TARGET_TASK``: the probe targets of its best
+    separating variant, then each agent's final return against the random policy's on the same
+    seeds. A verdict on fewer than seeds 0-2 says "so far"."""
+    env = next(e for env_id, e in envs.items() if env_id.split("/")[-1].split("-")[0] == TARGET_TASK)
+    rows = []
+    variant = best_separating_variant(env)
+    for what, key, direction, threshold in PROBE_TARGETS:
+        target = f"{what} {'≥' if direction == '>=' else '≤'} {threshold:g}"
+        found = _claim_seeds_mean(per_seed(env, agent=variant, key=key)) if variant else None
+        if found is None:
+            rows.append((target, "–", "no run yet"))
+            continue
+        mean, seeds = found
+        met = mean >= threshold if direction == ">=" else mean <= threshold
+        rows.append((f"{target} (`{variant}`)", f"{mean:.2f}", _so_far(met, seeds)))
+    random = per_seed(env, agent="random", key="final_return")
+    agents = dict.fromkeys(run["agent"] for run in env["runs"] if run["agent"] != "random")
+    for agent in agents:
+        returns = per_seed(env, agent=agent, key="final_return")
+        both = {s: (returns[s], random[s]) for s in returns.keys() & random.keys()}
+        found = _claim_seeds_mean({s: v[0] for s, v in both.items()})
+        target = f"`{agent}`: final return above uniformly random actions"
+        if found is None:
+            rows.append((target, "–", "no run yet"))
+            continue
+        mean, seeds = found
+        chance = float(np.mean([both[s][1] for s in seeds]))
+        rows.append((target, f"{mean:.1f} vs {chance:.1f}", _so_far(mean > chance, seeds)))
+    return rows

@@ -109,6 +109,36 @@ def test_a_claim_is_supported_only_on_both_tasks_and_the_further_seeds() -> None
     assert "One: 1 of 3 seeds (seed 0: 1 vs 2)" in partial
 
 
+def test_targets_follow_the_best_separating_variant_and_the_random_policy_on_the_same_seeds() -> None:
+    claims = load_script("paper_claims")
+    # separation = max(s_s, 0) - max(s_z, 0) + max(n_z, 0) - max(n_s, 0): 0.5 for "ours", 1.2 for "ours-separated"
+    weak = {"mlp_r2_state_from_s": 0.5, "mlp_r2_state_from_z": -1.0, "mlp_r2_noise_from_z": 0.0,
+            "mlp_r2_noise_from_s": 0.0, "recon_mask_iou": 0.9}  # fmt: skip
+    strong = {**weak, "mlp_r2_state_from_s": 0.7, "mlp_r2_noise_from_z": 0.6, "mlp_r2_noise_from_s": 0.1,
+              "recon_mask_iou": 0.5}  # fmt: skip
+    runs = [{"agent": "ours", "seed": s, "state": "done", "final_return": 5.0, "probe": weak} for s in range(3)]
+    runs += [{"agent": "ours-separated", "seed": s, "state": "done", "final_return": 9.0, "probe": strong}
+             for s in (0, 1)]  # fmt: skip
+    runs += [
+        {"agent": "random", "seed": s, "state": "done", "final_return": 4.0 + 2 * s, "probe": {}} for s in range(3)
+    ]
+    rows = claims.target_rows({"X/CheetahRun-diverse-v0": {"runs": runs}, "X/Other-v0": {"runs": []}})
+    assert rows[0] == ("state from s ≥ 0.6 (`ours-separated`)", "0.70", "met so far (2 of 3 seeds)")
+    assert rows[2] == ("noise from z ≥ 0.6 (`ours-separated`)", "0.60", "met so far (2 of 3 seeds)")
+    assert rows[4] == (
+        "mask IoU with the true agent mask ≥ 0.7 (`ours-separated`)",
+        "0.50",
+        "not met so far (2 of 3 seeds)",
+    )
+    # random's mean over the agent's own seeds: 4, 6, 8 for "ours" (6.0); 4, 6 for "ours-separated" (5.0)
+    assert rows[5] == ("`ours`: final return above uniformly random actions", "5.0 vs 6.0", "not met")
+    assert rows[6] == (
+        "`ours-separated`: final return above uniformly random actions",
+        "9.0 vs 5.0",
+        "met so far (2 of 3 seeds)",
+    )
+
+
 def test_the_best_trials_confirmation_is_a_row_per_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     doc_tables = _doc_tables()
     result = json.loads((ROOT / "benchmarks" / "results" / "paper_objective_tuning.json").read_text())
