@@ -14,6 +14,7 @@ the random policy's (the learning check of each agent).
     python benchmarks/disentanglement.py --set kl_noise_weight=0.5 --env-kwarg num_distractors=4
     python benchmarks/disentanglement.py --env NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0 \
         --steps 10000 --eval-every 2500 --out runs/dmc --resume   # again after a kill: finished runs stay
+    python benchmarks/disentanglement.py ... --results NAME --figures assets/dmc   # + result file, table-5 figures
 
 Each env family gets its defaults unless ``--env-kwarg`` sets them: the synthetic env 2
 distractors, NoisyDMC the fast visuals (``render_quality=fast``, recorded in each run's config).
@@ -77,6 +78,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json (per-run values)")
+    p.add_argument(
+        "--figures",
+        type=Path,
+        metavar="DIR",
+        help="also draw the paper's table 5 per env from seed 0's finished runs into DIR (scripts/table5_figures.py)",
+    )
     p.add_argument(
         "--reprobe",
         action="store_true",
@@ -250,6 +257,11 @@ def main(argv: list[str] | None = None) -> int:
                     "probe_episodes": args.probe_episodes, "seeds": args.seeds, "agent_preset": "debug",
                     "overrides": [f"{k}={v}" for k, v in args.overrides]}  # fmt: skip
         print(f"wrote {write_result(args.results, {'settings': settings, 'envs': reports})}", file=sys.stderr)
+    if args.figures:
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+        from table5_figures import write_figures
+
+        write_figures(out, args.figures)
     if args.json:
         print(json.dumps(reports if len(envs) > 1 else reports[envs[0]]))
     else:

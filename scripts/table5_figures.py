@@ -69,6 +69,39 @@ def figure(rows: list[tuple[str, list[np.ndarray]]]) -> np.ndarray:
     return np.concatenate([header, *body], 0)
 
 
+def write_figures(runs: Path, out: Path, seed: int = 0, steps: int = 2, episode_seed: int = 12345) -> list[Path]:
+    """``out/table5_<Task>.png`` for every task with a finished run of ``seed`` under ``runs``."""
+    from agents.zoo import AGENTS
+    from leaderboard.rundir import RunDir
+
+    order = {name: i for i, name in enumerate(AGENTS)}
+    by_env: dict[str, list[tuple[str, list[np.ndarray]]]] = {}
+    for run in RunDir.find(runs):
+        config = run.read_config() or {}
+        finished = (run.read_status() or {}).get("state") == "done"  # a live run's checkpoint is no result
+        if config.get("seed") != seed or config.get("agent") not in order or not finished:
+            continue
+        try:
+            env_id, agent, cells = agent_row(run.root, steps, episode_seed)
+        except ValueError as error:  # an agent without a world model (random, SB3): no row
+            print(f"skipped {run.root}: {error}", file=sys.stderr)
+            continue
+        by_env.setdefault(env_id, []).append((agent, cells))
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for env_id, rows in by_env.items():
+        rows.sort(key=lambda row: order[row[0]])
+        task = env_id.split("/")[-1].split("-")[0]
+        path = out / f"table5_{task}.png"
+        ok, encoded = cv2.imencode(".png", cv2.cvtColor(figure(rows), cv2.COLOR_RGB2BGR))
+        if not ok:
+            raise RuntimeError("OpenCV could not encode the figure")
+        path.write_bytes(encoded.tobytes())
+        print(f"wrote {path} ({len(rows)} agents)", file=sys.stderr)
+        written.append(path)
+    return written
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path, help="a folder of noisy-eval run directories")
@@ -77,33 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=2, help="time steps shown per column")
     parser.add_argument("--episode-seed", type=int, default=12345)
     args = parser.parse_args(argv)
-    from agents.zoo import AGENTS
-    from leaderboard.rundir import RunDir
-
-    order = {name: i for i, name in enumerate(AGENTS)}
-    by_env: dict[str, list[tuple[str, list[np.ndarray]]]] = {}
-    for run in RunDir.find(args.runs):
-        config = run.read_config() or {}
-        finished = (run.read_status() or {}).get("state") == "done"  # a live run's checkpoint is no result
-        if config.get("seed") != args.seed or config.get("agent") not in order or not finished:
-            continue
-        try:
-            env_id, agent, cells = agent_row(run.root, args.steps, args.episode_seed)
-        except ValueError as error:  # an agent without a world model (random, SB3): no row
-            print(f"skipped {run.root}: {error}", file=sys.stderr)
-            continue
-        by_env.setdefault(env_id, []).append((agent, cells))
-    args.out.mkdir(parents=True, exist_ok=True)
-    for env_id, rows in by_env.items():
-        rows.sort(key=lambda row: order[row[0]])
-        task = env_id.split("/")[-1].split("-")[0]
-        path = args.out / f"table5_{task}.png"
-        ok, encoded = cv2.imencode(".png", cv2.cvtColor(figure(rows), cv2.COLOR_RGB2BGR))
-        if not ok:
-            raise RuntimeError("OpenCV could not encode the figure")
-        path.write_bytes(encoded.tobytes())
-        print(f"wrote {path} ({len(rows)} agents)")
-    return 0 if by_env else 1
+    return 0 if write_figures(args.runs, args.out, args.seed, args.steps, args.episode_seed) else 1
 
 
 if __name__ == "__main__":
