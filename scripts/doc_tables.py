@@ -307,7 +307,7 @@ def dmc_claims_table() -> str:
 
 
 def dmc_targets_table() -> str:
-    """The issue's targets on ``TARGET_TASK`` against ``dmc_evidence_10k.json`` (``target_rows``)."""
+    """The evidence set's targets on ``TARGET_TASK`` against ``dmc_evidence_10k.json`` (``target_rows``)."""
     result = _read("dmc_evidence_10k")
     rows = [list(row) for row in target_rows(result["envs"])]
     header = (

@@ -15,6 +15,11 @@ from collections.abc import Callable
 import numpy as np
 
 
+def task_of(env_id: str) -> str:
+    """``X/CheetahRun-diverse-v0`` -> ``CheetahRun``, for any ID of that shape (registered or not)."""
+    return env_id.split("/")[-1].split("-")[0]
+
+
 def per_seed(env: dict, *, agent: str, key: str) -> dict[int, float]:
     """Seed -> a finished run's value (``final_return`` or a probe key) for one agent."""
     values = {}
@@ -71,7 +76,7 @@ def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable) -> str
     holds, opposite, missing = [], [], []
     complete = True
     for env_id, env in envs.items():
-        task = env_id.split("/")[-1].split("-")[0]
+        task = task_of(env_id)
         lows, highs = left(env), right(env)
         seeds = [s for s in CLAIM_SEEDS if s in lows and s in highs]
         if len(seeds) < len(CLAIM_SEEDS):
@@ -128,7 +133,7 @@ def target_rows(envs: dict[str, dict]) -> list[tuple[str, str, str]]:
     """(target, measured, verdict) per target on ``TARGET_TASK``: the probe targets of its best
     separating variant, then each agent's final return against the random policy's on the same
     seeds. A verdict on fewer than seeds 0-2 says "so far"."""
-    env = next(e for env_id, e in envs.items() if env_id.split("/")[-1].split("-")[0] == TARGET_TASK)
+    env = next(e for env_id, e in envs.items() if task_of(env_id) == TARGET_TASK)
     rows = []
     variant = best_separating_variant(env)
     for what, key, direction, threshold in PROBE_TARGETS:
@@ -144,13 +149,11 @@ def target_rows(envs: dict[str, dict]) -> list[tuple[str, str, str]]:
     agents = dict.fromkeys(run["agent"] for run in env["runs"] if run["agent"] != "random")
     for agent in agents:
         returns = per_seed(env, agent=agent, key="final_return")
-        both = {s: (returns[s], random[s]) for s in returns.keys() & random.keys()}
-        found = _claim_seeds_mean({s: v[0] for s, v in both.items()})
+        seeds = [s for s in CLAIM_SEEDS if s in returns and s in random]
         target = f"`{agent}`: final return above uniformly random actions"
-        if found is None:
+        if not seeds:
             rows.append((target, "–", "no run yet"))
             continue
-        mean, seeds = found
-        chance = float(np.mean([both[s][1] for s in seeds]))
+        mean, chance = (float(np.mean([values[s] for s in seeds])) for values in (returns, random))
         rows.append((target, f"{mean:.1f} vs {chance:.1f}", _so_far(mean > chance, seeds)))
     return rows

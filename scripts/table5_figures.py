@@ -72,6 +72,7 @@ def figure(rows: list[tuple[str, list[np.ndarray]]]) -> np.ndarray:
 def write_figures(runs: Path, out: Path, seed: int = 0, steps: int = 2, episode_seed: int = 12345) -> list[Path]:
     """``out/table5_<Task>.png`` for every task with a finished run of ``seed`` under ``runs``."""
     from agents.zoo import AGENTS
+    from leaderboard.records import task_name
     from leaderboard.rundir import RunDir
 
     order = {name: i for i, name in enumerate(AGENTS)}
@@ -91,8 +92,7 @@ def write_figures(runs: Path, out: Path, seed: int = 0, steps: int = 2, episode_
     written = []
     for env_id, rows in by_env.items():
         rows.sort(key=lambda row: order[row[0]])
-        task = env_id.split("/")[-1].split("-")[0]
-        path = out / f"table5_{task}.png"
+        path = out / f"table5_{task_name(env_id)}.png"
         ok, encoded = cv2.imencode(".png", cv2.cvtColor(figure(rows), cv2.COLOR_RGB2BGR))
         if not ok:
             raise RuntimeError("OpenCV could not encode the figure")
