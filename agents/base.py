@@ -22,6 +22,13 @@ import numpy as np
 # False stops training early. The harness evaluates and checkpoints inside it.
 EvalCallback = Callable[[int, "Agent"], bool | None]
 
+# Called by the learn of agents that take ``on_episode_end`` each time a training episode ends,
+# with (env_steps_so_far, agent), after that step's update and evaluation: no episode is in
+# progress there, so ``save`` then ``load`` continues exactly as if training never stopped.
+# Returning False stops training early. The harness saves its checkpoints between evaluations
+# inside it.
+EpisodeEndCallback = Callable[[int, "Agent"], bool | None]
+
 
 # A buffered step beyond its frame(s): the action (up to 38 float32, dm_control's largest), the
 # reward and a few flags or scalars.

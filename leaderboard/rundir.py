@@ -14,8 +14,10 @@ Layout of ``<out>/<env>/<agent>/seed_<n>/``::
     log.txt            the run's log (tracebacks of failures end up here)
     writer.lock        while a noisy-eval process writes here: its pid, host and start time
 
-A checkpoint is written after the evaluation row it follows, and the pointer is replaced last, so
-a run killed anywhere has records >= checkpoint; resuming drops the rows past the checkpoint.
+A checkpoint is written after the evaluation row it follows (or, between evaluations, at a
+training episode's end; its pointer's ``eval_index`` is then the last evaluation's, -1 before the
+first, and ``seconds_since_eval`` the training seconds since it), and the pointer is replaced last,
+so a run killed anywhere has records >= checkpoint; resuming drops the rows past the checkpoint.
 Every file is data: reading a run directory never imports or unpickles anything, and a
 checkpoint pointer that leads outside its run directory is refused.
 """

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch.profiler import record_function
 
-from agents.base import STEP_EXTRA_BYTES, EvalCallback, Memory, training_episode_seed
+from agents.base import STEP_EXTRA_BYTES, EpisodeEndCallback, EvalCallback, Memory, training_episode_seed
 from agents.kit.config import WorldModelConfig
 from agents.kit.device_replay import DeviceReplayBuffer
 from agents.kit.imagination import ActorCritic
@@ -230,9 +230,17 @@ class WorldModelAgent:
         return (out[0] if single else out), new_state
 
     # -- learning -----------------------------------------------------------------------------
-    def learn(self, total_env_steps: int, callback: EvalCallback | None = None, eval_every: int = 5000) -> None:
+    def learn(
+        self,
+        total_env_steps: int,
+        callback: EvalCallback | None = None,
+        eval_every: int = 5000,
+        *,
+        on_episode_end: EpisodeEndCallback | None = None,
+    ) -> None:
         """Train until ``env_steps >= total_env_steps``; call ``callback(env_steps, self)`` each time
-        ``env_steps`` reaches a multiple of ``eval_every`` (a False return stops training)."""
+        ``env_steps`` reaches a multiple of ``eval_every`` and ``on_episode_end(env_steps, self)``
+        after each training episode ends (a False return of either stops training)."""
         if eval_every <= 0:
             raise ValueError(f"eval_every must be positive (got {eval_every})")
         cfg = self.config
@@ -271,6 +279,8 @@ class WorldModelAgent:
                     next_eval += eval_every
                 if callback is not None and callback(self.env_steps, self) is False:
                     return
+            if self._obs is None and on_episode_end is not None and on_episode_end(self.env_steps, self) is False:
+                return
 
     def train_burst(self, updates: int) -> None:
         """``updates`` updates, each next batch gathered (and copied to the device) by a worker

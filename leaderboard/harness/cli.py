@@ -12,6 +12,7 @@ Examples::
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -64,6 +65,9 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError(f"--workers takes a count >= 1, got {args.workers}")
     if args.eval_workers is not None and args.eval_workers < 1:
         raise ValueError(f"--eval-workers takes a count >= 1 (1: serial), got {args.eval_workers}")
+    if not math.isfinite(args.checkpoint_minutes) or args.checkpoint_minutes < 0:
+        minutes = args.checkpoint_minutes
+        raise ValueError(f"--checkpoint-minutes takes minutes >= 0 (0: only at evaluations), got {minutes}")
     if args.eval_episodes is not None and args.eval_episodes > MAX_EVAL_EPISODES:
         raise ValueError(f"--eval-episodes takes at most {MAX_EVAL_EPISODES} (the paper: 10), got {args.eval_episodes}")
     if args.env and not any(e.strip() for item in args.env for e in item.split(",")):
@@ -168,6 +172,13 @@ def build_parser() -> argparse.ArgumentParser:
     out = p.add_argument_group("where and how")
     out.add_argument("--out", default="runs", help="root of the run directories (default: runs/)")
     out.add_argument("--resume", action="store_true", help="continue runs from their last checkpoint")
+    out.add_argument(
+        "--checkpoint-minutes",
+        type=float,
+        default=10.0,
+        help="also checkpoint at a training episode's end this many minutes after the last checkpoint, so a "
+        "killed run loses at most about that much (world-model agents; 0: only at evaluations; default 10)",
+    )
     out.add_argument("--force", action="store_true", help="wipe run directories holding another config")
     out.add_argument("--workers", type=int, default=1, help="parallel runs (processes or Ray tasks)")
     out.add_argument(
@@ -315,6 +326,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
                     policy=args.policy,
                     probe_checkpoints=args.probe_checkpoints,
                     eval_workers=args.eval_workers if args.eval_workers is not None else available_cores(),
+                    checkpoint_minutes=args.checkpoint_minutes,
                 )
             )
     return specs

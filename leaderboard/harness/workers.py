@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 import logging
 import math
 import os
@@ -59,6 +60,9 @@ class RunSpec:
     probe_checkpoints: bool = False
     eval_workers: int = 1
     """Processes playing an evaluation's episodes side by side (1: one after another in this one)."""
+    checkpoint_minutes: float = 10.0
+    """Also checkpoint at the first training episode end this many minutes after the last
+    checkpoint (agents whose learn takes ``on_episode_end``); 0: only at evaluations."""
 
 
 def available_cores() -> int:
@@ -180,7 +184,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     vector_env = None  # made just before training starts, closed with the other envs
     config_json = resolved_config(spec, protocol, config, train_env, test_env)
     resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
-    eval_index, elapsed = 0, 0.0
+    eval_index, elapsed, since_eval = 0, 0.0, 0.0
     wrapped = ProgressWrapper(train_env)
     if resuming:
         pointer = run.read_checkpoint() or {}
@@ -189,6 +193,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         agent = agent_cls.load(run.agent_path(pointer), env=wrapped)
         _check_same_config(agent, config, run.agent_path(pointer))
         eval_index, elapsed = int(pointer["eval_index"]) + 1, float(pointer.get("elapsed_seconds", 0.0))
+        since_eval = float(pointer.get("seconds_since_eval", 0.0))
     else:
         run.clear_results()
         # The agent resets its env with seeds derived from config.seed (agents.base's rule).
@@ -204,10 +209,11 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     last_step = max((int(r["env_step"]) for r in rows), default=-1)
     if rows:
         progress.update(int(agent.env_steps), float(rows[-1]["mean"]))
-    clock = time.perf_counter()
+    clock = time.perf_counter() - since_eval  # training seconds since the last evaluation carry over
+    saved_step, saved_clock = int(agent.env_steps), time.perf_counter()
 
     def callback(env_steps: int, learner: Any) -> bool:
-        nonlocal eval_index, elapsed, clock, last_step
+        nonlocal eval_index, elapsed, clock, last_step, saved_step, saved_clock
         env_steps = int(env_steps)
         if env_steps <= last_step:  # an agent calling twice at one step must not repeat a point
             return True
@@ -238,6 +244,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         if spec.probe_checkpoints:
             run.write_probe(_probe(learner, test_env, protocol, env_steps, logger), final=False)
         run.commit_checkpoint(env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds})
+        saved_step, saved_clock = env_steps, time.perf_counter()
         logger.info("eval %d at %d env steps: mean %.3f (%s)", eval_index, env_steps, record.mean, record.returns)
         progress.update(env_steps, record.mean)
         scalars.add(
@@ -253,10 +260,30 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         clock = time.perf_counter()
         return True
 
+    def between_evaluations(env_steps: int, learner: Any) -> bool:
+        """A checkpoint at an episode end once ``checkpoint_minutes`` have passed since the last
+        one, so a kill loses minutes, not an evaluation interval. The pointer's ``eval_index`` is
+        the last evaluation's (-1: none yet); the seconds trained since it carry over on resume."""
+        nonlocal saved_step, saved_clock
+        due = time.perf_counter() - saved_clock >= spec.checkpoint_minutes * 60
+        if spec.checkpoint_minutes <= 0 or not due or int(env_steps) <= saved_step:
+            return True
+        folder = run.checkpoint_dir(int(env_steps))
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True)
+        learner.save(folder / AGENT)
+        extra = {"elapsed_seconds": elapsed, "seconds_since_eval": time.perf_counter() - clock}
+        run.commit_checkpoint(int(env_steps), eval_index - 1, extra)
+        logger.info("checkpoint at %d env steps (between evaluations)", env_steps)
+        saved_step, saved_clock = int(env_steps), time.perf_counter()
+        return True
+
     try:
         vector_env = _eval_vector_env(spec)
         if int(agent.env_steps) < protocol.total_steps:
-            agent.learn(protocol.total_steps, callback=callback, eval_every=protocol.eval_every)
+            takes_hook = "on_episode_end" in inspect.signature(agent.learn).parameters
+            hook = {"on_episode_end": between_evaluations} if takes_hook else {}
+            agent.learn(protocol.total_steps, callback=callback, eval_every=protocol.eval_every, **hook)
         if last_step < int(agent.env_steps):  # budget not a multiple of eval_every: a final point
             callback(int(agent.env_steps), agent)
         if protocol.probe_episodes and not run.probe_path.exists():

@@ -241,6 +241,8 @@ def test_prepare_fills_the_cache_with_procedural_clips(tmp_path: Path, monkeypat
     [
         (("--workers", "0"), "--workers takes a count >= 1"),
         (("--eval-workers", "-3"), "--eval-workers takes a count >= 1"),
+        (("--checkpoint-minutes", "-1"), "--checkpoint-minutes takes minutes >= 0"),
+        (("--checkpoint-minutes", "nan"), "--checkpoint-minutes takes minutes >= 0"),
         (("--eval-episodes", "1000000"), "--eval-episodes takes at most 10000"),
         (("--env", ","), "--env names no env ID"),
         (("--checkpoint", "x"), "--checkpoint is read only with --eval-only"),

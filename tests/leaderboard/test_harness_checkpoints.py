@@ -1,0 +1,97 @@
+"""Checkpoints between evaluations: a world-model run killed just after one resumes from it and
+ends with the same bytes as a run that was never stopped (and saved only at its evaluations)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+import torch
+
+from leaderboard.harness.protocol import get_protocol
+from leaderboard.harness.workers import RunSpec, execute_run
+from leaderboard.rundir import RunDir
+from noisy_control.fileio import read_json, read_jsonl
+
+ENV_ID = "NoisySynthetic/Dot-diverse-v0"
+# 50-step episodes, evaluations at 300 and 600: episode ends at 350, 400, 450 and 500 lie between.
+PROTOCOL = dataclasses.replace(
+    get_protocol("smoke"), total_steps=600, eval_every=300, eval_episodes=1, episode_steps=50, probe_episodes=0
+)
+KILLED_AT = 400
+# An update at every episode end from step 200 on, the policy acting from there: the killed run
+# must save after its update, so the resumed one trains on the same replay.
+OVERRIDES = (("train_steps", "1"), ("train_every", "50"), ("prefill", "200"))
+
+
+class Killed(BaseException):
+    """Stands for SIGKILL: not an Exception, so the harness does not turn it into a failed run."""
+
+
+def _spec(root: Path, **fields: object) -> RunSpec:
+    run_dir = RunDir.for_run(root, ENV_ID, "ours", 0).root
+    return RunSpec(
+        env_id=ENV_ID, agent="ours", seed=0, protocol=PROTOCOL, run_dir=str(run_dir), agent_preset="debug",
+        overrides=OVERRIDES, progress=False, eval_workers=1, **fields,  # type: ignore[arg-type]
+    )  # fmt: skip
+
+
+def _final_weights(spec: RunSpec) -> dict[str, torch.Tensor]:
+    run = RunDir(spec.run_dir)
+    return torch.load(run.agent_path(run.read_checkpoint()) / "agent.pt", weights_only=True)["world_model"]
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # two intra-op threads on a shared 2-core machine thrash
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_a_run_killed_after_a_checkpoint_between_evaluations_resumes_exactly(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    straight = _spec(tmp_path / "straight", checkpoint_minutes=0.0)
+    assert execute_run(straight).state == "done"
+    assert "between evaluations" not in Path(straight.run_dir, "log.txt").read_text()
+
+    commit = RunDir.commit_checkpoint
+
+    def commit_then_die(self: RunDir, env_step: int, eval_index: int, extra: dict) -> None:
+        commit(self, env_step, eval_index, extra)
+        if env_step == KILLED_AT:
+            raise Killed
+
+    killed = _spec(tmp_path / "killed", checkpoint_minutes=1e-9)  # every episode end is due
+    with monkeypatch.context() as patch:
+        patch.setattr(RunDir, "commit_checkpoint", commit_then_die)
+        with pytest.raises(Killed):
+            execute_run(killed)
+    run = RunDir(killed.run_dir)
+    pointer = run.read_checkpoint()
+    assert (pointer["env_step"], pointer["eval_index"]) == (KILLED_AT, 0)  # evaluation 0 (step 300) is in
+    assert pointer["seconds_since_eval"] > 0
+    assert [p.name for p in (run.root / "checkpoints").iterdir()] == [f"step_{KILLED_AT:010d}"]
+
+    resumed = execute_run(dataclasses.replace(killed, resume=True))
+    assert resumed.state == "done", resumed.error
+    log = Path(killed.run_dir, "log.txt").read_text()
+    assert f"resuming from env step {KILLED_AT}" in log
+
+    rows, problems = read_jsonl(run.evals_path)
+    reference, _ = read_jsonl(RunDir(straight.run_dir).evals_path)
+    assert not problems and [r["eval_index"] for r in rows] == [0, 1]
+    assert [(r["env_step"], r["returns"]) for r in rows] == [(r["env_step"], r["returns"]) for r in reference]
+    metrics, _ = read_jsonl(run.metrics_path)
+    reference_metrics, _ = read_jsonl(RunDir(straight.run_dir).metrics_path)
+    losses = [{k: v for k, v in m.items() if "loss" in k} for m in metrics]
+    assert losses == [{k: v for k, v in m.items() if "loss" in k} for m in reference_metrics] and losses[-1]
+    # The interval's training seconds before the kill count in its metrics row after the resume.
+    assert metrics[-1]["train_seconds"] >= pointer["seconds_since_eval"]
+    assert read_json(run.pointer_path)["env_step"] == 600
+
+    weights, reference_weights = _final_weights(killed), _final_weights(straight)
+    assert weights.keys() == reference_weights.keys()
+    assert all(torch.equal(weights[k], reference_weights[k]) for k in weights)
