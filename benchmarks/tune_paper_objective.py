@@ -51,6 +51,10 @@ PAPER_TRIALS: dict[str, dict[str, str]] = {
     # tried on the synthetic env: the term is a mean squared correlation, at most 1, beside a
     # reconstruction of tens of nats.
     "independence": {"free_nats": "1", "independence_weight": "100"},
+    # The decoders' asymmetry made stronger: the paper's depths (8 and 4) and a noise decoder of a
+    # quarter of the state decoder's channels instead of half (the paper gives no widths), so
+    # that drawing the agent costs z more than it costs s.
+    "weaker-noise-decoder": {"free_nats": "1", "noise_decoder_width": "0.25"},
 }
 # What each term borrowed from TIA adds: ``equal-prices`` (the paper's knobs of ``ours-separated``)
 # with one term at ``ours-separated``'s weight; both terms together are ``ours-separated`` itself.
