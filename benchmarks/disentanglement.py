@@ -10,6 +10,7 @@ the random policy's (the learning check of each agent).
 
     python benchmarks/disentanglement.py                       # the whole zoo: over an hour on 2 cores
     python benchmarks/disentanglement.py --seeds 1 --steps 3000 --agents ours
+    python benchmarks/disentanglement.py --seeds 3,4 --agents ours   # further seeds only
     python benchmarks/disentanglement.py --json --out runs/disentanglement
     python benchmarks/disentanglement.py --set kl_noise_weight=0.5 --env-kwarg num_distractors=4
     python benchmarks/disentanglement.py --env NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0 \
@@ -41,6 +42,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned worker
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from leaderboard.harness.against_random import specs_against_random
+from leaderboard.harness.cli import parse_seeds
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
@@ -66,7 +68,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--agents", default=None, help="comma-separated zoo names (default: every world-model agent)")
     p.add_argument("--env", default="NoisySynthetic/Dot-diverse-v0", help="an env ID, or several comma-separated")
-    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
+    p.add_argument(
+        "--seeds", type=parse_seeds, default="3", help="a count (3: seeds 0, 1, 2) or a comma list (3,4: those)"
+    )
     p.add_argument("--steps", type=int, default=6000, help="env steps of training per run")
     p.add_argument("--probe-episodes", type=int, default=30, help="test-split episodes of the probe")
     p.add_argument("--eval-episodes", type=int, default=10, help="test-split episodes of each evaluation")
@@ -204,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         eval_every=args.eval_every or args.steps,
         eval_episodes=args.eval_episodes,
         episode_steps=None,
-        seeds=args.seeds,
+        seeds=len(args.seeds),
         agent_preset="debug",
         probe_episodes=args.probe_episodes,
     )
@@ -288,7 +292,7 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
     env_kwargs = dict(pairs[0][0].env_kwargs) if pairs else {}
     kwargs = ", ".join(f"{k}={v}" for k, v in env_kwargs.items())
     title = (
-        f"{env_id} ({kwargs}), {args.steps} env steps, seeds 0-{args.seeds - 1}, debug preset"
+        f"{env_id} ({kwargs}), {args.steps} env steps, seeds {', '.join(map(str, args.seeds))}, debug preset"
         + (f", --set {' '.join(f'{k}={v}' for k, v in args.overrides)}" if args.overrides else "")
         + f"; runs in {out}"
     )

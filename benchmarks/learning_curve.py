@@ -113,7 +113,9 @@ def main(argv: list[str] | None = None) -> int:
         probe_episodes=0,
     )  # fmt: skip
     env_kwargs = tuple((k, parse_value(v)) for k, v in _pairs(args.env_kwarg))
-    specs = specs_against_random(args.env, [args.agent], args.seeds, protocol, out, _pairs(args.overrides), env_kwargs)
+    specs = specs_against_random(
+        args.env, [args.agent], range(args.seeds), protocol, out, _pairs(args.overrides), env_kwargs
+    )
     start = time.perf_counter()
     results = run_all(specs, workers=args.workers)
     minutes = (time.perf_counter() - start) / 60

@@ -21,14 +21,14 @@ RANDOM_ACTIONS: tuple[tuple[str, Any], ...] = (("deterministic_action", "sample"
 def specs_against_random(
     env_id: str,
     agents: Sequence[str],
-    seeds: int,
+    seeds: Sequence[int],
     protocol: Protocol,
     out: str | Path,
     overrides: tuple[tuple[str, Any], ...] = (),
     env_kwargs: tuple[tuple[str, Any], ...] = (),
 ) -> list[RunSpec]:
-    """One forced, bar-less run per (agent, seed) for ``agents`` and then ``random``, seeds
-    0..seeds-1, under ``out``; ``overrides`` go to every agent but the random one."""
+    """One forced, bar-less run per (agent, seed) for ``agents`` and then ``random``, on ``seeds``,
+    under ``out``; ``overrides`` go to every agent but the random one."""
     return [
         RunSpec(
             env_id=env_id,
@@ -42,5 +42,5 @@ def specs_against_random(
             progress=False,
         )
         for agent in [*agents, "random"]
-        for seed in range(seeds)
+        for seed in seeds
     ]

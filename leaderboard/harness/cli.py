@@ -35,7 +35,7 @@ def _key_value(text: str) -> tuple[str, str]:
     return key.strip(), value
 
 
-def _seeds(text: str) -> list[int]:
+def parse_seeds(text: str) -> list[int]:
     """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those (each once, none negative)."""
     try:
         if "," in text:
@@ -143,7 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     what.add_argument("--env", action="append", default=[], help="Gymnasium ID, repeatable or comma-separated")
     what.add_argument("--suite", action="append", default=[], help="named suite: " + ", ".join(suites()))
-    what.add_argument("--seeds", type=_seeds, default=None, help="count (0..N-1) or comma list; default: protocol's")
+    what.add_argument(
+        "--seeds", type=parse_seeds, default=None, help="count (0..N-1) or comma list; default: protocol's"
+    )
     what.add_argument("--list", action="store_true", help="list agents, suites and protocols, then exit")
     proto = p.add_argument_group("protocol (defaults: section 4.1 of the paper)")
     proto.add_argument("--protocol", default="paper", help="preset: " + ", ".join(PROTOCOLS))
