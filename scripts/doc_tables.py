@@ -25,7 +25,7 @@ import numpy as np
 from noisy_control import registry
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows
+from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows, with_further_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -245,7 +245,7 @@ def dmc_evidence_table() -> str:
     lines = [
         f"{settings['steps']} env steps, `{settings['agent_preset']}` preset, an evaluation every "
         f"{settings['eval_every']} env steps of {settings['eval_episodes']} test episodes, "
-        f"{settings['probe_episodes']} probe episodes; seeds 0-{settings['seeds'] - 1}; – = no finished run "
+        f"{settings['probe_episodes']} probe episodes; seeds {_seeds_label(settings['seeds'])}; – = no finished run "
         "or not drawn by the agent's model. Minutes: wall-clock of a run's training and evaluations on the "
         "machine named below, shared with one or two other runs and paused while benchmarks ran, so an "
         "upper bound on a run's cost, not a speed.",
@@ -298,12 +298,29 @@ def dmc_visibility_table() -> str:
     return "\n".join(lines)
 
 
+# The claims' further seeds (3 and 4) of the agents concerned, a run of the same benchmark of its own.
+FURTHER = "dmc_evidence_10k_further"
+
+
+def _seeds_label(seeds: int | list[int]) -> str:
+    """A result's ``settings.seeds``, a count (seeds 0 to count - 1) or the list itself."""
+    seeds = list(range(seeds)) if isinstance(seeds, int) else seeds
+    consecutive = len(seeds) > 2 and seeds == list(range(seeds[0], seeds[-1] + 1))
+    return f"{seeds[0]}-{seeds[-1]}" if consecutive else ", ".join(map(str, seeds))
+
+
 def dmc_claims_table() -> str:
-    """The paper's claims against ``dmc_evidence_10k.json``, verdicts by ``claim_verdict``."""
+    """The paper's claims against ``dmc_evidence_10k.json`` and, where it exists, the further
+    seeds' ``dmc_evidence_10k_further.json``; verdicts by ``claim_verdict``."""
     result = _read("dmc_evidence_10k")
-    rows = [[claim, claim_verdict(result["envs"], left, right)] for claim, left, right in CLAIMS]
+    envs, sources = result["envs"], [_measured("dmc_evidence_10k", result)]
+    if (RESULTS / f"{FURTHER}.json").exists():
+        further = _read(FURTHER)
+        envs = with_further_seeds(envs, further["envs"])
+        sources.append(_measured(FURTHER, further))
+    rows = [[claim, claim_verdict(envs, left, right)] for claim, left, right in CLAIMS]
     return "\n".join([*_rows(["claim", "what the runs say (mean over seeds 0-2, per task)"], rows), "",
-                      _measured("dmc_evidence_10k", result)])  # fmt: skip
+                      *sources])  # fmt: skip
 
 
 def dmc_targets_table() -> str:

@@ -71,8 +71,9 @@ CLAIM_SEEDS, FURTHER_SEEDS = (0, 1, 2), (3, 4)
 def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable) -> str:
     """What the runs say of ``left < right``, by the rule of the DMC evidence: supported only if
     it holds on the mean of seeds 0-2 of every task and on seeds 3 and 4; contradicted if the
-    opposite holds on every task with seeds 0-2 complete; else what is missing (with the seeds
-    that are in)."""
+    opposite holds on every task with seeds 0-2 complete; cannot tell at this budget if, seeds 0-2
+    complete, it holds on one task and not on another; else what is missing (with the seeds that
+    are in)."""
     holds, opposite, missing = [], [], []
     complete = True
     for env_id, env in envs.items():
@@ -96,7 +97,25 @@ def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable) -> str
     if holds and not opposite and not missing:
         return "supported (" + "; ".join(holds) + ")"
     said = [f"holds on {h}" for h in holds] + [f"opposite on {o}" for o in opposite]
+    if holds and opposite and complete:  # further seeds cannot make it hold on every task
+        return "cannot tell at this budget (" + "; ".join(said) + ")"
     return "cannot tell yet (" + "; ".join([*said, *missing]) + ")"
+
+
+def with_further_seeds(envs: dict[str, dict], further: dict[str, dict]) -> dict[str, dict]:
+    """``envs`` with the runs of ``further`` (the further seeds' result file, same shape) added to
+    each env's; a seed of an agent that is in both is refused (one run per agent and seed)."""
+    merged = {env_id: {**env, "runs": list(env["runs"])} for env_id, env in envs.items()}
+    for env_id, env in further.items():
+        runs = merged.setdefault(env_id, {"runs": []})["runs"]
+        taken = {(run["agent"], run["seed"]) for run in runs}
+        twice = sorted(
+            f"{run['agent']} seed {run['seed']}" for run in env["runs"] if (run["agent"], run["seed"]) in taken
+        )
+        if twice:
+            raise ValueError(f"{env_id}: {', '.join(twice)} in both result files")
+        runs += env["runs"]
+    return merged
 
 
 # The set's targets on one task (mean over seeds 0-2, non-linear probe) for the best separating

@@ -104,9 +104,32 @@ def test_a_claim_is_supported_only_on_both_tasks_and_the_further_seeds() -> None
     above = {s: (3.0, 2.0) for s in range(3)}
     assert verdict(_envs({"X/One-v0": above, "X/Two-v0": above}), left, right).startswith("contradicted")
     mixed = verdict(_envs({"X/One-v0": below, "X/Two-v0": above}), left, right)
-    assert mixed.startswith("cannot tell yet") and "opposite on Two" in mixed
+    assert mixed == "cannot tell at this budget (holds on One: 1 vs 2; opposite on Two: 3 vs 2)"
+    half_in = verdict(_envs({"X/One-v0": below, "X/Two-v0": {0: (3.0, 2.0)}}), left, right)
+    assert half_in.startswith("cannot tell yet") and "Two: 1 of 3 seeds" in half_in
     partial = verdict(_envs({"X/One-v0": {0: (1.0, 2.0)}, "X/Two-v0": below}), left, right)
     assert "One: 1 of 3 seeds (seed 0: 1 vs 2)" in partial
+
+
+def test_the_further_seeds_file_adds_its_runs_and_refuses_a_run_in_both() -> None:
+    claims = load_script("paper_claims")
+    left, right = claims.value_of("a", "final_return"), claims.value_of("b", "final_return")
+    three = {s: (1.0, 2.0) for s in range(3)}
+    main = _envs({"X/One-v0": three, "X/Two-v0": three})
+    assert "seeds 3-4 not run" in claims.claim_verdict(main, left, right)
+    further = _envs({"X/One-v0": {3: (1.0, 2.0), 4: (1.0, 2.0)}, "X/Two-v0": {3: (1.0, 2.0), 4: (2.5, 2.0)}})
+    merged = claims.with_further_seeds(main, further)
+    assert claims.claim_verdict(merged, left, right) == (
+        "cannot tell yet (holds on One: 1 vs 2; holds on Two: 1 vs 2; Two: not on seeds 3-4)"
+    )
+    assert len(main["X/One-v0"]["runs"]) == 6  # the inputs are left as they were
+    with pytest.raises(ValueError, match="X/One-v0: a seed 2, b seed 2 in both result files"):
+        claims.with_further_seeds(main, _envs({"X/One-v0": {2: (1.0, 2.0)}}))
+
+
+def test_seed_lists_of_the_settings_read_as_ranges_or_lists() -> None:
+    label = _doc_tables()._seeds_label
+    assert (label(3), label([0, 1, 2]), label([3, 4]), label([0, 2, 5])) == ("0-2", "0-2", "3, 4", "0, 2, 5")
 
 
 def test_targets_follow_the_best_separating_variant_and_the_random_policy_on_the_same_seeds() -> None:
