@@ -226,7 +226,10 @@ ACTION_BOUND_MARGIN = 0.01  # an action component this close to -1 or 1 counts a
 # Reconstruction numbers every agent gets on a layered env, added after the first long runs
 # finished: a probe.json without one of them gets the numbers it lacks, without refitting its
 # probe (leaderboard.probe_cli.add_reconstruction_numbers; ``recon_mask_mean`` comes with them).
-ADDED_NUMBERS = frozenset({"recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound"})
+ADDED_NUMBERS = frozenset({
+    "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound",
+    "recon_mse_agent_from_mean_render", "recon_mse_video_from_mean_frame",
+})  # fmt: skip
 
 
 def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 777) -> dict[str, float | None]:
@@ -252,7 +255,11 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
     ``recon_actions_at_one_bound``, the share of steps each action component spends at the one
     bound of [-1, 1] it visits more (within ``ACTION_BOUND_MARGIN``), averaged over components and
     episodes: 1 for a constant push, about half or less for a policy whose noise reaches both
-    bounds.
+    bounds. And the errors of an image that knows nothing of the step: ``recon_mse_agent_from_mean_render``,
+    the per-pixel mean of the true renders over the episodes' frames against each frame's render on
+    the agent's pixels, and ``recon_mse_video_from_mean_frame``, the same for the video on the
+    background (absent for ``noiseless``). A decoder image draws the agent's pose (or the video's
+    frame) only where its error is below that: a fixed template of the agent scores it.
     """
     layered = layered_env(env)
     if layered is None:
@@ -272,12 +279,15 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
         "recon_foreground_share": float(agent_pixels.mean()),
         "recon_foreground_share_at_reset": float(agent_pixels[:, 0].mean()),
         "recon_actions_at_one_bound": _at_one_bound(data["action"][:, 1:]),  # t = 0 holds no action
+        "recon_mse_agent_from_mean_render": _mse(_mean_frame(render), render, agent_pixels),
     }
+    video = np.repeat(data["layer_video_frame"][..., None], 3, -1) if "layer_video_frame" in data else None
+    if video is not None:
+        out["recon_mse_video_from_mean_frame"] = _mse(_mean_frame(video), video, background)
     if "state" in stacked and "noise" in stacked:
         for name in ("state", "noise"):
             out[f"recon_mse_agent_from_{name}_image"] = _mse(stacked[name], render, agent_pixels)
-            if "layer_video_frame" in data:
-                video = np.repeat(data["layer_video_frame"][..., None], 3, -1)
+            if video is not None:
                 out[f"recon_mse_video_from_{name}_image"] = _mse(stacked[name], video, background)
     if "mask" in stacked:
         learned = stacked["mask"][..., 0] > 127
@@ -285,6 +295,11 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
         out["recon_mask_iou"] = float((learned & agent_pixels).sum() / union) if union else None
         out["recon_mask_mean"] = float(stacked["mask"][..., 0].mean() / 255.0)
     return out
+
+
+def _mean_frame(frames: np.ndarray) -> np.ndarray:
+    """The per-pixel mean of (E, T, H, W, 3) frames over episodes and time, broadcast back."""
+    return np.broadcast_to(frames.mean((0, 1), dtype=np.float64), frames.shape)
 
 
 def _at_one_bound(actions: np.ndarray) -> float:

@@ -219,8 +219,10 @@ EVIDENCE_COLUMNS = (
     ("noise from s", "mlp_r2_noise_from_s", 2), ("noise from z", "mlp_r2_noise_from_z", 2),
     ("agent MSE, state image", "recon_mse_agent_from_state_image", 3),
     ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
+    ("agent MSE, mean render", "recon_mse_agent_from_mean_render", 3),
     ("video MSE, state image", "recon_mse_video_from_state_image", 3),
     ("video MSE, noise image", "recon_mse_video_from_noise_image", 3),
+    ("video MSE, mean frame", "recon_mse_video_from_mean_frame", 3),
     ("mask IoU", "recon_mask_iou", 2), ("mask mean", "recon_mask_mean", 2),
     ("image MSE", "recon_mse_observation", 3),
 )  # fmt: skip
@@ -340,6 +342,7 @@ TRIAL_COLUMNS = (
     ("mask IoU", "recon_mask_iou", 2), ("mask mean", "recon_mask_mean", 2),
     ("agent MSE, state image", "recon_mse_agent_from_state_image", 3),
     ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
+    ("agent MSE, mean render", "recon_mse_agent_from_mean_render", 3),
 )  # fmt: skip
 
 

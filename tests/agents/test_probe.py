@@ -54,12 +54,13 @@ def test_reconstruction_numbers_of_a_two_image_model_on_noisydmc() -> None:
         "recon_mse_observation", "recon_mask_iou", "recon_mse_agent_from_state_image",
         "recon_mse_agent_from_noise_image", "recon_mse_video_from_state_image", "recon_mse_video_from_noise_image",
         "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound", "recon_mask_mean",
+        "recon_mse_agent_from_mean_render", "recon_mse_video_from_mean_frame",
     }  # fmt: skip
     assert all(0.0 <= value <= 1.0 for value in numbers.values())
     one_image = probe.reconstruction_numbers(_debug_agent("dreamer", env), env, episodes=1)
     assert set(one_image) == {
         "recon_mse_observation", "recon_foreground_share", "recon_foreground_share_at_reset",
-        "recon_actions_at_one_bound",
+        "recon_actions_at_one_bound", "recon_mse_agent_from_mean_render", "recon_mse_video_from_mean_frame",
     }  # fmt: skip
     dot = gym.make("NoisySynthetic/Dot-diverse-v0")
     assert probe.reconstruction_numbers(_debug_agent("ours", dot), dot) == {}  # no true layers there
@@ -129,3 +130,33 @@ def test_foreground_share_and_actions_at_bound_count_the_right_axes(monkeypatch:
     # component 0 all the time at one bound, component 1 half the time at each (t = 0 left out)
     flips = lengths[0] - 1
     assert numbers["recon_actions_at_one_bound"] == pytest.approx((1 + (flips + 1) // 2 / flips) / 6)
+
+
+def test_the_mean_image_baselines_are_the_errors_of_a_fixed_template(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Renders all 255 on odd frames and all 0 on even ones (the agent everywhere): their mean is
+    255 p with p the share of odd frames, so the template's error is p (1 - p) (1/4 for an even
+    count); a video frame that never changes is its own mean (error 0)."""
+    import gymnasium as gym
+
+    from agents import probe
+
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", split="test", **DMC_KWARGS)
+    collect = probe.collect_episodes
+    lengths = []
+
+    def blinking(*args, **kwargs):
+        data = collect(*args, **kwargs)
+        steps = data["layer_render"].shape[1]
+        lengths.append(steps)
+        data["layer_render"][:] = np.where(np.arange(steps) % 2, 255, 0).astype(np.uint8)[None, :, None, None, None]
+        data["layer_background_mask"][:] = False
+        data["layer_background_mask"][:, :, 0, 0] = True  # one background pixel for the video's number
+        data["layer_video_frame"][:] = 90
+        return data
+
+    monkeypatch.setattr(probe, "collect_episodes", blinking)
+    numbers = probe.reconstruction_numbers(_debug_agent("ours", env), env, episodes=2)
+    odd = (lengths[0] // 2) / lengths[0]
+    assert lengths[0] > 2
+    assert numbers["recon_mse_agent_from_mean_render"] == pytest.approx(odd * (1 - odd))
+    assert numbers["recon_mse_video_from_mean_frame"] == 0.0
