@@ -50,13 +50,27 @@ def separation_of(agent: str) -> Callable[[dict], dict[int, float]]:
     return functools.partial(separation, agent=agent)
 
 
+def lowest(env: dict, *, agent: str, keys: tuple[str, ...]) -> dict[int, float]:
+    """Seed -> the lowest of the run's values at ``keys``, on the seeds that have them all."""
+    parts = [per_seed(env, agent=agent, key=key) for key in keys]
+    return {s: min(part[s] for part in parts) for s in set.intersection(*(set(p) for p in parts))}
+
+
+def lowest_of(agent: str, *keys: str) -> Callable[[dict], dict[int, float]]:
+    return functools.partial(lowest, agent=agent, keys=keys)
+
+
 # The paper's claims as comparisons of two per-seed quantities: (claim, left, right), each side a
 # function of an env's results giving seed -> value; the claim says left < right.
 CLAIMS = (
-    ("the state image holds the agent (`ours`: agent MSE of the state image < of the noise image)",
-     value_of("ours", "recon_mse_agent_from_state_image"), value_of("ours", "recon_mse_agent_from_noise_image")),
-    ("the noise image holds the video (`ours`: video MSE of the noise image < of the state image)",
-     value_of("ours", "recon_mse_video_from_noise_image"), value_of("ours", "recon_mse_video_from_state_image")),
+    # An image holds what it draws better than the other image and than the mean over the
+    # episodes' frames, which knows nothing of the step.
+    ("the state image holds the agent (`ours`: agent MSE of the state image < of the noise image and of the mean "
+     "render)", value_of("ours", "recon_mse_agent_from_state_image"),
+     lowest_of("ours", "recon_mse_agent_from_noise_image", "recon_mse_agent_from_mean_render")),
+    ("the noise image holds the video (`ours`: video MSE of the noise image < of the state image and of the mean "
+     "frame)", value_of("ours", "recon_mse_video_from_noise_image"),
+     lowest_of("ours", "recon_mse_video_from_state_image", "recon_mse_video_from_mean_frame")),
     ("asymmetric decoders separate better than symmetric ones (separation of `ours-symmetric` < `ours`)",
      separation_of("ours-symmetric"), separation_of("ours")),
     *((f"`ours` separates better than `{b}` (separation of `{b}` < `ours`)", separation_of(b), separation_of("ours"))

@@ -127,6 +127,16 @@ def test_the_further_seeds_file_adds_its_runs_and_refuses_a_run_in_both() -> Non
         claims.with_further_seeds(main, _envs({"X/One-v0": {2: (1.0, 2.0)}}))
 
 
+def test_an_image_claim_compares_with_the_lower_of_the_other_image_and_the_mean_image() -> None:
+    claims = load_script("paper_claims")
+    runs = [
+        {"agent": "ours", "seed": 0, "state": "done", "final_return": 0.0, "probe": {"x": 0.3, "y": 0.1}},
+        {"agent": "ours", "seed": 1, "state": "done", "final_return": 0.0, "probe": {"x": 0.05, "y": 0.2}},
+        {"agent": "ours", "seed": 2, "state": "done", "final_return": 0.0, "probe": {"x": 0.4}},  # no y: left out
+    ]
+    assert claims.lowest_of("ours", "x", "y")({"runs": runs}) == {0: 0.1, 1: 0.05}
+
+
 def test_seed_lists_of_the_settings_read_as_ranges_or_lists() -> None:
     label = _doc_tables()._seeds_label
     assert (label(3), label([0, 1, 2]), label([3, 4]), label([0, 2, 5])) == ("0-2", "0-2", "3, 4", "0, 2, 5")
