@@ -42,8 +42,12 @@ from noisy_control.fileio import (
     rewrite_jsonl,
 )
 
-# Keys of config.json that may differ between invocations of the same experiment.
-VOLATILE_KEYS: frozenset[str] = frozenset({"created", "package_version", "git_commit", "host", "resumed"})
+# Keys of config.json (dotted paths) that may differ between invocations of the same experiment:
+# where and when it ran, and the protocol's defaults for a set of runs (how many seeds, which envs
+# when none is named), which decide nothing of one run.
+VOLATILE_KEYS: frozenset[str] = frozenset({
+    "created", "package_version", "git_commit", "host", "resumed", "protocol.seeds", "protocol.default_envs",
+})  # fmt: skip
 
 
 def git_commit() -> str | None:
@@ -294,7 +298,7 @@ def config_difference(old: Mapping[str, Any], new: Mapping[str, Any], prefix: st
     old = json.loads(json.dumps(old, default=json_default))
     new = json.loads(json.dumps(new, default=json_default))
     for key in sorted(set(old) | set(new)):
-        if not prefix and key in VOLATILE_KEYS:
+        if f"{prefix}{key}" in VOLATILE_KEYS:
             continue
         a, b = old.get(key, "<missing>"), new.get(key, "<missing>")
         if isinstance(a, dict) and isinstance(b, dict):

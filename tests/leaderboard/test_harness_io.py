@@ -42,6 +42,11 @@ def test_config_difference_ignores_volatile_keys() -> None:
     assert config_difference(a, b) == ""
     c = {**a, "protocol": {"total_steps": 20}}
     assert config_difference(a, c) == "protocol.total_steps: 10 != 20"
+    # A set's seed count and default envs decide nothing of one run: a run of seed 0 in a set of
+    # one seed continues in a set of three; a "seeds" key elsewhere still counts.
+    one, three = ({**a, "protocol": {"total_steps": 10, "seeds": n, "default_envs": []}} for n in (1, 3))
+    assert config_difference(one, {**three, "protocol": {**three["protocol"], "default_envs": ["X-v0"]}}) == ""
+    assert config_difference({**a, "seeds": 1}, {**a, "seeds": 3}) == "seeds: 1 != 3"
 
 
 def test_prepare_refuses_other_config_and_existing_results(tmp_path: Path) -> None:
