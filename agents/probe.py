@@ -298,8 +298,9 @@ def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 
 
 
 def _mean_frame(frames: np.ndarray) -> np.ndarray:
-    """The per-pixel mean of (E, T, H, W, 3) frames over episodes and time, broadcast back."""
-    return np.broadcast_to(frames.mean((0, 1), dtype=np.float64), frames.shape)
+    """The per-pixel mean of (E, T, H, W, 3) frames over episodes and time, (1, 1, H, W, 3): it
+    broadcasts against the frames in ``_mse`` without a full-size copy."""
+    return frames.mean((0, 1), keepdims=True, dtype=np.float64)
 
 
 def _at_one_bound(actions: np.ndarray) -> float:

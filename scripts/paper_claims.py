@@ -32,13 +32,17 @@ def per_seed(env: dict, *, agent: str, key: str) -> dict[int, float]:
     return values
 
 
+def per_seed_values(env: dict, *, agent: str, keys: tuple[str, ...]) -> dict[int, list[float]]:
+    """Seed -> the run's values at ``keys`` (in that order), on the seeds that have them all."""
+    parts = [per_seed(env, agent=agent, key=key) for key in keys]
+    return {s: [part[s] for part in parts] for s in set.intersection(*(set(p) for p in parts))}
+
+
 def separation(env: dict, *, agent: str) -> dict[int, float]:
     """Seed -> (state from s - state from z) + (noise from z - noise from s), non-linear probe,
     each R2 floored at 0: a negative R2 means no information, not less than none."""
     keys = ("mlp_r2_state_from_s", "mlp_r2_state_from_z", "mlp_r2_noise_from_z", "mlp_r2_noise_from_s")
-    parts = [per_seed(env, agent=agent, key=key) for key in keys]
-    seeds = set.intersection(*(set(p) for p in parts))
-    floor = {s: [max(part[s], 0.0) for part in parts] for s in seeds}
+    floor = {s: [max(v, 0.0) for v in values] for s, values in per_seed_values(env, agent=agent, keys=keys).items()}
     return {s: v[0] - v[1] + v[2] - v[3] for s, v in floor.items()}
 
 
@@ -52,8 +56,7 @@ def separation_of(agent: str) -> Callable[[dict], dict[int, float]]:
 
 def lowest(env: dict, *, agent: str, keys: tuple[str, ...]) -> dict[int, float]:
     """Seed -> the lowest of the run's values at ``keys``, on the seeds that have them all."""
-    parts = [per_seed(env, agent=agent, key=key) for key in keys]
-    return {s: min(part[s] for part in parts) for s in set.intersection(*(set(p) for p in parts))}
+    return {s: min(values) for s, values in per_seed_values(env, agent=agent, keys=keys).items()}
 
 
 def lowest_of(agent: str, *keys: str) -> Callable[[dict], dict[int, float]]:

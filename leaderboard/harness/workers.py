@@ -237,10 +237,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             raise FloatingPointError(f"non-finite training loss at env step {env_steps}: {', '.join(broken)}")
         # Records first, checkpoint pointer last: a kill in between leaves records ahead of the
         # checkpoint, which resume truncates; the other order would lose this point.
-        folder = run.checkpoint_dir(env_steps)
-        shutil.rmtree(folder, ignore_errors=True)  # leftovers of a save killed midway
-        folder.mkdir(parents=True)
-        learner.save(folder / AGENT)
+        _save_agent(run, learner, env_steps)
         if spec.probe_checkpoints:
             run.write_probe(_probe(learner, test_env, protocol, env_steps, logger), final=False)
         run.commit_checkpoint(env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds})
@@ -266,12 +263,9 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         the last evaluation's (-1: none yet); the seconds trained since it carry over on resume."""
         nonlocal saved_step, saved_clock
         due = time.perf_counter() - saved_clock >= spec.checkpoint_minutes * 60
-        if spec.checkpoint_minutes <= 0 or not due or int(env_steps) <= saved_step:
+        if not due or int(env_steps) <= saved_step:
             return True
-        folder = run.checkpoint_dir(int(env_steps))
-        shutil.rmtree(folder, ignore_errors=True)
-        folder.mkdir(parents=True)
-        learner.save(folder / AGENT)
+        _save_agent(run, learner, int(env_steps))
         extra = {"elapsed_seconds": elapsed, "seconds_since_eval": time.perf_counter() - clock}
         run.commit_checkpoint(int(env_steps), eval_index - 1, extra)
         logger.info("checkpoint at %d env steps (between evaluations)", env_steps)
@@ -282,7 +276,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         vector_env = _eval_vector_env(spec)
         if int(agent.env_steps) < protocol.total_steps:
             takes_hook = "on_episode_end" in inspect.signature(agent.learn).parameters
-            hook = {"on_episode_end": between_evaluations} if takes_hook else {}
+            hook = {"on_episode_end": between_evaluations} if takes_hook and spec.checkpoint_minutes > 0 else {}
             agent.learn(protocol.total_steps, callback=callback, eval_every=protocol.eval_every, **hook)
         if last_step < int(agent.env_steps):  # budget not a multiple of eval_every: a final point
             callback(int(agent.env_steps), agent)
@@ -301,6 +295,14 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     result.final_mean = float(rows[-1]["mean"]) if rows else None
     result.state = "done"
     run.write_status("done", env_step=result.env_steps, final_mean=result.final_mean)
+
+
+def _save_agent(run: RunDir, learner: Any, env_steps: int) -> None:
+    """``learner.save`` into the checkpoint folder of ``env_steps`` (its pointer is committed after)."""
+    folder = run.checkpoint_dir(env_steps)
+    shutil.rmtree(folder, ignore_errors=True)  # leftovers of a save killed midway
+    folder.mkdir(parents=True)
+    learner.save(folder / AGENT)
 
 
 def _evaluate_only(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger) -> None:
