@@ -308,6 +308,7 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
                 "final_return": float(rows[-1]["mean"]) if rows else None,
                 "returns": rows[-1]["returns"] if rows else None,
                 "train_and_eval_seconds": float(rows[-1]["elapsed_seconds"]) if rows else None,
+                "cpu_seconds": rows[-1].get("cpu_seconds") if rows else None,
                 "probe": {k: v for k, v in (probe or {}).items() if not k.startswith("dims_")},
             }
         )  # fmt: skip

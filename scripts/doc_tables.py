@@ -241,7 +241,7 @@ def _mean_std(values: list[float], digits: int) -> str:
 def dmc_evidence_table() -> str:
     """Per paper task and agent of ``dmc_evidence_10k.json``: finished seeds, final return beside
     the random policy's, the non-linear probe's R2s and the reconstruction numbers (mean ± std
-    over the finished seeds), and the minutes a run took."""
+    over the finished seeds), and the wall-clock and CPU minutes a run took."""
     result = _read("dmc_evidence_10k")
     settings = result["settings"]
     lines = [
@@ -250,7 +250,9 @@ def dmc_evidence_table() -> str:
         f"{settings['probe_episodes']} probe episodes; seeds {_seeds_label(settings['seeds'])}; – = no finished run "
         "or not drawn by the agent's model. Minutes: wall-clock of a run's training and evaluations on the "
         "machine named below, shared with one or two other runs and paused while benchmarks ran, so an "
-        "upper bound on a run's cost, not a speed.",
+        "upper bound on a run's cost, not a speed. CPU minutes: the CPU time of the run's own process "
+        "(training and evaluations, summed over resumes), what a run costs; – for runs begun "
+        'before it was counted, "n of m": over the n runs that have it.',
     ]
     for env_id, env in result["envs"].items():
         by_agent: dict[str, list[dict]] = {}
@@ -265,8 +267,12 @@ def dmc_evidence_table() -> str:
                 cells.append(_mean_std([p[key] for p in probes if isinstance(p.get(key), int | float)], digits))
             minutes = [r["train_and_eval_seconds"] / 60 for r in done if r.get("train_and_eval_seconds")]
             cells.append(_mean_std(minutes, 0))
+            cpu = [r["cpu_seconds"] / 60 for r in done if r.get("cpu_seconds") is not None]
+            counted = f" ({len(cpu)} of {len(done)})" if cpu and len(cpu) < len(done) else ""
+            cells.append(_mean_std(cpu, 0) + counted)
             rows.append(cells)
-        headers = ["agent", "seeds done", "final return", *(name for name, _, _ in EVIDENCE_COLUMNS), "minutes"]
+        headers = ["agent", "seeds done", "final return", *(name for name, _, _ in EVIDENCE_COLUMNS), "minutes",
+                   "CPU minutes"]  # fmt: skip
         lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)

@@ -54,6 +54,10 @@ class EvalRecord:
     """Wall time of the run so far (training + evaluation, summed over resumes)."""
     wall_time: float
     """Unix time when the row was written."""
+    cpu_seconds: float | None = None
+    """CPU time of the run's own process so far (training + evaluation, summed over resumes; the
+    copies of a parallel evaluation not counted): what the run costs, unlike ``elapsed_seconds``
+    on a shared or paused machine. None when unknown (a run begun before it was counted)."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Anything else (e.g. mean success of RoboDesk)."""
 

@@ -185,6 +185,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     config_json = resolved_config(spec, protocol, config, train_env, test_env)
     resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
     eval_index, elapsed, since_eval = 0, 0.0, 0.0
+    cpu_before: float | None = 0.0  # CPU seconds of the run before this process took it over
     wrapped = ProgressWrapper(train_env)
     if resuming:
         pointer = run.read_checkpoint() or {}
@@ -194,6 +195,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         _check_same_config(agent, config, run.agent_path(pointer))
         eval_index, elapsed = int(pointer["eval_index"]) + 1, float(pointer.get("elapsed_seconds", 0.0))
         since_eval = float(pointer.get("seconds_since_eval", 0.0))
+        cpu_before = pointer.get("cpu_seconds")  # None: checkpointed before CPU time was counted
     else:
         run.clear_results()
         # The agent resets its env with seeds derived from config.seed (agents.base's rule).
@@ -211,6 +213,10 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         progress.update(int(agent.env_steps), float(rows[-1]["mean"]))
     clock = time.perf_counter() - since_eval  # training seconds since the last evaluation carry over
     saved_step, saved_clock = int(agent.env_steps), time.perf_counter()
+    cpu_clock = time.process_time()
+
+    def cpu_so_far() -> float | None:
+        return None if cpu_before is None else float(cpu_before) + time.process_time() - cpu_clock
 
     def callback(env_steps: int, learner: Any) -> bool:
         nonlocal eval_index, elapsed, clock, last_step, saved_step, saved_clock
@@ -229,6 +235,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             protocol.deterministic,
             vector_env,
         )
+        record = dataclasses.replace(record, cpu_seconds=cpu_so_far())
         run.append_eval(record.to_row())
         metrics = {"env_step": env_steps, "train_seconds": train_seconds, **learner.metrics()}
         run.append_metrics(metrics)
@@ -240,7 +247,9 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         _save_agent(run, learner, env_steps)
         if spec.probe_checkpoints:
             run.write_probe(_probe(learner, test_env, protocol, env_steps, logger), final=False)
-        run.commit_checkpoint(env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds})
+        run.commit_checkpoint(
+            env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds, "cpu_seconds": record.cpu_seconds}
+        )
         saved_step, saved_clock = env_steps, time.perf_counter()
         logger.info("eval %d at %d env steps: mean %.3f (%s)", eval_index, env_steps, record.mean, record.returns)
         progress.update(env_steps, record.mean)
@@ -266,7 +275,11 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         if not due or int(env_steps) <= saved_step:
             return True
         _save_agent(run, learner, int(env_steps))
-        extra = {"elapsed_seconds": elapsed, "seconds_since_eval": time.perf_counter() - clock}
+        extra = {
+            "elapsed_seconds": elapsed,
+            "seconds_since_eval": time.perf_counter() - clock,
+            "cpu_seconds": cpu_so_far(),
+        }
         run.commit_checkpoint(int(env_steps), eval_index - 1, extra)
         logger.info("checkpoint at %d env steps (between evaluations)", env_steps)
         saved_step, saved_clock = int(env_steps), time.perf_counter()

@@ -4,6 +4,8 @@ ends with the same bytes as a run that was never stopped (and saved only at its 
 from __future__ import annotations
 
 import dataclasses
+import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -12,7 +14,7 @@ import torch
 from leaderboard.harness.protocol import get_protocol
 from leaderboard.harness.workers import RunSpec, execute_run
 from leaderboard.rundir import RunDir
-from noisy_control.fileio import read_json, read_jsonl
+from noisy_control.fileio import atomic_write_json, read_json, read_jsonl
 
 ENV_ID = "NoisySynthetic/Dot-diverse-v0"
 # 50-step episodes, evaluations at 300 and 600: episode ends at 350, 400, 450 and 500 lie between.
@@ -75,7 +77,21 @@ def test_a_run_killed_after_a_checkpoint_between_evaluations_resumes_exactly(
     assert pointer["seconds_since_eval"] > 0
     assert [p.name for p in (run.root / "checkpoints").iterdir()] == [f"step_{KILLED_AT:010d}"]
 
+    # A copy whose pointer predates the CPU count: its later rows say "unknown", never a part.
+    unknown = _spec(tmp_path / "unknown", checkpoint_minutes=1e-9, resume=True)
+    shutil.copytree(killed.run_dir, unknown.run_dir)
+    old_pointer = {k: v for k, v in pointer.items() if k != "cpu_seconds"}
+    atomic_write_json(RunDir(unknown.run_dir).pointer_path, old_pointer)
+    assert execute_run(unknown).state == "done"
+    assert [r["cpu_seconds"] for r in read_jsonl(RunDir(unknown.run_dir).evals_path)[0]][1:] == [None]
+
+    # The CPU seconds before the kill carry over: set them far above anything measured here.
+    assert pointer["cpu_seconds"] > 0
+    before = pointer["cpu_seconds"] + 1000.0
+    atomic_write_json(run.pointer_path, {**pointer, "cpu_seconds": before})
+    cpu_clock = time.process_time()
     resumed = execute_run(dataclasses.replace(killed, resume=True))
+    used = time.process_time() - cpu_clock
     assert resumed.state == "done", resumed.error
     log = Path(killed.run_dir, "log.txt").read_text()
     assert f"resuming from env step {KILLED_AT}" in log
@@ -91,6 +107,8 @@ def test_a_run_killed_after_a_checkpoint_between_evaluations_resumes_exactly(
     # The interval's training seconds before the kill count in its metrics row after the resume.
     assert metrics[-1]["train_seconds"] >= pointer["seconds_since_eval"]
     assert read_json(run.pointer_path)["env_step"] == 600
+    assert 0 < rows[0]["cpu_seconds"] < before < rows[1]["cpu_seconds"] <= before + used
+    assert read_json(run.pointer_path)["cpu_seconds"] == rows[1]["cpu_seconds"]
 
     weights, reference_weights = _final_weights(killed), _final_weights(straight)
     assert weights.keys() == reference_weights.keys()
