@@ -60,3 +60,12 @@ def test_every_file_a_doc_links_exists(doc: str) -> None:
     links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text)
     missing = [link for link in links if "://" not in link and not (ROOT / "docs" / link).exists()]
     assert missing == [], f"docs/{doc} links files that do not exist: {missing}"
+
+
+@pytest.mark.parametrize("doc", ["README.md", *sorted(f"docs/{path.name}" for path in (ROOT / "docs").glob("*.md"))])
+def test_every_code_block_of_a_doc_closes(doc: str) -> None:
+    """A closing fence with text after it does not close (CommonMark): the prose below would
+    render as code, down to the next fence."""
+    fences = [line for line in (ROOT / doc).read_text(encoding="utf-8").splitlines() if line.lstrip().startswith("```")]
+    closing = fences[1::2]
+    assert len(fences) % 2 == 0 and all(line.strip() == "```" for line in closing), f"{doc}: {fences}"
