@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -128,12 +129,18 @@ def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str]) 
 
 
 def benchmark_argv(
-    args: argparse.Namespace, envs: list[str], seeds: int, out: Path, overrides: dict[str, str], resume: bool
+    args: argparse.Namespace,
+    envs: list[str],
+    seeds: Sequence[int],
+    out: Path,
+    overrides: dict[str, str],
+    resume: bool,
 ) -> list[str]:
-    """The disentanglement benchmark's arguments for ``ours`` at ``overrides`` on seeds 0 to
-    ``seeds`` - 1 of ``envs``, at this script's budget, without random-policy runs."""
+    """The disentanglement benchmark's arguments for ``ours`` at ``overrides`` on ``seeds`` of
+    ``envs``, at this script's budget, without random-policy runs."""
+    listed = ",".join(map(str, seeds)) + ","  # the trailing comma: one seed is a list, not a count
     return [
-        "--env", ",".join(envs), "--agents", "ours", "--seeds", str(seeds), "--steps", str(args.steps),
+        "--env", ",".join(envs), "--agents", "ours", "--seeds", listed, "--steps", str(args.steps),
         "--eval-every", str(args.eval_every), "--eval-episodes", str(args.eval_episodes),
         "--probe-episodes", str(args.probe_episodes), "--workers", "1", "--without-random", "--out", str(out),
         *(["--resume"] if resume else []),
@@ -143,7 +150,7 @@ def benchmark_argv(
 
 def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) -> dict:
     """One trial through the disentanglement benchmark (which prints its own table); its row."""
-    argv = benchmark_argv(args, [args.env], args.seed + 1, args.out / name, overrides, args.resume)
+    argv = benchmark_argv(args, [args.env], [args.seed], args.out / name, overrides, args.resume)
     code = disentanglement.main(argv)
     row = finished_row(args.out / name, args.env, args.seed, overrides)
     if code or row is None:
@@ -159,7 +166,7 @@ def confirm_best(args: argparse.Namespace, name: str) -> dict[str, dict[str, dic
         print(f"the best is {name}: its other seeds and tasks are the evidence set's runs", file=sys.stderr)
         return {}
     envs = [e.strip() for e in args.confirm_envs.split(",") if e.strip()]
-    argv = benchmark_argv(args, envs, args.confirm_seeds, args.out / name, TRIALS[name], resume=True)
+    argv = benchmark_argv(args, envs, range(args.confirm_seeds), args.out / name, TRIALS[name], resume=True)
     if args.confirm and disentanglement.main(argv):
         raise SystemExit(f"the confirmation of {name} did not finish (see {args.out / name})")
     rows: dict[str, dict[str, dict]] = {}
