@@ -336,7 +336,8 @@ def dmc_targets_table() -> str:
     result = _read("dmc_evidence_10k")
     rows = [list(row) for row in target_rows(result["envs"])]
     header = (
-        f"{TARGET_TASK}-diverse, mean over seeds 0-2, non-linear probe (the R2 targets: the best separating variant):"
+        f"{TARGET_TASK}-diverse, mean over seeds 0-2, non-linear probe (the R2 targets: the best separating "
+        "variant, each seed's R2 floored at 0 as in the separation):"
     )
     return "\n".join([header, "", *_rows(["target", "measured", "verdict"], rows), "",
                       _measured("dmc_evidence_10k", result)])  # fmt: skip

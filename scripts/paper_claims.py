@@ -83,39 +83,62 @@ CLAIMS = (
       for b in ("tia", "denoised-mdp", "ifactor", "dreamerv3")),
 )  # fmt: skip
 CLAIM_SEEDS, FURTHER_SEEDS = (0, 1, 2), (3, 4)
+CLAIM_TASKS = ("CheetahRun", "CartpoleSwingup")  # the paper's high-SNR and low-SNR diverse tasks
+TIE_RTOL = 1e-3  # values equal to about three significant digits (the tables' precision) are a tie
 
 
-def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable) -> str:
+def compare(low: float, high: float) -> str:
+    """``holds`` (low < high), ``opposite`` (low > high) or ``tie`` (equal to ``TIE_RTOL``: two
+    R2s floored at 0 on both sides, two constant-push policies' returns)."""
+    if abs(high - low) <= TIE_RTOL * max(abs(low), abs(high)):
+        return "tie"
+    return "holds" if low < high else "opposite"
+
+
+def _pairs(lows: dict[int, float], highs: dict[int, float], seeds: list[int]) -> str:
+    return ", ".join(f"seed {s}: {lows[s]:.3g} vs {highs[s]:.3g}" for s in seeds)
+
+
+def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable, tasks: tuple[str, ...] = CLAIM_TASKS) -> str:
     """What the runs say of ``left < right``, by the rule of the DMC evidence: supported only if
-    it holds on the mean of seeds 0-2 of every task and on seeds 3 and 4; contradicted if the
-    opposite holds on every task with seeds 0-2 complete; cannot tell at this budget if, seeds 0-2
-    complete, it holds on one task and not on another; else what is missing (with the seeds that
+    it holds on the mean of seeds 0-2 of every task of ``tasks`` and on each of seeds 3 and 4
+    there; contradicted if, seeds 0-2 complete on every task, the opposite holds on each; cannot
+    tell at this budget if, seeds 0-2 complete, it does not hold on some task (a tie, or the
+    opposite on another), or it fails on seed 3 or 4; else what is missing (with the values that
     are in)."""
-    holds, opposite, missing = [], [], []
-    complete = True
-    for env_id, env in envs.items():
-        task = task_of(env_id)
-        lows, highs = left(env), right(env)
+    by_task = {task_of(env_id): env for env_id, env in envs.items()}
+    said, missing, failed, outcomes = [], [], [], []
+    for task in tasks:
+        if task not in by_task:
+            missing.append(f"{task}: no runs")
+            continue
+        lows, highs = left(by_task[task]), right(by_task[task])
         seeds = [s for s in CLAIM_SEEDS if s in lows and s in highs]
         if len(seeds) < len(CLAIM_SEEDS):
-            complete = False
-            shown = ", ".join(f"seed {s}: {lows[s]:.3g} vs {highs[s]:.3g}" for s in seeds)
+            shown = _pairs(lows, highs, seeds)
             missing.append(f"{task}: {len(seeds)} of {len(CLAIM_SEEDS)} seeds" + (f" ({shown})" if shown else ""))
             continue
         low, high = np.mean([lows[s] for s in seeds]), np.mean([highs[s] for s in seeds])
-        (holds if low < high else opposite).append(f"{task}: {low:.3g} vs {high:.3g}")
+        outcome = compare(low, high)
+        outcomes.append(outcome)
+        words = {"holds": "holds on", "opposite": "opposite on", "tie": "equal on"}[outcome]
         further = [s for s in FURTHER_SEEDS if s in lows and s in highs]
-        if len(further) < len(FURTHER_SEEDS):
-            missing.append(f"{task}: seeds 3-4 not run")
-        elif not all(lows[s] < highs[s] for s in further):
-            missing.append(f"{task}: not on seeds 3-4")
-    if opposite and not holds and complete:
-        return "contradicted (" + "; ".join(opposite) + ")"
-    if holds and not opposite and not missing:
-        return "supported (" + "; ".join(holds) + ")"
-    said = [f"holds on {h}" for h in holds] + [f"opposite on {o}" for o in opposite]
-    if holds and opposite and complete:  # further seeds cannot make it hold on every task
-        return "cannot tell at this budget (" + "; ".join(said) + ")"
+        shown = f" ({_pairs(lows, highs, further)})" if further and outcome == "holds" else ""
+        said.append(f"{words} {task}: {low:.3g} vs {high:.3g}" + shown)
+        if outcome != "holds":  # the further seeds matter only where the claim holds
+            continue
+        absent = [str(s) for s in FURTHER_SEEDS if s not in further]
+        if absent:
+            missing.append(f"{task}: seed{'s' if len(absent) > 1 else ''} {', '.join(absent)} not run")
+        elif not all(compare(lows[s], highs[s]) == "holds" for s in further):
+            failed.append(f"{task}: not on each of seeds {', '.join(map(str, FURTHER_SEEDS))}")
+    complete = len(outcomes) == len(tasks)
+    if complete and all(o == "opposite" for o in outcomes):
+        return "contradicted (" + "; ".join(said) + ")"
+    if complete and (failed or any(o != "holds" for o in outcomes)):  # no further seed can make it hold
+        return "cannot tell at this budget (" + "; ".join([*said, *failed]) + ")"
+    if complete and not missing:
+        return "supported (" + "; ".join(s.removeprefix("holds on ") for s in said) + ")"
     return "cannot tell yet (" + "; ".join([*said, *missing]) + ")"
 
 
@@ -168,13 +191,18 @@ def best_separating_variant(env: dict) -> str | None:
 def target_rows(envs: dict[str, dict]) -> list[tuple[str, str, str]]:
     """(target, measured, verdict) per target on ``TARGET_TASK``: the probe targets of its best
     separating variant, then each agent's final return against the random policy's on the same
-    seeds. A verdict on fewer than seeds 0-2 says "so far"."""
-    env = next(e for env_id, e in envs.items() if task_of(env_id) == TARGET_TASK)
+    seeds. Each seed's R2 is floored at 0 before the mean, as in the separation: one seed's
+    large negative R2 (no information) must not hide what the others hold. A verdict on fewer
+    than seeds 0-2 says "so far"."""
+    env = next((e for env_id, e in envs.items() if task_of(env_id) == TARGET_TASK), {"runs": []})
     rows = []
     variant = best_separating_variant(env)
     for what, key, direction, threshold in PROBE_TARGETS:
         target = f"{what} {'≥' if direction == '>=' else '≤'} {threshold:g}"
-        found = _claim_seeds_mean(per_seed(env, agent=variant, key=key)) if variant else None
+        values = per_seed(env, agent=variant, key=key) if variant else {}
+        if "r2" in key:
+            values = {seed: max(value, 0.0) for seed, value in values.items()}
+        found = _claim_seeds_mean(values)
         if found is None:
             rows.append((target, "–", "no run yet"))
             continue

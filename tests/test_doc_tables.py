@@ -47,14 +47,18 @@ def test_every_result_file_says_where_it_came_from() -> None:
         assert {"command", "commit", "date", "machine", "versions"} <= set(result), path.name
 
 
-RESULT_TABLES = {
-    "env_speed": "env_speed_table",
-    "cold_start": "cold_start_table",
-    "robodesk_speed": "robodesk_speed_table",
-    "eval_speed": "eval_speed_table",
-    "agent_speed": "agent_speed_table",
-    "dmc_evidence_10k": "dmc_evidence_table",
-}
+RESULT_TABLES = (
+    ("env_speed", "env_speed_table"),
+    ("cold_start", "cold_start_table"),
+    ("robodesk_speed", "robodesk_speed_table"),
+    ("eval_speed", "eval_speed_table"),
+    ("agent_speed", "agent_speed_table"),
+    ("dmc_evidence_10k", "dmc_evidence_table"),
+    ("dmc_evidence_10k", "dmc_visibility_table"),
+    ("dmc_evidence_10k", "dmc_claims_table"),
+    ("dmc_evidence_10k", "dmc_targets_table"),
+    ("paper_objective_tuning", "paper_objective_table"),
+)
 
 
 def _scaled(value, factor: float):
@@ -68,7 +72,7 @@ def _scaled(value, factor: float):
     return value
 
 
-@pytest.mark.parametrize(("name", "generator"), list(RESULT_TABLES.items()))
+@pytest.mark.parametrize(("name", "generator"), RESULT_TABLES)
 def test_a_benchmarks_table_follows_its_measurements(
     name: str, generator: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -93,34 +97,59 @@ def _envs(values: dict[str, dict[int, tuple[float, float]]]) -> dict:
     return envs
 
 
+def _verdict(claims, envs: dict) -> str:
+    """``claim_verdict`` of "a's final return < b's" on the tasks One and Two."""
+    left, right = claims.value_of("a", "final_return"), claims.value_of("b", "final_return")
+    return claims.claim_verdict(envs, left, right, tasks=("One", "Two"))
+
+
 def test_a_claim_is_supported_only_on_both_tasks_and_the_further_seeds() -> None:
     claims = load_script("paper_claims")
-    left, right = claims.value_of("a", "final_return"), claims.value_of("b", "final_return")
     below = {s: (1.0, 2.0) for s in range(5)}
-    verdict = claims.claim_verdict
-    assert verdict(_envs({"X/One-v0": below, "X/Two-v0": below}), left, right).startswith("supported")
+    assert _verdict(claims, _envs({"X/One-v0": below, "X/Two-v0": below})) == (
+        "supported (One: 1 vs 2 (seed 3: 1 vs 2, seed 4: 1 vs 2); Two: 1 vs 2 (seed 3: 1 vs 2, seed 4: 1 vs 2))"
+    )
+    one_task = _verdict(claims, _envs({"X/One-v0": below}))
+    assert one_task.startswith("cannot tell yet") and "Two: no runs" in one_task
     three = {s: (1.0, 2.0) for s in range(3)}
-    assert "seeds 3-4 not run" in verdict(_envs({"X/One-v0": three, "X/Two-v0": below}), left, right)
+    assert "Two: seeds 3, 4 not run" in _verdict(claims, _envs({"X/One-v0": below, "X/Two-v0": three}))
+    assert "Two: seed 4 not run" in _verdict(claims, _envs({"X/One-v0": below, "X/Two-v0": {**three, 3: (1, 2)}}))
     above = {s: (3.0, 2.0) for s in range(3)}
-    assert verdict(_envs({"X/One-v0": above, "X/Two-v0": above}), left, right).startswith("contradicted")
-    mixed = verdict(_envs({"X/One-v0": below, "X/Two-v0": above}), left, right)
-    assert mixed == "cannot tell at this budget (holds on One: 1 vs 2; opposite on Two: 3 vs 2)"
-    half_in = verdict(_envs({"X/One-v0": below, "X/Two-v0": {0: (3.0, 2.0)}}), left, right)
+    assert _verdict(claims, _envs({"X/One-v0": above, "X/Two-v0": above})).startswith("contradicted")
+    mixed = _verdict(claims, _envs({"X/One-v0": below, "X/Two-v0": above}))
+    assert mixed == (
+        "cannot tell at this budget (holds on One: 1 vs 2 (seed 3: 1 vs 2, seed 4: 1 vs 2); opposite on Two: 3 vs 2)"
+    )
+    half_in = _verdict(claims, _envs({"X/One-v0": below, "X/Two-v0": {0: (3.0, 2.0)}}))
     assert half_in.startswith("cannot tell yet") and "Two: 1 of 3 seeds" in half_in
-    partial = verdict(_envs({"X/One-v0": {0: (1.0, 2.0)}, "X/Two-v0": below}), left, right)
+    partial = _verdict(claims, _envs({"X/One-v0": {0: (1.0, 2.0)}, "X/Two-v0": below}))
     assert "One: 1 of 3 seeds (seed 0: 1 vs 2)" in partial
+
+
+def test_a_tie_is_neither_side_of_a_claim() -> None:
+    """Two latents that hold nothing (separations floored at 0) or two constant-push policies'
+    returns: equal values contradict nothing and support nothing."""
+    claims = load_script("paper_claims")
+    below, tied = {s: (1.0, 2.0) for s in range(5)}, {s: (75.1980, 75.1988) for s in range(5)}
+    zeros = {s: (0.0, 0.0) for s in range(3)}
+    assert _verdict(claims, _envs({"X/One-v0": zeros, "X/Two-v0": zeros})) == (
+        "cannot tell at this budget (equal on One: 0 vs 0; equal on Two: 0 vs 0)"
+    )
+    assert _verdict(claims, _envs({"X/One-v0": below, "X/Two-v0": tied})).startswith("cannot tell at this budget")
+    assert claims.compare(75.1, 75.2) == "holds" and claims.compare(2.0, 1.0) == "opposite"
 
 
 def test_the_further_seeds_file_adds_its_runs_and_refuses_a_run_in_both() -> None:
     claims = load_script("paper_claims")
-    left, right = claims.value_of("a", "final_return"), claims.value_of("b", "final_return")
     three = {s: (1.0, 2.0) for s in range(3)}
     main = _envs({"X/One-v0": three, "X/Two-v0": three})
-    assert "seeds 3-4 not run" in claims.claim_verdict(main, left, right)
+    assert "seeds 3, 4 not run" in _verdict(claims, main)
     further = _envs({"X/One-v0": {3: (1.0, 2.0), 4: (1.0, 2.0)}, "X/Two-v0": {3: (1.0, 2.0), 4: (2.5, 2.0)}})
     merged = claims.with_further_seeds(main, further)
-    assert claims.claim_verdict(merged, left, right) == (
-        "cannot tell yet (holds on One: 1 vs 2; holds on Two: 1 vs 2; Two: not on seeds 3-4)"
+    # Failing on seed 4 is final: no run is missing that could change it.
+    assert _verdict(claims, merged) == (
+        "cannot tell at this budget (holds on One: 1 vs 2 (seed 3: 1 vs 2, seed 4: 1 vs 2); "
+        "holds on Two: 1 vs 2 (seed 3: 1 vs 2, seed 4: 2.5 vs 2); Two: not on each of seeds 3, 4)"
     )
     assert len(main["X/One-v0"]["runs"]) == 6  # the inputs are left as they were
     with pytest.raises(ValueError, match="X/One-v0: a seed 2, b seed 2 in both result files"):
@@ -156,6 +185,7 @@ def test_targets_follow_the_best_separating_variant_and_the_random_policy_on_the
         {"agent": "random", "seed": s, "state": "done", "final_return": 4.0 + 2 * s, "probe": {}} for s in range(3)
     ]
     rows = claims.target_rows({"X/CheetahRun-diverse-v0": {"runs": runs}, "X/Other-v0": {"runs": []}})
+    assert rows[1] == ("state from z ≤ 0.2 (`ours-separated`)", "0.00", "met so far (2 of 3 seeds)")
     assert rows[0] == ("state from s ≥ 0.6 (`ours-separated`)", "0.70", "met so far (2 of 3 seeds)")
     assert rows[2] == ("noise from z ≥ 0.6 (`ours-separated`)", "0.60", "met so far (2 of 3 seeds)")
     assert rows[4] == (
@@ -170,6 +200,18 @@ def test_targets_follow_the_best_separating_variant_and_the_random_policy_on_the
         "9.0 vs 5.0",
         "met so far (2 of 3 seeds)",
     )
+
+
+def test_a_targets_r2_is_floored_at_0_per_seed_before_the_mean() -> None:
+    """Two seeds with the state in z and one with none (R2 -3): the mean holds 0.6 of it, not -0.4."""
+    claims = load_script("paper_claims")
+    others = {"mlp_r2_state_from_s": 0.0, "mlp_r2_noise_from_z": 0.0, "mlp_r2_noise_from_s": 0.0}
+    probes = [{**others, "mlp_r2_state_from_z": value} for value in (0.9, 0.9, -3.0)]
+    runs = [
+        {"agent": "ours", "seed": s, "state": "done", "final_return": 0.0, "probe": p} for s, p in enumerate(probes)
+    ]
+    rows = claims.target_rows({"X/CheetahRun-diverse-v0": {"runs": runs}})
+    assert rows[1] == ("state from z ≤ 0.2 (`ours`)", "0.60", "not met")
 
 
 def test_the_best_trials_confirmation_is_a_row_per_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
