@@ -247,8 +247,9 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         _save_agent(run, learner, env_steps)
         if spec.probe_checkpoints:
             run.write_probe(_probe(learner, test_env, protocol, env_steps, logger), final=False)
+        # CPU seconds after the save: a run resumed from here counts it as one never stopped does.
         run.commit_checkpoint(
-            env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds, "cpu_seconds": record.cpu_seconds}
+            env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds, "cpu_seconds": cpu_so_far()}
         )
         saved_step, saved_clock = env_steps, time.perf_counter()
         logger.info("eval %d at %d env steps: mean %.3f (%s)", eval_index, env_steps, record.mean, record.returns)
@@ -269,10 +270,12 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     def between_evaluations(env_steps: int, learner: Any) -> bool:
         """A checkpoint at an episode end once ``checkpoint_minutes`` have passed since the last
         one, so a kill loses minutes, not an evaluation interval. The pointer's ``eval_index`` is
-        the last evaluation's (-1: none yet); the seconds trained since it carry over on resume."""
+        the last evaluation's (-1: none yet); the seconds trained since it carry over on resume.
+        None at the budget's last step: the final evaluation follows and checkpoints there, and
+        its save must not replace the folder a live pointer names."""
         nonlocal saved_step, saved_clock
         due = time.perf_counter() - saved_clock >= spec.checkpoint_minutes * 60
-        if not due or int(env_steps) <= saved_step:
+        if not due or int(env_steps) <= saved_step or int(env_steps) >= protocol.total_steps:
             return True
         _save_agent(run, learner, int(env_steps))
         extra = {

@@ -34,8 +34,8 @@ class Killed(BaseException):
 def _spec(root: Path, **fields: object) -> RunSpec:
     run_dir = RunDir.for_run(root, ENV_ID, "ours", 0).root
     return RunSpec(
-        env_id=ENV_ID, agent="ours", seed=0, protocol=PROTOCOL, run_dir=str(run_dir), agent_preset="debug",
-        overrides=OVERRIDES, progress=False, eval_workers=1, **fields,  # type: ignore[arg-type]
+        env_id=ENV_ID, agent="ours", seed=0, run_dir=str(run_dir), agent_preset="debug",
+        overrides=OVERRIDES, progress=False, eval_workers=1, **{"protocol": PROTOCOL, **fields},  # type: ignore[arg-type]
     )  # fmt: skip
 
 
@@ -85,13 +85,13 @@ def test_a_run_killed_after_a_checkpoint_between_evaluations_resumes_exactly(
     assert execute_run(unknown).state == "done"
     assert [r["cpu_seconds"] for r in read_jsonl(RunDir(unknown.run_dir).evals_path)[0]][1:] == [None]
 
-    # The CPU seconds before the kill carry over: set them far above anything measured here.
+    # The seconds before the kill carry over: the pointer's set far above anything measured here.
     assert pointer["cpu_seconds"] > 0
-    before = pointer["cpu_seconds"] + 1000.0
-    atomic_write_json(run.pointer_path, {**pointer, "cpu_seconds": before})
-    cpu_clock = time.process_time()
+    carried = {k: pointer[k] + 1000.0 for k in ("cpu_seconds", "elapsed_seconds", "seconds_since_eval")}
+    atomic_write_json(run.pointer_path, {**pointer, **carried})
+    cpu_clock, wall_clock = time.process_time(), time.perf_counter()
     resumed = execute_run(dataclasses.replace(killed, resume=True))
-    used = time.process_time() - cpu_clock
+    used, took = time.process_time() - cpu_clock, time.perf_counter() - wall_clock
     assert resumed.state == "done", resumed.error
     log = Path(killed.run_dir, "log.txt").read_text()
     assert f"resuming from env step {KILLED_AT}" in log
@@ -104,12 +104,36 @@ def test_a_run_killed_after_a_checkpoint_between_evaluations_resumes_exactly(
     reference_metrics, _ = read_jsonl(RunDir(straight.run_dir).metrics_path)
     losses = [{k: v for k, v in m.items() if "loss" in k} for m in metrics]
     assert losses == [{k: v for k, v in m.items() if "loss" in k} for m in reference_metrics] and losses[-1]
-    # The interval's training seconds before the kill count in its metrics row after the resume.
-    assert metrics[-1]["train_seconds"] >= pointer["seconds_since_eval"]
-    assert read_json(run.pointer_path)["env_step"] == 600
-    assert 0 < rows[0]["cpu_seconds"] < before < rows[1]["cpu_seconds"] <= before + used
-    assert read_json(run.pointer_path)["cpu_seconds"] == rows[1]["cpu_seconds"]
+    # The interval's training seconds before the kill count in its metrics row after the resume,
+    # the run's wall and CPU seconds in its evaluation row.
+    since, cpu = carried["seconds_since_eval"], carried["cpu_seconds"]
+    assert since < metrics[-1]["train_seconds"] <= since + took
+    elapsed = carried["elapsed_seconds"] + since  # up to the last evaluation, then since it
+    assert elapsed < rows[1]["elapsed_seconds"] <= elapsed + took
+    assert 0 < rows[0]["cpu_seconds"] <= pointer["cpu_seconds"] and cpu < rows[1]["cpu_seconds"] <= cpu + used
+    final = read_json(run.pointer_path)
+    assert final["env_step"] == 600 and rows[1]["cpu_seconds"] <= final["cpu_seconds"] <= cpu + used
 
     weights, reference_weights = _final_weights(killed), _final_weights(straight)
     assert weights.keys() == reference_weights.keys()
     assert all(torch.equal(weights[k], reference_weights[k]) for k in weights)
+
+
+def test_no_checkpoint_between_evaluations_at_the_budgets_last_step(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """650 env steps, evaluations at 300, 600 and the final 650: the episode end at 650 leaves the
+    checkpoint to the final evaluation, whose save would otherwise replace the folder the
+    between-evaluations pointer names (a kill in that save left no checkpoint to resume from)."""
+    commits: list[tuple[int, int]] = []
+    commit = RunDir.commit_checkpoint
+
+    def recorded(self: RunDir, env_step: int, eval_index: int, extra: dict) -> None:
+        commits.append((env_step, eval_index))
+        commit(self, env_step, eval_index, extra)
+
+    monkeypatch.setattr(RunDir, "commit_checkpoint", recorded)
+    spec = _spec(tmp_path, checkpoint_minutes=1e-9, protocol=dataclasses.replace(PROTOCOL, total_steps=650))
+    assert execute_run(spec).state == "done"
+    assert [c for c in commits if c[0] >= 600] == [(600, 1), (650, 2)]
+    assert (350, 0) in commits  # episode ends between evaluations did checkpoint
