@@ -274,6 +274,13 @@ def dmc_evidence_table() -> str:
         headers = ["agent", "seeds done", "final return", *(name for name, _, _ in EVIDENCE_COLUMNS), "minutes",
                    "CPU minutes"]  # fmt: skip
         lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+    counted = [r["cpu_seconds"] for env in result["envs"].values() for r in env["runs"]
+               if r["state"] == "done" and r.get("cpu_seconds") is not None]  # fmt: skip
+    finished = sum(r["state"] == "done" for env in result["envs"].values() for r in env["runs"])
+    if counted:
+        lines += ["", f"CPU time of the {len(counted)} of {finished} finished runs that counted it: "
+                  f"{sum(counted) / 3600:.1f} CPU-hours in all, {min(counted) / 60:.0f} to "
+                  f"{max(counted) / 60:.0f} CPU minutes a run."]  # fmt: skip
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)
 
