@@ -277,6 +277,25 @@ def main(argv: list[str] | None = None) -> int:
     return 1 if failed else 0
 
 
+def pixel_reference(out: Path, env_id: str, env_kwargs: dict, episodes: int) -> dict[str, float]:
+    """The probe from the observation's own pixels (``agents.probe.probe_pixels``) on the set's
+    test episodes, kept in ``<out>/<env>/pixel_reference.json`` (measured once per episode count)."""
+    from agents.probe import probe_pixels
+    from leaderboard.harness.factory import make_env
+    from noisy_control.fileio import atomic_write_json, read_json
+
+    path = RunDir.for_run(out, env_id, "random", 0).root.parents[1] / "pixel_reference.json"
+    if path.exists() and read_json(path).get("episodes") == float(max(episodes, 2)):
+        return read_json(path)
+    env = make_env(env_id, "test", None, env_kwargs)
+    try:
+        reference = probe_pixels(env, episodes=max(episodes, 2))
+    finally:
+        env.close()
+    atomic_write_json(path, reference)
+    return reference
+
+
 def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: list, out: Path) -> dict:
     """One env's table: the probes and final returns of its finished runs, and the diagnostics."""
     probes: dict[str, list[dict]] = {agent: [] for agent in agents}
@@ -297,6 +316,7 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
         + f"; runs in {out}"
     )
     specs, results = [spec for spec, _ in pairs], [result for _, result in pairs]
+    probes_done = any(result.state == "done" for result in results)
     runs = []
     for spec, result in pairs:
         run = RunDir(spec.run_dir)
@@ -320,6 +340,8 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
         "per_seed": probes,
         "returns": final_returns(specs, results),
         "diagnostics": diagnostics,
+        # Once a run is in: the fits from the frame itself, beside the latents' (what they could reach).
+        "pixel_reference": pixel_reference(out, env_id, env_kwargs, args.probe_episodes) if probes_done else {},
     }
 
 

@@ -274,6 +274,11 @@ def dmc_evidence_table() -> str:
         headers = ["agent", "seeds done", "final return", *(name for name, _, _ in EVIDENCE_COLUMNS), "minutes",
                    "CPU minutes"]  # fmt: skip
         lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+        if ref := env.get("pixel_reference"):
+            lines += ["", f"The same probes from the observation itself ({ref['pixel_features']:.0f} mean-pooled "
+                      f"pixels of one frame, {ref['episodes']:.0f} test episodes of uniformly random actions): "
+                      f"state {ref['mlp_r2_state_from_pixels']:.2f}, noise {ref['mlp_r2_noise_from_pixels']:.2f} "
+                      f"(linear: {ref['r2_state_from_pixels']:.2f}, {ref['r2_noise_from_pixels']:.2f})."]  # fmt: skip
     counted = [r["cpu_seconds"] for env in result["envs"].values() for r in env["runs"]
                if r["state"] == "done" and r.get("cpu_seconds") is not None]  # fmt: skip
     finished = sum(r["state"] == "done" for env in result["envs"].values() for r in env["runs"])

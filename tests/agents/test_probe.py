@@ -160,3 +160,30 @@ def test_the_mean_image_baselines_are_the_errors_of_a_fixed_template(monkeypatch
     assert lengths[0] > 2
     assert numbers["recon_mse_agent_from_mean_render"] == pytest.approx(odd * (1 - odd))
     assert numbers["recon_mse_video_from_mean_frame"] == 0.0
+
+
+def test_pooled_pixels_are_block_means_in_unit_range() -> None:
+    from agents.probe import pooled_pixels
+
+    frame = np.zeros((4, 4, 3), np.uint8)
+    frame[:2, :2, 0] = 255  # the top-left block, red only
+    frame[2:, 2:, 2] = [[51, 102], [153, 204]]  # the bottom-right block, blue: mean 127.5
+    pooled = pooled_pixels(frame[None], pool=2)
+    assert pooled.shape == (1, 12) and pooled.dtype == np.float32
+    blocks = pooled.reshape(2, 2, 3)
+    assert blocks[0, 0, 0] == 1.0 and blocks[1, 1, 2] == 0.5 and blocks.sum() == 1.5
+
+
+def test_the_pixel_reference_reads_the_dot_from_its_frame() -> None:
+    """On the synthetic env the dot and the target are drawn where the state says: one frame's
+    pooled pixels hold them (linear R2 measured 0.91 on these 6 episodes)."""
+    import gymnasium as gym
+
+    import noisy_control  # noqa: F401  (registers the IDs)
+    from agents.probe import probe_pixels
+
+    env = gym.make("NoisySynthetic/Dot-diverse-v0", split="test")
+    reference = probe_pixels(env, episodes=6)
+    assert reference["r2_state_from_pixels"] > 0.85
+    assert {"mlp_r2_state_from_pixels", "r2_noise_from_pixels", "mlp_r2_noise_from_pixels"} <= set(reference)
+    assert (reference["episodes"], reference["fit_episodes"], reference["pixel_features"]) == (6.0, 4.0, 192.0)
