@@ -278,7 +278,8 @@ def dmc_evidence_table() -> str:
             lines += ["", f"The same probes from the observation itself ({ref['pixel_features']:.0f} mean-pooled "
                       f"pixels of one frame, {ref['episodes']:.0f} test episodes of uniformly random actions): "
                       f"state {ref['mlp_r2_state_from_pixels']:.2f}, noise {ref['mlp_r2_noise_from_pixels']:.2f} "
-                      f"(linear: {ref['r2_state_from_pixels']:.2f}, {ref['r2_noise_from_pixels']:.2f})."]  # fmt: skip
+                      f"(linear: {ref['r2_state_from_pixels']:.2f}, {ref['r2_noise_from_pixels']:.2f}); "
+                      f"{_best_latents(env)}."]  # fmt: skip
     counted = [r["cpu_seconds"] for env in result["envs"].values() for r in env["runs"]
                if r["state"] == "done" and r.get("cpu_seconds") is not None]  # fmt: skip
     finished = sum(r["state"] == "done" for env in result["envs"].values() for r in env["runs"])
@@ -288,6 +289,26 @@ def dmc_evidence_table() -> str:
                   f"{max(counted) / 60:.0f} CPU minutes a run."]  # fmt: skip
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)
+
+
+def _best_latents(env: dict) -> str:
+    """The highest mean non-linear R2 of the state and of the noise over the agents and latents of
+    one env's finished runs (mean over each agent's seeds), with the agent and latent it is from."""
+    from leaderboard.metrics import mean_std
+
+    best = []
+    for target in ("state", "noise"):
+        means = {}
+        for agent in dict.fromkeys(run["agent"] for run in env["runs"]):
+            probes = [r["probe"] for r in env["runs"] if r["agent"] == agent and r["state"] == "done"]
+            for part in ("s", "z"):
+                values = [p[key] for p in probes if isinstance(p.get(key := f"mlp_r2_{target}_from_{part}"), float)]
+                if values:
+                    means[(agent, part)] = mean_std(np.asarray(values))[0]
+        if means:
+            (agent, part), value = max(means.items(), key=lambda item: item[1])
+            best.append(f"{target} {value:.2f} (`{agent}`, {part})")
+    return "the highest of an agent's latent above (mean over its seeds): " + ", ".join(best)
 
 
 def dmc_visibility_table() -> str:
