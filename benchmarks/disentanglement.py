@@ -97,7 +97,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--probe-missing",
         action="store_true",
         help="train nothing: probe only the finished runs whose probe.json lacks the reconstruction numbers "
-        "(and add to the others only the reconstruction numbers they lack)",
+        "or is of another step or another --probe-episodes (and add to the others only the reconstruction "
+        "numbers they lack)",
     )
     p.add_argument(
         "--without-random", action="store_true", help="no random-policy runs beside the agents (no learning check)"
@@ -237,10 +238,8 @@ def main(argv: list[str] | None = None) -> int:
             pointer = run.read_checkpoint() if run.config_path.exists() else None
             done = pointer is not None and int(pointer["env_step"]) >= args.steps
             probe = run.read_probe() if done else None
-            has_numbers = probe is not None and (not probe.get("supported") or "recon_mse_observation" in probe)
-            same_step = probe is not None and probe.get("env_step") == int(pointer["env_step"])
-            if done and (args.reprobe or not has_numbers or not same_step):
-                probe_run_dir(run, args.probe_episodes, 12345, None)
+            if done and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
+                probe_run_dir(run, max(args.probe_episodes, 2), 12345, None)
             elif done and probe.get("supported") and not ADDED_NUMBERS.issubset(probe):
                 add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
@@ -275,6 +274,22 @@ def main(argv: list[str] | None = None) -> int:
             for name, values in report["diagnostics"].items():
                 print(f"diagnostics {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in values.items()))
     return 1 if failed else 0
+
+
+def stale_probe(probe: dict | None, env_step: int, episodes: int) -> bool:
+    """Whether a finished run's ``probe.json`` must be fitted again for ``--probe-missing``: none
+    yet, of an older checkpoint, without the reconstruction numbers, or on another number of
+    episodes than asked (the probe's R2s depend on it: fewer episodes, fewer videos to fit on).
+    Runs without a world model (``supported: false``) have nothing to fit."""
+    if probe is None:
+        return True
+    if not probe.get("supported"):
+        return False
+    return (
+        probe.get("env_step") != env_step
+        or "recon_mse_observation" not in probe
+        or probe.get("episodes") != float(max(episodes, 2))
+    )
 
 
 def pixel_reference(out: Path, env_id: str, env_kwargs: dict, episodes: int) -> dict[str, float]:
