@@ -179,16 +179,11 @@ def pooled_pixels(obs: np.ndarray, pool: int = PIXEL_POOL) -> np.ndarray:
     return (blocks.mean(axis=(-4, -2)) / 255.0).reshape(*lead, -1).astype(np.float32)
 
 
-def probe_pixels(env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = 12345) -> dict[str, float]:
-    """The probe's reference: the same fits, from the observation's own pooled pixels (one frame,
-    no memory, ``pooled_pixels``) instead of a latent, on ``episodes`` episodes of uniformly
-    random actions (reset seeds ``seed + e``, as ``probe_agent``'s; actions from a generator of
-    ``seed``). What a latent holding the frame as it is would give: an upper reference for the
-    noise (the background is in the frame), none for the state (velocities are not in one frame).
-
-    Keys as ``probe_agent``'s with the part ``pixels`` (``r2_noise_from_pixels`` ...), and
-    ``episodes``, ``fit_episodes``, ``pixel_features``.
-    """
+def collect_pixel_episodes(env: Any, episodes: int, seed: int = 12345) -> dict[str, np.ndarray]:
+    """``episodes`` episodes of uniformly random actions (reset seeds ``seed + e``, as
+    ``probe_agent``'s; actions from one generator of ``seed``, so the first n episodes of a longer
+    collection are those of a collection of n): pooled pixels (E, T, F), state (E, T, S) and
+    noise (E, T, K) of every step."""
     rng = np.random.default_rng(seed)
     data: dict[str, list[np.ndarray]] = {"pixels": [], "state": [], "noise": []}
     for e in range(episodes):
@@ -207,14 +202,20 @@ def probe_pixels(env: Any, episodes: int = 20, train_fraction: float = 0.7, seed
         for key in data:
             data[key].append(np.stack(rows[key]))
     length = min(len(x) for x in data["pixels"])
-    arrays = {key: np.stack([x[:length] for x in values]) for key, values in data.items()}
+    return {key: np.stack([x[:length] for x in values]) for key, values in data.items()}
+
+
+def fit_pixels(data: dict[str, np.ndarray], train_fraction: float = 0.7) -> dict[str, float]:
+    """The probe's fits from the pooled pixels of ``collect_pixel_episodes`` to the state and the
+    noise, on the first ``train_fraction`` of the episodes, scored on the rest."""
+    episodes = len(data["pixels"])
     split = max(1, round(train_fraction * episodes))
     if split >= episodes:
         raise ValueError(f"need at least 2 episodes to hold some out (got {episodes})")
     result: dict[str, float] = {}
-    x = arrays["pixels"]
+    x = data["pixels"]
     for target in ("state", "noise"):
-        y = arrays[target]
+        y = data[target]
         if y.shape[-1] == 0:
             continue
         flat = [a.reshape(-1, a.shape[-1]) for a in (x[:split], y[:split], x[split:], y[split:])]
@@ -222,6 +223,19 @@ def probe_pixels(env: Any, episodes: int = 20, train_fraction: float = 0.7, seed
             result[f"{prefix}{target}_from_pixels"], _ = probe_r2(*flat, kind=kind)
     result.update(episodes=float(episodes), fit_episodes=float(split), pixel_features=float(x.shape[-1]))
     return result
+
+
+def probe_pixels(env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = 12345) -> dict[str, float]:
+    """The probe's reference: the same fits, from the observation's own pooled pixels (one frame,
+    no memory, ``pooled_pixels``) instead of a latent, on ``episodes`` episodes of uniformly
+    random actions (``collect_pixel_episodes``). What a latent holding the frame as it is would
+    give: an upper reference for the noise (the background is in the frame), none for the state
+    (velocities are not in one frame).
+
+    Keys as ``probe_agent``'s with the part ``pixels`` (``r2_noise_from_pixels`` ...), and
+    ``episodes``, ``fit_episodes``, ``pixel_features``.
+    """
+    return fit_pixels(collect_pixel_episodes(env, episodes, seed), train_fraction)
 
 
 def supports_probe(agent: Any) -> bool:

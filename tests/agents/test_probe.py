@@ -187,3 +187,16 @@ def test_the_pixel_reference_reads_the_dot_from_its_frame() -> None:
     assert reference["r2_state_from_pixels"] > 0.85
     assert {"mlp_r2_state_from_pixels", "r2_noise_from_pixels", "mlp_r2_noise_from_pixels"} <= set(reference)
     assert (reference["episodes"], reference["fit_episodes"], reference["pixel_features"]) == (6.0, 4.0, 192.0)
+
+
+def test_the_first_episodes_of_a_longer_pixel_collection_are_those_of_a_shorter_one() -> None:
+    """The probe-episodes benchmark fits on prefixes of one collection: each prefix must be the
+    collection of that many episodes."""
+    import gymnasium as gym
+
+    import noisy_control  # noqa: F401  (registers the IDs)
+    from agents.probe import collect_pixel_episodes
+
+    env = gym.make("NoisySynthetic/Dot-diverse-v0", split="test", episode_length=40)
+    short, long = collect_pixel_episodes(env, 2), collect_pixel_episodes(env, 3)
+    assert all(np.array_equal(short[key], long[key][:2]) for key in short) and len(long["pixels"]) == 3
