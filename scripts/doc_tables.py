@@ -311,6 +311,23 @@ def _best_latents(env: dict) -> str:
     return "the highest of an agent's latent above (mean over its seeds): " + ", ".join(best)
 
 
+def probe_episodes_table() -> str:
+    """Per task and number of episodes of ``probe_episodes.json``: the probe's R2s from the
+    observation's own pixels (``benchmarks/probe_episodes.py``)."""
+    result = _read("probe_episodes")
+    lines = ["| task | probe episodes (fitted on) | noise | noise, linear | state | state, linear |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for env_id, env in result["envs"].items():
+        for n, fit in env["fits"].items():
+            lines.append(
+                f"| `{env_id}` | {n} ({fit['fit_episodes']:.0f}) | {fit['mlp_r2_noise_from_pixels']:.2f} | "
+                f"{fit['r2_noise_from_pixels']:.2f} | {fit['mlp_r2_state_from_pixels']:.2f} | "
+                f"{fit['r2_state_from_pixels']:.2f} |"
+            )
+    lines += ["", _measured("probe_episodes", result)]
+    return "\n".join(lines)
+
+
 def dmc_visibility_table() -> str:
     """Per paper task and world-model agent of ``dmc_evidence_10k.json``: how much of the frame the
     agent's own policy leaves in view on the reconstruction episodes (non-background pixels, mean
@@ -465,6 +482,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "agent speed"): agent_speed_table,
     ("docs/agents.md", "dmc evidence"): dmc_evidence_table,
     ("docs/agents.md", "dmc visibility"): dmc_visibility_table,
+    ("docs/agents.md", "probe episodes"): probe_episodes_table,
     ("docs/agents.md", "dmc claims"): dmc_claims_table,
     ("docs/agents.md", "dmc targets"): dmc_targets_table,
     ("docs/agents.md", "paper objective"): paper_objective_table,

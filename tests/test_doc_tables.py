@@ -58,6 +58,7 @@ RESULT_TABLES = (
     ("dmc_evidence_10k", "dmc_claims_table"),
     ("dmc_evidence_10k", "dmc_targets_table"),
     ("paper_objective_tuning", "paper_objective_table"),
+    ("probe_episodes", "probe_episodes_table"),
 )
 
 
