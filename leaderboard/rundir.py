@@ -43,10 +43,12 @@ from noisy_control.fileio import (
 )
 
 # Keys of config.json (dotted paths) that may differ between invocations of the same experiment:
-# where and when it ran, and the protocol's defaults for a set of runs (how many seeds, which envs
-# when none is named), which decide nothing of one run.
+# where and when it ran, the protocol's defaults for a set of runs (how many seeds, which envs
+# when none is named), which decide nothing of one run, and the final probe's episode count, which
+# decides no training step (probe.json records the count it was fitted on).
 VOLATILE_KEYS: frozenset[str] = frozenset({
     "created", "package_version", "git_commit", "host", "resumed", "protocol.seeds", "protocol.default_envs",
+    "protocol.probe_episodes",
 })  # fmt: skip
 
 

@@ -47,6 +47,9 @@ def test_config_difference_ignores_volatile_keys() -> None:
     one, three = ({**a, "protocol": {"total_steps": 10, "seeds": n, "default_envs": []}} for n in (1, 3))
     assert config_difference(one, {**three, "protocol": {**three["protocol"], "default_envs": ["X-v0"]}}) == ""
     assert config_difference({**a, "seeds": 1}, {**a, "seeds": 3}) == "seeds: 1 != 3"
+    # Nor does the final probe's episode count decide a training step: a run goes on probed on more.
+    ten, thirty = ({**a, "protocol": {"total_steps": 10, "probe_episodes": n}} for n in (10, 30))
+    assert config_difference(ten, thirty) == ""
 
 
 def test_prepare_refuses_other_config_and_existing_results(tmp_path: Path) -> None:
