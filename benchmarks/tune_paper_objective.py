@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import disentanglement  # the benchmark beside this file
 
 from agents.probe import ADDED_NUMBERS
-from leaderboard.probe_cli import add_reconstruction_numbers
+from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 from leaderboard.rundir import RunDir
 
 # name -> the paper's knobs it sets on top of ``ours``'s debug preset (alpha weight 1, beta 0.25,
@@ -97,7 +97,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--steps", type=int, default=10_000)
     p.add_argument("--eval-every", type=int, default=5_000)
     p.add_argument("--eval-episodes", type=int, default=10)
-    p.add_argument("--probe-episodes", type=int, default=10)
+    p.add_argument("--probe-episodes", type=int, default=30, help="every row's probe is on this many (refitted)")
     p.add_argument("--trials", default=",".join(TRIALS), help="comma-separated trial names")
     p.add_argument("--out", type=Path, required=True, help="one folder per trial goes here")
     p.add_argument("--resume", action="store_true")
@@ -115,13 +115,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str]) -> dict | None:
+def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str], episodes: int) -> dict | None:
     """The row of ``ours``'s finished run of ``seed`` under ``root``: its knobs, final return and
-    probe (per-dimension R2s left out); None while the run has no final evaluation and probe."""
+    probe (per-dimension R2s left out), the probe fitted again first where it was fitted on another
+    number of episodes than ``episodes`` (trials compare on one probe); None while the run has no
+    final evaluation and probe."""
     run = RunDir.for_run(root, env_id, "ours", seed)
     evals, probe = run.read_evals()[0], run.read_probe()
     if not evals or not probe:
         return None
+    if probe.get("supported") and probe.get("episodes") != float(max(episodes, 2)):
+        probe = probe_run_dir(run, max(episodes, 2), 12345, None)
     if probe.get("supported") and "recon_mse_observation" in probe and not ADDED_NUMBERS.issubset(probe):
         probe = add_reconstruction_numbers(run)  # numbers added to the probe since the run finished
     probe = {k: v for k, v in probe.items() if not k.startswith("dims_")}
@@ -152,7 +156,7 @@ def run_trial(args: argparse.Namespace, name: str, overrides: dict[str, str]) ->
     """One trial through the disentanglement benchmark (which prints its own table); its row."""
     argv = benchmark_argv(args, [args.env], [args.seed], args.out / name, overrides, args.resume)
     code = disentanglement.main(argv)
-    row = finished_row(args.out / name, args.env, args.seed, overrides)
+    row = finished_row(args.out / name, args.env, args.seed, overrides, args.probe_episodes)
     if code or row is None:
         raise SystemExit(f"trial {name} did not finish (see {args.out / name})")
     return row
@@ -172,7 +176,7 @@ def confirm_best(args: argparse.Namespace, name: str) -> dict[str, dict[str, dic
     rows: dict[str, dict[str, dict]] = {}
     for env_id in envs:
         for seed in range(args.confirm_seeds):
-            row = finished_row(args.out / name, env_id, seed, TRIALS[name])
+            row = finished_row(args.out / name, env_id, seed, TRIALS[name], args.probe_episodes)
             if row is not None:
                 rows.setdefault(env_id, {})[str(seed)] = row
     return rows
@@ -185,7 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         raise SystemExit(f"unknown trial(s) {', '.join(unknown)}; choose from {', '.join(TRIALS)}")
     rows = {}
-    baseline = finished_row(args.baseline_runs, args.env, args.seed, {}) if args.baseline_runs else None
+    baseline = (
+        finished_row(args.baseline_runs, args.env, args.seed, {}, args.probe_episodes) if args.baseline_runs else None
+    )
     if baseline is not None:
         run_dir = RunDir.for_run(args.baseline_runs, args.env, "ours", args.seed).root
         rows["ours (paper: alpha 1, beta 0.25)"] = {**baseline, "run_dir": str(run_dir)}

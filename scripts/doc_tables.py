@@ -415,8 +415,8 @@ def paper_objective_table() -> str:
     result = _read("paper_objective_tuning")
     settings, borrowed = result["settings"], set(result.get("borrowed", []))
     lines = [
-        f"`{settings['env']}`, seed {settings['seed']}, {settings['steps']} env steps, `debug` preset; best of the "
-        f"paper's knobs alone: `{result['best']}`.",
+        f"`{settings['env']}`, seed {settings['seed']}, {settings['steps']} env steps, `debug` preset, probes on "
+        f"{settings['probe_episodes']} test episodes; best of the paper's knobs alone: `{result['best']}`.",
         "",
     ]
     rows = []
