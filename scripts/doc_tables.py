@@ -287,6 +287,12 @@ def dmc_evidence_table() -> str:
         lines += ["", f"CPU time of the {len(counted)} of {finished} finished runs that counted it: "
                   f"{sum(counted) / 3600:.1f} CPU-hours in all, {min(counted) / 60:.0f} to "
                   f"{max(counted) / 60:.0f} CPU minutes a run."]  # fmt: skip
+    probing = [r["probe"]["probe_cpu_seconds"] / 60 for env in result["envs"].values() for r in env["runs"]
+               if r["state"] == "done" and isinstance(r["probe"].get("probe_cpu_seconds"), float)]  # fmt: skip
+    if probing:
+        lines += ["", f"The probe of a finished run ({settings['probe_episodes']} episodes, the reconstruction "
+                  f"numbers and the grid; {len(probing)} runs that counted it): {min(probing):.1f} to "
+                  f"{max(probing):.1f} CPU minutes."]  # fmt: skip
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)
 

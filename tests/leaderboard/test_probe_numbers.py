@@ -61,3 +61,21 @@ def test_a_probe_of_another_step_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="step 5000, the newest checkpoint of 0"):
         add_reconstruction_numbers(run)
     assert "recon_foreground_share" not in run.read_probe()
+
+
+def test_a_probe_of_a_run_records_what_it_cost(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The probe's wall and CPU seconds land in probe.json (its fits are tested in tests/agents)."""
+    from agents import probe
+    from leaderboard.probe_cli import probe_run_dir
+
+    def fitted(agent, env, episodes, seed):  # stands for the fits: CPU time that must be counted
+        sum(i * i for i in range(2_000_000))
+        return {"episodes": float(episodes)}
+
+    monkeypatch.setattr(probe, "probe_agent", fitted)
+    monkeypatch.setattr(probe, "reconstruction_numbers", lambda agent, env: {})
+    monkeypatch.setattr(probe, "reconstruction_grid", lambda agent, env, out, seed: None)
+    run = _probed_run(tmp_path, probe_step=0)
+    row = probe_run_dir(run, episodes=8, seed=12345, grid=None)
+    assert run.read_probe() == row and row["episodes"] == 8.0
+    assert row["probe_cpu_seconds"] > 0.01 and row["probe_cpu_seconds"] <= row["probe_seconds"] * 1.5
