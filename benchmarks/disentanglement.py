@@ -96,9 +96,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--probe-missing",
         action="store_true",
-        help="train nothing: probe only the finished runs whose probe.json lacks the reconstruction numbers "
-        "or is of another step or another --probe-episodes (and add to the others only the reconstruction "
-        "numbers they lack)",
+        help="train nothing: probe only the finished runs whose probe.json is of another step or another "
+        "--probe-episodes (and add to the others only the reconstruction numbers they lack)",
     )
     p.add_argument(
         "--without-random", action="store_true", help="no random-policy runs beside the agents (no learning check)"
@@ -227,6 +226,8 @@ def main(argv: list[str] | None = None) -> int:
     specs.sort(key=lambda spec: spec.seed)
     if args.reprobe or args.probe_missing:
         from agents.probe import ADDED_NUMBERS
+
+        reconstruction_keys = ADDED_NUMBERS | {"recon_mse_observation"}
         from leaderboard.harness.workers import RunResult
         from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 
@@ -240,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
             probe = run.read_probe() if done else None
             if done and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
                 probe_run_dir(run, max(args.probe_episodes, 2), 12345, None)
-            elif done and probe.get("supported") and not ADDED_NUMBERS.issubset(probe):
+            elif done and probe.get("supported") and not reconstruction_keys.issubset(probe):
                 add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:
@@ -278,18 +279,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def stale_probe(probe: dict | None, env_step: int, episodes: int) -> bool:
     """Whether a finished run's ``probe.json`` must be fitted again for ``--probe-missing``: none
-    yet, of an older checkpoint, without the reconstruction numbers, or on another number of
-    episodes than asked (the probe's R2s depend on it: fewer episodes, fewer videos to fit on).
-    Runs without a world model (``supported: false``) have nothing to fit."""
+    yet, of an older checkpoint, or on another number of episodes than asked (the probe's R2s
+    depend on it: fewer episodes, fewer videos to fit on). Reconstruction numbers it lacks are
+    added without a refit. Runs without a world model (``supported: false``) have nothing to fit."""
     if probe is None:
         return True
     if not probe.get("supported"):
         return False
-    return (
-        probe.get("env_step") != env_step
-        or "recon_mse_observation" not in probe
-        or probe.get("episodes") != float(max(episodes, 2))
-    )
+    return probe.get("env_step") != env_step or probe.get("episodes") != float(max(episodes, 2))
 
 
 def pixel_reference(out: Path, env_id: str, env_kwargs: dict, episodes: int) -> dict[str, float]:

@@ -25,11 +25,12 @@ def test_figures_are_drawn_from_the_runs_folder_into_the_given_folder(
     assert script.main(argv[:-2]) == 1 and len(drawn) == 1  # without the flag: no figures
 
 
-def test_probe_missing_fits_again_a_probe_of_another_step_episode_count_or_without_the_numbers() -> None:
+def test_probe_missing_fits_again_a_probe_of_another_step_or_episode_count() -> None:
     stale = load_benchmark("disentanglement").stale_probe
     probe = {"supported": True, "env_step": 100, "episodes": 30.0, "recon_mse_observation": 0.1}
     assert not stale(probe, 100, 30)
     assert stale(None, 100, 30) and stale(probe, 200, 30) and stale(probe, 100, 10)
-    assert stale({k: v for k, v in probe.items() if k != "recon_mse_observation"}, 100, 30)
+    # Without the reconstruction numbers: they are added, the fits stand.
+    assert not stale({k: v for k, v in probe.items() if k != "recon_mse_observation"}, 100, 30)
     assert not stale({"supported": False, "env_step": 50}, 100, 10)  # no world model: nothing to fit
     assert not stale({**probe, "episodes": 2.0}, 100, 1)  # the probe holds out episodes: 2 at least
