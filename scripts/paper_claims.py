@@ -182,10 +182,22 @@ def _so_far(met: bool, seeds: list[int]) -> str:
 
 
 def best_separating_variant(env: dict) -> str | None:
-    """The variant of ``PAPER_VARIANTS`` with the highest mean separation over the seeds 0-2 in
-    (None before any)."""
-    means = {a: m[0] for a in PAPER_VARIANTS if (m := _claim_seeds_mean(separation(env, agent=a)))}
-    return max(means, key=means.get) if means else None
+    """The variant of ``PAPER_VARIANTS`` with the highest mean separation over the seeds of 0-2
+    that every variant with a run has (so a seed one variant lacks cannot decide), or over each
+    one's own seeds when they share none (None before any run)."""
+    by_variant = {}
+    for agent in PAPER_VARIANTS:
+        values = {seed: value for seed, value in separation(env, agent=agent).items() if seed in CLAIM_SEEDS}
+        if values:
+            by_variant[agent] = values
+    if not by_variant:
+        return None
+    shared = set.intersection(*(set(values) for values in by_variant.values()))
+    means = {
+        agent: float(np.mean([v for seed, v in values.items() if seed in shared or not shared]))
+        for agent, values in by_variant.items()
+    }
+    return max(means, key=means.get)
 
 
 def target_rows(envs: dict[str, dict]) -> list[tuple[str, str, str]]:

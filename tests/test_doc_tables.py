@@ -232,3 +232,20 @@ def test_the_best_trials_confirmation_is_a_row_per_env(tmp_path: Path, monkeypat
     row = "| `X/One-v0` | 0, 1 | 0.60 ± 0.14 | 0.10 ± 0.00 | 0.70 ± 0.00 | 0.00 ± 0.00 | 0.40 ± 0.00 | – | – | – | – "
     row += "| 15.0 ± 7.1 |"
     assert row in table
+
+
+def test_the_best_separating_variant_is_chosen_on_the_seeds_every_variant_has() -> None:
+    """A seed one variant lacks cannot decide: on seeds 0 and 1 `ours-separated` separates better,
+    though `ours`'s seed 2 lifts its own mean above it."""
+    claims = load_script("paper_claims")
+
+    def run(agent: str, seed: int, state_from_s: float) -> dict:
+        probe = {"mlp_r2_state_from_s": state_from_s, "mlp_r2_state_from_z": 0.0, "mlp_r2_noise_from_z": 0.0,
+                 "mlp_r2_noise_from_s": 0.0}  # fmt: skip
+        return {"agent": agent, "seed": seed, "state": "done", "final_return": 0.0, "probe": probe}
+
+    runs = [run("ours", 0, 0.4), run("ours", 1, 0.4), run("ours", 2, 1.0)]
+    runs += [run("ours-separated", 0, 0.5), run("ours-separated", 1, 0.5)]
+    assert claims.best_separating_variant({"runs": runs}) == "ours-separated"
+    assert claims.best_separating_variant({"runs": runs[:3]}) == "ours"
+    assert claims.best_separating_variant({"runs": []}) is None
