@@ -151,21 +151,62 @@ def probe_agent(
     names = list(agent.world_model.probe_parts)
     if swap_latents and len(parts) == 2:
         parts = parts[::-1]
+    split = _held_out_split(episodes, train_fraction)
+    result = _fit_targets(dict(zip(names, parts, strict=True)), data, split)
+    result.update(episodes=float(episodes), steps=float(data["obs"].shape[1]), fit_episodes=float(split))
+    return result
+
+
+MIN_PROBE_EPISODES = 2  # the probe holds episodes out: one at least to fit on, one to score on
+
+
+def probe_episode_count(requested: int) -> int:
+    """The episodes a probe asked for ``requested`` runs on (``MIN_PROBE_EPISODES`` at least)."""
+    return max(requested, MIN_PROBE_EPISODES)
+
+
+def probed_on(row: dict[str, Any], requested: int) -> bool:
+    """Whether a ``probe.json`` row was fitted on the episodes a probe asked for ``requested`` runs on."""
+    return row.get("episodes") == float(probe_episode_count(requested))
+
+
+def _held_out_split(episodes: int, train_fraction: float) -> int:
+    """How many of the first episodes the probe fits on (the others are scored)."""
     split = max(1, round(train_fraction * episodes))
     if split >= episodes:
         raise ValueError(f"need at least 2 episodes to hold some out (got {episodes})")
-    result: dict[str, float] = {}
+    return split
+
+
+def _fit_targets(features: dict[str, np.ndarray], data: dict[str, np.ndarray], split: int) -> dict[str, Any]:
+    """Both probes from each part's features (E, T, F) to ``data``'s state and noise (E, T, K),
+    fitted on the first ``split`` episodes: ``{r2_,mlp_r2_}{target}_from_{part}`` and their
+    ``dims_`` (targets with no dims skipped)."""
+    result: dict[str, Any] = {}
     for target in ("state", "noise"):
         y = data[target]
         if y.shape[-1] == 0:
             continue
-        for name, x in zip(names, parts, strict=True):
+        for name, x in features.items():
             flat = [a.reshape(-1, a.shape[-1]) for a in (x[:split], y[:split], x[split:], y[split:])]
             for prefix, kind in (("r2_", "linear"), ("mlp_r2_", "mlp")):
                 key = f"{prefix}{target}_from_{name}"
                 result[key], result[f"dims_{key}"] = probe_r2(*flat, kind=kind)
-    result.update(episodes=float(episodes), steps=float(data["obs"].shape[1]), fit_episodes=float(split))
     return result
+
+
+def probe_with_cost(agent: Any, env: Any, episodes: int, seed: int = 12345, grid: Path | None = None) -> dict[str, Any]:
+    """``probe_agent`` and ``reconstruction_numbers`` (and the grid into ``grid``), with what they
+    cost: ``probe_seconds`` (wall) and ``probe_cpu_seconds`` (this process)."""
+    import time
+
+    start, cpu_start = time.perf_counter(), time.process_time()
+    numbers = probe_agent(agent, env, episodes=episodes, seed=seed)
+    numbers.update(reconstruction_numbers(agent, env))
+    if grid is not None:
+        reconstruction_grid(agent, env, grid, seed=seed)
+    numbers.update(probe_seconds=time.perf_counter() - start, probe_cpu_seconds=time.process_time() - cpu_start)
+    return numbers
 
 
 PIXEL_POOL = 4  # mean-pooled blocks of 4x4 pixels: 64x64x3 -> 16x16x3 = 768 features
@@ -209,19 +250,10 @@ def fit_pixels(data: dict[str, np.ndarray], train_fraction: float = 0.7) -> dict
     """The probe's fits from the pooled pixels of ``collect_pixel_episodes`` to the state and the
     noise, on the first ``train_fraction`` of the episodes, scored on the rest."""
     episodes = len(data["pixels"])
-    split = max(1, round(train_fraction * episodes))
-    if split >= episodes:
-        raise ValueError(f"need at least 2 episodes to hold some out (got {episodes})")
-    result: dict[str, float] = {}
-    x = data["pixels"]
-    for target in ("state", "noise"):
-        y = data[target]
-        if y.shape[-1] == 0:
-            continue
-        flat = [a.reshape(-1, a.shape[-1]) for a in (x[:split], y[:split], x[split:], y[split:])]
-        for prefix, kind in (("r2_", "linear"), ("mlp_r2_", "mlp")):
-            result[f"{prefix}{target}_from_pixels"], _ = probe_r2(*flat, kind=kind)
-    result.update(episodes=float(episodes), fit_episodes=float(split), pixel_features=float(x.shape[-1]))
+    split = _held_out_split(episodes, train_fraction)
+    fits = _fit_targets({"pixels": data["pixels"]}, data, split)
+    result = {key: value for key, value in fits.items() if not key.startswith("dims_")}
+    result.update(episodes=float(episodes), fit_episodes=float(split), pixel_features=float(data["pixels"].shape[-1]))
     return result
 
 

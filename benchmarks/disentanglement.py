@@ -225,11 +225,11 @@ def main(argv: list[str] | None = None) -> int:
     # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
     specs.sort(key=lambda spec: spec.seed)
     if args.reprobe or args.probe_missing:
-        from agents.probe import ADDED_NUMBERS
-
-        reconstruction_keys = ADDED_NUMBERS | {"recon_mse_observation"}
+        from agents.probe import ADDED_NUMBERS, probe_episode_count
         from leaderboard.harness.workers import RunResult
         from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
+
+        reconstruction_keys = ADDED_NUMBERS | {"recon_mse_observation"}
 
         if args.out is None:
             raise SystemExit("--reprobe and --probe-missing need --out, the folder of the earlier runs")
@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
             done = pointer is not None and int(pointer["env_step"]) >= args.steps
             probe = run.read_probe() if done else None
             if done and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
-                probe_run_dir(run, max(args.probe_episodes, 2), 12345, None)
+                probe_run_dir(run, probe_episode_count(args.probe_episodes), 12345, None)
             elif done and probe.get("supported") and not reconstruction_keys.issubset(probe):
                 add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
@@ -282,26 +282,28 @@ def stale_probe(probe: dict | None, env_step: int, episodes: int) -> bool:
     yet, of an older checkpoint, or on another number of episodes than asked (the probe's R2s
     depend on it: fewer episodes, fewer videos to fit on). Reconstruction numbers it lacks are
     added without a refit. Runs without a world model (``supported: false``) have nothing to fit."""
+    from agents.probe import probed_on
+
     if probe is None:
         return True
     if not probe.get("supported"):
         return False
-    return probe.get("env_step") != env_step or probe.get("episodes") != float(max(episodes, 2))
+    return probe.get("env_step") != env_step or not probed_on(probe, episodes)
 
 
 def pixel_reference(out: Path, env_id: str, env_kwargs: dict, episodes: int) -> dict[str, float]:
     """The probe from the observation's own pixels (``agents.probe.probe_pixels``) on the set's
     test episodes, kept in ``<out>/<env>/pixel_reference.json`` (measured once per episode count)."""
-    from agents.probe import probe_pixels
+    from agents.probe import probe_episode_count, probe_pixels, probed_on
     from leaderboard.harness.factory import make_env
     from noisy_control.fileio import atomic_write_json, read_json
 
     path = RunDir.for_run(out, env_id, "random", 0).root.parents[1] / "pixel_reference.json"
-    if path.exists() and read_json(path).get("episodes") == float(max(episodes, 2)):
-        return read_json(path)
+    if path.exists() and probed_on(kept := read_json(path), episodes):
+        return kept
     env = make_env(env_id, "test", None, env_kwargs)
     try:
-        reference = probe_pixels(env, episodes=max(episodes, 2))
+        reference = probe_pixels(env, episodes=probe_episode_count(episodes))
     finally:
         env.close()
     atomic_write_json(path, reference)
@@ -328,7 +330,7 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
         + f"; runs in {out}"
     )
     specs, results = [spec for spec, _ in pairs], [result for _, result in pairs]
-    probes_done = any(result.state == "done" for result in results)
+    any_done = any(result.state == "done" for result in results)
     runs = []
     for spec, result in pairs:
         run = RunDir(spec.run_dir)
@@ -353,7 +355,7 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
         "returns": final_returns(specs, results),
         "diagnostics": diagnostics,
         # Once a run is in: the fits from the frame itself, beside the latents' (what they could reach).
-        "pixel_reference": pixel_reference(out, env_id, env_kwargs, args.probe_episodes) if probes_done else {},
+        "pixel_reference": pixel_reference(out, env_id, env_kwargs, args.probe_episodes) if any_done else {},
     }
 
 

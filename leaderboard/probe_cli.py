@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -55,15 +54,10 @@ def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> d
     from agents import probe
 
     agent, env, protocol, pointer = load_run_agent(run)
-    start, cpu_start = time.perf_counter(), time.process_time()
     try:
-        numbers = probe.probe_agent(agent, env, episodes=episodes, seed=seed)
-        numbers.update(probe.reconstruction_numbers(agent, env))
-        probe.reconstruction_grid(agent, env, grid or run.grid_path, seed=seed)
+        numbers = probe.probe_with_cost(agent, env, episodes, seed, grid or run.grid_path)
     finally:
         env.close()
-    # What the probe costs (the episodes, the fits, the reconstruction numbers and the grid).
-    numbers.update(probe_seconds=time.perf_counter() - start, probe_cpu_seconds=time.process_time() - cpu_start)
     row = {"env_step": int(pointer["env_step"]), "split": protocol.test_split, "supported": True, **numbers}
     run.write_probe(row)
     return row

@@ -361,17 +361,12 @@ def _probe(
     row: dict[str, Any] = {"env_step": env_step, "split": protocol.test_split}
     if not probe.supports_probe(agent):
         return {**row, "supported": False, "reason": f"{type(agent).__name__} has no world model to probe"}
-    start, cpu_start = time.perf_counter(), time.process_time()
     try:
-        numbers = probe.probe_agent(agent, env, episodes=max(protocol.probe_episodes, 2))
-        numbers.update(probe.reconstruction_numbers(agent, env))
-        if grid is not None:
-            probe.reconstruction_grid(agent, env, grid)
+        numbers = probe.probe_with_cost(agent, env, probe.probe_episode_count(protocol.probe_episodes), grid=grid)
     except Exception as error:  # the run's results stand; noisy-probe RUN_DIR can try again
         logger.error("probe failed:\n%s", traceback.format_exc())
         return {**row, "supported": True, "error": f"{type(error).__name__}: {error}"}
-    numbers.update(probe_seconds=time.perf_counter() - start, probe_cpu_seconds=time.process_time() - cpu_start)
-    logger.info("probe at %d env steps (%.1f s): %s", env_step, time.perf_counter() - start, numbers)
+    logger.info("probe at %d env steps (%.1f s): %s", env_step, numbers["probe_seconds"], numbers)
     return {**row, "supported": True, **numbers}
 
 
