@@ -1,0 +1,222 @@
+"""The docs' tables of the DMC evidence set and the paper-objective tuning, each a pure function
+of its result file's contents (``scripts/doc_tables.py`` reads the files and places the tables).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows, with_further_seeds
+from table_format import mean_std_cell as _mean_std
+from table_format import measured as _measured
+from table_format import rows as _rows
+from table_format import seeds_label as _seeds_label
+
+EVIDENCE_COLUMNS = (
+    ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
+    ("noise from s", "mlp_r2_noise_from_s", 2), ("noise from z", "mlp_r2_noise_from_z", 2),
+    ("agent MSE, state image", "recon_mse_agent_from_state_image", 3),
+    ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
+    ("agent MSE, mean render", "recon_mse_agent_from_mean_render", 3),
+    ("video MSE, state image", "recon_mse_video_from_state_image", 3),
+    ("video MSE, noise image", "recon_mse_video_from_noise_image", 3),
+    ("video MSE, mean frame", "recon_mse_video_from_mean_frame", 3),
+    ("mask IoU", "recon_mask_iou", 2), ("mask mean", "recon_mask_mean", 2),
+    ("image MSE", "recon_mse_observation", 3),
+)  # fmt: skip
+
+
+def dmc_evidence_table(result: dict) -> str:
+    """Per paper task and agent of ``dmc_evidence_10k.json``: finished seeds, final return beside
+    the random policy's, the non-linear probe's R2s and the reconstruction numbers (mean ± std
+    over the finished seeds), and the wall-clock and CPU minutes a run took."""
+    settings = result["settings"]
+    lines = [
+        f"{settings['steps']} env steps, `{settings['agent_preset']}` preset, an evaluation every "
+        f"{settings['eval_every']} env steps of {settings['eval_episodes']} test episodes, "
+        f"{settings['probe_episodes']} probe episodes; seeds {_seeds_label(settings['seeds'])}; – = no finished run "
+        "or not drawn by the agent's model. Minutes: wall-clock of a run's training and evaluations on the "
+        "machine named below, shared with one or two other runs and paused while benchmarks ran, so an "
+        "upper bound on a run's cost, not a speed. CPU minutes: the CPU time of the run's own process "
+        "(training and evaluations, summed over resumes), what a run costs; – for runs begun "
+        'before it was counted, "n of m": over the n runs that have it.',
+    ]
+    for env_id, env in result["envs"].items():
+        by_agent: dict[str, list[dict]] = {}
+        for run in env["runs"]:
+            by_agent.setdefault(run["agent"], []).append(run)
+        rows = []
+        for agent, runs in by_agent.items():
+            done = [r for r in runs if r["state"] == "done"]
+            probes = [r["probe"] for r in done if r["probe"].get("supported")]
+            cells = [f"`{agent}`", f"{len(done)} of {len(runs)}", _mean_std([r["final_return"] for r in done], 1)]
+            for _, key, digits in EVIDENCE_COLUMNS:
+                cells.append(_mean_std([p[key] for p in probes if isinstance(p.get(key), int | float)], digits))
+            minutes = [r["train_and_eval_seconds"] / 60 for r in done if r.get("train_and_eval_seconds")]
+            cells.append(_mean_std(minutes, 0))
+            cpu = [r["cpu_seconds"] / 60 for r in done if r.get("cpu_seconds") is not None]
+            counted = f" ({len(cpu)} of {len(done)})" if cpu and len(cpu) < len(done) else ""
+            cells.append(_mean_std(cpu, 0) + counted)
+            rows.append(cells)
+        headers = ["agent", "seeds done", "final return", *(name for name, _, _ in EVIDENCE_COLUMNS), "minutes",
+                   "CPU minutes"]  # fmt: skip
+        lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+        if ref := env.get("pixel_reference"):
+            lines += ["", f"The same probes from the observation itself ({ref['pixel_features']:.0f} mean-pooled "
+                      f"pixels of one frame, {ref['episodes']:.0f} test episodes of uniformly random actions): "
+                      f"state {ref['mlp_r2_state_from_pixels']:.2f}, noise {ref['mlp_r2_noise_from_pixels']:.2f} "
+                      f"(linear: {ref['r2_state_from_pixels']:.2f}, {ref['r2_noise_from_pixels']:.2f}); "
+                      f"{_best_latents(env)}."]  # fmt: skip
+    counted = [r["cpu_seconds"] for env in result["envs"].values() for r in env["runs"]
+               if r["state"] == "done" and r.get("cpu_seconds") is not None]  # fmt: skip
+    finished = sum(r["state"] == "done" for env in result["envs"].values() for r in env["runs"])
+    if counted:
+        lines += ["", f"CPU time of the {len(counted)} of {finished} finished runs that counted it: "
+                  f"{sum(counted) / 3600:.1f} CPU-hours in all, {min(counted) / 60:.0f} to "
+                  f"{max(counted) / 60:.0f} CPU minutes a run."]  # fmt: skip
+    probing = [r["probe"]["probe_cpu_seconds"] / 60 for env in result["envs"].values() for r in env["runs"]
+               if r["state"] == "done" and isinstance(r["probe"].get("probe_cpu_seconds"), float)]  # fmt: skip
+    if probing:
+        lines += ["", f"The probe of a finished run ({settings['probe_episodes']} episodes, the reconstruction "
+                  f"numbers and the grid; {len(probing)} runs that counted it): {min(probing):.1f} to "
+                  f"{max(probing):.1f} CPU minutes."]  # fmt: skip
+    lines += ["", _measured("dmc_evidence_10k", result)]
+    return "\n".join(lines)
+
+
+def _best_latents(env: dict) -> str:
+    """The highest mean non-linear R2 of the state and of the noise over the agents and latents of
+    one env's finished runs (mean over each agent's seeds), with the agent and latent it is from."""
+    from leaderboard.metrics import mean_std
+
+    best = []
+    for target in ("state", "noise"):
+        means = {}
+        for agent in dict.fromkeys(run["agent"] for run in env["runs"]):
+            probes = [r["probe"] for r in env["runs"] if r["agent"] == agent and r["state"] == "done"]
+            for part in ("s", "z"):
+                values = [p[key] for p in probes if isinstance(p.get(key := f"mlp_r2_{target}_from_{part}"), float)]
+                if values:
+                    means[(agent, part)] = mean_std(np.asarray(values))[0]
+        if means:
+            (agent, part), value = max(means.items(), key=lambda item: item[1])
+            best.append(f"{target} {value:.2f} (`{agent}`, {part})")
+    return "the highest of an agent's latent above (mean over its seeds): " + ", ".join(best)
+
+
+def probe_episodes_table(result: dict) -> str:
+    """Per task and number of episodes of ``probe_episodes.json``: the probe's R2s from the
+    observation's own pixels (``benchmarks/probe_episodes.py``)."""
+    lines = ["| task | probe episodes (fitted on) | noise | noise, linear | state | state, linear |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for env_id, env in result["envs"].items():
+        for n, fit in env["fits"].items():
+            lines.append(
+                f"| `{env_id}` | {n} ({fit['fit_episodes']:.0f}) | {fit['mlp_r2_noise_from_pixels']:.2f} | "
+                f"{fit['r2_noise_from_pixels']:.2f} | {fit['mlp_r2_state_from_pixels']:.2f} | "
+                f"{fit['r2_state_from_pixels']:.2f} |"
+            )
+    lines += ["", _measured("probe_episodes", result)]
+    return "\n".join(lines)
+
+
+def dmc_visibility_table(result: dict) -> str:
+    """Per paper task and world-model agent of ``dmc_evidence_10k.json``: how much of the frame the
+    agent's own policy leaves in view on the reconstruction episodes (non-background pixels, mean
+    ± std over the finished seeds), beside the same episodes' first frames, before any action, and
+    how long the policy's action components stay at one bound there."""
+    keys = ("recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound")
+    lines = ["Shares in percent: of the frame's pixels that are not background (the agent and the scene's "
+             "structure), and of the steps an action component spends at the bound it visits more (100: a "
+             "constant push):"]  # fmt: skip
+    for env_id, env in result["envs"].items():
+        by_agent: dict[str, list[dict]] = {}
+        for run in env["runs"]:
+            if run["state"] == "done" and all(key in run["probe"] for key in keys):
+                by_agent.setdefault(run["agent"], []).append(run["probe"])
+        rows = []
+        for agent, probes in by_agent.items():
+            shares = [[100 * p[key] for p in probes] for key in keys]
+            ratios = [p[keys[0]] / p[keys[1]] for p in probes if p[keys[1]]]
+            cells = [_mean_std(shares[0], 2), _mean_std(shares[1], 2), _mean_std(ratios, 2), _mean_std(shares[2], 0)]
+            rows.append([f"`{agent}`", str(len(probes)), *cells])
+        headers = ["agent", "seeds", "in view, the policy's episodes", "in view, their first frames", "ratio",
+                   "actions at one bound"]  # fmt: skip
+        lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+    lines += ["", _measured("dmc_evidence_10k", result)]
+    return "\n".join(lines)
+
+
+def dmc_claims_table(result: dict, further: dict | None) -> str:
+    """The paper's claims against ``dmc_evidence_10k.json`` and, where there is one, the further
+    seeds' ``dmc_evidence_10k_further.json``; verdicts by ``claim_verdict``."""
+    envs, sources = result["envs"], [_measured("dmc_evidence_10k", result)]
+    if further is not None:
+        envs = with_further_seeds(envs, further["envs"])
+        sources.append(_measured("dmc_evidence_10k_further", further))
+    rows = [[claim, claim_verdict(envs, left, right)] for claim, left, right in CLAIMS]
+    return "\n".join([*_rows(["claim", "what the runs say (mean over seeds 0-2, per task)"], rows), "",
+                      *sources])  # fmt: skip
+
+
+def dmc_targets_table(result: dict) -> str:
+    """The evidence set's targets on ``TARGET_TASK`` against ``dmc_evidence_10k.json`` (``target_rows``)."""
+    rows = [list(row) for row in target_rows(result["envs"])]
+    header = (
+        f"{TARGET_TASK}-diverse, mean over seeds 0-2, non-linear probe (the R2 targets: the best separating "
+        "variant, each seed's R2 floored at 0 as in the separation):"
+    )
+    return "\n".join([header, "", *_rows(["target", "measured", "verdict"], rows), "",
+                      _measured("dmc_evidence_10k", result)])  # fmt: skip
+
+
+TRIAL_COLUMNS = (
+    ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
+    ("noise from z", "mlp_r2_noise_from_z", 2), ("noise from s", "mlp_r2_noise_from_s", 2),
+    ("mask IoU", "recon_mask_iou", 2), ("mask mean", "recon_mask_mean", 2),
+    ("agent MSE, state image", "recon_mse_agent_from_state_image", 3),
+    ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
+    ("agent MSE, mean render", "recon_mse_agent_from_mean_render", 3),
+)  # fmt: skip
+
+
+def _number(value: object, digits: int) -> str:
+    """A probe's number to ``digits``; – for one it lacks or could not compute (None)."""
+    return f"{value:.{digits}f}" if isinstance(value, int | float) else "–"
+
+
+def paper_objective_table(result: dict) -> str:
+    """The trials of ``paper_objective_tuning.json``: the paper's knobs alone, then each borrowed
+    term added alone; the targets met, ``TRIAL_COLUMNS`` and the return; then the best trial's
+    runs on more seeds and the other task, where there are any."""
+    settings, borrowed = result["settings"], set(result.get("borrowed", []))
+    lines = [
+        f"`{settings['env']}`, seed {settings['seed']}, {settings['steps']} env steps, `debug` preset, probes on "
+        f"{settings['probe_episodes']} test episodes; best of the paper's knobs alone: `{result['best']}`.",
+        "",
+    ]
+    rows = []
+    for name, trial in result["trials"].items():
+        probe = trial["probe"]
+        knobs = ", ".join(f"{k}={v}" for k, v in trial["overrides"].items()) or "the paper's (alpha 1, beta 0.25)"
+        rows.append([
+            f"`{name}`" + (" (borrowed term)" if name in borrowed else ""), knobs,
+            f"{trial['targets_met']} of {len(result['targets'])}",
+            *(_number(probe.get(key), digits) for _, key, digits in TRIAL_COLUMNS),
+            f"{trial['final_return']:.1f}",
+        ])  # fmt: skip
+    headers = ["trial", "knobs", "targets met", *(name for name, _, _ in TRIAL_COLUMNS), "final return"]
+    lines += _rows(headers, rows)
+    confirmation = result.get("confirmation") or {}
+    if confirmation:
+        lines += ["", f"`{result['best']}` on more seeds and the other task (mean ± std over the seeds in; seed "
+                      f"{settings['seed']} of `{settings['env']}` is the run it was picked on):", ""]  # fmt: skip
+        rows = []
+        for env_id, seeds in confirmation.items():
+            trials = list(seeds.values())
+            cells = [
+                _mean_std([t["probe"][key] for t in trials if isinstance(t["probe"].get(key), int | float)], digits)
+                for _, key, digits in TRIAL_COLUMNS
+            ]
+            rows.append([f"`{env_id}`", ", ".join(seeds), *cells, _mean_std([t["final_return"] for t in trials], 1)])
+        lines += _rows(["env", "seeds", *headers[3:]], rows)
+    return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
