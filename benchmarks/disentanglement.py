@@ -46,7 +46,7 @@ from leaderboard.harness.cli import parse_seeds
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
-from leaderboard.rundir import RunDir
+from leaderboard.rundir import RunDir, env_slug
 
 # Each env family's defaults (``--env-kwarg`` overrides them).
 FAMILY_KWARGS: dict[str, dict[str, str]] = {
@@ -298,7 +298,7 @@ def pixel_reference(out: Path, env_id: str, env_kwargs: dict, episodes: int) -> 
     from leaderboard.harness.factory import make_env
     from noisy_control.fileio import atomic_write_json, read_json
 
-    path = RunDir.for_run(out, env_id, "random", 0).root.parents[1] / "pixel_reference.json"
+    path = out / env_slug(env_id) / "pixel_reference.json"
     if path.exists() and probed_on(kept := read_json(path), episodes):
         return kept
     env = make_env(env_id, "test", None, env_kwargs)
