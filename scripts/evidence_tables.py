@@ -186,7 +186,8 @@ def _number(value: object, digits: int) -> str:
 
 def paper_objective_table(result: dict) -> str:
     """The trials of ``paper_objective_tuning.json``: the paper's knobs alone, then each borrowed
-    term added alone; the targets met, ``TRIAL_COLUMNS`` and the return; then the best trial's
+    term added alone; the targets met and the margin that ranks trials with as many (the two "at
+    most" targets are met by a latent that holds nothing), ``TRIAL_COLUMNS`` and the return; then the best trial's
     runs on more seeds and the other task, where there are any."""
     settings, borrowed = result["settings"], set(result.get("borrowed", []))
     lines = [
@@ -200,11 +201,11 @@ def paper_objective_table(result: dict) -> str:
         knobs = ", ".join(f"{k}={v}" for k, v in trial["overrides"].items()) or "the paper's (alpha 1, beta 0.25)"
         rows.append([
             f"`{name}`" + (" (borrowed term)" if name in borrowed else ""), knobs,
-            f"{trial['targets_met']} of {len(result['targets'])}",
+            f"{trial['targets_met']} of {len(result['targets'])}", f"{trial['margin']:.2f}",
             *(_number(probe.get(key), digits) for _, key, digits in TRIAL_COLUMNS),
             f"{trial['final_return']:.1f}",
         ])  # fmt: skip
-    headers = ["trial", "knobs", "targets met", *(name for name, _, _ in TRIAL_COLUMNS), "final return"]
+    headers = ["trial", "knobs", "targets met", "margin", *(name for name, _, _ in TRIAL_COLUMNS), "final return"]
     lines += _rows(headers, rows)
     confirmation = result.get("confirmation") or {}
     if confirmation:
@@ -218,5 +219,5 @@ def paper_objective_table(result: dict) -> str:
                 for _, key, digits in TRIAL_COLUMNS
             ]
             rows.append([f"`{env_id}`", ", ".join(seeds), *cells, _mean_std([t["final_return"] for t in trials], 1)])
-        lines += _rows(["env", "seeds", *headers[3:]], rows)
+        lines += _rows(["env", "seeds", *headers[4:]], rows)
     return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
