@@ -51,12 +51,13 @@ class EvalRecord:
     eval_seconds: float
     """Wall time this evaluation took."""
     elapsed_seconds: float
-    """Wall time of the run so far (training + evaluation, summed over resumes)."""
+    """Wall time of the run so far (env build, checkpoint load, training, evaluations and the
+    checkpoint saves before this evaluation, summed over resumes)."""
     wall_time: float
     """Unix time when the row was written."""
     cpu_seconds: float | None = None
-    """CPU time of the run's own process so far (training + evaluation, summed over resumes; the
-    copies of a parallel evaluation not counted): what the run costs, unlike ``elapsed_seconds``
+    """CPU time of the run's own process so far (the same parts as ``elapsed_seconds``, summed over
+    resumes; the copies of a parallel evaluation not counted): what the run costs, unlike ``elapsed_seconds``
     on a shared or paused machine. None when unknown (a run begun before it was counted)."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Anything else (e.g. mean success of RoboDesk)."""

@@ -176,6 +176,8 @@ def _check_same_config(agent: Any, config: Any, path: Path) -> None:
 
 
 def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger) -> None:
+    # The envs' build and, on resume, the checkpoint's load are part of what a run costs.
+    started, cpu_clock = time.perf_counter(), time.process_time()
     protocol = spec.protocol
     agent_cls, config = resolve_agent(spec.agent, spec.agent_preset or protocol.agent_preset, spec.overrides, spec.seed)
     env_kwargs = dict(spec.env_kwargs)
@@ -211,9 +213,9 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     last_step = max((int(r["env_step"]) for r in rows), default=-1)
     if rows:
         progress.update(int(agent.env_steps), float(rows[-1]["mean"]))
+    elapsed += time.perf_counter() - started  # counted in the run's wall, not in an interval's training
     clock = time.perf_counter() - since_eval  # training seconds since the last evaluation carry over
     saved_step, saved_clock = int(agent.env_steps), time.perf_counter()
-    cpu_clock = time.process_time()
 
     def cpu_so_far() -> float | None:
         return None if cpu_before is None else float(cpu_before) + time.process_time() - cpu_clock
@@ -235,6 +237,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             protocol.deterministic,
             vector_env,
         )
+        evaluated = time.perf_counter()
         record = dataclasses.replace(record, cpu_seconds=cpu_so_far())
         run.append_eval(record.to_row())
         metrics = {"env_step": env_steps, "train_seconds": train_seconds, **learner.metrics()}
@@ -247,10 +250,10 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         _save_agent(run, learner, env_steps)
         if spec.probe_checkpoints:
             run.write_probe(_probe(learner, test_env, protocol, env_steps, logger), final=False)
-        # CPU seconds after the save: a run resumed from here counts it as one never stopped does.
-        run.commit_checkpoint(
-            env_steps, eval_index, {"elapsed_seconds": record.elapsed_seconds, "cpu_seconds": cpu_so_far()}
-        )
+        # Wall and CPU seconds after the save: a run resumed from here counts it as one never
+        # stopped does, in its next evaluation row.
+        elapsed = record.elapsed_seconds + time.perf_counter() - evaluated
+        run.commit_checkpoint(env_steps, eval_index, {"elapsed_seconds": elapsed, "cpu_seconds": cpu_so_far()})
         saved_step, saved_clock = env_steps, time.perf_counter()
         logger.info("eval %d at %d env steps: mean %.3f (%s)", eval_index, env_steps, record.mean, record.returns)
         progress.update(env_steps, record.mean)
@@ -262,7 +265,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             },
             env_steps,
         )
-        elapsed, eval_index, last_step = record.elapsed_seconds, eval_index + 1, env_steps
+        eval_index, last_step = eval_index + 1, env_steps
         result.final_mean, result.env_steps = record.mean, env_steps
         clock = time.perf_counter()
         return True

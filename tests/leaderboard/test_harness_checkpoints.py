@@ -137,3 +137,39 @@ def test_no_checkpoint_between_evaluations_at_the_budgets_last_step(
     assert execute_run(spec).state == "done"
     assert [c for c in commits if c[0] >= 600] == [(600, 1), (650, 2)]
     assert (350, 0) in commits  # episode ends between evaluations did checkpoint
+
+
+def test_a_runs_wall_and_cpu_seconds_count_its_setup_and_its_saves(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The envs' build (and a resume's load) and each evaluation's checkpoint save are part of
+    what a run costs: both clocks jump while they run, and the jumps land in the rows, not in an
+    interval's training seconds."""
+    from leaderboard.harness import workers
+
+    offset = [0.0]
+    wall, cpu = time.perf_counter, time.process_time
+    monkeypatch.setattr(time, "perf_counter", lambda: wall() + offset[0])
+    monkeypatch.setattr(time, "process_time", lambda: cpu() + offset[0])
+    prepare, save = RunDir.prepare, workers._save_agent
+
+    def slow_prepare(self: RunDir, *args: object, **kwargs: object) -> bool:
+        offset[0] += 1000.0
+        return prepare(self, *args, **kwargs)
+
+    def slow_save(*args: object) -> None:
+        offset[0] += 100.0
+        save(*args)
+
+    monkeypatch.setattr(RunDir, "prepare", slow_prepare)
+    monkeypatch.setattr(workers, "_save_agent", slow_save)
+    spec = _spec(tmp_path / "run", checkpoint_minutes=0.0)
+    assert execute_run(spec).state == "done"
+    rows, _ = read_jsonl(RunDir(spec.run_dir).evals_path)
+    metrics, _ = read_jsonl(RunDir(spec.run_dir).metrics_path)
+    assert [m["train_seconds"] < 100.0 for m in metrics] == [True, True]
+    assert 1000.0 < rows[0]["elapsed_seconds"] < 1100.0 and 1000.0 < rows[0]["cpu_seconds"] < 1100.0
+    assert 100.0 < rows[1]["elapsed_seconds"] - rows[0]["elapsed_seconds"] < 200.0
+    assert 100.0 < rows[1]["cpu_seconds"] - rows[0]["cpu_seconds"] < 200.0
+    final = read_json(RunDir(spec.run_dir).pointer_path)
+    assert final["elapsed_seconds"] > rows[1]["elapsed_seconds"] + 100.0  # the last save too
