@@ -228,9 +228,9 @@ def test_the_best_trials_confirmation_is_a_row_per_env(tmp_path: Path, monkeypat
     monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
     table = doc_tables.paper_objective_table()
     assert f"`{result['best']}` on more seeds" in table
-    best = result["trials"][result["best"]]
-    knobs = ", ".join(f"{k}={v}" for k, v in best["overrides"].items())
-    assert f"| `{result['best']}` | {knobs} | {best['targets_met']} of 5 | {best['margin']:.2f} |" in table
+    name, trial = next((name, trial) for name, trial in result["trials"].items() if trial["overrides"])
+    knobs = ", ".join(f"{k}={v}" for k, v in trial["overrides"].items())
+    assert f"| `{name}` | {knobs} | {trial['targets_met']} of 5 | {trial['margin']:.2f} |" in table
     # mask mean and the three agent MSEs are not in the probes here: – in their cells
     row = "| `X/One-v0` | 0, 1 | 0.60 ± 0.14 | 0.10 ± 0.00 | 0.70 ± 0.00 | 0.00 ± 0.00 | 0.40 ± 0.00 | – | – | – | – "
     row += "| 15.0 ± 7.1 |"
