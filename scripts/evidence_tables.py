@@ -69,10 +69,13 @@ def dmc_evidence_table(result: dict) -> str:
     counted = [r["cpu_seconds"] for env in result["envs"].values() for r in env["runs"]
                if r["state"] == "done" and r.get("cpu_seconds") is not None]  # fmt: skip
     finished = sum(r["state"] == "done" for env in result["envs"].values() for r in env["runs"])
+    # What training an agent costs: the random policy's runs (evaluations only) are not in the range.
+    agents = [r["cpu_seconds"] / 60 for env in result["envs"].values() for r in env["runs"]
+              if r["state"] == "done" and r.get("cpu_seconds") is not None and r["agent"] != "random"]  # fmt: skip
     if counted:
+        per_run = f", {min(agents):.0f} to {max(agents):.0f} CPU minutes an agent's run" if agents else ""
         lines += ["", f"CPU time of the {len(counted)} of {finished} finished runs that counted it: "
-                  f"{sum(counted) / 3600:.1f} CPU-hours in all, {min(counted) / 60:.0f} to "
-                  f"{max(counted) / 60:.0f} CPU minutes a run."]  # fmt: skip
+                  f"{sum(counted) / 3600:.1f} CPU-hours in all{per_run}."]  # fmt: skip
     probing = [r["probe"]["probe_cpu_seconds"] / 60 for env in result["envs"].values() for r in env["runs"]
                if r["state"] == "done" and isinstance(r["probe"].get("probe_cpu_seconds"), float)]  # fmt: skip
     if probing:

@@ -252,3 +252,19 @@ def test_the_best_separating_variant_is_chosen_on_the_seeds_every_variant_has() 
     assert claims.best_separating_variant({"runs": runs}) == "ours-separated"
     assert claims.best_separating_variant({"runs": runs[:3]}) == "ours"
     assert claims.best_separating_variant({"runs": []}) is None
+
+
+def test_the_cpu_line_sums_every_run_and_ranges_over_the_agents_runs_alone() -> None:
+    """The random policy's runs only evaluate: in the CPU-hours, not in what an agent's run costs."""
+    evidence = load_script("evidence_tables")
+    result = json.loads((ROOT / "benchmarks" / "results" / "dmc_evidence_10k.json").read_text())
+    runs = [r for env in result["envs"].values() for r in env["runs"]]
+    for run in runs:
+        run["cpu_seconds"] = None
+    done = [r for r in runs if r["state"] == "done"]
+    next(r for r in done if r["agent"] == "random")["cpu_seconds"] = 60.0
+    agent_runs = [r for r in done if r["agent"] != "random"]
+    agent_runs[0]["cpu_seconds"], agent_runs[1]["cpu_seconds"] = 600.0, 1800.0
+    table = evidence.dmc_evidence_table(result)
+    line = f"CPU time of the 3 of {len(done)} finished runs that counted it: 0.7 CPU-hours in all, "
+    assert line + "10 to 30 CPU minutes an agent's run." in table
