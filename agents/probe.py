@@ -15,6 +15,7 @@ leaderboard package, which knows run directories) runs them on a saved run.
 
 from __future__ import annotations
 
+import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -24,11 +25,13 @@ import torch
 
 from noisy_control.fileio import atomic_write, read_json
 
+PROBE_SEED = 12345  # reset seed of a probe's first episode: every probe of a run sees the same episodes
+
 # ---------------------------------------------------------------------------------------------
 # Episodes
 
 
-def collect_episodes(agent: Any, env: Any, episodes: int, seed: int = 12345) -> dict[str, np.ndarray]:
+def collect_episodes(agent: Any, env: Any, episodes: int, seed: int = PROBE_SEED) -> dict[str, np.ndarray]:
     """Run the agent's (stochastic) policy for ``episodes`` episodes of equal length.
 
     Returns obs (E, T, H, W, 3) uint8, action (E, T, A) (a_{t-1}, zero at t = 0, in the model's
@@ -130,7 +133,7 @@ def probe_r2(
 
 
 def probe_agent(
-    agent: Any, env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = 12345,
+    agent: Any, env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = PROBE_SEED,
     swap_latents: bool = False,
 ) -> dict[str, Any]:  # fmt: skip
     """R2 of the true state (and noise) from the features of each latent part, on held-out episodes.
@@ -195,11 +198,11 @@ def _fit_targets(features: dict[str, np.ndarray], data: dict[str, np.ndarray], s
     return result
 
 
-def probe_with_cost(agent: Any, env: Any, episodes: int, seed: int = 12345, grid: Path | None = None) -> dict[str, Any]:
+def probe_with_cost(
+    agent: Any, env: Any, episodes: int, seed: int = PROBE_SEED, grid: Path | None = None
+) -> dict[str, Any]:
     """``probe_agent`` and ``reconstruction_numbers`` (and the grid into ``grid``), with what they
     cost: ``probe_seconds`` (wall) and ``probe_cpu_seconds`` (this process)."""
-    import time
-
     start, cpu_start = time.perf_counter(), time.process_time()
     numbers = probe_agent(agent, env, episodes=episodes, seed=seed)
     numbers.update(reconstruction_numbers(agent, env))
@@ -220,7 +223,7 @@ def pooled_pixels(obs: np.ndarray, pool: int = PIXEL_POOL) -> np.ndarray:
     return (blocks.mean(axis=(-4, -2)) / 255.0).reshape(*lead, -1).astype(np.float32)
 
 
-def collect_pixel_episodes(env: Any, episodes: int, seed: int = 12345) -> dict[str, np.ndarray]:
+def collect_pixel_episodes(env: Any, episodes: int, seed: int = PROBE_SEED) -> dict[str, np.ndarray]:
     """``episodes`` episodes of uniformly random actions (reset seeds ``seed + e``, as
     ``probe_agent``'s; actions from one generator of ``seed``, so the first n episodes of a longer
     collection are those of a collection of n): pooled pixels (E, T, F), state (E, T, S) and
@@ -257,7 +260,7 @@ def fit_pixels(data: dict[str, np.ndarray], train_fraction: float = 0.7) -> dict
     return result
 
 
-def probe_pixels(env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = 12345) -> dict[str, float]:
+def probe_pixels(env: Any, episodes: int = 20, train_fraction: float = 0.7, seed: int = PROBE_SEED) -> dict[str, float]:
     """The probe's reference: the same fits, from the observation's own pooled pixels (one frame,
     no memory, ``pooled_pixels``) instead of a latent, on ``episodes`` episodes of uniformly
     random actions (``collect_pixel_episodes``). What a latent holding the frame as it is would
@@ -332,6 +335,12 @@ ADDED_NUMBERS = frozenset({
     "recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound",
     "recon_mse_agent_from_mean_render", "recon_mse_video_from_mean_frame",
 })  # fmt: skip
+RECONSTRUCTION_KEYS = ADDED_NUMBERS | {"recon_mse_observation"}
+
+
+def lacks_reconstruction_numbers(row: dict[str, Any]) -> bool:
+    """Whether a probed run's ``probe.json`` row lacks some of the reconstruction numbers."""
+    return bool(row.get("supported")) and not RECONSTRUCTION_KEYS.issubset(row)
 
 
 def reconstruction_numbers(agent: Any, env: Any, episodes: int = 2, seed: int = 777) -> dict[str, float | None]:
@@ -447,7 +456,7 @@ def decoded_images(agent: Any, data: dict[str, np.ndarray], episode: int = 0) ->
 
 
 def reconstruction_grid(
-    agent: Any, env: Any, out_png: str | Path, columns: int = 8, seed: int = 12345, scale: int = 3
+    agent: Any, env: Any, out_png: str | Path, columns: int = 8, seed: int = PROBE_SEED, scale: int = 3
 ) -> Path:
     """Write a PNG: rows ``GRID_ROWS`` (those the agent has), columns time steps."""
     import cv2
@@ -481,7 +490,10 @@ def reconstruction_grid(
 __all__ = [
     "ACTION_BOUND_MARGIN",
     "ADDED_NUMBERS",
+    "PROBE_SEED",
+    "RECONSTRUCTION_KEYS",
     "collect_episodes",
+    "lacks_reconstruction_numbers",
     "load_saved_agent",
     "probe_agent",
     "reconstruction_grid",

@@ -225,11 +225,9 @@ def main(argv: list[str] | None = None) -> int:
     # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
     specs.sort(key=lambda spec: spec.seed)
     if args.reprobe or args.probe_missing:
-        from agents.probe import ADDED_NUMBERS, probe_episode_count
+        from agents.probe import lacks_reconstruction_numbers, probe_episode_count
         from leaderboard.harness.workers import RunResult
         from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
-
-        reconstruction_keys = ADDED_NUMBERS | {"recon_mse_observation"}
 
         if args.out is None:
             raise SystemExit("--reprobe and --probe-missing need --out, the folder of the earlier runs")
@@ -240,8 +238,8 @@ def main(argv: list[str] | None = None) -> int:
             done = pointer is not None and int(pointer["env_step"]) >= args.steps
             probe = run.read_probe() if done else None
             if done and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
-                probe_run_dir(run, probe_episode_count(args.probe_episodes), 12345, None)
-            elif done and probe.get("supported") and not reconstruction_keys.issubset(probe):
+                probe_run_dir(run, probe_episode_count(args.probe_episodes))
+            elif done and lacks_reconstruction_numbers(probe):
                 add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:

@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import disentanglement  # the benchmark beside this file
 
-from agents.probe import ADDED_NUMBERS, probe_episode_count, probed_on
+from agents.probe import lacks_reconstruction_numbers, probe_episode_count, probed_on
 from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 from leaderboard.rundir import RunDir
 
@@ -125,8 +125,8 @@ def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str], 
     if not evals or not probe:
         return None
     if probe.get("supported") and not probed_on(probe, episodes):
-        probe = probe_run_dir(run, probe_episode_count(episodes), 12345, None)
-    if probe.get("supported") and "recon_mse_observation" in probe and not ADDED_NUMBERS.issubset(probe):
+        probe = probe_run_dir(run, probe_episode_count(episodes))
+    if lacks_reconstruction_numbers(probe):
         probe = add_reconstruction_numbers(run)  # numbers added to the probe since the run finished
     probe = {k: v for k, v in probe.items() if not k.startswith("dims_")}
     return {"overrides": overrides, "final_return": float(evals[-1]["mean"]), "probe": probe}

@@ -49,13 +49,16 @@ def load_run_agent(run: RunDir) -> tuple[Any, Any, Protocol, dict[str, Any]]:
         raise
 
 
-def probe_run_dir(run: RunDir, episodes: int, seed: int, grid: Path | None) -> dict[str, Any]:
-    """Probe a harness run's newest checkpoint; writes probe.json (and the grid) into the run."""
+def probe_run_dir(run: RunDir, episodes: int, seed: int | None = None, grid: Path | None = None) -> dict[str, Any]:
+    """Probe a harness run's newest checkpoint (first episode's seed: ``agents.probe.PROBE_SEED``
+    unless given); writes probe.json (and the grid, into the run's own unless given) into the run."""
     from agents import probe
 
     agent, env, protocol, pointer = load_run_agent(run)
     try:
-        numbers = probe.probe_with_cost(agent, env, episodes, seed, grid or run.grid_path)
+        numbers = probe.probe_with_cost(
+            agent, env, episodes, probe.PROBE_SEED if seed is None else seed, grid or run.grid_path
+        )
     finally:
         env.close()
     row = {"env_step": int(pointer["env_step"]), "split": protocol.test_split, "supported": True, **numbers}

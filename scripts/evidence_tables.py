@@ -66,18 +66,17 @@ def dmc_evidence_table(result: dict) -> str:
                       f"state {ref['mlp_r2_state_from_pixels']:.2f}, noise {ref['mlp_r2_noise_from_pixels']:.2f} "
                       f"(linear: {ref['r2_state_from_pixels']:.2f}, {ref['r2_noise_from_pixels']:.2f}); "
                       f"{_best_latents(env)}."]  # fmt: skip
-    counted = [r["cpu_seconds"] for env in result["envs"].values() for r in env["runs"]
-               if r["state"] == "done" and r.get("cpu_seconds") is not None]  # fmt: skip
-    finished = sum(r["state"] == "done" for env in result["envs"].values() for r in env["runs"])
+    done = [r for env in result["envs"].values() for r in env["runs"] if r["state"] == "done"]
+    counted = [r["cpu_seconds"] for r in done if r.get("cpu_seconds") is not None]
     # What training an agent costs: the random policy's runs (evaluations only) are not in the range.
-    agents = [r["cpu_seconds"] / 60 for env in result["envs"].values() for r in env["runs"]
-              if r["state"] == "done" and r.get("cpu_seconds") is not None and r["agent"] != "random"]  # fmt: skip
+    agents = [r["cpu_seconds"] / 60 for r in done if r.get("cpu_seconds") is not None and r["agent"] != "random"]
     if counted:
         per_run = f", {min(agents):.0f} to {max(agents):.0f} CPU minutes an agent's run" if agents else ""
-        lines += ["", f"CPU time of the {len(counted)} of {finished} finished runs that counted it: "
+        lines += ["", f"CPU time of the {len(counted)} of {len(done)} finished runs that counted it: "
                   f"{sum(counted) / 3600:.1f} CPU-hours in all{per_run}."]  # fmt: skip
-    probing = [r["probe"]["probe_cpu_seconds"] / 60 for env in result["envs"].values() for r in env["runs"]
-               if r["state"] == "done" and isinstance(r["probe"].get("probe_cpu_seconds"), float)]  # fmt: skip
+    probing = [
+        r["probe"]["probe_cpu_seconds"] / 60 for r in done if isinstance(r["probe"].get("probe_cpu_seconds"), float)
+    ]
     if probing:
         lines += ["", f"The probe of a finished run ({settings['probe_episodes']} episodes, the reconstruction "
                   f"numbers and the grid; {len(probing)} runs that counted it): {min(probing):.1f} to "
