@@ -238,9 +238,9 @@ class OursSymmetricAgent(OursAgent):
     agent_name: ClassVar[str] = "ours-symmetric"
 
 
-# What separates s and z on the disentanglement benchmark (docs/agents.md, the trial table): equal
-# KL prices with free nats on both parts (no latent collapses), TIA's distractor-only
-# reconstruction (the noise lands in z) and TIA's adversarial reward term on z (the state stays out).
+# The terms `ours-separated` adds (docs/agents.md measures what they reach): equal KL prices with
+# free nats on both parts (so neither latent collapses), TIA's distractor-only reconstruction (meant
+# to put the noise in z) and TIA's adversarial reward term on z (meant to keep the state out of it).
 SEPARATION: dict[str, float] = {
     "kl_noise_weight": 1.0, "noise_reconstruction_weight": 1.0, "adversarial_reward_weight": 10.0,
 }  # fmt: skip
@@ -248,7 +248,7 @@ SEPARATION: dict[str, float] = {
 
 @dataclass(frozen=True)
 class OursSeparatedConfig(OursConfig):
-    """``ours``'s config with the remedies of ``SEPARATION`` on by default: the paper's model, not
+    """``ours``'s config with the terms of ``SEPARATION`` on by default: the paper's model, not
     its loss weights (the paper keeps Denoised-MDP's alpha and beta). Free nats: 1 on both parts
     in ``debug`` (as measured), the state part's 3 on both in ``paper`` (not measured at that size)."""
 
@@ -265,7 +265,7 @@ class OursSeparatedConfig(OursConfig):
 
 
 class OursSeparatedAgent(OursAgent):
-    """``ours`` with the remedies of ``SEPARATION`` on (``OursSeparatedConfig``)."""
+    """``ours`` with the terms of ``SEPARATION`` on (``OursSeparatedConfig``)."""
 
     config_class: ClassVar[type[OursConfig]] = OursSeparatedConfig
     agent_name: ClassVar[str] = "ours-separated"
