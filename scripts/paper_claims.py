@@ -127,11 +127,13 @@ def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable, tasks:
         said.append(f"{words} {task}: {low:.3g} vs {high:.3g}" + shown)
         if outcome != "holds":  # the further seeds matter only where the claim holds
             continue
+        # One further seed where it fails is final: the seeds not run yet cannot make it hold.
+        fails = [str(s) for s in further if compare(lows[s], highs[s]) != "holds"]
         absent = [str(s) for s in FURTHER_SEEDS if s not in further]
-        if absent:
+        if fails:
+            failed.append(f"{task}: not on seed{'s' if len(fails) > 1 else ''} {', '.join(fails)}")
+        elif absent:
             missing.append(f"{task}: seed{'s' if len(absent) > 1 else ''} {', '.join(absent)} not run")
-        elif not all(compare(lows[s], highs[s]) == "holds" for s in further):
-            failed.append(f"{task}: not on each of seeds {', '.join(map(str, FURTHER_SEEDS))}")
     complete = len(outcomes) == len(tasks)
     if complete and all(o == "opposite" for o in outcomes):
         return "contradicted (" + "; ".join(said) + ")"

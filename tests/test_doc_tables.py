@@ -150,8 +150,16 @@ def test_the_further_seeds_file_adds_its_runs_and_refuses_a_run_in_both() -> Non
     # Failing on seed 4 is final: no run is missing that could change it.
     assert _verdict(claims, merged) == (
         "cannot tell at this budget (holds on One: 1 vs 2 (seed 3: 1 vs 2, seed 4: 1 vs 2); "
-        "holds on Two: 1 vs 2 (seed 3: 1 vs 2, seed 4: 2.5 vs 2); Two: not on each of seeds 3, 4)"
+        "holds on Two: 1 vs 2 (seed 3: 1 vs 2, seed 4: 2.5 vs 2); Two: not on seed 4)"
     )
+    # So is failing on seed 3 before seed 4 has run, on either task.
+    seed_3_fails = claims.with_further_seeds(main, _envs({"X/One-v0": {3: (1.0, 2.0)}, "X/Two-v0": {3: (2.5, 2.0)}}))
+    assert _verdict(claims, seed_3_fails) == (
+        "cannot tell at this budget (holds on One: 1 vs 2 (seed 3: 1 vs 2); "
+        "holds on Two: 1 vs 2 (seed 3: 2.5 vs 2); Two: not on seed 3)"
+    )
+    seed_3_holds = claims.with_further_seeds(main, _envs({"X/One-v0": {3: (1.0, 2.0)}, "X/Two-v0": {3: (1.0, 2.0)}}))
+    assert _verdict(claims, seed_3_holds).startswith("cannot tell yet")
     assert len(main["X/One-v0"]["runs"]) == 6  # the inputs are left as they were
     with pytest.raises(ValueError, match="X/One-v0: a seed 2, b seed 2 in both result files"):
         claims.with_further_seeds(main, _envs({"X/One-v0": {2: (1.0, 2.0)}}))
