@@ -81,8 +81,37 @@ def dmc_evidence_table(result: dict) -> str:
         lines += ["", f"The probe of a finished run ({settings['probe_episodes']} episodes, the reconstruction "
                   f"numbers and the grid; {len(probing)} runs that counted it): {min(probing):.1f} to "
                   f"{max(probing):.1f} CPU minutes."]  # fmt: skip
+    if counted and (estimate := set_cpu_seconds(result)):
+        cores = result["machine"]["cores"]
+        lines += ["", f"The whole set at those costs (a run that did not count it at its agent's mean on the task, "
+                  f"else over the tasks; with the probes): about {estimate / 3600:.0f} CPU-hours, "
+                  f"{estimate / 3600 / cores:.0f} hours of the machine's {cores} cores."]  # fmt: skip
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)
+
+
+def set_cpu_seconds(result: dict) -> float:
+    """The CPU seconds of every finished run of ``result`` and of its probe, a cost not counted
+    taken as the mean of its agent's counted ones on the same task, else on all tasks (0 if none)."""
+
+    def cost(env: dict, run: dict, read) -> float:
+        if (own := read(run)) is not None:
+            return own
+        for runs in (env["runs"], [r for e in result["envs"].values() for r in e["runs"]]):
+            known = [v for r in runs if r["agent"] == run["agent"] and (v := read(r)) is not None]
+            if known:
+                return float(np.mean(known))
+        return 0.0
+
+    def training(run: dict) -> float | None:
+        return run.get("cpu_seconds") if run["state"] == "done" else None
+
+    def probing(run: dict) -> float | None:
+        value = run["probe"].get("probe_cpu_seconds") if run["state"] == "done" else None
+        return value if isinstance(value, int | float) else None
+
+    done = [(env, run) for env in result["envs"].values() for run in env["runs"] if run["state"] == "done"]
+    return sum(cost(env, run, training) + cost(env, run, probing) for env, run in done)
 
 
 def _best_latents(env: dict) -> str:

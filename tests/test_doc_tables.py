@@ -276,3 +276,20 @@ def test_the_cpu_line_sums_every_run_and_ranges_over_the_agents_runs_alone() -> 
     table = evidence.dmc_evidence_table(result)
     line = f"CPU time of the 3 of {len(done)} finished runs that counted it: 0.7 CPU-hours in all, "
     assert line + "10 to 30 CPU minutes an agent's run." in table
+
+
+def test_the_set_cost_fills_a_cost_not_counted_with_its_agents_mean_on_the_task_else_overall() -> None:
+    tables = load_script("evidence_tables")
+
+    def run(agent: str, state: str, cpu: float | None, probe: float | None) -> dict:
+        return {"agent": agent, "state": state, "cpu_seconds": cpu,
+                "probe": {} if probe is None else {"probe_cpu_seconds": probe}}  # fmt: skip
+
+    result = {"envs": {
+        "X/A-v0": {"runs": [run("x", "done", 100.0, 10.0), run("x", "done", None, None),
+                            run("x", "missing", None, None)]},
+        "X/B-v0": {"runs": [run("x", "done", None, 20.0), run("r", "done", 5.0, None)]},
+    }}  # fmt: skip
+    # A: 100 + 10, then both filled from A's own run (110); B: x's training from A (100) + its
+    # probe 20, the random policy's 5 and no probe; the missing run costs nothing.
+    assert tables.set_cpu_seconds(result) == 110 + 110 + 120 + 5
