@@ -290,9 +290,10 @@ def stale_probe(probe: dict | None, env_step: int, episodes: int) -> bool:
 
 
 def pixel_reference(out: Path, env_id: str, env_kwargs: dict, episodes: int) -> dict[str, float]:
-    """The probe from the observation's own pixels (``agents.probe.probe_pixels``) on the set's
+    """The probe from the observation's own pixels (``agents.pixel_probe.probe_pixels``) on the set's
     test episodes, kept in ``<out>/<env>/pixel_reference.json`` (measured once per episode count)."""
-    from agents.probe import probe_episode_count, probe_pixels, probed_on
+    from agents.pixel_probe import probe_pixels
+    from agents.probe import probe_episode_count, probed_on
     from leaderboard.harness.factory import make_env
     from noisy_control.fileio import atomic_write_json, read_json
 

@@ -4,7 +4,7 @@ episodes.
 On the diverse tasks every test episode shows a video of its own, so a probe fitted on a few
 episodes has few videos to learn the background from and is scored on others. This collects
 ``--episodes`` (default 30) test episodes of uniformly random actions per task once and fits
-``agents.probe.fit_pixels`` (the probe's linear and non-linear fits, from one frame's pooled
+``agents.pixel_probe.fit_pixels`` (the probe's linear and non-linear fits, from one frame's pooled
 pixels) on the first n of them for each n of ``--counts``: what a latent that keeps the frame as
 it is would give at each probe size. The DMC evidence set's ``--probe-episodes`` is chosen from it.
 
@@ -23,7 +23,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from agents.probe import collect_pixel_episodes, fit_pixels
+from agents.pixel_probe import collect_pixel_episodes, fit_pixels
 from leaderboard.harness.factory import make_env
 
 ENVS = "NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0"

@@ -52,7 +52,7 @@ def upward_imports() -> list[str]:
 
 # Top-level modules of agents/ that every agent may import, and those that may import any agent.
 SHARED = {"base", "kit"}
-SERVING = {"zoo", "probe", "__init__"}
+SERVING = {"zoo", "probe", "pixel_probe", "__init__"}
 
 
 def _agents_unit(path: Path) -> str:

@@ -163,7 +163,7 @@ def test_the_mean_image_baselines_are_the_errors_of_a_fixed_template(monkeypatch
 
 
 def test_pooled_pixels_are_block_means_in_unit_range() -> None:
-    from agents.probe import pooled_pixels
+    from agents.pixel_probe import pooled_pixels
 
     frame = np.zeros((4, 4, 3), np.uint8)
     frame[:2, :2, 0] = 255  # the top-left block, red only
@@ -180,7 +180,7 @@ def test_the_pixel_reference_reads_the_dot_from_its_frame() -> None:
     import gymnasium as gym
 
     import noisy_control  # noqa: F401  (registers the IDs)
-    from agents.probe import probe_pixels
+    from agents.pixel_probe import probe_pixels
 
     env = gym.make("NoisySynthetic/Dot-diverse-v0", split="test")
     reference = probe_pixels(env, episodes=6)
@@ -195,7 +195,7 @@ def test_the_first_episodes_of_a_longer_pixel_collection_are_those_of_a_shorter_
     import gymnasium as gym
 
     import noisy_control  # noqa: F401  (registers the IDs)
-    from agents.probe import collect_pixel_episodes
+    from agents.pixel_probe import collect_pixel_episodes
 
     env = gym.make("NoisySynthetic/Dot-diverse-v0", split="test", episode_length=40)
     short, long = collect_pixel_episodes(env, 2), collect_pixel_episodes(env, 3)
