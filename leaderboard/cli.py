@@ -4,6 +4,7 @@ noisy-leaderboard runs/                      # Markdown tables + rliable aggrega
 noisy-leaderboard runs/ --format latex
 noisy-leaderboard runs/ --format csv > results.csv
 noisy-leaderboard runs/ --plots figures/     # learning curves, reconstruction grids
+noisy-leaderboard runs/ --published          # + DreamerV3's published mean (DMC from pixels, noiseless)
 noisy-leaderboard runs/ --format html --out site/   # one static page (site/index.html), offline
 noisy-leaderboard --results benchmarks/results --format html --out site/   # the committed results
 
@@ -27,6 +28,7 @@ from leaderboard.records import Run, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
 from leaderboard.tables import (
     Table,
+    add_published,
     build_table,
     md,
     probe_numbers,
@@ -55,6 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="paper columns: auto = beside runs at the paper's budget only; all = always",
     )
     p.add_argument("--paper", action="store_true", help="print the paper's reported tables and exit")
+    p.add_argument(
+        "--published",
+        action="store_true",
+        help="beside NoisyDMC tasks, a column of DreamerV3's published mean at the row's final env step "
+        "(DMC from pixels, noiseless; the dreamerv3 repository's scores/)",
+    )
     p.add_argument("--bootstrap-reps", type=int, default=2000, help="stratified bootstrap replications")
     p.add_argument(
         "--include-incomplete",
@@ -216,6 +224,8 @@ def _main(argv: list[str]) -> int:
             dmc = all(r.env_id.startswith("NoisyDMC/") for r in chosen)
             title = f"{variant or 'other'} envs, budget: {budget}"
             table = build_table(title, chosen, _reported_for(args.reported, paper_budget, variant, dmc))
+            if args.published and any(r.env_id.startswith("NoisyDMC/") for r in chosen):
+                add_published(table, chosen)
             hidden = dmc and variant in TABLE_OF_VARIANT
             if args.reported == "auto" and not paper_budget and hidden:
                 table.notes.append("below the paper's budget: reported numbers hidden (--reported all shows them)")

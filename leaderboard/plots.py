@@ -1,17 +1,25 @@
 """Learning curves (the paper's figure 2: mean return over seeds +- std vs env steps) and the
-rliable aggregates' interval estimates, as PNG or SVG (by the file's suffix)."""
+rliable aggregates' interval estimates, as PNG or SVG (by the file's suffix). On a NoisyDMC task
+the curves also draw DreamerV3's published noiseless curve (``leaderboard/published.py``) as a
+reference over the plotted env steps."""
 
 from __future__ import annotations
 
 import math
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from leaderboard import published
 from leaderboard.aggregates import Aggregates
 from leaderboard.records import Run
 from leaderboard.tables import _order
+
+if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn, not with the leaderboard
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 
 def mean_curve(runs: list[Run]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -29,8 +37,28 @@ def slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_")
 
 
-def learning_curves(runs: list[Run], title: str, out_png: str | Path) -> Path:
-    """One subplot per task, one line per agent; writes ``out_png`` and returns its path."""
+def draw_published(ax: Axes, env_id: str, low: float, high: float) -> bool:
+    """DreamerV3's published mean on ``env_id``'s task (dashed) with its seeds' min-max band,
+    cut to the env steps ``low..high`` (interpolated at the ends); False where nothing is there."""
+    curve = published.published_curve(env_id)
+    if curve is None:
+        return False
+    inside = curve.env_step[(curve.env_step >= low) & (curve.env_step <= high)]
+    ends = [s for s in (low, high) if curve.env_step[0] <= s <= curve.env_step[-1]]
+    grid = np.unique(np.concatenate([inside, ends]).astype(np.float64))
+    if len(grid) < 2:  # one point draws no line
+        return False
+
+    def at(values: np.ndarray) -> np.ndarray:
+        return np.interp(grid, curve.env_step, values)
+
+    ax.plot(grid, at(curve.mean), linestyle="--", color="0.35", linewidth=1.2, label=published.LABEL)
+    ax.fill_between(grid, at(curve.min), at(curve.max), color="0.5", alpha=0.15, linewidth=0)
+    return True
+
+
+def curves_figure(runs: list[Run], title: str) -> Figure:
+    """One subplot per task, one line per agent (and the published reference where there is one)."""
     import matplotlib
 
     matplotlib.use("Agg")  # headless; must precede pyplot
@@ -41,11 +69,15 @@ def learning_curves(runs: list[Run], title: str, out_png: str | Path) -> Path:
     rows = math.ceil(len(env_ids) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
     for ax, env_id in zip(axes.flat, env_ids, strict=False):
+        plotted = []
         for agent in _order({r.agent for r in runs if r.env_id == env_id}):
             chosen = [r for r in runs if r.env_id == env_id and r.agent == agent]
             steps, mean, std = mean_curve(chosen)
             (line,) = ax.plot(steps, mean, label=f"{agent} (n={len(chosen)})")
             ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+            plotted.append(steps)
+        steps = np.concatenate(plotted)
+        draw_published(ax, env_id, float(steps.min()), float(steps.max()))
         ax.set_title(env_id, fontsize=9)
         ax.set_xlabel("env steps")
         ax.set_ylabel("test return")
@@ -55,6 +87,14 @@ def learning_curves(runs: list[Run], title: str, out_png: str | Path) -> Path:
         ax.axis("off")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
+    return fig
+
+
+def learning_curves(runs: list[Run], title: str, out_png: str | Path) -> Path:
+    """``curves_figure`` written to ``out_png`` (PNG or SVG by its suffix); returns its path."""
+    import matplotlib.pyplot as plt
+
+    fig = curves_figure(runs, title)
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=100)

@@ -1,5 +1,6 @@
 """The paper's table layout: tasks as rows, agents as columns, mean +- std over seeds at the final
-evaluation, best in bold; the paper's reported numbers beside ours, labelled as reported."""
+evaluation, best in bold; the paper's reported numbers beside ours, labelled as reported; with
+``--published`` DreamerV3's published noiseless mean (``leaderboard.published``) in a last column."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from leaderboard import published
 from leaderboard.metrics import best_mask, mean_std
 from leaderboard.records import Run
 from leaderboard.reported import PAPER_METHOD, ReportedCell, methods, task_labels
@@ -29,6 +31,8 @@ class Cell:
     """Some run of this cell stopped before its budget: its last evaluation stands in."""
     nonfinite: int = 0
     """Runs of this cell whose final return is NaN or infinite (left out of mean, std and bold)."""
+    published: bool = False
+    """A published reference (``--published``): its mean only is shown, never bold."""
 
 
 @dataclass
@@ -44,6 +48,8 @@ class Table:
     measured: set[str]
     cells: dict[tuple[str, str], Cell] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    published: set[str] = field(default_factory=set)
+    """Columns of published references (neither measured nor the paper's)."""
 
 
 def _order(agents: set[str]) -> list[str]:
@@ -122,9 +128,35 @@ def build_table(
     return table
 
 
+def add_published(table: Table, runs: list[Run]) -> None:
+    """A last column of DreamerV3's published mean (DMC from pixels, noiseless) at each row's final
+    env step, the largest among the row's runs (the budget, or an eval-only run's step); "–" where
+    the task or the step has no published data."""
+    table.columns.append(published.COLUMN)
+    table.published.add(published.COLUMN)
+    for task in table.rows:
+        chosen = [r for r in runs if r.task == task]
+        if not chosen:
+            continue
+        step = max(int(r.steps[-1]) for r in chosen)
+        curve = published.published_curve(chosen[0].env_id)
+        mean = published.published_mean_at(chosen[0].env_id, step)
+        if curve is not None and mean is not None:
+            seeds = int(curve.seeds[np.searchsorted(curve.env_step, step, side="right") - 1])
+            table.cells[(task, published.COLUMN)] = Cell(mean, float("nan"), seeds, published=True)
+    source = published.source()
+    table.notes.append(
+        f"{published.COLUMN}: DreamerV3's mean over its seeds on DMC from pixels, noiseless ({source['source']}, "
+        f"commit {source['commit'][:12]}), at the row's final env step (interpolated linearly between its tabled "
+        "steps); not measured here; – where it has none"
+    )
+
+
 def _fmt(cell: Cell | None, bold: tuple[str, str], pm: str) -> str:
     if cell is None:
         return "–"
+    if cell.published:
+        return f"{cell.mean:.2f}"
     text = f"{cell.mean:.2f} {pm} {cell.std:.2f}" if cell.n else "NaN/inf"
     text = f"{bold[0]}{text}{bold[1]}" if cell.bold else text
     return text + ("†" if cell.incomplete else "") + (f"‡{cell.nonfinite}" if cell.nonfinite else "")
@@ -215,6 +247,7 @@ def render_csv(tables: list[Table]) -> str:
                 if cell is None:
                     continue
                 source = "measured" if column in table.measured else "reported"
+                source = "published" if column in table.published else source
                 writer.writerow(
                     [
                         csv_text(table.title),
@@ -222,7 +255,7 @@ def render_csv(tables: list[Table]) -> str:
                         csv_text(column),
                         source,
                         f"{cell.mean:.4f}",
-                        f"{cell.std:.4f}",
+                        "" if cell.published else f"{cell.std:.4f}",
                         cell.n,
                         int(cell.bold),
                         int(cell.incomplete),

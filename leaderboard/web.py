@@ -5,7 +5,9 @@
 
 The page holds what the text formats hold and no other numbers: per variant and budget the
 paper's table layout (mean ± std over seeds, best in bold, † and ‡ flags, the paper's columns
-labelled ``[paper]``), the learning curves (SVG) with the seed spread, the rliable aggregates as
+labelled ``[paper]``; with ``--published`` DreamerV3's published noiseless mean), the learning curves
+(SVG) with the seed spread and, on NoisyDMC tasks, DreamerV3's published noiseless curve (dashed,
+its seeds' min-max shaded; ``leaderboard/published.py``), the rliable aggregates as
 interval plots (SVG) beside their numbers, each run's probe and reconstruction numbers with its
 reconstruction grid, and each run's resolved config (noise setup included) in a ``<details>``.
 
@@ -35,7 +37,7 @@ table { border-collapse: collapse; margin: .5rem 0 1rem; }
 th, td { border: 1px solid #ccc; padding: .25rem .5rem; text-align: right; }
 th:first-child, td:first-child { text-align: left; }
 th { background: #f3f3f3; }
-td.paper { color: #666; font-style: italic; }
+td.paper, td.published { color: #666; font-style: italic; }
 img { max-width: 100%; height: auto; }
 pre { background: #f7f7f7; padding: .5rem; overflow-x: auto; font-size: 12px; }
 .note { color: #555; }
@@ -56,7 +58,7 @@ def table_html(table: Table, index: int) -> str:
             cell = table.cells.get((task, column))
             text = escape(cell_text(cell))
             text = f"<b>{text}</b>" if cell is not None and cell.bold else text
-            kind = "measured" if column in table.measured else "paper"
+            kind = "measured" if column in table.measured else "published" if column in table.published else "paper"
             cells.append(f'<td class="{kind}" data-task="{escape(task)}" data-column="{escape(column)}">{text}</td>')
         rows.append("<tr>" + "".join(cells) + "</tr>")
     notes = "".join(f"<li>{escape(note)}</li>" for note in table.notes)
