@@ -106,8 +106,10 @@ def compose_images(
     o = m * o_s + (1 - m) * o_z. 'additive': o = o_s + o_z.
     """
     if mode == "mask":
-        state_img, state_logit = state_out[..., :3, :, :], state_out[..., 3:, :, :]
-        noise_img, noise_logit = noise_out[..., :3, :, :], noise_out[..., 3:, :, :]
+        # split, not indexing: its backward concatenates the two gradients, where each index's
+        # backward would fill a zero tensor of the whole output and copy its part in.
+        state_img, state_logit = state_out.split((3, 1), dim=-3)
+        noise_img, noise_logit = noise_out.split((3, 1), dim=-3)
         mask = torch.sigmoid(state_logit.float() - noise_logit.float())
         return mask * state_img + (1 - mask) * noise_img, state_img, noise_img, mask
     if mode == "additive":

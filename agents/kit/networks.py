@@ -175,6 +175,42 @@ class PointTransposedConv(nn.ConvTranspose2d):
         return out.view(x.shape[0], self.out_channels, *self.kernel_size)
 
 
+class PhaseTransposedConv(nn.ConvTranspose2d):
+    """A stride-2 transposed conv computed as one ordinary conv and a pixel shuffle (sub-pixel).
+
+    (N, C_in, H, W) -> (N, C_out, H_out, W_out), the same sums as ``nn.ConvTranspose2d``: output
+    pixel (2u + r, 2v + q) gathers the kernel taps of phase (r, q), so the four phases are four
+    ordinary convs with M x M sub-kernels (M = ceil(k / 2), flipped, zero taps where 2m + r >= k),
+    stacked as 4 * C_out output channels and interleaved by a pixel shuffle; the padding crops
+    the result. The same module, parameters and state-dict keys as ``nn.ConvTranspose2d``. A CPU's
+    oneDNN runs a deconvolution with few output channels (the decoder's full-resolution RGB or
+    RGB + mask layer) far below the rate of the equivalent convolution, forward and backward
+    (``benchmarks/run_profile.py``). Other strides, groups or dilations fall back to the deconvolution.
+    """
+
+    def forward(self, x: torch.Tensor, output_size: list[int] | None = None) -> torch.Tensor:
+        plain = self.stride == (2, 2) and self.dilation == (1, 1) and self.groups == 1
+        square = self.kernel_size[0] == self.kernel_size[1] and self.output_padding == (0, 0)
+        if x.dim() != 4 or not plain or not square or output_size is not None:
+            return super().forward(x, output_size)
+        kernel, pad = self.kernel_size[0], self.padding
+        taps = (kernel + 1) // 2
+        # weight (C_in, C_out, k, k) -> (C_out * 4, C_in, M, M), output channel o * 4 + r * 2 + q.
+        weight = nn.functional.pad(self.weight, (0, 2 * taps - kernel, 0, 2 * taps - kernel))
+        weight = weight.reshape(self.in_channels, self.out_channels, taps, 2, taps, 2).flip(2, 4)
+        weight = weight.permute(1, 3, 5, 0, 2, 4).reshape(4 * self.out_channels, self.in_channels, taps, taps)
+        bias = None if self.bias is None else self.bias.repeat_interleave(4)
+        phases = nn.functional.conv2d(x, weight, bias, padding=taps - 1)
+        n, _, h, w = phases.shape
+        # The pixel shuffle as a view and one permuted copy: a few times faster than
+        # pixel_shuffle's CPU kernel (channels-last layouts were slower still, copies included).
+        pixels = phases.view(n, self.out_channels, 2, 2, h, w).permute(0, 1, 4, 2, 5, 3)
+        out = pixels.reshape(n, self.out_channels, 2 * h, 2 * w)
+        height = (x.shape[-2] - 1) * 2 + kernel - 2 * pad[0]
+        width = (x.shape[-1] - 1) * 2 + kernel - 2 * pad[1]
+        return out[..., pad[0] : pad[0] + height, pad[1] : pad[1] + width]
+
+
 class ConvDecoder(nn.Module):
     """Features (..., feature_size) -> images (..., out_channels, H, W) (mean of a unit Normal).
 
@@ -220,8 +256,13 @@ class ConvDecoder(nn.Module):
         refinements = refinement_stages(depth)
         layers: list[nn.Module] = []
         for i, (kernel, stride, padding) in enumerate(specs):
-            kind = PointTransposedConv if i == 0 else nn.ConvTranspose2d  # the first one's input is 1x1
             last = i == len(specs) - 1
+            # The first one's input is 1x1 (a matmul). An even kernel without padding (the k6 layers
+            # at 64 px) splits into four phases with no zero taps and no crop: faster so, forward
+            # and backward. An odd one (k5) pads each phase with zeros, and the k4 p1 layers crop:
+            # both measured slower as phases (DreamerV3's decoder, all k4 p1, keeps its deconvolutions).
+            even = kernel % 2 == 0 and stride == 2 and padding == 0
+            kind = PointTransposedConv if i == 0 else PhaseTransposedConv if even else nn.ConvTranspose2d
             deconv = kind(sizes[i], sizes[i + 1], kernel, stride, padding, bias=last or norm == "none")
             if last:
                 layers.append(deconv)
@@ -230,11 +271,6 @@ class ConvDecoder(nn.Module):
                 layers += [_Refine(sizes[i + 1], activation) for _ in range(refinements[i])]
         self.deconvs = nn.Sequential(*layers)
         self.depth = depth
-        # The last transposed conv of a mask decoder (4 channels at the full resolution) runs
-        # faster on a channels-last copy of its input under a CPU's oneDNN, forward and backward,
-        # copies included; with 3 channels, and for the inner layers, the default layout is as
-        # fast or faster (docs/agents.md, Speed).
-        self.last_layer_channels_last = out_channels == 4
 
     def conv_layers(self) -> int:
         """Conv layers actually built (the depth the config asked for)."""
@@ -243,13 +279,7 @@ class ConvDecoder(nn.Module):
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         flat, lead = _flatten_leading(features, 1)
         x = self.linear(flat).reshape(-1, self.embedding_size, 1, 1)
-        *inner, last = self.deconvs
-        for layer in inner:
-            x = layer(x)
-        if self.last_layer_channels_last:
-            x = last(x.contiguous(memory_format=torch.channels_last)).contiguous()
-        else:
-            x = last(x)
+        x = self.deconvs(x)
         return x.reshape(*lead, self.out_channels, self.image_size, self.image_size)
 
 

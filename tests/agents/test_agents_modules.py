@@ -13,7 +13,15 @@ from support.resume import assert_resume_is_exact
 from agents.dreamer import DreamerConfig
 from agents.kit.imagination import ActorCritic
 from agents.kit.losses import compose_images, free_nats_kl, gaussian_kl, image_nll, lambda_returns
-from agents.kit.networks import Actor, ConvDecoder, ConvEncoder, PointTransposedConv, ScalarHead, preprocess
+from agents.kit.networks import (
+    Actor,
+    ConvDecoder,
+    ConvEncoder,
+    PhaseTransposedConv,
+    PointTransposedConv,
+    ScalarHead,
+    preprocess,
+)
 from agents.kit.replay import ReplayBuffer
 from agents.kit.rssm import RSSM, Gaussian
 from agents.ours import SEPARATION, OursAgent, OursConfig, OursSeparatedAgent, OursSymmetricAgent, OursWorldModel
@@ -62,19 +70,34 @@ def test_point_transposed_conv_is_the_transposed_conv(kernel: int, stride: int) 
         assert point(x).dtype == plain(x).dtype == torch.bfloat16
 
 
-def test_mask_decoder_channels_last_last_layer_is_the_same_map() -> None:
+@pytest.mark.parametrize("kernel,padding,side", [(6, 0, 30), (6, 0, 13), (5, 0, 5), (4, 1, 8), (4, 0, 7)])
+def test_phase_transposed_conv_is_the_transposed_conv(kernel: int, padding: int, side: int) -> None:
     torch.manual_seed(0)
-    decoder = ConvDecoder(20, 64, (32, 16, 8), depth=5, out_channels=4, embedding_size=64)
-    assert decoder.last_layer_channels_last and not ConvDecoder(20, 64, (32, 16, 8)).last_layer_channels_last
-    features = torch.randn(2, 3, 20)
-    results = []
-    for flag in (True, False):
-        decoder.last_layer_channels_last = flag
-        out = decoder(features)
-        assert out.shape == (2, 3, 4, 64, 64) and out.is_contiguous()
-        results.append((out, *torch.autograd.grad(out.square().sum(), list(decoder.parameters()))))
-    for a, b in zip(*results, strict=True):  # sums over 24,576 pixels in another order
-        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+    phase = PhaseTransposedConv(6, 4, kernel, 2, padding)
+    plain = torch.nn.ConvTranspose2d(6, 4, kernel, 2, padding)
+    plain.load_state_dict(phase.state_dict())
+    x = torch.randn(3, 6, side, side, requires_grad=True)
+    out, expected = phase(x), plain(x)
+    assert out.shape == expected.shape
+    torch.testing.assert_close(out, expected)
+    grad = torch.randn_like(out)
+    got = torch.autograd.grad(out, [x, phase.weight, phase.bias], grad)
+    want = torch.autograd.grad(expected, [x, plain.weight, plain.bias], grad)
+    for a, b in zip(got, want, strict=True):  # sums of thousands of terms, in another order
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6 * float(b.abs().max()))
+    strided = PhaseTransposedConv(6, 4, kernel, 3, padding)  # not stride 2: the deconvolution itself
+    strided.load_state_dict(phase.state_dict())
+    torch.testing.assert_close(strided(x), nn_transposed(plain, x, stride=3))
+
+
+def nn_transposed(layer: torch.nn.ConvTranspose2d, x: torch.Tensor, stride: int) -> torch.Tensor:
+    return torch.nn.functional.conv_transpose2d(x, layer.weight, layer.bias, stride, layer.padding)
+
+
+def test_decoder_computes_its_k6_layers_as_phases() -> None:
+    decoder = ConvDecoder(140, 64, (128, 64, 32), depth=4)
+    kinds = [type(m) for m in decoder.modules() if isinstance(m, torch.nn.ConvTranspose2d)]
+    assert kinds == [PointTransposedConv, torch.nn.ConvTranspose2d, PhaseTransposedConv, PhaseTransposedConv]
 
 
 def test_bad_image_size() -> None:
