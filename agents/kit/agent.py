@@ -20,6 +20,7 @@ from torch.profiler import record_function
 from agents.base import STEP_EXTRA_BYTES, EpisodeEndCallback, EvalCallback, Memory, training_episode_seed
 from agents.kit.config import WorldModelConfig
 from agents.kit.device_replay import DeviceReplayBuffer
+from agents.kit.host_memory import keep_freed_memory
 from agents.kit.imagination import ActorCritic
 from agents.kit.networks import SUPPORTED_SIZES
 from agents.kit.replay import ReplayBuffer
@@ -147,6 +148,8 @@ class WorldModelAgent:
         self.env = env
         self.config = config
         self.device = resolve_device(config.device)
+        if self.device.type == "cpu":
+            keep_freed_memory()  # an update's large tensors reuse mapped pages (agents.kit.host_memory)
         self.use_bf16 = config.precision == "bf16" or (config.precision == "auto" and self.device.type == "cuda")
         self.action_low = act_space.low.astype(np.float32)
         self.action_high = act_space.high.astype(np.float32)
