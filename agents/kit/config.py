@@ -31,6 +31,8 @@ class Config:
     """Checks, presets and JSON for every agent config."""
 
     PRESETS: ClassVar[dict[str, dict[str, Any]]] = {}
+    PRESET_BASES: ClassVar[dict[str, str]] = {"cpu": "debug"}
+    """Presets built on another: its overrides (of every class) first, then their own."""
     RETIRED_FIELDS: ClassVar[frozenset[str]] = frozenset()
     """Fields an older version of the class had and never read: dropped when a saved config is
     read back, so old checkpoints keep loading."""
@@ -47,7 +49,8 @@ class Config:
         """Fields preset ``name`` changes relative to the dataclass defaults (base classes first)."""
         if name not in cls.preset_names():
             raise ValueError(f"unknown preset {name!r} for {cls.__name__}; choose from {', '.join(cls.preset_names())}")
-        overrides: dict[str, Any] = {}
+        base = cls.PRESET_BASES.get(name)
+        overrides: dict[str, Any] = cls.preset_overrides(base) if base is not None else {}
         for klass in reversed(cls.__mro__):
             overrides.update(vars(klass).get("PRESETS", {}).get(name, {}))
         return overrides
@@ -150,6 +153,10 @@ class TrainingConfig(Config):
             train_every=100, train_steps=20, prefill=500, imagination_horizon=10, model_lr=3e-3, actor_lr=2e-4,
             value_lr=5e-4, discount=0.9, replay_capacity=100_000,
         ),
+        # ``debug``'s sizes and learning rates, with the learning settings of the agents' papers
+        # on DMC (discount, imagination horizon, lambda, prefill) and an update ratio that keeps
+        # 100k env steps of every agent within 2 CPU-hours here (docs/agents.md, Presets).
+        "cpu": dict(discount=0.99, imagination_horizon=15, return_lambda=0.95, prefill=5000, train_steps=10),
     }  # fmt: skip
 
     def __post_init__(self) -> None:

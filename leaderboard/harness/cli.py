@@ -153,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     proto.add_argument("--eval-every", type=int, help="env steps between evaluations")
     proto.add_argument("--eval-episodes", type=int, help="episodes per evaluation")
     proto.add_argument("--episode-steps", type=int, help="env steps per episode (env kwarg episode_length)")
-    proto.add_argument("--agent-preset", help="agent config preset (paper, debug); default: protocol's")
+    proto.add_argument("--agent-preset", help="agent config preset (paper, debug, cpu); default: protocol's")
     proto.add_argument(
         "--set",
         dest="overrides",
