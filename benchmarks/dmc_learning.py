@@ -1,0 +1,233 @@
+"""Do the agents learn NoisyDMC on a CPU? Learning curves of a preset against DreamerV3's published ones.
+
+Trains agents (default ``dreamerv3`` and ``ours``, the ``cpu`` preset) on the noiseless
+CheetahRun and CartpoleSwingup for 100k env steps, seeds 0-2, an evaluation of 10 test episodes
+every 10k env steps, through the harness (each run leaves its run directory; a kill loses at most
+the last checkpoint's worth: ``--resume`` goes on from there). Then, per task, it reads every
+run's evaluations and writes each agent's curve (mean, std, min and max over seeds at each
+evaluation step) beside DreamerV3's published mean at the same step (``leaderboard.published``:
+DMC from pixels, noiseless), their ratio, and the runs' CPU cost; ``--figures DIR`` draws one
+figure per task, our curves over the published one.
+
+    python benchmarks/dmc_learning.py --out runs/dmc-learning --resume        # the set; again after a kill
+    python benchmarks/dmc_learning.py --out runs/dmc-learning --report-only --results dmc_learning_cpu \
+        --figures assets/dmc_learning                                          # table and figures, no training
+    python benchmarks/dmc_learning.py --agents ours --seeds 1 --steps 20000 --eval-every 5000
+
+Runs use the fast visuals (``render_quality=fast``, recorded in each run's config) and one
+intra-op thread per worker process. No probe (``--probe-episodes`` to add one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned workers
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from leaderboard import published
+from leaderboard.harness.cli import parse_seeds
+from leaderboard.harness.protocol import Protocol
+from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.rundir import RunDir, env_slug
+
+ENVS = ("NoisyDMC/CheetahRun-noiseless-v0", "NoisyDMC/CartpoleSwingup-noiseless-v0")
+TARGET_FRACTION = 0.5
+"""The issue's target: at least this fraction of DreamerV3's published mean at the same step."""
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--agents", default="dreamerv3,ours", help="comma-separated zoo names")
+    p.add_argument("--env", default=",".join(ENVS), help="comma-separated NoisyDMC IDs")
+    p.add_argument("--seeds", type=parse_seeds, default="3", help="a count (3: seeds 0-2) or a comma list")
+    p.add_argument("--preset", default="cpu", help="agent config preset")
+    p.add_argument("--steps", type=int, default=100_000, help="env steps of training per run")
+    p.add_argument("--eval-every", type=int, default=10_000)
+    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--probe-episodes", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2, help="runs side by side (processes)")
+    p.add_argument("--out", type=Path, default=Path("runs/dmc-learning"), help="where the runs go")
+    p.add_argument("--resume", action="store_true", help="continue the runs under --out")
+    p.add_argument("--report-only", action="store_true", help="train nothing: report the runs under --out")
+    p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    p.add_argument("--figures", type=Path, metavar="DIR", help="also draw one figure per task into DIR")
+    args = p.parse_args(argv)
+    for name in ("steps", "eval_every", "eval_episodes", "workers"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1 (got {getattr(args, name)})")
+    return args
+
+
+def build_specs(args: argparse.Namespace) -> list[RunSpec]:
+    protocol = Protocol(
+        name="dmc-learning", total_steps=args.steps, eval_every=args.eval_every, eval_episodes=args.eval_episodes,
+        episode_steps=None, seeds=len(args.seeds), agent_preset=args.preset, probe_episodes=args.probe_episodes,
+    )  # fmt: skip
+    specs = []
+    for seed in args.seeds:  # seed by seed: an interrupted set has every agent of the first seeds
+        for env_id in args.envs:
+            for agent in args.agent_list:
+                run_dir = args.out / env_slug(env_id) / agent / f"seed_{seed}"
+                specs.append(
+                    RunSpec(env_id, agent, seed, protocol, str(run_dir), agent_preset=args.preset,
+                            env_kwargs=(("render_quality", "fast"),), resume=args.resume, progress=False)
+                )  # fmt: skip
+    return specs
+
+
+def run_curve(run: RunDir) -> dict[str, Any] | None:
+    """One run's evaluations (env step -> mean return) and cost, or None before its first one."""
+    if not run.config_path.exists():
+        return None
+    rows = run.read_evals()[0]
+    if not rows:
+        return None
+    last = rows[-1]
+    return {
+        "env_steps": [int(row["env_step"]) for row in rows],
+        "returns": [float(row["mean"]) for row in rows],
+        "cpu_seconds": last.get("cpu_seconds"),
+        "elapsed_seconds": last.get("elapsed_seconds"),
+    }
+
+
+def agent_curve(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
+    """Mean, std, min and max over the seeds at each env step every seed has reached."""
+    steps = sorted(set.intersection(*(set(run["env_steps"]) for run in runs.values())))
+    table = np.array([[run["returns"][run["env_steps"].index(step)] for step in steps] for run in runs.values()])
+    return {
+        "env_steps": steps,
+        "mean": table.mean(0).tolist() if steps else [],
+        "std": table.std(0).tolist() if steps else [],
+        "min": table.min(0).tolist() if steps else [],
+        "max": table.max(0).tolist() if steps else [],
+        "seeds": sorted(runs),
+    }
+
+
+def report(args: argparse.Namespace) -> dict[str, Any]:
+    """env -> agent -> per-seed runs, the curve over seeds, the published means and their ratio."""
+    envs: dict[str, Any] = {}
+    for env_id in args.envs:
+        task = published.task_key(env_id)
+        entry: dict[str, Any] = {"task": task, "agents": {}}
+        curve = published.published_curve(task) if task else None
+        if curve is not None:
+            entry["published"] = {
+                "label": published.LABEL,
+                "env_steps": curve.env_step.tolist(), "mean": curve.mean.tolist(),
+                "min": curve.min.tolist(), "max": curve.max.tolist(), "seeds": curve.seeds.tolist(),
+            }  # fmt: skip
+        for agent in args.agent_list:
+            runs = {}
+            for seed in args.seeds:
+                found = run_curve(RunDir(args.out / env_slug(env_id) / agent / f"seed_{seed}"))
+                if found is not None:
+                    runs[seed] = found
+            if not runs:
+                continue
+            summary = agent_curve(runs)
+            means = [published.published_mean_at(task, step) if task else None for step in summary["env_steps"]]
+            summary["published_mean"] = means
+            summary["fraction_of_published"] = [
+                None if p is None or p <= 0 else m / p for m, p in zip(summary["mean"], means, strict=True)
+            ]
+            entry["agents"][agent] = {"runs": {str(seed): run for seed, run in runs.items()}, "curve": summary}
+        envs[env_id] = entry
+    return envs
+
+
+def draw(envs: dict[str, Any], folder: Path) -> list[Path]:
+    """One PNG per task: each agent's mean return (band: min to max over seeds) over the published curve."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for env_id, entry in envs.items():
+        figure, axes = plt.subplots(figsize=(6, 4))
+        top = max([max(a["curve"]["env_steps"], default=0) for a in entry["agents"].values()], default=0)
+        reference = entry.get("published")
+        if reference is not None and top:
+            steps = np.array(reference["env_steps"])
+            keep = steps <= max(top, steps[0])
+            axes.plot(steps[keep], np.array(reference["mean"])[keep], "k--", label=reference["label"])
+            axes.fill_between(steps[keep], np.array(reference["min"])[keep], np.array(reference["max"])[keep],
+                              color="k", alpha=0.1)  # fmt: skip
+        for agent, data in entry["agents"].items():
+            curve = data["curve"]
+            line = axes.plot(
+                curve["env_steps"], curve["mean"], marker="o", label=f"{agent} ({len(curve['seeds'])} seeds)"
+            )
+            axes.fill_between(curve["env_steps"], curve["min"], curve["max"], color=line[0].get_color(), alpha=0.2)
+        axes.set_xlabel("env steps")
+        axes.set_ylabel("test return (10 episodes)")
+        axes.set_title(env_id)
+        axes.legend(fontsize=8)
+        figure.tight_layout()
+        path = folder / f"{entry['task'] or env_slug(env_id)}.png"
+        figure.savefig(path, dpi=100)
+        plt.close(figure)
+        written.append(path)
+    return written
+
+
+def render(envs: dict[str, Any]) -> str:
+    lines = []
+    for env_id, entry in envs.items():
+        lines += [
+            f"{env_id}",
+            "",
+            "| agent | env step | return (mean ± std, seeds) | published (noiseless) | fraction |",
+        ]
+        lines.append("|---|---|---|---|---|")
+        for agent, data in entry["agents"].items():
+            curve = data["curve"]
+            for i, step in enumerate(curve["env_steps"]):
+                p, f = curve["published_mean"][i], curve["fraction_of_published"][i]
+                lines.append(
+                    f"| {agent} | {step} | {curve['mean'][i]:.1f} ± {curve['std'][i]:.1f} ({len(curve['seeds'])}) | "
+                    f"{'–' if p is None else f'{p:.1f}'} | {'–' if f is None else f'{f:.2f}x'} |"
+                )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    args.agent_list = [a.strip() for a in args.agents.split(",") if a.strip()]
+    args.envs = [e.strip() for e in args.env.split(",") if e.strip()]
+    failed = []
+    if not args.report_only:
+        specs = build_specs(args)
+        results = run_all(specs, workers=args.workers)
+        failed = [r for r in results if r.state != "done"]
+        for r in failed:
+            print(f"{r.env_id} {r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
+    envs = report(args)
+    print(render(envs))
+    if args.results:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from results import write_result
+
+        settings = {"agents": args.agent_list, "preset": args.preset, "steps": args.steps,
+                    "eval_every": args.eval_every, "eval_episodes": args.eval_episodes, "seeds": args.seeds,
+                    "render_quality": "fast", "target_fraction": TARGET_FRACTION}  # fmt: skip
+        print(f"wrote {write_result(args.results, {'settings': settings, 'envs': envs})}", file=sys.stderr)
+    if args.figures:
+        for path in draw(envs, args.figures):
+            print(f"wrote {path}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
