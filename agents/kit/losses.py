@@ -72,7 +72,10 @@ def image_nll(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
     prediction, target: (T, B, 3, H, W); summed over pixels and channels, mean over T and B.
     """
-    return 0.5 * (prediction.float() - target).pow(2).sum((-3, -2, -1)).mean()
+    # One fused kernel forward and backward (the sum of squares over T x B frames, then the mean
+    # over them), where the written-out difference, square, sum and mean are four passes each way.
+    frames = prediction.shape[:-3].numel()
+    return 0.5 * torch.nn.functional.mse_loss(prediction.float(), target, reduction="sum") / frames
 
 
 def scalar_nll(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
@@ -111,7 +114,8 @@ def compose_images(
         state_img, state_logit = state_out.split((3, 1), dim=-3)
         noise_img, noise_logit = noise_out.split((3, 1), dim=-3)
         mask = torch.sigmoid(state_logit.float() - noise_logit.float())
-        return mask * state_img + (1 - mask) * noise_img, state_img, noise_img, mask
+        # lerp: noise + m * (state - noise), one kernel for m * o_s + (1 - m) * o_z.
+        return torch.lerp(noise_img, state_img, mask), state_img, noise_img, mask
     if mode == "additive":
         mask = torch.ones_like(state_out[..., :1, :, :])
         return state_out + noise_out, state_out, noise_out, mask
