@@ -1,0 +1,89 @@
+"""The docs' tables of a run's cost and of learning on DMC, pure functions of their result files.
+
+- ``run_profile_table``: ``benchmarks/run_profile.py``'s file: CPU milliseconds per env step of
+  every world-model agent's training run, beside the baseline commit's measured in the same
+  invocation, their ratio, the updates' share of the run and its largest phases.
+- ``dmc_learning_table``: ``benchmarks/dmc_learning.py``'s file: each agent's return at each
+  evaluation step (mean ± std over the seeds that reached it) beside DreamerV3's published mean
+  at that step, their ratio against the target fraction, and the runs' CPU cost so far.
+
+``scripts/doc_tables.py`` places them in the docs; ``tests/test_doc_tables.py`` checks them.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
+from table_format import measured, rows
+
+TOP_PHASES = 3
+"""Phases named beside each agent's share of updates (the largest first)."""
+
+
+def run_profile_table(name: str, result: dict[str, Any]) -> str:
+    setup = result["setup"]
+    baseline = setup.get("baseline")
+    lines = [
+        f"`{setup['env']}` (fast visuals), `{setup['preset']}` preset, {setup['steps']} env steps a run, an "
+        f"evaluation of {setup['eval_episodes']} episodes every {setup['eval_every']}, one torch thread; "
+        f"median of {setup['repeats']} run(s) each"
+        + (f", interleaved with the same runs of {baseline[:7]}'s code." if baseline else "."),
+        "",
+    ]
+    headers = ["agent", "CPU ms per env step"]
+    if baseline:
+        headers += [f"at {baseline[:7]}", "speed-up"]
+    headers += ["updates' share", "largest phases"]
+    body = []
+    for agent, entry in result["agents"].items():
+        current = entry["current"]
+        row = [f"`{agent}`", f"{current['cpu_seconds_per_env_step'] * 1e3:.1f}"]
+        if baseline:
+            row += [f"{entry['baseline']['cpu_seconds_per_env_step'] * 1e3:.1f}", f"{entry['speedup']:.2f}x"]
+        shares = sorted(current["phase_shares"].items(), key=lambda item: -item[1])[:TOP_PHASES]
+        row += [f"{current['update_share']:.0%}", ", ".join(f"{phase} {share:.0%}" for phase, share in shares)]
+        body.append(row)
+    return "\n".join([*lines, *rows(headers, body), "", measured(name, result)])
+
+
+def _cost_hours(runs: dict[str, Any]) -> tuple[float | None, int]:
+    """The largest CPU-hours of a run so far, and the env steps it had then."""
+    best: tuple[float | None, int] = (None, 0)
+    for run in runs.values():
+        seconds = run.get("cpu_seconds")
+        if seconds is not None and (best[0] is None or seconds / 3600 > best[0]):
+            best = (seconds / 3600, run["env_steps"][-1])
+    return best
+
+
+def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
+    settings = result["settings"]
+    fraction = settings["target_fraction"]
+    lines = [
+        f"`{settings['preset']}` preset, fast visuals, an evaluation of {settings['eval_episodes']} test episodes "
+        f"every {settings['eval_every']} env steps, up to {settings['steps']} env steps; mean ± std over the "
+        f"seeds that reached the step (of {len(settings['seeds'])}). Published: DreamerV3's mean over its seeds "
+        f"at the same step (noiseless DMC from pixels, the dreamerv3 repository's scores); target: at least "
+        f"{fraction:g}x it.",
+        "",
+    ]
+    body = []
+    for entry in result["envs"].values():
+        for agent, data in entry["agents"].items():
+            curve = data["curve"]
+            hours, at = _cost_hours(data["runs"])
+            cost = "–" if hours is None else f"{hours:.2f} at {at // 1000}k"
+            for i, step in enumerate(curve["env_steps"]):
+                published, ratio = curve["published_mean"][i], curve["fraction_of_published"][i]
+                met = "–" if ratio is None else ("met" if ratio >= fraction else "not met")
+                body.append([
+                    f"`{entry['task']}`", f"`{agent}`", f"{step // 1000}k",
+                    f"{curve['mean'][i]:.1f} ± {curve['std'][i]:.1f} ({len(curve['seeds'])})",
+                    "–" if published is None else f"{published:.1f}", "–" if ratio is None else f"{ratio:.2f}x", met,
+                    cost if i == len(curve["env_steps"]) - 1 else "",
+                ])  # fmt: skip
+    headers = ["task", "agent", "env step", "return (seeds)", "published", "fraction", "target", "CPU-hours of a run"]
+    return "\n".join([*lines, *rows(headers, body), "", measured(name, result)])

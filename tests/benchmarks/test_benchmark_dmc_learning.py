@@ -1,0 +1,79 @@
+"""benchmarks/dmc_learning.py's curve over seeds, and the tables of scripts/learning_tables.py, on
+inputs small enough to check by hand."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+from support.benchmarks import load_benchmark, load_script
+
+
+def test_the_curve_is_over_the_steps_every_seed_reached() -> None:
+    script = load_benchmark("dmc_learning")
+    runs = {
+        0: {"env_steps": [10_000, 20_000, 30_000], "returns": [10.0, 30.0, 50.0]},
+        1: {"env_steps": [10_000, 20_000], "returns": [20.0, 50.0]},
+    }
+    curve = script.agent_curve(runs)
+    assert curve["env_steps"] == [10_000, 20_000]
+    assert curve["mean"] == [15.0, 40.0]
+    assert curve["std"] == [5.0, 10.0]  # population std over the two seeds
+    assert (curve["min"], curve["max"], curve["seeds"]) == ([10.0, 30.0], [20.0, 50.0], [0, 1])
+
+
+def _learning_result() -> dict:
+    curve = {
+        "env_steps": [10_000, 20_000], "mean": [15.0, 40.0], "std": [5.0, 10.0], "min": [10.0, 30.0],
+        "max": [20.0, 50.0], "seeds": [0, 1], "published_mean": [16.3, 128.6],
+        "fraction_of_published": [15.0 / 16.3, 40.0 / 128.6],
+    }  # fmt: skip
+    runs = {
+        "0": {"env_steps": [10_000, 20_000], "cpu_seconds": 1800.0},
+        "1": {"env_steps": [10_000, 20_000], "cpu_seconds": 3600.0},
+    }
+    return {
+        "command": "python benchmarks/dmc_learning.py", "commit": "0123456789", "date": "2026-12-22",
+        "machine": {"cpu": "test cpu", "cores": 2},
+        "settings": {"preset": "cpu", "eval_episodes": 10, "eval_every": 10_000, "steps": 100_000, "seeds": [0, 1, 2],
+                     "target_fraction": 0.5},
+        "envs": {"NoisyDMC/CheetahRun-noiseless-v0": {"task": "CheetahRun",
+                                                      "agents": {"ours": {"runs": runs, "curve": curve}}}},
+    }  # fmt: skip
+
+
+def test_the_learning_table_says_the_fraction_of_published_and_the_target() -> None:
+    tables = load_script("learning_tables")
+    table = tables.dmc_learning_table("dmc_learning_cpu", _learning_result())
+    lines = table.splitlines()
+    first = next(line for line in lines if "| 10k |" in line)
+    second = next(line for line in lines if "| 20k |" in line)
+    assert "15.0 ± 5.0 (2)" in first and "16.3" in first and "0.92x" in first and "| met |" in first
+    assert "40.0 ± 10.0 (2)" in second and "0.31x" in second and "not met" in second
+    assert "1.00 at 20k" in second  # the largest run's CPU-hours, on the last row only
+    assert "at 20k" not in first
+
+
+def test_the_profile_table_gives_the_speedup_against_the_baseline() -> None:
+    tables = load_script("learning_tables")
+    phases = {"env": 0.1, "decoders forward": 0.3, "world-model backward and step": 0.5, "other": 0.1}
+    entry = {"cpu_seconds_per_env_step": 0.05, "phase_shares": phases, "update_share": 0.8}
+    result = {
+        "command": "python benchmarks/run_profile.py", "commit": "0123456789", "date": "2026-12-22",
+        "machine": {"cpu": "test cpu", "cores": 2},
+        "setup": {"env": "NoisyDMC/CheetahRun-diverse-v0", "preset": "debug", "steps": 1500, "eval_every": 1500,
+                  "eval_episodes": 2, "repeats": 1, "baseline": "abcdef0123"},
+        "agents": {"ours": {"current": entry, "baseline": dict(entry, cpu_seconds_per_env_step=0.1), "speedup": 2.0}},
+    }  # fmt: skip
+    row = next(line for line in tables.run_profile_table("run_profile", result).splitlines() if "`ours`" in line)
+    assert row.split(" | ")[1:5] == ["50.0", "100.0", "2.00x", "80%"]
+    assert "world-model backward and step 50%, decoders forward 30%" in row
+    changed = copy.deepcopy(result)
+    changed["agents"]["ours"]["speedup"] = 1.5
+    assert tables.run_profile_table("run_profile", changed) != tables.run_profile_table("run_profile", result)
+
+
+@pytest.mark.parametrize("bad", [["--steps", "0"], ["--eval-every", "-1"], ["--workers", "0"]])
+def test_counts_below_one_are_refused(bad: list[str]) -> None:
+    with pytest.raises(SystemExit):
+        load_benchmark("dmc_learning").parse_args(bad)
