@@ -153,10 +153,12 @@ class TrainingConfig(Config):
             train_every=100, train_steps=20, prefill=500, imagination_horizon=10, model_lr=3e-3, actor_lr=2e-4,
             value_lr=5e-4, discount=0.9, replay_capacity=100_000,
         ),
-        # ``debug``'s sizes and learning rates, with the learning settings of the agents' papers
-        # on DMC (discount, imagination horizon, lambda, prefill) and an update ratio that keeps
-        # 100k env steps of every agent within 2 CPU-hours here (docs/agents.md, Presets).
-        "cpu": dict(discount=0.99, imagination_horizon=15, return_lambda=0.95, prefill=5000, train_steps=10),
+        # ``debug``'s sizes, learning rates and 500 random steps, with the learning settings of the
+        # agents' papers on DMC (discount, imagination horizon, lambda) and 15 updates every 100 env
+        # steps: 100k env steps of ``ours`` or ``dreamerv3`` in about 2 CPU-hours here. A first trial
+        # with 10 updates after 5000 random steps learned far slower (docs/agents.md, Learning DMC
+        # on a CPU).
+        "cpu": dict(discount=0.99, imagination_horizon=15, return_lambda=0.95, train_steps=15),
     }  # fmt: skip
 
     def __post_init__(self) -> None:
