@@ -22,6 +22,7 @@ from agents.kit.config import WorldModelConfig
 from agents.kit.device_replay import DeviceReplayBuffer
 from agents.kit.host_memory import keep_freed_memory
 from agents.kit.imagination import ActorCritic
+from agents.kit.losses import Losses
 from agents.kit.networks import SUPPORTED_SIZES
 from agents.kit.replay import ReplayBuffer
 from agents.kit.rssm import LatentState
@@ -343,6 +344,8 @@ class WorldModelAgent:
             optimizer.zero_grad(set_to_none=True)
         if len(self.model_groups) == 1:
             losses[self.model_groups[0].loss].backward()
+        elif isinstance(losses, Losses):
+            self._step_by_classes(losses)
         else:
             for i, group in enumerate(self.model_groups):
                 last = i == len(self.model_groups) - 1
@@ -354,6 +357,23 @@ class WorldModelAgent:
         for group in self.model_groups:
             torch.nn.utils.clip_grad_norm_(group.parameters, group.grad_clip)
             self.model_optimizers[group.name].step()
+
+    def _step_by_classes(self, losses: Losses) -> None:
+        """Each group's gradient of its own loss, one backward pass per class of terms that the
+        groups' losses count alike (``Losses.gradient_classes``): the same sums as one pass per
+        group, but a term several groups share (TIA's joint reconstruction, ``ours``'s with
+        the adversarial noise loss) is differentiated through the decoders once."""
+        classes = losses.gradient_classes(tuple(group.loss for group in self.model_groups))
+        for i, (value, counts) in enumerate(classes):
+            groups = [group for group in self.model_groups if group.loss in counts]
+            parameters = [p for group in groups for p in group.parameters]
+            grads = torch.autograd.grad(value, parameters, retain_graph=i < len(classes) - 1, allow_unused=True)
+            scales = [counts[group.loss] for group in groups for _ in group.parameters]
+            for p, g, scale in zip(parameters, grads, scales, strict=True):
+                if g is None:
+                    continue
+                g = g if scale == 1 else g * scale
+                p.grad = g if p.grad is None else p.grad + g
 
     def metrics(self) -> dict[str, float]:
         """The last update's metrics as plain floats ({} before the first update), read from the

@@ -43,11 +43,43 @@ def balanced_kl(
     return kl(detach(posterior), prior), kl(posterior, detach(prior))
 
 
-def total_losses(terms: dict[str, Any], derived: dict[str, tuple[str, ...]]) -> dict[str, torch.Tensor]:
+class Losses(dict):
+    """``total_losses``'s optimiser losses by name, carrying the terms they were summed from, so
+    ``gradient_classes`` can say which losses count each term how many times."""
+
+    def __init__(self, terms: dict[str, Any], derived: dict[str, tuple[str, ...]]) -> None:
+        super().__init__()
+        self.terms, self.derived = terms, derived
+
+    def counts(self, name: str, term: Any) -> int:
+        """How many times loss ``name`` adds ``term`` (a derived loss: through its parts too)."""
+        own = int(name in term.losses)
+        if name not in self.derived:
+            return own
+        return own + sum(self.counts(part, term) for part in self.derived[name])
+
+    def gradient_classes(self, names: tuple[str, ...]) -> list[tuple[torch.Tensor, dict[str, int]]]:
+        """The terms grouped by how many times each of the losses ``names`` counts them:
+        [(the sum of ``scale * value`` of the class's terms, {loss: count})], counts all > 0.
+
+        The gradient of loss ``n`` is the sum over classes of count * the class sum's gradient,
+        so one backward pass per class gives every optimiser its gradient: a term that several
+        losses share (a reconstruction through the decoders) is differentiated once, not once
+        per loss. A term no loss of ``names`` counts is left out."""
+        classes: dict[tuple[int, ...], torch.Tensor] = {}
+        for term in self.terms.values():
+            key = tuple(self.counts(name, term) for name in names)
+            if any(key):
+                value = term.value if term.scale == 1.0 else term.scale * term.value
+                classes[key] = value if key not in classes else classes[key] + value
+        return [(value, {n: c for n, c in zip(names, key, strict=True) if c}) for key, value in classes.items()]
+
+
+def total_losses(terms: dict[str, Any], derived: dict[str, tuple[str, ...]]) -> Losses:
     """Each optimiser loss as the sum, in the terms' order, of ``scale * value`` of the terms
     (``LossTerm``) that name it; a loss in ``derived`` starts as the sum of the losses it names
     and then adds its own terms. Scale 1 adds the value itself."""
-    losses: dict[str, torch.Tensor] = {}
+    losses = Losses(terms, derived)
 
     def add(name: str, value: torch.Tensor) -> None:
         losses[name] = value if name not in losses else losses[name] + value
@@ -114,8 +146,9 @@ def compose_images(
         state_img, state_logit = state_out.split((3, 1), dim=-3)
         noise_img, noise_logit = noise_out.split((3, 1), dim=-3)
         mask = torch.sigmoid(state_logit.float() - noise_logit.float())
-        # lerp: noise + m * (state - noise), one kernel for m * o_s + (1 - m) * o_z.
-        return torch.lerp(noise_img, state_img, mask), state_img, noise_img, mask
+        # lerp: noise + m * (state - noise), one kernel for m * o_s + (1 - m) * o_z; in float32,
+        # the mask's dtype, as the written-out sum was under bf16 autocast (lerp does not promote).
+        return torch.lerp(noise_img.float(), state_img.float(), mask), state_img, noise_img, mask
     if mode == "additive":
         mask = torch.ones_like(state_out[..., :1, :, :])
         return state_out + noise_out, state_out, noise_out, mask
