@@ -18,37 +18,48 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _video_size(text: str) -> int:
+    """``--size``: an observation side an env with videos renders (a clip of another size is one
+    no env reads, and its cost grows with the square of the side)."""
+    from noisy_control.videos import MAX_VIDEO_SIZE, VIDEO_SIZE_COST
+
+    try:
+        size = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--size takes a whole number of pixels, got {text!r}") from None
+    if not 1 <= size <= MAX_VIDEO_SIZE:
+        raise argparse.ArgumentTypeError(
+            f"--size takes 1 to {MAX_VIDEO_SIZE} pixels, the sides an env with videos renders (64 for NoisyDMC, "
+            f"96 for NoisyRoboDesk), got {size}; {VIDEO_SIZE_COST}"
+        )
+    return size
+
+
 def _prepare(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from noisy_control.videos import VideoPool, VideoSourceError
+    from noisy_control.videos import VideoPool
     from noisy_control.videos.cache import cache_root
 
     size = (args.size, args.size)
-    try:
-        for split in args.splits:
-            pool = VideoPool.create(
-                split,
-                size,
-                color=args.color,
-                video_dir=args.video_dir,
-                classes=args.video_classes,
-                procedural_pool_size=args.procedural_videos,
-            )
-            for index in tqdm(range(len(pool)), desc=f"{split} clips ({pool.source})", unit="clip"):
-                np.asarray(pool.clip(index))  # every frame: a procedural clip is drawn lazily otherwise
-            where = (
-                f"cached in {cache_root()}"
-                if pool.cache_writable
-                else (
-                    f"NOT cached: {cache_root()} cannot be written (set NOISY_CONTROL_CACHE_DIR to a writable folder)"
-                )
-            )
-            kind = "RGB" if args.color else "grey"
-            print(f"{split}: {len(pool)} clips from {pool.source} at {size[0]}x{size[1]} {kind}, {where}")
-    except VideoSourceError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    for split in dict.fromkeys(args.splits):  # a split named twice is prepared once
+        pool = VideoPool.create(
+            split,
+            size,
+            color=args.color,
+            video_dir=args.video_dir,
+            classes=args.video_classes,
+            procedural_pool_size=args.procedural_videos,
+        )
+        for index in tqdm(range(len(pool)), desc=f"{split} clips ({pool.source})", unit="clip"):
+            np.asarray(pool.clip(index))  # every frame: a procedural clip is drawn lazily otherwise
+        where = (
+            f"cached in {cache_root()}"
+            if pool.cache_writable
+            else (f"NOT cached: {cache_root()} cannot be written (set NOISY_CONTROL_CACHE_DIR to a writable folder)")
+        )
+        kind = "RGB" if args.color else "grey"
+        print(f"{split}: {len(pool)} clips from {pool.source} at {size[0]}x{size[1]} {kind}, {where}")
     return 0
 
 
@@ -67,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     prepare.add_argument("--video-dir", help="folder of videos (default: $NOISY_CONTROL_VIDEO_DIR, else procedural)")
     prepare.add_argument("--video-classes", nargs="+", help="Kinetics classes (default: driving_car)")
-    prepare.add_argument("--size", type=int, default=64, help="observation side in pixels (96 for RoboDesk)")
+    prepare.add_argument("--size", type=_video_size, default=64, help="observation side in pixels (96 for RoboDesk)")
     prepare.add_argument("--color", action="store_true", help="RGB clips (RoboDesk's TV) instead of grey")
     prepare.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test"])
     prepare.add_argument("--procedural-videos", type=int, help="procedural clips per split")

@@ -86,9 +86,17 @@ class Strength:
     """A noise strength: a number in [0, 1] or one of ``levels`` (kept as given: a name stays a name)."""
 
     levels: tuple[str, ...]
+    modes: tuple[str, ...] = ()
+    """The words of the axis's mode keyword: given as a strength, named as such in the error."""
 
     def __call__(self, name: str, value: Any) -> float | str:
         if isinstance(value, str):
+            if value in self.modes:
+                mode = name.removesuffix("_noise") + "_mode"
+                raise ValueError(
+                    f"{name}={value!r} is a mode, not a strength: give {name} a number in [0, 1] or one of "
+                    f"{', '.join(self.levels)}, and {mode}={value!r}"
+                )
             check_choice(name, value, self.levels)
             return value
         try:
@@ -148,6 +156,10 @@ class Names:
         items = (value,) if isinstance(value, str) else value
         if not isinstance(items, Sequence) or not items or not all(isinstance(i, str) and i for i in items):
             raise ValueError(f"{name} must be a name or a list of names, got {_shown(value)}")
+        # A name given twice would count its files twice (the draw would favour them): refused.
+        twice = sorted({item for item in items if items.count(item) > 1})
+        if twice:
+            raise ValueError(f"{name} names {', '.join(map(repr, twice))} more than once; give each name once")
         return tuple(items)
 
 
@@ -158,7 +170,11 @@ class PathName:
     def __call__(self, name: str, value: Any) -> Path:
         if not isinstance(value, str | Path) or not str(value):
             raise ValueError(f"{name} must be a path (str or Path), got {_shown(value)}")
-        return Path(value).expanduser()
+        try:
+            return Path(value).expanduser()
+        except RuntimeError:  # "~nosuchuser/...": no such user, or no home directory to expand "~" to
+            user = str(value).split("/", 1)[0]
+            raise ValueError(f"{name}={str(value)!r}: {user} names no user's home folder; give the full path") from None
 
 
 @dataclass(frozen=True)
@@ -187,13 +203,24 @@ class Size:
 def check_choice(name: str, value: Any, choices: Sequence[Any]) -> None:
     """ValueError naming the choices (and the closest one) when ``value`` is not among them."""
     try:
-        known = value in choices
-    except TypeError:  # unhashable or incomparable values are not among the choices
+        known = bool(value in choices)
+    except (TypeError, ValueError):  # unhashable, incomparable or a numpy array: not among the choices
         known = False
     if not known:
         close = difflib.get_close_matches(str(value), [str(c) for c in choices], n=3, cutoff=0.5)
         hint = f" Did you mean {close[0]!r}?" if close else ""
         raise ValueError(f"unknown {name} {value!r}; choose from {', '.join(map(str, choices))}.{hint}")
+
+
+def is_default(value: Any, default: float | str) -> bool:
+    """Whether ``value`` is ``default`` itself, by kind and value: a number for a number (``0`` and
+    ``0.0`` for ``0.0``, never ``False``), a string for a string (``"static"``, never ``0``); a
+    numpy array, or a word given for a number, never is. An env leaves keywords at their default
+    out of its record, so this must not call a wrong value a default: it would go unchecked."""
+    if isinstance(default, str):
+        return isinstance(value, str) and value == default
+    number = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool | np.bool_)
+    return number and value == default
 
 
 def check_keywords(owner: str, rules: Mapping[str, Keyword], given: Mapping[str, Any]) -> dict[str, Any]:

@@ -14,11 +14,15 @@ just before a frame is rendered (MuJoCo recomputes both at the next step), colou
   the horizon, radius within [1 - 0.5 s, 1 + 1.5 s] of its own (metres), and a roll within +-(pi/2) s
   about the view axis; the camera keeps looking at the point the task camera looks at. Dynamic:
   the position's velocity walks (noise 0.1 s, speed cap 0.4 s, both x r0/4 m per step), the roll's
-  too (noise pi s/300, cap pi s/50 rad per step); a bound stops the motion that reaches it.
+  too (noise pi s/300, cap pi s/50 rad per step); a bound stops the motion that reaches it. The
+  free camera (``camera_id=-1``) has no pose in the model to move: the env refuses the pair.
 - **colour** (the Distracting Control Suite's): every material's RGB drawn uniformly within +-s of
   its own (clipped to [0, 1]); dynamic: plus N(0, (0.03 s)^2) per step, kept in that range. The
   draws are then projected so the background rule still holds: agent and structure materials stay
   not blue-dominant, the floor's and backdrop's stay blue-dominant (margin ``COLOUR_MARGIN``).
+  The background mask is not read off the noisy render: the env renders the same frame in the
+  task's own colours first (``ColourNoise.own_colours``) and takes the mask from that, so colour
+  noise never moves a pixel between the video and the agent.
 - **jitter** (Denoised-MDP's camera jitter): the finished image shifted by (dx, dy) pixels, bilinear,
   black where nothing is shifted in; |dx|, |dy| <= s x side / 2 (hard: 9.6 px at 64 px, Denoised-MDP's
   soft radius is 9). Static: one shift per episode; dynamic: Denoised-MDP's smooth random walk
@@ -190,6 +194,19 @@ class ColourNoise:
 
     def _write(self) -> None:
         self.model.mat_rgba[:, :3] = keep_rule(self._rgb, self.background) if self.keep_rule else self._rgb
+
+    @contextlib.contextmanager
+    def own_colours(self) -> Iterator[None]:
+        """The task's own colours in ``model.mat_rgba`` for a render, then the noisy ones put back:
+        the background mask is taken from that render, so colour noise moves no pixel between the
+        video and the agent (multisampled edge pixels blend the agent with the sky, and no bound
+        on a material's colour keeps every such blend off the blue side)."""
+        noisy = np.array(self.model.mat_rgba[:, :3])
+        self.model.mat_rgba[:, :3] = self.original
+        try:
+            yield
+        finally:
+            self.model.mat_rgba[:, :3] = noisy
 
     def values(self) -> np.ndarray:
         return np.asarray(self.model.mat_rgba[:, :3], np.float32).reshape(-1)

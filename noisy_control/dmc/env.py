@@ -7,6 +7,7 @@ dynamics, so the same seed and actions give the same ``info["state"]`` in every 
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -22,6 +23,12 @@ from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, 
 from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS
 from noisy_control.videos import MAX_PROCEDURAL_CLIPS, PROCEDURAL_POOL_MEMORY, VideoPool, fixed_clip_for
+
+# Each noise axis's keywords at their defaults (off, static): left out of the env's record.
+AXIS_DEFAULTS: dict[str, float | str] = {
+    **{f"{axis}_noise": 0.0 for axis in axes.AXES},
+    **{f"{axis}_mode": "static" for axis in axes.AXES},
+}
 
 
 class NoisyDMCEnv(NoisyEnv):
@@ -49,7 +56,10 @@ class NoisyDMCEnv(NoisyEnv):
     or ``dynamic`` (walking per step). Each active axis appends its values to ``info["noise"]``
     (``noise_layout()`` gives the slices) and, with ``layers=True``, jitter and sensor noise add
     their ``shift`` and ``sensor_noise`` layers: the observation is then exactly
-    ``axes.compose(info["layers"])``.
+    ``axes.compose(info["layers"])``. With colour noise the background mask comes from the same
+    frame rendered in the task's own colours (one more render), so it is the mask the frame has
+    without colour noise. Camera noise moves a model camera, so it is refused with the free camera
+    (``camera_id=-1``).
     """
 
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
@@ -63,7 +73,7 @@ class NoisyDMCEnv(NoisyEnv):
         # 10^6 clips: a pool entry each (a few hundred bytes); every clip used caches its frames.
         "procedural_videos": kw.Optional(kw.Integer(1, MAX_PROCEDURAL_CLIPS, PROCEDURAL_POOL_MEMORY)),
         "layers": kw.Flag(),
-        **{f"{axis}_noise": kw.Strength(tuple(axes.LEVELS)) for axis in axes.AXES},
+        **{f"{axis}_noise": kw.Strength(tuple(axes.LEVELS), axes.MODES) for axis in axes.AXES},
         **{f"{axis}_mode": kw.Choice(axes.MODES) for axis in axes.AXES},
     }
     # One stream per axis; SeedSequence children depend on their index only, so the streams
@@ -108,7 +118,7 @@ class NoisyDMCEnv(NoisyEnv):
             video_dir=video_dir, video_classes=video_classes, uniform_video=uniform_video,
             procedural_videos=procedural_videos, render_mode=render_mode,
             **({"layers": layers} if layers is not False else {}),
-            **{key: value for key, value in given_axes.items() if value not in (0, 0.0, "static")},
+            **{key: value for key, value in given_axes.items() if not kw.is_default(value, AXIS_DEFAULTS[key])},
         )  # fmt: skip
         # Layers and noise axes are recorded (in env.spec, noise_setup and pickles) only when on:
         # every ID without them stays exactly as it was.
@@ -119,6 +129,13 @@ class NoisyDMCEnv(NoisyEnv):
         ncam = self._env.physics.model.ncam
         if values["camera_id"] >= ncam:
             raise ValueError(f"NoisyDMCEnv: camera_id={camera_id} but {domain} has cameras -1 (free) to {ncam - 1}")
+        if values["camera_id"] == -1 and axes.strength_of(values.get("camera_noise", 0.0)) > 0:
+            # MuJoCo's free camera has no pose in the model (data.cam_xpos) for the noise to move:
+            # the offsets would be reported in info["noise"] and change no pixel.
+            raise ValueError(
+                f"NoisyDMCEnv: camera_noise moves one of the model's cameras, but camera_id=-1 is MuJoCo's free "
+                f"camera, which has none; pass camera_id=0 to {ncam - 1} with camera_noise, or camera_noise=0"
+            )
         configure_quality(self._env.physics, render_quality)
         self.background: VideoBackground | None = None
         if variant != "noiseless":
@@ -222,16 +239,20 @@ class NoisyDMCEnv(NoisyEnv):
     def _observe(self) -> np.ndarray:
         if self._camera is None:
             self._camera = KeptCamera(self._env.physics, *self.size, camera_id=self._camera_id)
-        camera = self._axes.get("camera")
-        if camera is None:
+        camera, colour = self._axes.get("camera"), self._axes.get("colour")
+        wants_mask = self.background is not None or self._layers is not None
+        with camera.moved(self._env.physics.data) if camera is not None else contextlib.nullcontext():
+            mask = None
+            if colour is not None and wants_mask:
+                # The mask from the same frame in the task's own colours (one more render): colour
+                # noise changes how the agent looks, never which pixels show the video.
+                with colour.own_colours():
+                    mask = blue_screen_mask(self._camera.render())
             image = self._camera.render()
-        else:
-            with camera.moved(self._env.physics.data):
-                image = self._camera.render()
         if self._layers is None:
-            composite = image if self.background is None else self.background.composite(image)
+            composite = image if self.background is None else self.background.composite(image, mask)
         else:
-            mask = blue_screen_mask(image)
+            mask = blue_screen_mask(image) if mask is None else mask
             self._layers = {"render": image, "background_mask": mask}
             composite = image
             if self.background is not None:

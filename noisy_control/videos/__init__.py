@@ -3,16 +3,20 @@
 from noisy_control.videos.files import VideoSourceError
 from noisy_control.videos.pool import (
     MAX_PROCEDURAL_CLIPS,
+    MAX_VIDEO_SIZE,
     PROCEDURAL_POOL_MEMORY,
     VIDEO_DIR_ENV_VAR,
+    VIDEO_SIZE_COST,
     VideoPool,
     fixed_clip_for,
 )
 
 __all__ = [
     "MAX_PROCEDURAL_CLIPS",
+    "MAX_VIDEO_SIZE",
     "PROCEDURAL_POOL_MEMORY",
     "VIDEO_DIR_ENV_VAR",
+    "VIDEO_SIZE_COST",
     "VideoPool",
     "VideoSourceError",
     "fixed_clip_for",

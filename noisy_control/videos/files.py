@@ -96,6 +96,22 @@ def _davis_sequences(root: Path, split: str, classes: Sequence[str] | None) -> l
     return found
 
 
+def check_class_names(classes: Sequence[str]) -> None:
+    """VideoSourceError unless every class is a plain folder name: one with a folder part
+    (``../val/driving_car``), an absolute path or ``..`` would take the split's clips from outside
+    its folder, the training split from the validation videos."""
+    for name in classes:
+        if not name or name in (".", "..") or "/" in name or "\\" in name or Path(name).is_absolute():
+            raise VideoSourceError(
+                f"video_classes entry {name!r} is not a class folder name: a class is a folder inside the split's "
+                "folder (train/<class>, val/<class>) or a DAVIS sequence, never a path (it would take the split's "
+                "videos from elsewhere, such as the other split)"
+            )
+    twice = sorted({name for name in classes if list(classes).count(name) > 1})
+    if twice:
+        raise VideoSourceError(f"video_classes names {twice} more than once; give each class once")
+
+
 def stable_split(path: Path) -> str:
     """``test`` for one file name in five, chosen by a hash that never changes between runs."""
     digest = hashlib.sha1(path.name.encode()).digest()
@@ -106,16 +122,27 @@ def list_video_files(video_dir: str | Path, split: str, classes: Sequence[str] |
     """The clips of one split: Kinetics layout ``train``/``val`` class folders; DAVIS 2017 sequence
     folders split as the Distracting Control Suite does (``classes`` picks sequences); else a
     hash split of the video files."""
-    root = Path(video_dir).expanduser()
+    try:
+        root = Path(video_dir).expanduser()
+    except RuntimeError:  # "~nosuchuser/...": no such user's home to expand
+        raise VideoSourceError(
+            f"video folder {str(video_dir)!r}: {str(video_dir).split('/', 1)[0]} names no user's home folder; "
+            f"give the full path. {HOW_TO_FIX}"
+        ) from None
+    if root.exists() and not root.is_dir():
+        raise VideoSourceError(f"video folder {str(root)!r} is a file, not a folder of videos. {HOW_TO_FIX}")
     if not root.is_dir():
         raise VideoSourceError(f"video folder {str(root)!r} does not exist. {HOW_TO_FIX}")
+    if classes:
+        check_class_names(classes)
     davis = davis_frames_root(root)
     if davis is not None:
         return _davis_sequences(davis, split, classes)
     if is_kinetics_layout(root):
         split_dir = root / KINETICS_SPLITS[split]
         wanted = tuple(classes) if classes else DEFAULT_CLASSES
-        found = [split_dir / name for name in wanted if (split_dir / name).is_dir()]
+        # One folder once, however it is spelled (a class given twice would count its clips twice).
+        found = list(dict.fromkeys(split_dir / name for name in wanted if (split_dir / name).is_dir()))
         if not found:
             available = sorted(p.name for p in split_dir.iterdir() if p.is_dir())
             close = difflib.get_close_matches(wanted[0], available, n=5, cutoff=0.4)

@@ -114,6 +114,14 @@ class _FileClip:
         return ClipShape((*size, 3) if color else size, (1, files.MAX_FRAMES))
 
 
+# The largest observation side of an env that shows videos (NoisyDMC and NoisyRoboDesk: MuJoCo's
+# default 640 x 480 offscreen buffer); a clip of another size is one no env reads.
+MAX_VIDEO_SIZE = 480
+VIDEO_SIZE_COST = (
+    f"a clip keeps up to {files.MAX_FRAMES} frames of side x side pixels, in memory and in the cache: at "
+    f"{MAX_VIDEO_SIZE} px {files.MAX_FRAMES * MAX_VIDEO_SIZE**2 / 1e6:.0f} MB grey, "
+    f"{3 * files.MAX_FRAMES * MAX_VIDEO_SIZE**2 / 1e6:.0f} MB RGB, growing with the square of the side"
+)
 MAX_PROCEDURAL_CLIPS = 1_000_000
 # Measured with tracemalloc: about 130 bytes per pool entry.
 PROCEDURAL_POOL_MEMORY = "the pool holds an entry per clip (130 MB at the bound) and every clip shown caches its frames"
@@ -167,8 +175,8 @@ class VideoPool:
         if split not in SPLIT_SALT:
             raise ValueError(f"unknown split {split!r}; choose 'train' or 'test'")
         size = (int(size[0]), int(size[1]))
-        if min(size) <= 0:
-            raise ValueError(f"video size must be positive, got {size}")
+        if min(size) <= 0 or max(size) > MAX_VIDEO_SIZE:
+            raise ValueError(f"video size must be in [1, {MAX_VIDEO_SIZE}] pixels, got {size} ({VIDEO_SIZE_COST})")
         cache = ClipCache(cache_root() / "clips")
         source_from = "keyword" if video_dir else "embedded"
         if not video_dir and os.environ.get(VIDEO_DIR_ENV_VAR):

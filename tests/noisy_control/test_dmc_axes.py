@@ -3,7 +3,10 @@
 Noise never changes the dynamics (same seed and actions give the same ``info["state"]`` at every
 strength), each axis draws from its own stream, the layers compose to the observation bit for
 bit, and with the camera moved and the colours changed the background rule still replaces the
-background, spares the agent, and the agent stays in view at ``hard``.
+background, spares the agent, and the agent stays in view at ``hard``. Colour noise gives the
+video no agent pixel the same frames without it keep (on MuJoCo's segmentation, at strength 1:
+the paper's tasks by default, every other task with ``-m slow``), and camera noise on the free
+camera, which it cannot move, is refused.
 """
 
 from __future__ import annotations
@@ -202,3 +205,69 @@ def test_with_the_camera_moved_the_rule_still_holds_and_the_agent_stays_in_view(
     assert lowest >= MIN_AGENT_KEPT, (
         f"in one frame the agent keeps only {lowest:.0%} of its pixels from the task camera"
     )
+
+
+TOP_STRENGTH = 1.0  # colour noise's largest strength: every channel anywhere in [0, 1] around its own
+COLOUR_SEEDS, COLOUR_STEPS, COLOUR_EVERY = 2, 9, 4  # two colourings per task, three frames each
+ALL_DMC = registry.entries("dmc")
+PAPER = [entry for entry in ALL_DMC if "paper" in entry.tags]
+
+
+def _agent_pixels_the_video_takes(entry: registry.TaskEntry, colour_noise: float) -> np.ndarray:
+    """(frames, 64, 64) bool: pixels at least half agent (4x supersampled segmentation) that the
+    background mask gives to the video, at default visuals, where multisampling blends each edge
+    pixel's samples."""
+    env = gym.make(
+        entry.env_id("diverse"),
+        procedural_videos=2,
+        layers=True,
+        episode_length=40,
+        **({"colour_noise": colour_noise} if colour_noise else {}),
+    )
+    inner, taken = env.unwrapped, []
+    for seed in range(COLOUR_SEEDS):
+        env.reset(seed=seed)
+        segmenter = KeptCamera(inner.physics, 64 * SUPERSAMPLE, 64 * SUPERSAMPLE, camera_id=entry.kwargs["camera_id"])
+        rng = np.random.default_rng(seed)
+        for step in range(COLOUR_STEPS):
+            *_, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+            if step % COLOUR_EVERY == 0:
+                agent = _shares(segmenter.segmentation_with_types(), inner.physics.model)[..., 1] >= 0.5
+                taken.append(agent & info["layers"]["background_mask"])
+        segmenter.close()
+    env.close()
+    return np.array(taken)
+
+
+def _check_colour_noise_gives_the_video_no_agent_pixel(entry: registry.TaskEntry) -> None:
+    # Same seed and actions, so the same states (noise never changes the dynamics): the frames
+    # differ only in the colours. Edge pixels the task's own colours already give to the sky
+    # stay so; colour noise must add none.
+    plain = _agent_pixels_the_video_takes(entry, 0.0)
+    noisy = _agent_pixels_the_video_takes(entry, TOP_STRENGTH)
+    added = int((noisy & ~plain).sum())
+    assert added == 0, (
+        f"colour_noise={TOP_STRENGTH} gives {added} more agent pixels to the video "
+        f"({int(noisy.sum())} against {int(plain.sum())} without it, over {len(noisy)} frames)"
+    )
+
+
+@pytest.mark.parametrize("entry", PAPER, ids=lambda e: e.name)
+def test_colour_noise_never_turns_an_agent_pixel_into_background(entry: registry.TaskEntry) -> None:
+    _check_colour_noise_gives_the_video_no_agent_pixel(entry)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("entry", [e for e in ALL_DMC if e not in PAPER], ids=lambda e: e.name)
+def test_colour_noise_never_turns_an_agent_pixel_into_background_on_every_task(entry: registry.TaskEntry) -> None:
+    _check_colour_noise_gives_the_video_no_agent_pixel(entry)
+
+
+def test_camera_noise_on_the_free_camera_is_refused_naming_the_fix() -> None:
+    # MuJoCo's free camera (-1) has no pose in the model for the noise to move: it would report
+    # offsets in info["noise"] and change no pixel.
+    with pytest.raises(ValueError, match=r"camera_id=-1 .*free camera.*camera_noise=0") as raised:
+        gym.make("NoisyDMC/CheetahRun-diverse-v0", camera_id=-1, camera_noise="hard")
+    assert "\n" not in str(raised.value)
+    env = gym.make("NoisyDMC/CheetahRun-diverse-v0", **FAST, camera_id=-1, colour_noise="hard")  # other axes: fine
+    assert env.reset(seed=0)[0].shape == (64, 64, 3)
