@@ -41,10 +41,18 @@ import numpy as np
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned workers
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from leaderboard.cli_checks import (
+    DEBUG_HELP,
+    check_env_imports,
+    check_output_folder,
+    integer,
+    result_path,
+    run_cli,
+    seeds,
+)
 from leaderboard.harness.against_random import specs_against_random
-from leaderboard.harness.cli import parse_seeds
 from leaderboard.harness.factory import parse_value
-from leaderboard.harness.protocol import Protocol
+from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir, env_slug
 
@@ -68,15 +76,31 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--agents", default=None, help="comma-separated zoo names (default: every world-model agent)")
     p.add_argument("--env", default="NoisySynthetic/Dot-diverse-v0", help="an env ID, or several comma-separated")
+    p.add_argument("--seeds", type=seeds, default="3", help="a count (3: seeds 0, 1, 2) or a comma list (3,4: those)")
+    p.add_argument("--steps", type=integer("--steps", 1), default=6000, help="env steps of training per run")
     p.add_argument(
-        "--seeds", type=parse_seeds, default="3", help="a count (3: seeds 0, 1, 2) or a comma list (3,4: those)"
+        "--probe-episodes",
+        type=integer("--probe-episodes", 2, why="the probe fits on some episodes and scores on others"),
+        default=30,
+        help="test-split episodes of the probe (2 at least)",
     )
-    p.add_argument("--steps", type=int, default=6000, help="env steps of training per run")
-    p.add_argument("--probe-episodes", type=int, default=30, help="test-split episodes of the probe")
-    p.add_argument("--eval-episodes", type=int, default=10, help="test-split episodes of each evaluation")
-    p.add_argument("--eval-every", type=int, default=None, help="env steps between evaluations (default: --steps)")
+    p.add_argument(
+        "--eval-episodes", type=integer("--eval-episodes", 1), default=10, help="test-split episodes of each evaluation"
+    )
+    p.add_argument(
+        "--eval-every",
+        type=integer("--eval-every", 1),
+        default=None,
+        help="env steps between evaluations (default: --steps)",
+    )
     p.add_argument("--resume", action="store_true", help="continue the runs under --out instead of restarting them")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=integer("--workers", 1), default=2)
+    p.add_argument(
+        "--allow-env-imports",
+        action="store_true",
+        help="accept env IDs of Gymnasium's module:Name form, which import (run) the module first (as noisy-eval)",
+    )
+    p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     p.add_argument("--set", dest="overrides", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--env-kwarg", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
@@ -193,14 +217,53 @@ def diagnose(run: RunDir) -> dict[str, float]:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    from agents.zoo import world_model_agents
+def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Path | None]:
+    """(agents, env IDs, result file) from the flags; ValueError naming the flag, before anything
+    is imported from an env ID, trained or written (the checks of ``noisy-eval``)."""
+    from agents.zoo import AGENTS, world_model_agents
 
+    envs = list(dict.fromkeys(e.strip() for e in args.env.split(",") if e.strip()))  # an env named twice: once
+    if not envs:
+        raise ValueError("--env names no env ID")
+    check_env_imports(envs, args.allow_env_imports)  # before check_env_id, which would import the module
+    for env_id in envs:
+        check_env_id(env_id)
     agents = [a.strip() for a in args.agents.split(",") if a.strip()] if args.agents else world_model_agents()
-    envs = [e.strip() for e in args.env.split(",") if e.strip()]
-    if args.resume and args.out is None:
-        raise SystemExit("--resume needs --out, the folder of the earlier runs")
+    if not agents:
+        raise ValueError(f"--agents names no agent; choose from {', '.join(AGENTS)}")
+    unknown = [agent for agent in agents if agent not in AGENTS]
+    if unknown:
+        raise ValueError(f"--agents {args.agents!r}: unknown agent(s) {unknown}; choose from {', '.join(AGENTS)}")
+    twice = sorted({agent for agent in agents if agents.count(agent) > 1})
+    if twice:
+        raise ValueError(f"--agents names {', '.join(twice)} more than once")
+    if "random" in agents and args.without_random:
+        raise ValueError("--agents random with --without-random: drop one of them")
+    for flag in ("--resume", "--reprobe", "--probe-missing"):
+        if getattr(args, flag[2:].replace("-", "_")) and args.out is None:
+            raise ValueError(f"{flag} needs --out, the folder of the earlier runs")
+    if args.out is not None:
+        check_output_folder(args.out, "--out")
+    if args.figures is not None:
+        check_output_folder(args.figures, "--figures")
+    if args.results is None:
+        return agents, envs, None
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from results import RESULTS
+
+    return agents, envs, result_path(RESULTS, args.results)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli("disentanglement.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
+    args = parse_args(argv)
+    agents, envs, _ = check_arguments(args)
+    # The random policy runs beside the agents on their seeds (the learning check): named in
+    # --agents, it is that run, not a second one.
+    trained = [agent for agent in agents if agent != "random"]
     out = args.out or Path(tempfile.mkdtemp(prefix="disentanglement-"))
     protocol = Protocol(
         name="disentanglement",
@@ -217,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
         given = {**FAMILY_KWARGS.get(env_id.split("/")[0], {}), **dict(args.env_kwarg)}
         env_kwargs = tuple((k, parse_value(v)) for k, v in given.items())
         # Beside the random policy on the same episodes: the learning check.
-        specs += specs_against_random(env_id, agents, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
+        specs += specs_against_random(env_id, trained, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
     if args.without_random:
         specs = [spec for spec in specs if spec.agent != "random"]
     if args.resume:
@@ -229,8 +292,6 @@ def main(argv: list[str] | None = None) -> int:
         from leaderboard.harness.workers import RunResult
         from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 
-        if args.out is None:
-            raise SystemExit("--reprobe and --probe-missing need --out, the folder of the earlier runs")
         results = []
         for spec in specs:
             run = RunDir(spec.run_dir)
@@ -250,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
     reports = {}
     for env_id in envs:
         pairs = [(spec, result) for spec, result in zip(specs, results, strict=True) if spec.env_id == env_id]
-        reports[env_id] = report_env(args, env_id, agents, pairs, out)
+        reports[env_id] = report_env(args, env_id, trained, pairs, out)
     if args.results:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from results import write_result
@@ -263,7 +324,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
         from table5_figures import write_figures
 
-        write_figures(out, args.figures)
+        try:
+            write_figures(out, args.figures)
+        except ValueError as error:  # nothing to draw yet: the report above still stands
+            print(f"no table-5 figures: {error}", file=sys.stderr)
     if args.json:
         print(json.dumps(reports if len(envs) > 1 else reports[envs[0]]))
     else:

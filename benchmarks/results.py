@@ -20,6 +20,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from leaderboard.cli_checks import read_result_file, result_path
+
 RESULTS = Path(__file__).resolve().parent / "results"
 LIBRARIES = ("torch", "numpy", "mujoco", "dm-control", "gymnasium", "scikit-learn", "noisy-control")
 
@@ -80,12 +82,16 @@ def provenance() -> dict[str, Any]:
 
 
 def write_result(name: str, values: dict[str, Any], folder: Path = RESULTS) -> Path:
-    """Write ``folder/name.json``: the provenance and ``values``."""
+    """Write ``folder/name.json``: the provenance and ``values``; ValueError when
+    ``name`` is not a plain file name (a path or ``..`` would leave ``folder``) or names a link or
+    something else than a regular file (it is not replaced)."""
+    path = result_path(folder, name, "result name")
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.json"
     path.write_text(json.dumps({**provenance(), **values}, indent=1, sort_keys=False) + "\n", encoding="utf-8")
     return path
 
 
 def read_result(name: str, folder: Path = RESULTS) -> dict[str, Any]:
-    return json.loads((folder / f"{name}.json").read_text(encoding="utf-8"))
+    """``folder/name.json`` through the checks every reader of result files shares (a regular
+    file of at most ``MAX_RESULT_BYTES``, JSON, one object, not nested deep)."""
+    return read_result_file(result_path(folder, name, "result name"), f"run the benchmark that writes {name}.json")

@@ -15,11 +15,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from leaderboard.cli_checks import MAX_SEED, integer
 from leaderboard.harness.factory import make_env
 from leaderboard.harness.protocol import Protocol
 from leaderboard.rundir import RunDir
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.registry import lookup
+
+MAX_PROBE_EPISODES = 1_000  # the probe keeps every frame: about 12 MB an episode of 1000 steps at 64x64
 
 
 def load_run_agent(run: RunDir) -> tuple[Any, Any, Protocol, dict[str, Any]]:
@@ -115,8 +118,17 @@ def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="noisy-probe", description=__doc__.split("\n\n")[0])
     parser.add_argument("path", help="a noisy-eval run directory, or a directory an agent's save() wrote")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    parser.add_argument("--episodes", type=int, default=20, help="episodes to collect (70%% fit, 30%% test)")
-    parser.add_argument("--seed", type=int, default=12345, help="reset seed of the first probe episode")
+    parser.add_argument(
+        "--episodes",
+        type=integer(
+            "--episodes", 2, MAX_PROBE_EPISODES, "the probe fits on some and scores on others; it keeps every frame"
+        ),
+        default=20,
+        help="episodes to collect (70%% fit, 30%% test; 2 at least)",
+    )
+    parser.add_argument(
+        "--seed", type=integer("--seed", 0, MAX_SEED), default=12345, help="reset seed of the first probe episode"
+    )
     parser.add_argument("--grid", type=Path, default=None, help="write the reconstruction grid PNG here")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -31,6 +30,16 @@ from table_format import seeds_label as _seeds_label  # noqa: F401  (tests/test_
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
+
+# Apart from the block above (others add tables there): the result-file reader and one-line errors
+# the command lines share, and the escaping of every string a result file gives.
+from urllib.parse import quote  # noqa: E402
+
+from table_format import code, text  # noqa: E402
+
+from leaderboard.cli_checks import DEBUG_HELP, ResultFileError, read_result_file, run_cli  # noqa: E402
+
+_read_files: list[Path] = []  # the result files the table being generated has read, for its errors
 
 
 def _camera(entries: list[registry.TaskEntry]) -> str:
@@ -77,37 +86,50 @@ def behaviour_table() -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for path in sorted(RESULTS.glob("behaviour_*.json")):
-        result = json.loads(path.read_text(encoding="utf-8"))
+        result = _read_path(path)
         agents = result["agents"]
-        same = sum(1 for outcome in agents.values() if outcome["same"])
+        same = sum(1 for outcome in agents.values() if outcome["same"] is True)
         tolerance = "bit for bit" if result["rtol"] == 0 else f"rtol {result['rtol']:g}"
         lines.append(
-            f"| [{path.stem}](../benchmarks/results/{path.name}) | {', '.join(agents)} | "
-            f"{' '.join(result['overrides'])} | {tolerance} | {same} of {len(agents)} | "
-            f"{(result.get('baseline_commit') or '?')[:7]} | {result['commit'][:7]}, {result['date'][:10]} |"
+            f"| [{text(path.stem)}](../benchmarks/results/{quote(path.name)}) | "
+            f"{', '.join(map(text, agents))} | {' '.join(map(text, result['overrides']))} | {tolerance} | "
+            f"{same} of {len(agents)} | {text((result.get('baseline_commit') or '?')[:7])} | "
+            f"{text(result['commit'][:7])}, {text(result['date'][:10])} |"
         )
     return "\n".join(lines)
 
 
+def _read_path(path: Path) -> dict:
+    """A result file (``leaderboard.cli_checks.read_result_file``: a regular file, size-capped, an
+    object), remembered for the errors of the table being generated."""
+    _read_files.append(path)
+    return read_result_file(path, f"restore it (git checkout -- {_shown(path)}) or run its benchmark again")
+
+
+def _shown(path: Path) -> str:
+    """A path as the repository names it (absolute outside it)."""
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
 def _read(name: str) -> dict:
-    return json.loads((RESULTS / f"{name}.json").read_text(encoding="utf-8"))
+    return _read_path(RESULTS / f"{name}.json")
 
 
 def env_speed_table() -> str:
     """Decisions per second of each loop of ``benchmarks/env_speed.py`` and its ratio to the naive loop."""
     result = _read("env_speed")
     lines = [
-        f"`{result['task']}`, 64x64, {result['decisions']} decisions per measurement, median of "
-        f"{result['repeats']} interleaved repeats.",
+        f"{code(result['task'], in_table=False)}, 64x64, {text(result['decisions'])} decisions per measurement, "
+        f"median of {text(result['repeats'])} interleaved repeats.",
         "",
         "| loop | decisions/s | vs the naive loop |",
         "|---|---|---|",
     ]
     for label, speed in result["median_decisions_per_second"].items():
-        lines.append(f"| {label} | {speed:.1f} | {result['ratio_to_baseline'][label]:.2f}x |")
+        lines.append(f"| {text(label)} | {speed:.1f} | {result['ratio_to_baseline'][label]:.2f}x |")
     reset = result["reset_ms"]
     lines += ["", "| every noise axis at hard (dynamic) / diverse alone | time per decision |", "|---|---|"]
-    lines += [f"| {quality} | {cost:.3f}x |" for quality, cost in result.get("axes_cost", {}).items()]
+    lines += [f"| {text(quality)} | {cost:.3f}x |" for quality, cost in result.get("axes_cost", {}).items()]
     lines += [
         "",
         f"A reset takes {reset['noiseless']:.2f} ms noiseless and {reset['diverse']:.2f} ms diverse (which switches "
@@ -125,10 +147,13 @@ def cold_start_table() -> str:
         "warm": "warm, clip cached",
     }
     rows = [
-        [labels.get(name, name), f"{result['mean_reset_ms'][name]:.1f}", f"{max(times):.1f}"]
+        [labels.get(name) or text(name), f"{result['mean_reset_ms'][name]:.1f}", f"{max(times):.1f}"]
         for name, times in result["reset_ms"].items()
     ]
-    lines = [f"`{result['env']}`, {result['resets']} resets each, on an empty clip cache.", ""]
+    lines = [
+        f"{code(result['env'], in_table=False)}, {text(result['resets'])} resets each, on an empty clip cache.",
+        "",
+    ]
     lines += [*_rows(["reset", "mean ms", "largest ms"], rows), "", _measured("cold_start", result)]
     return "\n".join(lines)
 
@@ -137,19 +162,20 @@ def robodesk_speed_table() -> str:
     """Steps per second of our RoboDesk tasks and robosuite's Lift, and their ratios."""
     result = _read("robodesk_speed")
     lines = [
-        f"Medians of {result['rounds']} interleaved blocks of {result['steps']} steps.",
+        f"Medians of {text(result['rounds'])} interleaved blocks of {text(result['steps'])} steps.",
         "",
         "| render quality | env | steps/s | steps per CPU-second |",
         "|---|---|---|---|",
     ]
     for row in result["medians"]:
         lines.append(
-            f"| {row['quality']} | {row['env']} | {row['steps_per_second']:.1f} | {row['steps_per_cpu_second']:.1f} |"
+            f"| {text(row['quality'])} | {text(row['env'])} | {row['steps_per_second']:.1f} | "
+            f"{row['steps_per_cpu_second']:.1f} |"
         )
     lines += ["", "| render quality | ratio | wall | CPU |", "|---|---|---|---|"]
     for row in result["ratios"]:
-        ratio = f"{row['env']} / {row['baseline']}"
-        lines.append(f"| {row['quality']} | {ratio} | {row['wall']:.2f}x | {row['cpu']:.2f}x |")
+        ratio = f"{text(row['env'])} / {text(row['baseline'])}"
+        lines.append(f"| {text(row['quality'])} | {ratio} | {row['wall']:.2f}x | {row['cpu']:.2f}x |")
     lines += ["", _measured("robodesk_speed", result)]
     return "\n".join(lines)
 
@@ -157,14 +183,15 @@ def robodesk_speed_table() -> str:
 def eval_speed_table() -> str:
     """One evaluation point serial and in parallel (``benchmarks/eval_speed.py``)."""
     result = _read("eval_speed")
-    steps = result["episode_steps"] or "the env's"
-    agree = "yes" if result["returns_agree"] else "no"
+    steps = text(result["episode_steps"] or "the env's")
+    agree = "yes" if result["returns_agree"] is True else "no"
     return "\n".join(
         [
             "| env | agent | episodes x env steps | workers | serial s | parallel s | speed-up | per worker "
             "| returns agree (largest relative difference) |",
             "|---|---|---|---|---|---|---|---|---|",
-            f"| `{result['env']}` | `{result['agent']}` | {result['episodes']} x {steps} | {result['eval_workers']} | "
+            f"| {code(result['env'])} | {code(result['agent'])} | {text(result['episodes'])} x {steps} | "
+            f"{text(result['eval_workers'])} | "
             f"{result['serial_seconds']:.1f} | {result['parallel_seconds']:.1f} | {result['speedup']:.2f}x | "
             f"{result['speedup_per_worker']:.2f} | {agree} ({result['largest_relative_difference']:.1e}) |",
             "",
@@ -177,14 +204,14 @@ def agent_speed_table() -> str:
     """Time per update of every agent and its ratio to Dreamer's (``benchmarks/agent_speed.py``)."""
     result = _read("agent_speed")
     lines = [
-        f"Paper presets, batch {result['batch_size']} x length {result['sequence_length']}, "
-        f"{result['image_size']}x{result['image_size']}x3, {result['action_dims']} action dims, "
-        f"{result['device']} ({result['precision']}, {result['threads']} torch threads); median of "
+        f"Paper presets, batch {text(result['batch_size'])} x length {text(result['sequence_length'])}, "
+        f"{text(result['image_size'])}x{text(result['image_size'])}x3, {text(result['action_dims'])} action dims, "
+        f"{text(result['device'])} ({text(result['precision'])}, {text(result['threads'])} torch threads); median of "
         f"{len(next(iter(result['agents'].values()))['times'])} interleaved updates.",
         "",
     ]
     rows = [
-        [f"`{name}`", f"{values['seconds']:.3f}", f"{result['ratio_to_baseline'][name]:.2f}x"]
+        [code(name), f"{values['seconds']:.3f}", f"{result['ratio_to_baseline'][name]:.2f}x"]
         for name, values in result["agents"].items()
     ]
     lines += [*_rows(["agent", "s per update", "vs `dreamer`"], rows), "", _measured("agent_speed", result)]
@@ -196,7 +223,7 @@ def parameter_table() -> str:
     result = _read("agent_speed")
     lines = ["| agent | world model | actor + value |", "|---|---|---|"]
     for name, values in result["agents"].items():
-        lines.append(f"| `{name}` | {values['params'] / 1e6:.2f}M | {values['policy_params'] / 1e6:.2f}M |")
+        lines.append(f"| {code(name)} | {values['params'] / 1e6:.2f}M | {values['policy_params'] / 1e6:.2f}M |")
     lines += ["", _measured("agent_speed", result)]
     return "\n".join(lines)
 
@@ -284,28 +311,56 @@ def current_table(text: str, name: str) -> str | None:
     return text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
 
 
+def generate(name: str, generate_table: Callable[[], str]) -> str:
+    """One table; ValueError naming the result files it read when one lacks what the table shows
+    (a key, or a number where a number belongs)."""
+    _read_files.clear()
+    try:
+        return generate_table()
+    except ResultFileError:
+        raise  # the reader's own error names the file and the way out
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
+        if not _read_files:  # a table of the code (the registry, the protocols): a bug, not a file
+            raise
+        files = ", ".join(_shown(path) for path in _read_files)
+        raise ValueError(
+            f"table {name!r}: {files} does not hold what the table shows ({type(error).__name__}: {error}); "
+            "restore it (git checkout) or run its benchmark again (the command in the file)"
+        ) from None
+
+
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("doc_tables.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="only check (exit 1 when a table is stale)")
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
-    stale = []
-    for (file, name), generate in TABLES.items():
+    # Every table first: a result file that cannot be read stops the script before any doc is written.
+    texts: dict[str, str] = {}
+    updates: list[tuple[str, str, str]] = []
+    for (file, name), generate_table in TABLES.items():
         path = ROOT / file
-        text = path.read_text(encoding="utf-8")
-        current, table = current_table(text, name), generate()
+        if file not in texts:
+            texts[file] = path.read_text(encoding="utf-8")
+        current, table = current_table(texts[file], name), generate(name, generate_table)
         begin, end = markers(name)
         if current is None:
-            print(f"{file} has no markers for {name!r} ({begin} ... {end})", file=sys.stderr)
-            return 1
-        if current == table:
-            continue
-        stale.append(f"{file}: {name}")
-        if not args.check:
-            before, rest = text.split(begin, 1)
-            path.write_text(f"{before}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}", encoding="utf-8")
-    if stale and args.check:
-        print(f"stale tables ({', '.join(stale)}): run python scripts/doc_tables.py", file=sys.stderr)
+            raise ValueError(f"{file} has no markers for {name!r} ({begin} ... {end}); add them where the table goes")
+        if current != table:
+            updates.append((file, name, table))
+    if updates and args.check:
+        stale = ", ".join(f"{file}: {name}" for file, name, _ in updates)
+        print(f"stale tables ({stale}): run python scripts/doc_tables.py", file=sys.stderr)
         return 1
+    for file, name, table in updates:
+        begin, end = markers(name)
+        before, rest = texts[file].split(begin, 1)
+        texts[file] = f"{before}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}"
+    for file in dict.fromkeys(file for file, _, _ in updates):
+        (ROOT / file).write_text(texts[file], encoding="utf-8")
     return 0
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows, with_further_seeds
+from table_format import code, text
 from table_format import mean_std_cell as _mean_std
 from table_format import measured as _measured
 from table_format import rows as _rows
@@ -31,9 +32,10 @@ def dmc_evidence_table(result: dict) -> str:
     over the finished seeds), and the wall-clock and CPU minutes a run took."""
     settings = result["settings"]
     lines = [
-        f"{settings['steps']} env steps, `{settings['agent_preset']}` preset, an evaluation every "
-        f"{settings['eval_every']} env steps of {settings['eval_episodes']} test episodes, "
-        f"{settings['probe_episodes']} probe episodes; seeds {_seeds_label(settings['seeds'])}; – = no finished run "
+        f"{text(settings['steps'])} env steps, {code(settings['agent_preset'], in_table=False)} preset, an evaluation "
+        f"every {text(settings['eval_every'])} env steps of {text(settings['eval_episodes'])} test episodes, "
+        f"{text(settings['probe_episodes'])} probe episodes; seeds {text(_seeds_label(settings['seeds']))}; – = no "
+        "finished run "
         "or not drawn by the agent's model. Minutes: wall-clock of a run's training and evaluations on the "
         "machine named below, shared with one or two other runs and paused while benchmarks ran, so an "
         "upper bound on a run's cost, not a speed. CPU minutes: the CPU time of the run's own process "
@@ -48,7 +50,7 @@ def dmc_evidence_table(result: dict) -> str:
         for agent, runs in by_agent.items():
             done = [r for r in runs if r["state"] == "done"]
             probes = [r["probe"] for r in done if r["probe"].get("supported")]
-            cells = [f"`{agent}`", f"{len(done)} of {len(runs)}", _mean_std([r["final_return"] for r in done], 1)]
+            cells = [code(agent), f"{len(done)} of {len(runs)}", _mean_std([r["final_return"] for r in done], 1)]
             for _, key, digits in EVIDENCE_COLUMNS:
                 cells.append(_mean_std([p[key] for p in probes if isinstance(p.get(key), int | float)], digits))
             minutes = [r["train_and_eval_seconds"] / 60 for r in done if r.get("train_and_eval_seconds")]
@@ -59,7 +61,7 @@ def dmc_evidence_table(result: dict) -> str:
             rows.append(cells)
         headers = ["agent", "seeds done", "final return", *(name for name, _, _ in EVIDENCE_COLUMNS), "minutes",
                    "CPU minutes"]  # fmt: skip
-        lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+        lines += ["", f"{code(env_id, in_table=False)}:", "", *_rows(headers, rows)]
         if ref := env.get("pixel_reference"):
             lines += ["", f"The same probes from the observation itself ({ref['pixel_features']:.0f} mean-pooled "
                       f"pixels of one frame, {ref['episodes']:.0f} test episodes of uniformly random actions): "
@@ -78,14 +80,14 @@ def dmc_evidence_table(result: dict) -> str:
         r["probe"]["probe_cpu_seconds"] / 60 for r in done if isinstance(r["probe"].get("probe_cpu_seconds"), float)
     ]
     if probing:
-        lines += ["", f"The probe of a finished run ({settings['probe_episodes']} episodes, the reconstruction "
+        lines += ["", f"The probe of a finished run ({text(settings['probe_episodes'])} episodes, the reconstruction "
                   f"numbers and the grid; {len(probing)} runs that counted it): {min(probing):.1f} to "
                   f"{max(probing):.1f} CPU minutes."]  # fmt: skip
     if counted and (estimate := set_cpu_seconds(result)):
         cores = result["machine"]["cores"]
         lines += ["", f"The whole set at those costs (a run that did not count it at its agent's mean on the task, "
                   f"else over the tasks; with the probes): about {estimate / 3600:.0f} CPU-hours, "
-                  f"{estimate / 3600 / cores:.0f} hours of the machine's {cores} cores."]  # fmt: skip
+                  f"{estimate / 3600 / cores:.0f} hours of the machine's {text(cores)} cores."]  # fmt: skip
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)
 
@@ -130,7 +132,7 @@ def _best_latents(env: dict) -> str:
                     means[(agent, part)] = mean_std(np.asarray(values))[0]
         if means:
             (agent, part), value = max(means.items(), key=lambda item: item[1])
-            best.append(f"{target} {value:.2f} (`{agent}`, {part})")
+            best.append(f"{target} {value:.2f} ({code(agent, in_table=False)}, {part})")
     return "the highest of an agent's latent above (mean over its seeds): " + ", ".join(best)
 
 
@@ -142,7 +144,7 @@ def probe_episodes_table(result: dict) -> str:
     for env_id, env in result["envs"].items():
         for n, fit in env["fits"].items():
             lines.append(
-                f"| `{env_id}` | {n} ({fit['fit_episodes']:.0f}) | {fit['mlp_r2_noise_from_pixels']:.2f} | "
+                f"| {code(env_id)} | {text(n)} ({fit['fit_episodes']:.0f}) | {fit['mlp_r2_noise_from_pixels']:.2f} | "
                 f"{fit['r2_noise_from_pixels']:.2f} | {fit['mlp_r2_state_from_pixels']:.2f} | "
                 f"{fit['r2_state_from_pixels']:.2f} |"
             )
@@ -169,10 +171,10 @@ def dmc_visibility_table(result: dict) -> str:
             shares = [[100 * p[key] for p in probes] for key in keys]
             ratios = [p[keys[0]] / p[keys[1]] for p in probes if p[keys[1]]]
             cells = [_mean_std(shares[0], 2), _mean_std(shares[1], 2), _mean_std(ratios, 2), _mean_std(shares[2], 0)]
-            rows.append([f"`{agent}`", str(len(probes)), *cells])
+            rows.append([code(agent), str(len(probes)), *cells])
         headers = ["agent", "seeds", "in view, the policy's episodes", "in view, their first frames", "ratio",
                    "actions at one bound"]  # fmt: skip
-        lines += ["", f"`{env_id}`:", "", *_rows(headers, rows)]
+        lines += ["", f"{code(env_id, in_table=False)}:", "", *_rows(headers, rows)]
     lines += ["", _measured("dmc_evidence_10k", result)]
     return "\n".join(lines)
 
@@ -184,14 +186,16 @@ def dmc_claims_table(result: dict, further: dict | None) -> str:
     if further is not None:
         envs = with_further_seeds(envs, further["envs"])
         sources.append(_measured("dmc_evidence_10k_further", further))
-    rows = [[claim, claim_verdict(envs, left, right)] for claim, left, right in CLAIMS]
+    # The claims are ours; a verdict quotes the file's task names and seeds: escaped.
+    rows = [[claim, text(claim_verdict(envs, left, right))] for claim, left, right in CLAIMS]
     return "\n".join([*_rows(["claim", "what the runs say (mean over seeds 0-2, per task)"], rows), "",
                       *sources])  # fmt: skip
 
 
 def dmc_targets_table(result: dict) -> str:
     """The evidence set's targets on ``TARGET_TASK`` against ``dmc_evidence_10k.json`` (``target_rows``)."""
-    rows = [list(row) for row in target_rows(result["envs"])]
+    # The targets are ours; what was measured and the verdict come from the file: escaped.
+    rows = [[target, text(measured), text(verdict)] for target, measured, verdict in target_rows(result["envs"])]
     header = (
         f"{TARGET_TASK}-diverse, mean over seeds 0-2, non-linear probe (the R2 targets: the best separating "
         "variant, each seed's R2 floored at 0 as in the separation):"
@@ -222,17 +226,18 @@ def paper_objective_table(result: dict) -> str:
     runs on more seeds and the other task, where there are any."""
     settings, borrowed = result["settings"], set(result.get("borrowed", []))
     lines = [
-        f"`{settings['env']}`, seed {settings['seed']}, {settings['steps']} env steps, `debug` preset, probes on "
-        f"{settings['probe_episodes']} test episodes; best of the paper's knobs alone: `{result['best']}`.",
+        f"{code(settings['env'], in_table=False)}, seed {text(settings['seed'])}, {text(settings['steps'])} env "
+        f"steps, `debug` preset, probes on {text(settings['probe_episodes'])} test episodes; best of the paper's "
+        f"knobs alone: {code(result['best'], in_table=False)}.",
         "",
     ]
     rows = []
     for name, trial in result["trials"].items():
         probe = trial["probe"]
-        knobs = ", ".join(f"{k}={v}" for k, v in trial["overrides"].items()) or "the paper's (alpha 1, beta 0.25)"
+        knobs = ", ".join(text(f"{k}={v}") for k, v in trial["overrides"].items()) or "the paper's (alpha 1, beta 0.25)"
         rows.append([
-            f"`{name}`" + (" (borrowed term)" if name in borrowed else ""), knobs,
-            f"{trial['targets_met']} of {len(result['targets'])}", f"{trial['margin']:.2f}",
+            code(name) + (" (borrowed term)" if name in borrowed else ""), knobs,
+            f"{text(trial['targets_met'])} of {len(result['targets'])}", f"{trial['margin']:.2f}",
             *(_number(probe.get(key), digits) for _, key, digits in TRIAL_COLUMNS),
             f"{trial['final_return']:.1f}",
         ])  # fmt: skip
@@ -240,8 +245,9 @@ def paper_objective_table(result: dict) -> str:
     lines += _rows(headers, rows)
     confirmation = result.get("confirmation") or {}
     if confirmation:
-        lines += ["", f"`{result['best']}` on more seeds and the other task (mean ± std over the seeds in; seed "
-                      f"{settings['seed']} of `{settings['env']}` is the run it was picked on):", ""]  # fmt: skip
+        picked = f"seed {text(settings['seed'])} of {code(settings['env'], in_table=False)}"
+        lines += ["", f"{code(result['best'], in_table=False)} on more seeds and the other task (mean ± std over the "
+                      f"seeds in; {picked} is the run it was picked on):", ""]  # fmt: skip
         rows = []
         for env_id, seeds in confirmation.items():
             trials = list(seeds.values())
@@ -249,6 +255,7 @@ def paper_objective_table(result: dict) -> str:
                 _mean_std([t["probe"][key] for t in trials if isinstance(t["probe"].get(key), int | float)], digits)
                 for _, key, digits in TRIAL_COLUMNS
             ]
-            rows.append([f"`{env_id}`", ", ".join(seeds), *cells, _mean_std([t["final_return"] for t in trials], 1)])
+            rows.append([code(env_id), ", ".join(map(text, seeds)), *cells,
+                         _mean_std([t["final_return"] for t in trials], 1)])  # fmt: skip
         lines += _rows(["env", "seeds", *headers[4:]], rows)
     return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])

@@ -1,9 +1,47 @@
 """Markdown pieces the generated docs tables share (``scripts/doc_tables.py``,
-``scripts/evidence_tables.py``): rows, the line that says where a result came from, mean ± std."""
+``scripts/evidence_tables.py``): rows, the line that says where a result came from, mean ± std,
+and the escaping of every string a result file gives (``text``, ``code``).
+
+A result file is data, not Markdown: its strings go into the docs through ``text`` or ``code``,
+so that a newline cannot end a table row (and forge the next), a ``|`` cannot add a cell, and HTML
+is shown, not passed through.
+"""
 
 from __future__ import annotations
 
+import re
+from typing import Any
+
 import numpy as np
+
+# Lone surrogates (JSON's "\ud800") cannot be written as UTF-8; C0/C1 controls other than
+# whitespace draw nothing and may confuse a terminal or an editor.
+_UNWRITABLE = re.compile("[\ud800-\udfff\x00-\x08\x0e-\x1f\x7f-\x84\x86-\x9f]")
+# Markdown's inline syntax; ``_`` only where it can open or close emphasis (not inside a word).
+_MARKDOWN = re.compile(r"([\\`*\[\]|~])|(?<![0-9A-Za-z])_|_(?![0-9A-Za-z])")
+
+
+def _one_line(value: Any) -> str:
+    """``value`` as one line of writable text: every run of whitespace (newlines, tabs, U+2028)
+    one space, characters UTF-8 cannot hold or that draw nothing as U+FFFD."""
+    return " ".join(_UNWRITABLE.sub("\ufffd", str(value)).split())
+
+
+def text(value: Any) -> str:
+    """A result file's value as plain Markdown text: one line, Markdown's inline syntax
+    backslash-escaped, ``<``, ``>`` and ``&`` as entities (HTML is shown, not passed through)."""
+    line = _one_line(value).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return _MARKDOWN.sub(lambda match: "\\" + match.group(0), line)
+
+
+def code(value: Any, in_table: bool = True) -> str:
+    """A result file's value as a Markdown code span: one line, fenced by more backticks than it
+    holds (CommonMark's rule, so it cannot close the span early), ``|`` escaped in a table cell."""
+    line = _one_line(value)
+    fence = "`" * (max((len(run) for run in re.findall("`+", line)), default=0) + 1)
+    pad = " " if line.startswith("`") or line.endswith("`") else ""
+    span = f"{fence}{pad}{line}{pad}{fence}"
+    return span.replace("|", "\\|") if in_table else span
 
 
 def rows(headers: list[str], body: list[list[str]]) -> list[str]:
@@ -16,9 +54,9 @@ def measured(name: str, result: dict) -> str:
     """The line under a table: the result file, its command, commit, date and machine."""
     machine = result["machine"]
     return (
-        f"From [`{name}.json`](../benchmarks/results/{name}.json): `{result['command']}` on "
-        f"{result['commit'][:7]}{' with uncommitted changes' if result.get('dirty') else ''}, "
-        f"{result['date'][:10]}, {machine['cpu']} ({machine['cores']} cores)."
+        f"From [`{name}.json`](../benchmarks/results/{name}.json): {code(result['command'], in_table=False)} on "
+        f"{text(result['commit'][:7])}{' with uncommitted changes' if result.get('dirty') else ''}, "
+        f"{text(result['date'][:10])}, {text(machine['cpu'])} ({text(machine['cores'])} cores)."
     )
 
 

@@ -1,0 +1,486 @@
+"""The scripts and benchmarks refuse bad input as the command lines do (issue 37): one line naming
+the flag or the file and the way out, before anything is written, instead of a traceback, a
+silent exit or a file written where it was not asked for; and a result file's strings reach the
+docs escaped, never as Markdown or HTML."""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+from support.benchmarks import BENCHMARKS, load_benchmark, load_script
+
+ROOT = BENCHMARKS.parent
+RESULTS = ROOT / "benchmarks" / "results"
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
+    """The captured stderr's error: one line (no traceback) holding every needle."""
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err, err
+    lines = [line for line in err.splitlines() if "error" in line]
+    assert len(lines) == 1, err
+    for needle in needles:
+        assert needle in lines[0], err
+    return lines[0]
+
+
+# -- scripts/doc_tables.py ------------------------------------------------------------------------
+
+
+def _results_copy(tmp_path: Path) -> Path:
+    folder = tmp_path / "results"
+    folder.mkdir()
+    for path in RESULTS.glob("*.json"):
+        (folder / path.name).write_bytes(path.read_bytes())
+    return folder
+
+
+HOSTILE = "python x.py\n| forged | row | here |\n<script>alert(1)</script> `tick` <img src=x onerror=alert(1)>"
+
+
+def test_a_result_files_strings_reach_the_docs_escaped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    doc_tables = load_script("doc_tables")
+    folder = _results_copy(tmp_path)
+    monkeypatch.setattr(doc_tables, "RESULTS", folder)
+    result = json.loads((folder / "env_speed.json").read_text())
+    result["command"] = HOSTILE
+    result["machine"]["cpu"] = "<b>cpu</b>\n| x |"
+    labels = list(result["median_decisions_per_second"])
+    speeds = result["median_decisions_per_second"]
+    result["median_decisions_per_second"] = {f"{labels[0]}\n| forged | 1 | 2x |": speeds[labels[0]]}
+    result["ratio_to_baseline"] = {f"{labels[0]}\n| forged | 1 | 2x |": 1.0}
+    (folder / "env_speed.json").write_text(json.dumps(result))
+    table = doc_tables.env_speed_table()
+    assert not any(line.startswith("| forged") for line in table.splitlines())
+    # Outside code spans (where CommonMark shows everything as typed) no HTML is left.
+    outside = re.sub(r"(`+)(.+?)(?<!`)\1(?!`)", "", table)
+    assert "<" not in outside and ">" not in outside, outside
+    assert "&lt;b&gt;cpu" in table  # shown, not dropped
+    assert "``python x.py | forged | row | here | <script>alert(1)</script> `tick`" in table  # as typed, in code
+    # The loop label stays in its one row of three cells.
+    row = next(line for line in table.splitlines() if "forged" in line)
+    assert row.replace("\\|", "").count("|") == 4
+
+
+def test_a_lone_surrogate_in_a_result_file_is_written_not_fatal(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    doc_tables = load_script("doc_tables")
+    folder = _results_copy(tmp_path)
+    monkeypatch.setattr(doc_tables, "RESULTS", folder)
+    text = (folder / "cold_start.json").read_text()
+    result = json.loads(text)
+    result["env"] = "NoisyDMC/X\ud800-v0"
+    (folder / "cold_start.json").write_text(json.dumps(result))  # ASCII JSON: "\ud800" as an escape
+    table = doc_tables.cold_start_table()
+    table.encode("utf-8")  # writable
+    assert "\ufffd" in table
+
+
+def _malformed(folder: Path, kind: str) -> Path:
+    path = folder / "env_speed.json"
+    if kind == "malformed":
+        path.write_text('{"task": ')
+    elif kind == "empty":
+        path.write_text("")
+    elif kind == "missing":
+        path.unlink()
+    elif kind == "list":
+        path.write_text("[1, 2]")
+    elif kind == "linked":
+        target = folder.parent / "elsewhere.json"
+        target.write_bytes(path.read_bytes())
+        path.unlink()
+        path.symlink_to(target)
+    elif kind == "deep":
+        path.write_text('{"task": ' + "[" * 300 + "]" * 300 + "}")
+    elif kind == "very deep":
+        path.write_text('{"task": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    elif kind == "wrong shape":
+        result = json.loads(path.read_text())
+        del result["median_decisions_per_second"]
+        path.write_text(json.dumps(result))
+    elif kind == "string for a number":
+        result = json.loads(path.read_text())
+        result["reset_ms"]["noiseless"] = "fast"
+        path.write_text(json.dumps(result))
+    elif kind == "too large":
+        with path.open("ab") as handle:
+            handle.truncate(65 * 2**20)  # sparse: no disk written
+    return path
+
+
+@pytest.mark.parametrize(
+    "kind",
+    ["malformed", "empty", "missing", "list", "linked", "deep", "very deep", "wrong shape", "string for a number",
+     "too large"],
+)  # fmt: skip
+def test_doc_tables_check_on_a_bad_result_file_is_one_line_naming_the_file(
+    kind: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    doc_tables = load_script("doc_tables")
+    folder = _results_copy(tmp_path)
+    monkeypatch.setattr(doc_tables, "RESULTS", folder)
+    _malformed(folder, kind)
+    assert doc_tables.main(["--check"]) == 2
+    _one_line_error(capsys, "env_speed.json")
+
+
+def test_doc_tables_writes_no_doc_when_a_result_file_is_bad(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    doc_tables = load_script("doc_tables")
+    folder = _results_copy(tmp_path)
+    docs = tmp_path / "root"
+    for file, _ in doc_tables.TABLES:
+        (docs / file).parent.mkdir(parents=True, exist_ok=True)
+        (docs / file).write_bytes((ROOT / file).read_bytes())
+    before = {file: (docs / file).read_bytes() for file, _ in doc_tables.TABLES}
+    # A stale first table and a bad last file: nothing may be written.
+    (docs / "README.md").write_text((docs / "README.md").read_text().replace("| NoisyDMC |", "| Stale |", 1))
+    before["README.md"] = (docs / "README.md").read_bytes()
+    monkeypatch.setattr(doc_tables, "ROOT", docs)
+    monkeypatch.setattr(doc_tables, "RESULTS", folder)
+    _malformed(folder, "wrong shape")
+    assert doc_tables.main([]) == 2
+    assert {file: (docs / file).read_bytes() for file, _ in doc_tables.TABLES} == before
+
+
+def test_markdown_escaping_keeps_ordinary_values_as_they_are() -> None:
+    table_format = load_script("table_format")
+    assert table_format.text("AMD EPYC 7B13 (R) 2.20GHz, kl_noise_weight=0.5") == (
+        "AMD EPYC 7B13 (R) 2.20GHz, kl_noise_weight=0.5"
+    )
+    assert table_format.text("_a_ *b* [c](d) <e> |") == "\\_a\\_ \\*b\\* \\[c\\](d) &lt;e&gt; \\|"
+    assert table_format.code("python a.py --x 1") == "`python a.py --x 1`"
+    assert table_format.code("a`b|c") == "``a`b\\|c``"
+    assert table_format.code("a|b", in_table=False) == "`a|b`"
+
+
+# -- benchmarks/disentanglement.py --------------------------------------------------------------
+
+DOT = ["--env", "NoisySynthetic/Dot-diverse-v0", "--agents", "ours", "--seeds", "1", "--steps", "100"]
+
+
+@pytest.fixture
+def no_training(monkeypatch: pytest.MonkeyPatch):
+    """The benchmark with ``run_all`` replaced: the specs it would run are recorded, none runs."""
+    from leaderboard.harness.workers import RunResult
+
+    script = load_benchmark("disentanglement")
+    scheduled: list = []
+
+    def run_all(specs, workers=1, **_):
+        scheduled.extend(specs)
+        return [RunResult(s.env_id, s.agent, s.seed, s.run_dir, "failed", error="not run") for s in specs]
+
+    monkeypatch.setattr(script, "run_all", run_all)
+    script.scheduled = scheduled
+    return script
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--steps", "0"], "--steps"),
+        (["--steps", "-5"], "--steps"),
+        (["--probe-episodes", "1"], "--probe-episodes"),
+        (["--eval-every", "-100"], "--eval-every"),
+        (["--eval-episodes", "0"], "--eval-episodes"),
+        (["--workers", "0"], "--workers"),
+        (["--seeds", str(2**66)], "--seeds"),
+    ],
+)
+def test_disentanglement_refuses_a_bad_count_before_training(
+    argv: list[str], needle: str, no_training, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        no_training.main([*DOT, *argv])
+    assert exit_info.value.code == 2 and not no_training.scheduled
+    _one_line_error(capsys, needle)
+
+
+def test_disentanglement_refuses_a_module_env_id_before_importing_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, no_training, capsys: pytest.CaptureFixture[str]
+) -> None:
+    marker = tmp_path / "imported"
+    (tmp_path / "planted_env_module.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    argv = [*DOT, "--out", str(tmp_path / "runs")]
+    argv[1] = "planted_env_module:Anything-v0"
+    assert no_training.main(argv) == 2
+    _one_line_error(capsys, "planted_env_module", "--allow-env-imports")
+    assert not marker.exists() and "planted_env_module" not in sys.modules
+    assert not no_training.scheduled and not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("name", ["../escaped", "../../x", "/tmp/escaped", "sub/name", ".hidden", ".."])
+def test_disentanglement_results_stay_in_the_results_folder(
+    name: str, tmp_path: Path, no_training, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert no_training.main([*DOT, "--out", str(tmp_path / "runs"), "--results", name]) == 2
+    _one_line_error(capsys, "--results")
+    assert not no_training.scheduled
+
+
+def test_write_result_refuses_a_name_that_leaves_its_folder(tmp_path: Path) -> None:
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        results = load_benchmark("results")
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    inside = tmp_path / "results"
+    for name in ("../outside", str(tmp_path / "outside"), "a/b"):
+        with pytest.raises(ValueError, match="plain file name"):
+            results.write_result(name, {}, inside)
+    assert not list(tmp_path.rglob("outside*"))
+    (inside / "linked.json").parent.mkdir(parents=True, exist_ok=True)
+    (inside / "linked.json").symlink_to(tmp_path / "target.json")
+    with pytest.raises(ValueError, match="not replaced"):
+        results.write_result("linked", {}, inside)
+    assert not (tmp_path / "target.json").exists()
+
+
+def test_disentanglement_schedules_the_random_policy_once(tmp_path: Path, no_training) -> None:
+    argv = [*DOT, "--out", str(tmp_path / "runs")]
+    argv[3] = "random"
+    assert no_training.main(argv) == 1  # nothing ran (failed), but nothing was refused
+    assert [spec.agent for spec in no_training.scheduled] == ["random"]
+    no_training.scheduled.clear()
+    argv[3] = "ours,random"
+    assert no_training.main(argv) == 1
+    assert sorted(spec.agent for spec in no_training.scheduled) == ["ours", "random"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--agents", "ours,ours"], "--agents"),
+        (["--agents", "nosuchagent"], "--agents"),
+        (["--agents", "random", "--without-random"], "--without-random"),
+        (["--resume"], "--resume needs --out"),
+    ],
+)
+def test_disentanglement_refuses_agents_it_cannot_run_as_asked(
+    argv: list[str], needle: str, no_training, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert no_training.main([*DOT, *argv]) == 2
+    _one_line_error(capsys, needle)
+    assert not no_training.scheduled
+
+
+def test_disentanglement_refuses_an_out_that_is_a_file(
+    tmp_path: Path, no_training, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "file").write_text("kept")
+    assert no_training.main([*DOT, "--out", str(tmp_path / "file")]) == 2
+    _one_line_error(capsys, "--out")
+    assert (tmp_path / "file").read_text() == "kept"
+
+
+# -- scripts/table5_figures.py ------------------------------------------------------------------
+
+TASK = "NoisySynthetic/Dot-diverse-v0"
+
+
+def _runs(tmp_path: Path, states: dict[int, str]) -> Path:
+    """A folder of ``ours`` runs, one per seed, each in the given state."""
+    from support.rundirs import make_run
+
+    runs = tmp_path / "runs"
+    for seed, state in states.items():
+        make_run(runs, TASK, "ours", seed, 1.0).write_status(state)
+    return runs
+
+
+@pytest.fixture
+def fake_episode(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``agent_row``'s agent and episode (26 frames of 8x8), without building an agent."""
+    import numpy as np
+
+    from agents import probe
+    from leaderboard import probe_cli
+
+    class Env:
+        def close(self) -> None:
+            pass
+
+    monkeypatch.setattr(probe_cli, "load_run_agent", lambda run: (None, Env(), None, None))
+    monkeypatch.setattr(probe, "collect_episodes", lambda *a: {"obs": np.zeros((1, 26, 8, 8, 3), np.uint8)})
+    monkeypatch.setattr(probe, "decoded_images", lambda *a: {"observation": np.zeros((26, 8, 8, 3), np.uint8)})
+
+
+@pytest.mark.parametrize(
+    ("make", "argv", "needle"),
+    [
+        (None, [], "no such folder"),
+        ({0: "done"}, ["--seed", "1"], "no finished run of seed 1"),
+        ({0: "running"}, [], "not finished"),
+        ({0: "done"}, ["--steps", "0"], "--steps"),
+        ({0: "done"}, ["--steps", "1000"], "--steps"),
+        ({0: "done"}, ["--steps", "30"], "--steps 30: the episode"),  # 26 frames
+        ({0: "done"}, ["--seed", str(2**66)], "--seed"),
+        ({0: "done"}, ["--out", "FILE"], "--out"),
+    ],
+)
+def test_table5_figures_says_in_one_line_why_it_draws_nothing(
+    make: dict | None,
+    argv: list[str],
+    needle: str,
+    tmp_path: Path,
+    fake_episode: None,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    table5 = load_script("table5_figures")
+    runs = _runs(tmp_path, make) if make is not None else tmp_path / "absent"
+    (tmp_path / "FILE").write_text("kept")
+    argv = [a.replace("FILE", str(tmp_path / "FILE")) for a in argv]
+    out = ["--out", str(tmp_path / "figures")] if "--out" not in argv else []
+    try:
+        code = table5.main([str(runs), *out, *argv])
+    except SystemExit as exit_info:  # argparse's own one-line error
+        code = exit_info.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and needle in err, err
+    assert not (tmp_path / "figures").exists() and (tmp_path / "FILE").read_text() == "kept"
+
+
+def test_table5_figures_draws_a_finished_run(tmp_path: Path, fake_episode: None) -> None:
+    table5 = load_script("table5_figures")
+    runs = _runs(tmp_path, {0: "done", 1: "running"})
+    assert table5.main([str(runs), "--out", str(tmp_path / "figures"), "--steps", "3"]) == 0
+    assert [p.name for p in (tmp_path / "figures").iterdir()] == ["table5_Dot.png"]
+
+
+# -- noisy-probe ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [(["--episodes", "0"], "--episodes"), (["--episodes", "1"], "--episodes"), (["--seed", str(2**66)], "--seed"),
+     (["--seed", "-1"], "--seed")],
+)  # fmt: skip
+def test_noisy_probe_refuses_a_bad_count_before_reading_the_run(
+    argv: list[str], needle: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from leaderboard import probe_cli
+
+    with pytest.raises(SystemExit) as exit_info:
+        probe_cli.main([str(tmp_path / "no-such-run"), *argv])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and needle in err.splitlines()[-1] and "no-such-run" not in err, err
+
+
+# -- noisy_control: keywords, video folders and classes, noisy-control videos prepare -----------
+
+DMC = "NoisyDMC/CheetahRun-diverse-v0"
+
+
+@pytest.mark.parametrize(
+    ("keywords", "needle"),
+    [
+        ({"camera_noise": "static"}, "camera_noise='static' is a mode"),
+        ({"colour_noise": "dynamic"}, "colour_noise='dynamic' is a mode"),
+        ({"camera_mode": 0}, "camera_mode"),
+        ({"jitter_mode": False}, "jitter_mode"),
+        ({"sensor_noise": False}, "sensor_noise"),
+        ({"camera_noise": "np.array([0.1, 0.2])"}, "camera_noise"),
+        ({"camera_mode": "np.array(['static', 'dynamic'])"}, "camera_mode"),
+    ],
+)
+def test_an_axis_keyword_of_the_wrong_kind_is_refused_not_taken_as_off(keywords: dict, needle: str) -> None:
+    import gymnasium as gym
+    import numpy as np
+
+    keywords = {
+        k: eval(v, {"np": np}) if isinstance(v, str) and v.startswith("np.") else v for k, v in keywords.items()
+    }
+    with pytest.raises(ValueError, match="NoisyDMCEnv") as error:
+        gym.make(DMC, **keywords)
+    assert needle in str(error.value) and "truth value" not in str(error.value)
+
+
+def test_an_axis_at_its_default_stays_out_of_the_record() -> None:
+    import gymnasium as gym
+    import numpy as np
+
+    env = gym.make(DMC, camera_noise=np.float64(0.0), colour_noise=0, jitter_mode="static")
+    try:
+        assert not {"camera_noise", "colour_noise", "jitter_mode"} & set(env.unwrapped._init_kwargs)
+    finally:
+        env.close()
+
+
+def _kinetics(root: Path) -> Path:
+    """Kinetics-shaped folders with empty video files (listing them decodes nothing)."""
+    for split in ("train", "val"):
+        for name in ("driving_car", "other"):
+            (root / split / name).mkdir(parents=True)
+            (root / split / name / f"{split}_{name}.mp4").write_bytes(b"")
+    return root
+
+
+@pytest.mark.parametrize("escape", ["../val/driving_car", "ABSOLUTE", "..", "driving_car/../../val/driving_car"])
+def test_a_video_class_must_stay_inside_its_split_folder(escape: str, tmp_path: Path) -> None:
+    from noisy_control.videos import VideoSourceError
+    from noisy_control.videos.files import list_video_files
+
+    root = _kinetics(tmp_path / "k400")
+    escape = escape.replace("ABSOLUTE", str(root / "val" / "driving_car"))
+    with pytest.raises(VideoSourceError, match="not a class folder name"):
+        list_video_files(root, "train", [escape])
+    assert [p.name for p in list_video_files(root, "train", ["driving_car"])] == ["train_driving_car.mp4"]
+
+
+def test_a_video_class_named_twice_is_refused(tmp_path: Path) -> None:
+    import gymnasium as gym
+
+    from noisy_control.videos import VideoSourceError
+    from noisy_control.videos.files import list_video_files
+
+    root = _kinetics(tmp_path / "k400")
+    with pytest.raises(VideoSourceError, match="more than once"):
+        list_video_files(root, "train", ["other", "other"])
+    with pytest.raises(ValueError, match="video_classes names 'other' more than once"):
+        gym.make(DMC, video_dir=str(root), video_classes=["other", "other"])
+
+
+def test_a_video_dir_that_is_a_file_or_an_unknown_users_home_is_one_clear_error(tmp_path: Path) -> None:
+    import gymnasium as gym
+
+    from noisy_control.videos import VideoSourceError
+    from noisy_control.videos.files import list_video_files
+
+    (tmp_path / "file.mp4").write_bytes(b"")
+    with pytest.raises(VideoSourceError, match="is a file, not a folder"):
+        list_video_files(tmp_path / "file.mp4", "train")
+    with pytest.raises(VideoSourceError, match="names no user's home folder"):
+        list_video_files("~no_such_user_37/videos", "train")
+    with pytest.raises(ValueError, match="video_dir='~no_such_user_37/videos'"):
+        gym.make(DMC, video_dir="~no_such_user_37/videos")
+
+
+@pytest.mark.parametrize("size", ["0", "-3", "481", "100000"])
+def test_videos_prepare_refuses_a_size_no_env_uses_before_building_anything(
+    size: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from noisy_control import cli, videos
+
+    built = []
+    monkeypatch.setattr(videos.VideoPool, "create", lambda *a, **k: built.append(a) or pytest.fail("built"))
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["videos", "prepare", "--size", size])
+    assert exit_info.value.code == 2 and not built
+    err = capsys.readouterr().err
+    assert "--size takes 1 to 480 pixels" in err and "MB" in err, err
+
+
+def test_a_video_pool_of_a_size_no_env_uses_is_refused() -> None:
+    from noisy_control.videos import VideoPool
+
+    with pytest.raises(ValueError, match=r"video size must be in \[1, 480\]"):
+        VideoPool.create("train", (4096, 4096), False)
