@@ -7,6 +7,8 @@ env: probe numbers come from the ``probe.json`` the harness wrote.
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -14,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from leaderboard.harness.protocol import PROTOCOLS, Protocol
-from leaderboard.rundir import RunDir
-from noisy_control.registry import lookup
+from leaderboard.rundir import RunDir, config_difference
+from noisy_control.registry import lookup, variant_kwargs
 
 
 @dataclass
@@ -36,6 +38,8 @@ class Run:
     config: dict[str, Any] = field(default_factory=dict)
     probe: dict[str, Any] | None = None
     """The run's ``probe.json`` (None when the harness wrote none)."""
+    setup: str = ""
+    """Its env keywords that differ from what its ID registers (``setup_label``): '' for none."""
 
     @property
     def path(self) -> Path:
@@ -69,7 +73,17 @@ class Run:
 
     @property
     def task(self) -> str:
-        return task_name(self.env_id)
+        """The table row: the ID's task, and the keywords that differ from the ID's, if any."""
+        return task_name(self.env_id) + self._setup_suffix
+
+    def row_label(self, labels: dict[str, str]) -> str:
+        """The row's label: the task as ``labels`` spells it, then what differs from the ID's keywords."""
+        name = task_name(self.env_id)
+        return labels.get(name, name) + self._setup_suffix
+
+    @property
+    def _setup_suffix(self) -> str:
+        return f" [{self.setup}]" if self.setup else ""
 
     @property
     def variant(self) -> str:
@@ -94,6 +108,48 @@ def env_variant(env_id: str) -> str:
         return ""
 
 
+# Env keywords that say where videos are read from, not which noise is shown (the resolved source
+# is in config.json's noise setup), or how frames are handed out: no part of a row's label.
+UNLABELLED_KEYWORDS = frozenset({"video_dir", "render_mode"})
+# No episode return comes near this (1e7 env steps of reward 1e5 each); a mean beyond it is no
+# evaluation's, and printed it would fill a cell with hundreds of digits.
+MAX_ABS_MEAN = 1e12
+
+
+def setup_label(env_id: str, env_kwargs: Any, protocol: Protocol) -> str:
+    """``key=value, ...`` of the env keywords a run passed that differ from what its ID registers
+    (for the episode length: from the protocol's, which the budget label names); a ``split``
+    always differs, as it replaces the protocol's. Sorted by key; '' when none differ."""
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"env_kwargs {env_kwargs!r} is not an object")
+    try:
+        entry, variant = lookup(env_id)
+        registered = {**entry.kwargs, **variant_kwargs(variant)}
+    except ValueError:  # an ID from outside this package: every keyword passed is its own setup
+        registered = {}
+    registered.pop("split", None)
+    if protocol.episode_steps is not None:
+        registered["episode_length"] = protocol.episode_steps
+    registered = json.loads(json.dumps(registered, default=str))  # tuples as the lists config.json holds
+    differ = [
+        (key, value)
+        for key, value in sorted(env_kwargs.items())
+        if key not in UNLABELLED_KEYWORDS
+        and (key not in registered or _square(key, registered[key]) != _square(key, value))
+    ]
+    return ", ".join(f"{k}={v if isinstance(v, str) else json.dumps(v, default=str)}" for k, v in differ)
+
+
+def _square(key: str, value: Any) -> Any:
+    """``size`` 64 is the envs' (64, 64): the same setup, whichever way it was written."""
+    return [value, value] if key == "size" and isinstance(value, int) else value
+
+
+def _skip(where: object, why: str) -> tuple[None, list[str]]:
+    """A run that cannot be tabled as it is: listed under the skipped run directories."""
+    return None, [f"{where}: unreadable ({why}); run skipped"]
+
+
 def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     """One run and the problems met reading it (None when it has nothing to tabulate)."""
     problems: list[str] = []
@@ -102,14 +158,30 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         protocol = Protocol.from_dict((config or {})["protocol"])
     except (OSError, ValueError, KeyError, TypeError) as error:
         return None, [f"{run_dir.config_path}: unreadable config ({error}); run skipped"]
+    eval_only = config.get("eval_only")
+    if eval_only is not None and not isinstance(eval_only, bool | dict):  # "false" would read as true
+        return _skip(run_dir.config_path, f"eval_only {eval_only!r} is neither true/false nor a policy source")
+    try:
+        env_id = str(config.get("env_id", run_dir.root.parent.parent.name))
+        setup = setup_label(env_id, config.get("env_kwargs") or {}, protocol)
+    except ValueError as error:
+        return _skip(run_dir.config_path, str(error))
     rows, row_problems = run_dir.read_eval_lines()
     problems += [str(p) for p in row_problems]
     by_step: dict[int, float] = {}
+    line_of: dict[int, int] = {}
     for number, row in rows:
         try:
-            by_step[int(row["env_step"])] = float(row["mean"])
+            step, mean = int(row["env_step"]), float(row["mean"])
         except (KeyError, TypeError, ValueError):
             problems.append(f"{run_dir.evals_path}:{number}: row lacks env_step/mean; skipped")
+            continue
+        where = f"{run_dir.evals_path}:{number}"
+        if step in by_step:  # which of the two is the evaluation is not ours to guess
+            return _skip(where, f"env_step {step} repeats line {line_of[step]}")
+        if abs(mean) > MAX_ABS_MEAN and math.isfinite(mean):  # NaN and inf are flagged in the tables
+            return _skip(where, f"mean {mean:.4g} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
+        by_step[step], line_of[step] = mean, number
     if not by_step:
         return None, [*problems, f"{run_dir.root}: no evaluation records yet; run skipped"]
     try:
@@ -120,15 +192,16 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     steps = np.array(sorted(by_step), dtype=np.int64)
     run = Run(
         run_dir=run_dir,
-        env_id=str(config.get("env_id", run_dir.root.parent.parent.name)),
+        env_id=env_id,
         agent=str(config.get("agent", run_dir.root.parent.name)),
         seed=int(config.get("seed", 0)),
         protocol=protocol,
         steps=steps,
         means=np.array([by_step[s] for s in steps]),
-        eval_only=bool(config.get("eval_only")),
+        eval_only=bool(eval_only),
         config=config,
         probe=probe,
+        setup=setup,
     )
     return run, problems
 
@@ -154,6 +227,43 @@ def load_runs(root: str | Path) -> tuple[list[Run], list[str]]:
         if run is not None:
             runs.append(run)
     return runs, problems
+
+
+def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
+    """``runs`` with each run counted once, and a warning for every one left out: a directory
+    given twice (the same folder reached from two arguments), or a second run of the same seed of
+    the same cell (env, agent, setup, budget and policy source): a copy, or a rerun, that would
+    otherwise count as another seed. The first in argument order stays."""
+    kept: list[Run] = []
+    by_path: dict[Path, Run] = {}
+    by_cell: dict[tuple[Any, ...], Run] = {}
+    warnings = []
+    for run in runs:
+        where = run.path.resolve()
+        if where in by_path:
+            warnings.append(f"{run.path}: given twice (also as {by_path[where].path}); counted once")
+            continue
+        by_path[where] = run
+        source = json.dumps(run.config.get("eval_only"), sort_keys=True, default=str)
+        key = (run.env_id, run.agent, run.seed, run.setup, run.budget, source)
+        first = by_cell.get(key)
+        if first is not None:
+            same = _same_results(first, run)
+            kind = "a copy of" if same else "another run of the same seed as"
+            warnings.append(
+                f"{run.path}: {kind} {first.path} ({run.env_id} {run.agent} seed {run.seed}); counted once, "
+                f"as {first.path}" + ("" if same else ": give each experiment its own agent name or folder")
+            )
+            continue
+        by_cell[key] = run
+        kept.append(run)
+    return kept, warnings
+
+
+def _same_results(a: Run, b: Run) -> bool:
+    """Same config (where and when it ran aside) and the same evaluation means at the same steps."""
+    same_steps = np.array_equal(a.steps, b.steps) and np.array_equal(a.means, b.means, equal_nan=True)
+    return same_steps and not config_difference(a.config, b.config)
 
 
 def group_by_budget(runs: list[Run]) -> dict[tuple[Any, ...], list[Run]]:

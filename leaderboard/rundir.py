@@ -17,7 +17,8 @@ Layout of ``<out>/<env>/<agent>/seed_<n>/``::
 A checkpoint is written after the evaluation row it follows (or, between evaluations, at a
 training episode's end; its pointer's ``eval_index`` is then the last evaluation's, -1 before the
 first, and ``seconds_since_eval`` the training seconds since it), and the pointer is replaced last,
-so a run killed anywhere has records >= checkpoint; resuming drops the rows past the checkpoint.
+so a run killed anywhere has records >= checkpoint; resuming drops the rows past the checkpoint,
+once the pointer, its checkpoint and the rows agree (``RunDir.resume_disagreement``).
 Every file is data: reading a run directory never imports or unpickles anything, and a
 checkpoint pointer that leads outside its run directory is refused.
 """
@@ -25,6 +26,7 @@ checkpoint pointer that leads outside its run directory is refused.
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 from collections.abc import Iterator, Mapping
@@ -149,6 +151,11 @@ class RunDir:
                 else:
                     child.unlink()
             existing = None
+        if existing is None and not force and (self.evals_path.exists() or self.pointer_path.exists()):
+            raise RunExistsError(
+                f"{self.config_path} is missing beside results in {self.root}; nothing was deleted: restore it, "
+                "use another --out or pass --force to restart the run"
+            )
         if existing is not None:
             diff = config_difference(existing, config)
             if diff:
@@ -167,18 +174,90 @@ class RunDir:
     def _resumable(self) -> dict[str, Any] | None:
         """The checkpoint ``--resume`` continues from; None when the run never wrote a pointer (it
         stopped before its first checkpoint, so restarting loses nothing that is not replayed).
-        A pointer that is malformed, or whose checkpoint is gone, raises RunExistsError: resuming
-        would have to delete evaluation rows it cannot replace."""
-        if not self.pointer_path.exists():
-            return None
+        RunExistsError, before anything is changed, when resuming would delete or renumber rows it
+        cannot replace: a pointer that is malformed, whose checkpoint is gone, or whose numbers
+        disagree with its folder or with the rows on disk (``resume_disagreement``)."""
         way_out = "nothing was deleted; restore the checkpoint or pass --force to restart the run"
+        if not self.pointer_path.exists() and not self.pointer_path.is_symlink():
+            try:
+                rows, _ = self.read_evals()
+            except (OSError, ValueError) as error:  # a FIFO or link for evals.jsonl
+                raise RunExistsError(f"{error}; {way_out}") from None
+            if len(rows) > 1:  # a run killed before its first checkpoint has written at most one
+                raise RunExistsError(
+                    f"{self.pointer_path} is missing while {self.evals_path} holds {len(rows)} evaluation rows; "
+                    f"{way_out}"
+                )
+            return None
         try:
             pointer = self.read_checkpoint()
+            if pointer is None:
+                raise ValueError(f"{self.pointer_path}: its checkpoint folder is gone")
+            problem = self.resume_disagreement(pointer)
         except (OSError, ValueError) as error:
             raise RunExistsError(f"{error}; {way_out}") from None
-        if pointer is None:
-            raise RunExistsError(f"{self.pointer_path}: its checkpoint folder is gone; {way_out}")
+        if problem:
+            raise RunExistsError(f"{problem}; {way_out}")
         return pointer
+
+    def resume_disagreement(self, pointer: Mapping[str, Any]) -> str:
+        """What keeps ``rollback_to(pointer["env_step"])`` from being safe ('' when nothing does).
+
+        The harness writes an evaluation row, then its checkpoint, then the pointer, and numbers
+        rows 0, 1, ...: so the pointer's ``env_step`` is the step its folder names, exactly
+        ``eval_index + 1`` distinct rows lie at or before it (numbered 0..eval_index where they
+        carry a number), and a kill leaves rows of at most one evaluation past it in each JSONL file.
+        """
+        step, index = int(pointer["env_step"]), int(pointer["eval_index"])
+        named = re.fullmatch(r"step_(\d+)", Path(pointer["path"]).name)
+        if named is None or int(named.group(1)) != step:
+            return (
+                f"{self.pointer_path}: env_step {step} but its checkpoint folder {pointer['path']} names another step"
+            )
+        if index < -1:
+            return f"{self.pointer_path}: eval_index {index} is below -1"
+        numbered, problems = self.read_eval_lines()
+        corrupt = [p for p in problems if "truncated last line" not in p.message]
+        if corrupt:  # rollback would rewrite the file without it
+            return f"{corrupt[0]}; a resume would delete this line"
+        kept: dict[int, tuple[int, dict[str, Any]]] = {}
+        past: set[int] = set()
+        for line, row in numbered:
+            row_step = row.get("env_step")
+            if not isinstance(row_step, int) or isinstance(row_step, bool):
+                return f"{self.evals_path}:{line}: env_step {row_step!r} is not a whole number"
+            if row_step > step:
+                past.add(row_step)
+            elif row_step in kept:
+                return f"{self.evals_path}:{line}: env_step {row_step} repeats line {kept[row_step][0]}"
+            else:
+                kept[row_step] = (line, row)
+        if len(kept) != index + 1:
+            held = f"holds {len(kept)}" if self.evals_path.exists() else "is missing"
+            return (
+                f"{self.pointer_path}: eval_index {index} expects {index + 1} evaluation rows at or before env step "
+                f"{step}, {self.evals_path} {held}"
+            )
+        for expected, (line, row) in enumerate(kept[s] for s in sorted(kept)):
+            if "eval_index" in row and row["eval_index"] != expected:
+                return f"{self.evals_path}:{line}: eval_index {row['eval_index']!r} where {expected} belongs"
+        for path in (self.evals_path, self.metrics_path, self.probes_path):
+            later = past if path == self.evals_path else self._steps_past(path, step)
+            if len(later) > 1:
+                return (
+                    f"{path} holds rows of {len(later)} evaluations past the checkpoint's env step {step} (a kill "
+                    f"leaves at most one): {self.pointer_path} is older than the rows"
+                )
+        return ""
+
+    @staticmethod
+    def _steps_past(path: Path, env_step: int) -> set[Any]:
+        rows, _ = read_jsonl(path)
+        return {
+            row["env_step"]
+            for row in rows
+            if isinstance(row.get("env_step"), int | float) and row["env_step"] > env_step
+        }
 
     # evaluations and metrics ------------------------------------------------------------------
     def append_eval(self, row: Mapping[str, Any]) -> None:

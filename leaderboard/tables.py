@@ -73,7 +73,10 @@ def build_table(
             tasks += [t for t in paper_rows if t not in tasks]
         tasks = [t for t in paper_rows if t in tasks] + [t for t in tasks if t not in paper_rows]
     agents = _order({r.agent for r in runs})
-    table = Table(title, tasks, {t: labels.get(t, t) for t in tasks}, list(agents), set(agents))
+    # A row of runs whose env keywords differ from their ID's is the task's label and what differs.
+    run_labels = {r.task: r.row_label(labels) for r in runs}
+    row_labels = {t: run_labels.get(t, labels.get(t, t)) for t in tasks}
+    table = Table(title, tasks, row_labels, list(agents), set(agents))
     for task in tasks:
         for agent in agents:
             chosen = [r for r in runs if r.task == task and r.agent == agent]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -28,19 +29,49 @@ def json_default(value: Any) -> Any:
 
 
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], object]) -> None:
-    """Write through ``write(stream)`` into a temporary file beside ``path``, fsync, rename over it."""
+    """Write through ``write(stream)`` into a temporary file beside ``path``, fsync, rename over it.
+
+    Only a regular file is ever replaced (NotReplaceableError for a link, FIFO, device or folder:
+    renaming over one would destroy the node a reader or another program relies on), and the new
+    file has the old one's permissions, or a new file's (``0o666`` less the umask), not
+    ``mkstemp``'s 0600.
+    """
     path = Path(path)
+    check_replaceable(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else 0o666 & ~_umask()
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as stream:
             write(stream)
             stream.flush()
+            os.fchmod(stream.fileno(), mode)
             os.fsync(stream.fileno())
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+class NotReplaceableError(OSError, ValueError):
+    """A write would replace a link, FIFO, device or folder. An OSError for writers that handle
+    unwritable places (the clip cache), a ValueError for the command lines' one-line errors."""
+
+
+def check_replaceable(path: str | Path) -> None:
+    """NotReplaceableError unless ``path`` is absent or a regular file (not a link to one either):
+    what ``atomic_write`` may replace. Looks at the path only: a FIFO is never opened."""
+    path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        kind = "a link" if path.is_symlink() else "a folder" if path.is_dir() else "a FIFO, device or socket"
+        raise NotReplaceableError(f"{path}: not a regular file ({kind}); not replaced: remove it or write elsewhere")
+
+
+def _umask() -> int:
+    """The process's umask (read by setting it back at once: there is no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -162,8 +162,14 @@ def execute_run(spec: RunSpec) -> RunResult:
     return result
 
 
-def _check_same_config(agent: Any, config: Any, path: Path) -> None:
-    """A resumed agent goes on with the config ``config.json`` records, or the resume is refused."""
+def _check_same_checkpoint(agent: Any, config: Any, path: Path, env_step: int) -> None:
+    """A resumed agent is at the step its pointer names and goes on with the config ``config.json``
+    records, or the resume is refused (nothing changed yet)."""
+    if int(agent.env_steps) != env_step:
+        raise RunExistsError(
+            f"the checkpoint {path} is at env step {int(agent.env_steps)} where its pointer says {env_step}; "
+            "nothing was deleted: restore the checkpoint or pass --force to restart the run"
+        )
     loaded = getattr(agent, "config", None)
     if not (dataclasses.is_dataclass(loaded) and dataclasses.is_dataclass(config)):
         return
@@ -191,10 +197,11 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     wrapped = ProgressWrapper(train_env)
     if resuming:
         pointer = run.read_checkpoint() or {}
+        # The checkpoint is loaded and checked before any row is dropped: a refusal changes nothing.
+        agent = agent_cls.load(run.agent_path(pointer), env=wrapped)
+        _check_same_checkpoint(agent, config, run.agent_path(pointer), int(pointer["env_step"]))
         dropped = run.rollback_to(int(pointer["env_step"]))
         logger.info("resuming from env step %s (%d later records dropped)", pointer["env_step"], dropped)
-        agent = agent_cls.load(run.agent_path(pointer), env=wrapped)
-        _check_same_config(agent, config, run.agent_path(pointer))
         eval_index, elapsed = int(pointer["eval_index"]) + 1, float(pointer.get("elapsed_seconds", 0.0))
         since_eval = float(pointer.get("seconds_since_eval", 0.0))
         cpu_before = pointer.get("cpu_seconds")  # None: checkpointed before CPU time was counted

@@ -1,0 +1,96 @@
+"""Where ``noisy-leaderboard`` may write, checked before anything is read or written.
+
+A report (``--out FILE``) replaces only a regular file: renaming over a FIFO, a device or a link
+would destroy what a reader or another program relies on (the rename replaces the node itself,
+not what it leads to). A page (``--format html --out DIR``) goes only into a folder that is new,
+empty, or one this tool wrote (``index.html`` beside ``assets/``), and never through a link
+inside it: a link would let a file land outside the requested folder. Each check looks at paths
+only (a FIFO is never opened) and fails with one line naming the flag, the path and the way out.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from noisy_control.fileio import check_replaceable
+
+PAGE_ENTRIES = frozenset({"index.html", "assets"})
+"""What ``leaderboard.web`` writes into a page's folder (and nothing else)."""
+
+
+def _temporary(name: str) -> bool:
+    """A temporary file an atomic write killed midway left behind (``.index.html.XXXX.tmp``)."""
+    return name.startswith(".index.html.") and name.endswith(".tmp")
+
+
+def _writable_parent(path: Path, flag: str) -> None:
+    """The nearest existing ancestor of ``path`` is a folder this user can write (the rest is made)."""
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+                raise ValueError(f"{flag} {path}: {parent} is not a folder this user can write; give another path")
+            return
+
+
+def check_report_file(given: str, flag: str = "--out") -> Path:
+    """The text report's path: absent (made, with its folders) or a regular file (replaced)."""
+    if given.endswith(("/", os.sep)) or Path(given).name in ("", ".", ".."):
+        # pathlib drops a trailing slash: without this check "DIR/" would become a file named DIR.
+        raise ValueError(
+            f"{flag} {given} names a folder; give the report's file (e.g. {given.rstrip('/' + os.sep)}/report.md), "
+            f"or leave {flag} out to print it"
+        )
+    path = Path(given)
+    if path.is_dir() and not path.is_symlink():
+        raise ValueError(f"{flag} {path} is a folder; give the report's file in it, or leave {flag} out to print it")
+    try:
+        check_replaceable(path)
+    except ValueError as error:
+        raise ValueError(f"{flag} {error}, or leave {flag} out to print to standard output") from None
+    _writable_parent(path, flag)
+    return path
+
+
+def check_page_folder(given: str, flag: str = "--out") -> Path:
+    """The page's folder: absent (made), empty, or a page this tool wrote, with no link inside."""
+    path = Path(given)
+    if path.is_symlink() or (path.exists() and not path.is_dir()):
+        raise ValueError(f"{flag} {path}: not a folder (a file or a link); the page is a folder: give a new one")
+    way_out = "give a new or empty folder (the page writes index.html and assets/ there)"
+    if path.is_dir():
+        names = sorted(child.name for child in path.iterdir() if not _temporary(child.name))
+        strangers = [name for name in names if name not in PAGE_ENTRIES]
+        if strangers:
+            raise ValueError(f"{flag} {path} holds {strangers[0]!r}, which this tool did not write; {way_out}")
+        if "index.html" in names and "assets" not in names:  # the tool makes assets/ before index.html
+            raise ValueError(f"{flag} {path} holds an index.html this tool did not write; {way_out}")
+        index, assets = path / "index.html", path / "assets"
+        if index.is_symlink() or (index.exists() and not index.is_file()):
+            raise ValueError(f"{flag} {path}: {index} is a link or not a regular file; {way_out}")
+        if assets.is_symlink() or (assets.exists() and not assets.is_dir()):
+            raise ValueError(f"{flag} {path}: {assets} is a link or not a folder; {way_out}")
+        if (path / "assets").is_dir():
+            for child in (path / "assets").iterdir():
+                if child.is_symlink() or not child.is_file():
+                    raise ValueError(
+                        f"{flag} {path}: {child} is a link or not a regular file (the page would write through "
+                        f"it); remove it or {way_out}"
+                    )
+    _writable_parent(path, flag)
+    return path
+
+
+def check_results_folder(given: str, runs: list[str], flag: str = "--results") -> Path:
+    """The folder of result files a ``--results`` page is built from (given without RUNS)."""
+    if runs:
+        raise ValueError(
+            f"{flag} builds a page of the result files alone: give RUNS or {flag}, not both "
+            f"(RUNS given: {', '.join(runs)})"
+        )
+    path = Path(given)
+    if not path.exists():
+        raise ValueError(f"{flag} {path}: no such folder; give the folder of result files (e.g. benchmarks/results)")
+    if not path.is_dir():
+        raise ValueError(f"{flag} {path} is not a folder; give the folder that holds the result files (*.json)")
+    return path

@@ -1,0 +1,124 @@
+"""``noisy-leaderboard --out`` and ``--results``: a report replaces only a regular file (or fills a
+folder the tool made), keeps that file's mode, and every refusal is one line before anything is
+written."""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+import pytest
+from support.rundirs import make_run
+
+from leaderboard import cli
+
+
+@pytest.fixture
+def runs(tmp_path: Path) -> Path:
+    for seed in range(2):
+        make_run(tmp_path / "runs", "NoisyDMC/CheetahRun-diverse-v0", "ours", seed, 100.0 + seed)
+    return tmp_path / "runs"
+
+
+def _refused(capsys: pytest.CaptureFixture, argv: list[str], *words: str) -> None:
+    capsys.readouterr()
+    assert cli.main([*argv, "--bootstrap-reps", "20"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("noisy-leaderboard: error: "), err
+    for word in words:
+        assert word in err, err
+
+
+def test_a_fifo_is_refused_not_replaced(runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    fifo = tmp_path / "reader"
+    os.mkfifo(fifo)
+    _refused(capsys, [str(runs), "--out", str(fifo)], str(fifo), "not a regular file")
+    assert stat.S_ISFIFO(fifo.lstat().st_mode)
+
+
+@pytest.mark.parametrize("target", ["/dev/null", "file"])
+def test_a_link_is_refused_and_its_target_untouched(
+    runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture, target: str
+) -> None:
+    aimed = Path(target) if target.startswith("/") else tmp_path / target
+    if not aimed.exists():
+        aimed.write_text("keep me\n")
+    link = tmp_path / "stdout"
+    link.symlink_to(aimed)
+    before = aimed.read_text() if aimed.is_file() else None
+    _refused(capsys, [str(runs), "--out", str(link)], str(link), "link")
+    assert link.is_symlink() and (aimed.read_text() if aimed.is_file() else None) == before
+
+
+def test_a_character_device_is_refused(runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    device = tmp_path / "null"  # a copy of /dev/null's node: a failing check replaces only this one
+    try:
+        os.mknod(device, stat.S_IFCHR | 0o666, os.stat("/dev/null").st_rdev)
+    except PermissionError:
+        pytest.skip("making a device node needs root")
+    _refused(capsys, [str(runs), "--out", str(device)], str(device), "not a regular file")
+    assert stat.S_ISCHR(device.lstat().st_mode)
+
+
+def test_a_folder_is_never_written_as_a_file(runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    absent = tmp_path / "report"
+    _refused(capsys, [str(runs), "--out", f"{absent}/"], f"{absent}/", "folder")
+    assert not absent.exists()
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    _refused(capsys, [str(runs), "--out", str(existing)], str(existing), "folder")
+    # The page's folder is made when absent, a trailing slash or not.
+    assert cli.main([str(runs), "--format", "html", "--out", f"{absent}/", "--bootstrap-reps", "20"]) == 0
+    assert (absent / "index.html").is_file()
+
+
+def test_a_page_is_not_written_into_a_folder_the_tool_did_not_make(
+    runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / "notes.txt").write_text("mine\n")
+    _refused(capsys, [str(runs), "--format", "html", "--out", str(home)], str(home), "notes.txt")
+    assert sorted(p.name for p in home.iterdir()) == ["notes.txt"]
+    site = tmp_path / "site"
+    assert cli.main([str(runs), "--format", "html", "--out", str(site), "--bootstrap-reps", "20"]) == 0
+    assert cli.main([str(runs), "--format", "html", "--out", str(site), "--bootstrap-reps", "20"]) == 0  # its own
+    outside = tmp_path / "outside.svg"
+    outside.write_text("keep me\n")
+    (site / "assets" / "curves_0.svg").unlink()
+    (site / "assets" / "curves_0.svg").symlink_to(outside)  # writing the page would write through it
+    _refused(capsys, [str(runs), "--format", "html", "--out", str(site)], "curves_0.svg", "link")
+    assert outside.read_text() == "keep me\n"
+    _refused(capsys, [str(runs), "--format", "html", "--out", str(outside)], str(outside), "not a folder")
+
+
+def test_an_existing_reports_mode_is_kept(runs: Path, tmp_path: Path) -> None:
+    report = tmp_path / "report.md"
+    report.write_text("old\n")
+    report.chmod(0o644)
+    assert cli.main([str(runs), "--out", str(report), "--bootstrap-reps", "20"]) == 0
+    assert stat.S_IMODE(report.stat().st_mode) == 0o644 and "Cheetah Run" in report.read_text()
+    fresh = tmp_path / "fresh.md"
+    assert cli.main([str(runs), "--out", str(fresh), "--bootstrap-reps", "20"]) == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(fresh.stat().st_mode) == 0o666 & ~umask  # as any new file of this user
+
+
+def test_results_at_a_missing_folder_or_a_file_is_an_error(
+    runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    site = tmp_path / "site"
+    for given in (tmp_path / "nowhere", runs / "NoisyDMC__CheetahRun-diverse-v0" / "ours" / "seed_0" / "config.json"):
+        _refused(capsys, ["--results", str(given), "--format", "html", "--out", str(site)], str(given), "--results")
+    assert not site.exists()
+
+
+def test_results_with_runs_is_refused(runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    folder = tmp_path / "results"
+    folder.mkdir()
+    site = tmp_path / "site"
+    _refused(capsys, [str(runs), "--results", str(folder), "--format", "html", "--out", str(site)], "--results", "RUNS")
+    assert not site.exists()
+    assert "not both" in cli.build_parser().format_help()

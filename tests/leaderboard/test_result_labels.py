@@ -1,0 +1,96 @@
+"""No silently wrong cell: a run's env keywords name its row, a run or a copy of it counts once,
+rows and configs that cannot be right are refused naming the file, and every output names a
+skipped run."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from support.rundirs import make_run
+
+from leaderboard import cli
+from leaderboard.records import load_runs
+from leaderboard.tables import build_table, render_markdown
+
+CHEETAH = "NoisyDMC/CheetahRun-diverse-v0"
+
+
+def _set_config(run, **changes: object) -> None:
+    run.config_path.write_text(json.dumps(run.read_config() | changes))
+
+
+def _board(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str, str]:
+    capsys.readouterr()
+    code = cli.main([*argv, "--bootstrap-reps", "20"])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_env_keywords_that_differ_from_the_ids_get_a_row_of_their_own(tmp_path: Path) -> None:
+    for seed in range(2):
+        make_run(tmp_path / "plain", CHEETAH, "ours", seed, 500.0)
+        noisy = make_run(tmp_path / "noisy", CHEETAH, "ours", seed, 100.0)
+        _set_config(noisy, env_kwargs={"camera_noise": "hard", "video_dir": "/data/videos"})
+        same = make_run(tmp_path / "same", CHEETAH, "ours", seed + 2, 500.0)
+        _set_config(same, env_kwargs={"action_repeat": 2})  # the ID's own value: the plain row
+    runs = [r for root in ("plain", "noisy", "same") for r in load_runs(tmp_path / root)[0]]
+    text = render_markdown(build_table("diverse", runs))
+    assert "| Cheetah Run | 500.00 ± 0.00 |" in text
+    assert "| Cheetah Run [camera_noise=hard] | 100.00 ± 0.00 |" in text  # video_dir says where, not which
+    assert "seeds per cell: 2, 4" in text
+
+
+def test_a_run_given_twice_or_copied_counts_once(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    runs = tmp_path / "runs"
+    for seed in range(2):
+        make_run(runs, CHEETAH, "ours", seed, 100.0 + 10 * seed)
+    original = runs / "NoisyDMC__CheetahRun-diverse-v0" / "ours" / "seed_1"
+    copy = tmp_path / "backup" / "seed_1"
+    shutil.copytree(original, copy)
+    code, out, err = _board(capsys, str(runs), str(runs), str(copy.parent))
+    assert code == 0
+    assert "| Cheetah Run | 105.00 ± 7.07 |" in out and "seeds per cell: 2" in out
+    assert f"{copy}: a copy of {original}" in err and "counted once" in err
+    assert "given twice" in err
+
+
+@pytest.mark.parametrize(
+    ("damage", "file", "words"),
+    [
+        ("duplicate step", "evals.jsonl", "env_step 1000000 repeats line"),
+        ("eval_only string", "config.json", "eval_only 'false'"),
+        ("absurd mean", "evals.jsonl", "1.7e+308"),
+    ],
+)
+def test_rows_and_configs_that_cannot_be_right_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture, damage: str, file: str, words: str
+) -> None:
+    runs = tmp_path / "runs"
+    make_run(runs, CHEETAH, "ours", 0, 100.0)
+    bad = make_run(runs, CHEETAH, "ours", 1, 200.0)
+    if damage == "duplicate step":
+        bad.evals_path.write_text(bad.evals_path.read_text() + json.dumps({"env_step": 1_000_000, "mean": 9.0}) + "\n")
+    elif damage == "eval_only string":
+        _set_config(bad, eval_only="false")
+    else:
+        bad.evals_path.write_text(bad.evals_path.read_text().replace('"mean": 200.0', '"mean": 1.7e308'))
+    code, out, err = _board(capsys, str(runs))
+    assert code == cli.SKIPPED_EXIT
+    assert "| Cheetah Run | 100.00 ± 0.00 |" in out  # the bad run counts nowhere
+    skipped = out.split("Skipped run directories (unreadable):")[1]
+    assert str(bad.root / file) in skipped and words in skipped
+    assert f"warning: {bad.root / file}" in err  # the one line names the file (and its line)
+
+
+def test_the_page_names_a_skipped_run_as_markdown_does(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    runs = tmp_path / "runs"
+    make_run(runs, CHEETAH, "ours", 0, 100.0)
+    bad = make_run(runs, CHEETAH, "ours", 1, 200.0)
+    bad.config_path.write_text("{not json")
+    code, _, _ = _board(capsys, str(runs), "--format", "html", "--out", str(tmp_path / "site"))
+    assert code == cli.SKIPPED_EXIT
+    page = (tmp_path / "site" / "index.html").read_text(encoding="utf-8")
+    assert "Skipped run directories (unreadable)" in page and str(bad.config_path) in page

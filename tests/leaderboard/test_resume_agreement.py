@@ -1,0 +1,136 @@
+"""A resume deletes or renumbers no evaluation row unless the checkpoint pointer, its checkpoint and
+the rows on disk agree; otherwise it refuses in one line naming what disagrees, nothing changed."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from support.tinyenv import ENV_ID
+
+from leaderboard.harness.protocol import get_protocol
+from leaderboard.harness.workers import RunSpec, execute_run
+from leaderboard.rundir import RunDir
+from noisy_control.fileio import append_jsonl, atomic_write_json, read_jsonl
+
+# Four evaluations (100 .. 400); the run is "killed" just after its checkpoint at 200.
+PROTOCOL = get_protocol("smoke", total_steps=400, eval_every=100, eval_episodes=1, episode_steps=20, probe_episodes=0)
+
+
+class Killed(BaseException):
+    """Stands for SIGKILL: not an Exception, so the harness does not turn it into a failed run."""
+
+
+def _spec(run: RunDir, **extra: object) -> RunSpec:
+    return RunSpec(ENV_ID, "random", 0, PROTOCOL, str(run.root), progress=False, **extra)  # type: ignore[arg-type]
+
+
+def _killed_at_200(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> RunDir:
+    """Rows at 100 and 200, a pointer (env_step 200, eval_index 1) to checkpoints/step_0000000200."""
+    run = RunDir(tmp_path / "run")
+    commit = RunDir.commit_checkpoint
+
+    def commit_then_die(self: RunDir, env_step: int, eval_index: int, extra: dict) -> None:
+        commit(self, env_step, eval_index, extra)
+        if env_step == 200:
+            raise Killed
+
+    with monkeypatch.context() as patch:
+        patch.setattr(RunDir, "commit_checkpoint", commit_then_die)
+        with pytest.raises(Killed):
+            execute_run(_spec(run))
+    rows, _ = read_jsonl(run.evals_path)
+    assert [(r["env_step"], r["eval_index"]) for r in rows] == [(100, 0), (200, 1)]
+    return run
+
+
+def _files(run: RunDir) -> dict[str, str | None]:
+    paths = (run.evals_path, run.metrics_path, run.pointer_path)
+    return {p.name: p.read_text() if p.exists() else None for p in paths}
+
+
+def _refused(run: RunDir, *words: str) -> None:
+    before = _files(run)
+    result = execute_run(_spec(run, resume=True))
+    assert result.state == "refused", result
+    assert "\n" not in result.error and "--force" in result.error, result.error
+    for word in words:
+        assert word in result.error, result.error
+    assert _files(run) == before  # nothing deleted, renumbered or written
+
+
+def test_a_consistent_resume_drops_only_the_row_past_its_checkpoint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    append_jsonl(run.evals_path, {"env_step": 300, "eval_index": 2, "mean": -1.0, "returns": [-1.0]})
+    assert execute_run(_spec(run, resume=True)).state == "done"
+    rows, problems = read_jsonl(run.evals_path)
+    assert not problems and [(r["env_step"], r["eval_index"]) for r in rows] == [(i * 100, i - 1) for i in range(1, 5)]
+    assert -1.0 not in [r["mean"] for r in rows]
+
+
+def test_a_pointer_below_the_step_its_folder_names_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    pointer = json.loads(run.pointer_path.read_text())
+    atomic_write_json(run.pointer_path, {**pointer, "env_step": 100})  # would drop the row at 200
+    _refused(run, str(run.pointer_path), "env_step 100", "step_0000000200")
+
+
+@pytest.mark.parametrize("eval_index", [7, 0, -1])
+def test_an_eval_index_that_disagrees_with_the_rows_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, eval_index: int
+) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    pointer = json.loads(run.pointer_path.read_text())
+    atomic_write_json(run.pointer_path, {**pointer, "eval_index": eval_index})
+    _refused(run, str(run.pointer_path), f"eval_index {eval_index}", str(run.evals_path))
+
+
+def test_a_deleted_evals_file_is_noticed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    run.evals_path.unlink()
+    _refused(run, str(run.evals_path), "missing")
+
+
+def test_rows_far_past_the_checkpoint_are_not_deleted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A kill leaves at most one row past the pointer (the row is written before its checkpoint):
+    more means the pointer is older than the rows, e.g. restored from a backup."""
+    run = _killed_at_200(tmp_path, monkeypatch)
+    for step in (300, 400):
+        append_jsonl(run.evals_path, {"env_step": step, "eval_index": step // 100 - 1, "mean": 1.0, "returns": [1.0]})
+    _refused(run, str(run.evals_path), "past")
+
+
+def test_a_duplicated_row_before_the_checkpoint_is_not_deleted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    first = run.evals_path.read_text().splitlines()[0]
+    run.evals_path.write_text(run.evals_path.read_text() + first + "\n")
+    _refused(run, str(run.evals_path), "env_step 100")
+
+
+def test_a_checkpoint_whose_agent_is_at_another_step_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    saved = run.agent_path(run.read_checkpoint())
+    state = json.loads(saved.read_text())
+    saved.write_text(json.dumps({**state, "env_steps": 100}))
+    _refused(run, str(saved), "100", "200")
+
+
+def test_rows_without_a_pointer_or_a_config_are_not_cleared(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run killed before its first checkpoint has at most one row; two rows and no pointer mean the
+    pointer was lost, and rows without config.json are somebody's results."""
+    run = _killed_at_200(tmp_path, monkeypatch)
+    run.pointer_path.unlink()
+    _refused(run, str(run.pointer_path), "2 evaluation rows")
+    copy = RunDir(tmp_path / "copy")
+    shutil.copytree(run.root, copy.root)
+    copy.config_path.unlink()
+    before = copy.evals_path.read_text()
+    result = execute_run(_spec(copy, resume=True))
+    assert result.state == "refused" and str(copy.config_path) in result.error, result
+    assert copy.evals_path.read_text() == before
