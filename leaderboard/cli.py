@@ -22,9 +22,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from leaderboard import aggregates, web
+from leaderboard import aggregates, outputs, web
 from leaderboard.plots import learning_curves, slug
-from leaderboard.records import Run, group_by_budget, load_runs
+from leaderboard.records import Run, distinct_runs, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
 from leaderboard.tables import (
     Table,
@@ -71,9 +71,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-aggregates", action="store_true", help="skip the rliable aggregates")
     p.add_argument("--no-probes", action="store_true", help="leave out the runs' probe numbers and grids")
-    p.add_argument("--out", help="write the report to this file instead of stdout (html: the page's folder)")
     p.add_argument(
-        "--results", metavar="DIR", help="with --format html: a page of the benchmark result files in DIR (*.json)"
+        "--out",
+        help="write the report to this file instead of stdout (html: the page's folder, new, empty or one this "
+        "tool wrote); only a regular file is replaced, and its mode is kept",
+    )
+    p.add_argument(
+        "--results",
+        metavar="DIR",
+        help="with --format html: a page of the benchmark result files in DIR (*.json) alone; "
+        "give RUNS or --results, not both (refused)",
     )
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     return p
@@ -176,11 +183,16 @@ def _main(argv: list[str]) -> int:
     if args.format == "html" and not args.out:
         print("noisy-leaderboard: error: --format html writes a folder: give it with --out DIR", file=sys.stderr)
         return 2
+    # Where the output goes is checked before anything is read or written (leaderboard.outputs).
     if args.results:
         if args.format != "html":
             print("noisy-leaderboard: error: --results builds a page: add --format html --out DIR", file=sys.stderr)
             return 2
-        print(f"wrote {web.write_results_page(Path(args.out), Path(args.results))}")
+        outputs.check_results_folder(args.results, args.runs)
+    if args.out:
+        (outputs.check_page_folder if args.format == "html" else outputs.check_report_file)(args.out)
+    if args.results:
+        print(f"wrote {web.write_results_page(Path(args.out), Path(args.results), args.bootstrap_reps)}")
         return 0
     if not args.runs:
         print("noisy-leaderboard: error: give one or more run directories (or --paper)", file=sys.stderr)
@@ -190,7 +202,8 @@ def _main(argv: list[str]) -> int:
         found, trouble = load_runs(root)
         runs += found
         problems += trouble
-    for problem in problems:
+    runs, twice = distinct_runs(runs)  # a folder given twice, or a copy of a run, is one seed
+    for problem in [*problems, *twice]:
         print(f"warning: {problem}", file=sys.stderr)
     skipped = [p for p in problems if "unreadable" in p and p.endswith("run skipped")]
     if not runs:
@@ -243,8 +256,8 @@ def _main(argv: list[str]) -> int:
     if args.format == "html":
         results = [None if args.no_aggregates else aggregates.compute(g, args.bootstrap_reps) for g in groups]
         shown = [] if args.no_probes else runs
-        print(f"wrote {web.write_runs_page(Path(args.out), tables, groups, results, shown)}")
-        return 0
+        print(f"wrote {web.write_runs_page(Path(args.out), tables, groups, results, shown, skipped)}")
+        return SKIPPED_EXIT if skipped else 0
     if not args.no_probes and args.format == "markdown":
         sections.append("\n".join(["Probes (probe.json of each run):", *_probes(runs, plots)]))
     if skipped and args.format == "markdown":

@@ -1,10 +1,11 @@
 """Aggregate metrics as pure functions on arrays (rliable conventions).
 
 Score matrices are (n_runs, n_tasks): entry [i, j] is run i's final score on task j, returns
-divided by 1000 for DMC (``score_scale``). Interquartile mean and probability of improvement come
-from ``rliable.metrics``; confidence intervals from rliable's stratified bootstrap
-(``rliable.library.get_interval_estimates``) when it imports, else from the same percentile
-stratified bootstrap written here (rliable.library needs ``arch``, which breaks on pandas 3).
+divided by the episode's maximum return (``score_scale``: 1000 for DMC at the paper's episodes).
+Interquartile mean and probability of improvement come from ``rliable.metrics``; confidence
+intervals from rliable's stratified bootstrap (``rliable.library.get_interval_estimates``) when it
+imports, else from the same percentile stratified bootstrap written here (rliable.library needs
+``arch``, which breaks on pandas 3).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 from rliable import metrics as rly_metrics
+
+from noisy_control.registry import lookup
 
 
 def mean_std(values: np.ndarray, ddof: int = 1) -> tuple[float, float]:
@@ -34,10 +37,23 @@ def best_mask(means: np.ndarray, atol: float = 1e-9) -> np.ndarray:
     return np.isfinite(means) & (means >= top - atol)
 
 
-def score_scale(env_id: str) -> float:
-    """Divisor that maps returns to ~[0, 1]: 1000 for DMC and RoboDesk (episode of 1000 env steps,
-    reward <= 1 each), 1 otherwise (raw returns)."""
-    return 1000.0 if env_id.startswith(("NoisyDMC/", "NoisyRoboDesk/")) else 1.0
+def max_return(env_id: str, episode_length: int | None = None) -> float | None:
+    """The highest return an episode of ``env_id`` can have, None for an ID outside this package.
+
+    Every env here pays at most 1 per env step (DMC's rewards, RoboDesk's sub-step reward,
+    the dot's ``max(0, 1 - distance)``), so it is the episode's length in env steps: the run's
+    ``episode_length``, else the registered one (1000 for NoisyDMC and NoisyRoboDesk, the paper's
+    /1000; 200 for NoisySynthetic)."""
+    try:
+        entry, _ = lookup(env_id)
+    except ValueError:
+        return None
+    return float(episode_length or entry.kwargs.get("episode_length") or 1000)
+
+
+def score_scale(env_id: str, episode_length: int | None = None) -> float:
+    """Divisor that maps returns to [0, 1]: ``max_return``; 1 (raw returns) where it is unknown."""
+    return max_return(env_id, episode_length) or 1.0
 
 
 def iqm(scores: np.ndarray) -> float:

@@ -10,6 +10,7 @@ labelled ``[paper]``; with ``--published`` DreamerV3's published noiseless mean)
 its seeds' min-max shaded; ``leaderboard/published.py``), the rliable aggregates as
 interval plots (SVG) beside their numbers, each run's probe and reconstruction numbers with its
 reconstruction grid, and each run's resolved config (noise setup included) in a ``<details>``.
+The page of result files (``--results``) is ``leaderboard/results_page.py``'s, built of the same pieces.
 
 Safe with folders someone else made: every string from a result file goes through
 ``html.escape`` (attributes too); the page has no script, no external stylesheet, font or
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import html
 import json
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -41,6 +43,11 @@ td.paper, td.published { color: #666; font-style: italic; }
 img { max-width: 100%; height: auto; }
 pre { background: #f7f7f7; padding: .5rem; overflow-x: auto; font-size: 12px; }
 .note { color: #555; }
+.wide { overflow-x: auto; }
+.wide td, table.aggregates td { white-space: nowrap; }
+td.text { text-align: left; }
+.wide td.text { white-space: normal; }
+code { font-size: 90%; }
 """
 
 
@@ -70,26 +77,34 @@ def table_html(table: Table, index: int) -> str:
 
 
 def aggregates_html(result: Aggregates, figure: str | None) -> str:
+    """The aggregates' figure, then one table: a row per agent, a column per aggregate (value and
+    95 % CI) and P(ours > the row's agent)."""
     parts = [
         f"<p>Aggregates over {len(result.tasks)} task(s) (rliable; scores = {escape(result.unit)}, "
         "95 % stratified-bootstrap CIs).</p>"
     ]
     if figure:
         parts.append(f'<figure><img src="{figure}" alt="aggregate interval estimates"></figure>')
-    for name, values in result.values.items():
-        rows = "".join(
-            f"<tr><td>{escape(a)}</td><td>{v:.3f}</td><td>[{lo:.3f}, {hi:.3f}]</td></tr>"
-            for a, (v, lo, hi) in values.items()
-        )
-        parts.append(f"<table><tr><th>Agent</th><th>{escape(name)}</th><th>95 % CI</th></tr>{rows}</table>")
-    if result.improvement:
-        rows = "".join(
-            f"<tr><td>{escape(a)}</td><td>{v:.2f}</td><td>[{lo:.2f}, {hi:.2f}]</td></tr>"
-            for a, (v, lo, hi) in result.improvement.items()
-        )
-        parts.append(f"<table><tr><th>P(ours &gt; X)</th><th>value</th><th>95 % CI</th></tr>{rows}</table>")
+    agents = list(dict.fromkeys(a for values in result.values.values() for a in values))
+    names = list(result.values)
+    head = "".join(f"<th>{escape(name)} [95 % CI]</th>" for name in names)
+    head += "<th>P(ours &gt; X) [95 % CI]</th>" if result.improvement else ""
+    rows = []
+    for agent in agents:
+        cells = [_estimate(result.values[name].get(agent), 3) for name in names]
+        if result.improvement:
+            cells.append(_estimate(result.improvement.get(agent), 2))
+        rows.append(f"<tr><td>{escape(agent)}</td>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+    parts.append(f'<table class="aggregates"><tr><th>Agent</th>{head}</tr>{"".join(rows)}</table>')
     parts += [f'<p class="note">{escape(note)}</p>' for note in result.notes]
     return "".join(parts)
+
+
+def _estimate(value: tuple[float, float, float] | None, digits: int) -> str:
+    if value is None:
+        return "–"
+    point, low, high = value
+    return f"{point:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
 def copy_grid(run: Run, assets: Path, name: str) -> str | None:
@@ -132,8 +147,8 @@ def run_html(run: Run, index: int, assets: Path) -> str:
     return "".join(parts) + "</section>"
 
 
-def page(title: str, sections: Iterable[tuple[str, str, str]]) -> str:
-    """The whole document from (anchor, heading, body HTML) sections."""
+def page(title: str, sections: Iterable[tuple[str, str, str]], intro: str = "") -> str:
+    """The whole document from (anchor, heading, body HTML) sections, ``intro`` (HTML) above them."""
     sections = list(sections)
     nav = " · ".join(f'<a href="#{anchor}">{escape(heading)}</a>' for anchor, heading, _ in sections)
     body = "".join(
@@ -143,7 +158,7 @@ def page(title: str, sections: Iterable[tuple[str, str, str]]) -> str:
         '<!doctype html><html lang="en"><head><meta charset="utf-8">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>{escape(title)}</title><style>{STYLE}</style></head>"
-        f"<body><h1>{escape(title)}</h1><nav>{nav}</nav>{body}</body></html>\n"
+        f"<body><h1>{escape(title)}</h1>{intro}<nav>{nav}</nav>{body}</body></html>\n"
     )
 
 
@@ -153,9 +168,11 @@ def write_runs_page(
     groups: list[list[Run]],
     results: list[Aggregates | None],
     runs: list[Run],
+    skipped: Iterable[str] = (),
 ) -> Path:
     """``out/index.html`` for a set of runs: one section per table (with its curves and
-    aggregates), then the runs' probes, grids and configs."""
+    aggregates), then the runs' probes, grids and configs, and the run directories that could not
+    be read (``skipped``: the lines the Markdown output lists)."""
     assets = _fresh_assets(out)
     sections = []
     for index, (table, chosen, result) in enumerate(zip(tables, groups, results, strict=True)):
@@ -167,48 +184,48 @@ def write_runs_page(
         sections.append((f"t{index}", table.title, body))
     probes = "".join(run_html(run, index, assets) for index, run in enumerate(runs))
     sections.append(("runs", "Runs: probes, reconstruction grids, configs", probes))
+    skipped = "".join(f"<li>{escape(line)}</li>" for line in skipped)
+    if skipped:
+        sections.append(("skipped", "Skipped run directories (unreadable)", f'<ul class="note">{skipped}</ul>'))
     return _write(out, page("noisy-control leaderboard", sections))
 
 
-def value_html(value: Any) -> str:
-    """A JSON value as nested HTML: objects as two-column tables, lists of scalars inline."""
-    if isinstance(value, dict):
-        rows = "".join(f"<tr><td>{escape(k)}</td><td>{value_html(v)}</td></tr>" for k, v in value.items())
-        return f'<table class="value">{rows}</table>'
-    if isinstance(value, list):
-        if all(not isinstance(v, dict | list) for v in value):
-            return escape(", ".join(_scalar(v) for v in value))
-        return "<ol>" + "".join(f"<li>{value_html(v)}</li>" for v in value) + "</ol>"
-    return escape(_scalar(value))
+NUMBER = re.compile(r"–$|[-–+]?[\d.]")  # a number, or – for none
+Cell = str | tuple[str, dict[str, str]]
+"""A table cell: its text, or its text and the attributes of its ``<td>``."""
 
 
-def _scalar(value: Any) -> str:
-    return f"{value:.6g}" if isinstance(value, float) else str(value)
+def inline(text: str) -> str:
+    """Text as HTML, its Markdown code spans (a name between backticks, as the claims write agent
+    names) as <code>."""
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", escape(text))
 
 
-PROVENANCE = ("command", "commit", "dirty", "date", "machine", "versions")
+def text_table(headers: list[str], rows: list[list[Cell]], attrs: dict[str, str] | None = None) -> str:
+    """A table of text cells (escaped here), the first column a row label, ``attrs`` on the table."""
+    head = "".join(f"<th>{escape(h)}</th>" for h in headers)
+    body = []
+    for row in rows:
+        cells = []
+        for cell in row:
+            text, extra = cell if isinstance(cell, tuple) else (cell, {})
+            if not NUMBER.match(text):  # words read from the left; numbers line up on the right
+                extra = {"class": "text", **extra}
+            cells.append(f"<td{_attributes(extra)}>{inline(text)}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    table = f"<table{_attributes(attrs or {})}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+    return f'<div class="wide">{table}</div>'
 
 
-def write_results_page(out: Path, folder: Path) -> Path:
-    """``out/index.html`` from the benchmark result files in ``folder`` (``*.json``, regular
-    files only): each file's provenance, then its values."""
-    _fresh_assets(out)
-    sections = []
-    for index, path in enumerate(sorted(folder.glob("*.json"))):
-        if path.is_symlink() or not path.is_file():
-            continue
-        try:
-            result = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as error:
-            sections.append((f"r{index}", path.name, f'<p class="note">unreadable: {escape(error)}</p>'))
-            continue
-        if not isinstance(result, dict):
-            continue
-        head = {k: result[k] for k in PROVENANCE if k in result}
-        values = {k: v for k, v in result.items() if k not in PROVENANCE}
-        body = value_html(head) + "<details open><summary>values</summary>" + value_html(values) + "</details>"
-        sections.append((f"r{index}", path.stem, body))
-    return _write(out, page("noisy-control measured results", sections))
+def _attributes(attrs: dict[str, str]) -> str:
+    return "".join(f' {name}="{escape(value)}"' for name, value in attrs.items())
+
+
+def write_results_page(out: Path, folder: Path, reps: int = 2000) -> Path:
+    """``out/index.html`` from the benchmark result files in ``folder`` (``leaderboard.results_page``)."""
+    from leaderboard import results_page  # it builds on this module's pieces
+
+    return results_page.write(out, folder, reps)
 
 
 def _fresh_assets(out: Path) -> Path:

@@ -80,7 +80,7 @@ def test_score_matrices_need_every_task() -> None:
     assert matrices["a"].tolist() == [[1.0, 4.0], [2.0, 5.0]] and "b" not in matrices
     assert any("unequal seeds" in n for n in notes) and any("b: not run" in n for n in notes)
     assert metrics.score_scale("NoisyDMC/CheetahRun-diverse-v0") == 1000.0
-    assert metrics.score_scale("NoisySynthetic/Dot-diverse-v0") == 1.0
+    assert metrics.score_scale("NoisySynthetic/Dot-diverse-v0") == 200.0  # its registered episode length
 
 
 def test_reported_tables_shape() -> None:

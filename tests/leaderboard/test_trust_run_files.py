@@ -264,7 +264,7 @@ def test_nan_return_is_flagged_and_left_out_of_aggregates(tmp_path: Path) -> Non
     assert "| Dot | 2.00 ± 1.41‡1 |" in board.stdout
     assert "1 run(s) ended with a NaN or infinite return" in board.stdout
     assert "left out (NaN or infinite final return):" in board.stdout and "seed_1" in board.stdout
-    assert "| ours | 2.000 |" in board.stdout  # the IQM of the two finite seeds
+    assert "| ours | 0.100 |" in board.stdout  # the IQM of the two finite seeds over the max return (20)
 
 
 def test_warnings_name_the_file_and_line(tmp_path: Path) -> None:

@@ -1,6 +1,8 @@
 """The leaderboard as a static page: the same numbers as the CSV, escaped strings, nothing from
 outside the given folders, and (in a real headless Chromium, from file://) no console errors,
-every image decoded, the tables' numbers equal to the CSV's and the payload never run."""
+every image decoded, the tables' numbers equal to the CSV's and the payload never run; then the
+page of the committed result files in the same browser, its numbers equal to the files'
+(tests/leaderboard/test_results_page.py reads the same page without a browser)."""
 
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from support import results_page
 from support.rundirs import make_run
 
 from leaderboard import cli, web
@@ -131,9 +134,10 @@ def test_the_escape_check_fails_on_a_writer_that_does_not_escape(
 
 def test_a_page_of_the_committed_results(tmp_path: Path) -> None:
     out = tmp_path / "results"
-    assert cli.main(["--results", str(ROOT / "benchmarks" / "results"), "--format", "html", "--out", str(out)]) == 0
+    folder = ROOT / "benchmarks" / "results"
+    assert cli.main(["--results", str(folder), "--format", "html", "--out", str(out), "--bootstrap-reps", "100"]) == 0
     text = (out / "index.html").read_text(encoding="utf-8")
-    for path in (ROOT / "benchmarks" / "results").glob("*.json"):
+    for path in folder.glob("*.json"):
         assert f"<h2>{path.stem}</h2>" in text
     assert "<script" not in text
 
@@ -158,7 +162,7 @@ def _browser():
         pytest.skip("needs chromium, chromium-driver and selenium (README: Development)")
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1200,900"):
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1200,900", "--hide-scrollbars"):
         options.add_argument(flag)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     return webdriver.Chrome(service=Service(driver_path), options=options)
@@ -183,15 +187,36 @@ def test_in_a_real_browser_from_file(runs_dir: Path, tmp_path: Path, capsys: pyt
         }
         assert browser.execute_script("return window.pwned === undefined")
         assert PAYLOAD.split("<img")[0] in browser.execute_script("return document.body.textContent")  # as text
+    finally:
+        browser.quit()
+
+
+def test_the_committed_results_in_a_real_browser(tmp_path: Path) -> None:
+    """The page of benchmarks/results/ as Chromium shows it: no console error, every image drawn,
+    one section per file, and the numbers of its tables (read from the rendered DOM) the files'.
+    ``NOISY_PAGE_SCREENSHOT=assets/leaderboard_page.png`` keeps a screenshot of its top (the README's)."""
+    folder, out = ROOT / "benchmarks" / "results", tmp_path / "results"
+    browser = _browser()
+    try:
+        assert (
+            cli.main(["--results", str(folder), "--format", "html", "--out", str(out), "--bootstrap-reps", "200"]) == 0
+        )
+        browser.get((out / "index.html").as_uri())
+        assert [e for e in browser.get_log("browser") if e["level"] == "SEVERE"] == []
+        widths = browser.execute_script("return Array.from(document.images).map(i => i.complete ? i.naturalWidth : 0)")
+        assert widths and all(w > 0 for w in widths), widths
+        page = browser.execute_script(results_page.BROWSER_SCRIPT)
+        files = results_page.read_results(folder)
+        assert sorted(page) == sorted(files)
+        for stem in ("dmc_evidence_10k", "dmc_evidence_10k_further"):
+            assert results_page.evidence_mismatches(page[stem], files[stem]) == [], stem
+        for stem, result in files.items():
+            checked, problems = results_page.keyed_mismatches(page[stem], result)
+            assert problems == [] and checked > 0, stem
+            assert results_page.image_problems(page[stem], out) == [], stem
         shot = Path(os.environ.get("NOISY_PAGE_SCREENSHOT", tmp_path / "page.png"))
         shot.parent.mkdir(parents=True, exist_ok=True)
+        browser.set_window_size(1200, 1300)
         assert browser.save_screenshot(str(shot))
-        results = tmp_path / "results"
-        folder = ROOT / "benchmarks" / "results"
-        assert cli.main(["--results", str(folder), "--format", "html", "--out", str(results)]) == 0
-        browser.get((results / "index.html").as_uri())
-        assert [e for e in browser.get_log("browser") if e["level"] == "SEVERE"] == []
-        headings = browser.execute_script("return Array.from(document.querySelectorAll('h2')).map(h => h.textContent)")
-        assert headings == sorted(path.stem for path in folder.glob("*.json"))
     finally:
         browser.quit()
