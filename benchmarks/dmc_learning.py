@@ -39,7 +39,10 @@ from leaderboard.rundir import RunDir, env_slug
 
 ENVS = ("NoisyDMC/CheetahRun-noiseless-v0", "NoisyDMC/CartpoleSwingup-noiseless-v0")
 TARGET_FRACTION = 0.5
-"""The issue's target: at least this fraction of DreamerV3's published mean at the same step."""
+"""The target: at least this fraction of DreamerV3's published mean at the same step."""
+SCHEDULE_FIELDS = ("train_every", "train_steps", "prefill", "batch_size", "sequence_length", "discount",
+                   "imagination_horizon", "return_lambda", "model_lr")  # fmt: skip
+"""The agent-config fields the result file records per agent (a preset's name can change meaning)."""
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -90,11 +93,13 @@ def run_curve(run: RunDir) -> dict[str, Any] | None:
     if not rows:
         return None
     last = rows[-1]
+    agent_config = (run.read_config() or {}).get("agent_config") or {}
     return {
         "env_steps": [int(row["env_step"]) for row in rows],
         "returns": [float(row["mean"]) for row in rows],
         "cpu_seconds": last.get("cpu_seconds"),
         "elapsed_seconds": last.get("elapsed_seconds"),
+        "config": {field: agent_config.get(field) for field in SCHEDULE_FIELDS},
     }
 
 

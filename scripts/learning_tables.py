@@ -86,4 +86,22 @@ def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
                     cost if i == len(curve["env_steps"]) - 1 else "",
                 ])  # fmt: skip
     headers = ["task", "agent", "env step", "return (seeds)", "published", "fraction", "target", "CPU-hours of a run"]
-    return "\n".join([*lines, *rows(headers, body), "", measured(name, result)])
+    return "\n".join([*lines, *rows(headers, body), "", *schedules(result), measured(name, result)])
+
+
+def schedules(result: dict[str, Any]) -> list[str]:
+    """One line per agent and distinct schedule its runs recorded (the preset's name alone can
+    change meaning between trials)."""
+    seen: dict[tuple[str, str], None] = {}
+    for entry in result["envs"].values():
+        for agent, data in entry["agents"].items():
+            for run in data["runs"].values():
+                config = run.get("config")
+                if config:
+                    text = (
+                        f"{config['train_steps']} updates of {config['batch_size']} x {config['sequence_length']} "
+                        f"every {config['train_every']} env steps after {config['prefill']} random steps, gamma "
+                        f"{config['discount']:g}, horizon {config['imagination_horizon']}"
+                    )
+                    seen[(agent, text)] = None
+    return [f"- `{agent}`: {text}." for agent, text in seen] + ([""] if seen else [])
