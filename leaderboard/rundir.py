@@ -19,6 +19,7 @@ training episode's end; its pointer's ``eval_index`` is then the last evaluation
 first, and ``seconds_since_eval`` the training seconds since it), and the pointer is replaced last,
 so a run killed anywhere has records >= checkpoint; resuming drops the rows past the checkpoint,
 once the pointer, its checkpoint and the rows agree (``RunDir.resume_disagreement``).
+A finished run (``RunDir.finished``) is only read back by a resume and needs no checkpoint.
 Every file is data: reading a run directory never imports or unpickles anything, and a
 checkpoint pointer that leads outside its run directory is refused.
 """
@@ -170,6 +171,27 @@ class RunDir:
         self.root.mkdir(parents=True, exist_ok=True)
         atomic_write_json(self.config_path, dict(config))
         return pointer is not None
+
+    def finished(self, config: Mapping[str, Any], total_steps: int, probe_episodes: int) -> bool:
+        """Whether the run of ``config`` is complete on disk, so ``--resume`` only reads it back:
+        config.json records this config, status.json says done at ``total_steps`` or more, the
+        evaluation rows are intact and end at that step, and the probe the protocol asks for is
+        there. Its checkpoints are not needed: a set kept without them (a committed result folder,
+        a copy to another machine) resumes its unfinished runs only."""
+        try:
+            existing = self.read_config()
+            if existing is None or config_difference(existing, config):
+                return False
+            status = self.read_status()
+            numbered, problems = self.read_eval_lines()
+        except (OSError, ValueError):
+            return False
+        step = status.get("env_step") if isinstance(status, dict) else None
+        if status.get("state") != "done" or not isinstance(step, int) or step < total_steps:
+            return False
+        if problems or not numbered or numbered[-1][1].get("env_step") != step:
+            return False
+        return not probe_episodes or self.probe_path.is_file()
 
     def _resumable(self) -> dict[str, Any] | None:
         """The checkpoint ``--resume`` continues from; None when the run never wrote a pointer (it

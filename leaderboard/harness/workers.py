@@ -191,6 +191,14 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     test_env = make_env(spec.env_id, protocol.test_split, protocol.episode_steps, env_kwargs)
     vector_env = None  # made just before training starts, closed with the other envs
     config_json = resolved_config(spec, protocol, config, train_env, test_env)
+    if spec.resume and run.finished(config_json, protocol.total_steps, protocol.probe_episodes):
+        train_env.close()
+        test_env.close()
+        rows, problems = run.read_evals()
+        result.state, result.env_steps, result.final_mean = "done", int(rows[-1]["env_step"]), float(rows[-1]["mean"])
+        result.problems += [str(p) for p in problems]
+        logger.info("finished at env step %d: read back, nothing trained", result.env_steps)
+        return
     resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
     eval_index, elapsed, since_eval = 0, 0.0, 0.0
     cpu_before: float | None = 0.0  # CPU seconds of the run before this process took it over
