@@ -1,6 +1,6 @@
 """Does each world-model agent put the state in s and the noise in z? One table, seeds side by side.
 
-Trains every world-model agent of the zoo (``debug`` preset) on an env for a fixed budget and a
+Trains every world-model agent of the zoo (``--preset``, default ``debug``) on an env for a fixed budget and a
 few seeds, through the harness (so each run leaves its run directory and ``probe.json``), then
 prints agent x {state from s, state from z, noise from s, noise from z} as mean +- std over seeds,
 for the linear (ridge) and the non-linear (MLP) probe, on held-out test-split episodes. Agents
@@ -78,6 +78,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--env", default="NoisySynthetic/Dot-diverse-v0", help="an env ID, or several comma-separated")
     p.add_argument("--seeds", type=seeds, default="3", help="a count (3: seeds 0, 1, 2) or a comma list (3,4: those)")
     p.add_argument("--steps", type=integer("--steps", 1), default=6000, help="env steps of training per run")
+    p.add_argument("--preset", default="debug", help="agent config preset of every agent (debug, cpu, paper)")
     p.add_argument(
         "--probe-episodes",
         type=integer("--probe-episodes", 2, why="the probe fits on some episodes and scores on others"),
@@ -237,6 +238,14 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Pat
     twice = sorted({agent for agent in agents if agents.count(agent) > 1})
     if twice:
         raise ValueError(f"--agents names {', '.join(twice)} more than once")
+    from agents.zoo import agent_class
+
+    for agent in agents:  # a preset an agent lacks would fail its every run, one by one
+        if agent != "random":
+            try:
+                agent_class(agent).config_preset(args.preset)
+            except ValueError as error:
+                raise ValueError(f"--preset {args.preset!r}: {error}") from None
     if "random" in agents and args.without_random:
         raise ValueError("--agents random with --without-random: drop one of them")
     for flag in ("--resume", "--reprobe", "--probe-missing"):
@@ -272,7 +281,7 @@ def _main(argv: list[str]) -> int:
         eval_episodes=args.eval_episodes,
         episode_steps=None,
         seeds=len(args.seeds),
-        agent_preset="debug",
+        agent_preset=args.preset,
         probe_episodes=args.probe_episodes,
     )
     specs = []
@@ -296,11 +305,13 @@ def _main(argv: list[str]) -> int:
         for spec in specs:
             run = RunDir(spec.run_dir)
             pointer = run.read_checkpoint() if run.config_path.exists() else None
-            done = pointer is not None and int(pointer["env_step"]) >= args.steps
+            # A finished run kept without its checkpoints (a committed set) is reported as it is.
+            checkpointed = pointer is not None and int(pointer["env_step"]) >= args.steps
+            done = checkpointed or run.finished(None, args.steps, 0)
             probe = run.read_probe() if done else None
-            if done and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
+            if checkpointed and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
                 probe_run_dir(run, probe_episode_count(args.probe_episodes))
-            elif done and lacks_reconstruction_numbers(probe):
+            elif checkpointed and lacks_reconstruction_numbers(probe):
                 add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
             results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
     else:
@@ -317,7 +328,7 @@ def _main(argv: list[str]) -> int:
         from results import write_result
 
         settings = {"steps": args.steps, "eval_every": protocol.eval_every, "eval_episodes": args.eval_episodes,
-                    "probe_episodes": args.probe_episodes, "seeds": args.seeds, "agent_preset": "debug",
+                    "probe_episodes": args.probe_episodes, "seeds": args.seeds, "agent_preset": args.preset,
                     "overrides": [f"{k}={v}" for k, v in args.overrides]}  # fmt: skip
         print(f"wrote {write_result(args.results, {'settings': settings, 'envs': reports})}", file=sys.stderr)
     if args.figures:
@@ -388,7 +399,7 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
     env_kwargs = dict(pairs[0][0].env_kwargs) if pairs else {}
     kwargs = ", ".join(f"{k}={v}" for k, v in env_kwargs.items())
     title = (
-        f"{env_id} ({kwargs}), {args.steps} env steps, seeds {', '.join(map(str, args.seeds))}, debug preset"
+        f"{env_id} ({kwargs}), {args.steps} env steps, seeds {', '.join(map(str, args.seeds))}, {args.preset} preset"
         + (f", --set {' '.join(f'{k}={v}' for k, v in args.overrides)}" if args.overrides else "")
         + f"; runs in {out}"
     )

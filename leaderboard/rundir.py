@@ -172,15 +172,15 @@ class RunDir:
         atomic_write_json(self.config_path, dict(config))
         return pointer is not None
 
-    def finished(self, config: Mapping[str, Any], total_steps: int, probe_episodes: int) -> bool:
+    def finished(self, config: Mapping[str, Any] | None, total_steps: int, probe_episodes: int) -> bool:
         """Whether the run of ``config`` is complete on disk, so ``--resume`` only reads it back:
-        config.json records this config, status.json says done at ``total_steps`` or more, the
-        evaluation rows are intact and end at that step, and the probe the protocol asks for is
-        there. Its checkpoints are not needed: a set kept without them (a committed result folder,
-        a copy to another machine) resumes its unfinished runs only."""
+        config.json records this config (any, for ``None``), status.json says done at
+        ``total_steps`` or more, the evaluation rows are intact and end at that step, and the probe
+        the protocol asks for is there. Its checkpoints are not needed: a set kept without them (a
+        committed result folder, a copy to another machine) resumes its unfinished runs only."""
         try:
             existing = self.read_config()
-            if existing is None or config_difference(existing, config):
+            if existing is None or (config is not None and config_difference(existing, config)):
                 return False
             status = self.read_status()
             numbered, problems = self.read_eval_lines()

@@ -34,3 +34,24 @@ def test_probe_missing_fits_again_a_probe_of_another_step_or_episode_count() -> 
     assert not stale({k: v for k, v in probe.items() if k != "recon_mse_observation"}, 100, 30)
     assert not stale({"supported": False, "env_step": 50}, 100, 10)  # no world model: nothing to fit
     assert not stale({**probe, "episodes": 2.0}, 100, 1)  # the probe holds out episodes: 2 at least
+
+
+def test_a_finished_set_kept_without_checkpoints_is_reported_and_not_trained_again(tmp_path: Path) -> None:
+    """A set committed without its checkpoints: ``--probe-missing`` reports its runs, ``--resume``
+    reads them back (both exit 0: nothing missing, nothing failed)."""
+    import shutil
+
+    from leaderboard.rundir import CHECKPOINTS, RunDir
+
+    script = load_benchmark("disentanglement")
+    argv = ["--env", "NoisySynthetic/Dot-diverse-v0", "--agents", "ours", "--seeds", "1", "--steps", "60"]
+    argv += ["--probe-episodes", "2", "--eval-episodes", "1", "--out", str(tmp_path / "runs"), "--workers", "1"]
+    assert script.main(argv) == 0
+    runs = list(RunDir.find(tmp_path / "runs"))
+    assert len(runs) == 2  # ours and the random policy
+    for run in runs:
+        shutil.rmtree(run.root / CHECKPOINTS)
+    before = {run.root: run.evals_path.read_text() for run in runs}
+    assert script.main([*argv, "--probe-missing"]) == 0
+    assert script.main([*argv, "--resume"]) == 0
+    assert {run.root: run.evals_path.read_text() for run in runs} == before

@@ -202,6 +202,18 @@ def test_disentanglement_refuses_a_bad_count_before_training(
     _one_line_error(capsys, needle)
 
 
+def test_disentanglement_refuses_a_preset_an_agent_lacks_before_training(
+    no_training, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert no_training.main([*DOT, "--preset", "nope"]) == 2 and not no_training.scheduled
+    _one_line_error(capsys, "--preset 'nope'", "cpu")
+
+
+def test_disentanglement_trains_every_agent_with_the_preset_given(no_training, tmp_path: Path) -> None:
+    no_training.main([*DOT, "--preset", "cpu", "--out", str(tmp_path / "runs")])
+    assert {(s.agent, s.protocol.agent_preset) for s in no_training.scheduled} == {("ours", "cpu"), ("random", "cpu")}
+
+
 def test_disentanglement_refuses_a_module_env_id_before_importing_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, no_training, capsys: pytest.CaptureFixture[str]
 ) -> None:
