@@ -12,6 +12,10 @@
   adversarial reward term on z (the noise RSSM alone is pushed to make the reward unpredictable
   from z by a reward head fitted on detached z features; its own optimiser);
 - actor and critic on imagined state-only trajectories (the part "state").
+
+Three switches give TIA's structure instead, for the chain from TIA to ``ours``
+(``agents.tia_to_ours``): an encoder per part, an action-conditioned noise prior and independent
+posteriors; off in every registered agent.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import torch
 from agents.kit.agent import WorldModelAgent
 from agents.kit.config import ScaledKL, WorldModelConfig
 from agents.kit.losses import compose_images, cross_correlation, image_nll
-from agents.kit.networks import ConvDecoder, ScalarHead
+from agents.kit.networks import ConvDecoder, PartEncoders, ScalarHead
 from agents.kit.rssm import RSSM, Gaussian, LatentState
 from agents.kit.world_model import Latents, LossTerm, ObservedBatch, OptimizerGroup, WorldModel
 
@@ -72,6 +76,15 @@ class OursConfig(WorldModelConfig, ScaledKL):
     """Weight of the statistical-independence term between s and z (the paper's abstract speaks
     of a correlation-coefficient objective): the mean squared cross-correlation of the
     standardised posterior means of s and z over the batch. 0 turns it off."""
+    encoder_per_part: bool = False
+    """TIA's encoders: each RSSM reads the frame through a conv encoder of its own (the links
+    from TIA to ``ours`` in ``agents.tia_to_ours``); False: one encoder for both (the paper)."""
+    noise_prior_action: bool = False
+    """TIA's distractor prior: the noise RSSM's transition also takes the action; False: the
+    action-free p(z_t | z_{t-1}) of the paper."""
+    posterior: Literal["structured", "independent"] = "structured"
+    """'structured': Eq. 3 (z's posterior sees the state belief, s's the sample of z);
+    'independent': TIA's posteriors, each from its own belief and embedding only."""
 
     # No free nats on KL_s in debug: the synthetic dot's state is worth far less than a nat per
     # step, so free nats would let s hold the distractors at no cost, while every nat in z is paid
@@ -124,28 +137,38 @@ class OursWorldModel(WorldModel):
             noise_features, self.image_size, cfg.resolved_noise_decoder_channels, cfg.resolved_noise_decoder_depth,
             out_channels, cfg.embedding_size,
         )  # fmt: skip
+        structured = cfg.posterior == "structured"
         state = RSSM(
             cfg.embedding_size, self.action_size, cfg.deterministic_size, cfg.stochastic_size,
-            cfg.hidden_size, cfg.min_std, condition_size=cfg.noise_stochastic_size,
+            cfg.hidden_size, cfg.min_std, condition_size=cfg.noise_stochastic_size if structured else 0,
         )  # fmt: skip
         noise = RSSM(
-            cfg.embedding_size, 0, cfg.noise_deterministic_size, cfg.noise_stochastic_size,
-            cfg.hidden_size, cfg.min_std, condition_size=cfg.deterministic_size,
+            cfg.embedding_size, self.action_size if cfg.noise_prior_action else 0, cfg.noise_deterministic_size,
+            cfg.noise_stochastic_size, cfg.hidden_size, cfg.min_std,
+            condition_size=cfg.deterministic_size if structured else 0,
         )  # fmt: skip
         if cfg.adversarial_reward_weight > 0:
             self.noise_reward_head = ScalarHead(noise_features, cfg.head_hidden_size, cfg.reward_layers)
         return [state, noise]
 
+    def build_encoder(self) -> torch.nn.Module:
+        cfg = self.config
+        if not cfg.encoder_per_part:
+            return super().build_encoder()
+        return PartEncoders(self.image_size, cfg.encoder_channels, cfg.embedding_size, self.part_names)
+
     def optimizer_groups(self) -> list[OptimizerGroup]:
         cfg = self.config
         if cfg.adversarial_reward_weight <= 0:
             return super().optimizer_groups()
-        noise = {id(p) for p in self.parts["noise"].parameters()}
+        # The noise stream: its RSSM and, with an encoder per part, its encoder (TIA's group).
+        stream = [*self.parts["noise"].parameters(), *(self.encoder.noise.parameters() if cfg.encoder_per_part else ())]
+        noise = {id(p) for p in stream}
         head = {id(p) for p in self.noise_reward_head.parameters()}
         rest = tuple(p for p in self.parameters() if id(p) not in noise | head)
         return [
             OptimizerGroup("model", rest, "model_loss", cfg.model_lr, cfg.grad_clip),
-            OptimizerGroup("noise", tuple(self.parts["noise"].parameters()), "noise_loss", cfg.model_lr, cfg.grad_clip),
+            OptimizerGroup("noise", tuple(stream), "noise_loss", cfg.model_lr, cfg.grad_clip),
         ]
 
     def inner_groups(self) -> list[OptimizerGroup]:
@@ -163,15 +186,19 @@ class OursWorldModel(WorldModel):
     def step(
         self, latents: Latents, action: torch.Tensor, embedding: torch.Tensor, sample: bool = True
     ) -> tuple[Latents, list[Gaussian], list[Gaussian]]:
+        cfg = self.config
         state_rssm, noise_rssm = self.parts["state"], self.parts["noise"]
         state_latent, noise_latent = latents
+        state_embedding, noise_embedding = embedding.chunk(2, -1) if cfg.encoder_per_part else (embedding, embedding)
         state_belief = state_rssm.transition(state_latent, action)  # h^s_t from (s_{t-1}, a_{t-1})
-        noise_belief = noise_rssm.transition(noise_latent, None)  # h^z_t from z_{t-1} only
+        # h^z_t from z_{t-1} only (the paper), or with a_{t-1} too (TIA)
+        noise_belief = noise_rssm.transition(noise_latent, action if cfg.noise_prior_action else None)
         state_prior, noise_prior = state_rssm.prior(state_belief), noise_rssm.prior(noise_belief)
+        structured = cfg.posterior == "structured"
         # Eq. 3: z first, conditioned on (s_{t-1}, a_{t-1}) via h^s_t; then s given z_t.
-        noise_post = noise_rssm.posterior(noise_belief, embedding, condition=state_belief)
+        noise_post = noise_rssm.posterior(noise_belief, noise_embedding, condition=state_belief if structured else None)
         noise = noise_post.rsample() if sample else noise_post.mean
-        state_post = state_rssm.posterior(state_belief, embedding, condition=noise)
+        state_post = state_rssm.posterior(state_belief, state_embedding, condition=noise if structured else None)
         state = state_post.rsample() if sample else state_post.mean
         latents = (LatentState(state_belief, state), LatentState(noise_belief, noise))
         return latents, [state_prior, noise_prior], [state_post, noise_post]

@@ -35,7 +35,7 @@ from torch import nn
 from agents.kit.agent import WorldModelAgent
 from agents.kit.config import ScaledKL, WorldModelConfig
 from agents.kit.losses import image_nll
-from agents.kit.networks import ConvDecoder, ConvEncoder, ScalarHead
+from agents.kit.networks import ConvDecoder, PartEncoders, ScalarHead
 from agents.kit.rssm import RSSM, Gaussian, LatentState
 from agents.kit.world_model import Latents, LossTerm, ObservedBatch, OptimizerGroup, WorldModel
 
@@ -94,18 +94,6 @@ class TIAConfig(WorldModelConfig, ScaledKL):
             )
 
 
-class TwoEncoders(nn.Module):
-    """Images (..., 3, H, W) -> [task embedding, distractor embedding] concatenated (..., 2 E)."""
-
-    def __init__(self, image_size: int, channels: tuple[int, ...], embedding_size: int) -> None:
-        super().__init__()
-        self.task = ConvEncoder(image_size, channels, embedding_size)
-        self.distractor = ConvEncoder(image_size, channels, embedding_size)
-
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
-        return torch.cat([self.task(images), self.distractor(images)], -1)
-
-
 class TIAWorldModel(WorldModel):
     """Parts: the task stream and the distractor stream."""
 
@@ -117,7 +105,7 @@ class TIAWorldModel(WorldModel):
 
     def build_encoder(self) -> nn.Module:
         cfg = self.config
-        return TwoEncoders(self.image_size, cfg.encoder_channels, cfg.embedding_size)
+        return PartEncoders(self.image_size, cfg.encoder_channels, cfg.embedding_size, self.part_names)
 
     def build_parts(self) -> list[RSSM]:
         cfg = self.config

@@ -134,6 +134,21 @@ class ConvEncoder(nn.Module):
         return self.project(self.convs(flat)).reshape(*lead, self.embedding_size)
 
 
+class PartEncoders(nn.Module):
+    """Images (..., 3, H, W) -> one ``ConvEncoder`` embedding per part, concatenated in the order
+    of ``names`` (..., len(names) * embedding_size): TIA's encoder per stream. Each encoder is
+    the attribute of its part's name, so its parameters are ``<name>.*``."""
+
+    def __init__(self, image_size: int, channels: tuple[int, ...], embedding_size: int, names: tuple[str, ...]) -> None:
+        super().__init__()
+        self.names = names
+        for name in names:
+            self.add_module(name, ConvEncoder(image_size, channels, embedding_size))
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return torch.cat([getattr(self, name)(images) for name in self.names], -1)
+
+
 class _Refine(nn.Module):
     """A residual stride-1 3x3 conv layer that adds depth without changing resolution."""
 

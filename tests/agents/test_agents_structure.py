@@ -101,6 +101,46 @@ def test_eq3_dependencies_by_perturbation(model: OursWorldModel) -> None:
         assert not torch.allclose(base, moved)  # s's posterior: z_t
 
 
+def _random_latents(model: OursWorldModel, generator: torch.Generator):
+    return tuple(type(lat)(torch.randn(lat.belief.shape, generator=generator),
+                           torch.randn(lat.stochastic.shape, generator=generator))
+                 for lat in model.initial(3, "cpu"))  # fmt: skip
+
+
+def test_tias_switches_change_exactly_their_dependencies() -> None:
+    """With TIA's encoder per part, action-conditioned noise prior and independent posteriors,
+    z's prior follows the action; z's posterior ignores s (its latents and the action, which
+    reach it only through h^s_t) and the state's half of the embedding; s's posterior ignores z."""
+    torch.manual_seed(0)
+    config = dataclasses.replace(CONFIG, encoder_per_part=True, noise_prior_action=True, posterior="independent")
+    model = OursWorldModel(32, 2, config)
+    generator = torch.Generator().manual_seed(2)
+    latents = _random_latents(model, generator)
+    action = torch.rand(3, 2, generator=generator)
+    obs = torch.randint(0, 256, (3, 32, 32, 3), dtype=torch.uint8, generator=generator)
+    from agents.kit.networks import preprocess
+
+    embedding = model.encoder(preprocess(obs))
+    assert embedding.shape == (3, 2 * config.embedding_size)
+    size = config.embedding_size
+    with torch.no_grad():
+        _, priors, posts = _step(model, latents, action, embedding)
+        _, priors_a, _ = _step(model, latents, -action, embedding)
+        assert not torch.allclose(priors[1].mean, priors_a[1].mean)  # z's prior: the action
+        moved_s = (type(latents[0])(latents[0].belief + 1.0, latents[0].stochastic + 1.0), latents[1])
+        _, _, posts_s = _step(model, moved_s, action, embedding)
+        assert torch.allclose(posts[1].mean, posts_s[1].mean)  # z's posterior: not s
+        assert not torch.allclose(posts[0].mean, posts_s[0].mean)
+        moved_z = (latents[0], type(latents[1])(latents[1].belief, latents[1].stochastic + 1.0))
+        _, _, posts_z = _step(model, moved_z, action, embedding)
+        assert torch.allclose(posts[0].mean, posts_z[0].mean)  # s's posterior: not z
+        state_half = embedding.clone()
+        state_half[:, :size] += 1.0
+        _, _, posts_e = _step(model, latents, action, state_half)
+        assert torch.allclose(posts[1].mean, posts_e[1].mean)  # z reads its own encoder's half
+        assert not torch.allclose(posts[0].mean, posts_e[0].mean)
+
+
 def test_decoder_depth_is_spread_over_the_resolutions() -> None:
     assert refinement_stages(8) == [2, 1, 1] and refinement_stages(4) == [0, 0, 0]
     decoder = ConvDecoder(10, 64, (32, 16, 8), depth=8)
