@@ -40,6 +40,7 @@ __all__ = [
 ]
 
 MAX_SEED = 2**32 - 1  # numpy's SeedSequence entropy and every config's seed field (as noisy-eval)
+MAX_SEED_COUNT = 1_000  # each seed is a run of every agent; the paper runs 3
 # The committed result files are at most 0.6 MB. Reading and rendering one costs about 25 bytes of
 # memory per byte and 0.15 s per MB (a 200 MB file: 30 s and 4.9 GB), so 64 MB is a hundred times
 # the largest and costs at most about 10 s and 1.6 GB.
@@ -75,22 +76,12 @@ def integer(flag: str, low: int | None = None, high: int | None = None, why: str
     return parse
 
 
-MAX_SEED_COUNT = 1_000  # each seed is a run of every agent; the paper runs 3
-
-
 def seeds(text: str) -> list[int]:
-    """``--seeds``: ``noisy-eval``'s rule (``3``: seeds 0, 1, 2; ``0,4,7``: those, each once, in
-    [0, MAX_SEED]), a count at most ``MAX_SEED_COUNT`` (a larger one would build its list of
-    seeds, 8 bytes each, before saying it is too many runs)."""
+    """``--seeds``: ``noisy-eval``'s rule (``leaderboard.harness.cli.parse_seeds``: ``3`` is seeds
+    0, 1, 2, ``0,4,7`` those, each once, in [0, MAX_SEED], a count at most MAX_SEED_COUNT)."""
     from leaderboard.harness.cli import parse_seeds
 
-    stripped = text.strip()
-    if "," not in stripped and stripped.lstrip("+-").isdigit() and int(stripped) > MAX_SEED_COUNT:
-        raise argparse.ArgumentTypeError(
-            f"--seeds takes a count of at most {MAX_SEED_COUNT} (each seed is a run of every agent), got {text!r}; "
-            f"a list (0,4,7) names seeds up to {MAX_SEED}"
-        )
-    return parse_seeds(text)
+    return parse_seeds(text.strip())
 
 
 def check_env_imports(env_ids: Iterable[str], allowed: bool, flag: str = "--allow-env-imports") -> None:

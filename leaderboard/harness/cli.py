@@ -12,12 +12,14 @@ Examples::
 from __future__ import annotations
 
 import argparse
+import collections
 import math
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from leaderboard.cli_checks import MAX_SEED, MAX_SEED_COUNT
 from leaderboard.harness import preflight
 from leaderboard.harness.factory import apply_overrides, check_env_kwargs, parse_value
 from leaderboard.harness.progress import summary_table
@@ -36,7 +38,9 @@ def _key_value(text: str) -> tuple[str, str]:
 
 
 def parse_seeds(text: str) -> list[int]:
-    """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those (each once, none negative)."""
+    """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those (each once, none negative); a count at
+    most ``MAX_SEED_COUNT`` (a larger one would build its list of seeds before saying it is too
+    many runs)."""
     try:
         if "," in text:
             seeds = [int(s) for s in text.split(",") if s.strip()]
@@ -44,10 +48,15 @@ def parse_seeds(text: str) -> list[int]:
             count = int(text)
             if count < 1:
                 raise argparse.ArgumentTypeError(f"--seeds takes a count >= 1, got {text!r}")
+            if count > MAX_SEED_COUNT:
+                raise argparse.ArgumentTypeError(
+                    f"--seeds takes a count of at most {MAX_SEED_COUNT} (each seed is a run of every agent), got "
+                    f"{text!r}; a list (0,4,7) names seeds up to {MAX_SEED}"
+                )
             seeds = list(range(count))
     except ValueError as error:
         raise argparse.ArgumentTypeError(f"--seeds takes a count (3) or a list (0,4,7), got {text!r}") from error
-    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    repeated = sorted(seed for seed, n in collections.Counter(seeds).items() if n > 1)
     if repeated:
         raise argparse.ArgumentTypeError(f"--seeds lists seed(s) {', '.join(map(str, repeated))} more than once")
     if not seeds or min(seeds) < 0 or max(seeds) > MAX_SEED:
@@ -55,7 +64,6 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-MAX_SEED = 2**32 - 1  # numpy's SeedSequence entropy and every config's seed field
 MAX_EVAL_EPISODES = 10_000  # the paper's protocol plays 10
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import re
 import sys
 import warnings
@@ -266,6 +267,22 @@ def test_flag_combinations_are_refused_naming_the_flag(tmp_path: Path, extra: tu
 def test_seeds_beyond_the_seed_range_are_refused(tmp_path: Path) -> None:
     result = noisy_eval(*SMALL, "--seeds", "4294967296,", "--out", str(tmp_path / "runs"))
     assert result.returncode == 2 and "--seeds must be integers in [0, 4294967295]" in result.stderr
+
+
+def test_a_huge_seed_count_or_list_is_answered_at_once() -> None:
+    """A count past MAX_SEED_COUNT is refused before its list is built (10**8 seeds took minutes
+    of duplicate counting, 2**66 a C-size error); a long list is checked in linear time."""
+    from leaderboard.cli_checks import MAX_SEED_COUNT
+    from leaderboard.harness.cli import parse_seeds
+
+    for count in (MAX_SEED_COUNT + 1, 10**8, 2**66):
+        with pytest.raises(argparse.ArgumentTypeError, match=f"at most {MAX_SEED_COUNT}"):
+            parse_seeds(str(count))
+    assert parse_seeds(str(MAX_SEED_COUNT)) == list(range(MAX_SEED_COUNT))
+    many = ",".join(map(str, range(200_000)))
+    assert len(parse_seeds(many)) == 200_000
+    with pytest.raises(argparse.ArgumentTypeError, match=r"seed\(s\) 7 more than once"):
+        parse_seeds(many + ",7")
 
 
 def test_a_checkpoint_of_another_agent_is_refused_naming_it(tmp_path: Path) -> None:
