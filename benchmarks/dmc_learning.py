@@ -159,6 +159,8 @@ def draw(envs: dict[str, Any], folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     for env_id, entry in envs.items():
+        if not entry["agents"]:  # no run has evaluated yet: nothing of ours to draw
+            continue
         figure, axes = plt.subplots(figsize=(6, 4))
         top = max([max(a["curve"]["env_steps"], default=0) for a in entry["agents"].values()], default=0)
         reference = entry.get("published")
@@ -170,9 +172,9 @@ def draw(envs: dict[str, Any], folder: Path) -> list[Path]:
                               color="k", alpha=0.1)  # fmt: skip
         for agent, data in entry["agents"].items():
             curve = data["curve"]
-            line = axes.plot(
-                curve["env_steps"], curve["mean"], marker="o", label=f"{agent} ({len(curve['seeds'])} seeds)"
-            )
+            count = len(curve["seeds"])
+            label = f"{agent} ({count} seed{'s' if count > 1 else ''})"
+            line = axes.plot(curve["env_steps"], curve["mean"], marker="o", label=label)
             axes.fill_between(curve["env_steps"], curve["min"], curve["max"], color=line[0].get_color(), alpha=0.2)
         axes.set_xlabel("env steps")
         axes.set_ylabel("test return (10 episodes)")

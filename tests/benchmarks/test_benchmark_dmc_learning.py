@@ -42,6 +42,15 @@ def _learning_result() -> dict:
     }  # fmt: skip
 
 
+def test_a_figure_is_drawn_per_task_with_runs_and_none_for_a_task_without(tmp_path) -> None:
+    script = load_benchmark("dmc_learning")
+    envs = copy.deepcopy(_learning_result()["envs"])
+    envs["NoisyDMC/CartpoleSwingup-noiseless-v0"] = {"task": "CartpoleSwingup", "agents": {}}
+    written = script.draw(envs, tmp_path)
+    assert [path.name for path in written] == ["CheetahRun.png"]
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["CheetahRun.png"]
+
+
 def test_the_learning_table_says_the_fraction_of_published_and_the_target() -> None:
     tables = load_script("learning_tables")
     table = tables.dmc_learning_table("dmc_learning_cpu", _learning_result())
