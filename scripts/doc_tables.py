@@ -24,6 +24,7 @@ from noisy_control import registry
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import evidence_tables
+import learning_tables
 from table_format import measured as _measured
 from table_format import rows as _rows
 from table_format import seeds_label as _seeds_label  # noqa: F401  (tests/test_doc_tables.py reads it here)
@@ -257,6 +258,21 @@ def paper_objective_table() -> str:
     return evidence_tables.paper_objective_table(_read("paper_objective_tuning"))
 
 
+def dmc_learning_table() -> str:
+    """The cpu preset's validation runs on DMC (``benchmarks/dmc_learning.py``)."""
+    return learning_tables.dmc_learning_table("dmc_learning_cpu", _read("dmc_learning_cpu"))
+
+
+def run_profile_table() -> str:
+    """Where a training run's CPU time goes, beside the baseline commit (``benchmarks/run_profile.py``)."""
+    return learning_tables.run_profile_table("run_profile_debug", _read("run_profile_debug"))
+
+
+def dmc_learning_trial_table() -> str:
+    """The first trial of the cpu preset on DMC (``benchmarks/dmc_learning.py``)."""
+    return learning_tables.dmc_learning_table("dmc_learning_cpu_trial1", _read("dmc_learning_cpu_trial1"))
+
+
 def protocol_table() -> str:
     """The harness's protocol presets (``leaderboard.harness.protocol.PROTOCOLS``)."""
     from leaderboard.harness.protocol import PROTOCOLS
@@ -296,6 +312,8 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dmc claims"): dmc_claims_table,
     ("docs/agents.md", "dmc targets"): dmc_targets_table,
     ("docs/agents.md", "paper objective"): paper_objective_table,
+    ("docs/agents.md", "dmc learning"): dmc_learning_table,
+    ("docs/agents.md", "dmc learning trial 1"): dmc_learning_trial_table,
 }
 
 

@@ -59,6 +59,8 @@ RESULT_TABLES = (
     ("dmc_evidence_10k", "dmc_targets_table"),
     ("paper_objective_tuning", "paper_objective_table"),
     ("probe_episodes", "probe_episodes_table"),
+    ("dmc_learning_cpu", "dmc_learning_table"),
+    ("dmc_learning_cpu_trial1", "dmc_learning_trial_table"),
 )
 
 

@@ -155,9 +155,8 @@ class TrainingConfig(Config):
         ),
         # ``debug``'s sizes, learning rates and 500 random steps, with the learning settings of the
         # agents' papers on DMC (discount, imagination horizon, lambda) and 15 updates every 100 env
-        # steps: 100k env steps of ``ours`` or ``dreamerv3`` in about 2 CPU-hours here. A first trial
-        # with 10 updates after 5000 random steps learned far slower (docs/agents.md, Learning DMC
-        # on a CPU).
+        # steps. A first trial with 10 updates after 5000 random steps learned far slower; what a run
+        # costs and how far it learns: docs/agents.md, Learning DMC on a CPU.
         "cpu": dict(discount=0.99, imagination_horizon=15, return_lambda=0.95, train_steps=15),
     }  # fmt: skip
 
