@@ -35,6 +35,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -332,6 +333,8 @@ def _main(argv: list[str]) -> int:
                     "overrides": [f"{k}={v}" for k, v in args.overrides]}  # fmt: skip
         print(f"wrote {write_result(args.results, {'settings': settings, 'envs': reports})}", file=sys.stderr)
     if args.figures:
+        for path in draw_learning_curves(reports, args.figures):
+            print(f"wrote {path}", file=sys.stderr)
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
         from table5_figures import write_figures
 
@@ -348,6 +351,31 @@ def _main(argv: list[str]) -> int:
             for name, values in report["diagnostics"].items():
                 print(f"diagnostics {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in values.items()))
     return 1 if failed else 0
+
+
+def draw_learning_curves(reports: dict[str, Any], folder: Path) -> list[Path]:
+    """``learning_<Task>.png`` per env: each agent's return against env steps over its finished
+    seeds (mean, band from min to max) beside DreamerV3's published noiseless curve, dashed."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from dmc_learning import agent_curve, draw, published_entry
+
+    from leaderboard import published
+
+    envs: dict[str, Any] = {}
+    for env_id, report in reports.items():
+        task = published.task_key(env_id)
+        by_agent: dict[str, dict[int, dict[str, list]]] = {}
+        for run in report["runs"]:
+            if run["state"] == "done" and run.get("curve"):
+                steps, means = zip(*run["curve"], strict=True)
+                by_agent.setdefault(run["agent"], {})[run["seed"]] = {"env_steps": list(steps), "returns": list(means)}
+        agents = {agent: {"curve": agent_curve(runs)} for agent, runs in by_agent.items()}
+        entry: dict[str, Any] = {"task": task or env_id.split("/")[-1], "agents": agents}
+        reference = published_entry(task)
+        if reference is not None:
+            entry["published"] = reference
+        envs[env_id] = entry
+    return draw(envs, folder, prefix="learning_")
 
 
 def stale_probe(probe: dict | None, env_step: int, episodes: int) -> bool:
@@ -414,6 +442,7 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
             {
                 "agent": spec.agent, "seed": spec.seed, "state": result.state,
                 "final_return": float(rows[-1]["mean"]) if rows else None,
+                "curve": [[int(row["env_step"]), float(row["mean"])] for row in rows],
                 "returns": rows[-1]["returns"] if rows else None,
                 "train_and_eval_seconds": float(rows[-1]["elapsed_seconds"]) if rows else None,
                 "cpu_seconds": rows[-1].get("cpu_seconds") if rows else None,

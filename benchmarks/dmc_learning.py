@@ -117,19 +117,27 @@ def agent_curve(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def published_entry(task: str | None) -> dict[str, Any] | None:
+    """DreamerV3's published curve of ``task`` as the result file and ``draw`` hold it (None: none)."""
+    curve = published.published_curve(task) if task else None
+    if curve is None:
+        return None
+    return {
+        "label": published.LABEL,
+        "env_steps": curve.env_step.tolist(), "mean": curve.mean.tolist(),
+        "min": curve.min.tolist(), "max": curve.max.tolist(), "seeds": curve.seeds.tolist(),
+    }  # fmt: skip
+
+
 def report(args: argparse.Namespace) -> dict[str, Any]:
     """env -> agent -> per-seed runs, the curve over seeds, the published means and their ratio."""
     envs: dict[str, Any] = {}
     for env_id in args.envs:
         task = published.task_key(env_id)
         entry: dict[str, Any] = {"task": task, "agents": {}}
-        curve = published.published_curve(task) if task else None
-        if curve is not None:
-            entry["published"] = {
-                "label": published.LABEL,
-                "env_steps": curve.env_step.tolist(), "mean": curve.mean.tolist(),
-                "min": curve.min.tolist(), "max": curve.max.tolist(), "seeds": curve.seeds.tolist(),
-            }  # fmt: skip
+        reference = published_entry(task)
+        if reference is not None:
+            entry["published"] = reference
         for agent in args.agent_list:
             runs = {}
             for seed in args.seeds:
@@ -149,8 +157,9 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
     return envs
 
 
-def draw(envs: dict[str, Any], folder: Path) -> list[Path]:
-    """One PNG per task: each agent's mean return (band: min to max over seeds) over the published curve."""
+def draw(envs: dict[str, Any], folder: Path, prefix: str = "") -> list[Path]:
+    """One PNG per task, ``<prefix><Task>.png``: each agent's mean return (band: min to max over
+    seeds) over the published curve."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -181,7 +190,7 @@ def draw(envs: dict[str, Any], folder: Path) -> list[Path]:
         axes.set_title(env_id)
         axes.legend(fontsize=8)
         figure.tight_layout()
-        path = folder / f"{entry['task'] or env_slug(env_id)}.png"
+        path = folder / f"{prefix}{entry['task'] or env_slug(env_id)}.png"
         figure.savefig(path, dpi=100)
         plt.close(figure)
         written.append(path)

@@ -52,6 +52,9 @@ def test_a_finished_set_kept_without_checkpoints_is_reported_and_not_trained_aga
     for run in runs:
         shutil.rmtree(run.root / CHECKPOINTS)
     before = {run.root: run.evals_path.read_text() for run in runs}
-    assert script.main([*argv, "--probe-missing"]) == 0
+    figures = tmp_path / "figures"
+    assert script.main([*argv, "--probe-missing", "--figures", str(figures)]) == 0
+    # The learning curves need no checkpoint (the table-5 figures do: none drawn, the report stands).
+    assert sorted(path.name for path in figures.iterdir()) == ["learning_Dot-diverse-v0.png"]
     assert script.main([*argv, "--resume"]) == 0
     assert {run.root: run.evals_path.read_text() for run in runs} == before
