@@ -259,3 +259,45 @@ def paper_objective_table(result: dict) -> str:
                          _mean_std([t["final_return"] for t in trials], 1)])  # fmt: skip
         lines += _rows(["env", "seeds", *headers[4:]], rows)
     return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
+
+
+CHAIN_COLUMNS = (
+    ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
+    ("noise from s", "mlp_r2_noise_from_s", 2), ("noise from z", "mlp_r2_noise_from_z", 2),
+    ("mask IoU", "recon_mask_iou", 2), ("image MSE", "recon_mse_observation", 3),
+)  # fmt: skip
+
+
+def tia_to_ours_table(name: str, result: dict) -> str:
+    """Per link of ``benchmarks/tia_to_ours.py``'s chain: what it changes, its finished seeds, the
+    final return, the non-linear probe and the reconstruction numbers (mean ± std over its seeds),
+    the CPU minutes of a run; then the break the file names."""
+    settings = result["settings"]
+    lines = [
+        f"{code(settings['env'], in_table=False)}, {code(settings['preset'], in_table=False)} preset, "
+        f"{text(settings['steps'])} env steps, an evaluation every {text(settings['eval_every'])} of "
+        f"{text(settings['eval_episodes'])} test episodes, probes on {text(settings['probe_episodes'])} test "
+        f"episodes; seeds {text(_seeds_label(settings['seeds']))}; each link changes one thing against the row "
+        "above it.",
+        "",
+    ]
+    body = []
+    for index, (link, entry) in enumerate(result["links"].items()):
+        runs = list(entry["seeds"].values())
+        probes = [run["probe"] for run in runs]
+        cells = [text(index), code(link), text(entry["change"]), text(len(runs)),
+                 _mean_std([run["final_return"] for run in runs], 1)]  # fmt: skip
+        for _, key, digits in CHAIN_COLUMNS:
+            cells.append(_mean_std([p[key] for p in probes if isinstance(p.get(key), int | float)], digits))
+        cpu = [run["cpu_seconds"] / 60 for run in runs if run.get("cpu_seconds") is not None]
+        cells.append(_mean_std(cpu, 0))
+        body.append(cells)
+    headers = ["", "link", "change", "seeds", "final return", *[c[0] for c in CHAIN_COLUMNS], "CPU minutes"]
+    found = result.get("break")
+    verdict = (
+        "No two neighbouring links have finished seeds yet."
+        if found is None
+        else f"The largest fall of the seed-mean return between neighbours: {code(found['link'], in_table=False)} "
+        f"({text(found['change'])}), {found['drop']:.1f} below {code(found['after'], in_table=False)}."
+    )
+    return "\n".join([*lines, *_rows(headers, body), "", verdict, "", _measured(name, result)])

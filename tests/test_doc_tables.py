@@ -295,3 +295,31 @@ def test_the_set_cost_fills_a_cost_not_counted_with_its_agents_mean_on_the_task_
     # A: 100 + 10, then both filled from A's own run (110); B: x's training from A (100) + its
     # probe 20, the random policy's 5 and no probe; the missing run costs nothing.
     assert tables.set_cpu_seconds(result) == 110 + 110 + 120 + 5
+
+
+def test_the_chain_table_follows_its_file() -> None:
+    _doc_tables()  # puts scripts/ on the path, as doc_tables.py runs the table modules
+    tables = load_script("evidence_tables")
+    probe = {"mlp_r2_state_from_s": 0.5, "mlp_r2_noise_from_z": 0.25, "recon_mse_observation": 0.0125}
+    tia_seeds = {
+        "0": {"final_return": 80.0, "probe": probe, "cpu_seconds": 600.0},
+        "1": {"final_return": 90.0, "probe": probe, "cpu_seconds": 1200.0},
+    }
+    result = {
+        "command": "python benchmarks/tia_to_ours.py", "commit": "0123456789", "date": "2026-12-22",
+        "machine": {"cpu": "test cpu", "cores": 2},
+        "settings": {"env": "NoisyDMC/CheetahRun-diverse-v0", "preset": "cpu", "steps": 10_000, "eval_every": 5_000,
+                     "eval_episodes": 10, "probe_episodes": 30, "seeds": [0, 1, 2]},
+        "links": {
+            "tia": {"change": "TIA itself", "seeds": tia_seeds},
+            "ours": {"change": "one|two", "seeds": {"0": {"final_return": 5.0, "probe": {}, "cpu_seconds": None}}},
+        },
+        "break": {"link": "ours", "after": "tia", "drop": 80.0, "change": "one|two"},
+    }  # fmt: skip
+    table = tables.tia_to_ours_table("tia_to_ours_10k", result)
+    tia_row = (
+        "| 0 | `tia` | TIA itself | 2 | 85.0 ± 7.1 | 0.50 ± 0.00 | – | – | 0.25 ± 0.00 | – | 0.013 ± 0.000 | 15 ± 7 |"
+    )
+    assert tia_row in table
+    assert "| 1 | `ours` | one\\|two | 1 | 5.0 | – | – | – | – | – | – | – |" in table  # a pipe adds no cell
+    assert "`ours` (one\\|two), 80.0 below `tia`" in table
