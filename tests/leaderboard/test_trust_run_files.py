@@ -281,12 +281,14 @@ def test_warnings_name_the_file_and_line(tmp_path: Path) -> None:
 
 
 def _half_run(tmp_path: Path) -> RunDir:
-    """A run stopped after its first evaluation: one row, one checkpoint, a pointer to it."""
+    """A run killed after its last evaluation's checkpoint, before it said done: its rows, the
+    checkpoint, the pointer to it and status "running" (a finished run is only read back)."""
     run = RunDir(tmp_path / "run")
     [result] = run_all([_spec(run)], workers=1)
     assert result.state == "done", result
     rows, _ = read_jsonl(run.evals_path)
     assert len(rows) == 2
+    atomic_write_json(run.status_path, {"state": "running", "env_step": rows[-1]["env_step"]})
     return run
 
 
