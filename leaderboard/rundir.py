@@ -118,6 +118,23 @@ class RunDir:
     lock_path = property(lambda self: self.root / "writer.lock")
     tensorboard_dir = property(lambda self: self.root / "tensorboard")
 
+    def entry_problem(self) -> str:
+        """What makes this folder unsafe to write into ('' when nothing does): one of the names the
+        harness writes is a link, or a file name is not a regular file (a FIFO, a device, a
+        folder), or a folder name is not a folder; writing there would go through the link (outside
+        the run directory) or block on the FIFO."""
+        files = (self.config_path, self.evals_path, self.metrics_path, self.pointer_path, self.probe_path,
+                 self.probes_path, self.grid_path, self.status_path, self.log_path)  # fmt: skip
+        for path in files:
+            if path.is_symlink() or (path.exists() and not path.is_file()):
+                kind = "a link" if path.is_symlink() else "not a regular file"
+                return f"{path} is {kind}"
+        for path in (self.root / CHECKPOINTS, self.tensorboard_dir):
+            if path.is_symlink() or (path.exists() and not path.is_dir()):
+                kind = "a link" if path.is_symlink() else "not a folder"
+                return f"{path} is {kind}"
+        return ""
+
     # config -----------------------------------------------------------------------------------
     def read_config(self) -> dict[str, Any] | None:
         """The run's resolved config (None if absent; ValueError if it is not a JSON object)."""
@@ -186,11 +203,17 @@ class RunDir:
             numbered, problems = self.read_eval_lines()
         except (OSError, ValueError):
             return False
-        step = status.get("env_step") if isinstance(status, dict) else None
+        if not isinstance(status, dict):
+            return False
+        step = status.get("env_step")
         if status.get("state") != "done" or not isinstance(step, int) or step < total_steps:
             return False
         if problems or not numbered or numbered[-1][1].get("env_step") != step:
             return False
+        steps = [row.get("env_step") for _, row in numbered]
+        mean = numbered[-1][1].get("mean")
+        if len(set(map(repr, steps))) != len(steps) or isinstance(mean, bool) or not isinstance(mean, int | float):
+            return False  # a repeated step or a last mean that is no number: the tables would skip it
         return not probe_episodes or self.probe_path.is_file()
 
     def _resumable(self) -> dict[str, Any] | None:
@@ -263,6 +286,10 @@ class RunDir:
         for expected, (line, row) in enumerate(kept[s] for s in sorted(kept)):
             if "eval_index" in row and row["eval_index"] != expected:
                 return f"{self.evals_path}:{line}: eval_index {row['eval_index']!r} where {expected} belongs"
+        for path in (self.metrics_path, self.probes_path):  # rewritten by the rollback too
+            problem = self._rows_problem(path, step)
+            if problem:
+                return problem
         for path in (self.evals_path, self.metrics_path, self.probes_path):
             later = past if path == self.evals_path else self._steps_past(path, step)
             if len(later) > 1:
@@ -270,6 +297,25 @@ class RunDir:
                     f"{path} holds rows of {len(later)} evaluations past the checkpoint's env step {step} (a kill "
                     f"leaves at most one): {self.pointer_path} is older than the rows"
                 )
+        return ""
+
+    @staticmethod
+    def _rows_problem(path: Path, env_step: int) -> str:
+        """What keeps a rollback of ``path`` to ``env_step`` from keeping every row it should: a
+        corrupt line but a torn last one, an env_step that is no whole number, or a step repeated
+        at or before ``env_step`` (the rollback keeps one of them)."""
+        numbered, problems = read_jsonl_lines(path)
+        corrupt = [p for p in problems if "truncated last line" not in p.message]
+        if corrupt:
+            return f"{corrupt[0]}; a resume would delete this line"
+        seen: dict[int, int] = {}
+        for line, row in numbered:
+            row_step = row.get("env_step")
+            if not isinstance(row_step, int) or isinstance(row_step, bool):
+                return f"{path}:{line}: env_step {row_step!r} is not a whole number"
+            if row_step <= env_step and row_step in seen:
+                return f"{path}:{line}: env_step {row_step} repeats line {seen[row_step]}"
+            seen.setdefault(row_step, line)
         return ""
 
     @staticmethod

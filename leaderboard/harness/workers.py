@@ -136,6 +136,11 @@ def execute_run(spec: RunSpec) -> RunResult:
     except (RunLockedError, OSError) as error:
         result.state, result.error = "refused", str(error)
         return result
+    unsafe = run.entry_problem()
+    if unsafe:  # before the log is opened: a linked log.txt would be written through, a FIFO block
+        lock.release()
+        result.state, result.error = "refused", f"{unsafe}; nothing was written: remove it or use another --out"
+        return result
     logger = _logger(run)
     if warning:
         logger.warning(warning)
@@ -152,7 +157,10 @@ def execute_run(spec: RunSpec) -> RunResult:
         result.state, result.error = "failed", f"{type(error).__name__}: {error}"
         logger.error("run failed:\n%s", traceback.format_exc())
         if run.config_path.exists():
-            run.write_status("failed", error=result.error)
+            try:
+                run.write_status("failed", error=result.error)
+            except (OSError, ValueError) as status_error:  # this run's record only: the others go on
+                result.problems.append(f"status not written: {status_error}")
     finally:
         result.seconds = time.perf_counter() - start
         for handler in list(logger.handlers):

@@ -63,7 +63,15 @@ def test_a_longer_budget_is_not_finished_and_is_refused_as_another_config(tmp_pa
 
 @pytest.mark.parametrize(
     "damage",
-    ["status running", "status below budget", "last row removed", "probe asked for"],
+    [
+        "status running",
+        "status below budget",
+        "last row removed",
+        "probe asked for",
+        "status a list",
+        "last mean no number",
+        "last row repeated",
+    ],
 )
 def test_short_of_finished_it_needs_its_checkpoint(tmp_path: Path, damage: str) -> None:
     """Each of these makes the run unfinished: without its checkpoint the resume is refused (nothing
@@ -77,6 +85,13 @@ def test_short_of_finished_it_needs_its_checkpoint(tmp_path: Path, damage: str) 
         atomic_write_json(run.status_path, {**status, "env_step": 100})
     elif damage == "last row removed":
         run.evals_path.write_text(run.evals_path.read_text().splitlines(keepends=True)[0])
+    elif damage == "status a list":
+        run.status_path.write_text("[]")
+    elif damage == "last mean no number":
+        lines = run.evals_path.read_text().splitlines(keepends=True)
+        run.evals_path.write_text(lines[0] + json.dumps({**json.loads(lines[-1]), "mean": "abc"}) + "\n")
+    elif damage == "last row repeated":
+        run.evals_path.write_text(run.evals_path.read_text() + run.evals_path.read_text().splitlines(keepends=True)[-1])
     else:
         protocol = get_protocol(
             "smoke", total_steps=200, eval_every=100, eval_episodes=1, episode_steps=20, probe_episodes=2

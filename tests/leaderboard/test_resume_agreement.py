@@ -4,6 +4,7 @@ the rows on disk agree; otherwise it refuses in one line naming what disagrees, 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -134,3 +135,74 @@ def test_rows_without_a_pointer_or_a_config_are_not_cleared(tmp_path: Path, monk
     result = execute_run(_spec(copy, resume=True))
     assert result.state == "refused" and str(copy.config_path) in result.error, result
     assert copy.evals_path.read_text() == before
+
+
+def test_a_corrupt_metrics_line_is_not_deleted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    lines = run.metrics_path.read_text().splitlines()
+    run.metrics_path.write_text("\n".join([lines[0], "garbage{", *lines[1:]]) + "\n")
+    _refused(run, str(run.metrics_path))
+
+
+def test_a_metrics_step_that_is_no_number_is_refused_before_any_rewrite(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    append_jsonl(run.metrics_path, {"env_step": "abc", "train_seconds": 1.0})
+    _refused(run, str(run.metrics_path), "'abc'")
+
+
+def test_a_repeated_probe_row_is_not_deleted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    for _ in range(2):
+        append_jsonl(run.probes_path, {"env_step": 100, "r2_state_from_s": 0.5})
+    before = run.probes_path.read_text()
+    _refused(run, str(run.probes_path), "repeats")
+    assert run.probes_path.read_text() == before
+
+
+@pytest.mark.parametrize("name", ["log.txt", "status.json", "checkpoints"])
+def test_a_linked_entry_is_refused_and_nothing_is_written_through_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, name: str
+) -> None:
+    """A link where the harness writes (the log, the status, the checkpoints folder) would write,
+    and for checkpoints delete, outside the run directory."""
+    run = _killed_at_200(tmp_path, monkeypatch)
+    victim = tmp_path / "victim"
+    if name == "checkpoints":
+        shutil.rmtree(run.root / name)
+        (victim / "sub").mkdir(parents=True)
+        (victim / "sub" / "kept.txt").write_text("mine")
+    else:
+        (run.root / name).unlink(missing_ok=True)
+        victim.write_text("mine")
+    (run.root / name).symlink_to(victim)
+    before = _files(run)
+    result = execute_run(_spec(run, resume=True))
+    assert result.state == "refused" and name in result.error and "link" in result.error, result
+    assert "\n" not in result.error and _files(run) == before
+    kept = victim / "sub" / "kept.txt" if name == "checkpoints" else victim
+    assert kept.read_text() == "mine" and (name != "checkpoints" or sorted(victim.iterdir()) == [victim / "sub"])
+
+
+def test_a_fifo_log_is_refused_not_waited_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run = _killed_at_200(tmp_path, monkeypatch)
+    run.log_path.unlink()
+    os.mkfifo(run.log_path)
+    result = execute_run(_spec(run, resume=True))
+    assert result.state == "refused" and "log.txt is not a regular file" in result.error, result
+    assert not run.lock_path.exists()  # released: the next writer is not told it is taken
+
+
+def test_a_fresh_run_refuses_a_linked_checkpoints_folder(tmp_path: Path) -> None:
+    """The sweep's case: a new run whose folder holds only ``checkpoints -> elsewhere`` saved its
+    agent there and then deleted the other folder's contents as older checkpoints."""
+    victim = tmp_path / "victim"
+    (victim / "sub").mkdir(parents=True)
+    (victim / "sub" / "kept.txt").write_text("mine")
+    run = RunDir(tmp_path / "run")
+    run.root.mkdir()
+    (run.root / "checkpoints").symlink_to(victim)
+    result = execute_run(_spec(run))
+    assert result.state == "refused" and "checkpoints is a link" in result.error, result
+    assert sorted(p.relative_to(victim).as_posix() for p in victim.rglob("*")) == ["sub", "sub/kept.txt"]
