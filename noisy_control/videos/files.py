@@ -151,11 +151,26 @@ def list_video_files(video_dir: str | Path, split: str, classes: Sequence[str] |
                 "Choose classes with video_classes=[...] (or --video-classes)."
             )
         files = [path for folder in found for path in _videos_in(folder)]
+        _check_inside_split(files, root, split)
     else:
         files = [path for path in _videos_in(root) if stable_split(path) == split]
     if not files:
         raise VideoSourceError(f"no video files for split {split!r} under {root}. {HOW_TO_FIX}")
     return files
+
+
+def _check_inside_split(files: list[Path], root: Path, split: str) -> None:
+    """VideoSourceError when a clip of ``split`` lies, once links are followed, in another split's
+    folder: a class folder or file linked into ``val`` would show training the test videos."""
+    others = {name: (root / folder).resolve() for name, folder in KINETICS_SPLITS.items() if name != split}
+    for path in files:
+        real = path.resolve()
+        for name, folder in others.items():
+            if real.is_relative_to(folder):
+                raise VideoSourceError(
+                    f"{path} leads into the {name!r} split's folder ({real}): a split must not show another's "
+                    f"videos; replace the link with the clips of this split. {HOW_TO_FIX}"
+                )
 
 
 def _center_crop(frame: np.ndarray, aspect: float) -> np.ndarray:

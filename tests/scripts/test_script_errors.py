@@ -448,6 +448,24 @@ def test_a_video_class_must_stay_inside_its_split_folder(escape: str, tmp_path: 
     assert [p.name for p in list_video_files(root, "train", ["driving_car"])] == ["train_driving_car.mp4"]
 
 
+@pytest.mark.parametrize("linked", ["class folder", "clip"])
+def test_a_link_into_the_test_split_is_refused(linked: str, tmp_path: Path) -> None:
+    """The sweep's case: ``train/leak -> ../val/driving_car`` gave training the test videos."""
+    from noisy_control.videos import VideoSourceError
+    from noisy_control.videos.files import list_video_files
+
+    root = _kinetics(tmp_path / "k400")
+    if linked == "class folder":
+        (root / "train" / "leak").symlink_to(root / "val" / "driving_car")
+        classes = ["leak"]
+    else:
+        (root / "train" / "other" / "leak.mp4").symlink_to(root / "val" / "other" / "val_other.mp4")
+        classes = ["other"]
+    with pytest.raises(VideoSourceError, match="leads into the 'test' split's folder"):
+        list_video_files(root, "train", classes)
+    assert [p.name for p in list_video_files(root, "test", ["driving_car"])] == ["val_driving_car.mp4"]
+
+
 def test_a_video_class_named_twice_is_refused(tmp_path: Path) -> None:
     import gymnasium as gym
 
