@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from leaderboard import aggregates, outputs, web
+from leaderboard.cli_checks import check_output_folder
 from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, distinct_runs, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
@@ -163,12 +164,22 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
                 lines.append(f"  reconstruction grid skipped: {md(grid)} is a link or not a regular file")
                 continue
             # The file name is made of slugs: a run's strings cannot walk out of the plots folder.
-            png = plots / f"reconstruction_{slug(run.env_id)}_{slug(run.agent)}_s{int(run.seed)}.png"
+            png = _plot_file(plots / f"reconstruction_{slug(run.env_id)}_{slug(run.agent)}_s{int(run.seed)}.png")
             png.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(grid, png)
             lines.append(f"  reconstruction grid: {md(png)}")
     lines += [f"- probes not available for agent {md(a)}: {msg}" for a, msg in missing.items()]
     return lines
+
+
+def _plot_file(path: Path) -> Path:
+    """``path`` in the --plots folder, unless a link or a node other than a regular file is there
+    (writing would go through the link, or into the FIFO or device): ValueError naming it."""
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise ValueError(
+            f"--plots: {path} is a link or not a regular file; not replaced (remove it or use another folder)"
+        )
+    return path
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -191,6 +202,8 @@ def _main(argv: list[str]) -> int:
         outputs.check_results_folder(args.results, args.runs)
     if args.out:
         (outputs.check_page_folder if args.format == "html" else outputs.check_report_file)(args.out)
+    if args.plots:
+        check_output_folder(Path(args.plots), "--plots")
     if args.results:
         print(f"wrote {web.write_results_page(Path(args.out), Path(args.results), args.bootstrap_reps)}")
         return 0
@@ -250,7 +263,7 @@ def _main(argv: list[str]) -> int:
             if not args.no_aggregates and args.format != "csv":
                 parts.append(_aggregates(chosen, args.bootstrap_reps, args.format))
             if plots is not None:
-                png = learning_curves(chosen, title, plots / f"curves_{slug(title)}.png")
+                png = learning_curves(chosen, title, _plot_file(plots / f"curves_{slug(title)}.png"))
                 parts.append(f"learning curves: {png}" if args.format == "markdown" else f"% curves: {png}")
             sections.append("\n\n".join(p for p in parts if p))
     if args.format == "html":

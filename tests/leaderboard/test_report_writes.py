@@ -122,3 +122,34 @@ def test_results_with_runs_is_refused(runs: Path, tmp_path: Path, capsys: pytest
     _refused(capsys, [str(runs), "--results", str(folder), "--format", "html", "--out", str(site)], "--results", "RUNS")
     assert not site.exists()
     assert "not both" in cli.build_parser().format_help()
+
+
+@pytest.mark.parametrize("name", ["curves", "reconstruction"])
+def test_plots_are_never_written_through_a_link(
+    runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture, name: str
+) -> None:
+    """The sweep's case: a link at a plot's name in --plots had the PNG written into its target."""
+    plots = tmp_path / "plots"
+    for config in runs.rglob("config.json"):  # each run's reconstruction grid, copied into --plots
+        (config.parent / "reconstruction.png").write_bytes(b"\x89PNG grid")
+        (config.parent / "probe.json").write_text('{"supported": true, "r2_state_from_s": 0.5}')
+    assert cli.main([str(runs), "--plots", str(plots), "--bootstrap-reps", "20"]) == 0
+    made = sorted(plots.glob(f"{name}_*.png"))
+    assert made, sorted(plots.iterdir())
+    victim = tmp_path / "victim.txt"
+    victim.write_text("mine")
+    for png in made:
+        png.unlink()
+        png.symlink_to(victim)
+    _refused(capsys, [str(runs), "--plots", str(plots)], str(made[0]), "link")
+    assert victim.read_text() == "mine"
+
+
+@pytest.mark.parametrize("target", ["/dev/null", "file"])
+def test_plots_that_is_no_folder_is_refused_before_reading(
+    runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture, target: str
+) -> None:
+    path = Path(target) if target.startswith("/") else tmp_path / target
+    if not path.exists():
+        path.write_text("mine")
+    _refused(capsys, [str(runs), "--plots", str(path)], "--plots", str(path))
