@@ -32,8 +32,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned worker
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from leaderboard import published
+from leaderboard.cli_checks import check_env_imports, check_output_folder, result_path, run_cli
 from leaderboard.harness.cli import parse_seeds
-from leaderboard.harness.protocol import Protocol
+from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir, env_slug
 
@@ -61,6 +62,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--report-only", action="store_true", help="train nothing: report the runs under --out")
     p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
     p.add_argument("--figures", type=Path, metavar="DIR", help="also draw one figure per task into DIR")
+    p.add_argument(
+        "--allow-env-imports",
+        action="store_true",
+        help="accept env IDs of Gymnasium's module:Name form, which import (run) the module first (as noisy-eval)",
+    )
     args = p.parse_args(argv)
     for name in ("steps", "eval_every", "eval_episodes", "workers"):
         if getattr(args, name) < 1:
@@ -219,9 +225,25 @@ def render(envs: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("dmc_learning.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     args = parse_args(argv)
     args.agent_list = [a.strip() for a in args.agents.split(",") if a.strip()]
     args.envs = [e.strip() for e in args.env.split(",") if e.strip()]
+    check_env_imports(args.envs, args.allow_env_imports)  # before check_env_id, which would import the module
+    for env_id in args.envs:
+        check_env_id(env_id)
+    # Where the outputs go, before any run or report (nothing computed is then lost).
+    check_output_folder(args.out, "--out")
+    if args.figures is not None:
+        check_output_folder(args.figures, "--figures")
+    if args.results:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from results import RESULTS
+
+        result_path(RESULTS, args.results)
     failed = []
     if not args.report_only:
         specs = build_specs(args)
@@ -246,4 +268,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -86,3 +86,20 @@ def test_the_profile_table_gives_the_speedup_against_the_baseline() -> None:
 def test_counts_below_one_are_refused(bad: list[str]) -> None:
     with pytest.raises(SystemExit):
         load_benchmark("dmc_learning").parse_args(bad)
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--out", "/dev/null"], "--out /dev/null is a file"),
+        (["--results", "../escaped"], "--results takes a plain file name"),
+        (["--env", "planted_module:Env-v0"], "--allow-env-imports"),
+    ],
+)
+def test_outputs_and_env_ids_are_checked_before_any_report(
+    extra: list[str], needle: str, tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    script = load_benchmark("dmc_learning")
+    assert script.main(["--report-only", "--out", str(tmp_path / "runs"), *extra]) == 2
+    err = capsys.readouterr()
+    assert needle in err.err and err.err.count("\n") == 1 and not err.out  # one line, no table printed
