@@ -314,6 +314,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "paper objective"): paper_objective_table,
     ("docs/agents.md", "dmc learning"): dmc_learning_table,
     ("docs/agents.md", "dmc learning trial 1"): dmc_learning_trial_table,
+    ("docs/agents.md", "run profile"): run_profile_table,
 }
 
 

@@ -61,6 +61,7 @@ RESULT_TABLES = (
     ("probe_episodes", "probe_episodes_table"),
     ("dmc_learning_cpu", "dmc_learning_table"),
     ("dmc_learning_cpu_trial1", "dmc_learning_trial_table"),
+    ("run_profile_debug", "run_profile_table"),
 )
 
 
