@@ -182,7 +182,7 @@ def draw(envs: dict[str, Any], folder: Path, prefix: str = "") -> list[Path]:
         if reference is not None and top:
             steps = np.array(reference["env_steps"])
             keep = steps <= max(top, steps[0])
-            axes.plot(steps[keep], np.array(reference["mean"])[keep], "k--", label=reference["label"])
+            axes.plot(steps[keep], np.array(reference["mean"])[keep], "k--", marker="x", label=reference["label"])
             axes.fill_between(steps[keep], np.array(reference["min"])[keep], np.array(reference["max"])[keep],
                               color="k", alpha=0.1)  # fmt: skip
         for agent, data in entry["agents"].items():
