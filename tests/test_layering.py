@@ -52,7 +52,7 @@ def upward_imports() -> list[str]:
 
 # Top-level modules of agents/ that every agent may import, and those that may import any agent.
 SHARED = {"base", "kit"}
-SERVING = {"zoo", "probe", "pixel_probe", "__init__"}
+SERVING = {"zoo", "probe", "pixel_probe", "tia_to_ours", "__init__"}  # tia_to_ours: configs of ours from tia's
 
 
 def _agents_unit(path: Path) -> str:
