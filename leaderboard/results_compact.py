@@ -95,6 +95,16 @@ KINDS: dict[str, tuple[Compact, ...]] = {
             _c("baseline", "ratios", "{0}", "baseline"), _c("wall", "ratios", "{0}", "wall", fmt=".2f"),
             _c("CPU", "ratios", "{0}", "cpu", fmt=".2f"))),
     ),
+    "setup": (  # benchmarks/run_profile.py
+        _s(_c("env", "setup", "env"), _c("preset", "setup", "preset"), _c("env steps a run", "setup", "steps"),
+           _c("repeats", "setup", "repeats"), _c("baseline commit", "setup", "baseline")),
+        Compact("agents", ("agents", "*"), (
+            _c("agent", "{0}"),
+            _c("CPU s per env step", "agents", "{0}", "current", "cpu_seconds_per_env_step", fmt=".4f"),
+            _c("at the baseline", "agents", "{0}", "baseline", "cpu_seconds_per_env_step", fmt=".4f"),
+            _c("speed-up", "agents", "{0}", "speedup", fmt=".2f"),
+            _c("updates' share", "agents", "{0}", "current", "update_share", fmt=".2f"))),
+    ),
     "counts": (  # benchmarks/probe_episodes.py
         Compact("fits", ("envs", "*", "fits", "*"), (
             _c("task", "{0}"), _c("probe episodes", "{1}"),
