@@ -12,18 +12,9 @@ from table_format import measured as _measured
 from table_format import rows as _rows
 from table_format import seeds_label as _seeds_label
 
-EVIDENCE_COLUMNS = (
-    ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
-    ("noise from s", "mlp_r2_noise_from_s", 2), ("noise from z", "mlp_r2_noise_from_z", 2),
-    ("agent MSE, state image", "recon_mse_agent_from_state_image", 3),
-    ("agent MSE, noise image", "recon_mse_agent_from_noise_image", 3),
-    ("agent MSE, mean render", "recon_mse_agent_from_mean_render", 3),
-    ("video MSE, state image", "recon_mse_video_from_state_image", 3),
-    ("video MSE, noise image", "recon_mse_video_from_noise_image", 3),
-    ("video MSE, mean frame", "recon_mse_video_from_mean_frame", 3),
-    ("mask IoU", "recon_mask_iou", 2), ("mask mean", "recon_mask_mean", 2),
-    ("image MSE", "recon_mse_observation", 3),
-)  # fmt: skip
+from leaderboard.results_evidence import PROBE_COLUMNS
+
+EVIDENCE_COLUMNS = PROBE_COLUMNS  # the results page's columns: one list for the docs and the page
 
 
 def dmc_evidence_table(result: dict) -> str:
@@ -261,11 +252,9 @@ def paper_objective_table(result: dict) -> str:
     return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
 
 
-CHAIN_COLUMNS = (
-    ("state from s", "mlp_r2_state_from_s", 2), ("state from z", "mlp_r2_state_from_z", 2),
-    ("noise from s", "mlp_r2_noise_from_s", 2), ("noise from z", "mlp_r2_noise_from_z", 2),
-    ("mask IoU", "recon_mask_iou", 2), ("image MSE", "recon_mse_observation", 3),
-)  # fmt: skip
+CHAIN_KEYS = {"mlp_r2_state_from_s", "mlp_r2_state_from_z", "mlp_r2_noise_from_s", "mlp_r2_noise_from_z",
+              "recon_mask_iou", "recon_mse_observation"}  # fmt: skip
+CHAIN_COLUMNS = tuple(column for column in EVIDENCE_COLUMNS if column[1] in CHAIN_KEYS)
 
 
 def tia_to_ours_table(name: str, result: dict) -> str:

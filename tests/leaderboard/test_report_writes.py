@@ -37,13 +37,19 @@ def test_a_fifo_is_refused_not_replaced(runs: Path, tmp_path: Path, capsys: pyte
     assert stat.S_ISFIFO(fifo.lstat().st_mode)
 
 
+def _existing(target: str, tmp_path: Path) -> Path:
+    """/dev/null itself, or a regular file made under tmp_path."""
+    path = Path(target) if target.startswith("/") else tmp_path / target
+    if not path.exists():
+        path.write_text("keep me\n")
+    return path
+
+
 @pytest.mark.parametrize("target", ["/dev/null", "file"])
 def test_a_link_is_refused_and_its_target_untouched(
     runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture, target: str
 ) -> None:
-    aimed = Path(target) if target.startswith("/") else tmp_path / target
-    if not aimed.exists():
-        aimed.write_text("keep me\n")
+    aimed = _existing(target, tmp_path)
     link = tmp_path / "stdout"
     link.symlink_to(aimed)
     before = aimed.read_text() if aimed.is_file() else None
@@ -149,7 +155,5 @@ def test_plots_are_never_written_through_a_link(
 def test_plots_that_is_no_folder_is_refused_before_reading(
     runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture, target: str
 ) -> None:
-    path = Path(target) if target.startswith("/") else tmp_path / target
-    if not path.exists():
-        path.write_text("mine")
+    path = _existing(target, tmp_path)
     _refused(capsys, [str(runs), "--plots", str(path)], "--plots", str(path))
