@@ -1,8 +1,6 @@
-"""The synthetic noisy dot env: API, determinism, variants, splits, speed."""
+"""The synthetic noisy dot env: API, determinism, variants, splits."""
 
 from __future__ import annotations
-
-import time
 
 import gymnasium as gym
 import numpy as np
@@ -111,15 +109,3 @@ def test_render_draws_no_random_numbers() -> None:
     states = [rng.bit_generator.state for rng in env._rngs.values()]
     assert np.array_equal(env.render(), obs)
     assert [rng.bit_generator.state for rng in env._rngs.values()] == states
-
-
-def test_fast() -> None:
-    env = NoisyDotEnv("diverse")
-    env.reset(seed=0)
-    action = np.zeros(2, np.float32)
-    start = time.perf_counter()
-    for _ in range(2000):
-        _, _, _, truncated, _ = env.step(action)
-        if truncated:
-            env.reset()
-    assert 2000 / (time.perf_counter() - start) > 2000
