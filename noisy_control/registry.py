@@ -141,8 +141,9 @@ TABLE: tuple[TaskEntry, ...] = (
         namespace="NoisySynthetic",
         name="Dot",
         entry_point="noisy_control.synthetic:NoisyDotEnv",
+        # num_distractors None = the variant's count (4 discs; none when noiseless).
         kwargs=MappingProxyType(
-            {"split": "train", "size": 32, "action_repeat": 2, "episode_length": 200, "num_distractors": 4}
+            {"split": "train", "size": 32, "action_repeat": 2, "episode_length": 200, "num_distractors": None}
         ),
         tags=frozenset({"synthetic"}),
         description="a controllable dot that must reach a target over moving distractors (CPU-fast)",

@@ -28,6 +28,8 @@ from noisy_control import keywords as kw
 from noisy_control.envbase import SKELETON_KEYWORDS, NoisyEnv
 
 _SPLIT_TAG = {"train": 0, "test": 1}
+DEFAULT_DISTRACTORS = 4
+"""Discs of the uniform and diverse variants unless ``num_distractors`` says otherwise."""
 _DOT_COLOUR = np.array([255, 60, 40], dtype=np.uint8)
 _TARGET_COLOUR = np.array([40, 230, 70], dtype=np.uint8)
 
@@ -44,7 +46,9 @@ class NoisyDotEnv(NoisyEnv):
     KEYWORDS: ClassVar[dict[str, kw.Keyword]] = {
         **SKELETON_KEYWORDS,
         "size": kw.Size(16, 512, square_only=True),
-        "num_distractors": kw.Integer(0, 256, "every disc is drawn on every frame; 256 fill a 512-px frame many times"),
+        "num_distractors": kw.Optional(
+            kw.Integer(0, 256, "every disc is drawn on every frame; 256 fill a 512-px frame many times")
+        ),
         "dot_speed": kw.Number(0.0, 1.0),  # frame widths per step: beyond 1 the dot jumps across the frame
         "random_target": kw.Flag(),
     }
@@ -57,7 +61,7 @@ class NoisyDotEnv(NoisyEnv):
         size: int = 32,
         action_repeat: int = 2,
         episode_length: int = 200,
-        num_distractors: int = 4,
+        num_distractors: int | None = None,
         dot_speed: float = 0.06,
         random_target: bool = False,
         render_mode: str | None = "rgb_array",
@@ -72,7 +76,7 @@ class NoisyDotEnv(NoisyEnv):
                 f"NoisyDotEnv: episode_length ({episode_length}) must be >= action_repeat ({action_repeat})"
             )
         self.size = values["size"][0]
-        self.num_distractors = 0 if variant == "noiseless" else values["num_distractors"]
+        self.num_distractors = self._distractor_count(variant, values["num_distractors"])
         self.dot_speed = values["dot_speed"]
         self.random_target = values["random_target"]
         self.observation_space = spaces.Box(0, 255, (self.size, self.size, 3), np.uint8)
@@ -88,6 +92,22 @@ class NoisyDotEnv(NoisyEnv):
         self._noise_radius = np.zeros(self.num_distractors, np.float32)
         self._noise_colour = np.zeros((self.num_distractors, 3), np.uint8)
         self._frame = np.zeros((self.size, self.size, 3), np.uint8)
+
+    @staticmethod
+    def _distractor_count(variant: str, given: int | None) -> int:
+        """The discs drawn: ``given``, or the variant's default (None). A noiseless frame has none,
+        so a positive count there is refused rather than recorded and not drawn."""
+        if variant == "noiseless":
+            if given:
+                raise ValueError(
+                    f"NoisyDotEnv: the noiseless variant draws no distractors, got num_distractors={given}; "
+                    "use the uniform or diverse variant, or leave num_distractors out"
+                )
+            return 0
+        return DEFAULT_DISTRACTORS if given is None else given
+
+    def _resolved_noise(self) -> dict[str, Any]:
+        return {"num_distractors": self.num_distractors}
 
     def _distractor_seed(self, rng: np.random.Generator) -> int:
         """Index of this episode's distractor configuration within the split's seed set."""

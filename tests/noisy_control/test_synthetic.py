@@ -109,3 +109,17 @@ def test_render_draws_no_random_numbers() -> None:
     states = [rng.bit_generator.state for rng in env._rngs.values()]
     assert np.array_equal(env.render(), obs)
     assert [rng.bit_generator.state for rng in env._rngs.values()] == states
+
+
+def test_distractor_count_is_the_one_drawn_and_recorded() -> None:
+    """A count the noiseless variant would not draw is refused, never recorded; the variants'
+    default is resolved in ``noise_setup`` (what the tables and result files read)."""
+    with pytest.raises(ValueError, match=r"noiseless variant draws no distractors, got num_distractors=8"):
+        gym.make("NoisySynthetic/Dot-noiseless-v0", num_distractors=8)
+    noiseless = gym.make("NoisySynthetic/Dot-noiseless-v0", num_distractors=0).unwrapped
+    assert noiseless.num_distractors == 0 and noiseless.noise_setup()["num_distractors"] == 0
+    assert gym.make("NoisySynthetic/Dot-noiseless-v0").unwrapped.noise_setup()["num_distractors"] == 0
+    diverse = gym.make("NoisySynthetic/Dot-diverse-v0").unwrapped
+    _, info = diverse.reset(seed=0)
+    assert diverse.noise_setup()["num_distractors"] == 4 and info["noise"].shape == (8,)
+    assert gym.make("NoisySynthetic/Dot-uniform-v0", num_distractors=2).unwrapped.noise_setup()["num_distractors"] == 2
