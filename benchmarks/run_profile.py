@@ -155,6 +155,26 @@ def _subclasses(cls: type) -> list[type]:
     return found
 
 
+CHILD_KEYS = ("agent", "env", "preset", "steps", "eval_every", "eval_episodes", "probe_episodes")
+
+
+def _child_spec(parser: argparse.ArgumentParser, text: str) -> dict[str, Any]:
+    """The run spec the parent passes to ``--child`` (a flag of this script's own), or a one-line
+    error naming what is wrong with it."""
+    try:
+        spec = json.loads(text)
+    except ValueError:
+        spec = None
+    missing = [key for key in CHILD_KEYS if key not in spec] if isinstance(spec, dict) else list(CHILD_KEYS)
+    if missing:
+        what = f"missing {', '.join(missing)}" if isinstance(spec, dict) else "got no JSON object"
+        parser.error(
+            f"--child takes the JSON run spec this script passes itself (keys {', '.join(CHILD_KEYS)}); "
+            f"{what}: run it without --child"
+        )
+    return spec
+
+
 def child(spec: dict[str, Any]) -> dict[str, Any]:
     """One profiled ``noisy-eval`` run in this process; its phases and costs."""
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -239,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
-        result = child(json.loads(args.child))
+        result = child(_child_spec(parser, args.child))
         import agents
 
         result["agents_file"] = str(Path(agents.__file__).resolve())

@@ -103,3 +103,15 @@ def test_outputs_and_env_ids_are_checked_before_any_report(
     assert script.main(["--report-only", "--out", str(tmp_path / "runs"), *extra]) == 2
     err = capsys.readouterr()
     assert needle in err.err and err.err.count("\n") == 1 and not err.out  # one line, no table printed
+
+
+@pytest.mark.parametrize(
+    ("spec", "needle"), [("notjson", "got no JSON object"), ('{"agent": "ours"}', "missing env, preset, steps")]
+)
+def test_the_profile_childs_spec_is_checked(spec: str, needle: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--child`` is the script's own flag; given by hand it is a one-line error, not a traceback."""
+    with pytest.raises(SystemExit) as stop:
+        load_benchmark("run_profile").main(["--child", spec])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert needle in err and "run it without --child" in err and "Traceback" not in err
