@@ -145,6 +145,49 @@ def _square(key: str, value: Any) -> Any:
     return [value, value] if key == "size" and isinstance(value, int) else value
 
 
+def real_number(value: Any) -> float | None:
+    """``value`` as a float when JSON gave a real number (not a bool, a string or an integer too
+    large for a float); None otherwise."""
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return None
+    try:
+        return float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        return None
+
+
+PROBE_NUMBER_PREFIXES = ("r2_", "mlp_r2_", "recon_")
+"""Keys of ``probe.json`` whose values the tables print as numbers."""
+
+
+def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """The probe without the numbers that are none (each named in the problems)."""
+    bad = [k for k, v in probe.items() if str(k).startswith(PROBE_NUMBER_PREFIXES) and real_number(v) is None]
+    problems = [f"{path}: {k} {str(probe[k])[:40]!r} is not a number; left out" for k in bad]
+    return {k: v for k, v in probe.items() if k not in bad}, problems
+
+
+def _row_numbers(row: dict[str, Any]) -> tuple[int, int | float]:
+    """An evaluation row's env_step (a whole number) and mean (a real number): a bool, a string or
+    a fraction is refused, never read as a number. ValueError naming which is not."""
+    if "env_step" not in row or "mean" not in row:
+        raise ValueError("row lacks env_step/mean")
+    step, mean = row["env_step"], row["mean"]
+    if not isinstance(step, int) or isinstance(step, bool):
+        raise ValueError(f"env_step {str(step)[:40]!r} is not a whole number")
+    if not isinstance(mean, int | float) or isinstance(mean, bool):
+        raise ValueError(f"mean {str(mean)[:40]!r} is not a number")
+    return step, mean
+
+
+def _beyond_any_return(mean: int | float) -> bool:
+    """NaN and inf floats are not: the tables flag them. An integer is compared exactly (one of
+    hundreds of digits has no float)."""
+    if isinstance(mean, int):
+        return abs(mean) > MAX_ABS_MEAN
+    return math.isfinite(mean) and abs(mean) > MAX_ABS_MEAN
+
+
 def _skip(where: object, why: str) -> tuple[None, list[str]]:
     """A run that cannot be tabled as it is: listed under the skipped run directories."""
     return None, [f"{where}: unreadable ({why}); run skipped"]
@@ -171,17 +214,18 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     by_step: dict[int, float] = {}
     line_of: dict[int, int] = {}
     for number, row in rows:
-        try:
-            step, mean = int(row["env_step"]), float(row["mean"])
-        except (KeyError, TypeError, ValueError):
-            problems.append(f"{run_dir.evals_path}:{number}: row lacks env_step/mean; skipped")
-            continue
         where = f"{run_dir.evals_path}:{number}"
+        try:
+            step, mean = _row_numbers(row)
+        except ValueError as error:
+            problems.append(f"{where}: {error}; row skipped")
+            continue
         if step in by_step:  # which of the two is the evaluation is not ours to guess
             return _skip(where, f"env_step {step} repeats line {line_of[step]}")
-        if abs(mean) > MAX_ABS_MEAN and math.isfinite(mean):  # NaN and inf are flagged in the tables
-            return _skip(where, f"mean {mean:.4g} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
-        by_step[step], line_of[step] = mean, number
+        if _beyond_any_return(mean):
+            shown = f"{len(str(abs(mean)))} digits" if isinstance(mean, int) else f"{mean:.4g}"
+            return _skip(where, f"mean {shown} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
+        by_step[step], line_of[step] = float(mean), number
     if not by_step:
         return None, [*problems, f"{run_dir.root}: no evaluation records yet; run skipped"]
     try:
@@ -189,6 +233,9 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     except (OSError, ValueError) as error:
         probe = None
         problems.append(f"{run_dir.probe_path}: unreadable probe ({error}); ignored")
+    if probe is not None:
+        probe, probe_problems = _checked_probe(run_dir.probe_path, probe)
+        problems += probe_problems
     steps = np.array(sorted(by_step), dtype=np.int64)
     run = Run(
         run_dir=run_dir,

@@ -12,7 +12,7 @@ import numpy as np
 
 from leaderboard import published
 from leaderboard.metrics import best_mask, mean_std
-from leaderboard.records import Run
+from leaderboard.records import Run, real_number
 from leaderboard.reported import PAPER_METHOD, ReportedCell, methods, task_labels
 
 # First columns, in the paper's order of its compared agents; the rest alphabetically.
@@ -183,11 +183,11 @@ def probe_numbers(probe: dict) -> tuple[list[tuple[str, str]], list[tuple[str, s
     them: (key, text) pairs, R2s linear first, then state before noise."""
 
     def numbers(prefixes: tuple[str, ...]) -> list[str]:
-        return [k for k in probe if k.startswith(prefixes) and isinstance(probe[k], int | float)]
+        return [k for k in probe if str(k).startswith(prefixes) and real_number(probe[k]) is not None]
 
     r2 = sorted(numbers(("r2_", "mlp_r2_")), key=lambda k: (k.startswith("mlp"), "noise" in k, k))
     recon = sorted(numbers(("recon_",)))
-    return [(k, f"{float(probe[k]):.3f}") for k in r2], [(k, f"{float(probe[k]):.4f}") for k in recon]
+    return [(k, f"{real_number(probe[k]):.3f}") for k in r2], [(k, f"{real_number(probe[k]):.4f}") for k in recon]
 
 
 def render_markdown(table: Table) -> str:

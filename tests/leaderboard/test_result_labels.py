@@ -63,6 +63,7 @@ def test_a_run_given_twice_or_copied_counts_once(tmp_path: Path, capsys: pytest.
         ("duplicate step", "evals.jsonl", "env_step 1000000 repeats line"),
         ("eval_only string", "config.json", "eval_only 'false'"),
         ("absurd mean", "evals.jsonl", "1.7e+308"),
+        ("mean of 401 digits", "evals.jsonl", "mean 401 digits is beyond any return"),
     ],
 )
 def test_rows_and_configs_that_cannot_be_right_are_refused(
@@ -76,7 +77,8 @@ def test_rows_and_configs_that_cannot_be_right_are_refused(
     elif damage == "eval_only string":
         _set_config(bad, eval_only="false")
     else:
-        bad.evals_path.write_text(bad.evals_path.read_text().replace('"mean": 200.0', '"mean": 1.7e308'))
+        mean = "1.7e308" if damage == "absurd mean" else "1" * 401
+        bad.evals_path.write_text(bad.evals_path.read_text().replace('"mean": 200.0', f'"mean": {mean}'))
     code, out, err = _board(capsys, str(runs))
     assert code == cli.SKIPPED_EXIT
     assert "| Cheetah Run | 100.00 ± 0.00 |" in out  # the bad run counts nowhere
@@ -94,3 +96,40 @@ def test_the_page_names_a_skipped_run_as_markdown_does(tmp_path: Path, capsys: p
     assert code == cli.SKIPPED_EXIT
     page = (tmp_path / "site" / "index.html").read_text(encoding="utf-8")
     assert "Skipped run directories (unreadable)" in page and str(bad.config_path) in page
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "words"),
+    [
+        ("mean", True, "mean 'True' is not a number"),
+        ("mean", "200.0", "mean '200.0' is not a number"),
+        ("env_step", 1_000_000.5, "env_step '1000000.5' is not a whole number"),
+        ("env_step", True, "env_step 'True' is not a whole number"),
+    ],
+)
+def test_a_row_value_that_is_not_its_kind_of_number_is_skipped_naming_its_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture, field: str, value: object, words: str
+) -> None:
+    """A bool, a string or a fraction is never read as a step or a return: int(True) and
+    float("200.0") would count it silently."""
+    runs = tmp_path / "runs"
+    make_run(runs, CHEETAH, "ours", 0, 100.0)
+    bad = make_run(runs, CHEETAH, "ours", 1, 100.0)
+    lines = bad.evals_path.read_text().splitlines()
+    last = json.loads(lines[-1]) | {field: value}
+    bad.evals_path.write_text("\n".join([*lines[:-1], json.dumps(last)]) + "\n")
+    code, out, err = _board(capsys, str(runs))
+    assert code == 0
+    assert f"warning: {bad.evals_path}:2: {words}; row skipped" in err
+    # Its first row (half the budget) is all that is left of the run: never a final at the budget.
+    assert "| Cheetah Run | 100.00 ± 0.00 |" in out
+
+
+def test_a_probe_number_that_is_none_is_left_out_naming_it(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    runs = tmp_path / "runs"
+    run = make_run(runs, CHEETAH, "ours", 0, 100.0)
+    run.probe_path.write_text(json.dumps({"r2_state_from_s": 0.5, "r2_state_from_z": True}).replace("true", "1" * 401))
+    code, out, err = _board(capsys, str(runs))
+    assert code == 0  # the run is tabled (as with an unreadable probe); what was left out is named
+    assert f"warning: {run.probe_path}: r2_state_from_z '111" in err and "is not a number; left out" in err
+    assert "0.500" in out and "1111" not in out
