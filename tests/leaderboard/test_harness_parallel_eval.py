@@ -60,7 +60,10 @@ def test_harness_evaluates_in_parallel_with_the_serial_returns(tmp_path: Path) -
     rows = {}
     for workers in (1, 2):
         out = tmp_path / f"w{workers}"
-        argv = ["--protocol", "smoke", "--out", str(out), "--no-progress", "--eval-workers", str(workers)]
+        # 600 env steps: an evaluation before the first update and one after a burst (the smoke
+        # protocol's 1000 cost two minutes for the pair, with nothing more to compare).
+        argv = ["--protocol", "smoke", "--total-steps", "600", "--eval-every", "300", "--out", str(out),
+                "--no-progress", "--eval-workers", str(workers)]  # fmt: skip
         assert cli.main([*argv, "--probe-episodes", "0"]) == 0
         path = next(out.rglob("evals.jsonl"))
         rows[workers] = [json.loads(line) for line in path.read_text().splitlines()]
