@@ -24,7 +24,14 @@ class Keyword(Protocol):
 
 
 def _shown(value: Any) -> str:
-    return f"{value!r} ({type(value).__name__})"
+    """The value as an error shows it: its repr cut to 60 characters (an integer of thousands of
+    digits has no repr at all)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        text = f"an integer of about {int(value.bit_length() * 0.30103)} digits"
+    else:
+        text = repr(value)
+        text = text if len(text) <= 60 else text[:57] + "..."
+    return f"{text} ({type(value).__name__})"
 
 
 def _bounds(low: float | None, high: float | None) -> str:
@@ -68,7 +75,10 @@ class Number:
     def __call__(self, name: str, value: Any) -> float:
         is_bool = isinstance(value, bool | np.bool_)
         ok = (is_bool and self.flags) or (isinstance(value, int | float | np.integer | np.floating) and not is_bool)
-        number = float(value) if ok else math.nan
+        try:
+            number = float(value) if ok else math.nan
+        except OverflowError:  # an integer of hundreds of digits has no float
+            number = math.inf
         if (
             not ok
             or not math.isfinite(number)

@@ -30,3 +30,13 @@ def test_an_episode_is_whole_decisions() -> None:
     with pytest.raises(ValueError, match=r"episode_length \(100\) must be a multiple of action_repeat \(3\)"):
         gym.make(CHEETAH, episode_length=100, action_repeat=3)
     assert gym.make(CHEETAH, episode_length=99, action_repeat=3).unwrapped.episode_length == 99
+
+
+@pytest.mark.parametrize("value", [10**400, 10**5000], ids=["401 digits", "5001 digits"])
+def test_an_integer_past_a_floats_range_is_a_keyword_error(value: int) -> None:
+    """Not an OverflowError naming no keyword, nor an error message of thousands of digits."""
+    with pytest.raises(
+        ValueError, match=r"dot_speed must be a finite number in \[0.0, 1.0\], got an integer of"
+    ) as error:
+        gym.make("NoisySynthetic/Dot-diverse-v0", dot_speed=value)
+    assert len(str(error.value)) < 200
