@@ -106,9 +106,22 @@ class TaskEntry:
     variants: tuple[str, ...] = VARIANTS
     max_episode_steps: int | None = None  # the envs truncate themselves (length depends on kwargs)
     description: str = field(default="", compare=False)
+    resolved: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """For a keyword registered as None (the variant's setting): the value each variant's env
+    resolves it to, so a run that passes that value is labelled as the plain ID (the leaderboard
+    builds no env); tests/noisy_control/test_registry.py checks it against the envs."""
 
     def env_id(self, variant: str) -> str:
         return f"{self.namespace}/{self.name}-{variant}-v{VERSION}"
+
+    def registered_kwargs(self, variant: str) -> dict[str, Any]:
+        """The keywords the variant's ID stands for, None settings resolved where ``resolved``
+        says how."""
+        kwargs = {**self.kwargs, **variant_kwargs(variant)}
+        for key, by_variant in self.resolved.items():
+            if kwargs.get(key) is None and variant in by_variant:
+                kwargs[key] = by_variant[variant]
+        return kwargs
 
 
 def _dmc_entries() -> list[TaskEntry]:
@@ -147,6 +160,7 @@ TABLE: tuple[TaskEntry, ...] = (
         ),
         tags=frozenset({"synthetic"}),
         description="a controllable dot that must reach a target over moving distractors (CPU-fast)",
+        resolved=MappingProxyType({"num_distractors": MappingProxyType({"noiseless": 0, "uniform": 4, "diverse": 4})}),
     ),
     TaskEntry(
         namespace="NoisyRoboDesk",

@@ -64,3 +64,20 @@ def test_interpreter_start_stays_light() -> None:
     code = "import sys; print(sorted(m for m in ('gymnasium', 'numpy', 'mujoco', 'torch') if m in sys.modules))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]"
+
+
+RESOLVED = [
+    (entry, key, variant)
+    for entry in registry.TABLE
+    for key, by_variant in entry.resolved.items()
+    for variant in by_variant
+]
+
+
+@pytest.mark.parametrize(("entry", "key", "variant"), RESOLVED, ids=[f"{e.env_id(v)}:{k}" for e, k, v in RESOLVED])
+def test_a_resolved_setting_is_what_the_env_resolves(entry: registry.TaskEntry, key: str, variant: str) -> None:
+    """The leaderboard labels runs by the table's resolution of a None keyword; the env must
+    resolve it the same way (its noise_setup, what config.json records)."""
+    assert entry.kwargs[key] is None
+    env = gym.make(entry.env_id(variant))
+    assert env.unwrapped.noise_setup()[key] == entry.resolved[key][variant] == entry.registered_kwargs(variant)[key]
