@@ -17,7 +17,7 @@ import numpy as np
 
 from leaderboard.harness.protocol import PROTOCOLS, Protocol
 from leaderboard.rundir import RunDir, config_difference
-from noisy_control.registry import lookup, variant_kwargs
+from noisy_control.registry import lookup
 
 
 @dataclass
@@ -124,7 +124,7 @@ def setup_label(env_id: str, env_kwargs: Any, protocol: Protocol) -> str:
         raise ValueError(f"env_kwargs {env_kwargs!r} is not an object")
     try:
         entry, variant = lookup(env_id)
-        registered = {**entry.kwargs, **variant_kwargs(variant)}
+        registered = entry.registered_kwargs(variant)
     except ValueError:  # an ID from outside this package: every keyword passed is its own setup
         registered = {}
     registered.pop("split", None)
@@ -209,6 +209,9 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         setup = setup_label(env_id, config.get("env_kwargs") or {}, protocol)
     except ValueError as error:
         return _skip(run_dir.config_path, str(error))
+    seed = config.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool):  # int(1.9) would be seed 1's twin
+        return _skip(run_dir.config_path, f"seed {str(seed)[:40]!r} is not a whole number")
     rows, row_problems = run_dir.read_eval_lines()
     problems += [str(p) for p in row_problems]
     by_step: dict[int, float] = {}
@@ -220,6 +223,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         except ValueError as error:
             problems.append(f"{where}: {error}; row skipped")
             continue
+        if step > protocol.total_steps or step < 0:  # rows and config disagree: neither is ours to pick
+            return _skip(where, f"env_step {step} is outside the run's budget (0 to {protocol.total_steps} env steps)")
         if step in by_step:  # which of the two is the evaluation is not ours to guess
             return _skip(where, f"env_step {step} repeats line {line_of[step]}")
         if _beyond_any_return(mean):
@@ -241,7 +246,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         run_dir=run_dir,
         env_id=env_id,
         agent=str(config.get("agent", run_dir.root.parent.name)),
-        seed=int(config.get("seed", 0)),
+        seed=seed,
         protocol=protocol,
         steps=steps,
         means=np.array([by_step[s] for s in steps]),

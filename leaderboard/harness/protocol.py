@@ -15,6 +15,9 @@ from typing import Any
 # The quick start's environment: it trains in a few minutes on 2 CPU cores (NoisyDMC renders cost
 # ~25 ms a frame here, the synthetic dot env draws with numpy). Agents run their "debug" preset.
 SMOKE_ENV = "NoisySynthetic/Dot-diverse-v0"
+MAX_COUNT = 10**12
+"""Bound of every count of a protocol: far past any budget (the paper's is 10^6 env steps), and
+small enough that every count has a float."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,25 @@ class Protocol:
     checkpoints with --probe-checkpoints); 0 turns the probe off."""
 
     def __post_init__(self) -> None:
+        # Types first: a protocol read back from a run's config.json may hold anything, and a bool,
+        # a fraction or NaN would pass the comparisons below and label a table "True steps".
+        for field_name in ("total_steps", "eval_every", "eval_episodes", "seeds", "probe_episodes", "episode_steps"):
+            value = getattr(self, field_name)
+            if value is None and field_name == "episode_steps":
+                continue
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise ValueError(f"protocol {field_name} must be a whole number, got {str(value)[:40]!r}")
+            if value > MAX_COUNT:
+                raise ValueError(
+                    f"protocol {field_name} must be <= {MAX_COUNT:.0e}, got about 10^{len(str(value)) - 1}"
+                )
+        for field_name in ("name", "train_split", "test_split", "agent_preset"):
+            if not isinstance(getattr(self, field_name), str):
+                raise ValueError(f"protocol {field_name} must be a string, got {str(getattr(self, field_name))[:40]!r}")
+        if not isinstance(self.deterministic, bool):
+            raise ValueError(f"protocol deterministic must be true or false, got {str(self.deterministic)[:40]!r}")
+        if not all(isinstance(env, str) for env in self.default_envs):
+            raise ValueError("protocol default_envs must be a list of env IDs")
         for field_name in ("total_steps", "eval_every", "eval_episodes", "seeds"):
             if getattr(self, field_name) < 1:
                 raise ValueError(f"protocol {field_name} must be >= 1, got {getattr(self, field_name)}")
@@ -80,7 +102,10 @@ class Protocol:
     def from_dict(cls, data: Mapping[str, Any]) -> Protocol:
         known = {f.name for f in dataclasses.fields(cls)}
         kwargs = {k: v for k, v in data.items() if k in known}
-        kwargs["default_envs"] = tuple(kwargs.get("default_envs", ()))
+        envs = kwargs.get("default_envs", ())
+        if not isinstance(envs, list | tuple):
+            raise ValueError(f"protocol default_envs must be a list of env IDs, got {str(envs)[:40]!r}")
+        kwargs["default_envs"] = tuple(envs)
         return cls(**kwargs)
 
 

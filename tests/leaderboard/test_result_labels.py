@@ -57,34 +57,64 @@ def test_a_run_given_twice_or_copied_counts_once(tmp_path: Path, capsys: pytest.
     assert "given twice" in err
 
 
-@pytest.mark.parametrize(
-    ("damage", "file", "words"),
-    [
-        ("duplicate step", "evals.jsonl", "env_step 1000000 repeats line"),
-        ("eval_only string", "config.json", "eval_only 'false'"),
-        ("absurd mean", "evals.jsonl", "1.7e+308"),
-        ("mean of 401 digits", "evals.jsonl", "mean 401 digits is beyond any return"),
-    ],
-)
+def _append_row(run, row: dict) -> None:
+    run.evals_path.write_text(run.evals_path.read_text() + json.dumps(row) + "\n")
+
+
+def _replace_mean(run, text: str) -> None:
+    run.evals_path.write_text(run.evals_path.read_text().replace('"mean": 200.0', f'"mean": {text}'))
+
+
+def _set_protocol(run, **changes: object) -> None:
+    config = run.read_config()
+    run.config_path.write_text(json.dumps(config | {"protocol": config["protocol"] | changes}))
+
+
+DAMAGES = {
+    "duplicate step": ("evals.jsonl", "env_step 1000000 repeats line",
+                       lambda r: _append_row(r, {"env_step": 10**6, "mean": 9.0})),
+    "step past the budget": ("evals.jsonl", "env_step 9999999 is outside the run's budget (0 to 1000000",
+                             lambda r: _append_row(r, {"env_step": 9_999_999, "mean": 199.0})),
+    "eval_only string": ("config.json", "eval_only 'false'", lambda r: _set_config(r, eval_only="false")),
+    "fractional seed": ("config.json", "seed '1.9' is not a whole number", lambda r: _set_config(r, seed=1.9)),
+    "budget of True steps": ("config.json", "total_steps must be a whole number, got 'True'",
+                             lambda r: _set_protocol(r, total_steps=True)),
+    "budget of NaN steps": ("config.json", "total_steps must be a whole number, got 'nan'",
+                            lambda r: _set_protocol(r, total_steps=float("nan"))),
+    "budget of 401 digits": ("config.json", "got about 10^400", lambda r: _set_protocol(r, total_steps=10**400)),
+    "absurd mean": ("evals.jsonl", "1.7e+308", lambda r: _replace_mean(r, "1.7e308")),
+    "mean of 401 digits": ("evals.jsonl", "mean 401 digits is beyond any return",
+                           lambda r: _replace_mean(r, "1" * 401)),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("damage", DAMAGES)
 def test_rows_and_configs_that_cannot_be_right_are_refused(
-    tmp_path: Path, capsys: pytest.CaptureFixture, damage: str, file: str, words: str
+    tmp_path: Path, capsys: pytest.CaptureFixture, damage: str
 ) -> None:
+    file, words, apply = DAMAGES[damage]
     runs = tmp_path / "runs"
     make_run(runs, CHEETAH, "ours", 0, 100.0)
     bad = make_run(runs, CHEETAH, "ours", 1, 200.0)
-    if damage == "duplicate step":
-        bad.evals_path.write_text(bad.evals_path.read_text() + json.dumps({"env_step": 1_000_000, "mean": 9.0}) + "\n")
-    elif damage == "eval_only string":
-        _set_config(bad, eval_only="false")
-    else:
-        mean = "1.7e308" if damage == "absurd mean" else "1" * 401
-        bad.evals_path.write_text(bad.evals_path.read_text().replace('"mean": 200.0', f'"mean": {mean}'))
+    apply(bad)
     code, out, err = _board(capsys, str(runs))
     assert code == cli.SKIPPED_EXIT
     assert "| Cheetah Run | 100.00 ± 0.00 |" in out  # the bad run counts nowhere
     skipped = out.split("Skipped run directories (unreadable):")[1]
     assert str(bad.root / file) in skipped and words in skipped
     assert f"warning: {bad.root / file}" in err  # the one line names the file (and its line)
+
+
+def test_a_keyword_given_as_the_variants_own_setting_is_the_plain_row(tmp_path: Path) -> None:
+    """Dot registers num_distractors as None (the variant's count): 4 given on diverse is the ID's
+    own setup, 2 is not."""
+    dot = "NoisySynthetic/Dot-diverse-v0"
+    make_run(tmp_path, dot, "ours", 0, 50.0)
+    _set_config(make_run(tmp_path, dot, "ours", 1, 50.0), env_kwargs={"num_distractors": 4})
+    _set_config(make_run(tmp_path, dot, "ours", 2, 30.0), env_kwargs={"num_distractors": 2})
+    text = render_markdown(build_table("diverse", load_runs(tmp_path)[0]))
+    assert "| Dot | 50.00 ± 0.00 |" in text and "| Dot [num_distractors=2] | 30.00 ± 0.00 |" in text
+    assert "num_distractors=4" not in text
 
 
 def test_the_page_names_a_skipped_run_as_markdown_does(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
