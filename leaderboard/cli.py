@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from leaderboard import aggregates, outputs, web
-from leaderboard.cli_checks import check_output_folder
+from leaderboard.cli_checks import check_output_folder, integer
 from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, distinct_runs, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
@@ -42,6 +42,7 @@ from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import atomic_write_text
 
 SKIPPED_EXIT = 3  # the tables were written, but some run directory could not be read
+MAX_BOOTSTRAP_REPS = 100_000  # 10^5 resamplings of a few hundred runs take seconds; many more take memory
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,7 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="beside NoisyDMC tasks, a column of DreamerV3's published mean at the row's final env step "
         "(DMC from pixels, noiseless; the dreamerv3 repository's scores/)",
     )
-    p.add_argument("--bootstrap-reps", type=int, default=2000, help="stratified bootstrap replications")
+    p.add_argument(
+        "--bootstrap-reps", type=integer("--bootstrap-reps", 1, MAX_BOOTSTRAP_REPS, "each resamples every run"),
+        default=2000, help="stratified bootstrap replications",
+    )  # fmt: skip
     p.add_argument(
         "--include-incomplete",
         action="store_true",
@@ -147,7 +151,7 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
         name = md(f"{run.env_id} {run.agent} seed {run.seed}")
         probe = run.probe
         if probe is None:
-            missing.setdefault(run.agent, "no probe.json in the run directory")
+            missing.setdefault(run.agent, run.no_probe_reason)
             continue
         if not probe.get("supported", True):
             missing.setdefault(run.agent, md(probe.get("reason", "not supported")))
@@ -203,10 +207,17 @@ def _main(argv: list[str]) -> int:
     if args.out:
         (outputs.check_page_folder if args.format == "html" else outputs.check_report_file)(args.out)
     if args.plots:
+        if args.format == "html" or args.results:  # the page draws its own figures into --out
+            print("noisy-leaderboard: error: --plots is for markdown and latex; the html page draws its figures "
+                  "into its --out folder (drop --plots)", file=sys.stderr)  # fmt: skip
+            return 2
         check_output_folder(Path(args.plots), "--plots")
     if args.results:
-        print(f"wrote {web.write_results_page(Path(args.out), Path(args.results), args.bootstrap_reps)}")
-        return 0
+        page, unreadable = web.write_results_page(Path(args.out), Path(args.results), args.bootstrap_reps)
+        for problem in unreadable:
+            print(f"warning: {problem}", file=sys.stderr)
+        print(f"wrote {page}")
+        return SKIPPED_EXIT if unreadable else 0
     if not args.runs:
         print("noisy-leaderboard: error: give one or more run directories (or --paper)", file=sys.stderr)
         return 2

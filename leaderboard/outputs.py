@@ -93,4 +93,6 @@ def check_results_folder(given: str, runs: list[str], flag: str = "--results") -
         raise ValueError(f"{flag} {path}: no such folder; give the folder of result files (e.g. benchmarks/results)")
     if not path.is_dir():
         raise ValueError(f"{flag} {path} is not a folder; give the folder that holds the result files (*.json)")
+    if not any(path.glob("*.json")):
+        raise ValueError(f"{flag} {path} holds no result files (*.json); give the folder that holds them")
     return path

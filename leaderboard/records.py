@@ -37,13 +37,21 @@ class Run:
     eval_only: bool = False
     config: dict[str, Any] = field(default_factory=dict)
     probe: dict[str, Any] | None = None
-    """The run's ``probe.json`` (None when the harness wrote none)."""
+    """The run's ``probe.json`` (None when the harness wrote none, or it could not be read)."""
     setup: str = ""
     """Its env keywords that differ from what its ID registers (``setup_label``): '' for none."""
 
     @property
     def path(self) -> Path:
         return self.run_dir.root
+
+    @property
+    def no_probe_reason(self) -> str:
+        """Why ``probe`` is None, as the outputs say it."""
+        path = self.run_dir.probe_path
+        if path.exists() or path.is_symlink():
+            return "probe.json unreadable (the warnings say why)"
+        return "no probe.json in the run directory"
 
     @property
     def total_steps(self) -> int:
@@ -160,8 +168,12 @@ PROBE_NUMBER_PREFIXES = ("r2_", "mlp_r2_", "recon_")
 """Keys of ``probe.json`` whose values the tables print as numbers."""
 
 
-def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
-    """The probe without the numbers that are none (each named in the problems)."""
+def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] | None, list[str]]:
+    """The probe without the numbers that are none (each named in the problems); None when its
+    ``supported`` is not true or false (the string "false" would read as true)."""
+    supported = probe.get("supported", True)
+    if not isinstance(supported, bool):
+        return None, [f"{path}: supported {str(supported)[:40]!r} is neither true nor false; probe ignored"]
     bad = [k for k, v in probe.items() if str(k).startswith(PROBE_NUMBER_PREFIXES) and real_number(v) is None]
     problems = [f"{path}: {k} {str(probe[k])[:40]!r} is not a number; left out" for k in bad]
     return {k: v for k, v in probe.items() if k not in bad}, problems
@@ -232,6 +244,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
             return _skip(where, f"mean {shown} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
         by_step[step], line_of[step] = float(mean), number
     if not by_step:
+        if rows:  # rows there, none of them an evaluation: a damaged run, not a fresh one
+            return None, [*problems, f"{run_dir.evals_path}: unreadable (none of its rows can be read); run skipped"]
         return None, [*problems, f"{run_dir.root}: no evaluation records yet; run skipped"]
     try:
         probe = run_dir.read_probe()

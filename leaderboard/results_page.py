@@ -81,9 +81,10 @@ def _rank(result: dict[str, Any] | None) -> int:
     return next((rank for rank, kind in enumerate(kinds) if kind(result)), len(kinds))
 
 
-def write(out: Path, folder: Path, reps: int = 2000) -> Path:
+def write(out: Path, folder: Path, reps: int = 2000) -> tuple[Path, list[str]]:
     """``out/index.html`` from the ``*.json`` of ``folder`` (regular files only, each read by
-    ``cli_checks.read_result_file``); ``reps``: bootstrap replications of the aggregates."""
+    ``cli_checks.read_result_file``); ``reps``: bootstrap replications of the aggregates. Returns
+    the page and the problems of the files it could not read (each also named on the page)."""
     assets = _fresh_assets(out)
     results: dict[str, dict[str, Any]] = {}
     unreadable: dict[str, str] = {}
@@ -107,4 +108,5 @@ def write(out: Path, folder: Path, reps: int = 2000) -> Path:
         f"<p>Every number below is read from a result file of {escape(folder.name)}/ or computed from one; "
         "each section ends with its file's raw values.</p>"
     )
-    return _write(out, page("noisy-control measured results", sections, intro))
+    problems = [f"{folder / stem}.json: {why}" for stem, why in sorted(unreadable.items())]
+    return _write(out, page("noisy-control measured results", sections, intro)), problems

@@ -131,7 +131,7 @@ def run_html(run: Run, index: int, assets: Path) -> str:
     parts = [f'<section class="run" id="run-{index}"><h3>{escape(title)}</h3>']
     probe = run.probe
     if probe is None:
-        parts.append('<p class="note">no probe.json in the run directory</p>')
+        parts.append(f'<p class="note">{escape(run.no_probe_reason)}</p>')
     elif not probe.get("supported", True):
         parts.append(f'<p class="note">probe not available: {escape(probe.get("reason", "not supported"))}</p>')
     else:
@@ -221,8 +221,9 @@ def _attributes(attrs: dict[str, str]) -> str:
     return "".join(f' {name}="{escape(value)}"' for name, value in attrs.items())
 
 
-def write_results_page(out: Path, folder: Path, reps: int = 2000) -> Path:
-    """``out/index.html`` from the benchmark result files in ``folder`` (``leaderboard.results_page``)."""
+def write_results_page(out: Path, folder: Path, reps: int = 2000) -> tuple[Path, list[str]]:
+    """``out/index.html`` from the benchmark result files in ``folder`` (``leaderboard.results_page``)
+    and the problems of the files it could not read."""
     from leaderboard import results_page  # it builds on this module's pieces
 
     return results_page.write(out, folder, reps)

@@ -157,3 +157,35 @@ def test_plots_that_is_no_folder_is_refused_before_reading(
 ) -> None:
     path = _existing(target, tmp_path)
     _refused(capsys, [str(runs), "--plots", str(path)], "--plots", str(path))
+
+
+def test_results_folder_without_result_files_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    empty, site = tmp_path / "results", tmp_path / "site"
+    empty.mkdir()
+    _refused(capsys, ["--results", str(empty), "--format", "html", "--out", str(site)], "holds no result files")
+    assert not site.exists()
+
+
+def test_a_page_of_unreadable_result_files_names_them_and_says_so_in_its_exit(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    folder, site = tmp_path / "results", tmp_path / "site"
+    folder.mkdir()
+    (folder / "broken.json").write_text("{not json")
+    capsys.readouterr()
+    assert cli.main(["--results", str(folder), "--format", "html", "--out", str(site), "--bootstrap-reps", "20"]) == 3
+    assert f"warning: {folder / 'broken.json'}" in capsys.readouterr().err
+    assert "unreadable" in (site / "index.html").read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("reps", ["0", "-5", "10000000000"])
+def test_bootstrap_reps_outside_its_range_is_a_flag_error(runs: Path, capsys: pytest.CaptureFixture, reps: str) -> None:
+    with pytest.raises(SystemExit) as stop:
+        cli.main([str(runs), "--bootstrap-reps", reps])
+    assert stop.value.code == 2 and "--bootstrap-reps takes a whole number in [1, 100000]" in capsys.readouterr().err
+
+
+def test_plots_with_a_page_is_refused_not_ignored(runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    argv = [str(runs), "--format", "html", "--out", str(tmp_path / "site"), "--plots", str(tmp_path / "plots")]
+    _refused(capsys, argv, "--plots is for markdown and latex")
+    assert not (tmp_path / "plots").exists() and not (tmp_path / "site").exists()

@@ -163,3 +163,26 @@ def test_a_probe_number_that_is_none_is_left_out_naming_it(tmp_path: Path, capsy
     assert code == 0  # the run is tabled (as with an unreadable probe); what was left out is named
     assert f"warning: {run.probe_path}: r2_state_from_z '111" in err and "is not a number; left out" in err
     assert "0.500" in out and "1111" not in out
+
+
+@pytest.mark.parametrize(
+    ("probe", "words"),
+    [("[0.5]", "probe.json unreadable (the warnings say why)"), ('{"supported": "false"}', "supported 'false'")],
+)
+def test_a_probe_that_cannot_be_read_is_not_called_missing(
+    tmp_path: Path, capsys: pytest.CaptureFixture, probe: str, words: str
+) -> None:
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 100.0)
+    run.probe_path.write_text(probe)
+    _, out, err = _board(capsys, str(tmp_path))
+    assert words in out + err and "no probe.json in the run directory" not in out
+    assert "probes not available for agent ours" in out
+
+
+def test_a_run_whose_every_row_is_refused_is_a_skipped_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    make_run(tmp_path, CHEETAH, "ours", 0, 100.0)
+    bad = make_run(tmp_path, CHEETAH, "ours", 1, 100.0)
+    bad.evals_path.write_text('{"env_step": "500", "mean": 1}\n{"env_step": true, "mean": 2}\n')
+    code, out, _ = _board(capsys, str(tmp_path))
+    assert code == cli.SKIPPED_EXIT
+    assert f"{bad.evals_path}: unreadable (none of its rows can be read); run skipped" in out
