@@ -20,6 +20,7 @@ from leaderboard.harness.factory import make_env
 from leaderboard.harness.protocol import Protocol
 from leaderboard.rundir import RunDir
 from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.fileio import check_replaceable
 from noisy_control.registry import lookup
 
 MAX_PROBE_EPISODES = 1_000  # the probe keeps every frame: about 12 MB an episode of 1000 steps at 64x64
@@ -134,7 +135,14 @@ def _main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     path = Path(args.path)
     run = RunDir(path)
+    # What the probe writes is checked before minutes of probing: a link found only at the end
+    # left a new grid beside the old probe.json.
+    if args.grid is not None:
+        check_replaceable(args.grid)
     if run.config_path.exists():
+        problem = run.entry_problem()
+        if problem:
+            raise ValueError(f"{problem}; the probe writes there: remove it, or probe a copy of the run")
         result = probe_run_dir(run, args.episodes, args.seed, args.grid)
     else:
         result = probe_saved_agent(path, args.episodes, args.seed, args.grid)

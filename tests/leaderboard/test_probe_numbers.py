@@ -79,3 +79,24 @@ def test_a_probe_of_a_run_records_what_it_cost(tmp_path: Path, monkeypatch: pyte
     row = probe_run_dir(run, episodes=8, seed=12345, grid=None)
     assert run.read_probe() == row and row["episodes"] == 8.0
     assert row["probe_cpu_seconds"] > 0.01 and row["probe_cpu_seconds"] <= row["probe_seconds"] * 1.5
+
+
+@pytest.mark.parametrize("where", ["probe.json", "--grid"])
+def test_a_link_where_the_probe_writes_is_refused_before_probing(
+    tmp_path: Path, capsys: pytest.CaptureFixture, where: str
+) -> None:
+    """Refused at once (no agent is loaded: this run has no checkpoint), nothing written through it."""
+    from support.rundirs import make_run
+
+    from leaderboard.probe_cli import main
+
+    run = make_run(tmp_path / "runs", ENV_ID, "ours", 0, 1.0)
+    outside = tmp_path / "outside.png"
+    outside.write_bytes(b"keep")
+    link = run.probe_path if where == "probe.json" else tmp_path / "grid.png"
+    link.symlink_to(outside)
+    argv = [str(run.root), *(["--grid", str(link)] if where == "--grid" else [])]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("noisy-probe: error: ") and err.count("\n") == 1 and f"{link}" in err and "link" in err
+    assert outside.read_bytes() == b"keep"
