@@ -10,6 +10,11 @@ checks, env, RoboDesk, evaluation and agent speed, cold starts, parameter counts
 evidence and tuning tables of ``scripts/evidence_tables.py``), each with the commit, date and
 machine it was measured on.
 ``tests/test_doc_tables.py`` fails when a table differs from what this script writes.
+
+A doc or a result file that is a link or not a regular file (a FIFO, a folder), and a result
+file's value where a table shows a number that is not one (a bool, a string, an infinity; NaN is
+the tables' missing value, as null), stop the script with one line naming the file (and the key)
+and exit status 2 before any doc is written; a link or a FIFO is never opened.
 """
 
 from __future__ import annotations
@@ -33,12 +38,15 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 
 # Apart from the block above (others add tables there): the result-file reader and one-line errors
-# the command lines share, and the escaping of every string a result file gives.
+# the command lines share, the escaping of every string a result file gives, the check of every
+# number it gives, and the file checks of every writer.
 from urllib.parse import quote  # noqa: E402
 
+from result_numbers import NotANumberError, located, number, numbers  # noqa: E402
 from table_format import code, text  # noqa: E402
 
 from leaderboard.cli_checks import DEBUG_HELP, ResultFileError, read_result_file, run_cli  # noqa: E402
+from noisy_control.fileio import atomic_write_text, check_regular_file  # noqa: E402
 
 _read_files: list[Path] = []  # the result files the table being generated has read, for its errors
 
@@ -90,7 +98,7 @@ def behaviour_table() -> str:
         result = _read_path(path)
         agents = result["agents"]
         same = sum(1 for outcome in agents.values() if outcome["same"] is True)
-        tolerance = "bit for bit" if result["rtol"] == 0 else f"rtol {result['rtol']:g}"
+        tolerance = "bit for bit" if number(result, "rtol") == 0 else f"rtol {result['rtol']:g}"
         lines.append(
             f"| [{text(path.stem)}](../benchmarks/results/{quote(path.name)}) | "
             f"{', '.join(map(text, agents))} | {' '.join(map(text, result['overrides']))} | {tolerance} | "
@@ -102,9 +110,19 @@ def behaviour_table() -> str:
 
 def _read_path(path: Path) -> dict:
     """A result file (``leaderboard.cli_checks.read_result_file``: a regular file, size-capped, an
-    object), remembered for the errors of the table being generated."""
+    object) as ``result_numbers.located`` gives it (its values know their keys, for the errors),
+    remembered for the errors of the table being generated."""
     _read_files.append(path)
-    return read_result_file(path, f"restore it (git checkout -- {_shown(path)}) or run its benchmark again")
+    data = read_result_file(path, _remedy(path))
+    try:
+        return located(data, _shown(path))
+    except NotANumberError as error:
+        raise ResultFileError(f"{path}: {error}; {_remedy(path)}") from None
+
+
+def _remedy(path: Path) -> str:
+    """The way out of a result file a table cannot show."""
+    return f"restore it (git checkout -- {_shown(path)}) or run its benchmark again"
 
 
 def _shown(path: Path) -> str:
@@ -126,15 +144,16 @@ def env_speed_table() -> str:
         "| loop | decisions/s | vs the naive loop |",
         "|---|---|---|",
     ]
-    for label, speed in result["median_decisions_per_second"].items():
-        lines.append(f"| {text(label)} | {speed:.1f} | {result['ratio_to_baseline'][label]:.2f}x |")
-    reset = result["reset_ms"]
+    speeds, ratios = result["median_decisions_per_second"], result["ratio_to_baseline"]
+    for label in speeds:
+        lines.append(f"| {text(label)} | {number(speeds, label):.1f} | {number(ratios, label):.2f}x |")
+    reset, costs = result["reset_ms"], result.get("axes_cost", {})
     lines += ["", "| every noise axis at hard (dynamic) / diverse alone | time per decision |", "|---|---|"]
-    lines += [f"| {text(quality)} | {cost:.3f}x |" for quality, cost in result.get("axes_cost", {}).items()]
+    lines += [f"| {text(quality)} | {number(costs, quality):.3f}x |" for quality in costs]
     lines += [
         "",
-        f"A reset takes {reset['noiseless']:.2f} ms noiseless and {reset['diverse']:.2f} ms diverse (which switches "
-        f"video). {_measured('env_speed', result)}",
+        f"A reset takes {number(reset, 'noiseless'):.2f} ms noiseless and {number(reset, 'diverse'):.2f} ms diverse "
+        f"(which switches video). {_measured('env_speed', result)}",
     ]
     return "\n".join(lines)
 
@@ -147,9 +166,10 @@ def cold_start_table() -> str:
         "cold_whole_clip": "cold, whole clip generated first",
         "warm": "warm, clip cached",
     }
+    means, times = result["mean_reset_ms"], result["reset_ms"]
     rows = [
-        [labels.get(name) or text(name), f"{result['mean_reset_ms'][name]:.1f}", f"{max(times):.1f}"]
-        for name, times in result["reset_ms"].items()
+        [labels.get(name) or text(name), f"{number(means, name):.1f}", f"{max(numbers(times, name)):.1f}"]
+        for name in times
     ]
     lines = [
         f"{code(result['env'], in_table=False)}, {text(result['resets'])} resets each, on an empty clip cache.",
@@ -170,13 +190,13 @@ def robodesk_speed_table() -> str:
     ]
     for row in result["medians"]:
         lines.append(
-            f"| {text(row['quality'])} | {text(row['env'])} | {row['steps_per_second']:.1f} | "
-            f"{row['steps_per_cpu_second']:.1f} |"
+            f"| {text(row['quality'])} | {text(row['env'])} | {number(row, 'steps_per_second'):.1f} | "
+            f"{number(row, 'steps_per_cpu_second'):.1f} |"
         )
     lines += ["", "| render quality | ratio | wall | CPU |", "|---|---|---|---|"]
     for row in result["ratios"]:
         ratio = f"{text(row['env'])} / {text(row['baseline'])}"
-        lines.append(f"| {text(row['quality'])} | {ratio} | {row['wall']:.2f}x | {row['cpu']:.2f}x |")
+        lines.append(f"| {text(row['quality'])} | {ratio} | {number(row, 'wall'):.2f}x | {number(row, 'cpu'):.2f}x |")
     lines += ["", _measured("robodesk_speed", result)]
     return "\n".join(lines)
 
@@ -193,8 +213,9 @@ def eval_speed_table() -> str:
             "|---|---|---|---|---|---|---|---|---|",
             f"| {code(result['env'])} | {code(result['agent'])} | {text(result['episodes'])} x {steps} | "
             f"{text(result['eval_workers'])} | "
-            f"{result['serial_seconds']:.1f} | {result['parallel_seconds']:.1f} | {result['speedup']:.2f}x | "
-            f"{result['speedup_per_worker']:.2f} | {agree} ({result['largest_relative_difference']:.1e}) |",
+            f"{number(result, 'serial_seconds'):.1f} | {number(result, 'parallel_seconds'):.1f} | "
+            f"{number(result, 'speedup'):.2f}x | {number(result, 'speedup_per_worker'):.2f} | "
+            f"{agree} ({number(result, 'largest_relative_difference'):.1e}) |",
             "",
             _measured("eval_speed", result),
         ]
@@ -212,7 +233,7 @@ def agent_speed_table() -> str:
         "",
     ]
     rows = [
-        [code(name), f"{values['seconds']:.3f}", f"{result['ratio_to_baseline'][name]:.2f}x"]
+        [code(name), f"{number(values, 'seconds'):.3f}", f"{number(result['ratio_to_baseline'], name):.2f}x"]
         for name, values in result["agents"].items()
     ]
     lines += [*_rows(["agent", "s per update", "vs `dreamer`"], rows), "", _measured("agent_speed", result)]
@@ -224,7 +245,8 @@ def parameter_table() -> str:
     result = _read("agent_speed")
     lines = ["| agent | world model | actor + value |", "|---|---|---|"]
     for name, values in result["agents"].items():
-        lines.append(f"| {code(name)} | {values['params'] / 1e6:.2f}M | {values['policy_params'] / 1e6:.2f}M |")
+        world, policy = number(values, "params") / 1e6, number(values, "policy_params") / 1e6
+        lines.append(f"| {code(name)} | {world:.2f}M | {policy:.2f}M |")
     lines += ["", _measured("agent_speed", result)]
     return "\n".join(lines)
 
@@ -246,7 +268,9 @@ def probe_episodes_table() -> str:
 
 
 def dmc_claims_table() -> str:
-    further = _read(FURTHER) if (RESULTS / f"{FURTHER}.json").exists() else None
+    path = RESULTS / f"{FURTHER}.json"
+    # A link that leads nowhere is there, and refused, not a file that is not there.
+    further = _read(FURTHER) if path.exists() or path.is_symlink() else None
     return evidence_tables.dmc_claims_table(_read("dmc_evidence_10k"), further)
 
 
@@ -338,6 +362,12 @@ def generate(name: str, generate_table: Callable[[], str]) -> str:
         return generate_table()
     except ResultFileError:
         raise  # the reader's own error names the file and the way out
+    except NotANumberError as error:
+        files = error.file or " ".join(_shown(path) for path in _read_files)
+        raise ValueError(
+            f"table {name!r}: {files}: {error}; restore it (git checkout -- {files}) or run its benchmark again "
+            "(the command in the file)"
+        ) from None
     except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
         if not _read_files:  # a table of the code (the registry, the protocols): a bug, not a file
             raise
@@ -357,6 +387,7 @@ def _main(argv: list[str]) -> int:
     parser.add_argument("--check", action="store_true", help="only check (exit 1 when a table is stale)")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
+    _check_inputs()
     # Every table first: a result file that cannot be read stops the script before any doc is written.
     texts: dict[str, str] = {}
     updates: list[tuple[str, str, str]] = []
@@ -379,8 +410,40 @@ def _main(argv: list[str]) -> int:
         before, rest = texts[file].split(begin, 1)
         texts[file] = f"{before}{begin}\n{table}\n{end}{rest.split(end, 1)[1]}"
     for file in dict.fromkeys(file for file, _, _ in updates):
-        (ROOT / file).write_text(texts[file], encoding="utf-8")
+        # Replaced, not written into: a reader sees the old doc or the new one, and a link put there
+        # since the check is refused, not followed.
+        atomic_write_text(ROOT / file, texts[file])
     return 0
+
+
+def _check_inputs() -> None:
+    """ValueError for a doc or a result file that is a link or not a regular file, before any is
+    opened: writing through a link rewrites whatever it leads to (outside the repository too), and
+    opening a FIFO waits for ever for a writer. Looks at the paths only."""
+    for file in dict.fromkeys(file for file, _ in TABLES):
+        _check_doc(file)
+    for path in sorted(RESULTS.glob("*.json")):
+        try:
+            check_regular_file(path, None)
+        except ValueError as error:
+            raise ResultFileError(f"{error}; {_remedy(path)}") from None
+
+
+def _check_doc(file: str) -> None:
+    """ValueError unless the doc ``file`` is a regular file inside the repository, reached through
+    no link (a linked folder on its way leads out of the repository as a linked file does)."""
+    path = ROOT / file
+    try:
+        check_regular_file(path, None)
+    except ValueError as error:
+        raise ValueError(f"{error}; make it the repository's file again (git checkout -- {file})") from None
+    if not path.resolve().is_relative_to(ROOT.resolve()):
+        linked = next((folder for folder in path.parents if folder.is_symlink()), path.parent)
+        shown = _shown(linked)
+        raise ValueError(
+            f"{path}: reached through the link {linked}, to {path.resolve()}; not read or written; replace the link "
+            f"by the repository's folder (rm {shown} && git checkout -- {shown})"
+        )
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows, with_further_seeds
+from result_numbers import number, optional_number, present
 from table_format import code, text
 from table_format import mean_std_cell as _mean_std
 from table_format import measured as _measured
@@ -41,12 +42,13 @@ def dmc_evidence_table(result: dict) -> str:
         for agent, runs in by_agent.items():
             done = [r for r in runs if r["state"] == "done"]
             probes = [r["probe"] for r in done if r["probe"].get("supported")]
-            cells = [code(agent), f"{len(done)} of {len(runs)}", _mean_std([r["final_return"] for r in done], 1)]
+            returns = [number(r, "final_return") for r in done]
+            cells = [code(agent), f"{len(done)} of {len(runs)}", _mean_std(returns, 1)]
             for _, key, digits in EVIDENCE_COLUMNS:
-                cells.append(_mean_std([p[key] for p in probes if isinstance(p.get(key), int | float)], digits))
-            minutes = [r["train_and_eval_seconds"] / 60 for r in done if r.get("train_and_eval_seconds")]
+                cells.append(_mean_std(present(probes, key), digits))
+            minutes = [seconds / 60 for seconds in present(done, "train_and_eval_seconds") if seconds]
             cells.append(_mean_std(minutes, 0))
-            cpu = [r["cpu_seconds"] / 60 for r in done if r.get("cpu_seconds") is not None]
+            cpu = [seconds / 60 for seconds in present(done, "cpu_seconds")]
             counted = f" ({len(cpu)} of {len(done)})" if cpu and len(cpu) < len(done) else ""
             cells.append(_mean_std(cpu, 0) + counted)
             rows.append(cells)
@@ -54,28 +56,27 @@ def dmc_evidence_table(result: dict) -> str:
                    "CPU minutes"]  # fmt: skip
         lines += ["", f"{code(env_id, in_table=False)}:", "", *_rows(headers, rows)]
         if ref := env.get("pixel_reference"):
-            lines += ["", f"The same probes from the observation itself ({ref['pixel_features']:.0f} mean-pooled "
-                      f"pixels of one frame, {ref['episodes']:.0f} test episodes of uniformly random actions): "
-                      f"state {ref['mlp_r2_state_from_pixels']:.2f}, noise {ref['mlp_r2_noise_from_pixels']:.2f} "
-                      f"(linear: {ref['r2_state_from_pixels']:.2f}, {ref['r2_noise_from_pixels']:.2f}); "
+            lines += ["", f"The same probes from the observation itself ({number(ref, 'pixel_features'):.0f} "
+                      f"mean-pooled pixels of one frame, {number(ref, 'episodes'):.0f} test episodes of uniformly "
+                      f"random actions): state {number(ref, 'mlp_r2_state_from_pixels'):.2f}, noise "
+                      f"{number(ref, 'mlp_r2_noise_from_pixels'):.2f} (linear: "
+                      f"{number(ref, 'r2_state_from_pixels'):.2f}, {number(ref, 'r2_noise_from_pixels'):.2f}); "
                       f"{_best_latents(env)}."]  # fmt: skip
     done = [r for env in result["envs"].values() for r in env["runs"] if r["state"] == "done"]
-    counted = [r["cpu_seconds"] for r in done if r.get("cpu_seconds") is not None]
+    counted = present(done, "cpu_seconds")
     # What training an agent costs: the random policy's runs (evaluations only) are not in the range.
-    agents = [r["cpu_seconds"] / 60 for r in done if r.get("cpu_seconds") is not None and r["agent"] != "random"]
+    agents = [seconds / 60 for seconds in present([r for r in done if r["agent"] != "random"], "cpu_seconds")]
     if counted:
         per_run = f", {min(agents):.0f} to {max(agents):.0f} CPU minutes an agent's run" if agents else ""
         lines += ["", f"CPU time of the {len(counted)} of {len(done)} finished runs that counted it: "
                   f"{sum(counted) / 3600:.1f} CPU-hours in all{per_run}."]  # fmt: skip
-    probing = [
-        r["probe"]["probe_cpu_seconds"] / 60 for r in done if isinstance(r["probe"].get("probe_cpu_seconds"), float)
-    ]
+    probing = [seconds / 60 for seconds in present([r["probe"] for r in done], "probe_cpu_seconds")]
     if probing:
         lines += ["", f"The probe of a finished run ({text(settings['probe_episodes'])} episodes, the reconstruction "
                   f"numbers and the grid; {len(probing)} runs that counted it): {min(probing):.1f} to "
                   f"{max(probing):.1f} CPU minutes."]  # fmt: skip
     if counted and (estimate := set_cpu_seconds(result)):
-        cores = result["machine"]["cores"]
+        cores = number(result["machine"], "cores")
         lines += ["", f"The whole set at those costs (a run that did not count it at its agent's mean on the task, "
                   f"else over the tasks; with the probes): about {estimate / 3600:.0f} CPU-hours, "
                   f"{estimate / 3600 / cores:.0f} hours of the machine's {text(cores)} cores."]  # fmt: skip
@@ -97,11 +98,10 @@ def set_cpu_seconds(result: dict) -> float:
         return 0.0
 
     def training(run: dict) -> float | None:
-        return run.get("cpu_seconds") if run["state"] == "done" else None
+        return optional_number(run, "cpu_seconds") if run["state"] == "done" else None
 
     def probing(run: dict) -> float | None:
-        value = run["probe"].get("probe_cpu_seconds") if run["state"] == "done" else None
-        return value if isinstance(value, int | float) else None
+        return optional_number(run["probe"], "probe_cpu_seconds") if run["state"] == "done" else None
 
     done = [(env, run) for env in result["envs"].values() for run in env["runs"] if run["state"] == "done"]
     return sum(cost(env, run, training) + cost(env, run, probing) for env, run in done)
@@ -118,7 +118,7 @@ def _best_latents(env: dict) -> str:
         for agent in dict.fromkeys(run["agent"] for run in env["runs"]):
             probes = [r["probe"] for r in env["runs"] if r["agent"] == agent and r["state"] == "done"]
             for part in ("s", "z"):
-                values = [p[key] for p in probes if isinstance(p.get(key := f"mlp_r2_{target}_from_{part}"), float)]
+                values = present(probes, f"mlp_r2_{target}_from_{part}")
                 if values:
                     means[(agent, part)] = mean_std(np.asarray(values))[0]
         if means:
@@ -135,9 +135,9 @@ def probe_episodes_table(result: dict) -> str:
     for env_id, env in result["envs"].items():
         for n, fit in env["fits"].items():
             lines.append(
-                f"| {code(env_id)} | {text(n)} ({fit['fit_episodes']:.0f}) | {fit['mlp_r2_noise_from_pixels']:.2f} | "
-                f"{fit['r2_noise_from_pixels']:.2f} | {fit['mlp_r2_state_from_pixels']:.2f} | "
-                f"{fit['r2_state_from_pixels']:.2f} |"
+                f"| {code(env_id)} | {text(n)} ({number(fit, 'fit_episodes'):.0f}) | "
+                f"{number(fit, 'mlp_r2_noise_from_pixels'):.2f} | {number(fit, 'r2_noise_from_pixels'):.2f} | "
+                f"{number(fit, 'mlp_r2_state_from_pixels'):.2f} | {number(fit, 'r2_state_from_pixels'):.2f} |"
             )
     lines += ["", _measured("probe_episodes", result)]
     return "\n".join(lines)
@@ -159,8 +159,8 @@ def dmc_visibility_table(result: dict) -> str:
                 by_agent.setdefault(run["agent"], []).append(run["probe"])
         rows = []
         for agent, probes in by_agent.items():
-            shares = [[100 * p[key] for p in probes] for key in keys]
-            ratios = [p[keys[0]] / p[keys[1]] for p in probes if p[keys[1]]]
+            shares = [[100 * number(p, key) for p in probes] for key in keys]
+            ratios = [number(p, keys[0]) / number(p, keys[1]) for p in probes if number(p, keys[1])]
             cells = [_mean_std(shares[0], 2), _mean_std(shares[1], 2), _mean_std(ratios, 2), _mean_std(shares[2], 0)]
             rows.append([code(agent), str(len(probes)), *cells])
         headers = ["agent", "seeds", "in view, the policy's episodes", "in view, their first frames", "ratio",
@@ -205,9 +205,10 @@ TRIAL_COLUMNS = (
 )  # fmt: skip
 
 
-def _number(value: object, digits: int) -> str:
-    """A probe's number to ``digits``; – for one it lacks or could not compute (None)."""
-    return f"{value:.{digits}f}" if isinstance(value, int | float) else "–"
+def _number(probe: dict, key: str, digits: int) -> str:
+    """A probe's number to ``digits``; – for one it lacks or could not compute (null or NaN)."""
+    value = optional_number(probe, key)
+    return "–" if value is None else f"{value:.{digits}f}"
 
 
 def paper_objective_table(result: dict) -> str:
@@ -228,9 +229,9 @@ def paper_objective_table(result: dict) -> str:
         knobs = ", ".join(text(f"{k}={v}") for k, v in trial["overrides"].items()) or "the paper's (alpha 1, beta 0.25)"
         rows.append([
             code(name) + (" (borrowed term)" if name in borrowed else ""), knobs,
-            f"{text(trial['targets_met'])} of {len(result['targets'])}", f"{trial['margin']:.2f}",
-            *(_number(probe.get(key), digits) for _, key, digits in TRIAL_COLUMNS),
-            f"{trial['final_return']:.1f}",
+            f"{text(trial['targets_met'])} of {len(result['targets'])}", f"{number(trial, 'margin'):.2f}",
+            *(_number(probe, key, digits) for _, key, digits in TRIAL_COLUMNS),
+            f"{number(trial, 'final_return'):.1f}",
         ])  # fmt: skip
     headers = ["trial", "knobs", "targets met", "margin", *(name for name, _, _ in TRIAL_COLUMNS), "final return"]
     lines += _rows(headers, rows)
@@ -242,12 +243,9 @@ def paper_objective_table(result: dict) -> str:
         rows = []
         for env_id, seeds in confirmation.items():
             trials = list(seeds.values())
-            cells = [
-                _mean_std([t["probe"][key] for t in trials if isinstance(t["probe"].get(key), int | float)], digits)
-                for _, key, digits in TRIAL_COLUMNS
-            ]
+            cells = [_mean_std(present([t["probe"] for t in trials], key), digits) for _, key, digits in TRIAL_COLUMNS]
             rows.append([code(env_id), ", ".join(map(text, seeds)), *cells,
-                         _mean_std([t["final_return"] for t in trials], 1)])  # fmt: skip
+                         _mean_std([number(t, "final_return") for t in trials], 1)])  # fmt: skip
         lines += _rows(["env", "seeds", *headers[4:]], rows)
     return "\n".join([*lines, "", _measured("paper_objective_tuning", result)])
 
@@ -275,10 +273,10 @@ def tia_to_ours_table(name: str, result: dict) -> str:
         runs = list(entry["seeds"].values())
         probes = [run["probe"] for run in runs]
         cells = [text(index), code(link), text(entry["change"]), text(len(runs)),
-                 _mean_std([run["final_return"] for run in runs], 1)]  # fmt: skip
+                 _mean_std([number(run, "final_return") for run in runs], 1)]  # fmt: skip
         for _, key, digits in CHAIN_COLUMNS:
-            cells.append(_mean_std([p[key] for p in probes if isinstance(p.get(key), int | float)], digits))
-        cpu = [run["cpu_seconds"] / 60 for run in runs if run.get("cpu_seconds") is not None]
+            cells.append(_mean_std(present(probes, key), digits))
+        cpu = [seconds / 60 for seconds in present(runs, "cpu_seconds")]
         cells.append(_mean_std(cpu, 0))
         body.append(cells)
     headers = ["", "link", "change", "seeds", "final return", *[c[0] for c in CHAIN_COLUMNS], "CPU minutes"]
@@ -287,6 +285,6 @@ def tia_to_ours_table(name: str, result: dict) -> str:
         "No two neighbouring links have finished seeds yet."
         if found is None
         else f"The largest fall of the seed-mean return between neighbours: {code(found['link'], in_table=False)} "
-        f"({text(found['change'])}), {found['drop']:.1f} below {code(found['after'], in_table=False)}."
+        f"({text(found['change'])}), {number(found, 'drop'):.1f} below {code(found['after'], in_table=False)}."
     )
     return "\n".join([*lines, *_rows(headers, body), "", verdict, "", _measured(name, result)])

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
+from result_numbers import number, numbers, optional_number
 from table_format import measured, rows
 
 TOP_PHASES = 3
@@ -40,11 +41,13 @@ def run_profile_table(name: str, result: dict[str, Any]) -> str:
     body = []
     for agent, entry in result["agents"].items():
         current = entry["current"]
-        row = [f"`{agent}`", f"{current['cpu_seconds_per_env_step'] * 1e3:.1f}"]
+        row = [f"`{agent}`", f"{number(current, 'cpu_seconds_per_env_step') * 1e3:.1f}"]
         if baseline:
-            row += [f"{entry['baseline']['cpu_seconds_per_env_step'] * 1e3:.1f}", f"{entry['speedup']:.2f}x"]
-        shares = sorted(current["phase_shares"].items(), key=lambda item: -item[1])[:TOP_PHASES]
-        row += [f"{current['update_share']:.0%}", ", ".join(f"{phase} {share:.0%}" for phase, share in shares)]
+            at_baseline = number(entry["baseline"], "cpu_seconds_per_env_step")
+            row += [f"{at_baseline * 1e3:.1f}", f"{number(entry, 'speedup'):.2f}x"]
+        phases = current["phase_shares"]
+        shares = sorted(((phase, number(phases, phase)) for phase in phases), key=lambda item: -item[1])[:TOP_PHASES]
+        row += [f"{number(current, 'update_share'):.0%}", ", ".join(f"{phase} {share:.0%}" for phase, share in shares)]
         body.append(row)
     return "\n".join([*lines, *rows(headers, body), "", measured(name, result)])
 
@@ -53,9 +56,9 @@ def _cost_hours(runs: dict[str, Any]) -> tuple[float | None, int]:
     """The largest CPU-hours of a run so far, and the env steps it had then."""
     best: tuple[float | None, int] = (None, 0)
     for run in runs.values():
-        seconds = run.get("cpu_seconds")
+        seconds = optional_number(run, "cpu_seconds")
         if seconds is not None and (best[0] is None or seconds / 3600 > best[0]):
-            best = (seconds / 3600, run["env_steps"][-1])
+            best = (seconds / 3600, int(numbers(run, "env_steps")[-1]))
     return best
 
 
@@ -76,12 +79,14 @@ def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
             curve = data["curve"]
             hours, at = _cost_hours(data["runs"])
             cost = "–" if hours is None else f"{hours:.2f} at {at // 1000}k"
+            means, stds = numbers(curve, "mean"), numbers(curve, "std")
             for i, step in enumerate(curve["env_steps"]):
-                published, ratio = curve["published_mean"][i], curve["fraction_of_published"][i]
+                published = optional_number(curve["published_mean"], i)
+                ratio = optional_number(curve["fraction_of_published"], i)
                 met = "–" if ratio is None else ("met" if ratio >= fraction else "not met")
                 body.append([
                     f"`{entry['task']}`", f"`{agent}`", f"{step // 1000}k",
-                    f"{curve['mean'][i]:.1f} ± {curve['std'][i]:.1f} ({len(curve['seeds'])})",
+                    f"{means[i]:.1f} ± {stds[i]:.1f} ({len(curve['seeds'])})",
                     "–" if published is None else f"{published:.1f}", "–" if ratio is None else f"{ratio:.2f}x", met,
                     cost if i == len(curve["env_steps"]) - 1 else "",
                 ])  # fmt: skip

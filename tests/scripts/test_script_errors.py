@@ -12,31 +12,13 @@ from pathlib import Path
 
 import pytest
 from support.benchmarks import BENCHMARKS, load_benchmark, load_script
+from support.script_checks import one_line_error, results_copy
 
 ROOT = BENCHMARKS.parent
 RESULTS = ROOT / "benchmarks" / "results"
 
 
-def _one_line_error(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
-    """The captured stderr's error: one line (no traceback) holding every needle."""
-    err = capsys.readouterr().err.strip()
-    assert "Traceback" not in err, err
-    lines = [line for line in err.splitlines() if "error" in line]
-    assert len(lines) == 1, err
-    for needle in needles:
-        assert needle in lines[0], err
-    return lines[0]
-
-
 # -- scripts/doc_tables.py ------------------------------------------------------------------------
-
-
-def _results_copy(tmp_path: Path) -> Path:
-    folder = tmp_path / "results"
-    folder.mkdir()
-    for path in RESULTS.glob("*.json"):
-        (folder / path.name).write_bytes(path.read_bytes())
-    return folder
 
 
 HOSTILE = "python x.py\n| forged | row | here |\n<script>alert(1)</script> `tick` <img src=x onerror=alert(1)>"
@@ -44,7 +26,7 @@ HOSTILE = "python x.py\n| forged | row | here |\n<script>alert(1)</script> `tick
 
 def test_a_result_files_strings_reach_the_docs_escaped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     doc_tables = load_script("doc_tables")
-    folder = _results_copy(tmp_path)
+    folder = results_copy(tmp_path)
     monkeypatch.setattr(doc_tables, "RESULTS", folder)
     result = json.loads((folder / "env_speed.json").read_text())
     result["command"] = HOSTILE
@@ -70,7 +52,7 @@ def test_a_lone_surrogate_in_a_result_file_is_written_not_fatal(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     doc_tables = load_script("doc_tables")
-    folder = _results_copy(tmp_path)
+    folder = results_copy(tmp_path)
     monkeypatch.setattr(doc_tables, "RESULTS", folder)
     text = (folder / "cold_start.json").read_text()
     result = json.loads(text)
@@ -123,16 +105,16 @@ def test_doc_tables_check_on_a_bad_result_file_is_one_line_naming_the_file(
     kind: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     doc_tables = load_script("doc_tables")
-    folder = _results_copy(tmp_path)
+    folder = results_copy(tmp_path)
     monkeypatch.setattr(doc_tables, "RESULTS", folder)
     _malformed(folder, kind)
     assert doc_tables.main(["--check"]) == 2
-    _one_line_error(capsys, "env_speed.json")
+    one_line_error(capsys, "env_speed.json")
 
 
 def test_doc_tables_writes_no_doc_when_a_result_file_is_bad(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     doc_tables = load_script("doc_tables")
-    folder = _results_copy(tmp_path)
+    folder = results_copy(tmp_path)
     docs = tmp_path / "root"
     for file, _ in doc_tables.TABLES:
         (docs / file).parent.mkdir(parents=True, exist_ok=True)
@@ -199,14 +181,14 @@ def test_disentanglement_refuses_a_bad_count_before_training(
     with pytest.raises(SystemExit) as exit_info:
         no_training.main([*DOT, *argv])
     assert exit_info.value.code == 2 and not no_training.scheduled
-    _one_line_error(capsys, needle)
+    one_line_error(capsys, needle)
 
 
 def test_disentanglement_refuses_a_preset_an_agent_lacks_before_training(
     no_training, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert no_training.main([*DOT, "--preset", "nope"]) == 2 and not no_training.scheduled
-    _one_line_error(capsys, "--preset 'nope'", "cpu")
+    one_line_error(capsys, "--preset 'nope'", "cpu")
 
 
 def test_disentanglement_trains_every_agent_with_the_preset_given(no_training, tmp_path: Path) -> None:
@@ -223,7 +205,7 @@ def test_disentanglement_refuses_a_module_env_id_before_importing_it(
     argv = [*DOT, "--out", str(tmp_path / "runs")]
     argv[1] = "planted_env_module:Anything-v0"
     assert no_training.main(argv) == 2
-    _one_line_error(capsys, "planted_env_module", "--allow-env-imports")
+    one_line_error(capsys, "planted_env_module", "--allow-env-imports")
     assert not marker.exists() and "planted_env_module" not in sys.modules
     assert not no_training.scheduled and not (tmp_path / "runs").exists()
 
@@ -233,7 +215,7 @@ def test_disentanglement_results_stay_in_the_results_folder(
     name: str, tmp_path: Path, no_training, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert no_training.main([*DOT, "--out", str(tmp_path / "runs"), "--results", name]) == 2
-    _one_line_error(capsys, "--results")
+    one_line_error(capsys, "--results")
     assert not no_training.scheduled
 
 
@@ -279,7 +261,7 @@ def test_disentanglement_refuses_agents_it_cannot_run_as_asked(
     argv: list[str], needle: str, no_training, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert no_training.main([*DOT, *argv]) == 2
-    _one_line_error(capsys, needle)
+    one_line_error(capsys, needle)
     assert not no_training.scheduled
 
 
@@ -288,7 +270,7 @@ def test_disentanglement_refuses_an_out_that_is_a_file(
 ) -> None:
     (tmp_path / "file").write_text("kept")
     assert no_training.main([*DOT, "--out", str(tmp_path / "file")]) == 2
-    _one_line_error(capsys, "--out")
+    one_line_error(capsys, "--out")
     assert (tmp_path / "file").read_text() == "kept"
 
 
