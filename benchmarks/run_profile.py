@@ -28,6 +28,10 @@ With ``--baseline``, a ``git worktree`` of that commit is made in a temporary fo
 baseline run imports the packages from it (``PYTHONPATH``); runs alternate baseline, current,
 baseline, ... so both see the same load on a shared machine, and the ratio is baseline CPU
 seconds per env step over current. ``--results NAME`` writes ``benchmarks/results/NAME.json``.
+
+The flags are checked before any run (``leaderboard.cli_checks``, as ``noisy-eval``): the result
+name, the agents, the env ID and the baseline commit. A run whose ``noisy-eval`` fails stops the
+profile with a one-line error: a failed run is no measurement.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 WORLD_MODEL_AGENTS = (
     "ours",
     "ours-symmetric",
@@ -194,6 +199,8 @@ def child(spec: dict[str, Any]) -> dict[str, Any]:
             "--env-kwarg", "render_quality=fast", "--workers", "1", "--eval-workers", "1", "--no-progress",
             "--seeds", "1", "--out", out,
         ]  # fmt: skip
+        if spec.get("allow_env_imports") is True:
+            argv.append("--allow-env-imports")
         code = noisy_eval(argv)
     cpu = time.process_time() - cpu_start
     phases = {phase: clock.seconds.get(phase, 0.0) for phase in PHASES[:-1]}
@@ -202,29 +209,49 @@ def child(spec: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_child(spec: dict[str, Any], tree: Path | None) -> dict[str, Any]:
-    """``child(spec)`` in a fresh process, importing the packages from ``tree`` (None: this checkout)."""
+    """``child(spec)`` in a fresh process, importing the packages from ``tree`` (None: this checkout);
+    RuntimeError naming the run and its error when it fails."""
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     if tree is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(tree), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     command = [sys.executable, str(Path(__file__).resolve()), "--child", json.dumps(spec)]
     out = subprocess.run(command, env=env, capture_output=True, text=True, cwd=tree or ROOT)
     lines = [line for line in out.stdout.splitlines() if line.startswith("{")]
+    where = tree or "this checkout"
     if out.returncode != 0 or not lines:
-        raise SystemExit(
-            f"run_profile: a {spec['agent']} run failed ({tree or 'this checkout'}):\n{out.stderr[-3000:]}"
+        raise RuntimeError(
+            f"a {spec['agent']} run failed ({where}, exit status {out.returncode}): {first_error(out.stderr)}"
         )
     result = json.loads(lines[-1])
     # The baseline's child must have imported the baseline's code, not this checkout's.
     if tree is not None and not result.get("agents_file", "").startswith(str(tree)):
-        raise SystemExit(f"run_profile: the baseline run imported {result.get('agents_file')}, not {tree}")
+        raise RuntimeError(f"the baseline run imported {result.get('agents_file')}, not {tree}")
     return result
+
+
+def first_error(stderr: str) -> str:
+    """The first ``prog: error: ...`` line of a child's stderr (noisy-eval's own, before the
+    child's), else its last line: what went wrong, without the log before it."""
+    lines = [line.strip() for line in stderr.splitlines() if line.strip()]
+    return next((line for line in lines if ": error: " in line), lines[-1] if lines else "no error output")
+
+
+def check_commit(commit: str) -> str:
+    """``commit`` resolved by git (ValueError naming ``--baseline`` when git cannot resolve it)."""
+    out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet", "--end-of-options",
+                          f"{commit}^{{commit}}"], capture_output=True, text=True)  # fmt: skip
+    if out.returncode != 0 or not out.stdout.strip():
+        raise ValueError(f"--baseline {commit!r}: git cannot resolve it to a commit of {ROOT}")
+    return out.stdout.strip()
 
 
 def baseline_tree(commit: str, into: Path) -> Path:
     """A detached ``git worktree`` of ``commit`` under ``into``."""
     tree = into / "baseline"
-    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), commit], check=True,
-                   capture_output=True)  # fmt: skip
+    out = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), commit],
+                         capture_output=True, text=True)  # fmt: skip
+    if out.returncode != 0:
+        raise RuntimeError(f"--baseline {commit}: git worktree add failed: {first_error(out.stderr)}")
     return tree
 
 
@@ -244,71 +271,158 @@ def summarise(runs: list[dict[str, Any]], steps: int) -> dict[str, Any]:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    from leaderboard.cli_checks import integer
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     parser.add_argument("--agents", default=",".join(WORLD_MODEL_AGENTS))
     parser.add_argument("--env", default="NoisyDMC/CheetahRun-diverse-v0")
     parser.add_argument("--preset", default="debug")
-    parser.add_argument("--steps", type=int, default=3000, help="env steps of each run")
-    parser.add_argument("--eval-every", type=int, default=1500)
-    parser.add_argument("--eval-episodes", type=int, default=2)
-    parser.add_argument("--probe-episodes", type=int, default=0)
-    parser.add_argument("--repeats", type=int, default=1, help="runs of each agent (and of the baseline)")
+    parser.add_argument("--steps", type=integer("--steps", 1), default=3000, help="env steps of each run")
+    parser.add_argument("--eval-every", type=integer("--eval-every", 1), default=1500)
+    parser.add_argument("--eval-episodes", type=integer("--eval-episodes", 1), default=2)
+    parser.add_argument("--probe-episodes", type=integer("--probe-episodes", 0), default=0, help="0: no probe")
+    parser.add_argument(
+        "--repeats", type=integer("--repeats", 1), default=1, help="runs of each agent (and of the baseline)"
+    )
     parser.add_argument("--baseline", metavar="COMMIT", help="also run this commit's code, interleaved")
     parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
-    parser.add_argument("--child", help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
-    if args.child:
-        result = child(_child_spec(parser, args.child))
-        import agents
+    parser.add_argument(
+        "--allow-env-imports",
+        action="store_true",
+        help="accept env IDs of Gymnasium's module:Name form, which import (run) the module first (as noisy-eval)",
+    )
+    return parser.parse_args(argv)
 
-        result["agents_file"] = str(Path(agents.__file__).resolve())
-        print(json.dumps(result))
-        return 0
-    for name, value in (("--steps", args.steps), ("--eval-every", args.eval_every), ("--repeats", args.repeats)):
-        if value <= 0:
-            parser.error(f"{name} must be positive (got {value})")
-    agents = [name for name in args.agents.split(",") if name]
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if _child_flag(argv) is not None:  # '' too: a spec to check, never "no --child"
+        return run_as_child(argv)
+    from leaderboard.cli_checks import run_cli
+
+    return run_cli("run_profile.py", _main, argv)
+
+
+def _child_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="run_profile.py", allow_abbrev=False, description="one profiled run")
+    parser.add_argument("--child", required=True, help="the JSON run spec this script passes itself")
+    return parser
+
+
+def _child_flag(argv: list[str]) -> str | None:
+    """The ``--child`` spec if ``argv`` gives one (None: this is the parent)."""
+    detector = argparse.ArgumentParser(prog="run_profile.py", add_help=False, allow_abbrev=False)
+    detector.add_argument("--child")
+    return detector.parse_known_args(argv)[0].child
+
+
+def _main(argv: list[str]) -> int:
+    from leaderboard.cli_checks import result_path
+
+    args = parse_args(argv)
+    path = None
+    if args.results:
+        from results import RESULTS
+
+        path = result_path(RESULTS, args.results)
+    agents = check_agents(args.agents)
+    check_env(args.env, args.allow_env_imports)
+    if args.probe_episodes == 1:
+        raise ValueError("--probe-episodes takes 0 (no probe) or 2 at least (the probe holds episodes out)")
+    commit = check_commit(args.baseline) if args.baseline else None
+    base = dict(env=args.env, preset=args.preset, steps=args.steps, eval_every=args.eval_every,
+                eval_episodes=args.eval_episodes, probe_episodes=args.probe_episodes,
+                allow_env_imports=args.allow_env_imports)  # fmt: skip
+    results = profile(agents, base, args.repeats, commit)
+    if path is not None:
+        from results import write_result
+
+        setup = dict(base, repeats=args.repeats, baseline=args.baseline, torch_threads=1)
+        setup.pop("allow_env_imports")
+        write_result(args.results, {"setup": setup, "agents": results})
+    return 0
+
+
+def run_as_child(argv: list[str]) -> int:
+    """``--child``: one profiled run; its JSON on stdout, or exit status 1 when its noisy-eval
+    failed (the parent then stops: a failed run is no measurement). It imports nothing of
+    ``leaderboard`` but the harness: a baseline commit's packages, first on its path, may predate
+    ``leaderboard.cli_checks``."""
+    parser = _child_parser()
+    result = child(_child_spec(parser, parser.parse_args(argv).child))
+    if result["exit_code"] != 0:
+        print(f"run_profile.py: error: noisy-eval exited with status {result['exit_code']}", file=sys.stderr)
+        return 1
+    import agents
+
+    result["agents_file"] = str(Path(agents.__file__).resolve())
+    print(json.dumps(result))
+    return 0
+
+
+def check_agents(text: str) -> list[str]:
+    """``--agents`` as names of world-model agents, at least one (ValueError naming the flag)."""
+    agents = list(dict.fromkeys(name.strip() for name in text.split(",") if name.strip()))
+    if not agents:
+        raise ValueError(f"--agents names no agent; choose from {', '.join(WORLD_MODEL_AGENTS)}")
     unknown = sorted(set(agents) - set(WORLD_MODEL_AGENTS))
     if unknown:
-        parser.error(f"--agents: {', '.join(unknown)} not among the world-model agents {', '.join(WORLD_MODEL_AGENTS)}")
-    base = dict(env=args.env, preset=args.preset, steps=args.steps, eval_every=args.eval_every,
-                eval_episodes=args.eval_episodes, probe_episodes=args.probe_episodes)  # fmt: skip
+        raise ValueError(
+            f"--agents: {', '.join(unknown)} not among the world-model agents {', '.join(WORLD_MODEL_AGENTS)}"
+        )
+    return agents
+
+
+def check_env(env_id: str, allow_imports: bool) -> None:
+    """``--env`` as ``noisy-eval`` checks it, before any run (a module:Name ID only when allowed)."""
+    from leaderboard.cli_checks import check_env_imports
+    from leaderboard.harness.factory import check_env_kwargs
+    from leaderboard.harness.protocol import check_env_id
+
+    check_env_imports([env_id], allow_imports)  # before check_env_id, which would import the module
+    check_env_id(env_id)
+    try:  # each run passes NoisyDMC's fast visuals: an env without them fails every run
+        check_env_kwargs(env_id, "train", None, {"render_quality": "fast"})
+    except ValueError as error:
+        raise ValueError(f"--env {env_id}: the profile renders NoisyDMC's fast visuals (render_quality=fast), "
+                         f"which this env lacks ({error})") from None  # fmt: skip
+
+
+def profile(agents: list[str], base: dict[str, Any], repeats: int, commit: str | None) -> dict[str, Any]:
+    """Each agent's runs (interleaved with the baseline commit's, if any), summarised and printed."""
     results: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as scratch:
-        tree = baseline_tree(args.baseline, Path(scratch)) if args.baseline else None
+        tree = baseline_tree(commit, Path(scratch)) if commit else None
         try:
             for name in agents:
-                spec = dict(base, agent=name)
-                current, baseline = [], []
-                for _ in range(args.repeats):
-                    if tree is not None:
-                        baseline.append(run_child(spec, tree))
-                    current.append(run_child(spec, None))
-                entry = {"current": summarise(current, args.steps)}
-                line = f"{name:15s} {entry['current']['cpu_seconds_per_env_step'] * 1e3:8.1f} CPU ms/env step"
-                line += f"  updates {entry['current']['update_share']:.0%}"
-                if baseline:
-                    entry["baseline"] = summarise(baseline, args.steps)
-                    entry["speedup"] = (
-                        entry["baseline"]["cpu_seconds_per_env_step"] / entry["current"]["cpu_seconds_per_env_step"]
-                    )
-                    line += f"  baseline {entry['baseline']['cpu_seconds_per_env_step'] * 1e3:8.1f}"
-                    line += f"  speedup {entry['speedup']:.2f}x"
-                print(line, flush=True)
-                shares = entry["current"]["phase_shares"]
-                print("    " + ", ".join(f"{phase} {shares[phase]:.0%}" for phase in PHASES), flush=True)
-                results[name] = entry
+                results[name] = profile_agent(dict(base, agent=name), repeats, tree)
         finally:
             if tree is not None:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
                                capture_output=True)  # fmt: skip
-    if args.results:
-        from results import write_result
+    return results
 
-        write_result(args.results, {"setup": dict(base, repeats=args.repeats, baseline=args.baseline,
-                                                  torch_threads=1), "agents": results})  # fmt: skip
-    return 0
+
+def profile_agent(spec: dict[str, Any], repeats: int, tree: Path | None) -> dict[str, Any]:
+    """One agent's entry: its runs' summary (and the baseline's, and the speedup), printed."""
+    current, baseline = [], []
+    for _ in range(repeats):
+        if tree is not None:
+            baseline.append(run_child(spec, tree))
+        current.append(run_child(spec, None))
+    entry = {"current": summarise(current, spec["steps"])}
+    line = f"{spec['agent']:15s} {entry['current']['cpu_seconds_per_env_step'] * 1e3:8.1f} CPU ms/env step"
+    line += f"  updates {entry['current']['update_share']:.0%}"
+    if baseline:
+        entry["baseline"] = summarise(baseline, spec["steps"])
+        entry["speedup"] = entry["baseline"]["cpu_seconds_per_env_step"] / entry["current"]["cpu_seconds_per_env_step"]
+        line += f"  baseline {entry['baseline']['cpu_seconds_per_env_step'] * 1e3:8.1f}"
+        line += f"  speedup {entry['speedup']:.2f}x"
+    print(line, flush=True)
+    shares = entry["current"]["phase_shares"]
+    print("    " + ", ".join(f"{phase} {shares[phase]:.0%}" for phase in PHASES), flush=True)
+    return entry
 
 
 if __name__ == "__main__":
