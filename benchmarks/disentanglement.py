@@ -21,7 +21,10 @@ Each env family gets its defaults unless ``--env-kwarg`` sets them: the syntheti
 distractors, NoisyDMC the fast visuals (``render_quality=fast``, recorded in each run's config).
 With ``--resume`` every run continues from its last checkpoint (one per evaluation, so
 ``--eval-every`` below ``--steps`` is what makes a long set resumable in pieces) and finished runs
-are only read back.
+are only read back. The report counts a run only when its config records the flags' run (env
+keywords, budget, preset) and it finished at their budget (``set_runs``): a run of another setup
+in ``--out`` is left out with a warning naming it and the difference, never reported under the
+flags' label; probe values that are no numbers are left out the same way.
 
 Each worker uses one intra-op thread (two threads per process thrash on a shared 2-core machine).
 """
@@ -54,8 +57,11 @@ from leaderboard.cli_checks import (
 from leaderboard.harness.against_random import specs_against_random
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
-from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.harness.workers import RunResult, RunSpec, run_all
 from leaderboard.rundir import RunDir, env_slug
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from set_runs import FinishedRun, read_finished, recorded_config_problem
 
 # Each env family's defaults (``--env-kwarg`` overrides them).
 FAMILY_KWARGS: dict[str, dict[str, str]] = {
@@ -148,13 +154,12 @@ def summarise(probes: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, li
     return out
 
 
-def final_returns(specs: list[RunSpec], results: list) -> dict[str, list[float]]:
+def final_returns(pairs: list, finished: dict[str, FinishedRun]) -> dict[str, list[float]]:
     """agent -> the final evaluation's mean return of each finished seed."""
     out: dict[str, list[float]] = {}
-    for spec, result in zip(specs, results, strict=True):
-        rows = RunDir(spec.run_dir).read_evals()[0] if result.state == "done" else []
-        if rows:
-            out.setdefault(spec.agent, []).append(float(rows[-1]["mean"]))
+    for spec, _ in pairs:
+        if spec.run_dir in finished:
+            out.setdefault(spec.agent, []).append(finished[spec.run_dir].final)
     return out
 
 
@@ -258,7 +263,6 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Pat
         check_output_folder(args.figures, "--figures")
     if args.results is None:
         return agents, envs, None
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from results import RESULTS
 
     return agents, envs, result_path(RESULTS, args.results)
@@ -275,62 +279,22 @@ def _main(argv: list[str]) -> int:
     # --agents, it is that run, not a second one.
     trained = [agent for agent in agents if agent != "random"]
     out = args.out or Path(tempfile.mkdtemp(prefix="disentanglement-"))
-    protocol = Protocol(
-        name="disentanglement",
-        total_steps=args.steps,
-        eval_every=args.eval_every or args.steps,
-        eval_episodes=args.eval_episodes,
-        episode_steps=None,
-        seeds=len(args.seeds),
-        agent_preset=args.preset,
-        probe_episodes=args.probe_episodes,
-    )
-    specs = []
-    for env_id in envs:
-        given = {**FAMILY_KWARGS.get(env_id.split("/")[0], {}), **dict(args.env_kwarg)}
-        env_kwargs = tuple((k, parse_value(v)) for k, v in given.items())
-        # Beside the random policy on the same episodes: the learning check.
-        specs += specs_against_random(env_id, trained, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
-    if args.without_random:
-        specs = [spec for spec in specs if spec.agent != "random"]
-    if args.resume:
-        specs = [dataclasses.replace(spec, resume=True, force=False) for spec in specs]
-    # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
-    specs.sort(key=lambda spec: spec.seed)
-    if args.reprobe or args.probe_missing:
-        from agents.probe import lacks_reconstruction_numbers, probe_episode_count
-        from leaderboard.harness.workers import RunResult
-        from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
-
-        results = []
-        for spec in specs:
-            run = RunDir(spec.run_dir)
-            pointer = run.read_checkpoint() if run.config_path.exists() else None
-            # A finished run kept without its checkpoints (a committed set) is reported as it is.
-            checkpointed = pointer is not None and int(pointer["env_step"]) >= args.steps
-            done = checkpointed or run.finished(None, args.steps, 0)
-            probe = run.read_probe() if done else None
-            if checkpointed and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
-                probe_run_dir(run, probe_episode_count(args.probe_episodes))
-            elif checkpointed and lacks_reconstruction_numbers(probe):
-                add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
-            results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
-    else:
-        results = run_all(specs, workers=args.workers)
+    specs = build_specs(args, envs, trained, out)
+    results = read_back(args, specs) if args.reprobe or args.probe_missing else run_all(specs, workers=args.workers)
     failed = [r for r in results if r.state != "done"]
     for r in failed:
-        print(f"{r.env_id} {r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
+        log = f" (log {r.log_path})" if r.log_path else ""
+        print(f"{r.env_id} {r.agent} seed {r.seed}: {r.state}: {r.error}{log}", file=sys.stderr)
     reports = {}
     for env_id in envs:
         pairs = [(spec, result) for spec, result in zip(specs, results, strict=True) if spec.env_id == env_id]
         reports[env_id] = report_env(args, env_id, trained, pairs, out)
     if args.results:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
         from results import write_result
 
-        settings = {"steps": args.steps, "eval_every": protocol.eval_every, "eval_episodes": args.eval_episodes,
-                    "probe_episodes": args.probe_episodes, "seeds": args.seeds, "agent_preset": args.preset,
-                    "overrides": [f"{k}={v}" for k, v in args.overrides]}  # fmt: skip
+        settings = {"steps": args.steps, "eval_every": specs[0].protocol.eval_every,
+                    "eval_episodes": args.eval_episodes, "probe_episodes": args.probe_episodes, "seeds": args.seeds,
+                    "agent_preset": args.preset, "overrides": [f"{k}={v}" for k, v in args.overrides]}  # fmt: skip
         print(f"wrote {write_result(args.results, {'settings': settings, 'envs': reports})}", file=sys.stderr)
     if args.figures:
         for path in draw_learning_curves(reports, args.figures):
@@ -353,10 +317,61 @@ def _main(argv: list[str]) -> int:
     return 1 if failed else 0
 
 
+def build_specs(args: argparse.Namespace, envs: list[str], trained: list[str], out: Path) -> list[RunSpec]:
+    """Every run of the set: each env's agents beside the random policy, seed by seed."""
+    protocol = Protocol(
+        name="disentanglement",
+        total_steps=args.steps,
+        eval_every=args.eval_every or args.steps,
+        eval_episodes=args.eval_episodes,
+        episode_steps=None,
+        seeds=len(args.seeds),
+        agent_preset=args.preset,
+        probe_episodes=args.probe_episodes,
+    )
+    specs = []
+    for env_id in envs:
+        given = {**FAMILY_KWARGS.get(env_id.split("/")[0], {}), **dict(args.env_kwarg)}
+        env_kwargs = tuple((k, parse_value(v)) for k, v in given.items())
+        # Beside the random policy on the same episodes: the learning check.
+        specs += specs_against_random(env_id, trained, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
+    if args.without_random:
+        specs = [spec for spec in specs if spec.agent != "random"]
+    if args.resume:
+        specs = [dataclasses.replace(spec, resume=True, force=False) for spec in specs]
+    # Seed by seed: an interrupted set has every agent of the first seeds, not all seeds of a few.
+    return sorted(specs, key=lambda spec: spec.seed)
+
+
+def read_back(args: argparse.Namespace, specs: list[RunSpec]) -> list[RunResult]:
+    """``--reprobe`` / ``--probe-missing``: each finished run of ``specs`` (probed again where
+    asked); a run of another config than the flags ask is left out, never probed or counted."""
+    from agents.probe import lacks_reconstruction_numbers, probe_episode_count
+    from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
+
+    results = []
+    for spec in specs:
+        run = RunDir(spec.run_dir)
+        other = recorded_config_problem(run, spec)
+        if other:
+            results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "left out", error=other))
+            continue
+        pointer = run.read_checkpoint() if run.config_path.exists() else None
+        # A finished run kept without its checkpoints (a committed set) is reported as it is.
+        checkpointed = pointer is not None and int(pointer["env_step"]) >= args.steps
+        done = checkpointed or run.finished(None, args.steps, 0)
+        probe = run.read_probe() if done else None
+        if checkpointed and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
+            probe_run_dir(run, probe_episode_count(args.probe_episodes))
+        elif checkpointed and lacks_reconstruction_numbers(probe):
+            add_reconstruction_numbers(run)  # numbers added since: the probe itself stands
+        results.append(RunResult(spec.env_id, spec.agent, spec.seed, spec.run_dir, "done" if done else "missing"))
+    return results
+
+
 def draw_learning_curves(reports: dict[str, Any], folder: Path) -> list[Path]:
     """``learning_<Task>.png`` per env: each agent's return against env steps over its finished
     seeds (mean, band from min to max) beside DreamerV3's published noiseless curve, dashed."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from dmc_learning import agent_curve, draw, published_entry
 
     from leaderboard import published
@@ -412,18 +427,49 @@ def pixel_reference(out: Path, env_id: str, env_kwargs: dict, episodes: int) -> 
     return reference
 
 
+def read_finished_runs(pairs: list) -> dict[str, FinishedRun]:
+    """run_dir -> each done run of ``pairs`` read back through the checks of ``set_runs`` (a
+    damaged one is left out, each problem printed as a warning naming its file)."""
+    finished = {}
+    for spec, result in pairs:
+        if result.state != "done":
+            continue
+        run, problems = read_finished(spec, numbers=("elapsed_seconds", "cpu_seconds"), need_done=False)
+        for problem in problems:
+            print(f"warning: {problem}", file=sys.stderr)
+        if run is not None:
+            finished[spec.run_dir] = run
+    return finished
+
+
+def run_entry(spec: RunSpec, state: str, finished: FinishedRun | None) -> dict[str, Any]:
+    """What the result file records of one run (a done run left out by the checks: "left out")."""
+    if finished is None:
+        state = "left out" if state == "done" else state
+        return {"agent": spec.agent, "seed": spec.seed, "state": state, "final_return": None, "curve": [],
+                "returns": None, "train_and_eval_seconds": None, "cpu_seconds": None, "probe": {}}  # fmt: skip
+    return {
+        "agent": spec.agent, "seed": spec.seed, "state": state, "final_return": finished.final,
+        "curve": finished.curve, "returns": finished.returns,
+        "train_and_eval_seconds": finished.numbers["elapsed_seconds"], "cpu_seconds": finished.numbers["cpu_seconds"],
+        "probe": {k: v for k, v in (finished.probe or {}).items() if not k.startswith("dims_")},
+    }  # fmt: skip
+
+
 def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: list, out: Path) -> dict:
     """One env's table: the probes and final returns of its finished runs, and the diagnostics."""
+    finished = read_finished_runs(pairs)
     probes: dict[str, list[dict]] = {agent: [] for agent in agents}
-    for spec, result in pairs:
-        probe = RunDir(spec.run_dir).read_probe() if result.state == "done" and spec.agent in probes else None
-        if probe and probe.get("supported"):
+    for spec, _ in pairs:
+        probe = finished[spec.run_dir].probe if spec.run_dir in finished else None
+        if spec.agent in probes and probe and probe.get("supported") is True:
             probes[spec.agent].append(probe)
     diagnostics = {}
     if args.diagnose:
-        for spec, result in pairs:
-            if result.state == "done" and spec.agent.startswith("ours"):
+        for spec, _ in pairs:
+            if spec.run_dir in finished and spec.agent.startswith("ours"):
                 diagnostics[f"{spec.agent} seed {spec.seed}"] = diagnose(RunDir(spec.run_dir))
+    # Every run counted records these keywords and this budget (set_runs): the label is theirs.
     env_kwargs = dict(pairs[0][0].env_kwargs) if pairs else {}
     kwargs = ", ".join(f"{k}={v}" for k, v in env_kwargs.items())
     title = (
@@ -431,34 +477,16 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
         + (f", --set {' '.join(f'{k}={v}' for k, v in args.overrides)}" if args.overrides else "")
         + f"; runs in {out}"
     )
-    specs, results = [spec for spec, _ in pairs], [result for _, result in pairs]
-    any_done = any(result.state == "done" for result in results)
-    runs = []
-    for spec, result in pairs:
-        run = RunDir(spec.run_dir)
-        rows = run.read_evals()[0] if result.state == "done" else []
-        probe = run.read_probe() if result.state == "done" else None
-        runs.append(
-            {
-                "agent": spec.agent, "seed": spec.seed, "state": result.state,
-                "final_return": float(rows[-1]["mean"]) if rows else None,
-                "curve": [[int(row["env_step"]), float(row["mean"])] for row in rows],
-                "returns": rows[-1]["returns"] if rows else None,
-                "train_and_eval_seconds": float(rows[-1]["elapsed_seconds"]) if rows else None,
-                "cpu_seconds": rows[-1].get("cpu_seconds") if rows else None,
-                "probe": {k: v for k, v in (probe or {}).items() if not k.startswith("dims_")},
-            }
-        )  # fmt: skip
     return {
         "title": title,
         "env_kwargs": env_kwargs,
-        "runs": runs,
+        "runs": [run_entry(spec, result.state, finished.get(spec.run_dir)) for spec, result in pairs],
         "summary": summarise(probes),
         "per_seed": probes,
-        "returns": final_returns(specs, results),
+        "returns": final_returns(pairs, finished),
         "diagnostics": diagnostics,
         # Once a run is in: the fits from the frame itself, beside the latents' (what they could reach).
-        "pixel_reference": pixel_reference(out, env_id, env_kwargs, args.probe_episodes) if any_done else {},
+        "pixel_reference": pixel_reference(out, env_id, env_kwargs, args.probe_episodes) if finished else {},
     }
 
 

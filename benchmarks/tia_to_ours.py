@@ -4,7 +4,8 @@ Trains ``tia`` and every link of ``agents.tia_to_ours.chain`` (``ours`` with TIA
 taken off per link, the last ``ours`` itself) on one env through the harness, then reports per
 link the final return (mean and std over seeds, each seed's), the probe (state and noise from s
 and z, linear and non-linear), the reconstruction numbers and the CPU cost, and names the break:
-the link whose seed-mean final return falls furthest below the link before it.
+the link whose seed-mean final return falls furthest below the link before it (none where no
+link's return falls: a rise breaks nothing).
 
     python benchmarks/tia_to_ours.py --out benchmarks/run_sets/tia-to-ours-10k --resume   # again after a kill
     python benchmarks/tia_to_ours.py --out benchmarks/run_sets/tia-to-ours-10k --report-only --results tia_to_ours_10k
@@ -13,7 +14,9 @@ the link whose seed-mean final return falls furthest below the link before it.
 Defaults: ``NoisyDMC/CheetahRun-diverse-v0`` (its family's env keywords as in
 ``benchmarks/disentanglement.py``: NoisyDMC's fast visuals), the ``cpu`` preset, 10k env steps,
 seeds 0-2, an evaluation of 10 test episodes every 5k env steps, probes on 30 test episodes. A
-finished run is only read back (also without its checkpoints: a set kept in git).
+finished run is only read back (also without its checkpoints: a set kept in git). The report counts
+a run only when its config records these flags' run and it finished at their budget (``set_runs``):
+others are left out with a warning naming the file and why.
 """
 
 from __future__ import annotations
@@ -31,14 +34,15 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned worker
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from agents.tia_to_ours import Link, chain
-from leaderboard.cli_checks import check_output_folder, integer, result_path, run_cli, seeds
+from leaderboard.cli_checks import check_env_imports, check_output_folder, integer, result_path, run_cli, seeds
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
-from leaderboard.rundir import RunDir, env_slug
+from leaderboard.rundir import env_slug
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from disentanglement import COLUMNS, FAMILY_KWARGS, PROBES
+from set_runs import FinishedRun, read_finished
 
 TIA = Link("tia", "TIA itself (its own agent)", {})
 RECONSTRUCTION = ("recon_mse_observation", "recon_mask_iou", "recon_mse_agent_from_state_image",
@@ -61,6 +65,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true", help="continue the runs under --out")
     p.add_argument("--report-only", action="store_true", help="train nothing: report the finished runs")
     p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    p.add_argument(
+        "--allow-env-imports",
+        action="store_true",
+        help="accept env IDs of Gymnasium's module:Name form, which import (run) the module first (as noisy-eval)",
+    )
     return p.parse_args(argv)
 
 
@@ -101,64 +110,91 @@ def build_specs(args: argparse.Namespace, links: list[Link]) -> list[RunSpec]:
     ]
 
 
-def run_summary(run: RunDir) -> dict[str, Any] | None:
-    """A finished run's final return, probe and cost (None: not finished)."""
-    status = run.read_status() if run.status_path.exists() else {}
-    if status.get("state") != "done":
-        return None
-    rows, _ = run.read_evals()
-    if not rows:
-        return None
-    probe = run.read_probe() or {}
+def specs_by_run(args: argparse.Namespace, links: list[Link]) -> dict[tuple[str, int], RunSpec]:
+    """(link name, seed) -> the spec of that run (``build_specs``' runs, keyed)."""
+    keys = [(link.name, seed) for seed in args.seeds for link in links]  # build_specs' order
+    return dict(zip(keys, build_specs(args, links), strict=True))
+
+
+def run_summary(finished: FinishedRun) -> dict[str, Any]:
+    """A finished run's final return, curve, probe and cost, as the result file records them."""
     return {
-        "final_return": float(rows[-1]["mean"]),
-        "curve": [[int(row["env_step"]), float(row["mean"])] for row in rows],
-        "cpu_seconds": rows[-1].get("cpu_seconds"),
-        "probe": {k: v for k, v in probe.items() if not k.startswith("dims_")},
+        "final_return": finished.final,
+        "curve": finished.curve,
+        "cpu_seconds": finished.numbers.get("cpu_seconds"),
+        "probe": {k: v for k, v in (finished.probe or {}).items() if not k.startswith("dims_")},
     }
+
+
+def finished_seeds(specs: dict[tuple[str, int], RunSpec], link: Link, seeds: list[int]) -> dict[str, Any]:
+    """seed -> summary of each of ``link``'s runs finished at the budget; the others' problems
+    printed as warnings."""
+    per_seed = {}
+    for seed in seeds:
+        finished, problems = read_finished(specs[link.name, seed], numbers=("cpu_seconds",))
+        for problem in problems:
+            print(f"warning: {problem}", file=sys.stderr)
+        if finished is not None:
+            per_seed[str(seed)] = run_summary(finished)
+    return per_seed
+
+
+def probe_means(per_seed: dict[str, Any]) -> dict[str, float]:
+    """Each probe column and reconstruction number averaged over the seeds that have it."""
+    means: dict[str, float] = {}
+    keys = {f"{kind} {column}": prefix + column for kind, prefix in PROBES.items() for column in COLUMNS}
+    for name, key in {**keys, **{key: key for key in RECONSTRUCTION}}.items():
+        values = [s["probe"][key] for s in per_seed.values() if s["probe"].get(key) is not None]
+        if values:
+            means[name] = float(np.mean(values))
+    return means
 
 
 def report(args: argparse.Namespace, links: list[Link]) -> dict[str, Any]:
     """Per link: its change, each seed's summary, and means over the finished seeds; the break."""
+    specs = specs_by_run(args, links)
     table: dict[str, Any] = {}
     for link in links:
-        per_seed = {}
-        for seed in args.seeds:
-            summary = run_summary(RunDir(args.out / env_slug(args.env) / link.name / f"seed_{seed}"))
-            if summary is not None:
-                per_seed[str(seed)] = summary
+        per_seed = finished_seeds(specs, link, args.seeds)
         returns = np.array([s["final_return"] for s in per_seed.values()], dtype=float)
-        means: dict[str, float] = {}
-        for kind, prefix in PROBES.items():
-            for column in COLUMNS:
-                values = [s["probe"][prefix + column] for s in per_seed.values() if prefix + column in s["probe"]]
-                if values:
-                    means[f"{kind} {column}"] = float(np.mean(values))
-        for key in RECONSTRUCTION:
-            values = [s["probe"][key] for s in per_seed.values() if s["probe"].get(key) is not None]
-            if values:
-                means[key] = float(np.mean(values))
         table[link.name] = {
             "change": link.change, "overrides": link.overrides, "seeds": per_seed,
             "return_mean": float(returns.mean()) if returns.size else None,
-            "return_std": float(returns.std()) if returns.size else None, "means": means,
+            "return_std": float(returns.std()) if returns.size else None, "means": probe_means(per_seed),
         }  # fmt: skip
     return {"links": table, "break": find_break(table)}
 
 
-def find_break(table: dict[str, Any]) -> dict[str, Any] | None:
-    """The link whose seed-mean final return falls furthest below the link before it (both with
-    every seed finished); None while fewer than two neighbours are complete."""
-    names = list(table)
-    drops = []
-    for before, after in itertools.pairwise(names):
+def neighbour_falls(table: dict[str, Any]) -> list[tuple[float, str, str]]:
+    """(how far the seed-mean final return falls, link before, link after) for each pair of
+    neighbouring links that both have finished seeds (a rise falls by a negative amount)."""
+    falls = []
+    for before, after in itertools.pairwise(table):
         a, b = table[before]["return_mean"], table[after]["return_mean"]
         if a is not None and b is not None:
-            drops.append((a - b, before, after))
-    if not drops:
+            falls.append((a - b, before, after))
+    return falls
+
+
+def find_break(table: dict[str, Any]) -> dict[str, Any] | None:
+    """The link whose seed-mean final return falls furthest below the link before it (each over
+    its finished seeds); None while no two neighbours have finished seeds, and None where no link
+    falls below its predecessor (a rise breaks nothing)."""
+    falls = [fall for fall in neighbour_falls(table) if fall[0] > 0]
+    if not falls:
         return None
-    drop, before, after = max(drops)
+    drop, before, after = max(falls)
     return {"link": after, "after": before, "drop": drop, "change": table[after]["change"]}
+
+
+def verdict(result: dict[str, Any]) -> str:
+    """The report's last line: the break, that no link falls, or that nothing compares yet."""
+    found = result["break"]
+    if found is not None:
+        return f"break: {found['link']} ({found['change']}), {found['drop']:.1f} below {found['after']}"
+    if neighbour_falls(result["links"]):
+        return "break: none: no link's mean final return falls below the link before it"
+    return "break: none yet"
 
 
 def _pair(means: dict[str, float], a: str, b: str) -> str:
@@ -174,12 +210,7 @@ def render(result: dict[str, Any]) -> str:
         noises = _pair(means, "linear noise_from_s", "linear noise_from_z")
         mse = means.get("recon_mse_observation", float("nan"))
         lines.append(f"{name} | {entry['change']} | {seeds_text} | {states} | {noises} | {mse:.4f}")
-    found = result["break"]
-    lines.append(
-        "break: none yet"
-        if found is None
-        else f"break: {found['link']} ({found['change']}), {found['drop']:.1f} below {found['after']}"
-    )
+    lines.append(verdict(result))
     return "\n".join(lines)
 
 
@@ -189,16 +220,19 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     args = parse_args(argv)
-    check_env_id(args.env)
-    links = select_links(args.links, args.preset)
-    check_output_folder(args.out, "--out")
     path = None
     if args.results:
         from results import RESULTS
 
         path = result_path(RESULTS, args.results)
+    check_env_imports([args.env], args.allow_env_imports)  # before check_env_id, which would import the module
+    check_env_id(args.env)
+    links = select_links(args.links, args.preset)
+    check_output_folder(args.out, "--out")
     failed: list[RunResult] = []
-    if not args.report_only:
+    if args.report_only:
+        check_runs_exist(args, links)
+    else:
         results = run_all(build_specs(args, links), workers=args.workers)
         failed = [r for r in results if r.state != "done"]
         for r in failed:
@@ -206,14 +240,34 @@ def _main(argv: list[str]) -> int:
     result = report(args, links)
     print(render(result))
     if path is not None:
-        from results import write_result
-
-        settings = {
-            "env": args.env, "preset": args.preset, "steps": args.steps, "eval_every": args.eval_every,
-            "eval_episodes": args.eval_episodes, "probe_episodes": args.probe_episodes, "seeds": args.seeds,
-        }  # fmt: skip
-        print(f"wrote {write_result(args.results, {'settings': settings, **result})}", file=sys.stderr)
+        write(args, result)
     return 1 if failed else 0
+
+
+def check_runs_exist(args: argparse.Namespace, links: list[Link]) -> None:
+    """ValueError unless ``--out`` holds a run folder of the chain (a mistyped folder would
+    report every link as not run, and ``--results`` write that)."""
+    specs = specs_by_run(args, links).values()
+    if not any(Path(spec.run_dir, "config.json").exists() for spec in specs):
+        where = args.out / env_slug(args.env)
+        raise ValueError(
+            f"--out {args.out} holds no runs of the chain: no {where}/LINK/seed_N/config.json for links "
+            f"{', '.join(link.name for link in links)}, seeds {', '.join(map(str, args.seeds))}; nothing to report"
+        )
+
+
+def write(args: argparse.Namespace, result: dict[str, Any]) -> None:
+    """``--results``: the report's file, refused while no link has a finished run (it would
+    replace a file of results with one of none)."""
+    from results import write_result
+
+    if not any(entry["seeds"] for entry in result["links"].values()):
+        raise ValueError(f"no link has a run finished at {args.steps} env steps under {args.out}; nothing written")
+    settings = {
+        "env": args.env, "preset": args.preset, "steps": args.steps, "eval_every": args.eval_every,
+        "eval_episodes": args.eval_episodes, "probe_episodes": args.probe_episodes, "seeds": args.seeds,
+    }  # fmt: skip
+    print(f"wrote {write_result(args.results, {'settings': settings, **result})}", file=sys.stderr)
 
 
 if __name__ == "__main__":

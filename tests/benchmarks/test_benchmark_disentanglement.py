@@ -58,3 +58,89 @@ def test_a_finished_set_kept_without_checkpoints_is_reported_and_not_trained_aga
     assert sorted(path.name for path in figures.iterdir()) == ["learning_Dot-diverse-v0.png"]
     assert script.main([*argv, "--resume"]) == 0
     assert {run.root: run.evals_path.read_text() for run in runs} == before
+
+
+DOT = ["--env", "NoisySynthetic/Dot-diverse-v0", "--agents", "ours", "--seeds", "1", "--steps", "100", "--eval-every",
+       "50", "--probe-episodes", "2", "--without-random", "--probe-missing", "--json"]  # fmt: skip
+
+
+def _set(tmp_path: Path) -> tuple[types.ModuleType, list[str], object]:
+    """The script, its argv on ``tmp_path/runs`` and the spec of its one run (ours, seed 0), with
+    the pixel reference already measured (so no env is built)."""
+    import json
+
+    from agents.probe import probe_episode_count
+
+    script = load_benchmark("disentanglement")
+    argv = [*DOT, "--out", str(tmp_path / "runs")]
+    args = script.parse_args(argv)
+    (spec,) = script.build_specs(args, ["NoisySynthetic/Dot-diverse-v0"], ["ours"], args.out)
+    reference = args.out / "NoisySynthetic__Dot-diverse-v0" / "pixel_reference.json"
+    reference.parent.mkdir(parents=True)
+    reference.write_text(json.dumps({"episodes": float(probe_episode_count(2))}))
+    return script, argv, spec
+
+
+def _report(script: types.ModuleType, argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, dict, str]:
+    import json
+
+    code = script.main(argv)
+    out = capsys.readouterr()
+    return code, json.loads(out.out), out.err
+
+
+def test_a_run_of_other_env_keywords_or_budget_is_left_out_not_reported_under_the_flags(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A run trained with num_distractors=8 for 50k steps was reported as ``(num_distractors=2), 100
+    env steps`` because the flags said so: now it is left out, naming the run and the difference."""
+    from support.set_runs import set_run_config, write_set_run
+
+    script, argv, spec = _set(tmp_path)
+    other = set_run_config(spec, env_kwargs={"num_distractors": 8, "dot_speed": 0.5},
+                           protocol={**spec.protocol.to_dict(), "total_steps": 50_000})  # fmt: skip
+    row = {"env_step": 50_000, "mean": 180.0, "returns": [180.0], "elapsed_seconds": 9.0}
+    run = write_set_run(spec, evals=[row], config=other, status={"state": "done", "env_step": 50_000})
+    code, report, err = _report(script, argv, capsys)
+    assert code == 1  # the run the flags ask for is not there
+    assert [(r["state"], r["final_return"]) for r in report["runs"]] == [("left out", None)]
+    assert report["summary"]["ours"] == {"linear": {}, "non-linear": {}} and report["returns"] == {}
+    assert f"{run.config_path} records another run than the flags ask (env_kwargs.dot_speed: 0.5 != '<missing>'" in err
+    assert "env_kwargs.num_distractors: 8 != 2; protocol.total_steps: 50000 != 100)" in err
+    write_set_run(spec, config=set_run_config(spec, env_kwargs={"num_distractors": 2}))  # the flags' run
+    code, report, err = _report(script, argv, capsys)
+    assert code == 0 and [(r["state"], r["final_return"]) for r in report["runs"]] == [("done", 10.0)]
+
+
+def test_probe_values_that_are_no_numbers_are_left_out_naming_file_and_key(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A probe's "0.9" was read as 0.90, true as 1.00 and [0.1, 0.2] as 0.15 ± 0.05 over two "seeds"."""
+    from support.set_runs import write_set_run
+
+    script, argv, spec = _set(tmp_path)
+    probe = {"supported": True, "episodes": 4.0, "env_step": 100, "r2_state_from_s": "0.9", "r2_state_from_z": True,
+             "r2_noise_from_s": [0.1, 0.2], "r2_noise_from_z": 0.25, "mlp_r2_state_from_s": float("nan")}  # fmt: skip
+    run = write_set_run(spec, probe=probe)
+    code, report, err = _report(script, argv, capsys)
+    assert code == 0
+    assert report["summary"]["ours"] == {"linear": {"noise_from_z": [0.25, 0.0, 1]}, "non-linear": {}}
+    for key in ("r2_state_from_s", "r2_state_from_z", "r2_noise_from_s", "mlp_r2_state_from_s"):
+        assert f"{run.probe_path}: {key} " in err, key
+
+
+def test_damaged_rows_of_a_finished_run_are_named_not_fatal(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An earlier mean "abc" and a last row without elapsed_seconds stopped the report with
+    ``could not convert string to float: 'abc'`` and ``'elapsed_seconds'``, naming no file."""
+    from support.set_runs import write_set_run
+
+    script, argv, spec = _set(tmp_path)
+    rows = [{"env_step": 50, "mean": "abc"}, {"env_step": 100, "mean": 7.0, "cpu_seconds": "x", "returns": [7, "a"]}]
+    run = write_set_run(spec, evals=rows)
+    code, report, err = _report(script, argv, capsys)
+    assert code == 0
+    (entry,) = report["runs"]
+    assert entry["curve"] == [[100, 7.0]] and entry["final_return"] == 7.0
+    assert entry["train_and_eval_seconds"] is None and entry["cpu_seconds"] is None and entry["returns"] is None
+    assert f"{run.evals_path}:1: mean 'abc' is not a number" in err
+    assert f"{run.evals_path}:2: cpu_seconds 'x' is not a finite number" in err

@@ -1,0 +1,229 @@
+"""The finished runs of a benchmark's set, read back with the leaderboard's checks (for
+``disentanglement.py`` and ``tia_to_ours.py``).
+
+A run on disk counts under the label its flags print only when it is the run they ask for and it
+has finished at their budget:
+
+- its ``config.json`` records the flags' env ID, agent, preset, env keywords, protocol and the
+  agent-config fields the flags set (``config_problem``): a run of other keywords or another budget
+  is left out, not reported under the flags' label;
+- its ``evals.jsonl``, read through ``leaderboard.records.read_run`` (an env step a whole number,
+  a mean a real number, no step twice), holds a finite mean at the budget's env step: the final
+  return, whatever order the rows were written in;
+- its probe numbers are finite real numbers (``real_number``); the others are left out.
+
+Everything left out is named with its file in the warnings returned, for the caller to print.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from leaderboard.harness.protocol import Protocol
+from leaderboard.harness.workers import RunSpec
+from leaderboard.records import PROBE_NUMBER_PREFIXES, Run, read_run, real_number
+from leaderboard.rundir import RunDir, config_difference
+
+MISSING = "<missing>"
+"""How ``config_difference`` shows a key a config lacks."""
+READ_ERRORS = (OSError, ValueError, TypeError, KeyError, AttributeError, RecursionError, OverflowError)
+"""What a damaged run folder raises while read (as ``leaderboard.records.load_runs`` catches)."""
+
+
+@dataclass
+class FinishedRun:
+    """One run of a set, finished at the budget its spec asks for."""
+
+    run: Run
+    final: float
+    """Mean return of the evaluation at the budget's env step."""
+    curve: list[list[float]]
+    """[env_step, mean] of each evaluation up to the budget, in step order."""
+    numbers: dict[str, float | None] = field(default_factory=dict)
+    """The budget row's numbers asked for (None: absent or no number)."""
+    returns: list[float] | None = None
+    """The budget row's episode returns (None: absent or not a list of numbers)."""
+    probe: dict[str, Any] | None = None
+    """``probe.json`` with only finite numbers under its number keys (None: no probe to report)."""
+
+
+def expected_config(spec: RunSpec) -> dict[str, Any]:
+    """What the harness writes to ``config.json`` for ``spec`` and the flags decide: env, agent,
+    preset, env keywords, protocol, and the agent-config fields the spec overrides."""
+    from leaderboard.harness.factory import resolve_agent
+
+    preset = spec.agent_preset or spec.protocol.agent_preset
+    expected = {"env_id": spec.env_id, "agent": spec.agent, "agent_preset": preset, "env_kwargs": dict(spec.env_kwargs),
+                "protocol": spec.protocol.to_dict()}  # fmt: skip
+    if spec.overrides:
+        resolved = dataclasses.asdict(resolve_agent(spec.agent, preset, spec.overrides, spec.seed)[1])
+        expected["agent_config"] = {key: resolved[key] for key, _ in spec.overrides}
+    return expected
+
+
+def config_problem(config: Mapping[str, Any], spec: RunSpec) -> str:
+    """What in a run's ``config`` differs from ``expected_config(spec)`` ('' when nothing does).
+    The protocol is compared as ``Protocol`` reads it, so a field added since defaults alike."""
+    try:
+        protocol = Protocol.from_dict(config.get("protocol") or {}).to_dict()
+    except (TypeError, ValueError, AttributeError) as error:
+        return f"protocol unreadable ({error})"
+    expected = expected_config(spec)
+    recorded = {key: config[key] for key in ("env_id", "agent", "agent_preset", "env_kwargs") if key in config}
+    recorded["protocol"] = protocol
+    if "agent_config" in expected:
+        agent_config = config.get("agent_config")
+        agent_config = agent_config if isinstance(agent_config, dict) else {}
+        recorded["agent_config"] = {key: agent_config[key] for key in expected["agent_config"] if key in agent_config}
+    return "; ".join(_differences(recorded, expected))
+
+
+def _differences(recorded: Mapping[str, Any], expected: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """Every key whose value differs (``config_difference`` names the first only: a run's
+    keywords and its budget may both differ, and the warning should say so)."""
+    found = []
+    for key in sorted(set(recorded) | set(expected)):
+        old, new = recorded.get(key, MISSING), expected.get(key, MISSING)
+        if isinstance(old, dict) and isinstance(new, dict):
+            found += _differences(old, new, f"{prefix}{key}.")
+            continue
+        # Its JSON round trip (tuples as lists) and volatile keys (the seed count) apply.
+        difference = config_difference({key: old}, {key: new}, prefix)
+        if difference:
+            found.append(difference)
+    return found
+
+
+def recorded_config_problem(run_dir: RunDir, spec: RunSpec) -> str:
+    """``config_problem`` of the ``config.json`` in ``run_dir``, naming the file ('' when there is
+    none yet or it records ``spec``'s run)."""
+    try:
+        config = run_dir.read_config()
+    except READ_ERRORS as error:
+        return f"{run_dir.config_path}: unreadable ({error})"
+    difference = config_problem(config, spec) if config is not None else ""
+    return f"{run_dir.config_path} records another run than the flags ask ({difference})" if difference else ""
+
+
+def status_problem(run_dir: RunDir, total_steps: int) -> tuple[bool, str]:
+    """(whether ``status.json`` says done at ``total_steps`` or more, what is wrong with it: ''
+    for a run that is just not done yet)."""
+    try:
+        status = run_dir.read_status()
+    except READ_ERRORS as error:
+        return False, f"{run_dir.status_path}: unreadable ({error})"
+    if not isinstance(status, dict):
+        return False, f"{run_dir.status_path}: a {type(status).__name__}, not a JSON object"
+    if status.get("state") != "done":
+        return False, ""
+    step = status.get("env_step")
+    whole = isinstance(step, int) and not isinstance(step, bool)
+    if not whole or step < total_steps:
+        shown = step if whole else repr(str(step)[:40])
+        return False, f"{run_dir.status_path}: done at env step {shown}, not at the budget's {total_steps}"
+    return True, ""
+
+
+def read_finished(
+    spec: RunSpec, numbers: tuple[str, ...] = (), need_done: bool = True
+) -> tuple[FinishedRun | None, list[str]]:
+    """``spec``'s run if it finished at its budget, and the problems met (each naming its file).
+
+    ``numbers``: keys of the budget's evaluation row to read as numbers. ``need_done``: also
+    status.json must say done (a run still probing is not finished); a run not done, or with no
+    folder yet, is None with no problem."""
+    run_dir = RunDir(spec.run_dir)
+    if not run_dir.config_path.exists() and not run_dir.config_path.is_symlink():
+        return None, []
+    total = spec.protocol.total_steps
+    if need_done:
+        done, problem = status_problem(run_dir, total)
+        if not done:
+            return None, [f"{problem}; run left out"] if problem else []
+    try:
+        run, problems = read_run(run_dir)
+    except READ_ERRORS as error:
+        return None, [f"{run_dir.root}: unreadable ({type(error).__name__}: {error}); run left out"]
+    if run is None:
+        return None, problems
+    difference = config_problem(run.config, spec)
+    if difference:
+        return None, [*problems, f"{run_dir.config_path} records another run than the flags ask ({difference}); "
+                                 "left out"]  # fmt: skip
+    finished, more = _at_budget(run, total)
+    problems += more
+    if finished is not None:
+        _read_row(finished, numbers, problems)
+        finished.probe = _finite_probe(run_dir.probe_path, run.probe, problems)
+    return finished, problems
+
+
+def _at_budget(run: Run, total: int) -> tuple[FinishedRun | None, list[str]]:
+    """The run's final (its mean at env step ``total``) and curve up to it; None naming why not."""
+    where = run.run_dir.evals_path
+    at = [i for i, step in enumerate(run.steps) if int(step) == total]
+    if not at:
+        return None, [f"{where}: no evaluation at the budget's env step {total} (last at {int(run.steps[-1])}); "
+                      "run left out"]  # fmt: skip
+    final = float(run.means[at[0]])
+    if not math.isfinite(final):
+        return None, [f"{where}: the mean at env step {total} is {final}; run left out"]
+    problems = []
+    points = [(int(step), float(mean)) for step, mean in zip(run.steps, run.means, strict=True) if step <= total]
+    curve = [[step, mean] for step, mean in points if math.isfinite(mean)]
+    if len(curve) < len(points):
+        problems.append(f"{where}: {len(points) - len(curve)} mean(s) not finite; left out of the curve")
+    past = int((run.steps > total).sum())
+    if past:
+        problems.append(f"{where}: {past} row(s) past the budget's env step {total}; not part of the run")
+    return FinishedRun(run=run, final=final, curve=curve), problems
+
+
+def _read_row(finished: FinishedRun, keys: tuple[str, ...], problems: list[str]) -> None:
+    """The budget row's ``keys`` and episode returns into ``finished`` (a value that is no
+    number: None, named in ``problems``)."""
+    run_dir, total = finished.run.run_dir, finished.run.total_steps
+    numbered, _ = run_dir.read_eval_lines()
+    # read_run found this row; it is missing only if the file was replaced since (then no numbers)
+    line, row = next(((n, r) for n, r in numbered if type(r.get("env_step")) is int and r["env_step"] == total),
+                     (0, {}))  # fmt: skip
+    where = f"{run_dir.evals_path}:{line}"
+    for key in keys:
+        value = row.get(key)
+        number = real_number(value)
+        if value is not None and not _finite(number):
+            problems.append(f"{where}: {key} {str(value)[:40]!r} is not a finite number; recorded as none")
+            number = None
+        finished.numbers[key] = number
+    returns = row.get("returns")
+    if returns is None:
+        return
+    values = [real_number(value) for value in returns] if isinstance(returns, list) else [None]
+    if not all(_finite(value) for value in values):
+        problems.append(f"{where}: returns {str(returns)[:40]!r} is not a list of finite numbers; recorded as none")
+        return
+    finished.returns = [value for value in values if value is not None]
+
+
+def _finite_probe(path: Path, probe: dict[str, Any] | None, problems: list[str]) -> dict[str, Any] | None:
+    """``probe`` (already without the numbers that are none: ``read_run``) without NaN or inf
+    either; None when its ``supported`` is no true/false (a string "false" would read as true)."""
+    if probe is None:
+        return None
+    supported = probe.get("supported")
+    if supported is not None and not isinstance(supported, bool):
+        problems.append(f"{path}: supported {str(supported)[:40]!r} is neither true nor false; probe left out")
+        return None
+    bad = [key for key, value in probe.items() if str(key).startswith(PROBE_NUMBER_PREFIXES)
+           and not _finite(real_number(value))]  # fmt: skip
+    problems += [f"{path}: {key} {str(probe[key])[:40]} is not a finite number; left out" for key in bad]
+    return {key: value for key, value in probe.items() if key not in bad}
+
+
+def _finite(number: float | None) -> bool:
+    return number is not None and math.isfinite(number)
