@@ -281,8 +281,13 @@ def tia_to_ours_table(name: str, result: dict) -> str:
         body.append(cells)
     headers = ["", "link", "change", "seeds", "final return", *[c[0] for c in CHAIN_COLUMNS], "CPU minutes"]
     found = result.get("break")
+    finished = [link for link in result["links"].values() if link.get("seeds")]
     verdict = (
-        "No two neighbouring links have finished seeds yet."
+        (
+            "No two links have finished seeds yet."
+            if len(finished) < 2
+            else "No link's seed-mean return falls below the link before it (of those with finished seeds)."
+        )
         if found is None
         else f"The largest fall of the seed-mean return between neighbours: {code(found['link'], in_table=False)} "
         f"({text(found['change'])}), {number(found, 'drop'):.1f} below {code(found['after'], in_table=False)}."

@@ -324,3 +324,21 @@ def test_the_chain_table_follows_its_file() -> None:
     assert tia_row in table
     assert "| 1 | `ours` | one\\|two | 1 | 5.0 | – | – | – | – | – | – | – |" in table  # a pipe adds no cell
     assert "`ours` (one\\|two), 80.0 below `tia`" in table
+
+
+def test_the_chain_tables_verdict_without_a_break_says_why() -> None:
+    """No break with two links finished means no link falls; with fewer, nothing compares yet."""
+    _doc_tables()
+    tables = load_script("evidence_tables")
+    seed = {"0": {"final_return": 5.0, "probe": {}, "cpu_seconds": None}}
+    result = {
+        "command": "python benchmarks/tia_to_ours.py", "commit": "0123456789", "date": "2026-12-22",
+        "machine": {"cpu": "test cpu", "cores": 2},
+        "settings": {"env": "NoisyDMC/CheetahRun-diverse-v0", "preset": "debug", "steps": 10_000, "eval_every": 5_000,
+                     "eval_episodes": 10, "probe_episodes": 30, "seeds": [0]},
+        "links": {"tia": {"change": "TIA itself", "seeds": seed}, "ours": {"change": "all off", "seeds": seed}},
+        "break": None,
+    }  # fmt: skip
+    assert "No link's seed-mean return falls below the link before it" in tables.tia_to_ours_table("x", result)
+    result["links"]["ours"]["seeds"] = {}
+    assert "No two links have finished seeds yet." in tables.tia_to_ours_table("x", result)
