@@ -7,12 +7,14 @@ and z, linear and non-linear), the reconstruction numbers and the CPU cost, and 
 the link whose seed-mean final return falls furthest below the link before it (none where no
 link's return falls: a rise breaks nothing).
 
-    python benchmarks/tia_to_ours.py --out benchmarks/run_sets/tia-to-ours-10k --resume   # again after a kill
-    python benchmarks/tia_to_ours.py --out benchmarks/run_sets/tia-to-ours-10k --report-only --results tia_to_ours_10k
+    python benchmarks/tia_to_ours.py --out benchmarks/run_sets/tia-to-ours-debug-10k --resume   # again after a kill
+    python benchmarks/tia_to_ours.py --out benchmarks/run_sets/tia-to-ours-debug-10k --report-only \
+        --results tia_to_ours_debug_10k
     python benchmarks/tia_to_ours.py --links no-adversarial,ours --steps 50000 --out runs/chain-50k
 
 Defaults: ``NoisyDMC/CheetahRun-diverse-v0`` (its family's env keywords as in
-``benchmarks/disentanglement.py``: NoisyDMC's fast visuals), the ``cpu`` preset, 10k env steps,
+``benchmarks/disentanglement.py``: NoisyDMC's fast visuals), the ``debug`` preset (the DMC evidence set's, where the gap
+between TIA and ``ours`` was measured), 10k env steps,
 seeds 0-2, an evaluation of 10 test episodes every 5k env steps, probes on 30 test episodes. A
 finished run is only read back (also without its checkpoints: a set kept in git). The report counts
 a run only when its config records these flags' run and it finished at their budget (``set_runs``):
@@ -54,7 +56,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--env", default="NoisyDMC/CheetahRun-diverse-v0")
     p.add_argument("--links", default=None, help="comma-separated link names (default: tia and the whole chain)")
-    p.add_argument("--preset", default="cpu", help="agent config preset of every link")
+    p.add_argument("--preset", default="debug", help="agent config preset of every link")
     p.add_argument("--seeds", type=seeds, default="3", help="a count (3: seeds 0-2) or a comma list")
     p.add_argument("--steps", type=integer("--steps", 1), default=10_000)
     p.add_argument("--eval-every", type=integer("--eval-every", 1), default=5_000)
