@@ -297,6 +297,11 @@ def dmc_learning_trial_table() -> str:
     return learning_tables.dmc_learning_table("dmc_learning_cpu_trial1", _read("dmc_learning_cpu_trial1"))
 
 
+def tia_to_ours_table() -> str:
+    """The chain from TIA to ``ours`` at 10k env steps, the links trained so far (``benchmarks/tia_to_ours.py``)."""
+    return evidence_tables.tia_to_ours_table("tia_to_ours_debug_10k", _read("tia_to_ours_debug_10k"))
+
+
 def protocol_table() -> str:
     """The harness's protocol presets (``leaderboard.harness.protocol.PROTOCOLS``)."""
     from leaderboard.harness.protocol import PROTOCOLS
@@ -339,6 +344,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dmc learning"): dmc_learning_table,
     ("docs/agents.md", "dmc learning trial 1"): dmc_learning_trial_table,
     ("docs/agents.md", "run profile"): run_profile_table,
+    ("docs/agents.md", "tia to ours"): tia_to_ours_table,
 }
 
 

@@ -245,6 +245,8 @@ def keyed_mismatches(section: dict[str, Any], result: dict[str, Any]) -> tuple[i
 
 
 def _shows(value: Any, text: str) -> bool:
+    if value is None:  # the page's cell for null (leaderboard.results_compact.text)
+        return text == "–"
     if isinstance(value, bool):
         return text == ("yes" if value else "no")
     if isinstance(value, list):
