@@ -210,8 +210,9 @@ def render(result: dict[str, Any]) -> str:
         seeds_text = ", ".join(f"{s['final_return']:.1f}" for s in entry["seeds"].values()) or "not run"
         states = _pair(means, "linear state_from_s", "linear state_from_z")
         noises = _pair(means, "linear noise_from_s", "linear noise_from_z")
-        mse = means.get("recon_mse_observation", float("nan"))
-        lines.append(f"{name} | {entry['change']} | {seeds_text} | {states} | {noises} | {mse:.4f}")
+        mse = means.get("recon_mse_observation")
+        mse_text = "-" if mse is None else f"{mse:.4f}"  # as the probe pairs show a missing mean
+        lines.append(f"{name} | {entry['change']} | {seeds_text} | {states} | {noises} | {mse_text}")
     lines.append(verdict(result))
     return "\n".join(lines)
 

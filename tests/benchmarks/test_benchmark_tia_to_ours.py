@@ -127,7 +127,9 @@ def test_report_only_strings_bools_and_non_finite_returns_are_no_returns(
     write_set_run(chain.spec("tia"), evals=[{"env_step": 100, "mean": 10.0}])
     write_set_run(chain.spec("tia-on-ours"), evals=[{"env_step": 100, "mean": 300.0}])
     result = _report(chain)
-    assert result["break"] is None and "no link's mean final return falls" in chain.script.render(result)
+    text = chain.script.render(result)
+    assert result["break"] is None and "no link's mean final return falls" in text
+    assert "nan" not in text  # a link not run shows - for its reconstruction, as for its probe
 
 
 def test_report_only_probe_values_that_are_no_finite_numbers_are_left_out_named(
