@@ -199,6 +199,10 @@ def _main(argv: list[str]) -> int:
         print("noisy-leaderboard: error: --format html writes a folder: give it with --out DIR", file=sys.stderr)
         return 2
     # Where the output goes is checked before anything is read or written (leaderboard.outputs).
+    for flag, given in (("--out", args.out), ("--plots", args.plots)):
+        if given is not None and not given.strip():  # '' would read as not given: stdout, no plots
+            print(f"noisy-leaderboard: error: {flag} takes a path, got an empty one", file=sys.stderr)
+            return 2
     if args.results:
         if args.format != "html":
             print("noisy-leaderboard: error: --results builds a page: add --format html --out DIR", file=sys.stderr)
@@ -210,6 +214,10 @@ def _main(argv: list[str]) -> int:
         if args.format == "html" or args.results:  # the page draws its own figures into --out
             print("noisy-leaderboard: error: --plots is for markdown and latex; the html page draws its figures "
                   "into its --out folder (drop --plots)", file=sys.stderr)  # fmt: skip
+            return 2
+        if Path(args.plots).is_symlink():  # as a page's --out: the figures would land where it leads
+            print(f"noisy-leaderboard: error: --plots {args.plots} is a link; give a folder of your own",
+                  file=sys.stderr)  # fmt: skip
             return 2
         check_output_folder(Path(args.plots), "--plots")
     if args.results:

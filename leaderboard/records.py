@@ -174,8 +174,15 @@ def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] 
     supported = probe.get("supported", True)
     if not isinstance(supported, bool):
         return None, [f"{path}: supported {str(supported)[:40]!r} is neither true nor false; probe ignored"]
-    bad = [k for k, v in probe.items() if str(k).startswith(PROBE_NUMBER_PREFIXES) and real_number(v) is None]
-    problems = [f"{path}: {k} {str(probe[k])[:40]!r} is not a number; left out" for k in bad]
+
+    def unshowable(value: Any) -> bool:  # no R2 or reconstruction error comes near the bound of a mean
+        number = real_number(value)
+        return number is None or (math.isfinite(number) and abs(number) > MAX_ABS_MEAN)
+
+    bad = [k for k, v in probe.items() if str(k).startswith(PROBE_NUMBER_PREFIXES) and unshowable(v)]
+    problems = [
+        f"{path}: {k} {str(probe[k])[:40]!r} is not a number (or beyond |{MAX_ABS_MEAN:.0e}|); left out" for k in bad
+    ]
     return {k: v for k, v in probe.items() if k not in bad}, problems
 
 

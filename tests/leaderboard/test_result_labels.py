@@ -161,7 +161,7 @@ def test_a_probe_number_that_is_none_is_left_out_naming_it(tmp_path: Path, capsy
     run.probe_path.write_text(json.dumps({"r2_state_from_s": 0.5, "r2_state_from_z": True}).replace("true", "1" * 401))
     code, out, err = _board(capsys, str(runs))
     assert code == 0  # the run is tabled (as with an unreadable probe); what was left out is named
-    assert f"warning: {run.probe_path}: r2_state_from_z '111" in err and "is not a number; left out" in err
+    assert f"warning: {run.probe_path}: r2_state_from_z '111" in err and "is not a number (or beyond" in err
     assert "0.500" in out and "1111" not in out
 
 
@@ -186,3 +186,29 @@ def test_a_run_whose_every_row_is_refused_is_a_skipped_run(tmp_path: Path, capsy
     code, out, _ = _board(capsys, str(tmp_path))
     assert code == cli.SKIPPED_EXIT
     assert f"{bad.evals_path}: unreadable (none of its rows can be read); run skipped" in out
+
+
+def test_a_probe_number_past_any_probes_range_is_left_out(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 100.0)
+    run.probe_path.write_text(json.dumps({"r2_state_from_s": 0.5, "r2_noise_from_z": 1e300}))
+    _, out, err = _board(capsys, str(tmp_path))
+    assert f"warning: {run.probe_path}: r2_noise_from_z '1e+300'" in err and "0.500" in out and "e+300" not in out
+    assert "0" * 100 not in out  # no cell of 300 digits
+
+
+@pytest.mark.parametrize("flag", ["--out", "--plots"])
+def test_an_empty_output_path_is_an_error_not_no_output(
+    tmp_path: Path, capsys: pytest.CaptureFixture, flag: str
+) -> None:
+    make_run(tmp_path, CHEETAH, "ours", 0, 100.0)
+    code, out, err = _board(capsys, str(tmp_path), flag, "")
+    assert code == 2 and out == "" and f"{flag} takes a path, got an empty one" in err
+
+
+def test_plots_at_a_link_is_refused_as_a_pages_out_is(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    make_run(tmp_path / "runs", CHEETAH, "ours", 0, 100.0)
+    elsewhere, link = tmp_path / "elsewhere", tmp_path / "plots"
+    elsewhere.mkdir()
+    link.symlink_to(elsewhere)
+    code, _, err = _board(capsys, str(tmp_path / "runs"), "--plots", str(link))
+    assert code == 2 and "is a link" in err and list(elsewhere.iterdir()) == []
