@@ -257,6 +257,9 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Pat
     for flag in ("--resume", "--reprobe", "--probe-missing"):
         if getattr(args, flag[2:].replace("-", "_")) and args.out is None:
             raise ValueError(f"{flag} needs --out, the folder of the earlier runs")
+    for flag in ("--reprobe", "--probe-missing"):  # they train nothing: a folder without runs is a mistake
+        if getattr(args, flag[2:].replace("-", "_")) and not args.out.is_dir():
+            raise ValueError(f"{flag} --out {args.out}: no such folder; give the folder of the earlier runs")
     if args.out is not None:
         check_output_folder(args.out, "--out")
     if args.figures is not None:

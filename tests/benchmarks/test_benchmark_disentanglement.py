@@ -18,6 +18,7 @@ def test_figures_are_drawn_from_the_runs_folder_into_the_given_folder(
     fake.write_figures = lambda runs, out: drawn.append((runs, out)) or []
     monkeypatch.setitem(sys.modules, "table5_figures", fake)
     script = load_benchmark("disentanglement")
+    (tmp_path / "runs").mkdir()  # a set's folder, its runs not there
     argv = ["--env", "NoisySynthetic/Dot-diverse-v0", "--agents", "ours", "--seeds", "1", "--steps", "100"]
     argv += ["--out", str(tmp_path / "runs"), "--probe-missing", "--figures", str(tmp_path / "figures")]
     assert script.main(argv) == 1  # no finished run: reported as missing, and the figures still asked for

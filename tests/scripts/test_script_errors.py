@@ -255,6 +255,8 @@ def test_disentanglement_schedules_the_random_policy_once(tmp_path: Path, no_tra
         (["--agents", "nosuchagent"], "--agents"),
         (["--agents", "random", "--without-random"], "--without-random"),
         (["--resume"], "--resume needs --out"),
+        (["--probe-missing", "--out", "/nonexistent-set"], "--probe-missing --out /nonexistent-set: no such folder"),
+        (["--reprobe", "--out", "/nonexistent-set"], "--reprobe --out /nonexistent-set: no such folder"),
     ],
 )
 def test_disentanglement_refuses_agents_it_cannot_run_as_asked(
