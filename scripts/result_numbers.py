@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from collections.abc import Iterable
 from typing import Any
+
+from leaderboard.records import real_number
 
 
 class NotANumberError(ValueError):
@@ -54,13 +55,10 @@ def _json(value: Any) -> str:
 
 
 def _is_number(value: Any) -> bool:
-    """An int or a finite float a table can show (not a bool; no int beyond a float's range,
-    which a format call would refuse with an error naming nothing)."""
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, float):
-        return math.isfinite(value)
-    return isinstance(value, int) and abs(value) <= sys.float_info.max
+    """An int or a finite float a table can show (``leaderboard.records.real_number``: not a bool,
+    no int beyond a float's range, which a format call would refuse naming nothing)."""
+    number = real_number(value)
+    return number is not None and math.isfinite(number)
 
 
 def _refuse(container: Any, key: str | int, why: str) -> NotANumberError:

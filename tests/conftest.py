@@ -7,8 +7,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 # One intra-op thread in each test process and the processes tests start, set before torch is
 # imported: the default run has a pytest worker per core, and two threads in each thrash (measured:
-# test_harness_evaluates_in_parallel_with_the_serial_returns took 317 s so, against 62 s for one
-# smoke run alone).
+# test_harness_evaluates_in_parallel_with_the_serial_returns took 317 s so, 118 s with one thread).
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 

@@ -9,14 +9,13 @@ Thresholds were set from measurements (docs/agents.md gives the numbers).
 
 from __future__ import annotations
 
-import copy
 import json
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from support.dot_training import ENV_ID, make_env, mean_return, one_thread
+from support.dot_training import ENV_ID, make_env, mean_return, one_thread, train_ours
 
 from agents.ours import OursAgent
 from agents.probe import probe_agent
@@ -47,12 +46,7 @@ def disentangled(result: dict[str, float]) -> bool:
 
 @pytest.fixture(scope="module")
 def trained():
-    with one_thread():
-        env = make_env()
-        agent = OursAgent.build(env, OursAgent.config_preset("debug"))
-        untrained = copy.deepcopy(agent.world_model)
-        agent.learn(TRAIN_ENV_STEPS, eval_every=1000)
-        yield agent, untrained
+    return train_ours(TRAIN_ENV_STEPS)
 
 
 def test_probe_state_in_s_not_z(trained) -> None:

@@ -8,14 +8,13 @@ tests/agents/test_agents_learning.py, out of the default run.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 
 import numpy as np
 import pytest
 import torch
-from support.dot_training import ENV_ID, make_env, one_thread
+from support.dot_training import ENV_ID, make_env, one_thread, train_ours
 
 from agents.dreamer import DreamerAgent
 from agents.ours import OursAgent
@@ -34,12 +33,8 @@ def single_thread():
 
 
 @pytest.fixture(scope="module")
-def trained(single_thread):
-    env = make_env()
-    agent = OursAgent.build(env, OursAgent.config_preset("debug"))
-    untrained = copy.deepcopy(agent.world_model)
-    agent.learn(BRIEF_ENV_STEPS, eval_every=1000)
-    return agent, untrained
+def trained():
+    return train_ours(BRIEF_ENV_STEPS)
 
 
 def test_world_model_loss_falls(trained) -> None:

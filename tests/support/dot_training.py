@@ -4,8 +4,10 @@ one learns)."""
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -30,6 +32,18 @@ def one_thread() -> Iterator[None]:
         yield
     finally:
         torch.set_num_threads(threads)
+
+
+def train_ours(env_steps: int) -> tuple[Any, torch.nn.Module]:
+    """An ``ours`` debug agent trained ``env_steps`` on the tests' env (one thread), and a copy of
+    its world model before training."""
+    from agents.ours import OursAgent
+
+    with one_thread():
+        agent = OursAgent.build(make_env(), OursAgent.config_preset("debug"))
+        untrained = copy.deepcopy(agent.world_model)
+        agent.learn(env_steps, eval_every=1000)
+    return agent, untrained
 
 
 def mean_return(policy: Callable, env: gym.Env, episodes: int = 5) -> float:
