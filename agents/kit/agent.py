@@ -74,6 +74,10 @@ def _check_groups(model: torch.nn.Module, groups: list[OptimizerGroup]) -> None:
         raise ValueError(f"world-model parameters in no optimiser group: {missing[:3]}")
 
 
+def _whole(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
 def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -426,6 +430,13 @@ class WorldModelAgent:
         """
         path = Path(path)
         meta = read_json(path / "agent_config.json")
+        if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict):
+            raise ValueError(
+                f"{path / 'agent_config.json'}: not what an agent's save() writes (no 'config' object); "
+                "pass the folder a world-model agent's save() wrote, such as a run's checkpoints/step_N/agent"
+            )
+        if not isinstance(meta.get("env_kwargs", {}), dict):
+            raise ValueError(f"{path / 'agent_config.json'}: env_kwargs is not an object")
         config = cls.config_class.from_dict(meta["config"])
         if env is None:
             env_id = meta.get("env_id")
@@ -465,6 +476,17 @@ class WorldModelAgent:
             else ReplayBuffer.load(replay)
         )
         state = read_json(path / "state.json")
+        counters = ("env_steps", "updates", "episodes", "next_train")
+        readable = isinstance(state, dict) and all(_whole(state.get(key)) for key in counters)
+        if (
+            not readable
+            or not isinstance(state.get("in_episode"), bool)
+            or not isinstance(state.get("numpy_rng"), dict)
+        ):
+            raise ValueError(
+                f"{path / 'state.json'}: not what an agent's save() writes "
+                f"(whole numbers {', '.join(counters)}, in_episode, numpy_rng)"
+            )
         agent.env_steps, agent.updates = int(state["env_steps"]), int(state["updates"])
         agent.episodes = int(state["episodes"]) + int(state["in_episode"])
         agent.next_train = int(state["next_train"])

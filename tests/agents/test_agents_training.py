@@ -50,6 +50,26 @@ def test_world_model_loss_falls(trained) -> None:
     assert after["reconstruction"] < 0.6 * before["reconstruction"]
 
 
+@pytest.mark.parametrize(
+    ("file", "damage", "words"),
+    [
+        ("agent_config.json", lambda meta: meta.pop("config"), "no 'config' object"),
+        ("agent_config.json", lambda meta: meta.update(env_kwargs=[1]), "env_kwargs is not an object"),
+        ("state.json", lambda state: state.pop("updates"), "whole numbers env_steps, updates"),
+        ("state.json", lambda state: state.update(env_steps="5"), "whole numbers env_steps, updates"),
+    ],
+)
+def test_a_saved_agent_with_damaged_files_is_refused_naming_the_file(trained, tmp_path, file, damage, words) -> None:
+    agent, _ = trained
+    agent.save(tmp_path / "run")
+    meta = json.loads((tmp_path / "run" / file).read_text())
+    damage(meta)
+    (tmp_path / "run" / file).write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=words) as error:
+        OursAgent.load(tmp_path / "run")
+    assert str(tmp_path / "run" / file) in str(error.value)
+
+
 def test_save_load_identical_actions(trained, tmp_path) -> None:
     agent, _ = trained
     agent.save(tmp_path / "run")
