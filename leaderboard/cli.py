@@ -251,9 +251,9 @@ def _main(argv: list[str]) -> int:
     if incomplete and not args.include_incomplete:
         # A killed run's last evaluation is at a smaller budget: never mix it into a table.
         runs = [r for r in runs if r.complete]
-        shown = [f"  {r.path} (at {int(r.steps[-1])} of {r.total_steps} env steps)" for r in incomplete]
+        shown = [f"  {r.path} ({r.shortfall})" for r in incomplete]
         print(
-            "note: runs short of their budget are left out (--include-incomplete adds them, marked †):",
+            "note: runs short of their budget or unfinished are left out (--include-incomplete adds them, marked †):",
             *shown,
             sep="\n",
             file=sys.stderr,

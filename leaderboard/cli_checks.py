@@ -14,14 +14,13 @@ What it does not: that the numbers inside a result file are right (a table shows
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 from noisy_control.clierrors import DEBUG_HELP, run_cli
-from noisy_control.fileio import check_regular_file
+from noisy_control.fileio import check_regular_file, loads
 
 __all__ = [
     "DEBUG_HELP",
@@ -169,7 +168,7 @@ def read_result_file(path: Path, how_to_make: str = "", max_bytes: int = MAX_RES
             f"(reading one costs about 25 MB of memory and 0.15 s per MiB); not read{remedy}"
         )
     try:
-        data = json.loads(path.read_bytes().decode("utf-8"))
+        data = loads(path.read_bytes().decode("utf-8"))
     except RecursionError:
         raise ResultFileError(f"{path}: nested too deep to read (at most {MAX_RESULT_DEPTH} levels){remedy}") from None
     except (ValueError, UnicodeDecodeError) as error:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from leaderboard.harness.protocol import PROTOCOLS, Protocol
-from leaderboard.rundir import RunDir, config_difference
+from leaderboard.rundir import RunDir, check_agent_name, config_difference
 from noisy_control.registry import lookup
 
 
@@ -40,6 +41,9 @@ class Run:
     """The run's ``probe.json`` (None when the harness wrote none, or it could not be read)."""
     setup: str = ""
     """Its env keywords that differ from what its ID registers (``setup_label``): '' for none."""
+    state: str = "unknown"
+    """``status.json``'s state: 'done', 'running' (training, probing, or killed), 'failed', or
+    'unknown' where the run has no status file (older runs, hand-made ones)."""
 
     @property
     def path(self) -> Path:
@@ -72,7 +76,20 @@ class Run:
 
     @property
     def complete(self) -> bool:
+        """Its evaluations reach the budget and its status does not say it is still running or failed
+        (a run killed or failed in its probe has every row and no probe)."""
+        if self.state not in ("done", "unknown"):
+            return False
         return self.eval_only or (len(self.steps) > 0 and int(self.steps[-1]) >= self.total_steps)
+
+    @property
+    def shortfall(self) -> str:
+        """Why an incomplete run is incomplete, as the outputs say it ('' when complete)."""
+        if self.complete:
+            return ""
+        if self.state not in ("done", "unknown"):
+            return f"status {self.state}"
+        return f"at {int(self.steps[-1])} of {self.total_steps} env steps"
 
     @property
     def final(self) -> float:
@@ -116,6 +133,9 @@ def env_variant(env_id: str) -> str:
         return ""
 
 
+# Gymnasium's grammar of env IDs ([namespace/]name[-vN], gymnasium.envs.registration.ENV_ID_RE),
+# spelled here so that reading runs never imports Gymnasium; a test holds the two together.
+ENV_ID_RE = re.compile(r"(?:[\w:-]+/)?[\w:.-]+?(?:-v\d+)?")
 # Env keywords that say where videos are read from, not which noise is shown (the resolved source
 # is in config.json's noise setup), or how frames are handed out: no part of a row's label.
 UNLABELLED_KEYWORDS = frozenset({"video_dir", "render_mode"})
@@ -199,6 +219,31 @@ def _row_numbers(row: dict[str, Any]) -> tuple[int, int | float]:
     return step, mean
 
 
+def _returns(row: dict[str, Any]) -> list[float] | None:
+    """A row's ``returns`` as floats (None when it has none or they are not a list of numbers)."""
+    returns = row.get("returns")
+    numbers = [real_number(r) for r in returns] if isinstance(returns, list) else []
+    return numbers if numbers and all(r is not None for r in numbers) else None
+
+
+def _returns_disagree(row: dict[str, Any], mean: int | float) -> str:
+    """Why a row's ``returns`` contradict its ``mean`` ('' when they agree or it has none): the
+    harness writes both, so a row whose two differ says two things and neither is ours to pick."""
+    numbers = _returns(row)
+    if numbers is None:  # none, or damaged: nothing to check the mean against (read_run warns)
+        return ""
+    with np.errstate(all="ignore"):  # the harness's own mean: inf or NaN where a return is
+        expected = float(np.mean(np.array(numbers, dtype=np.float64)))
+    shown = real_number(mean)
+    if shown is None:
+        return f"mean of {len(str(abs(mean)))} digits is not the mean of its returns ({expected:.6g})"
+    if (math.isnan(expected) and math.isnan(shown)) or expected == shown:
+        return ""
+    if not math.isclose(shown, expected, rel_tol=1e-9, abs_tol=1e-9):
+        return f"mean {shown:.6g} is not the mean of its returns ({expected:.6g})"
+    return ""
+
+
 def _beyond_any_return(mean: int | float) -> bool:
     """NaN and inf floats are not: the tables flag them. An integer is compared exactly (one of
     hundreds of digits has no float)."""
@@ -223,14 +268,24 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     eval_only = config.get("eval_only")
     if eval_only is not None and not isinstance(eval_only, bool | dict):  # "false" would read as true
         return _skip(run_dir.config_path, f"eval_only {eval_only!r} is neither true/false nor a policy source")
+    missing = [key for key in ("env_id", "agent", "seed") if key not in config]
+    if missing:  # noisy-eval writes all three: a guess from the folder's name could be another run's
+        return _skip(run_dir.config_path, f"no {', '.join(missing)} in the config")
+    env_id, agent, seed = config["env_id"], config["agent"], config["seed"]
+    if not isinstance(env_id, str) or not ENV_ID_RE.fullmatch(env_id):  # no space, newline or markup
+        return _skip(run_dir.config_path, f"env_id {str(env_id)[:60]!r} is not a Gymnasium env ID")
     try:
-        env_id = str(config.get("env_id", run_dir.root.parent.parent.name))
+        check_agent_name(agent, "agent")
         setup = setup_label(env_id, config.get("env_kwargs") or {}, protocol)
     except ValueError as error:
         return _skip(run_dir.config_path, str(error))
-    seed = config.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool):  # int(1.9) would be seed 1's twin
         return _skip(run_dir.config_path, f"seed {str(seed)[:40]!r} is not a whole number")
+    try:
+        state = run_dir.read_status().get("state", "unknown")
+    except (OSError, ValueError, AttributeError) as error:
+        state = "unreadable"
+        problems.append(f"{run_dir.status_path}: unreadable status ({error}); the run counts as unfinished")
     rows, row_problems = run_dir.read_eval_lines()
     problems += [str(p) for p in row_problems]
     by_step: dict[int, float] = {}
@@ -249,6 +304,13 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         if _beyond_any_return(mean):
             shown = f"{len(str(abs(mean)))} digits" if isinstance(mean, int) else f"{mean:.4g}"
             return _skip(where, f"mean {shown} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
+        disagreement = _returns_disagree(row, mean)
+        if disagreement:
+            return _skip(where, disagreement)
+        if row.get("returns") is not None and _returns(row) is None:
+            problems.append(
+                f"{where}: returns {str(row['returns'])[:40]!r} are not a list of numbers; its mean is read unchecked"
+            )
         by_step[step], line_of[step] = float(mean), number
     if not by_step:
         if rows:  # rows there, none of them an evaluation: a damaged run, not a fresh one
@@ -266,7 +328,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     run = Run(
         run_dir=run_dir,
         env_id=env_id,
-        agent=str(config.get("agent", run_dir.root.parent.name)),
+        agent=agent,
         seed=seed,
         protocol=protocol,
         steps=steps,
@@ -275,6 +337,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         config=config,
         probe=probe,
         setup=setup,
+        state=state if isinstance(state, str) else "unreadable",
     )
     return run, problems
 

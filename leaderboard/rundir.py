@@ -436,6 +436,21 @@ class RunDir:
         return read_json(self.status_path)
 
 
+AGENT_NAME = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
+"""What an agent name may be: it names a run's folder and a table's column, so no path part, no
+space and one spelling (``Ours`` and ``ours`` would be two columns of one agent)."""
+
+
+def check_agent_name(name: object, where: str = "--agent") -> str:
+    """``name`` if it is an agent name (``AGENT_NAME``), else a one-line ValueError naming ``where``."""
+    if not isinstance(name, str) or not AGENT_NAME.fullmatch(name):
+        raise ValueError(
+            f"{where} {str(name)[:64]!r} is not an agent name: lowercase letters, digits, '-' and '_', "
+            "at most 64, starting with a letter or digit (it names the run's folder and its table column)"
+        )
+    return name
+
+
 CONFIG = "config.json"
 CHECKPOINTS = "checkpoints"
 AGENT = "agent"

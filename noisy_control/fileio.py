@@ -19,6 +19,21 @@ from typing import Any, BinaryIO
 import numpy as np
 
 
+def _object_without_repeats(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    keys = [key for key, _ in pairs]
+    if len(set(keys)) != len(keys):
+        repeated = next(key for key in keys if keys.count(key) > 1)
+        raise ValueError(f"key {repeated[:40]!r} appears twice in one object (which one holds is not ours to pick)")
+    return dict(pairs)
+
+
+def loads(text: str | bytes) -> Any:
+    """``json.loads`` that refuses an object with a key given twice (ValueError): Python's parser
+    keeps the last silently, so a hand-edited or merged file could say two things and be read
+    as one of them."""
+    return json.loads(text, object_pairs_hook=_object_without_repeats)
+
+
 def json_default(value: Any) -> Any:
     """JSON for what configs hold besides plain types: numpy values, sets, paths."""
     if hasattr(value, "tolist"):
@@ -148,7 +163,7 @@ def read_jsonl_lines(path: str | Path) -> tuple[list[tuple[int, dict[str, Any]]]
             continue
         torn = number == len(lines)  # the last chunk had no terminating newline
         try:
-            row = json.loads(raw.decode("utf-8"))
+            row = loads(raw.decode("utf-8"))
             if not isinstance(row, dict):
                 raise ValueError("not a JSON object")
         except (ValueError, UnicodeDecodeError) as error:
@@ -179,6 +194,6 @@ def read_json(path: str | Path) -> Any:
     path = Path(path)
     check_regular_file(path)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        return loads(path.read_text(encoding="utf-8"))
     except (ValueError, UnicodeDecodeError, RecursionError) as error:
         raise ValueError(f"{path}: not valid JSON ({type(error).__name__}: {error})") from None

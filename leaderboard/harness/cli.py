@@ -25,7 +25,7 @@ from leaderboard.harness.factory import apply_overrides, check_env_kwargs, parse
 from leaderboard.harness.progress import summary_table
 from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
 from leaderboard.harness.workers import RunSpec, available_cores, run_all
-from leaderboard.rundir import RunDir
+from leaderboard.rundir import RunDir, check_agent_name
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import read_json
 
@@ -265,7 +265,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     if args.sb3_zip and not Path(args.sb3_zip).is_file():
         raise ValueError(f"--sb3-zip {args.sb3_zip}: no such file")
     eval_source = args.sb3_zip or args.policy
-    agent = args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours")
+    agent = check_agent_name(args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours"))
     cls = config = None
     if not (args.eval_only and eval_source):
         # Unknown agent, preset or --set field, or a value of the wrong type: refused here,

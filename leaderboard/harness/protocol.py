@@ -80,20 +80,31 @@ class Protocol:
             raise ValueError(f"protocol episode_steps must be >= 1 or None, got {self.episode_steps}")
 
     @property
-    def budget(self) -> tuple[str, int, int, int, int | None]:
-        """What makes two runs comparable: the preset's name and the numbers of training and
-        evaluation (the leaderboard never puts runs of different budgets in one table)."""
-        return (self.name, self.total_steps, self.eval_every, self.eval_episodes, self.episode_steps)
+    def budget(self) -> tuple[Any, ...]:
+        """What makes two runs comparable: the numbers of training and evaluation, the policy
+        evaluated and the video splits (the leaderboard never puts runs of different budgets in one
+        table). The preset's name is not part of it: ``quick`` and ``paper`` with ``quick``'s
+        numbers are one budget, and two names would give one title to two tables."""
+        return (
+            self.total_steps, self.eval_every, self.eval_episodes, self.episode_steps, self.deterministic,
+            self.train_split, self.test_split,
+        )  # fmt: skip
 
     def same_numbers_as(self, other: Protocol) -> bool:
-        """True when the budgets' numbers agree, whatever the presets are called."""
-        return self.budget[1:] == other.budget[1:]
+        """True when the budgets agree, whatever the presets are called."""
+        return self.budget == other.budget
 
     @property
     def label(self) -> str:
-        """A short budget label for people, e.g. ``1M steps, eval 10x1000 every 5k``."""
+        """A short budget label for people, e.g. ``1M steps, eval 10x1000 every 5k``, with what
+        differs from the paper's evaluation (a stochastic policy, other splits): one label per budget."""
         episodes = f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
-        return f"{_short(self.total_steps)} steps, eval {episodes} every {_short(self.eval_every)}"
+        text = f"{_short(self.total_steps)} steps, eval {episodes} every {_short(self.eval_every)}"
+        if not self.deterministic:
+            text += ", stochastic policy"
+        if (self.train_split, self.test_split) != ("train", "test"):
+            text += f", train on {self.train_split!r}, evaluate on {self.test_split!r}"
+        return text
 
     def to_dict(self) -> dict[str, Any]:
         return {**dataclasses.asdict(self), "default_envs": list(self.default_envs)}

@@ -77,7 +77,7 @@ def test_cli_aggregates_budgets_and_corrupt_lines(runs_dir: Path, capsys: pytest
     make_run(runs_dir / "x", "NoisyDMC/CheetahRun-diverse-v0", "ours", 5, 99.0, last_step=200_000)
     assert cli.main([str(runs_dir), "--bootstrap-reps", "300", "--no-probes"]) == 0
     out, err = capsys.readouterr()
-    assert "runs short of their budget are left out" in err and "at 200000 of 1000000" in err
+    assert "runs short of their budget or unfinished are left out" in err and "at 200000 of 1000000" in err
     assert "| Cheetah Run | **520.00 ± 20.00** |" in out  # without the killed seed 5
     assert cli.main([str(runs_dir), "--bootstrap-reps", "300", "--no-probes", "--include-incomplete"]) == 0
     out, err = capsys.readouterr()

@@ -105,6 +105,18 @@ def test_the_command_refuses_before_any_directory(tmp_path: Path) -> None:
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.parametrize("agent", ["../../outside", "Ours", "ours ", "a/b"])
+def test_an_agent_name_that_is_no_folder_name_is_refused_before_any_directory(tmp_path: Path, agent: str) -> None:
+    """With --eval-only --policy any --agent names the policy, and it names the run's folder."""
+    result = noisy_eval(
+        "--agent", agent, "--eval-only", "--policy", "os:getcwd", "--env", CHEETAH, "--no-progress",
+        "--out", str(tmp_path / "runs"),
+    )  # fmt: skip
+    assert result.returncode == 2 and "is not an agent name" in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize(
     ("agent", "overrides", "message"),
     [

@@ -70,6 +70,16 @@ def _set_protocol(run, **changes: object) -> None:
     run.config_path.write_text(json.dumps(config | {"protocol": config["protocol"] | changes}))
 
 
+def _edit_config_text(run, old: str, new: str) -> None:
+    run.config_path.write_text(run.config_path.read_text().replace(old, new))
+
+
+def _drop_config(run, key: str) -> None:
+    config = run.read_config()
+    del config[key]
+    run.config_path.write_text(json.dumps(config))
+
+
 DAMAGES = {
     "duplicate step": ("evals.jsonl", "env_step 1000000 repeats line",
                        lambda r: _append_row(r, {"env_step": 10**6, "mean": 9.0})),
@@ -85,6 +95,16 @@ DAMAGES = {
     "absurd mean": ("evals.jsonl", "1.7e+308", lambda r: _replace_mean(r, "1.7e308")),
     "mean of 401 digits": ("evals.jsonl", "mean 401 digits is beyond any return",
                            lambda r: _replace_mean(r, "1" * 401)),
+    "mean not its returns' mean": ("evals.jsonl", "mean 250 is not the mean of its returns (200)",
+                                   lambda r: _replace_mean(r, "250.0")),
+    "key given twice": ("config.json", "key 'seed' appears twice",
+                        lambda r: _edit_config_text(r, '"seed": 1', '"seed": 1, "seed": 0')),
+    "no env_id": ("config.json", "no env_id in the config", lambda r: _drop_config(r, "env_id")),
+    "no seed": ("config.json", "no seed in the config", lambda r: _drop_config(r, "seed")),
+    "env_id a list": ("config.json", "is not a Gymnasium env ID", lambda r: _set_config(r, env_id=[CHEETAH])),
+    "env_id with a space": ("config.json", "is not a Gymnasium env ID", lambda r: _set_config(r, env_id=CHEETAH + " ")),
+    "agent null": ("config.json", "agent 'None' is not an agent name", lambda r: _set_config(r, agent=None)),
+    "agent in capitals": ("config.json", "agent 'Ours' is not an agent name", lambda r: _set_config(r, agent="Ours")),
 }  # fmt: skip
 
 
@@ -212,3 +232,54 @@ def test_plots_at_a_link_is_refused_as_a_pages_out_is(tmp_path: Path, capsys: py
     link.symlink_to(elsewhere)
     code, _, err = _board(capsys, str(tmp_path / "runs"), "--plots", str(link))
     assert code == 2 and "is a link" in err and list(elsewhere.iterdir()) == []
+
+
+def test_a_row_with_a_key_given_twice_is_skipped_not_read_as_one_of_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    runs = tmp_path / "runs"
+    make_run(runs, CHEETAH, "ours", 0, 100.0)
+    bad = make_run(runs, CHEETAH, "ours", 1, 200.0)
+    bad.evals_path.write_text(bad.evals_path.read_text().replace('"mean": 200.0', '"mean": 200.0, "mean": 9.0'))
+    _, out, err = _board(capsys, str(runs))
+    assert "| Cheetah Run | 100.00 ± 0.00 |" in out  # its last row unread, the run is short of its budget
+    assert f"{bad.evals_path}" in err and "key 'mean' appears twice" in err
+
+
+def test_returns_that_are_no_numbers_leave_the_mean_read_and_named(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 100.0)
+    run.evals_path.write_text(run.evals_path.read_text().replace("[100.0, 100.0,", '["a", 100.0,'))
+    code, out, err = _board(capsys, str(tmp_path))
+    assert code == 0 and "| Cheetah Run | 100.00 ± 0.00 |" in out
+    assert f"{run.evals_path}:2: returns" in err and "its mean is read unchecked" in err
+
+
+@pytest.mark.parametrize("state", ["failed", "running"])
+def test_a_run_whose_status_is_not_done_is_not_tabled_as_finished(
+    tmp_path: Path, capsys: pytest.CaptureFixture, state: str
+) -> None:
+    """Every row there, the probe not (killed or failed after the last evaluation): unfinished."""
+    runs = tmp_path / "runs"
+    make_run(runs, CHEETAH, "ours", 0, 100.0).write_status("done", env_step=10**6)
+    bad = make_run(runs, CHEETAH, "ours", 1, 200.0)
+    bad.write_status(state, env_step=10**6)
+    code, out, err = _board(capsys, str(runs))
+    assert code == 0 and "| Cheetah Run | 100.00 ± 0.00 |" in out
+    assert f"{bad.root} (status {state})" in err
+    code, out, _ = _board(capsys, str(runs), "--include-incomplete")
+    assert "| Cheetah Run | 150.00 ± 70.71† |" in out
+
+
+def test_protocols_of_one_budget_under_two_names_share_a_table(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    make_run(tmp_path / "a", CHEETAH, "ours", 0, 100.0, protocol_name="quick")
+    renamed = make_run(tmp_path / "b", CHEETAH, "ours", 1, 200.0, protocol_name="quick")
+    _set_protocol(renamed, name="paper")  # paper's preset with quick's numbers
+    stochastic = make_run(tmp_path / "c", CHEETAH, "ours", 2, 300.0, protocol_name="quick")
+    _set_protocol(stochastic, deterministic=False)
+    _, out, _ = _board(capsys, str(tmp_path / "a"), str(tmp_path / "b"), str(tmp_path / "c"))
+    titles = [line for line in out.splitlines() if line.startswith("### ")]
+    assert len(titles) == len(set(titles)) == 2, titles
+    assert "| Cheetah Run | 150.00 ± 70.71 |" in out and "| Cheetah Run | 300.00 ± 0.00 |" in out
+    assert any("stochastic policy" in title for title in titles)

@@ -52,12 +52,15 @@ def _command(name: str, module: str, *args: str, env: dict[str, str]) -> subproc
 
 def test_leaderboard_never_imports_modules_named_in_run_files(tmp_path: Path) -> None:
     env, marker = _with_evil_module(tmp_path)
-    run = _crafted_run(tmp_path / "runs", "evilmod:Agent", "evilmod:Env-v0", "../../../../etc")
-    (run.root / "checkpoints").mkdir()
+    # The leaderboard tables a run whose env ID names a module (an agent name cannot: it is refused).
+    tabled = _crafted_run(tmp_path / "runs", "ours", "evilmod:Env-v0", "../../../../etc")
+    (tabled.root / "checkpoints").mkdir()
     board = _command(
         "noisy-leaderboard", "leaderboard.cli", str(tmp_path / "runs"), "--plots", str(tmp_path / "p"), env=env
     )
     assert board.returncode == 0, board.stderr[-2000:]
+    run = _crafted_run(tmp_path / "probed", "evilmod:Agent", "evilmod:Env-v0", "../../../../etc")
+    (run.root / "checkpoints").mkdir()
     probe = _command("noisy-probe", "leaderboard.probe_cli", str(run.root), env=env)
     assert probe.returncode == 2 and "unknown agent 'evilmod:Agent'" in probe.stderr
     assert len(probe.stderr.strip().splitlines()) == 1  # one line, no traceback
