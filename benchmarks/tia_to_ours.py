@@ -167,35 +167,44 @@ def report(args: argparse.Namespace, links: list[Link]) -> dict[str, Any]:
     return {"links": table, "break": find_break(table)}
 
 
-def neighbour_falls(table: dict[str, Any]) -> list[tuple[float, str, str]]:
-    """(how far the seed-mean final return falls, link before, link after) for each pair of
-    neighbouring links that both have finished seeds (a rise falls by a negative amount)."""
+def neighbour_falls(table: dict[str, Any]) -> list[tuple[float, str, str, list[str]]]:
+    """(how far the mean final return falls, link before, link after, the seeds compared) for each
+    pair of neighbouring links, over the seeds both have finished (a rise falls by a negative
+    amount): a link's seed 0 against its neighbour's three seeds would compare seeds, not links."""
     falls = []
     for before, after in itertools.pairwise(table):
-        a, b = table[before]["return_mean"], table[after]["return_mean"]
-        if a is not None and b is not None:
-            falls.append((a - b, before, after))
+        a, b = _final_returns(table[before]), _final_returns(table[after])
+        common = sorted(set(a) & set(b), key=int)
+        if common:
+            falls.append(
+                (float(np.mean([a[s] for s in common]) - np.mean([b[s] for s in common])), before, after, common)
+            )
     return falls
 
 
+def _final_returns(entry: dict[str, Any]) -> dict[str, float]:
+    return {str(seed): summary["final_return"] for seed, summary in entry.get("seeds", {}).items()}
+
+
 def find_break(table: dict[str, Any]) -> dict[str, Any] | None:
-    """The link whose seed-mean final return falls furthest below the link before it (each over
-    its finished seeds); None while no two neighbours have finished seeds, and None where no link
+    """The link whose mean final return falls furthest below the link before it, over the seeds
+    both have finished; None while no two neighbours share a finished seed, and None where no link
     falls below its predecessor (a rise breaks nothing)."""
     falls = [fall for fall in neighbour_falls(table) if fall[0] > 0]
     if not falls:
         return None
-    drop, before, after = max(falls)
-    return {"link": after, "after": before, "drop": drop, "change": table[after]["change"]}
+    drop, before, after, seeds = max(falls, key=lambda fall: fall[0])
+    return {"link": after, "after": before, "drop": drop, "change": table[after]["change"], "seeds": seeds}
 
 
 def verdict(result: dict[str, Any]) -> str:
     """The report's last line: the break, that no link falls, or that nothing compares yet."""
     found = result["break"]
     if found is not None:
-        return f"break: {found['link']} ({found['change']}), {found['drop']:.1f} below {found['after']}"
+        seeds = ", ".join(found["seeds"])
+        return f"break: {found['link']} ({found['change']}), {found['drop']:.1f} below {found['after']} (seeds {seeds})"
     if neighbour_falls(result["links"]):
-        return "break: none: no link's mean final return falls below the link before it"
+        return "break: none: no link's mean final return falls below the link before it (on the seeds both finished)"
     return "break: none yet"
 
 

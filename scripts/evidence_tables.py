@@ -282,14 +282,17 @@ def tia_to_ours_table(name: str, result: dict) -> str:
     headers = ["", "link", "change", "seeds", "final return", *[c[0] for c in CHAIN_COLUMNS], "CPU minutes"]
     found = result.get("break")
     finished = [link for link in result["links"].values() if link.get("seeds")]
+    seeds = found.get("seeds") if found is not None else None
+    compared = f" (seeds {', '.join(text(seed) for seed in seeds)})" if isinstance(seeds, list) and seeds else ""
     verdict = (
         (
             "No two links have finished seeds yet."
             if len(finished) < 2
-            else "No link's seed-mean return falls below the link before it (of those with finished seeds)."
+            else "No link's mean return falls below the link before it, on the seeds both have finished."
         )
         if found is None
-        else f"The largest fall of the seed-mean return between neighbours: {code(found['link'], in_table=False)} "
-        f"({text(found['change'])}), {number(found, 'drop'):.1f} below {code(found['after'], in_table=False)}."
+        else "The largest fall of the mean return between neighbours, on the seeds both have finished: "
+        f"{code(found['link'], in_table=False)} ({text(found['change'])}), {number(found, 'drop'):.1f} below "
+        f"{code(found['after'], in_table=False)}{compared}."
     )
     return "\n".join([*lines, *_rows(headers, body), "", verdict, "", _measured(name, result)])

@@ -316,7 +316,7 @@ def test_the_chain_table_follows_its_file() -> None:
             "tia": {"change": "TIA itself", "seeds": tia_seeds},
             "ours": {"change": "one|two", "seeds": {"0": {"final_return": 5.0, "probe": {}, "cpu_seconds": None}}},
         },
-        "break": {"link": "ours", "after": "tia", "drop": 80.0, "change": "one|two"},
+        "break": {"link": "ours", "after": "tia", "drop": 80.0, "change": "one|two", "seeds": ["0"]},
     }  # fmt: skip
     table = tables.tia_to_ours_table("tia_to_ours_10k", result)
     tia_row = (
@@ -324,7 +324,7 @@ def test_the_chain_table_follows_its_file() -> None:
     )
     assert tia_row in table
     assert "| 1 | `ours` | one\\|two | 1 | 5.0 | – | – | – | – | – | – | – |" in table  # a pipe adds no cell
-    assert "`ours` (one\\|two), 80.0 below `tia`" in table
+    assert "`ours` (one\\|two), 80.0 below `tia` (seeds 0)." in table
 
 
 def test_the_chain_tables_verdict_without_a_break_says_why() -> None:
@@ -340,6 +340,8 @@ def test_the_chain_tables_verdict_without_a_break_says_why() -> None:
         "links": {"tia": {"change": "TIA itself", "seeds": seed}, "ours": {"change": "all off", "seeds": seed}},
         "break": None,
     }  # fmt: skip
-    assert "No link's seed-mean return falls below the link before it" in tables.tia_to_ours_table("x", result)
+    assert "No link's mean return falls below the link before it, on the seeds both" in tables.tia_to_ours_table(
+        "x", result
+    )
     result["links"]["ours"]["seeds"] = {}
     assert "No two links have finished seeds yet." in tables.tia_to_ours_table("x", result)

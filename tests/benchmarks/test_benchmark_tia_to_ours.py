@@ -15,21 +15,27 @@ from support.set_runs import set_run_config, write_set_run
 from leaderboard.rundir import CHECKPOINTS, RunDir
 
 
-def _entry(mean: float | None) -> dict:
-    return {"return_mean": mean, "change": f"change to {mean}"}
+def _entry(*returns: float) -> dict:
+    """A link whose seeds 0, 1, ... finished at ``returns``."""
+    seeds = {str(seed): {"final_return": value} for seed, value in enumerate(returns)}
+    return {"seeds": seeds, "change": f"change to {returns}"}
 
 
-def test_the_break_is_the_largest_drop_between_neighbours_with_results() -> None:
-    find_break = load_benchmark("tia_to_ours").find_break
+def test_the_break_is_the_largest_drop_between_neighbours_on_the_seeds_both_finished() -> None:
+    script = load_benchmark("tia_to_ours")
     table = {"a": _entry(80.0), "b": _entry(75.0), "c": _entry(10.0), "d": _entry(12.0)}
-    assert find_break(table) == {"link": "c", "after": "b", "drop": 65.0, "change": "change to 10.0"}
-    assert find_break({"a": _entry(80.0), "b": _entry(None)}) is None
+    assert script.find_break(table) == {"link": "c", "after": "b", "drop": 65.0, "change": "change to (10.0,)",
+                                        "seeds": ["0"]}  # fmt: skip
+    assert script.find_break({"a": _entry(80.0), "b": _entry()}) is None
+    # Three seeds of "a" (mean 30) against seed 0 of "b": seed 0 against seed 0, a rise, no break.
+    assert script.find_break({"a": _entry(4.0, 1.0, 85.0), "b": _entry(8.0)}) is None
+    assert script.find_break({"a": _entry(4.0, 90.0), "b": _entry(8.0, 20.0)})["drop"] == 33.0
     # A rise everywhere breaks nothing: no link is named, and the report says that none falls.
     rise = {"a": _entry(1.0), "b": _entry(5.0)}
-    assert find_break(rise) is None
-    script = load_benchmark("tia_to_ours")
+    assert script.find_break(rise) is None
     assert "no link's mean final return falls" in script.verdict({"links": rise, "break": None})
     assert script.verdict({"links": {"a": _entry(1.0)}, "break": None}) == "break: none yet"
+    assert "(seeds 0)" in script.verdict({"links": table, "break": script.find_break(table)})
 
 
 def test_unknown_links_are_refused_naming_the_choices() -> None:
