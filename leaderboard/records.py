@@ -347,8 +347,14 @@ def load_runs(root: str | Path) -> tuple[list[Run], list[str]]:
     root = Path(root)
     if not root.exists():
         return [], [f"{root}: no such directory"]
+    if not root.is_dir():
+        return [], [f"{root}: not a folder (give the folder that holds the runs, or a run's own folder)"]
     runs: list[Run] = []
-    problems: list[str] = []
+    problems: list[str] = [
+        f"{path}: a link to a folder, not followed (its runs are not read: give its target instead)"
+        for path in sorted(root.rglob("*"))
+        if path.is_symlink() and path.is_dir()
+    ]
     for run_dir in RunDir.find(root):
         if not run_dir.is_run():
             continue  # some other tool's config.json, not a noisy-eval run

@@ -98,9 +98,25 @@ class RunDir:
         in sorted order; checkpoints are never entered (``is_run`` tells runs from other folders)."""
         top = Path(top)
         for config in sorted(top.rglob(CONFIG)):
-            if CHECKPOINTS in config.parent.relative_to(top).parts:
+            parts = config.parent.relative_to(top).parts
+            # Inside a run's own checkpoints only: a folder that happens to be called so holds runs.
+            if any(
+                part == CHECKPOINTS and (top.joinpath(*parts[:i]) / CONFIG).exists() for i, part in enumerate(parts)
+            ):
                 continue
             yield cls(config.parent)
+
+    def folder_problem(self) -> str:
+        """What makes the folder unsafe to create or write as a run ('' when nothing does): it, or
+        one of the two folders above it that the harness names (the env's and the agent's), is a
+        link, or exists and is no folder; a run written through a link lands outside ``--out``
+        and is never read back (``find`` does not follow links)."""
+        for folder in (self.root, self.root.parent, self.root.parent.parent):
+            if folder.is_symlink():
+                return f"{folder} is a link"
+            if folder.exists() and not folder.is_dir():
+                return f"{folder} is not a folder"
+        return ""
 
     def __repr__(self) -> str:
         return f"RunDir({str(self.root)!r})"

@@ -107,6 +107,9 @@ class RunResult:
     error: str | None = None
     log_path: str | None = None
     problems: list[str] = field(default_factory=list)
+    claimed: bool = False
+    """This process wrote the folder's config (``RunDir.prepare``): only then may a failure mark its
+    status, never a finished run of the same folder that an error before the claim left as it was."""
 
 
 def _logger(run: RunDir) -> logging.Logger:
@@ -130,6 +133,10 @@ def execute_run(spec: RunSpec) -> RunResult:
     run = RunDir(spec.run_dir)
     result = RunResult(spec.env_id, spec.agent, spec.seed, str(run.root), "failed", log_path=str(run.log_path))
     start = time.perf_counter()
+    unsafe = run.folder_problem()
+    if unsafe:  # before the lock: taking it would create a file through the link
+        result.state, result.error = "refused", f"{unsafe}; nothing was written: remove it or use another --out"
+        return result
     lock = RunLock(run.lock_path)
     try:
         warning = lock.acquire()
@@ -156,7 +163,7 @@ def execute_run(spec: RunSpec) -> RunResult:
     except Exception as error:
         result.state, result.error = "failed", f"{type(error).__name__}: {error}"
         logger.error("run failed:\n%s", traceback.format_exc())
-        if run.config_path.exists():
+        if result.claimed:
             try:
                 run.write_status("failed", error=result.error)
             except (OSError, ValueError) as status_error:  # this run's record only: the others go on
@@ -208,6 +215,7 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         logger.info("finished at env step %d: read back, nothing trained", result.env_steps)
         return
     resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
+    result.claimed = True
     eval_index, elapsed, since_eval = 0, 0.0, 0.0
     cpu_before: float | None = 0.0  # CPU seconds of the run before this process took it over
     wrapped = ProgressWrapper(train_env)
@@ -357,6 +365,7 @@ def _evaluate_only(spec: RunSpec, run: RunDir, result: RunResult, logger: loggin
         config_json = resolved_config(spec, protocol, None, None, test_env)
         config_json["eval_only"] = source
         run.prepare(config_json, resume=False, force=spec.force)
+        result.claimed = True
         run.clear_results()
         record = evaluate(
             policy,
