@@ -4,9 +4,10 @@
 A run on disk counts under the label its flags print only when it is the run they ask for and it
 has finished at their budget:
 
-- its ``config.json`` records the flags' env ID, agent, preset, env keywords, protocol and the
-  agent-config fields the flags set (``config_problem``): a run of other keywords or another budget
-  is left out, not reported under the flags' label;
+- its ``config.json`` records the flags' env ID, agent, seed, preset, env keywords, protocol and
+  agent config (every field it records, the flags' overrides applied: ``config_problem``): a run of
+  other keywords, another budget, another seed's copy or another link's config is left out, not
+  reported under the flags' label;
 - its ``evals.jsonl``, read through ``leaderboard.records.read_run`` (an env step a whole number,
   a mean a real number, no step twice), holds a finite mean at the budget's env step: the final
   return, whatever order the rows were written in;
@@ -58,11 +59,11 @@ def expected_config(spec: RunSpec) -> dict[str, Any]:
     from leaderboard.harness.factory import resolve_agent
 
     preset = spec.agent_preset or spec.protocol.agent_preset
-    expected = {"env_id": spec.env_id, "agent": spec.agent, "agent_preset": preset, "env_kwargs": dict(spec.env_kwargs),
-                "protocol": spec.protocol.to_dict()}  # fmt: skip
-    if spec.overrides:
-        resolved = dataclasses.asdict(resolve_agent(spec.agent, preset, spec.overrides, spec.seed)[1])
-        expected["agent_config"] = {key: resolved[key] for key, _ in spec.overrides}
+    expected = {"env_id": spec.env_id, "agent": spec.agent, "seed": spec.seed, "agent_preset": preset,
+                "env_kwargs": dict(spec.env_kwargs), "protocol": spec.protocol.to_dict()}  # fmt: skip
+    config = resolve_agent(spec.agent, preset, spec.overrides, spec.seed)[1]
+    if dataclasses.is_dataclass(config):
+        expected["agent_config"] = dataclasses.asdict(config)
     return expected
 
 
@@ -74,12 +75,18 @@ def config_problem(config: Mapping[str, Any], spec: RunSpec) -> str:
     except (TypeError, ValueError, AttributeError) as error:
         return f"protocol unreadable ({error})"
     expected = expected_config(spec)
-    recorded = {key: config[key] for key in ("env_id", "agent", "agent_preset", "env_kwargs") if key in config}
+    recorded = {key: config[key] for key in ("env_id", "agent", "seed", "agent_preset", "env_kwargs") if key in config}
     recorded["protocol"] = protocol
     if "agent_config" in expected:
+        # Every field the run recorded: a copy of another link's run in this link's folder has the
+        # other's config, and the last link overrides nothing. A field added to the class since the
+        # run was written is not in its record: its default keeps the older runs' behaviour.
         agent_config = config.get("agent_config")
         agent_config = agent_config if isinstance(agent_config, dict) else {}
-        recorded["agent_config"] = {key: agent_config[key] for key in expected["agent_config"] if key in agent_config}
+        overridden = {key for key, _ in spec.overrides}
+        wanted = {key for key in expected["agent_config"] if key in agent_config or key in overridden}
+        expected["agent_config"] = {key: expected["agent_config"][key] for key in wanted}
+        recorded["agent_config"] = {key: agent_config[key] for key in wanted if key in agent_config}
     return "; ".join(_differences(recorded, expected))
 
 

@@ -206,3 +206,25 @@ def test_a_module_env_id_is_refused_without_allow_env_imports(
     err = capsys.readouterr().err
     assert "--allow-env-imports" in err and err.count("\n") == 1
     assert not marker.exists() and "planted_chain_module" not in sys.modules
+
+
+def test_a_copied_seed_or_another_links_run_is_left_out_naming_what_differs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A copy of seed 0 in seed 1's folder counted twice, and tia-on-ours's run in the folder of
+    ``ours`` (which overrides nothing) was counted as ``ours``."""
+    script = load_benchmark("tia_to_ours")
+    argv = ["--env", "NoisySynthetic/Dot-diverse-v0", "--links", "tia-on-ours,ours", "--preset", "debug",
+            "--seeds", "2", "--steps", "60", "--eval-every", "30", "--out", str(tmp_path / "runs")]  # fmt: skip
+    argv.append("--report-only")
+    args = script.parse_args(argv)
+    links = script.select_links(args.links, args.preset)
+    specs = script.specs_by_run(args, links)
+    write_set_run(specs["tia-on-ours", 0])
+    write_set_run(specs["tia-on-ours", 1], config=set_run_config(specs["tia-on-ours", 0]))  # seed 0's copy
+    write_set_run(specs["ours", 0], config=set_run_config(specs["tia-on-ours", 0]))  # another link's run
+    result = script.report(args, links)
+    assert list(result["links"]["tia-on-ours"]["seeds"]) == ["0"]
+    assert result["links"]["ours"]["seeds"] == {}
+    err = capsys.readouterr().err
+    assert "seed: 0 != 1" in err and "agent_config.encoder_per_part: True != False" in err
