@@ -209,6 +209,7 @@ def _main(argv: list[str]) -> int:
             return 2
         outputs.check_results_folder(args.results, args.runs)
     if args.out:
+        outputs.check_outside_runs(args.out, "--out")
         (outputs.check_page_folder if args.format == "html" else outputs.check_report_file)(args.out)
     if args.plots:
         if args.format == "html" or args.results:  # the page draws its own figures into --out
@@ -219,6 +220,7 @@ def _main(argv: list[str]) -> int:
             print(f"noisy-leaderboard: error: --plots {args.plots} is a link; give a folder of your own",
                   file=sys.stderr)  # fmt: skip
             return 2
+        outputs.check_outside_runs(args.plots, "--plots")
         check_output_folder(Path(args.plots), "--plots")
     if args.results:
         page, unreadable = web.write_results_page(Path(args.out), Path(args.results), args.bootstrap_reps)

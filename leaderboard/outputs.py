@@ -96,3 +96,20 @@ def check_results_folder(given: str, runs: list[str], flag: str = "--results") -
     if not any(path.glob("*.json")):
         raise ValueError(f"{flag} {path} holds no result files (*.json); give the folder that holds them")
     return path
+
+
+def check_outside_runs(given: str, flag: str) -> None:
+    """``given`` lies in no run folder (a folder whose ``config.json`` is a run's): a report named
+    ``evals.jsonl`` there, or a page or plots folder inside one, would replace or add to the very
+    files the tables are read from."""
+    path = Path(given).resolve()
+    for folder in (path, *path.parents):
+        config = folder / "config.json"
+        if folder != path and config.is_file() and not config.is_symlink() and _is_run_config(config):
+            raise ValueError(f"{flag} {given}: inside the run folder {folder}; write the output elsewhere")
+
+
+def _is_run_config(config: Path) -> bool:
+    from leaderboard.rundir import RunDir
+
+    return RunDir(config.parent).is_run()

@@ -313,7 +313,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
             )
         by_step[step], line_of[step] = float(mean), number
     if not by_step:
-        if rows:  # rows there, none of them an evaluation: a damaged run, not a fresh one
+        corrupt = any(not problem.message.startswith("truncated") for problem in row_problems)
+        if rows or corrupt:  # lines there, none of them an evaluation: a damaged run, not a fresh one
             return None, [*problems, f"{run_dir.evals_path}: unreadable (none of its rows can be read); run skipped"]
         return None, [*problems, f"{run_dir.root}: no evaluation records yet; run skipped"]
     try:
@@ -375,7 +376,8 @@ def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
     """``runs`` with each run counted once, and a warning for every one left out: a directory
     given twice (the same folder reached from two arguments), or a second run of the same seed of
     the same cell (env, agent, setup, budget and policy source): a copy, or a rerun, that would
-    otherwise count as another seed. The first in argument order stays."""
+    otherwise count as another seed. The first in argument order stays, unless it is unfinished
+    and a later one finished."""
     kept: list[Run] = []
     by_path: dict[Path, Run] = {}
     by_cell: dict[tuple[Any, ...], Run] = {}
@@ -389,6 +391,15 @@ def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
         source = json.dumps(run.config.get("eval_only"), sort_keys=True, default=str)
         key = (run.env_id, run.agent, run.seed, run.setup, run.budget, source)
         first = by_cell.get(key)
+        if first is not None and run.complete and not first.complete:
+            # A killed run and its finished rerun: the finished one is the seed (the other would
+            # shadow it, then be left out as unfinished, and the seed would vanish).
+            warnings.append(
+                f"{first.path}: unfinished ({first.shortfall}), and {run.path} is a finished run of the same seed "
+                f"({run.env_id} {run.agent} seed {run.seed}); counted once, as {run.path}"
+            )
+            kept[next(i for i, kept_run in enumerate(kept) if kept_run is first)] = by_cell[key] = run
+            continue
         if first is not None:
             same = _same_results(first, run)
             kind = "a copy of" if same else "another run of the same seed as"

@@ -69,6 +69,10 @@ MAX_EVAL_EPISODES = 10_000  # the paper's protocol plays 10
 
 def check_arguments(args: argparse.Namespace) -> None:
     """ValueError naming the flag for combinations argparse cannot see, before anything runs."""
+    for flag in ("--agent", "--agent-preset", "--out", "--checkpoint", "--sb3-zip", "--policy"):
+        given = getattr(args, flag[2:].replace("-", "_"), None)
+        if given is not None and not given.strip():  # '' reads as not given: the default, or the cwd
+            raise ValueError(f"{flag} takes a value, got an empty one (leave the flag out for its default)")
     if args.workers < 1:
         raise ValueError(f"--workers takes a count >= 1, got {args.workers}")
     if args.eval_workers is not None and args.eval_workers < 1:

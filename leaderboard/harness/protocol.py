@@ -121,11 +121,13 @@ class Protocol:
 
 
 def _short(n: int) -> str:
-    """1000000 -> 1M, 5000 -> 5k, 1500 -> 1.5k, 300 -> 300."""
-    if n >= 1_000_000 and n % 100_000 == 0:
-        return f"{n / 1_000_000:g}M"
-    if n >= 1_000 and n % 100 == 0:
-        return f"{n / 1_000:g}k"
+    """1000000 -> 1M, 5000 -> 5k, 1500 -> 1.5k, 300 -> 300; exact in every digit (two budgets
+    never share a label: a float's six significant digits made 123456700 and 123457000 both 123457k)."""
+    for unit, suffix, step in ((1_000_000, "M", 100_000), (1_000, "k", 100)):
+        if n >= unit and n % step == 0:
+            whole, rest = divmod(n, unit)
+            fraction = f"{rest:0{len(str(unit)) - 1}d}".rstrip("0")
+            return f"{whole}.{fraction}{suffix}" if fraction else f"{whole}{suffix}"
     return str(n)
 
 

@@ -151,3 +151,11 @@ def test_the_same_seed_gives_the_same_evaluations(tmp_path: Path) -> None:
         timed = ("seconds", "time")  # when it ran, not what it computed
         rows.append([{k: v for k, v in r.items() if not k.endswith(timed)} for r in read_jsonl(run.evals_path)[0]])
     assert len(rows[0]) == 2 and rows[0] == rows[1]
+
+
+def test_budget_labels_are_exact_so_two_budgets_never_share_one() -> None:
+    from leaderboard.harness.protocol import Protocol
+
+    labels = {Protocol(total_steps=steps).label for steps in (123_456_700, 123_457_000, 1_234_567_800)}
+    assert len(labels) == 3 and any(label.startswith("123456.7k steps") for label in labels)
+    assert Protocol(total_steps=1_500, eval_every=500).label.startswith("1.5k steps, eval 10x1000 every 500")

@@ -105,6 +105,14 @@ def test_the_command_refuses_before_any_directory(tmp_path: Path) -> None:
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.parametrize("flag", ["--agent", "--agent-preset", "--out"])
+def test_an_empty_flag_value_is_refused_not_read_as_the_default(tmp_path: Path, flag: str) -> None:
+    args = ["--agent", "random", "--env", CHEETAH, "--protocol", "smoke", "--no-progress", "--out", str(tmp_path / "r")]
+    result = noisy_eval(*args, flag, "")  # the last one given is the one argparse keeps
+    assert result.returncode == 2 and f"{flag} takes a value, got an empty one" in result.stderr, result.stderr
+    assert not (tmp_path / "r").exists()
+
+
 @pytest.mark.parametrize("agent", ["../../outside", "Ours", "ours ", "a/b"])
 def test_an_agent_name_that_is_no_folder_name_is_refused_before_any_directory(tmp_path: Path, agent: str) -> None:
     """With --eval-only --policy any --agent names the policy, and it names the run's folder."""

@@ -189,3 +189,16 @@ def test_plots_with_a_page_is_refused_not_ignored(runs: Path, tmp_path: Path, ca
     argv = [str(runs), "--format", "html", "--out", str(tmp_path / "site"), "--plots", str(tmp_path / "plots")]
     _refused(capsys, argv, "--plots is for markdown and latex")
     assert not (tmp_path / "plots").exists() and not (tmp_path / "site").exists()
+
+
+@pytest.mark.parametrize("flag", ["--out", "--plots"])
+def test_no_output_goes_into_a_run_folder_being_read(tmp_path: Path, flag: str) -> None:
+    from support.rundirs import make_run
+
+    from leaderboard import cli
+
+    run = make_run(tmp_path, "NoisyDMC/CheetahRun-diverse-v0", "ours", 0, 1.0)
+    before = run.evals_path.read_text()
+    target = run.evals_path if flag == "--out" else run.root / "plots"
+    assert cli.main([str(tmp_path), flag, str(target), "--bootstrap-reps", "20"]) == 2
+    assert run.evals_path.read_text() == before and not (run.root / "plots").exists()

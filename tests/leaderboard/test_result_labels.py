@@ -283,3 +283,25 @@ def test_protocols_of_one_budget_under_two_names_share_a_table(tmp_path: Path, c
     assert len(titles) == len(set(titles)) == 2, titles
     assert "| Cheetah Run | 150.00 ± 70.71 |" in out and "| Cheetah Run | 300.00 ± 0.00 |" in out
     assert any("stochastic policy" in title for title in titles)
+
+
+def test_a_killed_run_does_not_shadow_the_finished_rerun_of_its_seed(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    make_run(tmp_path / "a_killed", CHEETAH, "ours", 0, 5.0, last_step=400_000)
+    make_run(tmp_path / "b_rerun", CHEETAH, "ours", 0, 20.0)
+    make_run(tmp_path / "b_rerun", CHEETAH, "ours", 1, 40.0)
+    code, out, err = _board(capsys, str(tmp_path))
+    assert code == 0 and "| Cheetah Run | 30.00 ± 14.14 |" in out  # seeds 0 (the rerun's 20) and 1
+    assert "is a finished run of the same seed" in err
+
+
+@pytest.mark.parametrize("line", ['{"env_step": 1000, "mean": 1, "mean": 2}', "garbage", "[1, 2]"])
+def test_an_evals_file_of_corrupt_lines_only_is_a_damaged_run_not_a_fresh_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture, line: str
+) -> None:
+    make_run(tmp_path, CHEETAH, "ours", 0, 100.0)
+    bad = make_run(tmp_path, CHEETAH, "ours", 1, 200.0)
+    bad.evals_path.write_text(line + "\n")
+    code, out, _ = _board(capsys, str(tmp_path))
+    assert code == cli.SKIPPED_EXIT and f"{bad.evals_path}: unreadable" in out.split("Skipped run directories")[1]
