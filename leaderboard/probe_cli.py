@@ -40,12 +40,25 @@ def load_run_agent(run: RunDir) -> tuple[Any, Any, Protocol, dict[str, Any]]:
     if not probe.supports_class(cls):
         raise ValueError(f"{run.config_path}: agent {name!r} has no world model to probe")
     env_id = config.get("env_id")
-    lookup(str(env_id))  # only this package's IDs: a "module:Name" ID would import that module
+    if not isinstance(env_id, str):
+        raise ValueError(f"{run.config_path}: env_id {str(env_id)[:60]!r} is not an env ID")
+    try:
+        lookup(env_id)  # only this package's IDs: a "module:Name" ID would import that module
+    except ValueError as error:
+        raise ValueError(f"{run.config_path}: {error}") from None
     pointer = run.read_checkpoint()
     if pointer is None:
         raise ValueError(f"{run.root} has no complete checkpoint to probe yet")
-    protocol = Protocol.from_dict(config["protocol"])
-    env = make_env(env_id, protocol.test_split, protocol.episode_steps, dict(config.get("env_kwargs") or {}))
+    if not isinstance(config["protocol"], dict):
+        raise ValueError(f"{run.config_path}: protocol is a {type(config['protocol']).__name__}, not an object")
+    try:
+        protocol = Protocol.from_dict(config["protocol"])
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{run.config_path}: protocol unreadable ({error})") from None
+    env_kwargs = config.get("env_kwargs") or {}
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"{run.config_path}: env_kwargs is a {type(env_kwargs).__name__}, not an object")
+    env = make_env(env_id, protocol.test_split, protocol.episode_steps, dict(env_kwargs))
     try:
         return cls.load(run.agent_path(pointer), env=env), env, protocol, pointer
     except Exception:

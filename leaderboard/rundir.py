@@ -376,6 +376,10 @@ class RunDir:
         )
         if not valid:
             raise ValueError(f"{self.pointer_path}: not a checkpoint pointer (env_step, eval_index, path)")
+        for key in ("elapsed_seconds", "seconds_since_eval", "cpu_seconds"):  # read on resume, after the rollback
+            value = pointer.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
+                raise ValueError(f"{self.pointer_path}: {key} {str(value)[:40]!r} is not a number of seconds")
         folder = self._inside(pointer["path"])
         return pointer if folder.exists() else None
 

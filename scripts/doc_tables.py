@@ -357,7 +357,12 @@ def current_table(text: str, name: str) -> str | None:
     begin, end = markers(name)
     if begin not in text or end not in text:
         return None
-    return text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
+    if text.count(begin) > 1 or text.count(end) > 1:
+        raise ValueError(f"the markers of {name!r} appear more than once ({begin} ... {end}); keep one pair")
+    after = text.split(begin, 1)[1]
+    if end not in after:
+        raise ValueError(f"the end marker of {name!r} ({end}) comes before its begin marker; put it after")
+    return after.split(end, 1)[0].strip("\n")
 
 
 def generate(name: str, generate_table: Callable[[], str]) -> str:
@@ -401,7 +406,11 @@ def _main(argv: list[str]) -> int:
         path = ROOT / file
         if file not in texts:
             texts[file] = path.read_text(encoding="utf-8")
-        current, table = current_table(texts[file], name), generate(name, generate_table)
+        try:
+            current = current_table(texts[file], name)
+        except ValueError as error:
+            raise ValueError(f"{file}: {error}") from None
+        table = generate(name, generate_table)
         begin, end = markers(name)
         if current is None:
             raise ValueError(f"{file} has no markers for {name!r} ({begin} ... {end}); add them where the table goes")

@@ -27,6 +27,16 @@ def test_the_table_is_the_generated_one(file: str, name: str) -> None:
     assert current == TABLES[(file, name)](), f"{file}: {name} is stale; run python scripts/doc_tables.py"
 
 
+def test_misplaced_or_repeated_markers_are_named_not_read_as_a_stale_table() -> None:
+    doc_tables = _doc_tables()
+    begin, end = doc_tables.markers("t")
+    with pytest.raises(ValueError, match="comes before its begin marker"):
+        doc_tables.current_table(f"{end}\nold\n{begin}\n", "t")
+    with pytest.raises(ValueError, match="appear more than once"):
+        doc_tables.current_table(f"{begin}\na\n{end}\n{begin}\nb\n{end}\n", "t")
+    assert doc_tables.current_table(f"x\n{begin}\ntable\n{end}\ny", "t") == "table"
+
+
 def test_a_changed_result_file_makes_its_table_stale(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     doc_tables = _doc_tables()
     for path in (ROOT / "benchmarks" / "results").glob("behaviour_*.json"):

@@ -90,6 +90,30 @@ def test_checkpoint_pointer_is_checked(tmp_path: Path) -> None:
         atomic_write_json(run.pointer_path, pointer)
         with pytest.raises(ValueError, match=r"outside|not a checkpoint pointer"):
             run.read_checkpoint()
+    (run.root / "checkpoints" / "step_1").mkdir()
+    for key in ("elapsed_seconds", "seconds_since_eval", "cpu_seconds"):  # read after the rollback
+        atomic_write_json(run.pointer_path, {"env_step": 1, "eval_index": 0, "path": "checkpoints/step_1", key: "abc"})
+        with pytest.raises(ValueError, match=f"{key} 'abc' is not a number of seconds"):
+            run.read_checkpoint()
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"protocol": [1]}, "protocol is a list, not an object"),
+        ({"protocol": None}, "protocol is a NoneType, not an object"),
+        ({"env_kwargs": [1, 2]}, "env_kwargs is a list, not an object"),
+        ({"env_id": 5}, "env_id '5' is not an env ID"),
+    ],
+)
+def test_probe_names_the_config_and_key_of_a_damaged_run(tmp_path: Path, change: dict, words: str) -> None:
+    env, _ = _with_evil_module(tmp_path)
+    run = _crafted_run(tmp_path / "runs", "ours", "NoisySynthetic/Dot-diverse-v0", "checkpoints/step_1")
+    (run.root / "checkpoints" / "step_1").mkdir(parents=True)
+    run.config_path.write_text(json.dumps(run.read_config() | change))
+    result = _command("noisy-probe", "leaderboard.probe_cli", str(run.root), env=env)
+    assert result.returncode == 2 and words in result.stderr and str(run.config_path) in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
 
 
 class _Payload:
