@@ -147,8 +147,10 @@ def _aggregates(runs: list[Run], reps: int, fmt: str) -> str:
 def _probes(runs: list[Run], plots: Path | None) -> list[str]:
     """Probe numbers and reconstruction grids the harness left in each run directory."""
     lines, missing = [], {}
+    written: set[Path] = set()
     for run in runs:
-        name = md(f"{run.env_id} {run.agent} seed {run.seed}")
+        setup = f" [{run.setup}]" if run.setup else ""
+        name = md(f"{run.env_id}{setup} {run.agent} seed {run.seed}, budget {run.budget_label}")
         probe = run.probe
         if probe is None:
             missing.setdefault(run.agent, run.no_probe_reason)
@@ -168,7 +170,13 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
                 lines.append(f"  reconstruction grid skipped: {md(grid)} is a link or not a regular file")
                 continue
             # The file name is made of slugs: a run's strings cannot walk out of the plots folder.
-            png = _plot_file(plots / f"reconstruction_{slug(run.env_id)}_{slug(run.agent)}_s{int(run.seed)}.png")
+            # The setup and budget too: two runs of one seed (other env keywords or budgets) have two grids.
+            parts = [run.env_id, run.setup, run.agent, f"s{int(run.seed)}", run.budget_label]
+            stem = "_".join(slug(part) for part in parts if part)
+            png = _plot_file(plots / f"reconstruction_{stem}.png")
+            if png in written:  # the same names after slugging: number the later ones
+                png = _plot_file(plots / f"reconstruction_{stem}_{len(written)}.png")
+            written.add(png)
             png.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(grid, png)
             lines.append(f"  reconstruction grid: {md(png)}")

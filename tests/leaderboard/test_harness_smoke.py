@@ -60,9 +60,12 @@ def test_smoke_run_then_leaderboard(tmp_path: Path) -> None:
     assert "| Dot |" in board.stdout and "**" in board.stdout  # the best cell of the row is bold
     assert "budget: 600 steps, eval 1x50 every 300" in board.stdout
     assert "| P(ours > X) | value | 95 % CI |" in board.stdout
-    assert "probe NoisySynthetic/Dot-diverse-v0 ours seed 0: r2_state_from_s=" in board.stdout
+    assert (
+        "probe NoisySynthetic/Dot-diverse-v0 ours seed 0, budget 600 steps, eval 1x50 every 300: r2_state_from_s="
+        in board.stdout
+    )
     assert "probes not available for agent random" in board.stdout
-    assert list(plots.glob("curves_*.png")) and list(plots.glob("reconstruction_*ours_s0.png"))
+    assert list(plots.glob("curves_*.png")) and list(plots.glob("reconstruction_*ours_s0_*.png"))
     for fmt, marker in (("latex", r"\begin{tabular}"), ("csv", "table,task,column,source")):
         other = leaderboard(str(out), "--format", fmt, "--no-probes", "--bootstrap-reps", "100")
         assert other.returncode == 0 and marker in other.stdout

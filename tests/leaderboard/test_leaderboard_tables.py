@@ -116,5 +116,8 @@ def test_leaderboard_reads_probe_files_and_builds_no_agent_or_env(runs_dir: Path
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert "HEAVY []" in result.stdout
-    assert "probe NoisyDMC/CheetahRun-diverse-v0 ours seed 0: r2_state_from_s=0.875" in result.stdout
+    assert (
+        "probe NoisyDMC/CheetahRun-diverse-v0 ours seed 0, budget 1M steps, eval 10x1000 every 5k: "
+        "r2_state_from_s=0.875" in result.stdout
+    )
     assert "probes not available for agent dreamer: no probe.json" in result.stdout

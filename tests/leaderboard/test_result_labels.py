@@ -305,3 +305,22 @@ def test_an_evals_file_of_corrupt_lines_only_is_a_damaged_run_not_a_fresh_one(
     bad.evals_path.write_text(line + "\n")
     code, out, _ = _board(capsys, str(tmp_path))
     assert code == cli.SKIPPED_EXIT and f"{bad.evals_path}: unreadable" in out.split("Skipped run directories")[1]
+
+
+def test_probe_lines_and_grids_say_the_setup_and_budget_and_never_overwrite_each_other(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    import cv2
+    import numpy as np
+
+    for name, kwargs in (("plain", {}), ("two", {"num_distractors": 2})):
+        run = make_run(tmp_path / name, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+        _set_config(run, env_kwargs=kwargs)
+        run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+        cv2.imwrite(str(run.grid_path), np.full((4, 4, 3), len(name), np.uint8))
+    plots = tmp_path / "plots"
+    _, out, _ = _board(capsys, str(tmp_path / "plain"), str(tmp_path / "two"), "--plots", str(plots))
+    assert "- probe NoisySynthetic/Dot-diverse-v0 ours seed 0, budget" in out
+    assert "- probe NoisySynthetic/Dot-diverse-v0 [num_distractors=2] ours seed 0, budget" in out
+    grids = sorted(plots.glob("reconstruction_*.png"))
+    assert len(grids) == 2 and {int(cv2.imread(str(g))[0, 0, 0]) for g in grids} == {5, 3}
