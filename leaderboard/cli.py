@@ -96,7 +96,9 @@ def _reported_for(choice: str, paper_budget: bool, variant: str, dmc: bool) -> l
     if choice == "none" or not dmc:
         return None
     if choice in TABLES:
-        return load_reported(choice)
+        # Only the named table's cells of this variant: table 1's diverse numbers beside noiseless
+        # runs would read as the paper's noiseless ones.
+        return [cell for cell in load_reported(choice) if cell.variant == variant] or None
     table = TABLE_OF_VARIANT.get(variant) if dmc else None
     if table is None or (choice == "auto" and not paper_budget):
         return None
@@ -284,6 +286,8 @@ def _main(argv: list[str]) -> int:
             hidden = dmc and variant in TABLE_OF_VARIANT
             if args.reported == "auto" and not paper_budget and hidden:
                 table.notes.append("below the paper's budget: reported numbers hidden (--reported all shows them)")
+            if dmc and args.reported in TABLES and not any(c.variant == variant for c in load_reported(args.reported)):
+                table.notes.append(f"--reported {args.reported} reports no {variant or 'other'} envs: none shown")
             tables.append(table)
             groups.append(chosen)
             if args.format == "html":

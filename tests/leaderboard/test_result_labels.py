@@ -324,3 +324,14 @@ def test_probe_lines_and_grids_say_the_setup_and_budget_and_never_overwrite_each
     assert "- probe NoisySynthetic/Dot-diverse-v0 [num_distractors=2] ours seed 0, budget" in out
     grids = sorted(plots.glob("reconstruction_*.png"))
     assert len(grids) == 2 and {int(cv2.imread(str(g))[0, 0, 0]) for g in grids} == {5, 3}
+
+
+def test_a_named_paper_table_of_another_variant_puts_no_numbers_beside_the_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    make_run(tmp_path, "NoisyDMC/CheetahRun-noiseless-v0", "ours", 0, 100.0)
+    _, out, _ = _board(capsys, str(tmp_path), "--reported", "table1")
+    assert "[paper]" not in out and "520.57" not in out  # table 1's diverse CheetahRun
+    assert "--reported table1 reports no noiseless envs: none shown" in out
+    _, out, _ = _board(capsys, str(tmp_path), "--reported", "table3")
+    assert "[paper]" in out
