@@ -22,7 +22,13 @@ from noisy_control.dmc.distractors import THUMBNAIL_SIDE, VideoBackground, blue_
 from noisy_control.dmc.rendering import MAX_SIZE, RENDER_QUALITIES, KeptCamera, configure_quality
 from noisy_control.envbase import NO_NOISE, SKELETON_KEYWORDS, VIDEO_KEYWORDS, NoisyEnv
 from noisy_control.registry import DMC_SUITE_TASKS
-from noisy_control.videos import MAX_PROCEDURAL_CLIPS, PROCEDURAL_POOL_MEMORY, VideoPool, fixed_clip_for
+from noisy_control.videos import (
+    MAX_PROCEDURAL_CLIPS,
+    PROCEDURAL_POOL_MEMORY,
+    VideoPool,
+    check_video_keywords,
+    fixed_clip_for,
+)
 
 # Each noise axis's keywords at their defaults (off, static): left out of the env's record.
 AXIS_DEFAULTS: dict[str, float | str] = {
@@ -120,6 +126,18 @@ class NoisyDMCEnv(NoisyEnv):
             **({"layers": layers} if layers is not False else {}),
             **{key: value for key, value in given_axes.items() if not kw.is_default(value, AXIS_DEFAULTS[key])},
         )  # fmt: skip
+        check_video_keywords(
+            "NoisyDMCEnv", variant, variant != "noiseless",
+            {"video_dir": video_dir, "video_classes": video_classes, "procedural_videos": procedural_videos,
+             "uniform_video": uniform_video},
+        )  # fmt: skip
+        for name in axes.AXES:  # a mode without a strength moves nothing, yet would label the run's row
+            moving = values.get(f"{name}_mode", "static") != "static"
+            if moving and axes.strength_of(values.get(f"{name}_noise", 0.0)) == 0:
+                raise ValueError(
+                    f"NoisyDMCEnv: {name}_mode={values[f'{name}_mode']!r} says how {name} noise moves, but "
+                    f"{name}_noise is 0; give {name}_noise too, or leave {name}_mode out"
+                )
         # Layers and noise axes are recorded (in env.spec, noise_setup and pickles) only when on:
         # every ID without them stays exactly as it was.
         self._layers: dict[str, np.ndarray] | None = {} if values.get("layers") else None

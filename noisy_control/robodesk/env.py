@@ -30,7 +30,7 @@ from noisy_control.robodesk.distractors import (
 )
 from noisy_control.robodesk.render import RENDER_QUALITIES, DeskRenderer
 from noisy_control.robodesk.scene import ACTION_DIM, CONTROL_FREQ, DeskWorld
-from noisy_control.videos import fixed_clip_for
+from noisy_control.videos import check_video_keywords, fixed_clip_for
 
 ARM_INIT_STD = 0.02  # rad, per joint (robosuite's default initialisation noise, but from our stream)
 MAX_SIZE = 480  # pixels: MuJoCo's default offscreen buffer is 640 x 480
@@ -90,6 +90,10 @@ class NoisyRoboDeskEnv(NoisyEnv):
         self.noise = NoiseConfig.for_variant(
             variant, tv_video=values["tv_video"], flicker=values["flicker"], light_swing=values["light_swing"],
             camera_jitter=values["camera_jitter"], button_noise=values["button_noise"],
+        )  # fmt: skip
+        check_video_keywords(
+            "NoisyRoboDeskEnv", variant, self.noise.tv_video,
+            {"video_dir": video_dir, "video_classes": video_classes, "uniform_video": uniform_video},
         )  # fmt: skip
         pool = None
         if self.noise.tv_video:

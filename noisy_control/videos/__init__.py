@@ -8,6 +8,7 @@ from noisy_control.videos.pool import (
     VIDEO_DIR_ENV_VAR,
     VIDEO_SIZE_COST,
     VideoPool,
+    check_video_keywords,
     fixed_clip_for,
 )
 
@@ -19,5 +20,6 @@ __all__ = [
     "VIDEO_SIZE_COST",
     "VideoPool",
     "VideoSourceError",
+    "check_video_keywords",
     "fixed_clip_for",
 ]

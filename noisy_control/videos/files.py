@@ -141,6 +141,13 @@ def list_video_files(video_dir: str | Path, split: str, classes: Sequence[str] |
     if is_kinetics_layout(root):
         split_dir = root / KINETICS_SPLITS[split]
         wanted = tuple(classes) if classes else DEFAULT_CLASSES
+        absent = [name for name in classes or () if not (split_dir / name).is_dir()]
+        if absent:  # a class asked for and not there would leave the split to the others unsaid
+            available = sorted(p.name for p in split_dir.iterdir() if p.is_dir())
+            raise VideoSourceError(
+                f"video_classes {absent} have no folder in {split_dir}; its classes: {available[:10]}. "
+                "Choose classes with video_classes=[...] (or --video-classes)."
+            )
         # One folder once, however it is spelled (a class given twice would count its clips twice).
         found = list(dict.fromkeys(split_dir / name for name in wanted if (split_dir / name).is_dir()))
         if not found:
@@ -153,6 +160,13 @@ def list_video_files(video_dir: str | Path, split: str, classes: Sequence[str] |
         files = [path for folder in found for path in _videos_in(folder)]
         _check_inside_split(files, root, split)
     else:
+        if classes:  # a flat folder has no classes: the list would be recorded and not applied
+            missing = [f"{sub}/" for sub in KINETICS_SPLITS.values() if not (root / sub).is_dir()]
+            raise VideoSourceError(
+                f"video_classes={list(classes)} picks class folders (train/<class> and val/<class>, or DAVIS "
+                f"sequences), but {root} has no {' or '.join(missing)}: it is split by file name. Leave "
+                "video_classes out, or lay the videos out in class folders"
+            )
         files = [path for path in _videos_in(root) if stable_split(path) == split]
     if not files:
         raise VideoSourceError(f"no video files for split {split!r} under {root}. {HOW_TO_FIX}")

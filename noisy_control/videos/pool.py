@@ -127,6 +127,25 @@ MAX_PROCEDURAL_CLIPS = 1_000_000
 PROCEDURAL_POOL_MEMORY = "the pool holds an entry per clip (130 MB at the bound) and every clip shown caches its frames"
 
 
+def check_video_keywords(env: str, variant: str, shows_videos: bool, given: dict[str, Any]) -> None:
+    """ValueError for a video keyword that would change nothing, rather than record it and label
+    the run's row with it: any (``video_dir``, ``video_classes``, ``procedural_videos``, a non-zero
+    ``uniform_video``) where no video is shown, and ``uniform_video`` on another variant than
+    ``uniform`` (the one clip of its training episodes; the others draw one per episode).
+    ``given``: the keywords as passed (None or 0: not given)."""
+    picked = [key for key, value in given.items() if value is not None and not (key == "uniform_video" and value == 0)]
+    if not shows_videos and picked:
+        raise ValueError(
+            f"{env}: {', '.join(picked)} pick(s) the background videos, but this {variant} setup shows none; "
+            "leave it out, or use an ID whose variant shows videos"
+        )
+    if "uniform_video" in picked and variant != "uniform":
+        raise ValueError(
+            f"{env}: uniform_video picks the one clip of the uniform variant's training episodes; the {variant} "
+            "variant draws a clip per episode: leave it out, or use the uniform ID"
+        )
+
+
 def fixed_clip_for(variant: str, split: str, uniform_video: int) -> int | None:
     """The variants' video rule: ``uniform`` training episodes all show one clip; every other
     noisy setting (``diverse``, and any test split) draws a clip per episode."""

@@ -189,7 +189,7 @@ def test_layers_are_the_ground_truth_the_observation_is_composed_of(variant: str
     """``layers=True``: the observation is exactly where(background_mask, video_frame, render),
     bit for bit, and equals the observation of the same env without layers."""
     env_id = f"NoisyDMC/CheetahRun-{variant}-v0"
-    kwargs = {"render_quality": "fast", "procedural_videos": 2}
+    kwargs = {"render_quality": "fast", **({"procedural_videos": 2} if variant != "noiseless" else {})}
     with_layers = gym.make(env_id, layers=True, **kwargs)
     plain = gym.make(env_id, **kwargs)
     assert "layers" not in plain.spec.kwargs and "layers" not in plain.unwrapped.noise_setup()

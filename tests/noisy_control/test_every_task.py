@@ -84,7 +84,9 @@ DISTRACTING_IDS = [i for v in registry.DISTRACTING_VARIANTS for i in registry.li
 
 @pytest.mark.parametrize("env_id", ONE_VARIANT_EACH + DISTRACTING_IDS)
 def test_every_id_passes_the_env_checker_determinism_and_pickling(env_id: str) -> None:
-    make = {"render_quality": "fast", "procedural_videos": 2, "episode_length": 40}
+    make = {"render_quality": "fast", "episode_length": 40}
+    if not env_id.endswith("-noiseless-v0"):  # a noiseless ID shows no video and refuses video keywords
+        make["procedural_videos"] = 2
     env = gym.make(env_id, **make)
     check_env(env.unwrapped, skip_render_check=True)
     first = _rollout(env, seed=3)

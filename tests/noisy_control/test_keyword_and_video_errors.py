@@ -46,6 +46,34 @@ def test_an_axis_at_its_default_stays_out_of_the_record() -> None:
         env.close()
 
 
+@pytest.mark.parametrize(
+    ("env_id", "keywords", "needle"),
+    [
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"uniform_video": 5}, "uniform_video pick(s) the background videos"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"video_dir": "/nonexistent"}, "this noiseless setup shows none"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"procedural_videos": 3}, "procedural_videos pick(s)"),
+        ("NoisyDMC/CheetahRun-noiseless-v0", {"video_classes": ["a"]}, "video_classes pick(s)"),
+        (DMC, {"uniform_video": 3}, "the diverse variant draws a clip per episode"),
+        (DMC, {"camera_mode": "dynamic"}, "camera_mode='dynamic' says how camera noise moves, but camera_noise is 0"),
+        (DMC, {"sensor_mode": "dynamic", "sensor_noise": 0}, "sensor_noise is 0"),
+    ],
+)
+def test_a_keyword_that_would_change_nothing_is_refused_not_recorded(env_id: str, keywords: dict, needle: str) -> None:
+    """Recorded, such keywords labelled a run's row ([uniform_video=5]) that showed what runs without them show."""
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match="NoisyDMCEnv") as error:
+        gym.make(env_id, **keywords)
+    assert needle in str(error.value)
+
+
+def test_robodesk_refuses_video_keywords_without_a_tv_video() -> None:
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match="NoisyRoboDeskEnv: video_dir pick"):
+        gym.make("NoisyRoboDesk/TVGreen-noiseless-v0", video_dir="/nonexistent")
+
+
 def _kinetics(root: Path) -> Path:
     """Kinetics-shaped folders with empty video files (listing them decodes nothing)."""
     for split in ("train", "val"):

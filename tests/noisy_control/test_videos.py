@@ -58,6 +58,23 @@ def test_kinetics_class_keyword_and_missing_class(tmp_path: Path) -> None:
         VideoPool.create("train", (16, 16), False, video_dir=root, classes=["skiing"], progress=False)
 
 
+def test_classes_a_layout_cannot_apply_are_refused_not_recorded(tmp_path: Path) -> None:
+    """A flat folder (or train/ without val/) is split by file name: classes there were recorded in
+    the noise setup and ignored; a named class absent beside a present one was dropped unsaid."""
+    for index in range(3):
+        write_video(tmp_path / "flat" / f"clip_{index}.mp4", frames=3, seed=index)
+    with pytest.raises(VideoSourceError, match="picks class folders"):
+        files.list_video_files(tmp_path / "flat", "train", ["driving_car"])
+    half = tmp_path / "half"
+    for name in ("driving_car", "dancing"):
+        write_video(half / "train" / name / "a.mp4", frames=3, seed=1)
+    with pytest.raises(VideoSourceError, match="has no val/"):
+        files.list_video_files(half, "train", ["driving_car"])
+    root = kinetics_folder(tmp_path / "k400", per_split=1, class_name="driving car")
+    with pytest.raises(VideoSourceError, match=r"\['skiing'\] have no folder"):
+        files.list_video_files(root, "train", ["driving car", "skiing"])
+
+
 def test_flat_folder_split_by_stable_name_hash(tmp_path: Path) -> None:
     for index in range(20):
         write_video(tmp_path / "flat" / f"clip_{index}.mp4", frames=3, seed=index)
