@@ -105,8 +105,8 @@ def check_outside_runs(given: str, flag: str) -> None:
     path = Path(given).resolve()
     for folder in (path, *path.parents):
         config = folder / "config.json"
-        if folder != path and config.is_file() and not config.is_symlink() and _is_run_config(config):
-            raise ValueError(f"{flag} {given}: inside the run folder {folder}; write the output elsewhere")
+        if config.is_file() and not config.is_symlink() and _is_run_config(config):  # the run folder itself too
+            raise ValueError(f"{flag} {given}: in the run folder {folder}; write the output elsewhere")
 
 
 def _is_run_config(config: Path) -> bool:

@@ -18,6 +18,7 @@ from typing import Any
 from leaderboard.cli_checks import MAX_SEED, integer
 from leaderboard.harness.factory import make_env
 from leaderboard.harness.protocol import Protocol
+from leaderboard.outputs import check_outside_runs
 from leaderboard.rundir import RunDir
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import check_replaceable
@@ -152,6 +153,9 @@ def _main(argv: list[str]) -> int:
     # left a new grid beside the old probe.json.
     if args.grid is not None:
         check_replaceable(args.grid)
+        own = run.grid_path.resolve() if run.config_path.exists() else None
+        if own is None or args.grid.resolve() != own:  # a run's own grid is what it already writes
+            check_outside_runs(str(args.grid), "--grid")
     if run.config_path.exists():
         problem = run.entry_problem()
         if problem:

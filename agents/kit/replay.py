@@ -10,6 +10,7 @@ no padding is stored. Memory: frames plus (A + 1) float32 and two bools per step
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -119,9 +120,14 @@ class ReplayBuffer:
     def load(cls, path: str | Path, **kwargs: object) -> ReplayBuffer:
         """A buffer of ``cls`` (built with ``kwargs`` besides the saved sizes) holding ``save``'s file."""
         check_regular_file(path, max_bytes=None)  # a FIFO there would block the load
-        with np.load(path, allow_pickle=False) as data:
-            buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1], **kwargs)
-            buffer._fill_from(data)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                buffer = cls(int(data["capacity"]), data["obs"].shape[1:], data["action"].shape[1], **kwargs)
+                buffer._fill_from(data)
+        except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError, IndexError) as error:
+            # numpy's own words name no file ("File is not a zip file", "capacity is not a file in the archive")
+            first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            raise ValueError(f"{path}: not readable as a saved replay ({first})") from None
         return buffer
 
     def _fill_from(self, data: np.lib.npyio.NpzFile) -> None:

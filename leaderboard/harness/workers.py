@@ -110,6 +110,9 @@ class RunResult:
     claimed: bool = False
     """This process wrote the folder's config (``RunDir.prepare``): only then may a failure mark its
     status, never a finished run of the same folder that an error before the claim left as it was."""
+    was_done: bool = False
+    """The folder's status said done before this process claimed it (a resume to add a probe): a
+    failure then leaves it done, as its rows still are (a finished run's resume drops none)."""
 
 
 def _logger(run: RunDir) -> logging.Logger:
@@ -163,7 +166,7 @@ def execute_run(spec: RunSpec) -> RunResult:
     except Exception as error:
         result.state, result.error = "failed", f"{type(error).__name__}: {error}"
         logger.error("run failed:\n%s", traceback.format_exc())
-        if result.claimed:
+        if result.claimed and not result.was_done:
             try:
                 run.write_status("failed", error=result.error)
             except (OSError, ValueError) as status_error:  # this run's record only: the others go on
@@ -214,6 +217,10 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         result.problems += [str(p) for p in problems]
         logger.info("finished at env step %d: read back, nothing trained", result.env_steps)
         return
+    try:
+        result.was_done = not spec.force and run.read_status().get("state") == "done"
+    except (OSError, ValueError, AttributeError):
+        result.was_done = False
     resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
     result.claimed = True
     eval_index, elapsed, since_eval = 0, 0.0, 0.0

@@ -59,3 +59,29 @@ def test_runs_inside_a_folder_called_checkpoints_are_read_and_a_file_argument_is
     capsys.readouterr()
     assert cli.main([str(tmp_path / "more"), str(inner.config_path), "--bootstrap-reps", "20"]) == 0
     assert f"{inner.config_path}: not a folder" in capsys.readouterr().err
+
+
+def test_a_failed_resume_of_a_finished_run_leaves_it_done(tmp_path: Path) -> None:
+    """Resumed to add its probe, a finished run whose replay is damaged fails; its rows are whole
+    and it stays done (it was marked failed and dropped out of the tables)."""
+    args = ["--agent", "ours", "--agent-preset", "debug", "--env", DOT, "--protocol", "smoke", "--total-steps", "200",
+            "--eval-every", "100", "--eval-episodes", "1", "--seeds", "1", "--no-progress"]  # fmt: skip
+    args += ["--out", str(tmp_path)]
+    assert noisy_eval(*args, "--probe-episodes", "0").returncode == 0
+    (run,) = RunDir.find(tmp_path)
+    replay = run.agent_path(run.read_checkpoint()) / "replay.npz"
+    replay.write_bytes(b"PK\x03\x04garbage")
+    result = noisy_eval(*args, "--probe-episodes", "2", "--resume")
+    assert result.returncode != 0 and f"{replay}: not readable as a saved replay" in result.stdout + result.stderr
+    assert run.read_status()["state"] == "done" and len(run.read_evals()[0]) == 2
+
+
+def test_no_output_goes_into_a_run_folder_itself(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 1.0)
+    assert cli.main([str(tmp_path), "--plots", str(run.root), "--bootstrap-reps", "20"]) == 2
+    assert not list(run.root.glob("*.png"))
+    from leaderboard import probe_cli
+
+    before = run.evals_path.read_text()
+    assert probe_cli.main([str(run.root), "--grid", str(run.evals_path)]) == 2
+    assert run.evals_path.read_text() == before
