@@ -335,3 +335,15 @@ def test_a_named_paper_table_of_another_variant_puts_no_numbers_beside_the_runs(
     assert "--reported table1 reports no noiseless envs: none shown" in out
     _, out, _ = _board(capsys, str(tmp_path), "--reported", "table3")
     assert "[paper]" in out
+
+
+def test_the_pages_run_sections_say_the_setup_and_budget(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    plain = make_run(tmp_path / "a", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+    other = make_run(tmp_path / "b", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 30.0)
+    _set_config(other, env_kwargs={"num_distractors": 8})
+    for run in (plain, other):
+        run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+    _board(capsys, str(tmp_path / "a"), str(tmp_path / "b"), "--format", "html", "--out", str(tmp_path / "site"))
+    page = (tmp_path / "site" / "index.html").read_text(encoding="utf-8")
+    assert "NoisySynthetic/Dot-diverse-v0 · ours · seed 0 · 1M steps" in page
+    assert "NoisySynthetic/Dot-diverse-v0 [num_distractors=8] · ours · seed 0 · 1M steps" in page
