@@ -34,7 +34,10 @@ from noisy_control.videos import check_video_keywords, fixed_clip_for
 
 ARM_INIT_STD = 0.02  # rad, per joint (robosuite's default initialisation noise, but from our stream)
 MAX_SIZE = 480  # pixels: MuJoCo's default offscreen buffer is 640 x 480
-_STRENGTH = kw.Optional(kw.Number(0.0, flags=True))
+MAX_STRENGTH = 10.0
+"""Ten times the paper's strength (1): beyond it the distractors leave nothing to see (a camera
+jitter of 1e6 drew black frames, a button noise of 1e308 overflowed to a non-finite noise)."""
+_STRENGTH = kw.Optional(kw.Number(0.0, MAX_STRENGTH, flags=True))
 
 
 class NoisyRoboDeskEnv(NoisyEnv):

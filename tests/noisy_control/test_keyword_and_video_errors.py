@@ -161,3 +161,12 @@ def test_a_video_pool_of_a_size_no_env_uses_is_refused() -> None:
 
     with pytest.raises(ValueError, match=r"video size must be in \[1, 480\]"):
         VideoPool.create("train", (4096, 4096), False)
+
+
+@pytest.mark.parametrize("keyword", ["flicker", "light_swing", "camera_jitter", "button_noise"])
+def test_robodesk_strengths_have_an_upper_bound(keyword: str) -> None:
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match=f"{keyword} must be a finite number in"):
+        gym.make("NoisyRoboDesk/TVGreen-diverse-v0", **{keyword: 1e6})
+    gym.make("NoisyRoboDesk/TVGreen-diverse-v0", **{keyword: 10.0}).close()
