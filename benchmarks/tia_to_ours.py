@@ -213,10 +213,11 @@ def _pair(means: dict[str, float], a: str, b: str) -> str:
 
 
 def render(result: dict[str, Any]) -> str:
-    lines = ["link | change | return (seeds) | state from s / z | noise from s / z | recon MSE"]
+    lines = ["link | change | return of each seed | state from s / z | noise from s / z | recon MSE (seed means)"]
     for name, entry in result["links"].items():
         means = entry["means"]
-        seeds_text = ", ".join(f"{s['final_return']:.1f}" for s in entry["seeds"].values()) or "not run"
+        # Each value with its seed: two links' lists need not hold the same seeds.
+        seeds_text = ", ".join(f"s{seed} {s['final_return']:.1f}" for seed, s in entry["seeds"].items()) or "not run"
         states = _pair(means, "linear state_from_s", "linear state_from_z")
         noises = _pair(means, "linear noise_from_s", "linear noise_from_z")
         mse = means.get("recon_mse_observation")

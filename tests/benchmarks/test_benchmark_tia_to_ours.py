@@ -136,6 +136,7 @@ def test_report_only_strings_bools_and_non_finite_returns_are_no_returns(
     text = chain.script.render(result)
     assert result["break"] is None and "no link's mean final return falls" in text
     assert "nan" not in text  # a link not run shows - for its reconstruction, as for its probe
+    assert "| s0 10.0 |" in text and "| s0 300.0 |" in text  # each return names its seed
 
 
 def test_report_only_probe_values_that_are_no_finite_numbers_are_left_out_named(
