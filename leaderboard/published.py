@@ -26,6 +26,9 @@ LABEL = "DreamerV3 (published, noiseless)"
 """The curves' legend entry of the reference."""
 COLUMN = "DreamerV3 published (noiseless)"
 """The table column ``noisy-leaderboard --published`` adds."""
+EPISODE_STEPS = 1000
+"""Env steps of an episode of the published runs (DMC's 1000 control steps): the return they
+report is over so many steps, so a run of other episode lengths has no published match."""
 
 
 class Curve(NamedTuple):

@@ -141,6 +141,8 @@ def add_published(table: Table, runs: list[Run]) -> None:
         chosen = [r for r in runs if r.task == task]
         if not chosen:
             continue
+        if any(_episode_length(r) != published.EPISODE_STEPS for r in chosen):
+            continue  # a return over other episode lengths is no match for the published one
         step = max(int(r.steps[-1]) for r in chosen)
         curve = published.published_curve(chosen[0].env_id)
         mean = published.published_mean_at(chosen[0].env_id, step)
@@ -151,8 +153,17 @@ def add_published(table: Table, runs: list[Run]) -> None:
     table.notes.append(
         f"{published.COLUMN}: DreamerV3's mean over its seeds on DMC from pixels, noiseless ({source['source']}, "
         f"commit {source['commit'][:12]}), at the row's final env step (interpolated linearly between its tabled "
-        "steps); not measured here; – where it has none"
+        f"steps); not measured here; – where it has none, or where a run's episodes are not its "
+        f"{published.EPISODE_STEPS} env steps"
     )
+
+
+def _episode_length(run: Run) -> object:
+    """The env steps of the run's evaluation episodes: its env keyword, else its protocol's, else
+    NoisyDMC's default."""
+    kwargs = run.config.get("env_kwargs") or {}
+    given = kwargs.get("episode_length") if isinstance(kwargs, dict) else None
+    return given if given is not None else run.protocol.episode_steps or published.EPISODE_STEPS
 
 
 def _fmt(cell: Cell | None, bold: tuple[str, str], pm: str) -> str:

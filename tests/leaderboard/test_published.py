@@ -109,6 +109,23 @@ def test_the_published_column_beside_a_noisydmc_task(runs_dir: Path, capsys: pyt
     assert "CheetahRun,DreamerV3 published (noiseless),published,336.6400,,10," in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("where", ["protocol", "env_kwargs"])
+def test_no_published_mean_beside_runs_of_other_episode_lengths(
+    tmp_path: Path, capsys: pytest.CaptureFixture, where: str
+) -> None:
+    """DreamerV3's returns are over 1000-step episodes: a run of 100-step ones has no match."""
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 13.0, protocol_name="quick")
+    config = run.read_config()
+    if where == "protocol":
+        config["protocol"]["episode_steps"] = 100
+    else:
+        config["env_kwargs"] = {"episode_length": 100}
+    run.config_path.write_text(json.dumps(config))
+    assert cli.main([str(tmp_path), "--published", "--no-aggregates", "--no-probes"]) == 0
+    out = capsys.readouterr().out
+    assert "336.64" not in out and "where a run's episodes are not its 1000 env steps" in out
+
+
 def test_the_curves_draw_the_reference_over_the_plotted_steps(runs_dir: Path, tmp_path: Path) -> None:
     runs, _ = load_runs(runs_dir)
     fig = curves_figure(runs, "diverse")
