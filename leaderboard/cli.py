@@ -151,8 +151,7 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
     lines, missing = [], {}
     written: set[Path] = set()
     for run in runs:
-        setup = f" [{run.setup}]" if run.setup else ""
-        name = md(f"{run.env_id}{setup} {run.agent} seed {run.seed}, budget {run.budget_label}")
+        name = md(f"{run.env_id}{run.setup_suffix} {run.agent} seed {run.seed}, budget {run.budget_label}")
         probe = run.probe
         if probe is None:
             missing.setdefault(run.agent, run.no_probe_reason)
@@ -280,13 +279,14 @@ def _main(argv: list[str]) -> int:
             chosen = [r for r in group if r.variant == variant]
             dmc = all(r.env_id.startswith("NoisyDMC/") for r in chosen)
             title = f"{variant or 'other'} envs, budget: {budget}"
-            table = build_table(title, chosen, _reported_for(args.reported, paper_budget, variant, dmc))
+            reported = _reported_for(args.reported, paper_budget, variant, dmc)
+            table = build_table(title, chosen, reported)
             if args.published and any(r.env_id.startswith("NoisyDMC/") for r in chosen):
                 add_published(table, chosen)
             hidden = dmc and variant in TABLE_OF_VARIANT
             if args.reported == "auto" and not paper_budget and hidden:
                 table.notes.append("below the paper's budget: reported numbers hidden (--reported all shows them)")
-            if dmc and args.reported in TABLES and not any(c.variant == variant for c in load_reported(args.reported)):
+            if dmc and args.reported in TABLES and reported is None:  # the named table has no cell of this variant
                 table.notes.append(f"--reported {args.reported} reports no {variant or 'other'} envs: none shown")
             tables.append(table)
             groups.append(chosen)

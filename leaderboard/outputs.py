@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from leaderboard.rundir import RunDir
 from noisy_control.fileio import check_replaceable
 
 PAGE_ENTRIES = frozenset({"index.html", "assets"})
@@ -105,11 +106,5 @@ def check_outside_runs(given: str, flag: str) -> None:
     path = Path(given).resolve()
     for folder in (path, *path.parents):
         config = folder / "config.json"
-        if config.is_file() and not config.is_symlink() and _is_run_config(config):  # the run folder itself too
+        if config.is_file() and not config.is_symlink() and RunDir(folder).is_run():  # the run folder itself too
             raise ValueError(f"{flag} {given}: in the run folder {folder}; write the output elsewhere")
-
-
-def _is_run_config(config: Path) -> bool:
-    from leaderboard.rundir import RunDir
-
-    return RunDir(config.parent).is_run()

@@ -99,15 +99,16 @@ class Run:
     @property
     def task(self) -> str:
         """The table row: the ID's task, and the keywords that differ from the ID's, if any."""
-        return task_name(self.env_id) + self._setup_suffix
+        return task_name(self.env_id) + self.setup_suffix
 
     def row_label(self, labels: dict[str, str]) -> str:
         """The row's label: the task as ``labels`` spells it, then what differs from the ID's keywords."""
         name = task_name(self.env_id)
-        return labels.get(name, name) + self._setup_suffix
+        return labels.get(name, name) + self.setup_suffix
 
     @property
-    def _setup_suffix(self) -> str:
+    def setup_suffix(self) -> str:
+        """`` [key=value, ...]`` of its setup ('' for the ID's own): what every label of the run adds."""
         return f" [{self.setup}]" if self.setup else ""
 
     @property
@@ -226,22 +227,16 @@ def _returns(row: dict[str, Any]) -> list[float] | None:
     return numbers if numbers and all(r is not None for r in numbers) else None
 
 
-def _returns_disagree(row: dict[str, Any], mean: int | float) -> str:
-    """Why a row's ``returns`` contradict its ``mean`` ('' when they agree or it has none): the
-    harness writes both, so a row whose two differ says two things and neither is ours to pick."""
-    numbers = _returns(row)
-    if numbers is None:  # none, or damaged: nothing to check the mean against (read_run warns)
-        return ""
+def _returns_disagree(numbers: list[float], mean: int | float) -> str:
+    """Why a row's returns contradict its ``mean`` ('' when they agree): the harness writes both,
+    so a row whose two differ says two things and neither is ours to pick. ``mean`` is within
+    float range (``_beyond_any_return`` skipped the rest)."""
     with np.errstate(all="ignore"):  # the harness's own mean: inf or NaN where a return is
         expected = float(np.mean(np.array(numbers, dtype=np.float64)))
-    shown = real_number(mean)
-    if shown is None:
-        return f"mean of {len(str(abs(mean)))} digits is not the mean of its returns ({expected:.6g})"
-    if (math.isnan(expected) and math.isnan(shown)) or expected == shown:
+    shown = float(mean)
+    if (math.isnan(expected) and math.isnan(shown)) or math.isclose(shown, expected, rel_tol=1e-9, abs_tol=1e-9):
         return ""
-    if not math.isclose(shown, expected, rel_tol=1e-9, abs_tol=1e-9):
-        return f"mean {shown:.6g} is not the mean of its returns ({expected:.6g})"
-    return ""
+    return f"mean {shown:.6g} is not the mean of its returns ({expected:.6g})"
 
 
 def _beyond_any_return(mean: int | float) -> bool:
@@ -304,10 +299,10 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         if _beyond_any_return(mean):
             shown = f"{len(str(abs(mean)))} digits" if isinstance(mean, int) else f"{mean:.4g}"
             return _skip(where, f"mean {shown} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
-        disagreement = _returns_disagree(row, mean)
-        if disagreement:
+        returns = _returns(row)
+        if returns is not None and (disagreement := _returns_disagree(returns, mean)):
             return _skip(where, disagreement)
-        if row.get("returns") is not None and _returns(row) is None:
+        if returns is None and row.get("returns") is not None:
             problems.append(
                 f"{where}: returns {str(row['returns'])[:40]!r} are not a list of numbers; its mean is read unchecked"
             )

@@ -128,8 +128,7 @@ def copy_grid(run: Run, assets: Path, name: str) -> str | None:
 
 def run_html(run: Run, index: int, assets: Path) -> str:
     # The setup and budget too: two runs of one seed (other env keywords or budgets) are two sections.
-    setup = f" [{run.setup}]" if run.setup else ""
-    title = f"{run.env_id}{setup} · {run.agent} · seed {run.seed} · {run.budget_label}"
+    title = f"{run.env_id}{run.setup_suffix} · {run.agent} · seed {run.seed} · {run.budget_label}"
     parts = [f'<section class="run" id="run-{index}"><h3>{escape(title)}</h3>']
     probe = run.probe
     if probe is None:
