@@ -146,14 +146,15 @@ MAX_ABS_MEAN = 1e12
 
 
 def setup_label(env_id: str, env_kwargs: Any, protocol: Protocol) -> str:
-    """``key=value, ...`` of the env keywords a run passed that differ from what its ID registers
-    (for the episode length: from the protocol's, which the budget label names); a ``split``
-    always differs, as it replaces the protocol's. Sorted by key; '' when none differ."""
+    """``key=value, ...`` of the env keywords a run passed that differ from the setup its ID stands
+    for (``TaskEntry.setup_kwargs``: its registered keywords, then its constructor's defaults; for
+    the episode length, the protocol's, which the budget label names); a ``split`` always
+    differs, as it replaces the protocol's. Sorted by key; '' when none differ."""
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"env_kwargs {env_kwargs!r} is not an object")
     try:
         entry, variant = lookup(env_id)
-        registered = entry.registered_kwargs(variant)
+        registered = entry.setup_kwargs(variant)
     except ValueError:  # an ID from outside this package: every keyword passed is its own setup
         registered = {}
     registered.pop("split", None)

@@ -89,6 +89,29 @@ DMC_DEFAULTS: Mapping[str, Any] = MappingProxyType(
 )
 
 
+# NoisyDMCEnv's keywords left out of its registrations: every noise axis off (a distracting
+# variant's ID sets its axes), no layers in ``info``, no render mode.
+DMC_UNREGISTERED: Mapping[str, Any] = MappingProxyType(
+    {
+        "layers": False,
+        "render_mode": None,
+        **{key: value for axis in NOISE_AXES for key, value in ((f"{axis}_noise", 0.0), (f"{axis}_mode", "static"))},
+    }
+)
+# What NoisyRoboDeskEnv's None distractor keywords resolve to per variant: all on but noiseless.
+ROBODESK_RESOLVED: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {
+        key: MappingProxyType(
+            {
+                variant: (on if key == "tv_video" else float(on))
+                for variant, on in (("noiseless", False), ("uniform", True), ("diverse", True))
+            }
+        )
+        for key in ("tv_video", "flicker", "light_swing", "camera_jitter", "button_noise")
+    }
+)
+
+
 def camel_case(snake: str) -> str:
     """``ball_in_cup`` -> ``BallInCup``; ``humanoid_CMU`` -> ``HumanoidCMU``."""
     return "".join(part[:1].upper() + part[1:] for part in snake.split("_"))
@@ -110,14 +133,18 @@ class TaskEntry:
     """For a keyword registered as None (the variant's setting): the value each variant's env
     resolves it to, so a run that passes that value is labelled as the plain ID (the leaderboard
     builds no env); tests/noisy_control/test_registry.py checks it against the envs."""
+    defaults: Mapping[str, Any] = field(default_factory=dict)
+    """The constructor's keywords the ID does not register (so env.spec stays as it was), at the
+    values the env takes when they are left out: a run that passes one at that value is labelled
+    as the plain ID. tests/noisy_control/test_registry.py checks them against the constructors."""
 
     def env_id(self, variant: str) -> str:
         return f"{self.namespace}/{self.name}-{variant}-v{VERSION}"
 
-    def registered_kwargs(self, variant: str) -> dict[str, Any]:
-        """The keywords the variant's ID stands for, None settings resolved where ``resolved``
-        says how."""
-        kwargs = {**self.kwargs, **variant_kwargs(variant)}
+    def setup_kwargs(self, variant: str) -> dict[str, Any]:
+        """Every keyword's value in the setup the variant's ID stands for: the registered ones
+        (None settings resolved where ``resolved`` says how), then the constructor's defaults."""
+        kwargs = {**self.defaults, **self.kwargs, **variant_kwargs(variant)}
         for key, by_variant in self.resolved.items():
             if kwargs.get(key) is None and variant in by_variant:
                 kwargs[key] = by_variant[variant]
@@ -143,6 +170,7 @@ def _dmc_entries() -> list[TaskEntry]:
                 tags=frozenset(tags),
                 variants=variants,
                 description=f"dm_control suite {domain}/{task}",
+                defaults=DMC_UNREGISTERED,
             )
         )
     return entries
@@ -161,6 +189,7 @@ TABLE: tuple[TaskEntry, ...] = (
         tags=frozenset({"synthetic"}),
         description="a controllable dot that must reach a target over moving distractors (CPU-fast)",
         resolved=MappingProxyType({"num_distractors": MappingProxyType({"noiseless": 0, "uniform": 4, "diverse": 4})}),
+        defaults=MappingProxyType({"dot_speed": 0.06, "random_target": False, "render_mode": "rgb_array"}),
     ),
     TaskEntry(
         namespace="NoisyRoboDesk",
@@ -185,6 +214,8 @@ TABLE: tuple[TaskEntry, ...] = (
             }
         ),
         tags=frozenset({"robodesk"}),
+        resolved=ROBODESK_RESOLVED,
+        defaults=MappingProxyType({"render_mode": None}),
         description="push the button that turns the TV green (robosuite Panda; needs the robodesk extra)",
     ),
 )

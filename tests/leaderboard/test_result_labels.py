@@ -137,6 +137,38 @@ def test_a_keyword_given_as_the_variants_own_setting_is_the_plain_row(tmp_path: 
     assert "num_distractors=4" not in text
 
 
+@pytest.mark.parametrize(
+    ("env_id", "at_default", "not_default"),
+    [
+        ("NoisySynthetic/Dot-diverse-v0", {"random_target": False, "dot_speed": 0.06}, {"random_target": True}),
+        (CHEETAH, {"camera_noise": 0, "camera_mode": "static", "layers": False}, {"camera_noise": 0.1}),
+        ("NoisyRoboDesk/TVGreen-diverse-v0", {"flicker": True, "tv_video": True}, {"flicker": 0.5}),
+        ("NoisyRoboDesk/TVGreen-noiseless-v0", {"camera_jitter": 0, "tv_video": False}, {"tv_video": True}),
+    ],
+)
+def test_a_keyword_given_at_the_envs_own_default_is_the_plain_row(
+    tmp_path: Path, env_id: str, at_default: dict, not_default: dict
+) -> None:
+    """A keyword the ID does not register, passed at the value the env takes without it, runs
+    the ID's own setup: it shares the plain row; another value gets a row of its own."""
+    variant = env_id.split("-", 1)[1].removesuffix("-v0")
+    make_run(tmp_path, env_id, "ours", 0, 50.0)
+    _set_config(make_run(tmp_path, env_id, "ours", 1, 50.0), env_kwargs=at_default)
+    _set_config(make_run(tmp_path, env_id, "ours", 2, 30.0), env_kwargs=not_default)
+    runs = load_runs(tmp_path)[0]
+    assert sorted(run.setup for run in runs) == sorted(
+        [
+            "",
+            "",
+            ", ".join(
+                f"{key}={json.dumps(value) if not isinstance(value, str) else value}"
+                for key, value in not_default.items()
+            ),
+        ]
+    )
+    assert "seeds per cell: 1, 2" in render_markdown(build_table(variant, runs))
+
+
 def test_the_page_names_a_skipped_run_as_markdown_does(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     runs = tmp_path / "runs"
     make_run(runs, CHEETAH, "ours", 0, 100.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import subprocess
 import sys
 
@@ -67,17 +69,33 @@ def test_interpreter_start_stays_light() -> None:
 
 
 RESOLVED = [
-    (entry, key, variant)
+    (entry, variant)
     for entry in registry.TABLE
-    for key, by_variant in entry.resolved.items()
-    for variant in by_variant
+    for variant in dict.fromkeys(v for by_variant in entry.resolved.values() for v in by_variant)
 ]
 
 
-@pytest.mark.parametrize(("entry", "key", "variant"), RESOLVED, ids=[f"{e.env_id(v)}:{k}" for e, k, v in RESOLVED])
-def test_a_resolved_setting_is_what_the_env_resolves(entry: registry.TaskEntry, key: str, variant: str) -> None:
+@pytest.mark.parametrize(("entry", "variant"), RESOLVED, ids=[e.env_id(v) for e, v in RESOLVED])
+def test_a_resolved_setting_is_what_the_env_resolves(entry: registry.TaskEntry, variant: str) -> None:
     """The leaderboard labels runs by the table's resolution of a None keyword; the env must
     resolve it the same way (its noise_setup, what config.json records)."""
-    assert entry.kwargs[key] is None
     env = gym.make(entry.env_id(variant))
-    assert env.unwrapped.noise_setup()[key] == entry.resolved[key][variant] == entry.registered_kwargs(variant)[key]
+    try:
+        for key, by_variant in entry.resolved.items():
+            assert entry.kwargs[key] is None
+            assert env.unwrapped.noise_setup()[key] == by_variant[variant] == entry.setup_kwargs(variant)[key], key
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("entry", list({e.entry_point: e for e in registry.TABLE}.values()), ids=lambda e: e.name)
+def test_the_setup_an_id_stands_for_names_every_constructor_keyword_at_its_default(entry: registry.TaskEntry) -> None:
+    """setup_kwargs is what the leaderboard compares a run's keywords with: every keyword of the
+    constructor is in it, and one the ID does not register at the constructor's own default."""
+    module_name, class_name = entry.entry_point.split(":")
+    parameters = inspect.signature(getattr(importlib.import_module(module_name), class_name).__init__).parameters
+    constructor = {name: p.default for name, p in parameters.items() if name != "self"}
+    setup = entry.setup_kwargs(entry.variants[0])
+    assert set(setup) == set(constructor)
+    assert {key: constructor[key] for key in entry.defaults} == dict(entry.defaults)
+    assert not set(entry.defaults) & set(entry.kwargs)  # registered keywords stay in env.spec as they were
