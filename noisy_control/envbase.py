@@ -27,10 +27,11 @@ from typing import Any, ClassVar, Protocol
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 
 from noisy_control import keywords as kw
 from noisy_control.keywords import Keyword, check_keywords
-from noisy_control.registry import SPLITS, VARIANTS
+from noisy_control.registry import SPLITS, VARIANTS, contradicted_keyword
 
 # The keywords every env has (the skeleton reads them), and those of every env that shows videos.
 SKELETON_KEYWORDS: dict[str, Keyword] = {
@@ -153,6 +154,19 @@ class NoisyEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode != "rgb_array" or self._last_obs is None:
             return None
         return self._last_obs.copy()
+
+    @property
+    def spec(self) -> EnvSpec | None:  # type: ignore[override]
+        return self.__dict__.get("_spec")
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        # gymnasium.make sets the spec with the keywords it passed: ID and keywords must agree.
+        problem = contradicted_keyword(spec.id, spec.kwargs) if spec is not None else ""
+        if problem:
+            self.close()
+            raise ValueError(problem)
+        self.__dict__["_spec"] = spec
 
     def __reduce__(self):
         # A fresh env with the same keywords: GL contexts and simulators cannot travel between processes.

@@ -248,6 +248,24 @@ def lookup(env_id: str) -> tuple[TaskEntry, str]:
     raise ValueError(f"unknown environment ID {env_id!r}.{hint}")
 
 
+def contradicted_keyword(env_id: str, kwargs: Mapping[str, Any]) -> str:
+    """'' when ``kwargs`` (what ``gymnasium.make`` passed) keep what ``env_id`` names (its task,
+    variant and a distracting level's axes); else a one-line error naming the keyword and the way
+    out. An ID outside the table names nothing here."""
+    try:
+        entry, variant = lookup(env_id)
+    except ValueError:
+        return ""
+    named = {**{key: entry.kwargs[key] for key in ("domain", "task") if key in entry.kwargs}, **variant_kwargs(variant)}
+    for key, value in named.items():
+        if key in kwargs and kwargs[key] != value:
+            return (
+                f"{env_id} stands for {key}={value!r}, but {key}={kwargs[key]!r} was passed: results would be "
+                "filed under an ID that did not run; make the ID of the setup you want (noisy-control list)"
+            )
+    return ""
+
+
 def register_envs() -> None:
     """Register every ID with Gymnasium (idempotent; cheap: no simulator is imported)."""
     from gymnasium.envs.registration import register, registry

@@ -67,6 +67,27 @@ def test_a_keyword_that_would_change_nothing_is_refused_not_recorded(env_id: str
     assert needle in str(error.value)
 
 
+@pytest.mark.parametrize(
+    ("env_id", "keywords", "needle"),
+    [
+        (DMC, {"variant": "noiseless"}, "stands for variant='diverse'"),
+        (DMC, {"domain": "walker", "task": "run"}, "stands for domain='cheetah'"),
+        ("NoisyDMC/WalkerRun-diverse-v0", {"task": "walk"}, "stands for task='run'"),
+        ("NoisyDMC/CheetahRun-distracting-hard-v0", {"camera_noise": 0.1}, "stands for camera_noise='hard'"),
+        ("NoisySynthetic/Dot-noiseless-v0", {"variant": "diverse"}, "stands for variant='noiseless'"),
+    ],
+)
+def test_make_refuses_keywords_that_contradict_the_id(env_id: str, keywords: dict, needle: str) -> None:
+    """gymnasium.make(ID, variant=...) used to build another setup under the ID's name, so its
+    results (env.spec.id) were filed as the ID's."""
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match=needle) as error:
+        gym.make(env_id, **keywords)
+    assert "noisy-control list" in str(error.value)
+    assert gym.make(env_id, **{k: v for k, v in keywords.items() if k == "size"}).spec.id == env_id
+
+
 def test_robodesk_refuses_video_keywords_without_a_tv_video() -> None:
     import gymnasium as gym
 
