@@ -293,7 +293,9 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         except ValueError as error:
             problems.append(f"{where}: {error}; row skipped")
             continue
-        if step > protocol.total_steps or step < 0:  # rows and config disagree: neither is ours to pick
+        # Rows and config disagree: neither is ours to pick. An evaluation of a saved policy is
+        # filed at the steps that policy trained for, which its protocol does not bound.
+        if step < 0 or (step > protocol.total_steps and not eval_only):
             return _skip(where, f"env_step {step} is outside the run's budget (0 to {protocol.total_steps} env steps)")
         if step in by_step:  # which of the two is the evaluation is not ours to guess
             return _skip(where, f"env_step {step} repeats line {line_of[step]}")

@@ -169,6 +169,20 @@ def test_a_keyword_given_at_the_envs_own_default_is_the_plain_row(
     assert "seeds per cell: 1, 2" in render_markdown(build_table(variant, runs))
 
 
+def test_an_evaluation_of_a_policy_trained_past_the_protocols_budget_is_read(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """--eval-only files its row at the steps the policy trained for; a checkpoint of 2M env
+    steps evaluated under the 1M protocol is one row, not a damaged run."""
+    run = make_run(tmp_path, CHEETAH, "ours-eval-only", 0, 80.0, last_step=2_000_000)
+    _set_config(run, eval_only={"checkpoint": "elsewhere/checkpoints/step_2000000"})
+    (trained,) = load_runs(tmp_path)[0]
+    assert trained.eval_only and trained.final == 80.0
+    _set_config(run, eval_only=False)  # a training run's rows stay inside its budget
+    runs, problems = load_runs(tmp_path)
+    assert not runs and any("outside the run's budget" in str(problem) for problem in problems)
+
+
 def test_the_page_names_a_skipped_run_as_markdown_does(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     runs = tmp_path / "runs"
     make_run(runs, CHEETAH, "ours", 0, 100.0)
