@@ -6,7 +6,9 @@ prints agent x {state from s, state from z, noise from s, noise from z} as mean 
 for the linear (ridge) and the non-linear (MLP) probe, on held-out test-split episodes. Agents
 with one latent (``dreamer``) have only the ``from s`` columns: their one latent holds both.
 It also trains the random agent on the same seeds and prints every agent's final return beside
-the random policy's (the learning check of each agent).
+the random policy's (the learning check of each agent). Each mean names its number of seeds (n),
+and the ratio to the random policy is taken on the seeds both finished (named when either side
+has others).
 
     python benchmarks/disentanglement.py                       # the whole zoo: over an hour on 2 cores
     python benchmarks/disentanglement.py --seeds 1 --steps 3000 --agents ours
@@ -155,36 +157,77 @@ def summarise(probes: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, li
 
 
 def final_returns(pairs: list, finished: dict[str, FinishedRun]) -> dict[str, list[float]]:
-    """agent -> the final evaluation's mean return of each finished seed."""
-    out: dict[str, list[float]] = {}
+    """agent -> the final evaluation's mean return of each finished seed (in ``return_seeds``' order)."""
+    return {agent: list(by_seed.values()) for agent, by_seed in returns_by_seed(pairs, finished).items()}
+
+
+def returns_by_seed(pairs: list, finished: dict[str, FinishedRun]) -> dict[str, dict[int, float]]:
+    """agent -> seed -> the final evaluation's mean return of each finished seed."""
+    out: dict[str, dict[int, float]] = {}
     for spec, _ in pairs:
         if spec.run_dir in finished:
-            out.setdefault(spec.agent, []).append(finished[spec.run_dir].final)
+            out.setdefault(spec.agent, {})[spec.seed] = finished[spec.run_dir].final
     return out
 
 
-def render_returns(returns: dict[str, list[float]]) -> list[str]:
-    """The learning check: each agent's final return beside the random policy's on the same episodes."""
-    random = np.array(returns.get("random", []), dtype=float)
-    lines = ["final return (test-split episodes, mean ± std over seeds)", "", "| agent | return | vs random |"]
-    lines.append("|---|---|---|")
-    for agent, values in returns.items():
-        array = np.array(values, dtype=float)
-        ratio = f"{array.mean() / random.mean():.2f}x" if random.size and agent != "random" else "–"
-        lines.append(f"| {agent} | {array.mean():.1f} ± {array.std():.1f} | {ratio} |")
+def _seed_list(seeds: list[int]) -> str:
+    return ", ".join(map(str, seeds))
+
+
+def ratio_to_random(values: dict[int, float], random: dict[int, float]) -> str:
+    """An agent's mean final return over random's on the seeds both finished, naming those seeds
+    when either side has others (a mean over seeds 0-2 against one over seed 0 is no ratio)."""
+    shared = sorted(set(values) & set(random))
+    if not random:
+        return "–"
+    if not shared:
+        return "– (no seed in common with random)"
+    chance = float(np.mean([random[s] for s in shared]))
+    if chance == 0:
+        return "– (random's mean is 0)"
+    ratio = f"{float(np.mean([values[s] for s in shared])) / chance:.2f}x"
+    if set(shared) == set(values) == set(random):
+        return ratio
+    return f"{ratio} (on seed{'s' if len(shared) > 1 else ''} {_seed_list(shared)}, the ones both finished)"
+
+
+def render_returns(returns: dict[str, list[float]], seeds: dict[str, list[int]]) -> list[str]:
+    """The learning check: each agent's final return (over its n finished seeds) beside the random
+    policy's, the ratio taken on the seeds both finished. ``seeds``: agent -> the seed of each value."""
+    by_seed = {agent: dict(zip(seeds[agent], values, strict=True)) for agent, values in returns.items()}
+    random = by_seed.get("random", {})
+    lines = ["final return (test-split episodes, mean ± std over the n seeds finished; vs random: on the seeds both "
+             "finished)", "", "| agent | n (seeds) | return | vs random |", "|---|---|---|---|"]  # fmt: skip
+    for agent, values in by_seed.items():
+        array = np.array(list(values.values()), dtype=float)
+        ratio = ratio_to_random(values, random) if agent != "random" else "–"
+        shown = f"{len(values)} ({_seed_list(sorted(values))})"
+        lines.append(f"| {agent} | {shown} | {array.mean():.1f} ± {array.std():.1f} | {ratio} |")
     return [*lines, ""]
 
 
-def render(summary: dict, title: str) -> str:
+def render(summary: dict, title: str, seeds: dict[str, list[int]] | None = None) -> str:
+    """The probe tables, each cell with its n (the seeds that have it); ``seeds``: agent -> the seeds
+    of its probes, named under the tables when the agents' differ (rows over other seeds)."""
     lines = [title, ""]
     for kind in PROBES:
-        lines += [f"{kind} probe (held-out R2, mean ± std over seeds)", ""]
+        lines += [f"{kind} probe (held-out R2, mean ± std over n seeds)", ""]
         lines.append("| agent | " + " | ".join(c.replace("_", " ") for c in COLUMNS) + " |")
         lines.append("|---" * (len(COLUMNS) + 1) + "|")
         for agent, kinds in summary.items():
-            cells = [f"{kinds[kind][c][0]:.2f} ± {kinds[kind][c][1]:.2f}" if c in kinds[kind] else "–" for c in COLUMNS]
+            cells = []
+            for c in COLUMNS:
+                if c in kinds[kind]:
+                    mean, std, n = kinds[kind][c]
+                    cells.append(f"{mean:.2f} ± {std:.2f} (n={int(n)})")
+                else:
+                    cells.append("–")
             lines.append(f"| {agent} | " + " | ".join(cells) + " |")
         lines.append("")
+    shown = {agent: sorted(agent_seeds) for agent, agent_seeds in (seeds or {}).items() if agent_seeds}
+    if len({tuple(agent_seeds) for agent_seeds in shown.values()}) > 1:
+        each = "; ".join(f"{agent} {_seed_list(agent_seeds)}" for agent, agent_seeds in shown.items())
+        lines += [f"seeds differ between agents ({each}): rows are means over different seeds", ""]
     return "\n".join(lines)
 
 
@@ -313,8 +356,8 @@ def _main(argv: list[str]) -> int:
         print(json.dumps(reports if len(envs) > 1 else reports[envs[0]]))
     else:
         for report in reports.values():
-            print(render(report["summary"], report["title"]))
-            print("\n".join(render_returns(report["returns"])))
+            print(render(report["summary"], report["title"], report["probe_seeds"]))
+            print("\n".join(render_returns(report["returns"], report["return_seeds"])))
             for name, values in report["diagnostics"].items():
                 print(f"diagnostics {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in values.items()))
     return 1 if failed else 0
@@ -463,10 +506,12 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
     """One env's table: the probes and final returns of its finished runs, and the diagnostics."""
     finished = read_finished_runs(pairs)
     probes: dict[str, list[dict]] = {agent: [] for agent in agents}
+    probe_seeds: dict[str, list[int]] = {agent: [] for agent in agents}  # the seed of each of ``probes``
     for spec, _ in pairs:
         probe = finished[spec.run_dir].probe if spec.run_dir in finished else None
         if spec.agent in probes and probe and probe.get("supported") is True:
             probes[spec.agent].append(probe)
+            probe_seeds[spec.agent].append(spec.seed)
     diagnostics = {}
     if args.diagnose:
         for spec, _ in pairs:
@@ -486,7 +531,11 @@ def report_env(args: argparse.Namespace, env_id: str, agents: list[str], pairs: 
         "runs": [run_entry(spec, result.state, finished.get(spec.run_dir)) for spec, result in pairs],
         "summary": summarise(probes),
         "per_seed": probes,
+        "probe_seeds": probe_seeds,
         "returns": final_returns(pairs, finished),
+        # The seed of each of "returns" (files written before lack it): the ratio to random and any
+        # comparison between agents are taken on the seeds both finished.
+        "return_seeds": {agent: list(by_seed) for agent, by_seed in returns_by_seed(pairs, finished).items()},
         "diagnostics": diagnostics,
         # Once a run is in: the fits from the frame itself, beside the latents' (what they could reach).
         "pixel_reference": pixel_reference(out, env_id, env_kwargs, args.probe_episodes) if finished else {},

@@ -45,7 +45,10 @@ def dmc_evidence_table(result: dict) -> str:
             returns = [number(r, "final_return") for r in done]
             cells = [code(agent), f"{len(done)} of {len(runs)}", _mean_std(returns, 1)]
             for _, key, digits in EVIDENCE_COLUMNS:
-                cells.append(_mean_std(present(probes, key), digits))
+                values = present(probes, key)
+                # A mean over fewer runs than the row's seeds says so (as the CPU minutes do).
+                fewer = f" ({len(values)} of {len(done)})" if 0 < len(values) < len(done) else ""
+                cells.append(_mean_std(values, digits) + fewer)
             minutes = [seconds / 60 for seconds in present(done, "train_and_eval_seconds") if seconds]
             cells.append(_mean_std(minutes, 0))
             cpu = [seconds / 60 for seconds in present(done, "cpu_seconds")]
@@ -109,21 +112,32 @@ def set_cpu_seconds(result: dict) -> float:
 
 def _best_latents(env: dict) -> str:
     """The highest mean non-linear R2 of the state and of the noise over the agents and latents of
-    one env's finished runs (mean over each agent's seeds), with the agent and latent it is from."""
-    from leaderboard.metrics import mean_std
-
+    one env's finished runs, with the agent and latent it is from: each mean over the seeds every
+    compared latent has (so a seed one agent lacks cannot decide), or over each one's own seeds
+    when they share none; the seeds named when the agents' differ."""
     best = []
     for target in ("state", "noise"):
-        means = {}
+        by_latent: dict[tuple[str, str], dict] = {}
         for agent in dict.fromkeys(run["agent"] for run in env["runs"]):
-            probes = [r["probe"] for r in env["runs"] if r["agent"] == agent and r["state"] == "done"]
+            runs = [r for r in env["runs"] if r["agent"] == agent and r["state"] == "done"]
             for part in ("s", "z"):
-                values = present(probes, f"mlp_r2_{target}_from_{part}")
+                key = f"mlp_r2_{target}_from_{part}"
+                values = {r["seed"]: value for r in runs if (value := optional_number(r["probe"], key)) is not None}
                 if values:
-                    means[(agent, part)] = mean_std(np.asarray(values))[0]
-        if means:
-            (agent, part), value = max(means.items(), key=lambda item: item[1])
-            best.append(f"{target} {value:.2f} ({code(agent, in_table=False)}, {part})")
+                    by_latent[(agent, part)] = values
+        if not by_latent:
+            continue
+        shared = set.intersection(*(set(values) for values in by_latent.values()))
+        means = {latent: float(np.mean([v for seed, v in values.items() if seed in shared or not shared]))
+                 for latent, values in by_latent.items()}  # fmt: skip
+        (agent, part), value = max(means.items(), key=lambda item: item[1])
+        note = ""
+        if len({frozenset(values) for values in by_latent.values()}) > 1:
+            seeds = shared or set(by_latent[(agent, part)])
+            listed = ", ".join(text(seed) for seed in sorted(seeds))
+            why = "the ones every agent has" if shared else "its own: the agents share none"
+            note = f"; seed{'s' if len(seeds) > 1 else ''} {listed}, {why}"
+        best.append(f"{target} {value:.2f} ({code(agent, in_table=False)}, {part}{note})")
     return "the highest of an agent's latent above (mean over its seeds): " + ", ".join(best)
 
 

@@ -145,3 +145,49 @@ def test_damaged_rows_of_a_finished_run_are_named_not_fatal(tmp_path: Path, caps
     assert entry["train_and_eval_seconds"] is None and entry["cpu_seconds"] is None and entry["returns"] is None
     assert f"{run.evals_path}:1: mean 'abc' is not a number" in err
     assert f"{run.evals_path}:2: cpu_seconds 'x' is not a finite number" in err
+
+
+def test_the_ratio_to_random_is_taken_on_the_seeds_both_finished_and_each_row_says_its_n(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """ours finished seeds 0-2 (returns 10, 20, 30), random seed 0 only (10): the report read
+    "2.00x" (the mean over three seeds against one seed's) and said over how many seeds of neither."""
+    import json
+
+    from support.set_runs import write_set_run
+
+    script, _, _ = _set(tmp_path)
+    argv = [*DOT, "--out", str(tmp_path / "runs")]
+    argv[argv.index("--seeds") + 1] = "3"
+    argv.remove("--without-random")
+    args = script.parse_args(argv)
+    specs = {(s.agent, s.seed): s for s in script.build_specs(args, [args.env], ["ours"], args.out)}
+    probe = {"supported": True, "episodes": 4.0, "env_step": 100, "mlp_r2_state_from_s": 0.5}
+    for (agent, seed), final in {("ours", 0): 10.0, ("ours", 1): 20.0, ("ours", 2): 30.0, ("random", 0): 10.0}.items():
+        rows = [{"env_step": 50, "mean": 1.0}, {"env_step": 100, "mean": final, "returns": [final]}]
+        write_set_run(specs[(agent, seed)], evals=rows, probe=probe if agent == "ours" else None)
+    assert script.main([arg for arg in argv if arg != "--json"]) == 1  # random's seeds 1 and 2 are missing
+    text = capsys.readouterr().out
+    assert "| ours | 3 (0, 1, 2) | 20.0 ± 8.2 | 1.00x (on seed 0, the ones both finished) |" in text, text
+    assert "| random | 1 (0) | 10.0 ± 0.0 | – |" in text
+    assert "| ours | 0.50 ± 0.00 (n=3) | – | – | – |" in text
+    assert script.main(argv) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert report["returns"] == {"ours": [10.0, 20.0, 30.0], "random": [10.0]}  # the schema the docs read
+    assert report["return_seeds"] == {"ours": [0, 1, 2], "random": [0]}
+    assert report["probe_seeds"] == {"ours": [0, 1, 2]}
+
+
+def test_a_ratio_or_probe_row_over_other_seeds_is_marked() -> None:
+    script = load_benchmark("disentanglement")
+    assert script.ratio_to_random({0: 4.0, 1: 6.0}, {0: 2.0, 1: 3.0}) == "2.00x"
+    assert script.ratio_to_random({1: 6.0}, {0: 2.0}) == "– (no seed in common with random)"
+    assert script.ratio_to_random({1: 6.0}, {}) == "–"
+    summary = {
+        "a": {"linear": {"state_from_s": [0.5, 0.1, 3]}, "non-linear": {}},
+        "b": {"linear": {}, "non-linear": {}},
+    }
+    text = script.render(summary, "t", {"a": [0, 1, 2], "b": [0]})
+    assert "| a | 0.50 ± 0.10 (n=3) | – | – | – |" in text
+    assert "seeds differ between agents (a 0, 1, 2; b 0): rows are means over different seeds" in text
+    assert "seeds differ" not in script.render(summary, "t", {"a": [0, 1], "b": [1, 0]})
