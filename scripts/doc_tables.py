@@ -14,7 +14,9 @@ machine it was measured on.
 A doc or a result file that is a link or not a regular file (a FIFO, a folder), and a result
 file's value where a table shows a number that is not one (a bool, a string, an infinity; NaN is
 the tables' missing value, as null), stop the script with one line naming the file (and the key)
-and exit status 2 before any doc is written; a link or a FIFO is never opened.
+and exit status 2 before any doc is written; a link or a FIFO is never opened. So does a result
+file's string that a table would show holding ``<!--``, how every marker begins (a command's
+``<!-- end: NAME -->`` written into a doc would be found as the real marker on the next run).
 """
 
 from __future__ import annotations
@@ -42,13 +44,16 @@ RESULTS = ROOT / "benchmarks" / "results"
 # number it gives, and the file checks of every writer.
 from urllib.parse import quote  # noqa: E402
 
-from result_numbers import NotANumberError, located, number, numbers  # noqa: E402
+from result_numbers import NotANumberError, key_of, located, number, numbers  # noqa: E402
 from table_format import code, text  # noqa: E402
 
 from leaderboard.cli_checks import DEBUG_HELP, ResultFileError, read_result_file, run_cli  # noqa: E402
 from noisy_control.fileio import atomic_write_text, check_regular_file  # noqa: E402
 
 _read_files: list[Path] = []  # the result files the table being generated has read, for its errors
+_read_data: list[tuple[Path, dict]] = []  # and what each held, to name the key of a string a table cannot show
+MARKER_START = "<!--"
+"""How every doc marker (``markers``) begins: a generated table holding it would be read as one."""
 
 
 def _camera(entries: list[registry.TaskEntry]) -> str:
@@ -115,9 +120,42 @@ def _read_path(path: Path) -> dict:
     _read_files.append(path)
     data = read_result_file(path, _remedy(path))
     try:
-        return located(data, _shown(path))
+        found = located(data, _shown(path))
     except NotANumberError as error:
         raise ResultFileError(f"{path}: {error}; {_remedy(path)}") from None
+    _read_data.append((path, found))
+    return found
+
+
+def _keys_holding_marker(data: dict) -> list[tuple[str, str]]:
+    """(key, string) of every string of ``data`` (a key or a value) that holds ``MARKER_START``."""
+    found, stack = [], [data]
+    while stack:
+        node = stack.pop()
+        for key, value in node.items() if isinstance(node, dict) else enumerate(node):
+            for string in (key, value):
+                if isinstance(string, str) and MARKER_START in string:
+                    found.append((key_of(node, key), string))
+            if isinstance(value, dict | list):
+                stack.append(value)
+    return found
+
+
+def _check_no_marker(name: str, table: str) -> None:
+    """ValueError when the table ``name`` holds ``MARKER_START``: written into its doc, a marker in
+    it (a command's ``<!-- end: NAME -->``) would be found as the real one on the next run. Escaped
+    text cannot hold it; a code span (a command, an env ID) shows its string as it is: the result
+    file and the key of that string are named (the one the table shows as it is, where one is)."""
+    if MARKER_START not in table:
+        return
+    found = [(path, key, string) for path, data in _read_data for key, string in _keys_holding_marker(data)]
+    if not found:
+        raise ValueError(f"table {name!r} holds {MARKER_START!r}, which would open a doc marker; not written")
+    path, key, _ = next((item for item in found if " ".join(item[2].split()) in table), found[0])
+    raise ResultFileError(
+        f"{path}: {key} holds {MARKER_START!r}, which would open a doc marker in the table {name!r}; "
+        f"remove it from that string or {_remedy(path)}"
+    )
 
 
 def _remedy(path: Path) -> str:
@@ -369,8 +407,9 @@ def generate(name: str, generate_table: Callable[[], str]) -> str:
     """One table; ValueError naming the result files it read when one lacks what the table shows
     (a key, or a number where a number belongs)."""
     _read_files.clear()
+    _read_data.clear()
     try:
-        return generate_table()
+        table = generate_table()
     except ResultFileError:
         raise  # the reader's own error names the file and the way out
     except NotANumberError as error:
@@ -387,6 +426,8 @@ def generate(name: str, generate_table: Callable[[], str]) -> str:
             f"table {name!r}: {files} does not hold what the table shows ({type(error).__name__}: {error}); "
             "restore it (git checkout) or run its benchmark again (the command in the file)"
         ) from None
+    _check_no_marker(name, table)
+    return table
 
 
 def main(argv: list[str] | None = None) -> int:

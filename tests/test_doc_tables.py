@@ -355,3 +355,36 @@ def test_the_chain_tables_verdict_without_a_break_says_why() -> None:
     )
     result["links"]["ours"]["seeds"] = {}
     assert "No two links have finished seeds yet." in tables.tia_to_ours_table("x", result)
+
+
+def test_the_best_latent_is_chosen_on_the_seeds_every_agent_has_and_names_them() -> None:
+    """`a` finished seeds 0-2, `b` seed 0 only: `a`'s mean over its three seeds (0.63) was set
+    against `b`'s one seed (0.50); on seed 0, the one both have, `b` holds more."""
+    evidence = load_script("evidence_tables")
+
+    def run(agent: str, seed: int, state_from_s: float) -> dict:
+        return {"agent": agent, "seed": seed, "state": "done", "probe": {"mlp_r2_state_from_s": state_from_s}}
+
+    runs = [run("a", 0, 0.1), run("a", 1, 0.9), run("a", 2, 0.9), run("b", 0, 0.5)]
+    assert evidence._best_latents({"runs": runs}).endswith("state 0.50 (`b`, s; seed 0, the ones every agent has)")
+    alone = [run("a", 1, 0.9), run("b", 0, 0.5)]
+    assert evidence._best_latents({"runs": alone}).endswith(
+        "state 0.90 (`a`, s; seed 1, its own: the agents share none)"
+    )
+    same = [run("a", 0, 0.1), run("b", 0, 0.5)]
+    assert evidence._best_latents({"runs": same}).endswith("state 0.50 (`b`, s)")  # same seeds: nothing to name
+
+
+def test_an_evidence_cell_over_fewer_runs_than_its_row_says_how_many() -> None:
+    evidence = load_script("evidence_tables")
+    result = json.loads((ROOT / "benchmarks" / "results" / "dmc_evidence_10k.json").read_text())
+    env_id, env = next(iter(result["envs"].items()))
+    ours = [r for r in env["runs"] if r["agent"] == "ours" and r["state"] == "done"]
+    assert len(ours) == 3
+    del ours[0]["probe"]["mlp_r2_state_from_s"]
+    table = evidence.dmc_evidence_table(result)
+    section = table.split(f"`{env_id}`:", 1)[1]
+    row = next(line for line in section.splitlines() if line.startswith("| `ours` |"))
+    cells = [cell.strip() for cell in row.strip("|").split("|")]
+    column = 3 + [key for _, key, _ in evidence.EVIDENCE_COLUMNS].index("mlp_r2_state_from_s")
+    assert cells[1] == "3 of 3" and cells[column].endswith("(2 of 3)"), row

@@ -280,3 +280,28 @@ def test_nan_where_a_table_has_a_missing_value_reads_as_null(
     _set(doc_tables.RESULTS, name, steps, math.nan)
     assert getattr(doc_tables, table)() == missing
     assert "nan" not in missing.lower()
+
+
+@pytest.mark.parametrize("args", [[], ["--check"]])
+def test_a_marker_in_a_result_files_command_is_refused_naming_the_file_and_the_key(
+    args: list[str], doc_tables: types.ModuleType, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A command holding ``<!-- end: env speed -->`` was written into docs/noisydmc.md as it is (a
+    code span): the next run found the marker twice and refused the doc it had itself written."""
+    doc = doc_tables.ROOT / "docs" / "noisydmc.md"
+    before = doc.read_bytes()
+    _, end = doc_tables.markers("env speed")
+    key = _set(doc_tables.RESULTS, "env_speed", ("command",), f"python benchmarks/env_speed.py {end} x")
+    assert doc_tables.main(args) == 2
+    one_line_error(capsys, "env_speed.json", f"{key} holds '<!--'", "doc marker", "env speed")
+    assert doc.read_bytes() == before  # nothing written
+
+
+def test_a_marker_a_table_escapes_is_shown_not_refused(doc_tables: types.ModuleType) -> None:
+    """``text`` writes ``<`` as ``&lt;``: a task name holding a marker is shown, and the doc stays readable."""
+    _set(doc_tables.RESULTS, "env_speed", ("reset_ms",), {"noiseless": 1.0, "diverse": 2.0})
+    _set(doc_tables.RESULTS, "env_speed", ("median_decisions_per_second",), {"<!-- end: env speed -->": 1.0})
+    _set(doc_tables.RESULTS, "env_speed", ("ratio_to_baseline",), {"<!-- end: env speed -->": 1.0})
+    assert doc_tables.main([]) == 0
+    assert doc_tables.main(["--check"]) == 0
+    assert "&lt;!-- end: env speed --&gt;" in (doc_tables.ROOT / "docs" / "noisydmc.md").read_text(encoding="utf-8")
