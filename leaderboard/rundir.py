@@ -169,11 +169,14 @@ class RunDir:
             return True  # unreadable: a run, but a broken one (the reader reports it)
         return config is not None and "protocol" in config
 
-    def prepare(self, config: Mapping[str, Any], resume: bool, force: bool) -> bool:
+    def prepare(
+        self, config: Mapping[str, Any], resume: bool, force: bool, again: str = "--resume continues it"
+    ) -> bool:
         """Claim the directory for ``config``; True when there is a checkpoint to resume from.
 
         Refuses (RunExistsError) a directory holding a different config, or results of the same
-        config when neither ``resume`` nor ``force`` is given; ``force`` wipes the directory.
+        config when neither ``resume`` nor ``force`` is given (``again``: how the refusal says to
+        go on, beside --force); ``force`` wipes the directory.
         """
         existing = self.read_config()
         if existing is not None and force:
@@ -197,9 +200,7 @@ class RunDir:
                     f"{self.root} holds a run of another config ({diff}); use another --out or --force"
                 )
             if not resume and (self.evals_path.exists() or self.pointer_path.exists()):
-                raise RunExistsError(
-                    f"{self.root} already has results of this config; --resume continues it, --force restarts"
-                )
+                raise RunExistsError(f"{self.root} already has results of this config; {again}, --force restarts")
         pointer = self._resumable() if resume and existing is not None else None
         self.root.mkdir(parents=True, exist_ok=True)
         atomic_write_json(self.config_path, dict(config))

@@ -93,10 +93,16 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError("--probe-checkpoints needs probe episodes; --probe-episodes 0 turns the probe off")
     if args.checkpoint:
         saved = Path(args.checkpoint)
-        if not (saved / "agent_config.json").is_file() and not Path(str(saved) + ".json").is_file():
+        one_file = saved.is_file()  # the random agent's save is one JSON file
+        if not (saved / "agent_config.json").is_file() and not Path(str(saved) + ".json").is_file() and not one_file:
             raise ValueError(
                 f"--checkpoint {saved}: not a saved agent (an agent's save() folder, such as a run's "
                 "checkpoints/step_N/agent)"
+            )
+        if one_file and (args.agent or "ours") != "random":
+            raise ValueError(
+                f"--checkpoint {saved} is one file, as the random agent saves itself; pass --agent random, or give "
+                "a world-model agent's save() folder (it holds agent_config.json)"
             )
         if (saved / "agent_config.json").is_file():
             from agents.zoo import agent_class

@@ -371,7 +371,8 @@ def _evaluate_only(spec: RunSpec, run: RunDir, result: RunResult, logger: loggin
         policy, env_steps, source = load_policy(spec, test_env)
         config_json = resolved_config(spec, protocol, None, None, test_env)
         config_json["eval_only"] = source
-        run.prepare(config_json, resume=False, force=spec.force)
+        # One evaluation, never continued: --resume would meet the same refusal.
+        run.prepare(config_json, resume=False, force=spec.force, again="an --eval-only run is not continued")
         result.claimed = True
         run.clear_results()
         record = evaluate(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import sys
 import warnings
@@ -322,3 +323,46 @@ def test_values_that_mean_nothing_are_refused(tmp_path: Path, agent: str, overri
     args = cli.build_parser().parse_args([*SMALL, "--agent", agent, "--set", override, "--out", str(tmp_path)])
     with pytest.raises(ValueError, match=re.escape(message)):
         cli.make_specs(args)
+
+
+POLICY = """import numpy as np
+
+
+class Still:
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros(2, dtype=np.float32), None
+
+
+policy = Still()
+"""
+
+
+def test_an_eval_only_run_again_is_told_what_works_not_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Evaluating into a folder that has the evaluation said "--resume continues it, --force
+    restarts"; with --resume the same refusal came again (an --eval-only run is never continued)."""
+    (tmp_path / "still_policy.py").write_text(POLICY)
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
+    args = ["--protocol", "smoke", "--eval-episodes", "1", "--eval-workers", "1", "--no-progress", "--seeds", "1",
+            "--env", "NoisySynthetic/Dot-diverse-v0", "--eval-only", "--policy", "still_policy:policy",
+            "--out", str(tmp_path / "runs")]  # fmt: skip
+    assert noisy_eval(*args).returncode == 0
+    for again in ([], ["--resume"]):
+        result = noisy_eval(*args, *again)
+        assert result.returncode == 1 and "refused" in result.stderr, result.stderr
+        assert "--resume continues it" not in result.stderr
+        assert "an --eval-only run is not continued, --force restarts" in result.stderr
+    assert noisy_eval(*args, "--force").returncode == 0  # what the hint names works
+
+
+def test_the_random_agents_own_checkpoint_evaluates(tmp_path: Path) -> None:
+    """The random agent saves one JSON file; --eval-only --checkpoint refused it as 'not a saved agent'."""
+    common = ["--protocol", "smoke", "--eval-episodes", "1", "--eval-workers", "1", "--no-progress", "--seeds", "1",
+              "--env", "NoisySynthetic/Dot-diverse-v0", "--probe-episodes", "0"]  # fmt: skip
+    assert noisy_eval(*common, "--agent", "random", "--out", str(tmp_path / "trained")).returncode == 0
+    (saved,) = (tmp_path / "trained").rglob("checkpoints/step_*/agent")
+    again = noisy_eval(*common, "--agent", "random", "--eval-only", "--checkpoint", str(saved), "--out", str(tmp_path))
+    assert again.returncode == 0, again.stderr
+    (row,) = [json.loads(line) for line in next(tmp_path.glob("*/random-eval-only/seed_0/evals.jsonl")).open()]
+    assert row["env_step"] == 1000
+    other = noisy_eval(*common, "--agent", "ours", "--eval-only", "--checkpoint", str(saved), "--out", str(tmp_path))
+    assert other.returncode == 2 and "pass --agent random" in other.stderr
