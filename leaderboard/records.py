@@ -18,7 +18,7 @@ import numpy as np
 
 from leaderboard.harness.protocol import PROTOCOLS, Protocol
 from leaderboard.rundir import RunDir, check_agent_name, config_difference
-from noisy_control.registry import lookup
+from noisy_control.registry import NOISE_AXES, NOISE_LEVEL_STRENGTHS, lookup
 
 
 @dataclass
@@ -155,24 +155,33 @@ def setup_label(env_id: str, env_kwargs: Any, protocol: Protocol) -> str:
     try:
         entry, variant = lookup(env_id)
         registered = entry.setup_kwargs(variant)
+        unresolved = {key for key, value in entry.kwargs.items() if value is None}  # "the variant's setting"
     except ValueError:  # an ID from outside this package: every keyword passed is its own setup
-        registered = {}
+        registered, unresolved = {}, set()
     registered.pop("split", None)
     if protocol.episode_steps is not None:
         registered["episode_length"] = protocol.episode_steps
     registered = json.loads(json.dumps(registered, default=str))  # tuples as the lists config.json holds
     differ = [
-        (key, value)
+        (key, canonical(key, value))
         for key, value in sorted(env_kwargs.items())
         if key not in UNLABELLED_KEYWORDS
-        and (key not in registered or _square(key, registered[key]) != _square(key, value))
+        and (key not in registered or canonical(key, registered[key]) != canonical(key, value))
+        and not (value is None and key in unresolved)  # None: the variant's setting, as the ID registers it
     ]
     return ", ".join(f"{k}={v if isinstance(v, str) else json.dumps(v, default=str)}" for k, v in differ)
 
 
-def _square(key: str, value: Any) -> Any:
-    """``size`` 64 is the envs' (64, 64): the same setup, whichever way it was written."""
-    return [value, value] if key == "size" and isinstance(value, int) else value
+def canonical(key: str, value: Any) -> Any:
+    """One spelling per setting, whichever way it was written: a square ``size`` (64, 64) is 64, a
+    noise axis at ``easy`` is its strength 0.1, one ``video_classes`` name is a list of one."""
+    if key == "size" and isinstance(value, list | tuple) and len(value) == 2 and value[0] == value[1]:
+        return value[0]
+    if key.endswith("_noise") and key.removesuffix("_noise") in NOISE_AXES and isinstance(value, str):
+        return NOISE_LEVEL_STRENGTHS.get(value, value)
+    if key == "video_classes" and isinstance(value, str):
+        return [value]
+    return value
 
 
 def real_number(value: Any) -> float | None:

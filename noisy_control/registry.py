@@ -21,6 +21,8 @@ VERSION = 0
 # level (static), registered for the paper's six tasks.
 NOISE_AXES: tuple[str, ...] = ("camera", "colour", "jitter", "sensor")
 NOISE_LEVELS: tuple[str, ...] = ("easy", "medium", "hard")
+# The strength each level stands for: the Distracting Control Suite's scales.
+NOISE_LEVEL_STRENGTHS: Mapping[str, float] = MappingProxyType(dict(zip(NOISE_LEVELS, (0.1, 0.2, 0.3), strict=True)))
 DISTRACTING_VARIANTS: tuple[str, ...] = tuple(f"distracting-{level}" for level in NOISE_LEVELS)
 ALL_VARIANTS: tuple[str, ...] = (*VARIANTS, *DISTRACTING_VARIANTS)
 

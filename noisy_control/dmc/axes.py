@@ -50,7 +50,7 @@ import numpy as np
 from noisy_control import registry
 from noisy_control.dmc import physics as dmc_physics
 
-LEVELS: dict[str, float] = dict(zip(registry.NOISE_LEVELS, (0.1, 0.2, 0.3), strict=True))
+LEVELS: dict[str, float] = dict(registry.NOISE_LEVEL_STRENGTHS)
 MODES = ("static", "dynamic")
 AXES = registry.NOISE_AXES
 COLOUR_MARGIN = 0.05  # RGB units kept between blue and the larger of red and green

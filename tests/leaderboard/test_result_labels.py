@@ -39,7 +39,7 @@ def test_env_keywords_that_differ_from_the_ids_get_a_row_of_their_own(tmp_path: 
     runs = [r for root in ("plain", "noisy", "same") for r in load_runs(tmp_path / root)[0]]
     text = render_markdown(build_table("diverse", runs))
     assert "| Cheetah Run | 500.00 ± 0.00 |" in text
-    assert "| Cheetah Run [camera_noise=hard] | 100.00 ± 0.00 |" in text  # video_dir says where, not which
+    assert "| Cheetah Run [camera_noise=0.3] | 100.00 ± 0.00 |" in text  # hard is 0.3; video_dir says where
     assert "seeds per cell: 2, 4" in text
 
 
@@ -167,6 +167,23 @@ def test_a_keyword_given_at_the_envs_own_default_is_the_plain_row(
         ]
     )
     assert "seeds per cell: 1, 2" in render_markdown(build_table(variant, runs))
+
+
+@pytest.mark.parametrize(
+    ("env_id", "one", "other", "label"),
+    [
+        ("NoisySynthetic/Dot-diverse-v0", {"num_distractors": None}, {}, ""),
+        (CHEETAH, {"camera_noise": "easy"}, {"camera_noise": 0.1}, "camera_noise=0.1"),
+        (CHEETAH, {"video_classes": "a"}, {"video_classes": ["a"]}, 'video_classes=["a"]'),
+        (CHEETAH, {"size": [48, 48]}, {"size": 48}, "size=48"),
+    ],
+)
+def test_one_setup_written_two_ways_is_one_row(tmp_path: Path, env_id: str, one: dict, other: dict, label: str) -> None:
+    """A level's name and its strength, one name and a list of it, the ID's own None: one setup,
+    one row, labelled in one spelling."""
+    _set_config(make_run(tmp_path, env_id, "ours", 0, 50.0), env_kwargs=one)
+    _set_config(make_run(tmp_path, env_id, "ours", 1, 50.0), env_kwargs=other)
+    assert [run.setup for run in load_runs(tmp_path)[0]] == [label, label]
 
 
 def test_an_evaluation_of_a_policy_trained_past_the_protocols_budget_is_read(
