@@ -86,10 +86,12 @@ LEVEL_IDS = [i for v in registry.DISTRACTING_VARIANTS for i in registry.list_ids
 def test_noise_never_changes_the_dynamics_nor_the_other_streams(env_id: str) -> None:
     diverse_id = env_id.rsplit("-", 3)[0] + "-diverse-v0"
     _, base = _rollout(gym.make(diverse_id, **FAST), 9, 8)
-    # every level as registered; at hard also walking and at strengths beyond the levels
-    extra = (DYNAMIC, {"camera_noise": 1.0, "colour_noise": 0.5}) if "-hard-" in env_id else ()
-    for kwargs in ({}, *extra):
-        env = gym.make(env_id, **FAST, **kwargs)
+    # every level as registered; at hard also walking, and strengths beyond the levels (on the
+    # diverse ID: a level's ID refuses keywords that contradict it)
+    beyond = {**{f"{axis}_noise": "hard" for axis in axes.AXES}, "camera_noise": 1.0, "colour_noise": 0.5}
+    extra = ((env_id, DYNAMIC), (diverse_id, beyond)) if "-hard-" in env_id else ()
+    for make_id, kwargs in ((env_id, {}), *extra):
+        env = gym.make(make_id, **FAST, **kwargs)
         _, noisy = _rollout(env, 9, 8)
         layout = env.unwrapped.noise_layout()
         for a, b in zip(base, noisy, strict=True):
