@@ -32,6 +32,7 @@ from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import RunDir
+from noisy_control.fileio import atomic_save_figure
 
 DEFAULT_ENV = "NoisyDMC/CartpoleBalance-noiseless-v0"
 DEFAULT_ENV_KWARGS = ["render_quality=fast"]
@@ -101,7 +102,7 @@ def draw(curve: dict[str, dict[int, list[float]]], title: str, png: Path) -> Non
     axis.set_title(title, fontsize=8)
     axis.legend()
     figure.tight_layout()
-    figure.savefig(png, dpi=120)
+    atomic_save_figure(figure, png, dpi=120)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,6 +16,7 @@ from leaderboard import published
 from leaderboard.aggregates import Aggregates
 from leaderboard.records import Run
 from leaderboard.tables import _order
+from noisy_control.fileio import atomic_save_figure
 
 if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn, not with the leaderboard
     from matplotlib.axes import Axes
@@ -97,7 +98,7 @@ def learning_curves(runs: list[Run], title: str, out_png: str | Path) -> Path:
     fig = curves_figure(runs, title)
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=100)
+    atomic_save_figure(fig, out_png, dpi=100)
     plt.close(fig)
     return out_png
 
@@ -131,6 +132,6 @@ def interval_plot(result: Aggregates, out_path: str | Path) -> Path:
     fig.tight_layout()
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_path)
+    atomic_save_figure(fig, out_path)
     plt.close(fig)
     return out_path

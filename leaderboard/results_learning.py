@@ -18,6 +18,7 @@ from leaderboard import aggregates, metrics, plots
 from leaderboard.results_compact import column, compact_table, settings
 from leaderboard.results_evidence import MIN_SEEDS
 from leaderboard.web import aggregates_html, escape, text_table
+from noisy_control.fileio import atomic_save_figure
 
 LEARNING_SETTINGS = settings(
     column("preset", "settings", "preset"), column("env steps", "settings", "steps"),
@@ -84,7 +85,7 @@ def curves_figure(envs: dict[str, Any], out: Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
+    atomic_save_figure(fig, out, dpi=100)
     plt.close(fig)
     return out
 

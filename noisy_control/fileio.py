@@ -105,10 +105,29 @@ def atomic_save_npy(path: str | Path, array: np.ndarray) -> None:
     atomic_write(path, lambda stream: np.save(stream, array, allow_pickle=False))
 
 
+def unshare(path: str | Path) -> None:
+    """Give a regular file that other paths share (hard links: ``cp -al`` snapshots, ``ln``) an
+    inode of its own, so that an append or an in-place write reaches this path only."""
+    path = Path(path)
+    if path.is_file() and not path.is_symlink() and path.stat().st_nlink > 1:
+        data = path.read_bytes()
+        atomic_write(path, lambda stream: stream.write(data))
+
+
+def atomic_save_figure(figure: Any, path: str | Path, **savefig: Any) -> Path:
+    """``figure.savefig`` into ``path`` atomically (the format from its suffix): never through a
+    link, a hard link or another kind of node (``atomic_write``'s rules)."""
+    path = Path(path)
+    atomic_write(path, lambda stream: figure.savefig(stream, format=path.suffix.lstrip(".") or "png", **savefig))
+    return path
+
+
 def append_jsonl(path: str | Path, row: Mapping[str, Any]) -> None:
-    """Append one row and fsync, so that a kill loses at most the row being written."""
+    """Append one row and fsync, so that a kill loses at most the row being written; a file
+    shared through hard links is first given its own inode (``unshare``)."""
     path = Path(path)
     line = json.dumps(row, sort_keys=True, default=json_default)
+    unshare(path)
     with open(path, "a+b") as handle:
         # A torn last line (a kill mid-write) must not glue itself to the next row.
         handle.seek(0, os.SEEK_END)
