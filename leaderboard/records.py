@@ -18,7 +18,7 @@ import numpy as np
 
 from leaderboard.harness.protocol import PROTOCOLS, Protocol
 from leaderboard.rundir import RunDir, check_agent_name, config_difference
-from noisy_control.registry import NOISE_AXES, NOISE_LEVEL_STRENGTHS, lookup
+from noisy_control.registry import NOISE_AXES, NOISE_LEVEL_STRENGTHS, REWARD_PER_STEP, lookup
 
 
 @dataclass
@@ -197,6 +197,7 @@ def real_number(value: Any) -> float | None:
 
 PROBE_NUMBER_PREFIXES = ("r2_", "mlp_r2_", "recon_")
 """Keys of ``probe.json`` whose values the tables print as numbers."""
+R2_PREFIXES = ("r2_", "mlp_r2_")
 
 
 def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] | None, list[str]]:
@@ -214,7 +215,12 @@ def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] 
     problems = [
         f"{path}: {k} {str(probe[k])[:40]!r} is not a number (or beyond |{MAX_ABS_MEAN:.0e}|); left out" for k in bad
     ]
-    return {k: v for k, v in probe.items() if k not in bad}, problems
+    # A held-out R2 is 1 at best (a fit can be worse than the mean, never better than exact).
+    above = [
+        k for k, v in probe.items() if str(k).startswith(R2_PREFIXES) and k not in bad and real_number(v) > 1 + 1e-9
+    ]
+    problems += [f"{path}: {k} {probe[k]:.6g} is above 1, which no R2 is; left out" for k in above]
+    return {k: v for k, v in probe.items() if k not in bad and k not in above}, problems
 
 
 def _row_numbers(row: dict[str, Any]) -> tuple[int, int | float]:
@@ -247,6 +253,33 @@ def _returns_disagree(numbers: list[float], mean: int | float) -> str:
     if (math.isnan(expected) and math.isnan(shown)) or math.isclose(shown, expected, rel_tol=1e-9, abs_tol=1e-9):
         return ""
     return f"mean {shown:.6g} is not the mean of its returns ({expected:.6g})"
+
+
+def episode_return_bound(env_id: str, env_kwargs: dict[str, Any], protocol: Protocol) -> float | None:
+    """The most an episode of ``env_id`` can pay as the run ran it (``REWARD_PER_STEP``'s top
+    times its env steps: the protocol's episode length, else the run's keyword, else the ID's);
+    None for an ID from outside this package."""
+    try:
+        entry, variant = lookup(env_id)
+    except ValueError:
+        return None
+    length = protocol.episode_steps or env_kwargs.get("episode_length") or entry.setup_kwargs(variant)["episode_length"]
+    if not isinstance(length, int) or isinstance(length, bool):
+        return None
+    return REWARD_PER_STEP[1] * length
+
+
+def _beyond_an_episode(returns: list[float] | list[int | float], bound: float) -> str:
+    """Why a row's returns are no episode's ('' when each is in [0, bound])."""
+    finite = [float(r) for r in returns if math.isfinite(float(r))]
+    low, high = REWARD_PER_STEP[0] * bound, bound
+    outside = [r for r in finite if not low - 1e-6 <= r <= high + 1e-6]
+    if not outside:
+        return ""
+    return (
+        f"return {outside[0]:.6g} is outside what an episode can pay ({low:g} to {high:g}: a reward in "
+        f"[{REWARD_PER_STEP[0]:g}, {REWARD_PER_STEP[1]:g}] per env step over {high:g} env steps)"
+    )
 
 
 def _beyond_any_return(mean: int | float) -> bool:
@@ -293,6 +326,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         problems.append(f"{run_dir.status_path}: unreadable status ({error}); the run counts as unfinished")
     rows, row_problems = run_dir.read_eval_lines()
     problems += [str(p) for p in row_problems]
+    bound = episode_return_bound(env_id, config.get("env_kwargs") or {}, protocol)
     by_step: dict[int, float] = {}
     line_of: dict[int, int] = {}
     for number, row in rows:
@@ -314,6 +348,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         returns = _returns(row)
         if returns is not None and (disagreement := _returns_disagree(returns, mean)):
             return _skip(where, disagreement)
+        if bound is not None and (beyond := _beyond_an_episode(returns or [mean], bound)):
+            return _skip(where, beyond)
         if returns is None and row.get("returns") is not None:
             problems.append(
                 f"{where}: returns {str(row['returns'])[:40]!r} are not a list of numbers; its mean is read unchecked"

@@ -21,6 +21,10 @@ VERSION = 0
 # level (static), registered for the paper's six tasks.
 NOISE_AXES: tuple[str, ...] = ("camera", "colour", "jitter", "sensor")
 NOISE_LEVELS: tuple[str, ...] = ("easy", "medium", "hard")
+# Every task of the table pays a reward in [0, 1] per control step (an env step; dm_control's
+# suite by its design, Dot and RoboDesk's TV task by their clipping), so an episode's return lies
+# between 0 and its length in env steps: the leaderboard refuses rows outside.
+REWARD_PER_STEP: tuple[float, float] = (0.0, 1.0)
 # The strength each level stands for: the Distracting Control Suite's scales.
 NOISE_LEVEL_STRENGTHS: Mapping[str, float] = MappingProxyType(dict(zip(NOISE_LEVELS, (0.1, 0.2, 0.3), strict=True)))
 DISTRACTING_VARIANTS: tuple[str, ...] = tuple(f"distracting-{level}" for level in NOISE_LEVELS)

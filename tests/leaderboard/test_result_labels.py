@@ -186,6 +186,31 @@ def test_one_setup_written_two_ways_is_one_row(tmp_path: Path, env_id: str, one:
     assert [run.setup for run in load_runs(tmp_path)[0]] == [label, label]
 
 
+@pytest.mark.parametrize(
+    ("mean", "episode_steps", "kept"),
+    [(500.0, 100, False), (-3.0, None, False), (300.0, None, False), (100.0, 100, True), (200.0, None, True)],
+)
+def test_a_return_no_episode_can_pay_is_refused(
+    tmp_path: Path, mean: float, episode_steps: int | None, kept: bool
+) -> None:
+    """Every task pays a reward in [0, 1] per env step: 500 over 100-step episodes, or any negative
+    return, is no evaluation's (it was tabled as a score of 5 with an optimality gap of 0)."""
+    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, mean)
+    protocol = run.read_config()["protocol"] | {"episode_steps": episode_steps}
+    _set_config(run, protocol=protocol)
+    runs, problems = load_runs(tmp_path)
+    assert bool(runs) == kept
+    assert kept or any("outside what an episode can pay" in problem for problem in problems)
+
+
+def test_an_r2_above_one_is_left_out_naming_it(tmp_path: Path) -> None:
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 50.0)
+    run.probe_path.write_text(json.dumps({"supported": True, "r2_state_from_s": 7.5, "r2_noise_from_z": 0.4}))
+    (loaded,), problems = load_runs(tmp_path)
+    assert loaded.probe == {"supported": True, "r2_noise_from_z": 0.4}
+    assert any("r2_state_from_s 7.5 is above 1" in problem for problem in problems)
+
+
 def test_an_evaluation_of_a_policy_trained_past_the_protocols_budget_is_read(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:

@@ -99,3 +99,20 @@ def test_the_setup_an_id_stands_for_names_every_constructor_keyword_at_its_defau
     assert set(setup) == set(constructor)
     assert {key: constructor[key] for key in entry.defaults} == dict(entry.defaults)
     assert not set(entry.defaults) & set(entry.kwargs)  # registered keywords stay in env.spec as they were
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [("NoisySynthetic/Dot-diverse-v0", {}), ("NoisyDMC/CheetahRun-noiseless-v0", {"render_quality": "fast"})],
+)
+def test_a_decision_pays_what_reward_per_step_allows(env_id: str, kwargs: dict) -> None:
+    """The leaderboard refuses returns outside [0, episode env steps] by REWARD_PER_STEP."""
+    env = gym.make(env_id, **kwargs)
+    repeat = env.unwrapped.action_repeat
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    low, high = registry.REWARD_PER_STEP
+    for _ in range(30):
+        _, reward, *_ = env.step(env.action_space.sample())
+        assert low * repeat <= reward <= high * repeat
+    env.close()
