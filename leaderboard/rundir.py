@@ -209,8 +209,10 @@ class RunDir:
     def finished(self, config: Mapping[str, Any] | None, total_steps: int, probe_episodes: int) -> bool:
         """Whether the run of ``config`` is complete on disk, so ``--resume`` only reads it back:
         config.json records this config (any, for ``None``), status.json says done at
-        ``total_steps`` or more, the evaluation rows are intact and end at that step, and the probe
-        the protocol asks for is there. Its checkpoints are not needed: a set kept without them (a
+        ``total_steps`` or more, the evaluation rows are intact, end at that step and are numbered
+        0, 1, ... in step order (``numbering_problem``, as a resume checks them: a lost row is no
+        finished run, and the resume then refuses naming what disagrees), and the probe the
+        protocol asks for is there. Its checkpoints are not needed: a set kept without them (a
         committed result folder, a copy to another machine) resumes its unfinished runs only."""
         try:
             existing = self.read_config()
@@ -231,6 +233,10 @@ class RunDir:
         mean = numbered[-1][1].get("mean")
         if len(set(map(repr, steps))) != len(steps) or isinstance(mean, bool) or not isinstance(mean, int | float):
             return False  # a repeated step or a last mean that is no number: the tables would skip it
+        if not all(isinstance(s, int) and not isinstance(s, bool) for s in steps):
+            return False
+        if self.numbering_problem(sorted(numbered, key=lambda item: item[1]["env_step"])):
+            return False  # a row lost (0, 2, 3) or renumbered
         return not probe_episodes or self.probe_path.is_file()
 
     def _resumable(self) -> dict[str, Any] | None:
@@ -300,9 +306,9 @@ class RunDir:
                 f"{self.pointer_path}: eval_index {index} expects {index + 1} evaluation rows at or before env step "
                 f"{step}, {self.evals_path} {held}"
             )
-        for expected, (line, row) in enumerate(kept[s] for s in sorted(kept)):
-            if "eval_index" in row and row["eval_index"] != expected:
-                return f"{self.evals_path}:{line}: eval_index {row['eval_index']!r} where {expected} belongs"
+        problem = self.numbering_problem([kept[s] for s in sorted(kept)])
+        if problem:
+            return problem
         for path in (self.metrics_path, self.probes_path):  # rewritten by the rollback too
             problem = self._rows_problem(path, step)
             if problem:
@@ -314,6 +320,16 @@ class RunDir:
                     f"{path} holds rows of {len(later)} evaluations past the checkpoint's env step {step} (a kill "
                     f"leaves at most one): {self.pointer_path} is older than the rows"
                 )
+        return ""
+
+    def numbering_problem(self, rows: list[tuple[int, dict[str, Any]]]) -> str:
+        """What is wrong with the numbering of evaluation rows given in step order as (line, row)
+        ('' when nothing is): the harness numbers them 0, 1, ..., so a row whose ``eval_index``
+        is not its place has lost one before it (rows without the key are not checked)."""
+        for expected, (line, row) in enumerate(rows):
+            index = row.get("eval_index", expected)
+            if isinstance(index, bool) or not isinstance(index, int) or index != expected:
+                return f"{self.evals_path}:{line}: eval_index {row['eval_index']!r} where {expected} belongs"
         return ""
 
     @staticmethod

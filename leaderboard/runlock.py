@@ -4,7 +4,9 @@ The lock is a file created atomically (``O_CREAT | O_EXCL``) holding the writer'
 process start time and when it started. A second writer is refused with a message naming the
 holder. A lock whose process is gone (same host: no such pid, or a pid reused by another process)
 is taken over with a warning; a lock from another host is never broken automatically, since its
-process cannot be checked from here. ``--force`` wipes results, never a live lock.
+process cannot be checked from here. ``--force`` wipes results, never a live lock. A lock this
+tool cannot have written (a link, a folder, a pid that is no process id) is refused, naming the
+file and the way out, and never read through or taken over.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 STALE_UNREADABLE_SECONDS = 30.0  # an empty or torn lock older than this was left by a killed writer
+MAX_PID = 2**31 - 1  # pid_t: a larger number is no process id (os.kill would overflow)
 
 
 class RunLockedError(RuntimeError):
@@ -32,9 +35,17 @@ def _process_start(pid: int) -> str | None:
     return stat.rsplit(")", 1)[1].split()[19]  # field 22 of proc(5), counted after the command name
 
 
+def _pid(holder: dict[str, Any]) -> int | None:
+    """The holder's pid, None unless it is a process id (a whole number in [1, MAX_PID], no bool)."""
+    pid = holder.get("pid")
+    if isinstance(pid, bool) or not isinstance(pid, int) or not 1 <= pid <= MAX_PID:
+        return None
+    return pid
+
+
 def _alive(holder: dict[str, Any]) -> bool:
-    pid = int(holder.get("pid", -1))
-    if pid <= 0:
+    pid = _pid(holder)
+    if pid is None:
         return False
     try:
         os.kill(pid, 0)
@@ -88,10 +99,15 @@ class RunLock:
         """
         self.path.parent.mkdir(parents=True, exist_ok=True)
         warning = None
+        way_out = "if no noisy-eval is writing this run, delete it"
         for _ in range(2):  # a second try after removing a stale lock (another taker may win it)
             if self._create():
                 self.held = True
                 return warning
+            if self.path.is_symlink() or (self.path.exists() and not self.path.is_file()):
+                # Never read or removed through: this tool writes its lock as a regular file.
+                kind = "a link" if self.path.is_symlink() else "not a regular file"
+                raise RunLockedError(f"{self.path} is {kind}, not a lock noisy-eval wrote; {way_out}")
             holder = self.holder()
             if holder is None:
                 age = time.time() - self.path.stat().st_mtime if self.path.exists() else 0.0
@@ -103,6 +119,9 @@ class RunLock:
                     f"{self.path.parent} is being written by pid {holder.get('pid')} on host {holder.get('host')} "
                     f"since {holder.get('started')}; if that run is gone, delete {self.path}"
                 )
+            elif _pid(holder) is None:
+                pid = str(holder.get("pid"))[:40]
+                raise RunLockedError(f"{self.path}: unreadable lock (pid {pid!r} is no process id); {way_out}")
             elif _alive(holder):
                 raise RunLockedError(
                     f"{self.path.parent} is being written by pid {holder.get('pid')} on this host since "

@@ -33,6 +33,7 @@ from leaderboard.harness.progress import RunProgress, Scalars
 from leaderboard.harness.protocol import Protocol
 from leaderboard.rundir import AGENT, RunDir, RunExistsError, config_difference
 from leaderboard.runlock import RunLock, RunLockedError
+from noisy_control.fileio import unshare
 
 
 @dataclass(frozen=True)
@@ -121,6 +122,9 @@ def _logger(run: RunDir) -> logging.Logger:
     logger.setLevel(logging.INFO)
     logger.propagate = False
     if not logger.handlers:
+        # The handler appends: a log.txt hard-linked elsewhere (a ``cp -al`` snapshot of the run)
+        # gets an inode of its own first, so the other copy keeps its lines.
+        unshare(run.log_path)
         handler = logging.FileHandler(run.log_path, encoding="utf-8")
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
         logger.addHandler(handler)
@@ -145,6 +149,10 @@ def execute_run(spec: RunSpec) -> RunResult:
         warning = lock.acquire()
     except (RunLockedError, OSError) as error:
         result.state, result.error = "refused", str(error)
+        return result
+    except Exception as error:  # a lock file no check foresaw: this run is refused, the others go on
+        way_out = "if no noisy-eval is writing this run, delete it"
+        result.state, result.error = "refused", f"{run.lock_path}: {type(error).__name__}: {error}; {way_out}"
         return result
     unsafe = run.entry_problem()
     if unsafe:  # before the log is opened: a linked log.txt would be written through, a FIFO block
