@@ -21,10 +21,17 @@ from pathlib import Path
 
 from leaderboard.cli_checks import MAX_SEED, MAX_SEED_COUNT
 from leaderboard.harness import preflight
-from leaderboard.harness.factory import apply_overrides, check_env_kwargs, parse_value
+from leaderboard.harness.factory import (
+    apply_overrides,
+    check_env_kwargs,
+    check_env_steps,
+    parse_value,
+    resolve_sb3_algo,
+)
 from leaderboard.harness.progress import summary_table
-from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
+from leaderboard.harness.protocol import PROTOCOLS, Protocol, check_env_id, get_protocol, get_suite, suites
 from leaderboard.harness.workers import RunSpec, available_cores, run_all
+from leaderboard.outputs import check_outside_runs
 from leaderboard.rundir import RunDir, check_agent_name
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import read_json
@@ -89,6 +96,16 @@ def check_arguments(args: argparse.Namespace) -> None:
     for flag, value in (("--sb3-zip", args.sb3_zip), ("--policy", args.policy)):
         if value and not args.eval_only:
             raise ValueError(f"{flag} gives a policy to evaluate: add --eval-only (training it is not supported)")
+    if args.eval_only and args.overrides:
+        raise ValueError(
+            "--set changes a config to train; an --eval-only run uses the saved agent's own config "
+            "(or the policy's): leave --set out"
+        )
+    if args.eval_only and args.agent_preset is not None:
+        raise ValueError(
+            "--agent-preset picks a config to train; an --eval-only run uses the saved agent's own config "
+            "(or the policy's): leave --agent-preset out"
+        )
     if args.probe_checkpoints and args.probe_episodes == 0:
         raise ValueError("--probe-checkpoints needs probe episodes; --probe-episodes 0 turns the probe off")
     if args.checkpoint:
@@ -118,11 +135,29 @@ def check_arguments(args: argparse.Namespace) -> None:
         import importlib
 
         try:
-            getattr(importlib.import_module(module_name), attr)
+            target = getattr(importlib.import_module(module_name), attr)
         except ImportError as error:
             raise ValueError(f"--policy {args.policy}: cannot import {module_name!r} ({error})") from None
         except AttributeError:
             raise ValueError(f"--policy {args.policy}: module {module_name!r} has no {attr!r}") from None
+        if hasattr(target, "predict"):  # a factory's policy is checked once the run builds it
+            check_env_steps(getattr(target, "env_steps", 0), f"--policy {args.policy}")
+
+
+def check_sb3_source(args: argparse.Namespace) -> str:
+    """The ``--sb3-algo`` of an ``--sb3-zip`` (``resolve_sb3_algo``: given, else the zip's own,
+    else ppo, and never another than the zip's), and an ``--agent`` checked to name that model:
+    ``sb3-zip`` (the default, no zoo agent's column) or ``sb3-<its algorithm>`` (``sb3-ppo`` and
+    ``sb3-sac`` are the zoo's adapters, whose runs save such zips)."""
+    algo, saved = resolve_sb3_algo(args.sb3_zip, args.sb3_algo)
+    names = ("sb3-zip", *(f"sb3-{a}" for a in (saved or (algo,))))
+    if args.agent is not None and args.agent not in names:
+        model = " or ".join(a.upper() for a in (saved or (algo,)))
+        raise ValueError(
+            f"--agent {args.agent} with --sb3-zip: the zip holds an SB3 {model} model, filed as "
+            f"{' or '.join(names)}; leave --agent out (sb3-zip) or pass --agent {names[1]}"
+        )
+    return algo
 
 
 def _output_root(text: str) -> Path:
@@ -147,6 +182,42 @@ PROTOCOL_KWARGS = {
     "task": "the env ID names (choose another ID)",
     "episode_length": "the protocol fixes (use --episode-steps)",
 }
+
+
+def check_whole_decisions(
+    env_id: str, keywords: dict, protocol: Protocol, args: argparse.Namespace, training: bool
+) -> None:
+    """The env steps a run counts are whole decisions of the env's action repeat: an episode
+    length, and when training, the budget and the evaluation interval that are not a multiple of
+    it are refused (an agent stops at the next whole decision, past the budget the tables read
+    the run by). ValueError naming the flag and the nearest values that are."""
+    repeat = keywords.get("action_repeat")
+    if not isinstance(repeat, int) or isinstance(repeat, bool) or repeat <= 1:
+        return
+    checks = [("--episode-steps", "episode_steps", keywords.get("episode_length"), "an episode is whole decisions")]
+    if training:
+        checks += [
+            ("--total-steps", "total_steps", protocol.total_steps, "training stops at a whole decision, past it"),
+            ("--eval-every", "eval_every", protocol.eval_every, "evaluations fall on whole decisions"),
+        ]
+    for flag, field_name, value, why in checks:
+        if not isinstance(value, int) or value % repeat == 0:
+            continue
+        low = value // repeat * repeat
+        nearest = f"{low} or {low + repeat}" if low else str(low + repeat)
+        if getattr(args, field_name, None) is None:
+            given = (
+                f" (the {protocol.name} protocol's)"
+                if field_name != "episode_steps" or protocol.episode_steps
+                else f" ({env_id}'s registered episode_length)"
+            )
+        else:
+            given = ""
+        other = ", or another --env-kwarg action_repeat" if any(k == "action_repeat" for k, _ in args.env_kwarg) else ""
+        raise ValueError(
+            f"{flag} {value}{given} is not a multiple of {env_id}'s action_repeat {repeat} ({why}); "
+            f"give {flag} {nearest}{other}"
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -233,7 +304,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="load --sb3-zip with stable-baselines3's load, which unpickles objects from the zip and "
         "so can run code from it: only for zips you trust",
     )
-    ev.add_argument("--sb3-algo", default="ppo", help="its algorithm class (ppo, sac, a2c, td3, ...)")
+    ev.add_argument(
+        "--sb3-algo",
+        default=None,
+        help="its algorithm class (ppo, sac, a2c, td3, ...); default: the one its data entry names, else ppo",
+    )
     ev.add_argument("--policy", help="MODULE:ATTR: an object with predict, or a factory of one")
     return p
 
@@ -274,6 +349,8 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         )
     if args.sb3_zip and not Path(args.sb3_zip).is_file():
         raise ValueError(f"--sb3-zip {args.sb3_zip}: no such file")
+    # --policy is evaluated before a zip given beside it (load_policy's order).
+    sb3_algo = check_sb3_source(args) if args.sb3_zip and not args.policy else (args.sb3_algo or "ppo")
     eval_source = args.sb3_zip or args.policy
     agent = check_agent_name(args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours"))
     cls = config = None
@@ -310,6 +387,8 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     for env_id in dict.fromkeys(env_ids):
         for split in (protocol.train_split, protocol.test_split):
             keywords = check_env_kwargs(env_id, split, protocol.episode_steps, dict(env_kwargs))
+        if keywords is not None:
+            check_whole_decisions(env_id, keywords, protocol, args, training)
         if keywords is not None and training:
             # Networks it cannot build and memory it could never have, refused before its directory exists.
             if keywords["size"] not in built_sizes:  # the networks depend on the image size alone
@@ -319,6 +398,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
             warning = preflight.never_trains(config, protocol, keywords)
             if warning:
                 print(f"noisy-eval: warning: {env_id}: {warning}", file=sys.stderr)
+    check_outside_runs(args.out, "--out")  # a resume of the run around it would delete this one
     out = _output_root(args.out)
     # An evaluation of a saved policy never shares a directory with the training run it came from.
     folder = f"{agent}-eval-only" if args.eval_only else agent
@@ -342,7 +422,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
                     eval_only=args.eval_only,
                     checkpoint=args.checkpoint,
                     sb3_zip=args.sb3_zip,
-                    sb3_algo=args.sb3_algo,
+                    sb3_algo=sb3_algo,
                     policy=args.policy,
                     probe_checkpoints=args.probe_checkpoints,
                     eval_workers=args.eval_workers if args.eval_workers is not None else available_cores(),

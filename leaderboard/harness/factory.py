@@ -6,15 +6,18 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import json
+import math
+import numbers
 import platform
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import gymnasium
 
 from agents.kit.fields import parse_override
-from leaderboard.harness.protocol import Protocol, check_env_id
+from leaderboard.harness.protocol import MAX_COUNT, Protocol, check_env_id
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import json_default
 from noisy_control.keywords import check_keywords
@@ -140,12 +143,97 @@ def resolved_config(spec: Any, protocol: Protocol, config: Any, train_env: Any, 
     }
 
 
+SB3_ALGOS = ("a2c", "ddpg", "dqn", "ppo", "sac", "td3")
+"""The stable-baselines3 algorithms ``--sb3-algo`` names (``agents.adapters.sb3.load_sb3_model``)."""
+
+# What each algorithm's zip holds in its plain-JSON ``data`` entry (its attributes) and the others'
+# lack, first match wins: TD3 and DDPG (a TD3 with other defaults) save the same attributes.
+_SB3_MARKS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("clip_range", ("ppo",)),
+    ("exploration_fraction", ("dqn",)),
+    ("target_entropy", ("sac",)),
+    ("policy_delay", ("td3", "ddpg")),
+    ("rollout_buffer_class", ("a2c",)),  # on-policy without PPO's clip_range
+)
+_MAX_SB3_DATA_BYTES = 64 << 20
+
+
+def sb3_zip_algorithms(path: str | Path) -> tuple[str, ...] | None:
+    """The algorithm(s) whose ``save`` wrote the stable-baselines3 zip at ``path``, read from its
+    ``data`` entry as plain JSON (nothing is unpickled); None when the zip does not tell (not a
+    zip, no ``data``, an SB3 version or algorithm that saves other attributes)."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            info = archive.getinfo("data")
+            if info.file_size > _MAX_SB3_DATA_BYTES:
+                return None
+            data = json.loads(archive.read(info))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, RuntimeError, EOFError):
+        return None
+    if not isinstance(data, dict):
+        return None
+    for key, algos in _SB3_MARKS:
+        if key in data:
+            return algos
+    return None
+
+
+def check_env_steps(value: Any, source: str) -> int:
+    """The env steps a policy to evaluate was trained for, as an int: a whole number in [0,
+    ``MAX_COUNT``] (an integral float such as 1e6 too, never a bool), else a one-line ValueError
+    naming ``source`` (the flag and its value) and the value."""
+    whole = isinstance(value, numbers.Integral) or (
+        isinstance(value, float) and math.isfinite(value) and value.is_integer()
+    )
+    if isinstance(value, bool) or not whole or not 0 <= value <= MAX_COUNT:
+        raise ValueError(
+            f"{source}: env_steps {repr(value)[:40]} is not a whole number of env steps in [0, {MAX_COUNT:.0e}] "
+            "(the env steps the policy was trained for, as the results file them); give the policy an env_steps "
+            "attribute that is one, or leave it out (0)"
+        )
+    return int(value)
+
+
+def resolve_sb3_algo(path: str | Path, algo: str | None) -> tuple[str, tuple[str, ...] | None]:
+    """The ``--sb3-algo`` to load the zip at ``path`` with (``algo``, else the zip's own, else ppo)
+    and the algorithm(s) the zip's data entry names (None: it does not tell); a one-line ValueError
+    naming ``--sb3-algo`` for an unknown name or one that is not the zip's."""
+    saved = sb3_zip_algorithms(path)
+    chosen = (algo or (saved[0] if saved else "ppo")).lower()
+    if chosen not in SB3_ALGOS:
+        raise ValueError(f"--sb3-algo {algo}: unknown SB3 algorithm; choose from {', '.join(SB3_ALGOS)}")
+    if saved is not None and chosen not in saved:
+        names = " or ".join(a.upper() for a in saved)
+        raise ValueError(
+            f"--sb3-algo {algo}: --sb3-zip {path} holds an SB3 {names} model (read from its data entry); "
+            f"pass --sb3-algo {saved[0]}, or leave --sb3-algo out to use the zip's own"
+        )
+    return chosen, saved
+
+
+def load_sb3_zip(path: str | Path, algo: str | None) -> Any:
+    """``load_sb3_model`` with a one-line ValueError naming ``--sb3-algo`` when the zip is no
+    model of ``algo`` (SB3's own load fails deep inside, e.g. an AttributeError on ``actor``)."""
+    from agents.adapters.sb3 import load_sb3_model
+
+    chosen, _ = resolve_sb3_algo(path, algo)
+    try:
+        return load_sb3_model(path, chosen)
+    except Exception as error:  # SB3 builds the model from the zip's objects: any error may come out
+        reason = (str(error).strip().splitlines() or [""])[0][:200]
+        raise ValueError(
+            f"--sb3-zip {path} does not load as an SB3 {chosen.upper()} model (--sb3-algo {chosen}: "
+            f"{type(error).__name__}: {reason}); pass the --sb3-algo of the algorithm that saved it"
+        ) from None
+
+
 def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]]:
     """The policy of an --eval-only run: (policy, its env steps, a description for config.json).
 
     Sources, first that is given: ``--policy module:attr`` (an object with ``predict`` or a
     zero-argument factory of one), ``--sb3-zip`` (any stable-baselines3 model), ``--checkpoint``
-    (what the agent's ``save`` wrote).
+    (what the agent's ``save`` wrote). The env steps are a whole number >= 0 (``check_env_steps``),
+    else a ValueError naming the source.
     """
     if spec.policy:
         module_name, _, attr = spec.policy.partition(":")
@@ -153,21 +241,19 @@ def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]
         policy = target if hasattr(target, "predict") else target()
         if not hasattr(policy, "predict"):
             raise TypeError(f"{spec.policy} is neither a Policy (has predict) nor a factory of one")
-        return policy, int(getattr(policy, "env_steps", 0)), {"policy": spec.policy}
+        steps = check_env_steps(getattr(policy, "env_steps", 0), f"--policy {spec.policy}")
+        return policy, steps, {"policy": spec.policy}
     if spec.sb3_zip:
-        from agents.adapters.sb3 import load_sb3_model
-
-        model = load_sb3_model(spec.sb3_zip, spec.sb3_algo)
-        return (
-            model,
-            int(model.num_timesteps) * action_repeat_of(env),
-            {"sb3_zip": str(Path(spec.sb3_zip).resolve())},
-        )
+        model = load_sb3_zip(spec.sb3_zip, spec.sb3_algo)
+        timesteps = check_env_steps(model.num_timesteps, f"--sb3-zip {spec.sb3_zip} (its num_timesteps)")
+        steps = check_env_steps(timesteps * action_repeat_of(env), f"--sb3-zip {spec.sb3_zip}")
+        return model, steps, {"sb3_zip": str(Path(spec.sb3_zip).resolve())}
     if spec.checkpoint:
         from agents.zoo import agent_class
 
         agent = agent_class(spec.agent).load(spec.checkpoint, env=env)
-        return agent, int(agent.env_steps), {"checkpoint": str(Path(spec.checkpoint).resolve())}
+        steps = check_env_steps(agent.env_steps, f"--checkpoint {spec.checkpoint}")
+        return agent, steps, {"checkpoint": str(Path(spec.checkpoint).resolve())}
     raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")
 
 
