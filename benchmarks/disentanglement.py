@@ -26,7 +26,8 @@ With ``--resume`` every run continues from its last checkpoint (one per evaluati
 are only read back. The report counts a run only when its config records the flags' run (env
 keywords, budget, preset) and it finished at their budget (``set_runs``): a run of another setup
 in ``--out`` is left out with a warning naming it and the difference, never reported under the
-flags' label; probe values that are no numbers are left out the same way.
+flags' label; probe values that are no numbers, and a probe fitted on other episodes than
+``--probe-episodes`` (``--probe-missing`` fits it again), are left out the same way.
 
 Each worker uses one intra-op thread (two threads per process thrash on a shared 2-core machine).
 """
@@ -61,6 +62,7 @@ from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
 from leaderboard.rundir import RunDir, env_slug
+from noisy_control.fileio import NotReplaceableError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from set_runs import FinishedRun, read_finished, recorded_config_problem
@@ -70,6 +72,8 @@ FAMILY_KWARGS: dict[str, dict[str, str]] = {
     "NoisySynthetic": {"num_distractors": "2"},
     "NoisyDMC": {"render_quality": "fast"},
 }
+REFIT = "the same flags with --probe-missing fit it again from the run's checkpoint; --resume does not"
+"""How a probe fitted on other episodes than ``--probe-episodes`` is fitted again (``set_runs``)."""
 COLUMNS = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 PROBES = {"linear": "r2_", "non-linear": "mlp_r2_"}
 
@@ -307,6 +311,11 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Pat
         check_output_folder(args.out, "--out")
     if args.figures is not None:
         check_output_folder(args.figures, "--figures")
+        from dmc_learning import check_figure_paths, figure_path
+
+        # Each learning curve's file, before any training: a link there is refused, not written through.
+        check_figure_paths(args.figures, [figure_path(args.figures, env_id, learning_task(env_id), "learning_")
+                                          for env_id in envs])  # fmt: skip
     if args.results is None:
         return agents, envs, None
     from results import RESULTS
@@ -349,7 +358,9 @@ def _main(argv: list[str]) -> int:
         from table5_figures import write_figures
 
         try:
-            write_figures(out, args.figures)
+            write_figures(out, args.figures, flag="--figures")
+        except NotReplaceableError:  # a link where a figure goes: an error, as for the curves
+            raise
         except ValueError as error:  # nothing to draw yet: the report above still stands
             print(f"no table-5 figures: {error}", file=sys.stderr)
     if args.json:
@@ -431,12 +442,19 @@ def draw_learning_curves(reports: dict[str, Any], folder: Path) -> list[Path]:
                 steps, means = zip(*run["curve"], strict=True)
                 by_agent.setdefault(run["agent"], {})[run["seed"]] = {"env_steps": list(steps), "returns": list(means)}
         agents = {agent: {"curve": agent_curve(runs)} for agent, runs in by_agent.items()}
-        entry: dict[str, Any] = {"task": task or env_id.split("/")[-1], "agents": agents}
+        entry: dict[str, Any] = {"task": learning_task(env_id), "agents": agents}
         reference = published_entry(task)
         if reference is not None:
             entry["published"] = reference
         envs[env_id] = entry
     return draw(envs, folder, prefix="learning_")
+
+
+def learning_task(env_id: str) -> str:
+    """The name of ``env_id``'s learning-curve figure, ``learning_<this>.png``."""
+    from leaderboard import published
+
+    return published.task_key(env_id) or env_id.split("/")[-1]
 
 
 def stale_probe(probe: dict | None, env_step: int, episodes: int) -> bool:
@@ -480,7 +498,7 @@ def read_finished_runs(pairs: list) -> dict[str, FinishedRun]:
     for spec, result in pairs:
         if result.state != "done":
             continue
-        run, problems = read_finished(spec, numbers=("elapsed_seconds", "cpu_seconds"), need_done=False)
+        run, problems = read_finished(spec, numbers=("elapsed_seconds", "cpu_seconds"), need_done=False, refit=REFIT)
         for problem in problems:
             print(f"warning: {problem}", file=sys.stderr)
         if run is not None:

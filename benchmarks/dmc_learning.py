@@ -5,7 +5,9 @@ CheetahRun and CartpoleSwingup for 100k env steps, seeds 0-2, an evaluation of 1
 every 10k env steps, through the harness (each run leaves its run directory; a kill loses at most
 the last checkpoint's worth: ``--resume`` goes on from there). Then, per task, it reads every
 run's evaluations and writes each agent's curve (mean, std, min and max over seeds at each
-evaluation step) beside DreamerV3's published mean at the same step (``leaderboard.published``:
+evaluation step; a run counts only when its config records the run the flags ask for: env, agent,
+preset, env keywords and budget, ``set_runs.read_recorded``, the others named in a warning)
+beside DreamerV3's published mean at the same step (``leaderboard.published``:
 DMC from pixels, noiseless), their ratio, and the runs' CPU cost; ``--figures DIR`` draws one
 figure per task, our curves over the published one.
 
@@ -21,6 +23,7 @@ intra-op thread per worker process. No probe (``--probe-episodes`` to add one).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -36,7 +39,11 @@ from leaderboard.cli_checks import check_env_imports, check_output_folder, resul
 from leaderboard.harness.cli import parse_seeds
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
-from leaderboard.rundir import RunDir, env_slug
+from leaderboard.rundir import env_slug
+from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_replaceable
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from set_runs import read_recorded, row_numbers
 
 ENVS = ("NoisyDMC/CheetahRun-noiseless-v0", "NoisyDMC/CartpoleSwingup-noiseless-v0")
 TARGET_FRACTION = 0.5
@@ -91,22 +98,31 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
     return specs
 
 
-def run_curve(run: RunDir) -> dict[str, Any] | None:
-    """One run's evaluations (env step -> mean return) and cost, or None before its first one."""
-    if not run.config_path.exists():
-        return None
-    rows = run.read_evals()[0]
-    if not rows:
-        return None
-    last = rows[-1]
-    agent_config = (run.read_config() or {}).get("agent_config") or {}
-    return {
-        "env_steps": [int(row["env_step"]) for row in rows],
-        "returns": [float(row["mean"]) for row in rows],
-        "cpu_seconds": last.get("cpu_seconds"),
-        "elapsed_seconds": last.get("elapsed_seconds"),
+def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
+    """One run's evaluations (env step -> mean return) and cost, or None before its first one or
+    when its ``config.json`` records another run than ``spec`` (another env, agent, preset, env
+    keywords or budget: ``set_runs.read_recorded``); and the problems met, each naming its file."""
+    run, problems = read_recorded(spec)
+    if run is None:
+        return None, problems
+    points = [(int(step), float(mean)) for step, mean in zip(run.steps, run.means, strict=True)]
+    finite = [(step, mean) for step, mean in points if math.isfinite(mean)]
+    if len(finite) < len(points):
+        problems.append(f"{run.run_dir.evals_path}: {len(points) - len(finite)} mean(s) not finite; left out of "
+                        "the curve")  # fmt: skip
+    if not finite:
+        return None, [*problems, f"{run.run_dir.evals_path}: no finite mean; run left out"]
+    last, _ = row_numbers(run, finite[-1][0], ("cpu_seconds", "elapsed_seconds"), problems)
+    agent_config = run.config.get("agent_config")
+    agent_config = agent_config if isinstance(agent_config, dict) else {}
+    curve = {
+        "env_steps": [step for step, _ in finite],
+        "returns": [mean for _, mean in finite],
+        "cpu_seconds": last["cpu_seconds"],
+        "elapsed_seconds": last["elapsed_seconds"],
         "config": {field: agent_config.get(field) for field in SCHEDULE_FIELDS},
     }
+    return curve, problems
 
 
 def agent_curve(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
@@ -136,7 +152,10 @@ def published_entry(task: str | None) -> dict[str, Any] | None:
 
 
 def report(args: argparse.Namespace) -> dict[str, Any]:
-    """env -> agent -> per-seed runs, the curve over seeds, the published means and their ratio."""
+    """env -> agent -> per-seed runs, the curve over seeds, the published means and their ratio.
+    A run counts only when its config records the run the flags ask for (``run_curve``); the
+    others are named in warnings on stderr, with the difference."""
+    specs = {(spec.env_id, spec.agent, spec.seed): spec for spec in build_specs(args)}
     envs: dict[str, Any] = {}
     for env_id in args.envs:
         task = published.task_key(env_id)
@@ -147,7 +166,9 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
         for agent in args.agent_list:
             runs = {}
             for seed in args.seeds:
-                found = run_curve(RunDir(args.out / env_slug(env_id) / agent / f"seed_{seed}"))
+                found, problems = run_curve(specs[env_id, agent, seed])
+                for problem in problems:
+                    print(f"warning: {problem}", file=sys.stderr)
                 if found is not None:
                     runs[seed] = found
             if not runs:
@@ -196,11 +217,30 @@ def draw(envs: dict[str, Any], folder: Path, prefix: str = "") -> list[Path]:
         axes.set_title(env_id)
         axes.legend(fontsize=8)
         figure.tight_layout()
-        path = folder / f"{prefix}{entry['task'] or env_slug(env_id)}.png"
-        figure.savefig(path, dpi=100)
-        plt.close(figure)
+        path = figure_path(folder, env_id, entry["task"], prefix)
+        try:
+            atomic_save_figure(figure, path, dpi=100)
+        except NotReplaceableError as error:  # a link or other node put there since the check
+            raise ValueError(f"--figures {folder}: {error}") from None
+        finally:
+            plt.close(figure)
         written.append(path)
     return written
+
+
+def figure_path(folder: Path, env_id: str, task: str | None, prefix: str = "") -> Path:
+    """Where ``draw`` puts ``env_id``'s figure: ``<folder>/<prefix><Task>.png``."""
+    return folder / f"{prefix}{task or env_slug(env_id)}.png"
+
+
+def check_figure_paths(folder: Path, paths: list[Path]) -> None:
+    """ValueError naming ``--figures`` unless every one of ``paths`` may be replaced (absent or a
+    regular file, never a link: ``check_replaceable``), before anything is trained or written."""
+    for path in paths:
+        try:
+            check_replaceable(path)
+        except NotReplaceableError as error:
+            raise ValueError(f"--figures {folder}: {error}") from None
 
 
 def render(envs: dict[str, Any]) -> str:
@@ -239,6 +279,8 @@ def _main(argv: list[str]) -> int:
     check_output_folder(args.out, "--out")
     if args.figures is not None:
         check_output_folder(args.figures, "--figures")
+        paths = [figure_path(args.figures, env_id, published.task_key(env_id)) for env_id in args.envs]
+        check_figure_paths(args.figures, paths)
     if args.results:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from results import RESULTS

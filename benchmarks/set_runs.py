@@ -11,7 +11,13 @@ has finished at their budget:
 - its ``evals.jsonl``, read through ``leaderboard.records.read_run`` (an env step a whole number,
   a mean a real number, no step twice), holds a finite mean at the budget's env step: the final
   return, whatever order the rows were written in;
-- its probe numbers are finite real numbers (``real_number``); the others are left out.
+- its probe was fitted on the episodes the flags' ``--probe-episodes`` asks for
+  (``agents.probe.probed_on``: ``probe.json`` records its ``episodes``), else the probe is left
+  out, named with the way to fit it again; its probe numbers are finite real numbers
+  (``real_number``); the others are left out.
+
+``read_recorded`` is the first two checks without the budget: a run still training, read with the
+leaderboard's checks if its config records the flags' run (``dmc_learning.py``'s curves).
 
 Everything left out is named with its file in the warnings returned, for the caller to print.
 """
@@ -136,22 +142,14 @@ def status_problem(run_dir: RunDir, total_steps: int) -> tuple[bool, str]:
     return True, ""
 
 
-def read_finished(
-    spec: RunSpec, numbers: tuple[str, ...] = (), need_done: bool = True
-) -> tuple[FinishedRun | None, list[str]]:
-    """``spec``'s run if it finished at its budget, and the problems met (each naming its file).
-
-    ``numbers``: keys of the budget's evaluation row to read as numbers. ``need_done``: also
-    status.json must say done (a run still probing is not finished); a run not done, or with no
-    folder yet, is None with no problem."""
+def read_recorded(spec: RunSpec) -> tuple[Run | None, list[str]]:
+    """``spec``'s run as ``leaderboard.records.read_run`` reads it (rows checked, each problem
+    naming its file and line) when its ``config.json`` records the run ``spec`` asks for
+    (``config_problem``); None otherwise, the problem naming the file and what differs. A run with
+    no folder yet is None with no problem."""
     run_dir = RunDir(spec.run_dir)
     if not run_dir.config_path.exists() and not run_dir.config_path.is_symlink():
         return None, []
-    total = spec.protocol.total_steps
-    if need_done:
-        done, problem = status_problem(run_dir, total)
-        if not done:
-            return None, [f"{problem}; run left out"] if problem else []
     try:
         run, problems = read_run(run_dir)
     except READ_ERRORS as error:
@@ -162,11 +160,35 @@ def read_finished(
     if difference:
         return None, [*problems, f"{run_dir.config_path} records another run than the flags ask ({difference}); "
                                  "left out"]  # fmt: skip
+    return run, problems
+
+
+def read_finished(
+    spec: RunSpec, numbers: tuple[str, ...] = (), need_done: bool = True, refit: str = ""
+) -> tuple[FinishedRun | None, list[str]]:
+    """``spec``'s run if it finished at its budget, and the problems met (each naming its file).
+
+    ``numbers``: keys of the budget's evaluation row to read as numbers. ``need_done``: also
+    status.json must say done (a run still probing is not finished); a run not done, or with no
+    folder yet, is None with no problem. ``refit``: how the caller's flags fit a probe again, named
+    where one was fitted on other episodes than ``spec`` asks (default: ``noisy-probe``)."""
+    run_dir = RunDir(spec.run_dir)
+    if not run_dir.config_path.exists() and not run_dir.config_path.is_symlink():
+        return None, []
+    total = spec.protocol.total_steps
+    if need_done:
+        done, problem = status_problem(run_dir, total)
+        if not done:
+            return None, [f"{problem}; run left out"] if problem else []
+    run, problems = read_recorded(spec)
+    if run is None:
+        return None, problems
     finished, more = _at_budget(run, total)
     problems += more
     if finished is not None:
         _read_row(finished, numbers, problems)
-        finished.probe = _finite_probe(run_dir.probe_path, run.probe, problems)
+        probe = _finite_probe(run_dir.probe_path, run.probe, problems)
+        finished.probe = _probe_as_asked(run_dir, probe, spec.protocol.probe_episodes, refit, problems)
     return finished, problems
 
 
@@ -194,27 +216,37 @@ def _at_budget(run: Run, total: int) -> tuple[FinishedRun | None, list[str]]:
 def _read_row(finished: FinishedRun, keys: tuple[str, ...], problems: list[str]) -> None:
     """The budget row's ``keys`` and episode returns into ``finished`` (a value that is no
     number: None, named in ``problems``)."""
-    run_dir, total = finished.run.run_dir, finished.run.total_steps
+    finished.numbers, finished.returns = row_numbers(finished.run, finished.run.total_steps, keys, problems)
+
+
+def row_numbers(
+    run: Run, step: int, keys: tuple[str, ...], problems: list[str]
+) -> tuple[dict[str, float | None], list[float] | None]:
+    """The ``keys`` of ``run``'s evaluation row at env step ``step`` as finite numbers (a value that
+    is none: None, named with its file and line in ``problems``), and its episode returns (None:
+    absent or not a list of finite numbers)."""
+    run_dir = run.run_dir
     numbered, _ = run_dir.read_eval_lines()
     # read_run found this row; it is missing only if the file was replaced since (then no numbers)
-    line, row = next(((n, r) for n, r in numbered if type(r.get("env_step")) is int and r["env_step"] == total),
+    line, row = next(((n, r) for n, r in numbered if type(r.get("env_step")) is int and r["env_step"] == step),
                      (0, {}))  # fmt: skip
     where = f"{run_dir.evals_path}:{line}"
+    found: dict[str, float | None] = {}
     for key in keys:
         value = row.get(key)
         number = real_number(value)
         if value is not None and not _finite(number):
             problems.append(f"{where}: {key} {str(value)[:40]!r} is not a finite number; recorded as none")
             number = None
-        finished.numbers[key] = number
+        found[key] = number
     returns = row.get("returns")
     if returns is None:
-        return
+        return found, None
     values = [real_number(value) for value in returns] if isinstance(returns, list) else [None]
     if not all(_finite(value) for value in values):
         problems.append(f"{where}: returns {str(returns)[:40]!r} is not a list of finite numbers; recorded as none")
-        return
-    finished.returns = [value for value in values if value is not None]
+        return found, None
+    return found, [value for value in values if value is not None]
 
 
 def _finite_probe(path: Path, probe: dict[str, Any] | None, problems: list[str]) -> dict[str, Any] | None:
@@ -230,6 +262,27 @@ def _finite_probe(path: Path, probe: dict[str, Any] | None, problems: list[str])
            and not _finite(real_number(value))]  # fmt: skip
     problems += [f"{path}: {key} {str(probe[key])[:40]} is not a finite number; left out" for key in bad]
     return {key: value for key, value in probe.items() if key not in bad}
+
+
+def _probe_as_asked(
+    run_dir: RunDir, probe: dict[str, Any] | None, episodes: int, refit: str, problems: list[str]
+) -> dict[str, Any] | None:
+    """``probe`` if it was fitted on the episodes a probe of ``episodes`` (the flags'
+    ``--probe-episodes``) runs on, or has nothing to fit (``supported: false``, or no probe asked
+    for); None otherwise, named in ``problems`` with ``refit``, the way to fit it again. Its R2s
+    depend on the episodes (fewer episodes, fewer videos to fit on): a result file saying 30 must
+    not hold a probe of 6."""
+    from agents.probe import probe_episode_count, probed_on
+
+    if probe is None or not episodes or probe.get("supported") is False or probed_on(probe, episodes):
+        return probe
+    wanted = probe_episode_count(episodes)
+    fitted = probe.get("episodes", MISSING)
+    shown = f"{fitted:g}" if real_number(fitted) is not None else repr(str(fitted)[:40])
+    way = refit or f"noisy-probe {run_dir.root} --episodes {wanted} fits it again from the run's checkpoint"
+    problems.append(f"{run_dir.probe_path}: fitted on {shown} episodes, not the {wanted} that --probe-episodes "
+                    f"{episodes} asks; probe not counted ({way})")  # fmt: skip
+    return None
 
 
 def _finite(number: float | None) -> bool:

@@ -18,7 +18,8 @@ between TIA and ``ours`` was measured), 10k env steps,
 seeds 0-2, an evaluation of 10 test episodes every 5k env steps, probes on 30 test episodes. A
 finished run is only read back (also without its checkpoints: a set kept in git). The report counts
 a run only when its config records these flags' run and it finished at their budget (``set_runs``):
-others are left out with a warning naming the file and why.
+others are left out with a warning naming the file and why, and so is a probe fitted on other
+episodes than ``--probe-episodes`` (``noisy-probe RUN --episodes N`` fits it again).
 """
 
 from __future__ import annotations

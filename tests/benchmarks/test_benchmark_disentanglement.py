@@ -15,7 +15,7 @@ def test_figures_are_drawn_from_the_runs_folder_into_the_given_folder(
 ) -> None:
     drawn = []
     fake = types.ModuleType("table5_figures")
-    fake.write_figures = lambda runs, out: drawn.append((runs, out)) or []
+    fake.write_figures = lambda runs, out, **_: drawn.append((runs, out)) or []
     monkeypatch.setitem(sys.modules, "table5_figures", fake)
     script = load_benchmark("disentanglement")
     (tmp_path / "runs").mkdir()  # a set's folder, its runs not there
@@ -120,7 +120,7 @@ def test_probe_values_that_are_no_numbers_are_left_out_naming_file_and_key(
     from support.set_runs import write_set_run
 
     script, argv, spec = _set(tmp_path)
-    probe = {"supported": True, "episodes": 4.0, "env_step": 100, "r2_state_from_s": "0.9", "r2_state_from_z": True,
+    probe = {"supported": True, "episodes": 2.0, "env_step": 100, "r2_state_from_s": "0.9", "r2_state_from_z": True,
              "r2_noise_from_s": [0.1, 0.2], "r2_noise_from_z": 0.25, "mlp_r2_state_from_s": float("nan")}  # fmt: skip
     run = write_set_run(spec, probe=probe)
     code, report, err = _report(script, argv, capsys)
@@ -162,7 +162,7 @@ def test_the_ratio_to_random_is_taken_on_the_seeds_both_finished_and_each_row_sa
     argv.remove("--without-random")
     args = script.parse_args(argv)
     specs = {(s.agent, s.seed): s for s in script.build_specs(args, [args.env], ["ours"], args.out)}
-    probe = {"supported": True, "episodes": 4.0, "env_step": 100, "mlp_r2_state_from_s": 0.5}
+    probe = {"supported": True, "episodes": 2.0, "env_step": 100, "mlp_r2_state_from_s": 0.5}
     for (agent, seed), final in {("ours", 0): 10.0, ("ours", 1): 20.0, ("ours", 2): 30.0, ("random", 0): 10.0}.items():
         rows = [{"env_step": 50, "mean": 1.0}, {"env_step": 100, "mean": final, "returns": [final]}]
         write_set_run(specs[(agent, seed)], evals=rows, probe=probe if agent == "ours" else None)

@@ -102,7 +102,7 @@ def test_report_only_counts_runs_finished_at_the_budget_with_the_final_at_that_s
 ) -> None:
     """Rows written out of order give the final at the budget's step, not the last line's; a run
     done at half its budget is left out; a run of another budget is left out naming the difference."""
-    write_set_run(chain.spec("tia"), evals=[{"env_step": 100, "mean": 40.0}, {"env_step": 50, "mean": 300.0}])
+    write_set_run(chain.spec("tia"), evals=[{"env_step": 100, "mean": 40.0}, {"env_step": 50, "mean": 150.0}])
     half = chain.spec("tia-on-ours")
     write_set_run(half, evals=[{"env_step": 50, "mean": 10.0}], status={"state": "done", "env_step": 50})
     ours = chain.spec("ours")  # trained to 50 env steps: a run of another budget
@@ -111,7 +111,7 @@ def test_report_only_counts_runs_finished_at_the_budget_with_the_final_at_that_s
     result = _report(chain)
     err = capsys.readouterr().err
     tia = result["links"]["tia"]
-    assert tia["seeds"]["0"]["final_return"] == 40.0 and tia["seeds"]["0"]["curve"] == [[50, 300.0], [100, 40.0]]
+    assert tia["seeds"]["0"]["final_return"] == 40.0 and tia["seeds"]["0"]["curve"] == [[50, 150.0], [100, 40.0]]
     assert result["links"]["tia-on-ours"]["seeds"] == {} and result["links"]["ours"]["seeds"] == {}
     assert f"{RunDir(half.run_dir).status_path}: done at env step 50" in err
     assert f"{config} records another run than the flags ask (protocol.total_steps: 50 != 100)" in err
@@ -131,20 +131,20 @@ def test_report_only_strings_bools_and_non_finite_returns_are_no_returns(
     assert "evals.jsonl:2: mean '250.5' is not a number" in err and "mean 'True' is not a number" in err
     assert "the mean at env step 100 is nan; run left out" in err
     write_set_run(chain.spec("tia"), evals=[{"env_step": 100, "mean": 10.0}])
-    write_set_run(chain.spec("tia-on-ours"), evals=[{"env_step": 100, "mean": 300.0}])
+    write_set_run(chain.spec("tia-on-ours"), evals=[{"env_step": 100, "mean": 150.0}])
     result = _report(chain)
     text = chain.script.render(result)
     assert result["break"] is None and "no link's mean final return falls" in text
     assert "nan" not in text  # a link not run shows - for its reconstruction, as for its probe
-    assert "| s0 10.0 |" in text and "| s0 300.0 |" in text  # each return names its seed
+    assert "| s0 10.0 |" in text and "| s0 150.0 |" in text  # each return names its seed
 
 
 def test_report_only_probe_values_that_are_no_finite_numbers_are_left_out_named(
     chain: types.SimpleNamespace, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    probe = {"supported": True, "r2_state_from_s": [0.5, 0.6], "r2_state_from_z": "0.9", "r2_noise_from_s": True,
-             "r2_noise_from_z": 10**401, "mlp_r2_state_from_s": float("nan"), "mlp_r2_state_from_z": 0.25,
-             "recon_mse_observation": float("inf")}  # fmt: skip
+    probe = {"supported": True, "episodes": 2.0, "r2_state_from_s": [0.5, 0.6], "r2_state_from_z": "0.9",
+             "r2_noise_from_s": True, "r2_noise_from_z": 10**401, "mlp_r2_state_from_s": float("nan"),
+             "mlp_r2_state_from_z": 0.25, "recon_mse_observation": float("inf")}  # fmt: skip
     run = write_set_run(chain.spec("tia"), probe=probe)
     means = _report(chain)["links"]["tia"]["means"]
     err = capsys.readouterr().err
