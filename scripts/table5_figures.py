@@ -7,19 +7,27 @@ test-split episode (the same episode, by seed, for every agent).
 
 Each agent is its finished run's newest checkpoint (``noisy-probe``'s loading: zoo classes only, this
 package's env IDs only). An agent with one image (``dreamer``, ``dreamerv3``, ``denoised-mdp``,
-``ifactor``) has its state, noise and mask cells blank. Writes ``OUT/table5_<Task>.png`` per task.
+``ifactor``) has its state, noise and mask cells blank. Writes ``OUT/table5_<Task>.png`` per task
+of the paper's variant (``diverse``) and ``OUT/table5_<Task>-<variant>.png`` per other variant
+(``table5_Dot-noiseless.png``); where runs of one task and variant differ in their env keywords,
+each figure's name adds its own (``table5_Dot_num_distractors=0.png``). Two runs of one agent in one
+figure are refused (both rows would read the agent's name).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import re
 import sys
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
 from leaderboard.cli_checks import DEBUG_HELP, MAX_SEED, check_output_folder, integer, run_cli
+from noisy_control.fileio import NotReplaceableError, atomic_write, check_replaceable
 
 COLUMNS = ("observation", "reconstruction", "state", "noise", "mask")
 LABEL_WIDTH, SCALE, BLANK = 110, 2, 40  # pixels; cells are scaled 2x; grey level of a blank cell
@@ -84,17 +92,80 @@ def figure(rows: list[tuple[str, list[np.ndarray]]]) -> np.ndarray:
     return np.concatenate([header, *body], 0)
 
 
-def write_figures(runs: Path, out: Path, seed: int = 0, steps: int = 2, episode_seed: int = 12345) -> list[Path]:
-    """``out/table5_<Task>.png`` for every task with a finished run of ``seed`` under ``runs``."""
+PAPER_VARIANT = "diverse"
+"""The variant of the paper's table 5 (diverse videos): its figures keep the plain
+``table5_<Task>.png`` that docs/agents.md links; every other variant's name carries it."""
+
+
+def figure_name(env_id: str, setup: str = "") -> str:
+    """``table5_<Task>[-<variant>][_<setup>].png``: the task and, unless it is the paper's
+    ``diverse``, the variant (``Dot-diverse`` -> ``table5_Dot.png``, ``Dot-noiseless`` ->
+    ``table5_Dot-noiseless.png``), then ``setup`` (env keywords, ``key=value, ...``) as a file
+    name's characters. An ID outside this package's registry is named by its slug."""
+    from leaderboard.records import env_variant, task_name
+    from leaderboard.rundir import env_slug
+
+    variant = env_variant(env_id)
+    name = f"{task_name(env_id)}-{variant}" if variant else env_slug(env_id)
+    if variant == PAPER_VARIANT:
+        name = task_name(env_id)
+    if setup:
+        slug = re.sub(r"[^A-Za-z0-9._=-]+", "-", setup).strip("-.")
+        if len(slug) > 80:  # a long list of keywords: its start and a digest of all of it
+            slug = f"{slug[:60]}-{hashlib.sha1(setup.encode()).hexdigest()[:10]}"
+        name += f"_{slug}"
+    return f"table5_{name}.png"
+
+
+def _setup(config: dict[str, Any]) -> str:
+    """The run's env keywords that differ from its ID's (``leaderboard.records.setup_label``)."""
+    from leaderboard.harness.protocol import Protocol
+    from leaderboard.records import setup_label
+
+    protocol = Protocol.from_dict(config["protocol"])
+    return setup_label(str(config.get("env_id")), config.get("env_kwargs") or {}, protocol)
+
+
+def figure_paths(out: Path, keys: list[tuple[str, str]]) -> dict[tuple[str, str], Path]:
+    """(env ID, setup) -> its figure's path in ``out``. The setup is in the name only where runs of
+    one task and variant differ in it (so the paper's set, one setup per task, keeps
+    ``table5_<Task>.png``); ValueError where two figures would still share a file."""
+    by_env: dict[str, set[str]] = {}
+    for env_id, setup in keys:
+        by_env.setdefault(env_id, set()).add(setup)
+    paths = {(env_id, setup): out / figure_name(env_id, setup if len(by_env[env_id]) > 1 else "")
+             for env_id, setup in keys}  # fmt: skip
+    seen: dict[Path, tuple[str, str]] = {}
+    for key, path in paths.items():
+        if path in seen:
+            raise ValueError(
+                f"--out {out}: {_shown(seen[path])} and {_shown(key)} would both be drawn to {path.name}; "
+                "draw them from separate folders of runs"
+            )
+        seen[path] = key
+    return paths
+
+
+def _shown(key: tuple[str, str]) -> str:
+    env_id, setup = key
+    return env_id + (f" [{setup}]" if setup else "")
+
+
+def write_figures(
+    runs: Path, out: Path, seed: int = 0, steps: int = 2, episode_seed: int = 12345, flag: str = "--out"
+) -> list[Path]:
+    """``out/table5_<Task>[-<variant>][_<setup>].png`` (``figure_paths``) for every task, variant
+    and setup with a finished run of ``seed`` under ``runs``, a row per agent. Two runs of one
+    agent in one figure (copies, other budgets or agent settings) are refused: both rows would read
+    the agent's name. ``flag``: the option that gave ``out``, as errors name it."""
     from agents.zoo import AGENTS
-    from leaderboard.records import task_name
     from leaderboard.rundir import RunDir
 
     if not runs.is_dir():
         raise ValueError(f"{runs}: no such folder of runs; give the --out folder of noisy-eval (or of a benchmark)")
     if not 1 <= steps <= MAX_STEPS:
         raise ValueError(f"--steps takes 1 to {MAX_STEPS} time steps, got {steps}")
-    check_output_folder(out, "--out")
+    check_output_folder(out, flag)
     order = {name: i for i, name in enumerate(AGENTS)}
     candidates, seeds_found, unfinished = [], set(), []
     for run in RunDir.find(runs):
@@ -113,37 +184,54 @@ def write_figures(runs: Path, out: Path, seed: int = 0, steps: int = 2, episode_
             unfinished.append(run.root)
             print(f"skipped {run.root}: not finished (state {state!r}); draw it once it is done", file=sys.stderr)
             continue
-        candidates.append((run, config))
+        try:
+            setup = _setup(config)
+        except (KeyError, TypeError, ValueError, AttributeError) as error:
+            print(f"skipped {run.config_path}: env keywords or protocol unreadable ({error})", file=sys.stderr)
+            continue
+        candidates.append((run, (str(config.get("env_id")), setup), str(config["agent"])))
     if not candidates:
         found = ", ".join(map(str, sorted(s for s in seeds_found if isinstance(s, int)))) or "none"
         why = f"{len(unfinished)} of seed {seed} not finished" if unfinished else f"runs of seeds {found}"
         raise ValueError(f"{runs}: no finished run of seed {seed} to draw ({why}); nothing written (choose --seed)")
-    paths = {}
-    for _, config in candidates:  # every figure's path checked before anything is drawn or written
-        path = out / f"table5_{task_name(str(config.get('env_id')))}.png"
-        if path.is_symlink() or (path.exists() and not path.is_file()):
-            raise ValueError(f"--out {out}: {path} is a link or not a regular file; not replaced (remove it first)")
-        paths[str(config.get("env_id"))] = path
-    by_env: dict[str, list[tuple[str, list[np.ndarray]]]] = {}
-    for run, _ in candidates:
+    # Every figure's rows and path checked before anything is drawn or written.
+    first: dict[tuple[tuple[str, str], str], Path] = {}
+    for run, key, agent in candidates:
+        if (key, agent) in first:
+            raise ValueError(
+                f"{runs}: {first[key, agent]} and {run.root} are both {agent} seed {seed} on {_shown(key)}; a "
+                "figure has one row per agent: give a folder that holds one of them"
+            )
+        first[key, agent] = run.root
+    paths = figure_paths(out, list(dict.fromkeys(key for _, key, _ in candidates)))
+    for path in paths.values():
         try:
-            env_id, agent, cells = agent_row(run.root, steps, episode_seed)
+            check_replaceable(path)
+        except NotReplaceableError as error:
+            raise NotReplaceableError(f"{flag} {out}: {error}") from None
+    by_figure: dict[tuple[str, str], list[tuple[str, list[np.ndarray]]]] = {}
+    for run, key, _ in candidates:
+        try:
+            _, agent, cells = agent_row(run.root, steps, episode_seed)
         except StepsError:
             raise
         except ValueError as error:  # an agent without a world model (random, SB3): no row
             print(f"skipped {run.root}: {error}", file=sys.stderr)
             continue
-        by_env.setdefault(env_id, []).append((agent, cells))
+        by_figure.setdefault(key, []).append((agent, cells))
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    for env_id, rows in by_env.items():
+    for key, rows in by_figure.items():
         rows.sort(key=lambda row: order[row[0]])
-        path = paths.get(env_id, out / f"table5_{task_name(env_id)}.png")
+        path = paths[key]
         ok, encoded = cv2.imencode(".png", cv2.cvtColor(figure(rows), cv2.COLOR_RGB2BGR))
         if not ok:
             raise RuntimeError("OpenCV could not encode the figure")
-        path.write_bytes(encoded.tobytes())
-        print(f"wrote {path} ({len(rows)} agents)", file=sys.stderr)
+        try:
+            atomic_write(path, encoded.tofile)  # never through a link
+        except NotReplaceableError as error:  # put there since the check
+            raise NotReplaceableError(f"{flag} {out}: {error}") from None
+        print(f"wrote {path} ({_shown(key)}, {len(rows)} agents)", file=sys.stderr)
         written.append(path)
     return written
 
