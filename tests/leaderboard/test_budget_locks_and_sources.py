@@ -1,7 +1,7 @@
-"""noisy-eval refuses what would lose or mislabel a run (issue 37): budgets of whole decisions, --out inside a run folder, a finished
-run with a lost row, an eval-only policy's env steps, malformed writer locks, eval-only flags that
-change nothing and SB3 zips filed under another agent or loaded as another algorithm, and a
-hard-linked log.txt."""
+"""noisy-eval refuses what would lose or mislabel a run (issue 37): budgets of whole decisions,
+--out inside a run folder, a finished run with a lost row, an eval-only policy's env steps,
+malformed writer locks, eval-only flags that change nothing and SB3 zips filed under another
+agent or loaded as another algorithm, and a hard-linked log.txt."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
-"""Table-5 figures are named by what ran (issue 37): scripts/table5_figures.py wrote ``table5_Dot.png`` for Dot-diverse and then for
-Dot-noiseless over it, and drew two runs of one agent and seed with different env keywords as two
-rows both labelled ``ours``."""
+"""Table-5 figures are named by what ran (issue 37): scripts/table5_figures.py wrote
+``table5_Dot.png`` for Dot-diverse and then for Dot-noiseless over it, and drew two runs of one
+agent and seed with different env keywords as two rows both labelled ``ours``."""
 
 from __future__ import annotations
 
