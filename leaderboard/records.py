@@ -62,13 +62,21 @@ class Run:
         return self.protocol.total_steps
 
     @property
+    def policy_steps(self) -> int:
+        """The env steps of the policy its last row evaluates (an --eval-only run's one policy)."""
+        return int(self.steps[-1]) if len(self.steps) else 0
+
+    @property
     def budget(self) -> tuple[Any, ...]:
-        """The protocol's budget, marked apart for evaluations of a saved policy."""
-        return (*self.protocol.budget, self.eval_only)
+        """The protocol's budget; for an evaluation of a saved policy, that policy's env steps and
+        the evaluation's numbers instead (policies of other steps never share a cell)."""
+        if self.eval_only:
+            return self.protocol.eval_only_budget(self.policy_steps)
+        return (*self.protocol.budget, False)
 
     @property
     def budget_label(self) -> str:
-        return f"{self.protocol.label}" + (" (eval only)" if self.eval_only else "")
+        return self.protocol.eval_only_label(self.policy_steps) if self.eval_only else self.protocol.label
 
     @property
     def at_paper_budget(self) -> bool:
@@ -418,7 +426,8 @@ def load_runs(root: str | Path) -> tuple[list[Run], list[str]]:
 def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
     """``runs`` with each run counted once, and a warning for every one left out: a directory
     given twice (the same folder reached from two arguments), or a second run of the same seed of
-    the same cell (env, agent, setup, budget and policy source): a copy, or a rerun, that would
+    the same cell (env, agent, setup and budget; for saved policies, their env steps): a copy, a
+    rerun or another evaluation of it, that would
     otherwise count as another seed. The first in argument order stays, unless it is unfinished
     and a later one finished."""
     kept: list[Run] = []
@@ -431,8 +440,8 @@ def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
             warnings.append(f"{run.path}: given twice (also as {by_path[where].path}); counted once")
             continue
         by_path[where] = run
-        source = json.dumps(run.config.get("eval_only"), sort_keys=True, default=str)
-        key = (run.env_id, run.agent, run.seed, run.setup, run.budget, source)
+        # Two evaluations of one seed (two checkpoints of it, at one step) would count it twice.
+        key = (run.env_id, run.agent, run.seed, run.setup, run.budget)
         first = by_cell.get(key)
         if first is not None and run.complete and not first.complete:
             # A killed run and its finished rerun: the finished one is the seed (the other would

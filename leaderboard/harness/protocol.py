@@ -99,12 +99,28 @@ class Protocol:
         """A short budget label for people, e.g. ``1M steps, eval 10x1000 every 5k``, with what
         differs from the paper's evaluation (a stochastic policy, other splits): one label per budget."""
         episodes = f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
-        text = f"{_short(self.total_steps)} steps, eval {episodes} every {_short(self.eval_every)}"
+        text = f"{short_count(self.total_steps)} steps, eval {episodes} every {short_count(self.eval_every)}"
         if not self.deterministic:
             text += ", stochastic policy"
         if (self.train_split, self.test_split) != ("train", "test"):
             text += f", train on {self.train_split!r}, evaluate on {self.test_split!r}"
         return text
+
+    def eval_only_label(self, policy_steps: int) -> str:
+        """The label of one evaluation of a saved policy, e.g. ``eval only: a policy of 50k env
+        steps, eval 10x1000``: the policy's own steps, not the training budget it never ran."""
+        episodes = f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
+        text = f"eval only: a policy of {short_count(policy_steps)} env steps, eval {episodes}"
+        if not self.deterministic:
+            text += ", stochastic policy"
+        if self.test_split != "test":
+            text += f", evaluate on {self.test_split!r}"
+        return text
+
+    def eval_only_budget(self, policy_steps: int) -> tuple[Any, ...]:
+        """What makes two evaluations of saved policies comparable: the policy's env steps and the
+        evaluation's numbers, policy and split (no training ran under this protocol)."""
+        return ("eval only", policy_steps, self.eval_episodes, self.episode_steps, self.deterministic, self.test_split)
 
     def to_dict(self) -> dict[str, Any]:
         return {**dataclasses.asdict(self), "default_envs": list(self.default_envs)}
@@ -120,7 +136,7 @@ class Protocol:
         return cls(**kwargs)
 
 
-def _short(n: int) -> str:
+def short_count(n: int) -> str:
     """1000000 -> 1M, 5000 -> 5k, 1500 -> 1.5k, 300 -> 300; exact in every digit (two budgets
     never share a label: a float's six significant digits made 123456700 and 123457000 both 123457k)."""
     for unit, suffix, step in ((1_000_000, "M", 100_000), (1_000, "k", 100)):

@@ -211,6 +211,25 @@ def test_an_r2_above_one_is_left_out_naming_it(tmp_path: Path) -> None:
     assert any("r2_state_from_s 7.5 is above 1" in problem for problem in problems)
 
 
+def test_evaluations_of_saved_policies_are_tabled_by_the_policys_steps_and_count_a_seed_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """An --eval-only table was titled with a training budget that never ran and averaged a
+    3000-step and a 500-step policy as two seeds; two evaluations of seed 0 counted it twice."""
+    for folder, step, seed in (("a", 3000, 0), ("b", 500, 1), ("c", 3000, 1), ("d", 3000, 0)):
+        run = make_run(tmp_path / folder, CHEETAH, "ours-eval-only", seed, 80.0 + step / 100, last_step=step)
+        _set_config(run, eval_only={"checkpoint": f"/elsewhere/{folder}/step_{step}"})
+    code, out, err = _board(capsys, *(str(tmp_path / folder) for folder in "abcd"))
+    assert code == 0
+    titles = [line for line in out.splitlines() if "eval only" in line]
+    assert any("a policy of 3k env steps, eval 10x1000" in title for title in titles), out
+    assert any("a policy of 500 env steps" in title for title in titles), out
+    assert not any("1M steps" in title for title in titles)
+    assert "another run of the same seed as" in err and str(tmp_path / "d") in err  # seed 0 at 3k: counted once
+    runs, _ = load_runs(tmp_path / "a")
+    assert runs[0].budget_label == "eval only: a policy of 3k env steps, eval 10x1000"
+
+
 def test_an_evaluation_of_a_policy_trained_past_the_protocols_budget_is_read(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
