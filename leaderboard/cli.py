@@ -249,6 +249,13 @@ def _main(argv: list[str]) -> int:
     for problem in [*problems, *twice]:
         print(f"warning: {problem}", file=sys.stderr)
     skipped = [p for p in problems if "unreadable" in p and p.endswith("run skipped")]
+    if not runs and skipped:  # runs there, none readable: "no runs found" would send one looking elsewhere
+        print(
+            f"noisy-leaderboard: no readable runs under {', '.join(args.runs)}: {len(skipped)} skipped "
+            "(the warnings above name each file and why)",
+            file=sys.stderr,
+        )
+        return SKIPPED_EXIT
     if not runs:
         print(
             f"noisy-leaderboard: no runs found under {', '.join(args.runs)} (a run is a directory with "

@@ -333,6 +333,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         state = "unreadable"
         problems.append(f"{run_dir.status_path}: unreadable status ({error}); the run counts as unfinished")
     rows, row_problems = run_dir.read_eval_lines()
+    rows_by_line = dict(rows)
     problems += [str(p) for p in row_problems]
     bound = episode_return_bound(env_id, config.get("env_kwargs") or {}, protocol)
     by_step: dict[int, float] = {}
@@ -363,6 +364,9 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
                 f"{where}: returns {str(row['returns'])[:40]!r} are not a list of numbers; its mean is read unchecked"
             )
         by_step[step], line_of[step] = float(mean), number
+    numbered = sorted((step, line_of[step]) for step in by_step)
+    if by_step and (lost := run_dir.numbering_problem([(line, rows_by_line[line]) for _, line in numbered])):
+        problems.append(f"{lost}: an evaluation row was lost (the curve lacks it)")
     if not by_step:
         corrupt = any(not problem.message.startswith("truncated") for problem in row_problems)
         if rows or corrupt:  # lines there, none of them an evaluation: a damaged run, not a fresh one

@@ -454,3 +454,22 @@ def test_the_pages_run_sections_say_the_setup_and_budget(tmp_path: Path, capsys:
     page = (tmp_path / "site" / "index.html").read_text(encoding="utf-8")
     assert "NoisySynthetic/Dot-diverse-v0 · ours · seed 0 · 1M steps" in page
     assert "NoisySynthetic/Dot-diverse-v0 [num_distractors=8] · ours · seed 0 · 1M steps" in page
+
+
+def test_runs_that_are_all_skipped_are_not_called_no_runs(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Every run refused used to end in "no runs found" with exit 1, which sends one looking in
+    another folder; the runs are there, unreadable."""
+    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 500.0)  # beyond a 200-step episode
+    _set_config(run, protocol=run.read_config()["protocol"] | {"episode_steps": None})
+    code, _, err = _board(capsys, str(tmp_path))
+    assert code == 3 and "no readable runs" in err and "1 skipped" in err and "no runs found" not in err
+
+
+def test_a_lost_row_is_named_and_the_rest_tabled(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 50.0)
+    rows = [json.loads(line) for line in run.evals_path.read_text().splitlines()]
+    rows = [row | {"eval_index": index} for row, index in zip(rows, (0, 2), strict=True)]  # row 1 lost
+    run.evals_path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    (loaded,), problems = load_runs(tmp_path)
+    assert loaded.final == 50.0
+    assert any("eval_index 2 where 1 belongs" in p and "an evaluation row was lost" in p for p in problems)
