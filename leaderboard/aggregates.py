@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from leaderboard import metrics
-from leaderboard.records import Run
+from leaderboard.records import Run, recorded_episode_length
 
 
 @dataclass
@@ -30,16 +30,8 @@ class Aggregates:
 
 
 def episode_length(run: Run) -> int | None:
-    """The length in env steps of the run's test episodes: its resolved test env's, else its env
-    kwargs', else its protocol's; None leaves it to the registered one."""
-    config = run.config if isinstance(run.config, dict) else {}
-    spec = config.get("test_env_spec")
-    sources = [spec.get("kwargs") if isinstance(spec, dict) else None, config.get("env_kwargs")]
-    for source in sources:
-        value = source.get("episode_length") if isinstance(source, dict) else None
-        if isinstance(value, int) and not isinstance(value, bool) and value > 0:
-            return value
-    return run.protocol.episode_steps
+    """The length in env steps of the run's test episodes (``records.recorded_episode_length``)."""
+    return recorded_episode_length(run.config if isinstance(run.config, dict) else {}, run.protocol)
 
 
 def compute(runs: list[Run], reps: int) -> Aggregates | None:

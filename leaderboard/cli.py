@@ -277,8 +277,9 @@ def _main(argv: list[str]) -> int:
             file=sys.stderr,
         )
         if not runs:
-            print("noisy-leaderboard: no finished runs yet", file=sys.stderr)
-            return 1
+            damaged = f" ({len(skipped)} more skipped as unreadable: the warnings name them)" if skipped else ""
+            print(f"noisy-leaderboard: no finished runs yet{damaged}", file=sys.stderr)
+            return SKIPPED_EXIT if skipped else 1
     for group in group_by_budget(runs).values():
         budget, paper_budget = group[0].budget_label, group[0].at_paper_budget
         variants = sorted({r.variant for r in group})

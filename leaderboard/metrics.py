@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from rliable import metrics as rly_metrics
 
-from noisy_control.registry import lookup
+from noisy_control.registry import max_episode_return
 
 
 def mean_std(values: np.ndarray, ddof: int = 1) -> tuple[float, float]:
@@ -38,17 +38,11 @@ def best_mask(means: np.ndarray, atol: float = 1e-9) -> np.ndarray:
 
 
 def max_return(env_id: str, episode_length: int | None = None) -> float | None:
-    """The highest return an episode of ``env_id`` can have, None for an ID outside this package.
-
-    Every env here pays at most 1 per env step (DMC's rewards, RoboDesk's sub-step reward,
-    the dot's ``max(0, 1 - distance)``), so it is the episode's length in env steps: the run's
-    ``episode_length``, else the registered one (1000 for NoisyDMC and NoisyRoboDesk, the paper's
-    /1000; 200 for NoisySynthetic)."""
-    try:
-        entry, _ = lookup(env_id)
-    except ValueError:
-        return None
-    return float(episode_length or entry.kwargs.get("episode_length") or 1000)
+    """The highest return an episode of ``env_id`` can have, None for an ID outside this package:
+    every env here pays at most 1 per env step (``noisy_control.registry.REWARD_PER_STEP``), so it
+    is the episode's length in env steps, the run's ``episode_length``, else the registered one
+    (1000 for NoisyDMC and NoisyRoboDesk, the paper's /1000; 200 for NoisySynthetic)."""
+    return max_episode_return(env_id, episode_length)
 
 
 def score_scale(env_id: str, episode_length: int | None = None) -> float:

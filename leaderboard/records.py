@@ -18,7 +18,14 @@ import numpy as np
 
 from leaderboard.harness.protocol import PROTOCOLS, Protocol
 from leaderboard.rundir import RunDir, check_agent_name, config_difference
-from noisy_control.registry import NOISE_AXES, NOISE_LEVEL_STRENGTHS, REWARD_PER_STEP, lookup
+from noisy_control.registry import (
+    NOISE_AXES,
+    NOISE_LEVEL_STRENGTHS,
+    REWARD_PER_STEP,
+    contradicted_keyword,
+    lookup,
+    max_episode_return,
+)
 
 
 @dataclass
@@ -227,7 +234,7 @@ def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] 
     above = [
         k for k, v in probe.items() if str(k).startswith(R2_PREFIXES) and k not in bad and real_number(v) > 1 + 1e-9
     ]
-    problems += [f"{path}: {k} {probe[k]:.6g} is above 1, which no R2 is; left out" for k in above]
+    problems += [f"{path}: {k} {probe[k]!r} is above 1, which no R2 is; left out" for k in above]
     return {k: v for k, v in probe.items() if k not in bad and k not in above}, problems
 
 
@@ -263,18 +270,19 @@ def _returns_disagree(numbers: list[float], mean: int | float) -> str:
     return f"mean {shown:.6g} is not the mean of its returns ({expected:.6g})"
 
 
-def episode_return_bound(env_id: str, env_kwargs: dict[str, Any], protocol: Protocol) -> float | None:
-    """The most an episode of ``env_id`` can pay as the run ran it (``REWARD_PER_STEP``'s top
-    times its env steps: the protocol's episode length, else the run's keyword, else the ID's);
-    None for an ID from outside this package."""
-    try:
-        entry, variant = lookup(env_id)
-    except ValueError:
-        return None
-    length = protocol.episode_steps or env_kwargs.get("episode_length") or entry.setup_kwargs(variant)["episode_length"]
-    if not isinstance(length, int) or isinstance(length, bool):
-        return None
-    return REWARD_PER_STEP[1] * length
+def recorded_episode_length(config: dict[str, Any], protocol: Protocol) -> int | None:
+    """The length in env steps of a run's test episodes: its resolved test env's, else its env
+    keywords', else its protocol's; None leaves it to the registered one. ValueError when one is
+    recorded that is no whole number above 0 (no env takes it)."""
+    spec = config.get("test_env_spec")
+    for source in (spec.get("kwargs") if isinstance(spec, dict) else None, config.get("env_kwargs")):
+        value = source.get("episode_length") if isinstance(source, dict) else None
+        if value is None:
+            continue
+        if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
+            raise ValueError(f"episode_length {str(value)[:40]!r} is not a whole number of env steps")
+        return value
+    return protocol.episode_steps
 
 
 def _beyond_an_episode(returns: list[float] | list[int | float], bound: float) -> str:
@@ -325,6 +333,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         setup = setup_label(env_id, config.get("env_kwargs") or {}, protocol)
     except ValueError as error:
         return _skip(run_dir.config_path, str(error))
+    if contradiction := contradicted_keyword(env_id, config.get("env_kwargs") or {}):  # gymnasium.make refuses it
+        return _skip(run_dir.config_path, f"env_kwargs: {contradiction.split(': results would', 1)[0]}")
     if not isinstance(seed, int) or isinstance(seed, bool):  # int(1.9) would be seed 1's twin
         return _skip(run_dir.config_path, f"seed {str(seed)[:40]!r} is not a whole number")
     try:
@@ -335,7 +345,10 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     rows, row_problems = run_dir.read_eval_lines()
     rows_by_line = dict(rows)
     problems += [str(p) for p in row_problems]
-    bound = episode_return_bound(env_id, config.get("env_kwargs") or {}, protocol)
+    try:  # the most an episode can pay, as the tables' scores divide by it
+        bound = max_episode_return(env_id, recorded_episode_length(config, protocol))
+    except ValueError as error:
+        return _skip(run_dir.config_path, str(error))
     by_step: dict[int, float] = {}
     line_of: dict[int, int] = {}
     for number, row in rows:

@@ -263,13 +263,27 @@ def contradicted_keyword(env_id: str, kwargs: Mapping[str, Any]) -> str:
     except ValueError:
         return ""
     named = {**{key: entry.kwargs[key] for key in ("domain", "task") if key in entry.kwargs}, **variant_kwargs(variant)}
+
+    def strength(key: str, value: Any) -> Any:  # a level's name and its strength are one setting
+        return NOISE_LEVEL_STRENGTHS.get(value, value) if key.endswith("_noise") and isinstance(value, str) else value
+
     for key, value in named.items():
-        if key in kwargs and kwargs[key] != value:
+        if key in kwargs and strength(key, kwargs[key]) != strength(key, value):
             return (
                 f"{env_id} stands for {key}={value!r}, but {key}={kwargs[key]!r} was passed: results would be "
                 "filed under an ID that did not run; make the ID of the setup you want (noisy-control list)"
             )
     return ""
+
+
+def max_episode_return(env_id: str, episode_length: int | None = None) -> float | None:
+    """The highest return an episode of ``env_id`` can have (``REWARD_PER_STEP``'s top times its
+    length in env steps: ``episode_length``, else the registered one); None for other IDs."""
+    try:
+        entry, _ = lookup(env_id)
+    except ValueError:
+        return None
+    return REWARD_PER_STEP[1] * float(episode_length or entry.kwargs.get("episode_length") or 1000)
 
 
 def register_envs() -> None:

@@ -473,3 +473,47 @@ def test_a_lost_row_is_named_and_the_rest_tabled(tmp_path: Path, capsys: pytest.
     (loaded,), problems = load_runs(tmp_path)
     assert loaded.final == 50.0
     assert any("eval_index 2 where 1 belongs" in p and "an evaluation row was lost" in p for p in problems)
+
+
+@pytest.mark.parametrize("length", [100.0, "100", True])
+def test_an_episode_length_that_is_no_whole_number_skips_the_run(tmp_path: Path, length: object) -> None:
+    """It used to turn the return check off: a return of 5e5 was tabled and scored 5000."""
+    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 5e5)
+    _set_config(run, env_kwargs={"episode_length": length})
+    runs, problems = load_runs(tmp_path)
+    assert not runs and any("episode_length" in p and "not a whole number" in p for p in problems)
+
+
+def test_the_return_check_and_the_score_read_one_episode_length(tmp_path: Path) -> None:
+    """A 100-step test env (its spec) pays at most 100: 150 was accepted and scored 1.5."""
+    from leaderboard.aggregates import episode_length
+
+    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 150.0)
+    protocol = run.read_config()["protocol"] | {"episode_steps": None}
+    _set_config(run, protocol=protocol, test_env_spec={"kwargs": {"episode_length": 100}})
+    runs, problems = load_runs(tmp_path)
+    assert not runs and any("0 to 100" in p for p in problems)
+    _set_config(run, test_env_spec={"kwargs": {"episode_length": 200}})
+    (loaded,), _ = load_runs(tmp_path)
+    assert episode_length(loaded) == 200
+
+
+def test_a_run_whose_keywords_contradict_its_id_is_skipped(tmp_path: Path) -> None:
+    """gymnasium.make refuses them; a config that records one is no run of its ID."""
+    for seed, kwargs in enumerate(({"variant": "uniform"}, {"domain": "walker"}, {"camera_noise": 0.3})):
+        env_id = "NoisyDMC/CheetahRun-distracting-easy-v0" if "camera_noise" in kwargs else CHEETAH
+        _set_config(make_run(tmp_path, env_id, "ours", seed, 50.0), env_kwargs=kwargs)
+    runs, problems = load_runs(tmp_path)
+    assert not runs and sum("stands for" in p for p in problems) == 3
+    _set_config(
+        make_run(tmp_path, "NoisyDMC/CheetahRun-distracting-easy-v0", "ours", 5, 50.0), env_kwargs={"camera_noise": 0.1}
+    )
+    (run,), _ = load_runs(tmp_path)
+    assert run.setup == ""  # easy is 0.1: the ID's own setup
+
+
+def test_skipped_runs_beside_unfinished_ones_exit_3(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    make_run(tmp_path, CHEETAH, "ours", 0, 50.0, last_step=500_000)  # unfinished
+    _set_config(make_run(tmp_path, CHEETAH, "ours", 1, 50.0), env_kwargs={"variant": "uniform"})
+    code, _, err = _board(capsys, str(tmp_path))
+    assert code == 3 and "no finished runs yet (1 more skipped as unreadable" in err

@@ -88,6 +88,14 @@ def test_make_refuses_keywords_that_contradict_the_id(env_id: str, keywords: dic
     assert gym.make(env_id, **{k: v for k, v in keywords.items() if k == "size"}).spec.id == env_id
 
 
+def test_make_takes_a_levels_strength_for_its_name() -> None:
+    import gymnasium as gym
+
+    env = gym.make("NoisyDMC/CheetahRun-distracting-easy-v0", camera_noise=0.1, render_quality="fast")
+    assert env.unwrapped.noise_setup()["axes"]["camera"]["strength"] == 0.1
+    env.close()
+
+
 def test_robodesk_refuses_video_keywords_without_a_tv_video() -> None:
     import gymnasium as gym
 
