@@ -294,6 +294,13 @@ def _main(argv: list[str]) -> int:
         for r in failed:
             print(f"{r.env_id} {r.agent} seed {r.seed}: {r.state}: {r.error} (log {r.log_path})", file=sys.stderr)
     envs = report(args)
+    if args.report_only and not any(entry["agents"] for entry in envs.values()):
+        # A mistyped --out would report every run as missing, and --results replace a file of results by one of none.
+        raise ValueError(
+            f"--out {args.out} holds no run these flags ask for that can be read (agents {', '.join(args.agent_list)}, "
+            f"envs {', '.join(args.envs)}, seeds {', '.join(map(str, args.seeds))}; the warnings above name any run "
+            "skipped); nothing to report, nothing written"
+        )
     print(render(envs))
     if args.results:
         sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -61,8 +61,9 @@ def test_dmc_learning_counts_only_the_run_its_flags_ask_for(
         changes = {"protocol": {**spec.protocol.to_dict(), "total_steps": get_protocol("smoke").total_steps}}
     rows = [{"env_step": 500, "mean": 3.0, "returns": [3.0]}, {"env_step": 1000, "mean": 6.0, "returns": [6.0]}]
     run = write_set_run(spec, evals=rows, config=set_run_config(spec, **changes), status={"state": "done"})
-    assert script.main(argv) == 0
+    assert script.main(argv) == 2  # no run the flags ask for: nothing to report
     captured = capsys.readouterr()
+    assert "holds no run these flags ask for that can be read" in captured.err
     assert "| dreamerv3 |" not in captured.out, captured.out  # nothing reported under the flags' label
     assert f"warning: {run.config_path} records another run than the flags ask (" in captured.err
     for needle in needles:
@@ -107,10 +108,14 @@ def test_dmc_learning_names_the_file_and_line_of_a_damaged_row(
     run = write_set_run(spec, evals=[first, _rows(spec)[1]])
     code = script.main(argv)
     captured = capsys.readouterr()
-    assert "Traceback" not in captured.err and "error:" not in captured.err, captured.err
+    assert "Traceback" not in captured.err, captured.err
     assert f"warning: {run.root}/{needle}" in captured.err, captured.err
-    if "not the mean" in needle:  # rows that contradict themselves: the run is skipped, named
-        assert code == 0 and "| dreamerv3 |" not in captured.out
+    if "not the mean" in needle:  # rows that contradict themselves: the run is skipped, named, none left
+        assert (
+            code == 2
+            and "| dreamerv3 |" not in captured.out
+            and "no run these flags ask for that can be read" in captured.err
+        )
     else:  # the row is skipped, the others still count
         assert code == 0 and "| dreamerv3 | 100000 | 80.0 ± 0.0 (1) |" in captured.out
 
@@ -135,7 +140,7 @@ def test_dmc_learning_names_the_file_of_a_damaged_run(
     run = write_set_run(spec, evals=rows)
     if damage == "config":
         run.config_path.write_text("[1, 2]")
-    assert script.main(argv) == 0
+    assert script.main(argv) == (2 if damage == "config" else 0)  # the one run unreadable: nothing to report
     captured = capsys.readouterr()
     assert "Traceback" not in captured.err and f"warning: {run.root}/{needle}" in captured.err, captured.err
     if damage != "config":
@@ -279,3 +284,15 @@ def test_disentanglement_figures_refuse_a_link_in_one_line(
     assert script.main([*argv, "--figures", str(figures)]) == 2
     one_line_error(capsys, f"--figures {figures}", f"{figures / name}: not a regular file (a link)")
     assert precious.read_text() == "precious" and (figures / name).is_symlink()
+
+
+def test_dmc_learning_report_of_a_folder_without_its_runs_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A mistyped --out printed empty tables, exit 0, and --results replaced a file of results."""
+    script, _, _ = _dmc(tmp_path)
+    figures = tmp_path / "figures"
+    assert script.main([*DMC, "--out", str(tmp_path / "nowhere"), "--figures", str(figures)]) == 2
+    err = capsys.readouterr().err
+    assert "holds no run these flags ask for that can be read" in err and "nothing written" in err
+    assert not list(figures.glob("*.png"))
