@@ -26,6 +26,7 @@ checkpoint pointer that leads outside its run directory is refused.
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import shutil
@@ -210,8 +211,11 @@ class RunDir:
         """Whether the run of ``config`` is complete on disk, so ``--resume`` only reads it back:
         config.json records this config (any, for ``None``), status.json says done at
         ``total_steps`` or more, the evaluation rows are intact, end at that step and are numbered
-        0, 1, ... in step order (``numbering_problem``, as a resume checks them: a lost row is no
-        finished run, and the resume then refuses naming what disagrees), and the probe the
+        0, 1, ... in step order, each with its ``eval_index``, in lines of increasing env_step
+        (``order_problem``, ``numbering_problem``, as a resume checks them: a lost or misplaced row
+        is no finished run, and the resume then refuses naming what disagrees), metrics.jsonl
+        holds one intact row per evaluation (``metrics_problem``; not for an eval-only run, which
+        trains nothing), and the probe the
         protocol asks for is there. Its checkpoints are not needed: a set kept without them (a
         committed result folder, a copy to another machine) resumes its unfinished runs only."""
         try:
@@ -235,8 +239,15 @@ class RunDir:
             return False  # a repeated step or a last mean that is no number: the tables would skip it
         if not all(isinstance(s, int) and not isinstance(s, bool) for s in steps):
             return False
-        if self.numbering_problem(sorted(numbered, key=lambda item: item[1]["env_step"])):
-            return False  # a row lost (0, 2, 3) or renumbered
+        if self.order_problem(numbered):
+            return False  # rows out of line order: the harness appends them in step order
+        if self.numbering_problem(numbered, required=True):
+            return False  # a row lost (0, 2, 3), renumbered or without its eval_index
+        try:
+            if not existing.get("eval_only") and self.metrics_problem(steps, step, torn=False):
+                return False  # training metrics lost, repeated or deleted beside the rows
+        except (OSError, ValueError):
+            return False
         return not probe_episodes or self.probe_path.is_file()
 
     def _resumable(self) -> dict[str, Any] | None:
@@ -294,6 +305,11 @@ class RunDir:
             row_step = row.get("env_step")
             if not isinstance(row_step, int) or isinstance(row_step, bool):
                 return f"{self.evals_path}:{line}: env_step {row_step!r} is not a whole number"
+        order = self.order_problem(numbered)
+        if order:
+            return order
+        for line, row in numbered:
+            row_step = row["env_step"]
             if row_step > step:
                 past.add(row_step)
             elif row_step in kept:
@@ -306,13 +322,16 @@ class RunDir:
                 f"{self.pointer_path}: eval_index {index} expects {index + 1} evaluation rows at or before env step "
                 f"{step}, {self.evals_path} {held}"
             )
-        problem = self.numbering_problem([kept[s] for s in sorted(kept)])
+        problem = self.numbering_problem([kept[s] for s in sorted(kept)], required=True)
         if problem:
             return problem
         for path in (self.metrics_path, self.probes_path):  # rewritten by the rollback too
             problem = self._rows_problem(path, step)
             if problem:
                 return problem
+        problem = self.metrics_problem(sorted(kept), step)
+        if problem:
+            return problem
         for path in (self.evals_path, self.metrics_path, self.probes_path):
             later = past if path == self.evals_path else self._steps_past(path, step)
             if len(later) > 1:
@@ -322,14 +341,59 @@ class RunDir:
                 )
         return ""
 
-    def numbering_problem(self, rows: list[tuple[int, dict[str, Any]]]) -> str:
+    def numbering_problem(self, rows: list[tuple[int, dict[str, Any]]], required: bool = False) -> str:
         """What is wrong with the numbering of evaluation rows given in step order as (line, row)
         ('' when nothing is): the harness numbers them 0, 1, ..., so a row whose ``eval_index``
-        is not its place has lost one before it (rows without the key are not checked)."""
+        is not its place has lost one before it. A row without the key is not checked, unless
+        ``required`` (a run the harness wrote and resumes: it writes the key on every row; the
+        leaderboard still reads older hand-made rows without it)."""
         for expected, (line, row) in enumerate(rows):
-            index = row.get("eval_index", expected)
+            if "eval_index" not in row:
+                if required:
+                    return f"{self.evals_path}:{line}: no eval_index (noisy-eval numbers every row; {expected} belongs)"
+                continue
+            index = row["eval_index"]
             if isinstance(index, bool) or not isinstance(index, int) or index != expected:
-                return f"{self.evals_path}:{line}: eval_index {row['eval_index']!r} where {expected} belongs"
+                return f"{self.evals_path}:{line}: eval_index {index!r} where {expected} belongs"
+        return ""
+
+    def order_problem(self, rows: list[tuple[int, dict[str, Any]]]) -> str:
+        """What is out of place in evaluation rows given in line order as (line, row), each with a
+        whole-number ``env_step`` ('' when nothing is): the harness appends them in increasing
+        env_step, so a row at or below the one before it was moved (its last line would not be
+        the final evaluation)."""
+        for (before, previous), (line, row) in itertools.pairwise(rows):
+            if row["env_step"] <= previous["env_step"]:
+                return (
+                    f"{self.evals_path}:{line}: env_step {row['env_step']} follows env_step {previous['env_step']} "
+                    f"of line {before} (noisy-eval writes rows in increasing env_step)"
+                )
+        return ""
+
+    def metrics_problem(self, eval_steps: list[int], env_step: int, torn: bool = True) -> str:
+        """What is wrong with ``metrics.jsonl`` beside evaluation rows at ``eval_steps`` up to
+        ``env_step`` ('' when nothing is): the harness writes one training-metrics row after each
+        evaluation row, so the file is there once an evaluation is, each row is intact (a torn last
+        line too unless ``torn``), and the rows at or before ``env_step`` sit at exactly those
+        steps, each once. OSError or ValueError when the file cannot be read (a FIFO, a link)."""
+        path = self.metrics_path
+        if not path.exists() and not path.is_symlink():
+            if not eval_steps:
+                return ""
+            return f"{path} is missing while {self.evals_path} holds {len(eval_steps)} evaluation rows"
+        problem = self._rows_problem(path, env_step)
+        if problem:
+            return problem
+        numbered, problems = read_jsonl_lines(path)
+        if problems and not torn:
+            return str(problems[0])
+        lines = {row["env_step"]: line for line, row in numbered if row["env_step"] <= env_step}
+        lost = sorted(set(eval_steps) - set(lines))
+        if lost:
+            return f"{path}: no row at env step {lost[0]}, where {self.evals_path} has an evaluation"
+        extra = sorted(set(lines) - set(eval_steps))
+        if extra:
+            return f"{path}:{lines[extra[0]]}: env_step {extra[0]} has no evaluation row in {self.evals_path}"
         return ""
 
     @staticmethod

@@ -143,10 +143,51 @@ class RandomAgent:
 
     @classmethod
     def load(cls, path: str | Path, env: Any | None = None) -> RandomAgent:
+        """The agent ``save`` wrote at ``path``; a one-line ValueError naming the file and the key
+        for a save that lacks a key, whose ``env_steps`` are no whole number >= 0, or (``env``
+        given) whose action box has another shape than the env's."""
         state = read_json(path)
+        if not isinstance(state, dict):
+            raise ValueError(f"{path}: not what the random agent's save() writes (not a JSON object)")
+        missing = [key for key in _SAVED_KEYS if key not in state]
+        if missing:
+            raise ValueError(
+                f"{path}: no {missing[0]!r} (the random agent's save() writes {', '.join(_SAVED_KEYS)}); "
+                "pass a file RandomAgent.save wrote, such as a run's checkpoints/step_N/agent"
+            )
+        for key in ("env_steps", "episodes", "repeat"):
+            value = state[key]
+            if isinstance(value, bool) or not isinstance(value, int) or value < (1 if key == "repeat" else 0):
+                least = 1 if key == "repeat" else 0
+                raise ValueError(f"{path}: {key} {value!r} is not a whole number >= {least}")
+        if not isinstance(state["config"], dict):
+            raise ValueError(f"{path}: config is not an object")
+        low, high = np.array(state["low"], dtype=np.float32), np.array(state["high"], dtype=np.float32)
+        if low.shape != high.shape:
+            raise ValueError(f"{path}: low has shape {low.shape} where high has {high.shape}")
+        space = getattr(env, "action_space", None)
+        if env is not None and getattr(space, "shape", None) is not None:
+            if low.shape != tuple(space.shape):
+                raise ValueError(
+                    f"{path}: its action box has shape {low.shape} where the env's action space has "
+                    f"{tuple(space.shape)}; evaluate it on the env it was saved from"
+                )
+            env_low, env_high = np.asarray(space.low, np.float32), np.asarray(space.high, np.float32)
+            if not (np.array_equal(low, env_low) and np.array_equal(high, env_high)):
+                raise ValueError(
+                    f"{path}: its action box [{low.tolist()}, {high.tolist()}] is not the env's action space "
+                    f"[{env_low.tolist()}, {env_high.tolist()}]; evaluate it on the env it was saved from"
+                )
         config = RandomConfig(**state["config"])
-        agent = cls(config, np.array(state["low"]), np.array(state["high"]), int(state["repeat"]), env)
-        agent.env_steps = int(state["env_steps"])
-        agent._rng.bit_generator.state = state["rng"]
-        agent._episodes = int(state["episodes"])
+        agent = cls(config, low, high, state["repeat"], env)
+        agent.env_steps = state["env_steps"]
+        try:
+            agent._rng.bit_generator.state = state["rng"]
+        except (TypeError, ValueError, KeyError) as error:
+            raise ValueError(f"{path}: rng is not a numpy bit generator's state ({error})") from None
+        agent._episodes = state["episodes"]
         return agent
+
+
+_SAVED_KEYS = ("config", "env_steps", "low", "high", "repeat", "rng", "episodes")
+"""The keys ``RandomAgent.save`` writes, each needed by ``load``."""

@@ -25,6 +25,7 @@ from leaderboard.harness.factory import (
     apply_overrides,
     check_env_kwargs,
     check_env_steps,
+    check_policy_decisions,
     parse_value,
     resolve_sb3_algo,
 )
@@ -93,6 +94,12 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError("--env names no env ID")
     if args.checkpoint and not args.eval_only:
         raise ValueError("--checkpoint is read only with --eval-only (to continue a run, use --resume)")
+    sources = [flag for flag in EVAL_SOURCES if getattr(args, flag[2:].replace("-", "_"), None)]
+    if len(sources) > 1:
+        raise ValueError(
+            f"{' and '.join(sources)} each give a policy to evaluate (one would be ignored); give one of "
+            f"{', '.join(EVAL_SOURCES)} per noisy-eval call"
+        )
     for flag, value in (("--sb3-zip", args.sb3_zip), ("--policy", args.policy)):
         if value and not args.eval_only:
             raise ValueError(f"{flag} gives a policy to evaluate: add --eval-only (training it is not supported)")
@@ -128,20 +135,69 @@ def check_arguments(args: argparse.Namespace) -> None:
             wanted = getattr(agent_class(args.agent or "ours"), "agent_name", None)
             if isinstance(saved_name, str) and isinstance(wanted, str) and saved_name != wanted:
                 raise ValueError(f"--checkpoint {saved} is a saved {saved_name!r} agent; pass --agent {saved_name}")
+        check_saved_env_steps(saved, one_file)
     if args.policy:
         module_name, sep, attr = args.policy.partition(":")
         if not (sep and module_name and attr):
             raise ValueError(f"--policy takes MODULE:ATTR (an object with predict, or a factory), got {args.policy!r}")
-        import importlib
+        check_policy_source(args.policy, module_name, attr)
 
-        try:
-            target = getattr(importlib.import_module(module_name), attr)
-        except ImportError as error:
-            raise ValueError(f"--policy {args.policy}: cannot import {module_name!r} ({error})") from None
-        except AttributeError:
-            raise ValueError(f"--policy {args.policy}: module {module_name!r} has no {attr!r}") from None
-        if hasattr(target, "predict"):  # a factory's policy is checked once the run builds it
-            check_env_steps(getattr(target, "env_steps", 0), f"--policy {args.policy}")
+
+EVAL_SOURCES = ("--policy", "--sb3-zip", "--checkpoint")
+"""The flags that each name the policy of an ``--eval-only`` run: one per call."""
+
+
+def check_policy_source(given: str, module_name: str, attr: str) -> int | None:
+    """``--policy MODULE:ATTR`` imports and names a policy (an object with ``predict``, whose
+    ``env_steps`` are checked here) or a callable factory of one (its policy is checked once the
+    run builds it); else a one-line ValueError naming ``--policy`` and what went wrong. Returns
+    the policy's env steps (None for a factory)."""
+    import importlib
+
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as error:
+        if error.name is not None and (module_name == error.name or module_name.startswith(error.name + ".")):
+            raise ValueError(f"--policy {given}: cannot import {module_name!r} ({error})") from None
+        raise ValueError(f"--policy {given}: importing {module_name} raised {_one_line(error)}") from None
+    except Exception as error:  # the module's own code ran: whatever it raises is the user's to see
+        raise ValueError(f"--policy {given}: importing {module_name} raised {_one_line(error)}") from None
+    try:
+        target = getattr(module, attr)
+    except AttributeError:
+        raise ValueError(f"--policy {given}: module {module_name!r} has no {attr!r}") from None
+    if not hasattr(target, "predict"):
+        if not callable(target):
+            raise ValueError(
+                f"--policy {given} is neither a policy (has predict) nor a factory of one "
+                f"(it is a {type(target).__name__}); name an object with predict, or a function returning one"
+            )
+        return None  # a factory's policy is checked once the run builds it
+    try:
+        steps = getattr(target, "env_steps", 0)
+    except Exception as error:  # a property of the user's policy
+        raise ValueError(f"--policy {given}: reading its env_steps raised {_one_line(error)}") from None
+    return check_env_steps(steps, f"--policy {given}")
+
+
+def _one_line(error: BaseException) -> str:
+    """``ExcType: message`` of ``error`` on one line (its first line, at most 200 characters)."""
+    text = (str(error).strip().splitlines() or [""])[0][:200]
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
+
+
+def check_saved_env_steps(saved: Path, one_file: bool) -> None:
+    """The env steps a saved agent records, checked before any folder is made where they can be
+    read as plain JSON (the random agent's one file; a world-model save's ``state.json``): a
+    ValueError naming ``--checkpoint`` and the file when they are no whole number >= 0. A file
+    that does not read so is left to the agent's own load."""
+    path = saved if one_file else saved / "state.json" if saved.is_dir() else Path(str(saved) + ".json")
+    try:
+        state = read_json(path)
+    except (OSError, ValueError):
+        return
+    if isinstance(state, dict) and "env_steps" in state:
+        check_env_steps(state["env_steps"], f"--checkpoint {saved} ({path.name})")
 
 
 def check_sb3_source(args: argparse.Namespace) -> str:
@@ -349,9 +405,17 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
         )
     if args.sb3_zip and not Path(args.sb3_zip).is_file():
         raise ValueError(f"--sb3-zip {args.sb3_zip}: no such file")
-    # --policy is evaluated before a zip given beside it (load_policy's order).
-    sb3_algo = check_sb3_source(args) if args.sb3_zip and not args.policy else (args.sb3_algo or "ppo")
+    sb3_algo = check_sb3_source(args) if args.sb3_zip else (args.sb3_algo or "ppo")
     eval_source = args.sb3_zip or args.policy
+    if args.policy and args.agent is not None:
+        from agents.zoo import AGENTS
+
+        if args.agent in AGENTS or args.agent == "sb3-zip":
+            raise ValueError(
+                f"--agent {args.agent} with --policy: {args.agent!r} is the column of "
+                f"{'a zoo agent' if args.agent in AGENTS else 'SB3 zips'}, and a --policy is not it; leave --agent "
+                "out (filed as policy) or give a name of your own"
+            )
     agent = check_agent_name(args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours"))
     cls = config = None
     if not (args.eval_only and eval_source):
@@ -389,6 +453,11 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
             keywords = check_env_kwargs(env_id, split, protocol.episode_steps, dict(env_kwargs))
         if keywords is not None:
             check_whole_decisions(env_id, keywords, protocol, args, training)
+            if args.eval_only and args.policy:  # imported by check_arguments: cached
+                module_name, _, attr = args.policy.partition(":")
+                steps = check_policy_source(args.policy, module_name, attr)
+                if steps is not None:
+                    check_policy_decisions(steps, keywords.get("action_repeat"), f"--policy {args.policy}", env_id)
         if keywords is not None and training:
             # Networks it cannot build and memory it could never have, refused before its directory exists.
             if keywords["size"] not in built_sizes:  # the networks depend on the image size alone

@@ -194,6 +194,20 @@ def check_env_steps(value: Any, source: str) -> int:
     return int(value)
 
 
+def check_policy_decisions(steps: int, repeat: Any, source: str, env: str) -> int:
+    """``steps`` of a policy to evaluate are whole decisions of ``env``'s action repeat
+    (``repeat``; anything but an int > 1 checks nothing): the results file a policy at the env
+    steps it was trained for, which a run of that env only reaches in whole decisions. Else a
+    one-line ValueError naming ``source``."""
+    if isinstance(repeat, int) and not isinstance(repeat, bool) and repeat > 1 and steps % repeat:
+        low = steps // repeat * repeat
+        raise ValueError(
+            f"{source}: env_steps {steps} is not a multiple of {env}'s action_repeat {repeat} (a policy trained "
+            f"there took whole decisions: {low} or {low + repeat}); give the policy its true env steps"
+        )
+    return steps
+
+
 def resolve_sb3_algo(path: str | Path, algo: str | None) -> tuple[str, tuple[str, ...] | None]:
     """The ``--sb3-algo`` to load the zip at ``path`` with (``algo``, else the zip's own, else ppo)
     and the algorithm(s) the zip's data entry names (None: it does not tell); a one-line ValueError
@@ -241,7 +255,10 @@ def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]
         policy = target if hasattr(target, "predict") else target()
         if not hasattr(policy, "predict"):
             raise TypeError(f"{spec.policy} is neither a Policy (has predict) nor a factory of one")
-        steps = check_env_steps(getattr(policy, "env_steps", 0), f"--policy {spec.policy}")
+        source = f"--policy {spec.policy}"
+        steps = check_env_steps(getattr(policy, "env_steps", 0), source)
+        if env is not None:
+            check_policy_decisions(steps, action_repeat_of(env), source, _env_name(env))
         return policy, steps, {"policy": spec.policy}
     if spec.sb3_zip:
         model = load_sb3_zip(spec.sb3_zip, spec.sb3_algo)
@@ -253,8 +270,14 @@ def load_policy(spec: Any, env: gymnasium.Env) -> tuple[Any, int, dict[str, Any]
 
         agent = agent_class(spec.agent).load(spec.checkpoint, env=env)
         steps = check_env_steps(agent.env_steps, f"--checkpoint {spec.checkpoint}")
+        check_policy_decisions(steps, action_repeat_of(env), f"--checkpoint {spec.checkpoint}", _env_name(env))
         return agent, steps, {"checkpoint": str(Path(spec.checkpoint).resolve())}
     raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")
+
+
+def _env_name(env: Any) -> str:
+    spec = getattr(env, "spec", None)
+    return str(getattr(spec, "id", None) or "the env")
 
 
 class ProgressWrapper(gymnasium.Wrapper):

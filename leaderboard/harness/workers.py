@@ -221,7 +221,8 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         train_env.close()
         test_env.close()
         rows, problems = run.read_evals()
-        result.state, result.env_steps, result.final_mean = "done", int(rows[-1]["env_step"]), float(rows[-1]["mean"])
+        final = max(rows, key=lambda row: row["env_step"])  # the budget's row, wherever its line is
+        result.state, result.env_steps, result.final_mean = "done", int(final["env_step"]), float(final["mean"])
         result.problems += [str(p) for p in problems]
         logger.info("finished at env step %d: read back, nothing trained", result.env_steps)
         return

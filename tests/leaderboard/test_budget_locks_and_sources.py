@@ -79,8 +79,9 @@ def test_whole_decisions_pass_and_eval_only_checks_only_the_episode(tmp_path: Pa
     assert spec.protocol.total_steps == 1002
     # No training: the budget is not played, the episode still is.
     evaluate = ("--eval-only", "--policy", "os:getcwd", "--total-steps", "1001")
-    assert _specs(tmp_path, *BASE, *evaluate, out=str(tmp_path / "eval"))
-    assert "--episode-steps 99" in _one_line_error(tmp_path, *BASE, *evaluate, "--episode-steps", "99")
+    policy = BASE[2:]  # a policy is filed under its own name, not the random agent's
+    assert _specs(tmp_path, *policy, *evaluate, out=str(tmp_path / "eval"))
+    assert "--episode-steps 99" in _one_line_error(tmp_path, *policy, *evaluate, "--episode-steps", "99")
 
 
 def test_noisy_eval_exits_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -30,7 +30,8 @@ def write_set_run(
     config: dict[str, Any] | None = None,
 ) -> RunDir:
     """``spec``'s run folder: ``config`` (default ``set_run_config(spec)``), ``evals`` rows (a
-    string: the file's raw text; default two good rows ending at the budget), ``status`` (default
+    string: the file's raw text; a list: rows numbered as the harness numbers them, with their
+    metrics.jsonl; default two good rows ending at the budget), ``status`` (default
     done at the budget) and ``probe`` (a string: raw text; None: no probe.json)."""
     run = RunDir(spec.run_dir)
     run.root.mkdir(parents=True, exist_ok=True)
@@ -39,6 +40,10 @@ def write_set_run(
     if evals is None:
         evals = [{"env_step": step, "mean": mean, "returns": [mean], "elapsed_seconds": 1.0}
                  for step, mean in ((total // 2, 5.0), (total, 10.0))]  # fmt: skip
+    if not isinstance(evals, str):  # as the harness writes rows: numbered, a metrics row at each evaluation
+        evals = [{"eval_index": index, **row} for index, row in enumerate(evals)]
+        steps = [row["env_step"] for row in evals if isinstance(row.get("env_step"), int)]
+        run.metrics_path.write_text("".join(json.dumps({"env_step": step}) + "\n" for step in steps))
     text = evals if isinstance(evals, str) else "".join(json.dumps(row) + "\n" for row in evals)
     run.evals_path.write_text(text)
     status = {"state": "done", "env_step": total} if status is None else status
