@@ -18,8 +18,8 @@ from leaderboard.results_evidence import PROBE_COLUMNS
 EVIDENCE_COLUMNS = PROBE_COLUMNS  # the results page's columns: one list for the docs and the page
 
 
-def dmc_evidence_table(result: dict) -> str:
-    """Per paper task and agent of ``dmc_evidence_10k.json``: finished seeds, final return beside
+def dmc_evidence_table(result: dict, name: str = "dmc_evidence_10k") -> str:
+    """Per paper task and agent of the result file ``name``: finished seeds, final return beside
     the random policy's, the non-linear probe's R2s and the reconstruction numbers (mean ± std
     over the finished seeds), and the wall-clock and CPU minutes a run took."""
     settings = result["settings"]
@@ -81,24 +81,32 @@ def dmc_evidence_table(result: dict) -> str:
     if counted and (estimate := set_cpu_seconds(result)):
         cores = number(result["machine"], "cores")
         lines += ["", f"The whole set at those costs (a run that did not count it at its agent's mean on the task, "
-                  f"else over the tasks; with the probes): about {estimate / 3600:.0f} CPU-hours, "
+                  f"else over the tasks, else at every counted run's mean; with the probes): about "
+                  f"{estimate / 3600:.0f} CPU-hours, "
                   f"{estimate / 3600 / cores:.0f} hours of the machine's {text(cores)} cores."]  # fmt: skip
-    lines += ["", _measured("dmc_evidence_10k", result)]
+    lines += ["", _measured(name, result)]
     return "\n".join(lines)
 
 
 def set_cpu_seconds(result: dict) -> float:
-    """The CPU seconds of every finished run of ``result`` and of its probe, a cost not counted
-    taken as the mean of its agent's counted ones on the same task, else on all tasks (0 if none)."""
+    """The CPU seconds of every run of ``result``'s set, finished or not, and of its probe: a cost
+    not counted (a run not finished, or begun before costs were counted) taken as the mean of its
+    agent's counted ones on the same task, else on all tasks, else, for an agent with no finished
+    run, of every counted run (0 if none)."""
+    every = [r for e in result["envs"].values() for r in e["runs"]]
+    finished_agents = {r["agent"] for r in every if r["state"] == "done"}
 
     def cost(env: dict, run: dict, read) -> float:
         if (own := read(run)) is not None:
             return own
-        for runs in (env["runs"], [r for e in result["envs"].values() for r in e["runs"]]):
+        for runs in (env["runs"], every):
             known = [v for r in runs if r["agent"] == run["agent"] and (v := read(r)) is not None]
             if known:
                 return float(np.mean(known))
-        return 0.0
+        # An agent with no finished run yet: at every counted run's mean (an agent that finished
+        # runs without the cost, such as the random policy's probe, costs nothing there).
+        known = [v for r in every if (v := read(r)) is not None]
+        return float(np.mean(known)) if known and run["agent"] not in finished_agents else 0.0
 
     def training(run: dict) -> float | None:
         return optional_number(run, "cpu_seconds") if run["state"] == "done" else None
@@ -106,8 +114,8 @@ def set_cpu_seconds(result: dict) -> float:
     def probing(run: dict) -> float | None:
         return optional_number(run["probe"], "probe_cpu_seconds") if run["state"] == "done" else None
 
-    done = [(env, run) for env in result["envs"].values() for run in env["runs"] if run["state"] == "done"]
-    return sum(cost(env, run, training) + cost(env, run, probing) for env, run in done)
+    runs = [(env, run) for env in result["envs"].values() for run in env["runs"]]
+    return sum(cost(env, run, training) + cost(env, run, probing) for env, run in runs)
 
 
 def _best_latents(env: dict) -> str:

@@ -302,11 +302,13 @@ def test_the_set_cost_fills_a_cost_not_counted_with_its_agents_mean_on_the_task_
     result = {"envs": {
         "X/A-v0": {"runs": [run("x", "done", 100.0, 10.0), run("x", "done", None, None),
                             run("x", "missing", None, None)]},
-        "X/B-v0": {"runs": [run("x", "done", None, 20.0), run("r", "done", 5.0, None)]},
+        "X/B-v0": {"runs": [run("x", "done", None, 20.0), run("r", "done", 5.0, None),
+                            run("y", "missing", None, None)]},
     }}  # fmt: skip
-    # A: 100 + 10, then both filled from A's own run (110); B: x's training from A (100) + its
-    # probe 20, the random policy's 5 and no probe; the missing run costs nothing.
-    assert tables.set_cpu_seconds(result) == 110 + 110 + 120 + 5
+    # A: 100 + 10, then the unfinished and the missing run both filled from A's own run (110 each);
+    # B: x's training from A (100) + its probe 20, the random policy's 5 and no probe (it finished
+    # without one), and y, with no finished run at all, at every counted run's means (35 + 15).
+    assert tables.set_cpu_seconds(result) == 110 + 110 + 110 + 120 + 5 + (100 + 5) / 2 + (10 + 20) / 2
 
 
 def test_the_chain_table_follows_its_file() -> None:
