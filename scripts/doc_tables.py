@@ -330,6 +330,15 @@ def run_profile_table() -> str:
     return learning_tables.run_profile_table("run_profile_debug", _read("run_profile_debug"))
 
 
+def dmc_learning_100k_table() -> str:
+    """The cpu preset's validation set at 100k env steps, kept in git (``benchmarks/run_sets/``)."""
+    return learning_tables.dmc_learning_table("dmc_learning_cpu_100k", _read("dmc_learning_cpu_100k"))
+
+
+def dmc_evidence_50k_table() -> str:
+    return evidence_tables.dmc_evidence_table(_read("dmc_evidence_50k"), "dmc_evidence_50k")
+
+
 def dmc_learning_trial_table() -> str:
     """The first trial of the cpu preset on DMC (``benchmarks/dmc_learning.py``)."""
     return learning_tables.dmc_learning_table("dmc_learning_cpu_trial1", _read("dmc_learning_cpu_trial1"))
@@ -380,6 +389,8 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dmc targets"): dmc_targets_table,
     ("docs/agents.md", "paper objective"): paper_objective_table,
     ("docs/agents.md", "dmc learning"): dmc_learning_table,
+    ("docs/agents.md", "dmc learning 100k"): dmc_learning_100k_table,
+    ("docs/agents.md", "dmc evidence 50k"): dmc_evidence_50k_table,
     ("docs/agents.md", "dmc learning trial 1"): dmc_learning_trial_table,
     ("docs/agents.md", "run profile"): run_profile_table,
     ("docs/agents.md", "tia to ours"): tia_to_ours_table,

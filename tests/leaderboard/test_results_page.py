@@ -19,7 +19,7 @@ from leaderboard import claims, cli, published
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results"
-EVIDENCE = ("dmc_evidence_10k", "dmc_evidence_10k_further")
+EVIDENCE = ("dmc_evidence_10k", "dmc_evidence_10k_further", "dmc_evidence_50k")
 
 
 def _build(folder: Path, out: Path) -> reader.Page:
