@@ -29,7 +29,12 @@ class RandomConfig(Config):
     """Action of ``predict(deterministic=True)``: "center" (the mean of the uniform policy, the box
     centre) or "sample" (keep sampling: the stochastic policy)."""
 
-    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"paper": {}, "debug": {}}
+    # Nothing to size or tune: every preset the world-model agents have is the same uniform policy,
+    # so a set trained with any of them has its random floor (``disentanglement.py --preset cpu``).
+    # (tests/agents/test_kit_config.py holds the names to the world-model agents' own).
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        name: {} for name in ("paper", "debug", "cpu", "size-xs", "size-s", "size-m", "size-l", "size-xl")
+    }
 
 
 class RandomAgent:

@@ -120,3 +120,12 @@ def test_every_upper_bound_beyond_a_fraction_says_what_it_would_cost() -> None:
     for name, (_, high, _) in [*EXACT.items(), *SUFFIXES]:
         assert math.isfinite(high), name
         assert high <= 1 or high in WHY_HIGH, f"{name}'s bound {high:g} names no cost"
+
+
+def test_the_random_policy_has_every_preset_of_the_world_model_agents() -> None:
+    """A set of --preset cpu schedules the random floor with it: it failed after its folder was made."""
+    from agents.adapters.random_agent import RandomConfig
+    from agents.zoo import agent_class, world_model_agents
+
+    presets = {name for agent in world_model_agents() for name in agent_class(agent).config_class.preset_names()}
+    assert presets <= set(RandomConfig.preset_names())
