@@ -13,23 +13,6 @@ from support.script_checks import one_line_error
 from noisy_control.fileio import read_json
 
 
-@pytest.fixture
-def fake_episode(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``agent_row``'s agent and episode (26 frames of 8x8), without building an agent."""
-    import numpy as np
-
-    from agents import probe
-    from leaderboard import probe_cli
-
-    class Env:
-        def close(self) -> None:
-            pass
-
-    monkeypatch.setattr(probe_cli, "load_run_agent", lambda run: (None, Env(), None, None))
-    monkeypatch.setattr(probe, "collect_episodes", lambda *a: {"obs": np.zeros((1, 26, 8, 8, 3), np.uint8)})
-    monkeypatch.setattr(probe, "decoded_images", lambda *a: {"observation": np.zeros((26, 8, 8, 3), np.uint8)})
-
-
 def _run(out: Path, env_id: str, agent: str = "ours", env_kwargs: dict | None = None) -> Path:
     """A finished run of seed 0 under ``out`` (its config with ``env_kwargs``, if given)."""
     from support.rundirs import make_run
