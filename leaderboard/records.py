@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from leaderboard.harness.protocol import PROTOCOLS, Protocol
+from leaderboard.harness.protocol import MAX_COUNT, PROTOCOLS, Protocol
 from leaderboard.rundir import RunDir, check_agent_name, config_difference
 from noisy_control.registry import (
     NOISE_AXES,
@@ -380,6 +380,10 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     numbered = sorted((step, line_of[step]) for step in by_step)
     if by_step and (lost := run_dir.numbering_problem([(line, rows_by_line[line]) for _, line in numbered])):
         problems.append(f"{lost}: an evaluation row was lost (the curve lacks it)")
+    if eval_only and len(by_step) > 1:  # noisy-eval writes one row: a second is no evaluation of its policy
+        return _skip(run_dir.evals_path, f"an --eval-only run holds one evaluation, not {len(by_step)}")
+    if eval_only and by_step and max(by_step) > MAX_COUNT:
+        return _skip(run_dir.evals_path, f"env_step {max(by_step)} is beyond any policy's ({MAX_COUNT:.0e})")
     if not by_step:
         corrupt = any(not problem.message.startswith("truncated") for problem in row_problems)
         if rows or corrupt:  # lines there, none of them an evaluation: a damaged run, not a fresh one

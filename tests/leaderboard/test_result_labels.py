@@ -22,6 +22,13 @@ def _set_config(run, **changes: object) -> None:
     run.config_path.write_text(json.dumps(run.read_config() | changes))
 
 
+def _evaluation_of(run, checkpoint: str) -> None:
+    """``run`` made an --eval-only run of ``checkpoint``: its last row alone, as noisy-eval writes it."""
+    last = run.evals_path.read_text().splitlines()[-1]
+    run.evals_path.write_text(last + "\n")
+    _set_config(run, eval_only={"checkpoint": checkpoint})
+
+
 def _board(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str, str]:
     capsys.readouterr()
     code = cli.main([*argv, "--bootstrap-reps", "20"])
@@ -218,7 +225,7 @@ def test_evaluations_of_saved_policies_are_tabled_by_the_policys_steps_and_count
     3000-step and a 500-step policy as two seeds; two evaluations of seed 0 counted it twice."""
     for folder, step, seed in (("a", 3000, 0), ("b", 500, 1), ("c", 3000, 1), ("d", 3000, 0)):
         run = make_run(tmp_path / folder, CHEETAH, "ours-eval-only", seed, 80.0 + step / 100, last_step=step)
-        _set_config(run, eval_only={"checkpoint": f"/elsewhere/{folder}/step_{step}"})
+        _evaluation_of(run, f"/elsewhere/{folder}/step_{step}")
     code, out, err = _board(capsys, *(str(tmp_path / folder) for folder in "abcd"))
     assert code == 0
     titles = [line for line in out.splitlines() if "eval only" in line]
@@ -236,7 +243,7 @@ def test_an_evaluation_of_a_policy_trained_past_the_protocols_budget_is_read(
     """--eval-only files its row at the steps the policy trained for; a checkpoint of 2M env
     steps evaluated under the 1M protocol is one row, not a damaged run."""
     run = make_run(tmp_path, CHEETAH, "ours-eval-only", 0, 80.0, last_step=2_000_000)
-    _set_config(run, eval_only={"checkpoint": "elsewhere/checkpoints/step_2000000"})
+    _evaluation_of(run, "elsewhere/checkpoints/step_2000000")
     (trained,) = load_runs(tmp_path)[0]
     assert trained.eval_only and trained.final == 80.0
     _set_config(run, eval_only=False)  # a training run's rows stay inside its budget
@@ -517,3 +524,17 @@ def test_skipped_runs_beside_unfinished_ones_exit_3(tmp_path: Path, capsys: pyte
     _set_config(make_run(tmp_path, CHEETAH, "ours", 1, 50.0), env_kwargs={"variant": "uniform"})
     code, _, err = _board(capsys, str(tmp_path))
     assert code == 3 and "no finished runs yet (1 more skipped as unreadable" in err
+
+
+def test_an_eval_only_folder_of_more_than_one_row_or_past_any_policy_is_skipped(tmp_path: Path) -> None:
+    """noisy-eval writes one row per --eval-only run: two were tabled at the last without a word,
+    and a row at 10^13 steps was labelled "10000000M env steps"."""
+    two = make_run(tmp_path / "two", CHEETAH, "ours-eval-only", 0, 80.0, last_step=3000)
+    _set_config(two, eval_only={"checkpoint": "/elsewhere/step_3000"})
+    runs, problems = load_runs(tmp_path / "two")
+    assert not runs and any("holds one evaluation, not 2" in p for p in problems)
+    far = make_run(tmp_path / "far", CHEETAH, "ours-eval-only", 0, 80.0)
+    far.evals_path.write_text(json.dumps({"env_step": 10**13, "mean": 80.0, "returns": [80.0]}) + "\n")
+    _set_config(far, eval_only={"checkpoint": "/elsewhere/step_huge"})
+    runs, problems = load_runs(tmp_path / "far")
+    assert not runs and any("beyond any policy's" in p for p in problems)
