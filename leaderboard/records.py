@@ -306,6 +306,21 @@ def _beyond_any_return(mean: int | float) -> bool:
     return math.isfinite(mean) and abs(mean) > MAX_ABS_MEAN
 
 
+POLICY_SOURCES = ("checkpoint", "sb3_zip", "policy")
+"""The keys of the one policy source an --eval-only run's config.json records."""
+
+
+def _policy_source(value: Any) -> bool:
+    """Whether ``value`` is what noisy-eval records for an --eval-only run: one source, a non-empty string."""
+    return (
+        isinstance(value, dict)
+        and len(value) == 1
+        and next(iter(value)) in POLICY_SOURCES
+        and isinstance(next(iter(value.values())), str)
+        and bool(next(iter(value.values())))
+    )
+
+
 def _skip(where: object, why: str) -> tuple[None, list[str]]:
     """A run that cannot be tabled as it is: listed under the skipped run directories."""
     return None, [f"{where}: unreadable ({why}); run skipped"]
@@ -320,8 +335,11 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     except (OSError, ValueError, KeyError, TypeError) as error:
         return None, [f"{run_dir.config_path}: unreadable config ({error}); run skipped"]
     eval_only = config.get("eval_only")
-    if eval_only is not None and not isinstance(eval_only, bool | dict):  # "false" would read as true
-        return _skip(run_dir.config_path, f"eval_only {eval_only!r} is neither true/false nor a policy source")
+    if eval_only is not None and not isinstance(eval_only, bool) and not _policy_source(eval_only):
+        # "false" would read as true, {} as a training run; noisy-eval records one source, a path or name
+        return _skip(
+            run_dir.config_path, f"eval_only {str(eval_only)[:60]!r} is neither true/false nor a policy source"
+        )
     missing = [key for key in ("env_id", "agent", "seed") if key not in config]
     if missing:  # noisy-eval writes all three: a guess from the folder's name could be another run's
         return _skip(run_dir.config_path, f"no {', '.join(missing)} in the config")

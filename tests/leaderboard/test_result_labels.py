@@ -538,3 +538,15 @@ def test_an_eval_only_folder_of_more_than_one_row_or_past_any_policy_is_skipped(
     _set_config(far, eval_only={"checkpoint": "/elsewhere/step_huge"})
     runs, problems = load_runs(tmp_path / "far")
     assert not runs and any("beyond any policy's" in p for p in problems)
+
+
+@pytest.mark.parametrize(
+    "source", [{}, {"bogus": "x"}, {"checkpoint": 5}, {"checkpoint": [1, 2]}, {"checkpoint": "a", "policy": "m:b"}]
+)
+def test_an_eval_only_source_noisy_eval_never_writes_skips_the_run(tmp_path: Path, source: dict) -> None:
+    """{} read as a training run; a bogus, non-string or doubled source was tabled as eval only."""
+    run = make_run(tmp_path, CHEETAH, "ours-eval-only", 0, 80.0)
+    _evaluation_of(run, "x")
+    _set_config(run, eval_only=source)
+    runs, problems = load_runs(tmp_path)
+    assert not runs and any("is neither true/false nor a policy source" in p for p in problems)
