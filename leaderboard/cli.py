@@ -240,6 +240,11 @@ def _main(argv: list[str]) -> int:
     if not args.runs:
         print("noisy-leaderboard: error: give one or more run directories (or --paper)", file=sys.stderr)
         return 2
+    # A mistyped folder beside good ones would leave its runs out of the tables with only a warning.
+    missing = [root for root in args.runs if not Path(root).exists() and not Path(root).is_symlink()]
+    if missing:
+        print(f"noisy-leaderboard: error: no such folder: {', '.join(missing)} (check the RUNS paths)", file=sys.stderr)
+        return 2
     runs, problems = [], []
     for root in args.runs:
         found, trouble = load_runs(root)

@@ -550,3 +550,10 @@ def test_an_eval_only_source_noisy_eval_never_writes_skips_the_run(tmp_path: Pat
     _set_config(run, eval_only=source)
     runs, problems = load_runs(tmp_path)
     assert not runs and any("is neither true/false nor a policy source" in p for p in problems)
+
+
+def test_a_mistyped_runs_folder_beside_a_good_one_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """It was a warning and exit 0: the tables silently lacked that folder's runs."""
+    make_run(tmp_path / "runs", CHEETAH, "ours", 0, 50.0)
+    code, out, err = _board(capsys, str(tmp_path / "runs"), str(tmp_path / "nonexist"))
+    assert code == 2 and "no such folder" in err and str(tmp_path / "nonexist") in err and out == ""
