@@ -298,6 +298,19 @@ def _beyond_an_episode(returns: list[float] | list[int | float], bound: float) -
     )
 
 
+def _beyond_own_episodes(returns: list[float], row: dict[str, Any]) -> str:
+    """Why a row's returns exceed what its own ``episode_lengths`` (one per return, as the harness
+    writes them) can pay ('' when they do not, or the row has no such lengths)."""
+    lengths = row.get("episode_lengths")
+    if not isinstance(lengths, list) or len(lengths) != len(returns):
+        return ""
+    for value, length in zip(returns, lengths, strict=True):
+        whole = isinstance(length, int) and not isinstance(length, bool)
+        if whole and math.isfinite(value) and value > REWARD_PER_STEP[1] * length + 1e-6:
+            return f"return {value:.6g} is more than an episode of {length} env steps can pay (its episode_lengths)"
+    return ""
+
+
 def _beyond_any_return(mean: int | float) -> bool:
     """NaN and inf floats are not: the tables flag them. An integer is compared exactly (one of
     hundreds of digits has no float)."""
@@ -389,6 +402,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         if returns is not None and (disagreement := _returns_disagree(returns, mean)):
             return _skip(where, disagreement)
         if bound is not None and (beyond := _beyond_an_episode(returns or [mean], bound)):
+            return _skip(where, beyond)
+        if bound is not None and returns is not None and (beyond := _beyond_own_episodes(returns, row)):
             return _skip(where, beyond)
         if returns is None and row.get("returns") is not None:
             problems.append(

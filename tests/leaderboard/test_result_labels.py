@@ -557,3 +557,14 @@ def test_a_mistyped_runs_folder_beside_a_good_one_is_an_error(tmp_path: Path, ca
     make_run(tmp_path / "runs", CHEETAH, "ours", 0, 50.0)
     code, out, err = _board(capsys, str(tmp_path / "runs"), str(tmp_path / "nonexist"))
     assert code == 2 and "no such folder" in err and str(tmp_path / "nonexist") in err and out == ""
+
+
+def test_a_return_beyond_its_own_episodes_length_is_refused(tmp_path: Path) -> None:
+    """88 over a 10-step episode (the row's own episode_lengths) was tabled."""
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 88.0)
+    rows = [json.loads(line) for line in run.evals_path.read_text().splitlines()]
+    run.evals_path.write_text("".join(json.dumps(row | {"episode_lengths": [10] * 10}) + "\n" for row in rows))
+    runs, problems = load_runs(tmp_path)
+    assert not runs and any("more than an episode of 10 env steps can pay" in p for p in problems)
+    run.evals_path.write_text("".join(json.dumps(row | {"episode_lengths": [1000] * 10}) + "\n" for row in rows))
+    assert load_runs(tmp_path)[0]
