@@ -19,9 +19,8 @@ import numpy as np
 from leaderboard.harness.protocol import MAX_COUNT, PROTOCOLS, Protocol
 from leaderboard.rundir import RunDir, check_agent_name, config_difference
 from noisy_control.registry import (
-    NOISE_AXES,
-    NOISE_LEVEL_STRENGTHS,
     REWARD_PER_STEP,
+    axis_strength,
     contradicted_keyword,
     lookup,
     max_episode_return,
@@ -192,8 +191,8 @@ def canonical(key: str, value: Any) -> Any:
     noise axis at ``easy`` is its strength 0.1, one ``video_classes`` name is a list of one."""
     if key == "size" and isinstance(value, list | tuple) and len(value) == 2 and value[0] == value[1]:
         return value[0]
-    if key.endswith("_noise") and key.removesuffix("_noise") in NOISE_AXES and isinstance(value, str):
-        return NOISE_LEVEL_STRENGTHS.get(value, value)
+    if key.endswith("_noise"):
+        return axis_strength(key, value)
     if key == "video_classes" and isinstance(value, str):
         return [value]
     return value

@@ -254,6 +254,14 @@ def lookup(env_id: str) -> tuple[TaskEntry, str]:
     raise ValueError(f"unknown environment ID {env_id!r}.{hint}")
 
 
+def axis_strength(key: str, value: Any) -> Any:
+    """A noise axis's level name as its strength (``camera_noise="easy"`` is 0.1: one setting
+    however written); any other keyword or value as it is."""
+    if isinstance(value, str) and key.endswith("_noise") and key.removesuffix("_noise") in NOISE_AXES:
+        return NOISE_LEVEL_STRENGTHS.get(value, value)
+    return value
+
+
 def contradicted_keyword(env_id: str, kwargs: Mapping[str, Any]) -> str:
     """'' when ``kwargs`` (what ``gymnasium.make`` passed) keep what ``env_id`` names (its task,
     variant and a distracting level's axes); else a one-line error naming the keyword and the way
@@ -264,11 +272,8 @@ def contradicted_keyword(env_id: str, kwargs: Mapping[str, Any]) -> str:
         return ""
     named = {**{key: entry.kwargs[key] for key in ("domain", "task") if key in entry.kwargs}, **variant_kwargs(variant)}
 
-    def strength(key: str, value: Any) -> Any:  # a level's name and its strength are one setting
-        return NOISE_LEVEL_STRENGTHS.get(value, value) if key.endswith("_noise") and isinstance(value, str) else value
-
     for key, value in named.items():
-        if key in kwargs and strength(key, kwargs[key]) != strength(key, value):
+        if key in kwargs and axis_strength(key, kwargs[key]) != axis_strength(key, value):
             return (
                 f"{env_id} stands for {key}={value!r}, but {key}={kwargs[key]!r} was passed: results would be "
                 "filed under an ID that did not run; make the ID of the setup you want (noisy-control list)"

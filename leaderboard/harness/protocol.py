@@ -98,19 +98,22 @@ class Protocol:
     def label(self) -> str:
         """A short budget label for people, e.g. ``1M steps, eval 10x1000 every 5k``, with what
         differs from the paper's evaluation (a stochastic policy, other splits): one label per budget."""
-        episodes = f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
-        text = f"{short_count(self.total_steps)} steps, eval {episodes} every {short_count(self.eval_every)}"
+        text = f"{short_count(self.total_steps)} steps, eval {self._episodes} every {short_count(self.eval_every)}"
         if not self.deterministic:
             text += ", stochastic policy"
         if (self.train_split, self.test_split) != ("train", "test"):
             text += f", train on {self.train_split!r}, evaluate on {self.test_split!r}"
         return text
 
+    @property
+    def _episodes(self) -> str:
+        """An evaluation's episodes as labels write them: ``10x1000`` (``10xenv``: the env's own length)."""
+        return f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
+
     def eval_only_label(self, policy_steps: int) -> str:
         """The label of one evaluation of a saved policy, e.g. ``eval only: a policy of 50k env
         steps, eval 10x1000``: the policy's own steps, not the training budget it never ran."""
-        episodes = f"{self.eval_episodes}x{self.episode_steps if self.episode_steps else 'env'}"
-        text = f"eval only: a policy of {short_count(policy_steps)} env steps, eval {episodes}"
+        text = f"eval only: a policy of {short_count(policy_steps)} env steps, eval {self._episodes}"
         if not self.deterministic:
             text += ", stochastic policy"
         if self.test_split != "test":
