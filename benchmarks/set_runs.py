@@ -16,7 +16,8 @@ has finished at their budget:
   out, named with the way to fit it again; its probe numbers are finite real numbers
   (``real_number``); the others are left out.
 
-``read_recorded`` is the first two checks without the budget: a run still training, read with the
+A run whose folder, agent folder or env folder is a link is left out, as ``noisy-leaderboard``
+leaves it. ``read_recorded`` is the first two checks without the budget: a run still training, read with the
 leaderboard's checks if its config records the flags' run (``dmc_learning.py``'s curves).
 
 Everything left out is named with its file in the warnings returned, for the caller to print.
@@ -150,6 +151,9 @@ def read_recorded(spec: RunSpec) -> tuple[Run | None, list[str]]:
     run_dir = RunDir(spec.run_dir)
     if not run_dir.config_path.exists() and not run_dir.config_path.is_symlink():
         return None, []
+    linked = _link_problem(run_dir)
+    if linked:
+        return None, [linked]
     try:
         run, problems = read_run(run_dir)
     except READ_ERRORS as error:
@@ -161,6 +165,14 @@ def read_recorded(spec: RunSpec) -> tuple[Run | None, list[str]]:
         return None, [*problems, f"{run_dir.config_path} records another run than the flags ask ({difference}); "
                                  "left out"]  # fmt: skip
     return run, problems
+
+
+def _link_problem(run_dir: RunDir) -> str:
+    """Why the run is not read ('' when it is): its folder, its agent's or its env's is a link,
+    which ``noisy-leaderboard`` does not follow either (a run read through a link is not the
+    set's own)."""
+    problem = run_dir.folder_problem()
+    return f"{problem}, not followed (give its target instead); run left out" if problem else ""
 
 
 def read_finished(
@@ -175,6 +187,9 @@ def read_finished(
     run_dir = RunDir(spec.run_dir)
     if not run_dir.config_path.exists() and not run_dir.config_path.is_symlink():
         return None, []
+    linked = _link_problem(run_dir)
+    if linked:
+        return None, [linked]
     total = spec.protocol.total_steps
     if need_done:
         done, problem = status_problem(run_dir, total)

@@ -11,6 +11,7 @@ of a damaged run, and refuse to draw a figure through a link.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import types
 from pathlib import Path
@@ -212,6 +213,27 @@ def test_tia_to_ours_counts_no_probe_fitted_on_other_episodes_than_asked(
     assert f"noisy-probe {run.root} --episodes 30 fits it again" in err
     write_set_run(spec, probe={**PROBE, "episodes": 30.0})
     assert script.report(args, links)["links"]["tia"]["means"]["linear state_from_s"] == 0.9
+
+
+@pytest.mark.parametrize("linked", ["run", "env"])
+def test_dmc_learning_follows_no_linked_run_or_env_folder(
+    linked: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A run folder (or the env folder above it) that is a link is not the set's own: the report
+    leaves it out, naming the link, as ``noisy-leaderboard`` does."""
+    script, argv, spec = _dmc(tmp_path)
+    elsewhere = tmp_path / "elsewhere"
+    inside = Path(spec.run_dir).relative_to(tmp_path / "set")
+    spec_elsewhere = dataclasses.replace(spec, run_dir=str(elsewhere / inside))
+    write_set_run(spec_elsewhere, evals=_rows(spec))
+    here = Path(spec.run_dir) if linked == "run" else Path(spec.run_dir).parent.parent
+    there = Path(spec_elsewhere.run_dir) if linked == "run" else Path(spec_elsewhere.run_dir).parent.parent
+    here.parent.mkdir(parents=True, exist_ok=True)
+    here.symlink_to(there, target_is_directory=True)
+    assert script.main(argv) == 2
+    captured = capsys.readouterr()
+    assert "| dreamerv3 |" not in captured.out, captured.out
+    assert f"{here} is a link, not followed (give its target instead); run left out" in captured.err
 
 
 def test_a_probe_without_a_world_model_or_not_asked_for_is_kept() -> None:
