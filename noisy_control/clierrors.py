@@ -15,6 +15,15 @@ DEBUG_ENV_VAR = "NOISY_CONTROL_DEBUG"
 DEBUG_HELP = f"show tracebacks instead of one-line errors (or set {DEBUG_ENV_VAR}=1)"
 
 
+def one_line(error: BaseException, limit: int = 300) -> str:
+    """``ExcType: message`` of ``error`` on one line: its lines joined, white space collapsed, at
+    most ``limit`` characters of message (a user's exception may spread over many lines)."""
+    message = " ".join(str(error).split())
+    if len(message) > limit:
+        message = message[: limit - 3] + "..."
+    return f"{type(error).__name__}: {message}" if message else type(error).__name__
+
+
 def run_cli(prog: str, main: Callable[[list[str]], int], argv: Sequence[str] | None = None) -> int:
     """Call ``main(argv)``; an exception becomes ``prog: error: message`` on stderr and exit status 2."""
     args = list(sys.argv[1:] if argv is None else argv)

@@ -34,7 +34,7 @@ from leaderboard.harness.protocol import PROTOCOLS, Protocol, check_env_id, get_
 from leaderboard.harness.workers import RunSpec, available_cores, run_all
 from leaderboard.outputs import check_outside_runs
 from leaderboard.rundir import RunDir, check_agent_name
-from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import DEBUG_HELP, one_line, run_cli
 from noisy_control.fileio import read_json
 
 
@@ -159,9 +159,9 @@ def check_policy_source(given: str, module_name: str, attr: str) -> int | None:
     except ModuleNotFoundError as error:
         if error.name is not None and (module_name == error.name or module_name.startswith(error.name + ".")):
             raise ValueError(f"--policy {given}: cannot import {module_name!r} ({error})") from None
-        raise ValueError(f"--policy {given}: importing {module_name} raised {_one_line(error)}") from None
+        raise ValueError(f"--policy {given}: importing {module_name} raised {one_line(error)}") from None
     except Exception as error:  # the module's own code ran: whatever it raises is the user's to see
-        raise ValueError(f"--policy {given}: importing {module_name} raised {_one_line(error)}") from None
+        raise ValueError(f"--policy {given}: importing {module_name} raised {one_line(error)}") from None
     try:
         target = getattr(module, attr)
     except AttributeError:
@@ -176,14 +176,8 @@ def check_policy_source(given: str, module_name: str, attr: str) -> int | None:
     try:
         steps = getattr(target, "env_steps", 0)
     except Exception as error:  # a property of the user's policy
-        raise ValueError(f"--policy {given}: reading its env_steps raised {_one_line(error)}") from None
+        raise ValueError(f"--policy {given}: reading its env_steps raised {one_line(error)}") from None
     return check_env_steps(steps, f"--policy {given}")
-
-
-def _one_line(error: BaseException) -> str:
-    """``ExcType: message`` of ``error`` on one line (its first line, at most 200 characters)."""
-    text = (str(error).strip().splitlines() or [""])[0][:200]
-    return f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
 def check_saved_env_steps(saved: Path, one_file: bool) -> None:

@@ -18,6 +18,7 @@ import gymnasium
 
 from agents.kit.fields import parse_override
 from leaderboard.harness.protocol import MAX_COUNT, Protocol, check_env_id
+from noisy_control.clierrors import one_line
 from noisy_control.conventions import action_repeat_of
 from noisy_control.fileio import json_default
 from noisy_control.keywords import check_keywords
@@ -234,10 +235,9 @@ def load_sb3_zip(path: str | Path, algo: str | None) -> Any:
     try:
         return load_sb3_model(path, chosen)
     except Exception as error:  # SB3 builds the model from the zip's objects: any error may come out
-        reason = (str(error).strip().splitlines() or [""])[0][:200]
         raise ValueError(
             f"--sb3-zip {path} does not load as an SB3 {chosen.upper()} model (--sb3-algo {chosen}: "
-            f"{type(error).__name__}: {reason}); pass the --sb3-algo of the algorithm that saved it"
+            f"{one_line(error, 200)}); pass the --sb3-algo of the algorithm that saved it"
         ) from None
 
 

@@ -33,6 +33,7 @@ from leaderboard.harness.progress import RunProgress, Scalars
 from leaderboard.harness.protocol import Protocol
 from leaderboard.rundir import AGENT, RunDir, RunExistsError, config_difference
 from leaderboard.runlock import RunLock, RunLockedError
+from noisy_control.clierrors import one_line
 from noisy_control.fileio import unshare
 
 
@@ -172,7 +173,7 @@ def execute_run(spec: RunSpec) -> RunResult:
         result.state, result.error = "refused", str(error)
         logger.error("refused: %s", error)
     except Exception as error:
-        result.state, result.error = "failed", f"{type(error).__name__}: {error}"
+        result.state, result.error = "failed", one_line(error)  # the traceback is in the log
         logger.error("run failed:\n%s", traceback.format_exc())
         if result.claimed and not result.was_done:
             try:
@@ -443,7 +444,7 @@ def _crashed(spec: RunSpec, error: BaseException) -> RunResult:
         spec.seed,
         spec.run_dir,
         "failed",
-        error=f"worker died: {type(error).__name__}: {error}",
+        error=f"worker died: {one_line(error)}",
         log_path=log,
     )
 

@@ -297,6 +297,21 @@ def test_a_factory_is_still_accepted(tmp_path: Path, policy_dir: Path) -> None:
     assert spec.policy == "sweep7_factory:make"
 
 
+def test_a_factory_whose_error_spreads_over_lines_fails_its_run_on_one_line(
+    tmp_path: Path, policy_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 8, finding 7: the run's error, as the summary prints it, is one line; the traceback
+    stays in the run's log."""
+    (policy_dir / "sweep8_lines.py").write_text("def make():\n    raise RuntimeError('first\\nsecond')\n")
+    assert cli.main([*BASE, "--eval-only", "--policy", "sweep8_lines:make", "--out", str(tmp_path / "runs")]) == 1
+    captured = capsys.readouterr()
+    lines = (captured.out + captured.err).splitlines()
+    assert any(line.endswith("failed: RuntimeError: first second") for line in lines), lines
+    assert not any(line.strip() == "second" for line in lines), lines
+    (log,) = (tmp_path / "runs").rglob("log.txt")
+    assert "RuntimeError: first\nsecond" in log.read_text()
+
+
 # finding 10 (part): a policy's env_steps in whole decisions ----------------------------------------
 
 
