@@ -121,6 +121,8 @@ def check_output_folder(path: Path, flag: str) -> Path:
     if out.exists() and not out.is_dir():
         raise ValueError(f"{flag} {out} is a file, not a folder; give a folder (it is made if missing)")
     for parent in (out, *out.parents):
+        if parent.is_symlink() and not parent.exists():  # making it would fail: "File exists"
+            raise ValueError(f"{flag} {out}: {parent} is a link to nothing; remove it or give another folder")
         if parent.exists():
             if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
                 raise ValueError(f"{flag} {out}: {parent} is not a folder this user can write")

@@ -318,3 +318,21 @@ def test_dmc_learning_report_of_a_folder_without_its_runs_writes_nothing(
     err = capsys.readouterr().err
     assert "holds no run these flags ask for that can be read" in err and "nothing written" in err
     assert not list(figures.glob("*.png"))
+
+
+@pytest.mark.parametrize("below", ["", "sub"])
+def test_dmc_learning_refuses_a_figures_folder_under_a_dangling_link_before_writing(
+    below: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 8, finding 9: a --figures link to nothing failed after the report (and the result
+    file) with ``[Errno 17] File exists``; now it is refused first, naming the link."""
+    script, argv, spec = _dmc(tmp_path)
+    write_set_run(spec, evals=_rows(spec))
+    link = tmp_path / "figs"
+    link.symlink_to(tmp_path / "nowhere")
+    figures = link / below if below else link
+    assert script.main([*argv, "--figures", str(figures)]) == 2
+    captured = capsys.readouterr()
+    assert "| dreamerv3 |" not in captured.out  # refused before the report
+    (line,) = captured.err.strip().splitlines()
+    assert line.endswith(f"--figures {figures}: {link} is a link to nothing; remove it or give another folder")
