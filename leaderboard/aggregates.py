@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from leaderboard import metrics
-from leaderboard.records import Run, recorded_episode_length
+from leaderboard.records import Run
+from leaderboard.run_setup import recorded_episode_length
 
 
 @dataclass
@@ -30,7 +31,7 @@ class Aggregates:
 
 
 def episode_length(run: Run) -> int | None:
-    """The length in env steps of the run's test episodes (``records.recorded_episode_length``)."""
+    """The length in env steps of the run's test episodes (``run_setup.recorded_episode_length``)."""
     return recorded_episode_length(run.config if isinstance(run.config, dict) else {}, run.protocol)
 
 

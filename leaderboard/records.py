@@ -7,9 +7,7 @@ env: probe numbers come from the ``probe.json`` the harness wrote.
 
 from __future__ import annotations
 
-import json
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,14 +15,16 @@ from typing import Any
 import numpy as np
 
 from leaderboard.harness.protocol import MAX_COUNT, PROTOCOLS, Protocol
-from leaderboard.rundir import RunDir, check_agent_name, config_difference
-from noisy_control.registry import (
-    REWARD_PER_STEP,
-    axis_strength,
-    contradicted_keyword,
-    lookup,
-    max_episode_return,
+from leaderboard.run_setup import (
+    ENV_ID_RE,
+    env_variant,
+    recorded_action_repeat,
+    recorded_episode_length,
+    setup_label,
+    task_name,
 )
+from leaderboard.rundir import RunDir, check_agent_name, config_difference
+from noisy_control.registry import REWARD_PER_STEP, contradicted_keyword, max_episode_return
 
 
 @dataclass
@@ -130,72 +130,9 @@ class Run:
         return env_variant(self.env_id)
 
 
-def task_name(env_id: str) -> str:
-    """``NoisyDMC/BallInCupCatch-diverse-v0`` -> ``BallInCupCatch`` (the key of reported CSVs);
-    an ID outside this package's registry is its own task name."""
-    try:
-        return lookup(env_id)[0].name
-    except ValueError:
-        return env_id
-
-
-def env_variant(env_id: str) -> str:
-    """The registered variant of this package's IDs (``noiseless``, ``uniform``, ``diverse``,
-    ``distracting-{level}``), '' for any other."""
-    try:
-        return lookup(env_id)[1]
-    except ValueError:
-        return ""
-
-
-# Gymnasium's grammar of env IDs ([namespace/]name[-vN], gymnasium.envs.registration.ENV_ID_RE),
-# spelled here so that reading runs never imports Gymnasium; a test holds the two together.
-ENV_ID_RE = re.compile(r"(?:[\w:-]+/)?[\w:.-]+?(?:-v\d+)?")
-# Env keywords that say where videos are read from, not which noise is shown (the resolved source
-# is in config.json's noise setup), or how frames are handed out: no part of a row's label.
-UNLABELLED_KEYWORDS = frozenset({"video_dir", "render_mode"})
 # No episode return comes near this (1e7 env steps of reward 1e5 each); a mean beyond it is no
 # evaluation's, and printed it would fill a cell with hundreds of digits.
 MAX_ABS_MEAN = 1e12
-
-
-def setup_label(env_id: str, env_kwargs: Any, protocol: Protocol) -> str:
-    """``key=value, ...`` of the env keywords a run passed that differ from the setup its ID stands
-    for (``TaskEntry.setup_kwargs``: its registered keywords, then its constructor's defaults; for
-    the episode length, the protocol's, which the budget label names); a ``split`` always
-    differs, as it replaces the protocol's. Sorted by key; '' when none differ."""
-    if not isinstance(env_kwargs, dict):
-        raise ValueError(f"env_kwargs {env_kwargs!r} is not an object")
-    try:
-        entry, variant = lookup(env_id)
-        registered = entry.setup_kwargs(variant)
-        unresolved = {key for key, value in entry.kwargs.items() if value is None}  # "the variant's setting"
-    except ValueError:  # an ID from outside this package: every keyword passed is its own setup
-        registered, unresolved = {}, set()
-    registered.pop("split", None)
-    if protocol.episode_steps is not None:
-        registered["episode_length"] = protocol.episode_steps
-    registered = json.loads(json.dumps(registered, default=str))  # tuples as the lists config.json holds
-    differ = [
-        (key, canonical(key, value))
-        for key, value in sorted(env_kwargs.items())
-        if key not in UNLABELLED_KEYWORDS
-        and (key not in registered or canonical(key, registered[key]) != canonical(key, value))
-        and not (value is None and key in unresolved)  # None: the variant's setting, as the ID registers it
-    ]
-    return ", ".join(f"{k}={v if isinstance(v, str) else json.dumps(v, default=str)}" for k, v in differ)
-
-
-def canonical(key: str, value: Any) -> Any:
-    """One spelling per setting, whichever way it was written: a square ``size`` (64, 64) is 64, a
-    noise axis at ``easy`` is its strength 0.1, one ``video_classes`` name is a list of one."""
-    if key == "size" and isinstance(value, list | tuple) and len(value) == 2 and value[0] == value[1]:
-        return value[0]
-    if key.endswith("_noise"):
-        return axis_strength(key, value)
-    if key == "video_classes" and isinstance(value, str):
-        return [value]
-    return value
 
 
 def real_number(value: Any) -> float | None:
@@ -267,21 +204,6 @@ def _returns_disagree(numbers: list[float], mean: int | float) -> str:
     if (math.isnan(expected) and math.isnan(shown)) or math.isclose(shown, expected, rel_tol=1e-9, abs_tol=1e-9):
         return ""
     return f"mean {shown:.6g} is not the mean of its returns ({expected:.6g})"
-
-
-def recorded_episode_length(config: dict[str, Any], protocol: Protocol) -> int | None:
-    """The length in env steps of a run's test episodes: its resolved test env's, else its env
-    keywords', else its protocol's; None leaves it to the registered one. ValueError when one is
-    recorded that is no whole number above 0 (no env takes it)."""
-    spec = config.get("test_env_spec")
-    for source in (spec.get("kwargs") if isinstance(spec, dict) else None, config.get("env_kwargs")):
-        value = source.get("episode_length") if isinstance(source, dict) else None
-        if value is None:
-            continue
-        if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
-            raise ValueError(f"episode_length {str(value)[:40]!r} is not a whole number of env steps")
-        return value
-    return protocol.episode_steps
 
 
 def _beyond_an_episode(returns: list[float] | list[int | float], bound: float) -> str:
@@ -375,8 +297,9 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     rows, row_problems = run_dir.read_eval_lines()
     rows_by_line = dict(rows)
     problems += [str(p) for p in row_problems]
-    try:  # the most an episode can pay, as the tables' scores divide by it
+    try:  # the most an episode can pay, as the tables' scores divide by it; the env steps of a decision
         bound = max_episode_return(env_id, recorded_episode_length(config, protocol))
+        repeat = recorded_action_repeat(config)
     except ValueError as error:
         return _skip(run_dir.config_path, str(error))
     by_step: dict[int, float] = {}
@@ -392,6 +315,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         # filed at the steps that policy trained for, which its protocol does not bound.
         if step < 0 or (step > protocol.total_steps and not eval_only):
             return _skip(where, f"env_step {step} is outside the run's budget (0 to {protocol.total_steps} env steps)")
+        if step % repeat:  # no policy stops between the env steps of one decision
+            return _skip(where, f"env_step {step} is no whole number of decisions (action repeat {repeat})")
         if step in by_step:  # which of the two is the evaluation is not ours to guess
             return _skip(where, f"env_step {step} repeats line {line_of[step]}")
         if _beyond_any_return(mean):

@@ -102,7 +102,7 @@ def figure_name(env_id: str, setup: str = "") -> str:
     ``diverse``, the variant (``Dot-diverse`` -> ``table5_Dot.png``, ``Dot-noiseless`` ->
     ``table5_Dot-noiseless.png``), then ``setup`` (env keywords, ``key=value, ...``) as a file
     name's characters. An ID outside this package's registry is named by its slug."""
-    from leaderboard.records import env_variant, task_name
+    from leaderboard.run_setup import env_variant, task_name
     from leaderboard.rundir import env_slug
 
     variant = env_variant(env_id)
@@ -118,9 +118,9 @@ def figure_name(env_id: str, setup: str = "") -> str:
 
 
 def _setup(config: dict[str, Any]) -> str:
-    """The run's env keywords that differ from its ID's (``leaderboard.records.setup_label``)."""
+    """The run's env keywords that differ from its ID's (``leaderboard.run_setup.setup_label``)."""
     from leaderboard.harness.protocol import Protocol
-    from leaderboard.records import setup_label
+    from leaderboard.run_setup import setup_label
 
     protocol = Protocol.from_dict(config["protocol"])
     return setup_label(str(config.get("env_id")), config.get("env_kwargs") or {}, protocol)

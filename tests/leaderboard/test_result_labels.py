@@ -497,12 +497,47 @@ def test_the_return_check_and_the_score_read_one_episode_length(tmp_path: Path) 
 
     run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 150.0)
     protocol = run.read_config()["protocol"] | {"episode_steps": None}
-    _set_config(run, protocol=protocol, test_env_spec={"kwargs": {"episode_length": 100}})
+    hundred = {"test_env_spec": {"kwargs": {"episode_length": 100}}, "env_kwargs": {"episode_length": 100}}
+    _set_config(run, protocol=protocol, **hundred)
     runs, problems = load_runs(tmp_path)
     assert not runs and any("0 to 100" in p for p in problems)
-    _set_config(run, test_env_spec={"kwargs": {"episode_length": 200}})
+    _set_config(run, test_env_spec={"kwargs": {"episode_length": 200}}, env_kwargs={})
     (loaded,), _ = load_runs(tmp_path)
-    assert episode_length(loaded) == 200
+    assert episode_length(loaded) == 200 and loaded.setup == ""
+
+
+@pytest.mark.parametrize("protocol_steps", [None, 1000])
+def test_a_test_env_of_another_episode_length_than_the_label_skips_the_run(
+    tmp_path: Path, protocol_steps: int | None
+) -> None:
+    """Sweep 8, finding 6: the label read the run's keywords and protocol (or the ID's 200 steps),
+    the return check the test env's spec; a spec of 100 steps under a label of 200 or 1000 says
+    two things about one run, and neither is ours to pick."""
+    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+    protocol = run.read_config()["protocol"] | {"episode_steps": protocol_steps}
+    _set_config(run, protocol=protocol, test_env_spec={"kwargs": {"episode_length": 100}})
+    runs, problems = load_runs(tmp_path)
+    asked = protocol_steps or 200
+    needle = f"test_env_spec records episode_length 100, but the run's env keywords and protocol give {asked}"
+    assert not runs and any(needle in p for p in problems), problems
+
+
+@pytest.mark.parametrize("eval_only", [False, True])
+def test_a_row_between_the_env_steps_of_one_decision_skips_the_run(tmp_path: Path, eval_only: bool) -> None:
+    """Sweep 8, finding 3: under action repeat 2 no policy stops at env step 1001 or 499."""
+    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0, protocol_name="smoke")
+    if eval_only:
+        _set_config(run, eval_only={"policy": "module:policy"})
+        rows = [{"env_step": 1001, "mean": 50.0, "returns": [50.0]}]
+    else:
+        rows = [{"env_step": 499, "mean": 5.0, "returns": [5.0]}, {"env_step": 1000, "mean": 50.0, "returns": [50.0]}]
+    run.evals_path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    runs, problems = load_runs(tmp_path)
+    step = rows[0]["env_step"]
+    assert not runs and any(f"env_step {step} is no whole number of decisions (action repeat 2)" in p for p in problems)
+    _set_config(run, test_env_spec={"kwargs": {"action_repeat": 1}}, env_kwargs={"action_repeat": 1})
+    (loaded,), _ = load_runs(tmp_path)  # a run of one env step per decision may stop there
+    assert int(loaded.steps[0]) == step
 
 
 def test_a_run_whose_keywords_contradict_its_id_is_skipped(tmp_path: Path) -> None:

@@ -52,7 +52,8 @@ def test_the_smoke_tables_gap_is_each_policys_shortfall_below_the_best_episode(t
 
 def test_the_run_configs_episode_length_decides_the_scale(tmp_path: Path) -> None:
     run = _smoke_runs(tmp_path, DOT, {"ours": 50.0})[0]
-    config = json.loads(run.run_dir.config_path.read_text()) | {"test_env_spec": {"kwargs": {"episode_length": 200}}}
+    longer = {"test_env_spec": {"kwargs": {"episode_length": 200}}, "env_kwargs": {"episode_length": 200}}
+    config = json.loads(run.run_dir.config_path.read_text()) | longer
     run.run_dir.config_path.write_text(json.dumps(config))
     result = aggregates.compute(load_runs(tmp_path / "runs")[0], reps=50)
     assert result.values["mean"]["ours"][0] == pytest.approx(0.25)

@@ -1,0 +1,143 @@
+"""What a run's ``config.json`` says about the env it ran: the label of its setup, and the length
+of its test episodes and its action repeat as the row checks read them.
+
+Read from the config alone (nothing here makes an env): the resolved test env's spec
+(``test_env_spec``), the env keywords the run passed (``env_kwargs``), its protocol, and this
+package's registry for what an ID registers.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+
+from leaderboard.harness.protocol import Protocol
+from noisy_control.registry import axis_strength, lookup
+
+
+def task_name(env_id: str) -> str:
+    """``NoisyDMC/BallInCupCatch-diverse-v0`` -> ``BallInCupCatch`` (the key of reported CSVs);
+    an ID outside this package's registry is its own task name."""
+    try:
+        return lookup(env_id)[0].name
+    except ValueError:
+        return env_id
+
+
+def env_variant(env_id: str) -> str:
+    """The registered variant of this package's IDs (``noiseless``, ``uniform``, ``diverse``,
+    ``distracting-{level}``), '' for any other."""
+    try:
+        return lookup(env_id)[1]
+    except ValueError:
+        return ""
+
+
+# Gymnasium's grammar of env IDs ([namespace/]name[-vN], gymnasium.envs.registration.ENV_ID_RE),
+# spelled here so that reading runs never imports Gymnasium; a test holds the two together.
+ENV_ID_RE = re.compile(r"(?:[\w:-]+/)?[\w:.-]+?(?:-v\d+)?")
+# Env keywords that say where videos are read from, not which noise is shown (the resolved source
+# is in config.json's noise setup), or how frames are handed out: no part of a row's label.
+UNLABELLED_KEYWORDS = frozenset({"video_dir", "render_mode"})
+
+
+def setup_label(env_id: str, env_kwargs: Any, protocol: Protocol) -> str:
+    """``key=value, ...`` of the env keywords a run passed that differ from the setup its ID stands
+    for (``TaskEntry.setup_kwargs``: its registered keywords, then its constructor's defaults; for
+    the episode length, the protocol's, which the budget label names); a ``split`` always
+    differs, as it replaces the protocol's. Sorted by key; '' when none differ."""
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"env_kwargs {env_kwargs!r} is not an object")
+    try:
+        entry, variant = lookup(env_id)
+        registered = entry.setup_kwargs(variant)
+        unresolved = {key for key, value in entry.kwargs.items() if value is None}  # "the variant's setting"
+    except ValueError:  # an ID from outside this package: every keyword passed is its own setup
+        registered, unresolved = {}, set()
+    registered.pop("split", None)
+    if protocol.episode_steps is not None:
+        registered["episode_length"] = protocol.episode_steps
+    registered = json.loads(json.dumps(registered, default=str))  # tuples as the lists config.json holds
+    differ = [
+        (key, canonical(key, value))
+        for key, value in sorted(env_kwargs.items())
+        if key not in UNLABELLED_KEYWORDS
+        and (key not in registered or canonical(key, registered[key]) != canonical(key, value))
+        and not (value is None and key in unresolved)  # None: the variant's setting, as the ID registers it
+    ]
+    return ", ".join(f"{k}={v if isinstance(v, str) else json.dumps(v, default=str)}" for k, v in differ)
+
+
+def canonical(key: str, value: Any) -> Any:
+    """One spelling per setting, whichever way it was written: a square ``size`` (64, 64) is 64, a
+    noise axis at ``easy`` is its strength 0.1, one ``video_classes`` name is a list of one."""
+    if key == "size" and isinstance(value, list | tuple) and len(value) == 2 and value[0] == value[1]:
+        return value[0]
+    if key.endswith("_noise"):
+        return axis_strength(key, value)
+    if key == "video_classes" and isinstance(value, str):
+        return [value]
+    return value
+
+
+def _whole(value: Any, name: str, unit: str) -> int | None:
+    """``value`` as a whole number above 0 (None stays None); ValueError naming ``name`` otherwise."""
+    if value is None:
+        return None
+    if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
+        raise ValueError(f"{name} {str(value)[:40]!r} is not a whole number of {unit}")
+    return value
+
+
+def _recorded(config: dict[str, Any], key: str) -> tuple[Any, Any]:
+    """``key`` as the run's resolved test env records it, and as its env keywords ask it."""
+    spec = config.get("test_env_spec")
+    resolved = spec.get("kwargs") if isinstance(spec, dict) else None
+    asked = config.get("env_kwargs")
+    return (
+        resolved.get(key) if isinstance(resolved, dict) else None,
+        asked.get(key) if isinstance(asked, dict) else None,
+    )
+
+
+def _registered(env_id: str, key: str) -> Any:
+    """``key`` as ``env_id`` registers it (its keywords, then its constructor's defaults); None
+    for an ID outside this package's registry or one that registers none."""
+    try:
+        entry, variant = lookup(env_id)
+    except ValueError:
+        return None
+    return entry.setup_kwargs(variant).get(key)
+
+
+def recorded_episode_length(config: dict[str, Any], protocol: Protocol) -> int | None:
+    """The length in env steps of a run's test episodes, as the label reads it too: its env
+    keywords', else its protocol's, else its ID's (what noisy-eval passes to make); None when none
+    is known. ValueError when a recorded length is no whole number above 0, or when the resolved
+    test env records another length than that (the rows would be checked against one length and
+    labelled by another)."""
+    resolved, asked = (_whole(value, "episode_length", "env steps") for value in _recorded(config, "episode_length"))
+    env_id = config.get("env_id")
+    if asked is None:
+        asked = protocol.episode_steps
+    if asked is None and isinstance(env_id, str):
+        asked = _whole(_registered(env_id, "episode_length"), "episode_length", "env steps")
+    if resolved is not None and asked is not None and resolved != asked:
+        raise ValueError(
+            f"test_env_spec records episode_length {resolved}, but the run's env keywords and protocol "
+            f"give {asked} env steps"
+        )
+    return asked if asked is not None else resolved
+
+
+def recorded_action_repeat(config: dict[str, Any]) -> int:
+    """Env steps per decision of a run: its resolved test env's, else its env keywords', else its
+    ID's, else 1 (``noisy_control.conventions.action_repeat_of``'s order). ValueError when one is
+    recorded that is no whole number above 0, or the resolved env and the keywords differ."""
+    resolved, asked = (_whole(value, "action_repeat", "env steps") for value in _recorded(config, "action_repeat"))
+    if resolved is not None and asked is not None and resolved != asked:
+        raise ValueError(f"test_env_spec records action_repeat {resolved}, but the run's env keywords give {asked}")
+    env_id = config.get("env_id")
+    registered = _registered(env_id, "action_repeat") if isinstance(env_id, str) else None
+    return resolved or asked or _whole(registered, "action_repeat", "env steps") or 1
