@@ -6,6 +6,7 @@ import importlib
 import inspect
 import subprocess
 import sys
+from pathlib import Path
 
 import gymnasium as gym
 import pytest
@@ -66,6 +67,16 @@ def test_interpreter_start_stays_light() -> None:
     code = "import sys; print(sorted(m for m in ('gymnasium', 'numpy', 'mujoco', 'torch') if m in sys.modules))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]"
+
+
+def test_the_startup_hook_is_quiet_where_the_package_is_gone(tmp_path) -> None:
+    """An interpreter whose path lacks the package (uninstalled by hand, another venv reading the
+    same site folder) used to print a traceback at every start from our .pth line."""
+    line = (Path(noisy_control.__file__).parent / "noisy_control.pth").read_text()
+    assert line.startswith("import ") and line.count("\n") == 1  # site runs a .pth line only so
+    code = f"exec({line!r}); print('started')"
+    result = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 0 and result.stdout == "started\n" and result.stderr == "", result.stderr
 
 
 RESOLVED = [
