@@ -36,7 +36,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from leaderboard import published
 from leaderboard.cli_checks import check_env_imports, check_output_folder, result_path, run_cli
-from leaderboard.harness.cli import parse_seeds
+from leaderboard.harness.arguments import parse_seeds
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import env_slug

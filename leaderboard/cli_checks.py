@@ -78,7 +78,7 @@ def integer(flag: str, low: int | None = None, high: int | None = None, why: str
 def seeds(text: str) -> list[int]:
     """``--seeds``: ``noisy-eval``'s rule (``leaderboard.harness.cli.parse_seeds``: ``3`` is seeds
     0, 1, 2, ``0,4,7`` those, each once, in [0, MAX_SEED], a count at most MAX_SEED_COUNT)."""
-    from leaderboard.harness.cli import parse_seeds
+    from leaderboard.harness.arguments import parse_seeds
 
     return parse_seeds(text.strip())
 

@@ -274,7 +274,7 @@ def test_a_huge_seed_count_or_list_is_answered_at_once() -> None:
     """A count past MAX_SEED_COUNT is refused before its list is built (10**8 seeds took minutes
     of duplicate counting, 2**66 a C-size error); a long list is checked in linear time."""
     from leaderboard.cli_checks import MAX_SEED_COUNT
-    from leaderboard.harness.cli import parse_seeds
+    from leaderboard.harness.arguments import parse_seeds
 
     for count in (MAX_SEED_COUNT + 1, 10**8, 2**66):
         with pytest.raises(argparse.ArgumentTypeError, match=f"at most {MAX_SEED_COUNT}"):
