@@ -167,13 +167,7 @@ class RunDir(RunRecords):
         """
         existing = self.read_config()
         if existing is not None and force:
-            for child in self.root.iterdir():  # keep log.txt (this run's logger writes it) and our lock
-                if child in (self.log_path, self.lock_path):
-                    continue
-                if child.is_dir():
-                    shutil.rmtree(child)
-                else:
-                    child.unlink()
+            self._wipe()
             existing = None
         if existing is None and not force and (self.evals_path.exists() or self.pointer_path.exists()):
             raise RunExistsError(
@@ -192,6 +186,20 @@ class RunDir(RunRecords):
         self.root.mkdir(parents=True, exist_ok=True)
         atomic_write_json(self.config_path, dict(config))
         return pointer is not None
+
+    def _wipe(self) -> None:
+        """Delete everything but log.txt (this run's logger writes it) and our lock. The status
+        and the config go first: a wipe stopped part-way (a file this user may not delete) leaves
+        no folder that reads as a finished run. A link is removed, never followed: its target lies
+        outside the run and is not ours."""
+        keep = (self.log_path, self.lock_path)
+        first = [path for path in (self.status_path, self.config_path) if path.is_symlink() or path.exists()]
+        rest = sorted(child for child in self.root.iterdir() if child not in (*keep, *first))
+        for child in (*first, *rest):
+            if child.is_dir() and not child.is_symlink():
+                shutil.rmtree(child)  # removes the links inside it, not what they point to
+            else:
+                child.unlink()
 
     def append_eval(self, row: Mapping[str, Any]) -> None:
         append_jsonl(self.evals_path, row)

@@ -367,3 +367,35 @@ def test_an_intact_finished_run_is_still_read_back(run: RunDir) -> None:
     assert run.finished(_config(run), 400, 0)
     result = execute_run(_spec(run, resume=True))
     assert (result.state, result.env_steps) == ("done", 400), result
+
+
+# sweep 9, finding 1: --force through a link ----------------------------------------------------------
+
+
+@pytest.mark.parametrize("where", ["top", "checkpoints"])
+def test_force_removes_a_link_in_the_run_without_following_it(run: RunDir, tmp_path: Path, where: str) -> None:
+    """A link in the run folder (or in its checkpoints) made --force stop part-way through the
+    wipe, leaving config, rows and a done status beside no checkpoint; now the link goes, its
+    target stays, and the run restarts."""
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "precious.txt").write_text("precious")
+    parent = run.root if where == "top" else run.root / "checkpoints"
+    (parent / "aaa_link").symlink_to(outside, target_is_directory=True)
+    result = execute_run(_spec(run, force=True))
+    assert result.state == "done", result.error
+    assert (outside / "precious.txt").read_text() == "precious"
+    assert not (parent / "aaa_link").is_symlink()
+
+
+def test_a_wipe_stopped_part_way_leaves_no_finished_run(run: RunDir, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The status and config go first: whatever a failed wipe leaves is no run the tables read."""
+    import shutil
+
+    def refuse(path: object, *args: object, **kwargs: object) -> None:
+        raise PermissionError(f"cannot delete {path}")
+
+    monkeypatch.setattr(shutil, "rmtree", refuse)
+    result = execute_run(_spec(run, force=True))
+    assert result.state == "failed" and "PermissionError" in (result.error or "")
+    assert not run.config_path.exists() and not run.status_path.exists()
