@@ -196,8 +196,17 @@ def check_sb3_source(args: argparse.Namespace) -> str:
 
 
 def output_root(text: str) -> Path:
-    """``--out``: a folder that exists or can be made, and that this user can write."""
-    out = Path(text).expanduser().resolve()
+    """``--out``: a folder that exists or can be made, and that this user can write, and that is
+    no link: runs written through one land where it leads, and the leaderboard, given the link's
+    target, reads them under paths the run folders do not name. A folder above it may be a link
+    (``/tmp`` is one on some systems), if it leads somewhere."""
+    given = Path(text).expanduser()
+    if given.is_symlink():
+        raise ValueError(f"--out {text} is a link; give the folder itself ({given.resolve()}) or another")
+    for parent in given.parents:
+        if parent.is_symlink() and not parent.exists():  # making it would create the link's target
+            raise ValueError(f"--out {text}: {parent} is a link to nothing; remove it or give another folder")
+    out = given.resolve()
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a folder")
     try:

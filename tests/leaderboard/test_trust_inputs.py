@@ -123,6 +123,25 @@ def test_out_that_is_a_file_is_a_one_line_error(tmp_path: Path) -> None:
         assert result.stderr.strip().splitlines() == [result.stderr.strip()]
 
 
+@pytest.mark.parametrize("case", ["dangling", "to a folder", "below a dangling link"])
+def test_out_that_is_a_link_is_refused_before_any_folder(tmp_path: Path, case: str) -> None:
+    """Sweep 9, finding 2: runs went through a --out link, a dangling one included, to where it led."""
+    target = tmp_path / "outside" / ("there" if case == "to a folder" else "nowhere")
+    if case == "to a folder":
+        target.mkdir(parents=True)
+    link = tmp_path / "link"
+    link.symlink_to(target)
+    out = link / "sub" if case == "below a dangling link" else link
+    args = cli.build_parser().parse_args([*SMALL, "--agent", "random", "--out", str(out)])
+    with pytest.raises(ValueError) as caught:
+        cli.make_specs(args)
+    message = str(caught.value)
+    needle = f"{link} is a link to nothing" if case == "below a dangling link" else f"--out {link} is a link"
+    assert needle in message and "\n" not in message, message
+    assert not (tmp_path / "outside" / "nowhere").exists()
+    assert case != "to a folder" or not any(target.iterdir())
+
+
 def test_every_cli_gives_one_line_errors_and_tracebacks_with_debug(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
