@@ -44,8 +44,9 @@ from leaderboard.harness.workers import RunResult, RunSpec, run_all
 from leaderboard.rundir import env_slug
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from disentanglement import COLUMNS, FAMILY_KWARGS, PROBES
+from disentanglement import FAMILY_KWARGS
 from set_runs import FinishedRun, read_finished
+from set_tables import COLUMNS, PROBES
 
 TIA = Link("tia", "TIA itself (its own agent)", {})
 RECONSTRUCTION = ("recon_mse_observation", "recon_mask_iou", "recon_mse_agent_from_state_image",

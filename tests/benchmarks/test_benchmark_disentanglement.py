@@ -179,7 +179,8 @@ def test_the_ratio_to_random_is_taken_on_the_seeds_both_finished_and_each_row_sa
 
 
 def test_a_ratio_or_probe_row_over_other_seeds_is_marked() -> None:
-    script = load_benchmark("disentanglement")
+    load_benchmark("disentanglement")  # puts benchmarks/ on the path
+    script = load_benchmark("set_tables")
     assert script.ratio_to_random({0: 4.0, 1: 6.0}, {0: 2.0, 1: 3.0}) == "2.00x"
     assert script.ratio_to_random({1: 6.0}, {0: 2.0}) == "– (no seed in common with random)"
     assert script.ratio_to_random({1: 6.0}, {}) == "–"
