@@ -39,7 +39,7 @@ from leaderboard.tables import (
     tex,
 )
 from noisy_control.clierrors import DEBUG_HELP, run_cli
-from noisy_control.fileio import atomic_write_text
+from noisy_control.fileio import NotReplaceableError, atomic_write_text
 
 SKIPPED_EXIT = 3  # the tables were written, but some run directory could not be read
 MAX_BOOTSTRAP_REPS = 100_000  # 10^5 resamplings of a few hundred runs take seconds; many more take memory
@@ -218,6 +218,8 @@ def _main(argv: list[str]) -> int:
             return 2
         outputs.check_results_folder(args.results, args.runs)
     if args.out:
+        # First: a link (to nothing too) would otherwise be judged by where it leads.
+        outputs.check_not_link(args.out, "--out", "folder" if args.format == "html" else "file")
         outputs.check_outside_runs(args.out, "--out")
         (outputs.check_page_folder if args.format == "html" else outputs.check_report_file)(args.out)
     if args.plots:
@@ -225,12 +227,13 @@ def _main(argv: list[str]) -> int:
             print("noisy-leaderboard: error: --plots is for markdown and latex; the html page draws its figures "
                   "into its --out folder (drop --plots)", file=sys.stderr)  # fmt: skip
             return 2
-        if Path(args.plots).is_symlink():  # as a page's --out: the figures would land where it leads
-            print(f"noisy-leaderboard: error: --plots {args.plots} is a link; give a folder of your own",
-                  file=sys.stderr)  # fmt: skip
-            return 2
+        # As a page's --out: the figures would land where the link leads.
+        outputs.check_not_link(args.plots, "--plots", "folder")
         outputs.check_outside_runs(args.plots, "--plots")
         check_output_folder(Path(args.plots), "--plots")
+        outputs.check_plot_names(args.plots)
+        if args.out:  # the figures are written before the report: a clash must be found now
+            outputs.check_apart(args.out, args.plots)
     if args.results:
         page, unreadable = web.write_results_page(Path(args.out), Path(args.results), args.bootstrap_reps)
         for problem in unreadable:
@@ -323,7 +326,10 @@ def _main(argv: list[str]) -> int:
         sections.append("\n".join(["Skipped run directories (unreadable):", *(f"- {md(p)}" for p in skipped)]))
     text = render_csv(tables) if args.format == "csv" else "\n\n".join(sections) + "\n"
     if args.out:
-        atomic_write_text(args.out, text)
+        try:
+            atomic_write_text(args.out, text)
+        except NotReplaceableError as error:  # made since the checks above (by another program)
+            raise ValueError(f"--out {error}") from None
     else:
         sys.stdout.write(text)
     return SKIPPED_EXIT if skipped else 0

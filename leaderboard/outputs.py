@@ -99,6 +99,56 @@ def check_results_folder(given: str, runs: list[str], flag: str = "--results") -
     return path
 
 
+def check_not_link(given: str, flag: str, kind: str) -> None:
+    """``given`` is no link, to something or to nothing: whatever is written lands where the link
+    leads, and a dangling one would otherwise be judged by its target's folder (a run folder, a
+    missing parent), which names the wrong problem. Checked before any other check of the path."""
+    path = Path(given)
+    if path.is_symlink():
+        dangling = "" if path.exists() else " (to nothing)"
+        raise ValueError(f"{flag} {given} is a link{dangling}; give a {kind} of your own")
+
+
+def check_apart(report: str, plots: str) -> None:
+    """The report file (``--out``) and the figures' folder (``--plots``) do not overlap: the
+    figures are written first, so a report at the plots folder, or above it, would find a folder
+    made where its file goes (and fail after the figures were written), and a report named as a
+    figure in that folder would replace it. Compared resolved, so a link above either is seen through."""
+    out, figures = Path(report).resolve(), Path(plots).resolve()
+    if out == figures or out in figures.parents:
+        where = "is also the --plots folder" if out == figures else f"holds the --plots folder {plots}"
+        raise ValueError(
+            f"--out {report}: {where} (the figures would make it a folder); give the report a file of its own, "
+            f"e.g. {Path(plots) / 'report.md'}"
+        )
+    if out.parent == figures and out.suffix == ".png" and out.name.startswith(("curves_", "reconstruction_")):
+        raise ValueError(
+            f"--out {report}: a name the --plots figures in {plots} take (curves_*.png, reconstruction_*.png); "
+            "give the report another name"
+        )
+
+
+PLOT_PATTERNS = ("curves_*.png", "reconstruction_*.png")
+"""The names ``noisy-leaderboard --plots`` writes (``leaderboard.cli``): which ones depends on the
+tables, known only after the runs are read, so every name of these forms is checked up front."""
+
+
+def check_plot_names(given: str, flag: str = "--plots") -> None:
+    """No figure name in the plots folder is a link or a node other than a regular file: the
+    figures are replaced one by one, so one such name met midway would stop the command after
+    the figures before it were written (the writer refuses it there too)."""
+    folder = Path(given)
+    if not folder.is_dir():
+        return  # made afresh: nothing in it yet
+    for pattern in PLOT_PATTERNS:
+        for path in sorted(folder.glob(pattern)):
+            if path.is_symlink() or not path.is_file():
+                raise ValueError(
+                    f"{flag} {given}: {path} is a link or not a regular file; not replaced: remove it or use "
+                    "another folder"
+                )
+
+
 def check_outside_runs(given: str, flag: str) -> None:
     """``given`` lies in no run folder (a folder whose ``config.json`` is a run's): a report named
     ``evals.jsonl`` there, or a page or plots folder inside one, would replace or add to the very
