@@ -131,7 +131,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="noisy-probe", description=__doc__.split("\n\n")[0])
-    parser.add_argument("path", help="a noisy-eval run directory, or a directory an agent's save() wrote")
+    parser.add_argument(
+        "path", metavar="PATH", help="a noisy-eval run directory, or a directory an agent's save() wrote"
+    )
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument(
         "--episodes",
@@ -148,6 +150,12 @@ def _main(argv: list[str]) -> int:
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     path = Path(args.path)
+    # Said first and plainly: both would otherwise read as a folder that "holds no agent_config.json".
+    way_out = "pass a noisy-eval run directory or a folder an agent's save() wrote"
+    if not path.exists():
+        raise ValueError(f"PATH {path} does not exist; {way_out}")
+    if not path.is_dir():
+        raise ValueError(f"PATH {path} is a file, not a run folder; {way_out}")
     run = RunDir(path)
     # What the probe writes is checked before minutes of probing: a link found only at the end
     # left a new grid beside the old probe.json.

@@ -35,6 +35,25 @@ def _video_size(text: str) -> int:
     return size
 
 
+def _procedural_videos(text: str) -> int:
+    """``--procedural-videos``: checked here so that the error names the flag; the pool's own check
+    names the env keyword procedural_videos, which this command's user never typed."""
+    from noisy_control.videos import MAX_PROCEDURAL_CLIPS, PROCEDURAL_POOL_MEMORY
+    from noisy_control.videos.pool import PROCEDURAL_POOL_SIZE
+
+    try:
+        count = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--procedural-videos takes a whole number of clips, got {text!r}") from None
+    if not 1 <= count <= MAX_PROCEDURAL_CLIPS:
+        raise argparse.ArgumentTypeError(
+            f"--procedural-videos takes 1 to {MAX_PROCEDURAL_CLIPS} clips per split, got {count}; "
+            f"leave it out for the default {PROCEDURAL_POOL_SIZE['train']} train / {PROCEDURAL_POOL_SIZE['test']} test "
+            f"({PROCEDURAL_POOL_MEMORY})"
+        )
+    return count
+
+
 def _prepare(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -81,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     prepare.add_argument("--size", type=_video_size, default=64, help="observation side in pixels (96 for RoboDesk)")
     prepare.add_argument("--color", action="store_true", help="RGB clips (RoboDesk's TV) instead of grey")
     prepare.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test"])
-    prepare.add_argument("--procedural-videos", type=int, help="procedural clips per split")
+    prepare.add_argument("--procedural-videos", type=_procedural_videos, help="procedural clips per split")
     prepare.set_defaults(run=_prepare)
     return parser
 

@@ -44,10 +44,13 @@ class VideoSourceError(ValueError):
     """A video folder that cannot give clips; the message says what to set or run."""
 
 
+FOLDER_LAYOUTS = (
+    "Kinetics-400 layout train/<class>/*.mp4 and val/<class>/*.mp4, DAVIS 2017's "
+    "JPEGImages/480p/<sequence>/*.jpg, or a flat folder"
+)
 HOW_TO_FIX = (
     "Pass video_dir=PATH to gymnasium.make (or set NOISY_CONTROL_VIDEO_DIR=PATH) to a folder of videos "
-    "(Kinetics-400 layout train/<class>/*.mp4 and val/<class>/*.mp4, DAVIS 2017's "
-    "JPEGImages/480p/<sequence>/*.jpg, or a flat folder), then run "
+    f"({FOLDER_LAYOUTS}), then run "
     "`noisy-control videos prepare --video-dir PATH` to decode them once; leave both unset to use the "
     "embedded procedural videos."
 )

@@ -152,6 +152,17 @@ def fixed_clip_for(variant: str, split: str, uniform_video: int) -> int | None:
     return uniform_video if (variant == "uniform" and split == "train") else None
 
 
+def env_var_problem(message: str, video_dir: str) -> str:
+    """``message`` (a VideoSourceError's, written for the ``video_dir`` keyword) restated for a
+    folder that came from ``$NOISY_CONTROL_VIDEO_DIR``: the user set no keyword, so the message leads
+    with the variable and its way out is to unset it or point it elsewhere, not to pass video_dir."""
+    problem = message.replace(files.HOW_TO_FIX, "").strip().rstrip(".")
+    return (
+        f"{VIDEO_DIR_ENV_VAR}={video_dir}: {problem}; unset {VIDEO_DIR_ENV_VAR} for the embedded procedural "
+        f"videos, or point it at a folder of videos ({files.FOLDER_LAYOUTS})"
+    )
+
+
 class VideoPool:
     """The clips one split may show, each (T, H, W) uint8 grey or (T, H, W, 3) uint8 RGB.
 
@@ -222,9 +233,7 @@ class VideoPool:
         except files.VideoSourceError as error:
             if source_from != VIDEO_DIR_ENV_VAR:
                 raise
-            raise files.VideoSourceError(
-                f"{error} (the folder came from ${VIDEO_DIR_ENV_VAR}={video_dir}; unset it for the embedded videos)"
-            ) from None
+            raise files.VideoSourceError(env_var_problem(str(error), str(video_dir))) from None
         return pool
 
     def _decode_all(self, progress: bool) -> None:

@@ -169,7 +169,8 @@ def test_every_cli_gives_one_line_errors_and_tracebacks_with_debug(
 
 def test_video_dir_from_the_env_var_is_named_in_its_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("NOISY_CONTROL_VIDEO_DIR", str(tmp_path / "nowhere"))
-    with pytest.raises(VideoSourceError, match=r"came from \$NOISY_CONTROL_VIDEO_DIR="):
+    # Led by the variable, with its way out (tests/noisy_control/test_sweep9_messages.py has the wording).
+    with pytest.raises(VideoSourceError, match=r"^NOISY_CONTROL_VIDEO_DIR=.*; unset NOISY_CONTROL_VIDEO_DIR"):
         VideoPool.create("train", (16, 16), color=False)
     root = kinetics_folder(tmp_path / "k400", per_split=1, frames=3)
     monkeypatch.setenv("NOISY_CONTROL_VIDEO_DIR", str(root))
