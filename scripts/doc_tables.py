@@ -44,7 +44,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 # number it gives, and the file checks of every writer.
 from urllib.parse import quote  # noqa: E402
 
-from result_numbers import NotANumberError, key_of, located, number, numbers  # noqa: E402
+from result_numbers import NotANumberError, count, flag, key_of, located, number, numbers, optional_count  # noqa: E402
 from table_format import code, text  # noqa: E402
 
 from leaderboard.cli_checks import DEBUG_HELP, ResultFileError, read_result_file, run_cli  # noqa: E402
@@ -242,15 +242,19 @@ def robodesk_speed_table() -> str:
 def eval_speed_table() -> str:
     """One evaluation point serial and in parallel (``benchmarks/eval_speed.py``)."""
     result = _read("eval_speed")
-    steps = text(result["episode_steps"] or "the env's")
-    agree = "yes" if result["returns_agree"] is True else "no"
+    # Checked, not shown as they are: NaN (read as null) showed as "None", a negative count as
+    # itself, and any returns_agree but true as "no".
+    episodes, workers = count(result, "episodes"), count(result, "eval_workers")
+    episode_steps = optional_count(result, "episode_steps")  # null: the env's own episode length
+    steps = "the env's" if episode_steps is None else str(episode_steps)
+    agree = "yes" if flag(result, "returns_agree") else "no"
     return "\n".join(
         [
             "| env | agent | episodes x env steps | workers | serial s | parallel s | speed-up | per worker "
             "| returns agree (largest relative difference) |",
             "|---|---|---|---|---|---|---|---|---|",
-            f"| {code(result['env'])} | {code(result['agent'])} | {text(result['episodes'])} x {steps} | "
-            f"{text(result['eval_workers'])} | "
+            f"| {code(result['env'])} | {code(result['agent'])} | {episodes} x {steps} | "
+            f"{workers} | "
             f"{number(result, 'serial_seconds'):.1f} | {number(result, 'parallel_seconds'):.1f} | "
             f"{number(result, 'speedup'):.2f}x | {number(result, 'speedup_per_worker'):.2f} | "
             f"{agree} ({number(result, 'largest_relative_difference'):.1e}) |",

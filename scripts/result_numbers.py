@@ -77,6 +77,29 @@ def number(container: Any, key: str | int) -> float:
     return container[key]
 
 
+def count(container: Any, key: str | int, least: int = 1) -> int:
+    """``container[key]`` where a table shows a count (episodes, workers): an int of at least
+    ``least``; NotANumberError naming the key for anything else (a bool, a float, a string, NaN or
+    null, a negative count), which a table would show as it is ("None x the env's", "-4")."""
+    value = container[key]
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise _refuse(container, key, f"not a whole number of at least {least}")
+    return value
+
+
+def optional_count(container: Any, key: str | int, least: int = 1) -> int | None:
+    """``container[key]`` as ``count``, or None where the file holds null (the default it stands for)."""
+    return None if container[key] is None else count(container, key, least)
+
+
+def flag(container: Any, key: str | int) -> bool:
+    """``container[key]`` where a table shows yes or no: true or false; NotANumberError naming the
+    key for anything else (a string "no", 1, null), which a test of ``is True`` reads as no."""
+    if not isinstance(container[key], bool):
+        raise _refuse(container, key, "not true or false")
+    return container[key]
+
+
 def optional_number(container: Any, key: str | int) -> float | None:
     """``container[key]`` where a table shows a number or – : None when absent, null or NaN (what
     a probe writes for an R2 it could not compute), else as ``number``."""
