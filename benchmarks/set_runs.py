@@ -154,16 +154,17 @@ def read_recorded(spec: RunSpec) -> tuple[Run | None, list[str]]:
     linked = _link_problem(run_dir)
     if linked:
         return None, [linked]
+    try:  # another run's config first: its rows may break this run's protocol only for being another's
+        config = run_dir.read_config()
+        difference = config_problem(config, spec) if isinstance(config, dict) else ""
+    except READ_ERRORS:
+        difference = ""  # read_run names what is wrong with it
+    if difference:
+        return None, [f"{run_dir.config_path} records another run than the flags ask ({difference}); left out"]
     try:
         run, problems = read_run(run_dir)
     except READ_ERRORS as error:
         return None, [f"{run_dir.root}: unreadable ({type(error).__name__}: {error}); run left out"]
-    if run is None:
-        return None, problems
-    difference = config_problem(run.config, spec)
-    if difference:
-        return None, [*problems, f"{run_dir.config_path} records another run than the flags ask ({difference}); "
-                                 "left out"]  # fmt: skip
     return run, problems
 
 

@@ -17,7 +17,9 @@ import numpy as np
 from leaderboard.harness.protocol import MAX_COUNT, PROTOCOLS, Protocol
 from leaderboard.run_setup import (
     ENV_ID_RE,
+    check_test_env,
     env_variant,
+    mistyped_keyword,
     recorded_action_repeat,
     recorded_episode_length,
     setup_label,
@@ -255,6 +257,19 @@ def _policy_source(value: Any) -> bool:
     )
 
 
+def _off_cadence(step: int, protocol: Protocol) -> str:
+    """Why a training run's row at ``step`` is none the harness writes ('' when it is): agents call
+    back when their env steps reach a multiple of ``eval_every`` (none at step 0), and the harness
+    adds one at the budget when it is no multiple (``harness.workers._train``). A row between would
+    be an evaluation of another protocol, or one the run's config does not record."""
+    if step == protocol.total_steps or (step > 0 and step % protocol.eval_every == 0):
+        return ""
+    return (
+        f"env_step {step} is off the protocol's evaluations (every {protocol.eval_every} env steps, "
+        f"and at {protocol.total_steps})"
+    )
+
+
 def _skip(where: object, why: str) -> tuple[None, list[str]]:
     """A run that cannot be tabled as it is: listed under the skipped run directories."""
     return None, [f"{where}: unreadable ({why}); run skipped"]
@@ -300,8 +315,11 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     try:  # the most an episode can pay, as the tables' scores divide by it; the env steps of a decision
         bound = max_episode_return(env_id, recorded_episode_length(config, protocol))
         repeat = recorded_action_repeat(config)
+        check_test_env(config, protocol)  # the env the label names is the one the rows were played on
     except ValueError as error:
         return _skip(run_dir.config_path, str(error))
+    if mistyped := mistyped_keyword(env_id, config.get("env_kwargs") or {}):  # gymnasium.make refuses it too
+        return _skip(run_dir.config_path, mistyped)
     by_step: dict[int, float] = {}
     line_of: dict[int, int] = {}
     for number, row in rows:
@@ -317,12 +335,19 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
             return _skip(where, f"env_step {step} is outside the run's budget (0 to {protocol.total_steps} env steps)")
         if step % repeat:  # no policy stops between the env steps of one decision
             return _skip(where, f"env_step {step} is no whole number of decisions (action repeat {repeat})")
+        if not eval_only and (off := _off_cadence(step, protocol)):
+            return _skip(where, off)
         if step in by_step:  # which of the two is the evaluation is not ours to guess
             return _skip(where, f"env_step {step} repeats line {line_of[step]}")
         if _beyond_any_return(mean):
             shown = f"{len(str(abs(mean)))} digits" if isinstance(mean, int) else f"{mean:.4g}"
             return _skip(where, f"mean {shown} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
         returns = _returns(row)
+        if returns is not None and len(returns) != protocol.eval_episodes:
+            # evaluate() plays the protocol's episodes, one return each: another count is another protocol's
+            return _skip(
+                where, f"{len(returns)} returns, where the protocol's eval_episodes is {protocol.eval_episodes}"
+            )
         if returns is not None and (disagreement := _returns_disagree(returns, mean)):
             return _skip(where, disagreement)
         if bound is not None and (beyond := _beyond_an_episode(returns or [mean], bound)):

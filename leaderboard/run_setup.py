@@ -66,7 +66,43 @@ def setup_label(env_id: str, env_kwargs: Any, protocol: Protocol) -> str:
         and (key not in registered or canonical(key, registered[key]) != canonical(key, value))
         and not (value is None and key in unresolved)  # None: the variant's setting, as the ID registers it
     ]
-    return ", ".join(f"{k}={v if isinstance(v, str) else json.dumps(v, default=str)}" for k, v in differ)
+    return ", ".join(f"{k}={_shown(v)}" for k, v in differ)
+
+
+def _shown(value: Any) -> str:
+    """A label's value: a string as it is, anything else as JSON; a string that reads as JSON of
+    something else (``"5"``, ``"true"``) quoted, so that it never shares the label of 5 or true."""
+    if not isinstance(value, str):
+        return json.dumps(value, default=str)
+    try:
+        json.loads(value)
+    except ValueError:
+        return value
+    return json.dumps(value)
+
+
+def mistyped_keyword(env_id: str, env_kwargs: Any) -> str:
+    """Why ``env_kwargs`` hold a string where ``env_id``'s setup has a number ('' when none do):
+    every number keyword of this package's envs refuses a string (``noisy_control.keywords``), so
+    ``gymnasium.make`` never ran such a run, and its label would read as the number's. A noise
+    axis takes its level's name (``easy``), and an ID from outside this package is left alone."""
+    if not isinstance(env_kwargs, dict):
+        return ""
+    try:
+        entry, variant = lookup(env_id)
+    except ValueError:
+        return ""
+    registered = entry.setup_kwargs(variant)
+    for key, value in sorted(env_kwargs.items()):
+        number = registered.get(key)
+        if (
+            isinstance(value, str)
+            and isinstance(number, int | float)
+            and not isinstance(number, bool)
+            and not key.endswith("_noise")
+        ):
+            return f"env_kwargs {key} {value[:40]!r} is a string, where {env_id} takes a number ({number!r})"
+    return ""
 
 
 def canonical(key: str, value: Any) -> Any:
@@ -141,3 +177,40 @@ def recorded_action_repeat(config: dict[str, Any]) -> int:
     env_id = config.get("env_id")
     registered = _registered(env_id, "action_repeat") if isinstance(env_id, str) else None
     return resolved or asked or _whole(registered, "action_repeat", "env steps") or 1
+
+
+def _id_part(env_id: str) -> str:
+    """``module:NS/Name-v0`` -> ``NS/Name-v0``: the ID ``gymnasium.make`` registers after
+    importing the module (``check_env_id`` lets the module form through)."""
+    return env_id.rsplit(":", 1)[-1]
+
+
+def check_test_env(config: dict[str, Any], protocol: Protocol) -> None:
+    """ValueError when the resolved test env (``test_env_spec``) is not the one the config names:
+    another ID than ``env_id`` (the module form's ID, or for an ID without a version the version
+    Gymnasium picked), or another split than the run's test split (its ``split`` env keyword,
+    else the protocol's ``test_split``, as ``harness.factory.make_env`` passes them). The label
+    would name one env and the rows would be the other's. Nothing is checked where the spec
+    records no ID or no split (older runs, hand-made ones)."""
+    spec = config.get("test_env_spec")
+    if not isinstance(spec, dict):
+        return
+    env_id = config.get("env_id")
+    if "id" in spec and isinstance(env_id, str):
+        named, resolved = _id_part(env_id), spec["id"]
+        versioned = re.search(r"-v\d+$", named) is not None
+        picked = isinstance(resolved, str) and not versioned and re.fullmatch(re.escape(named) + r"-v\d+", resolved)
+        if resolved != named and not picked:
+            raise ValueError(f"test_env_spec records id {str(resolved)[:80]!r}, but the config's env_id is {env_id!r}")
+    kwargs = spec.get("kwargs")
+    if isinstance(kwargs, dict) and "split" in kwargs:
+        asked = config.get("env_kwargs")
+        if isinstance(asked, dict) and "split" in asked:  # make_env passes the keyword over the protocol's
+            expected, source = asked["split"], "env_kwargs split"
+        else:
+            expected, source = protocol.test_split, "protocol test_split"
+        if kwargs["split"] != expected:
+            raise ValueError(
+                f"test_env_spec records split {str(kwargs['split'])[:40]!r}, but the run's {source} is "
+                f"{str(expected)[:40]!r}"
+            )

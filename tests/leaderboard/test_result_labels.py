@@ -526,11 +526,15 @@ def test_a_test_env_of_another_episode_length_than_the_label_skips_the_run(
 def test_a_row_between_the_env_steps_of_one_decision_skips_the_run(tmp_path: Path, eval_only: bool) -> None:
     """Sweep 8, finding 3: under action repeat 2 no policy stops at env step 1001 or 499."""
     run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0, protocol_name="smoke")
+    protocol = run.read_config()["protocol"] | {"eval_every": 499, "total_steps": 998}  # 499: on its cadence
+    episodes = protocol["eval_episodes"]
     if eval_only:
         _set_config(run, eval_only={"policy": "module:policy"})
-        rows = [{"env_step": 1001, "mean": 50.0, "returns": [50.0]}]
+        rows = [{"env_step": 1001, "mean": 50.0, "returns": [50.0] * episodes}]
     else:
-        rows = [{"env_step": 499, "mean": 5.0, "returns": [5.0]}, {"env_step": 1000, "mean": 50.0, "returns": [50.0]}]
+        _set_config(run, protocol=protocol)
+        rows = [{"env_step": 499, "mean": 5.0, "returns": [5.0] * episodes},
+                {"env_step": 998, "mean": 50.0, "returns": [50.0] * episodes}]  # fmt: skip
     run.evals_path.write_text("".join(json.dumps(row) + "\n" for row in rows))
     runs, problems = load_runs(tmp_path)
     step = rows[0]["env_step"]
@@ -569,7 +573,7 @@ def test_an_eval_only_folder_of_more_than_one_row_or_past_any_policy_is_skipped(
     runs, problems = load_runs(tmp_path / "two")
     assert not runs and any("holds one evaluation, not 2" in p for p in problems)
     far = make_run(tmp_path / "far", CHEETAH, "ours-eval-only", 0, 80.0)
-    far.evals_path.write_text(json.dumps({"env_step": 10**13, "mean": 80.0, "returns": [80.0]}) + "\n")
+    far.evals_path.write_text(json.dumps({"env_step": 10**13, "mean": 80.0, "returns": [80.0] * 10}) + "\n")
     _set_config(far, eval_only={"checkpoint": "/elsewhere/step_huge"})
     runs, problems = load_runs(tmp_path / "far")
     assert not runs and any("beyond any policy's" in p for p in problems)

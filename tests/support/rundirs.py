@@ -32,5 +32,5 @@ def make_run(
     )
     last = last_step or protocol.total_steps
     for step, mean in ((last // 2, final / 2), (last, final)):
-        append_jsonl(run.evals_path, {"env_step": step, "mean": mean, "returns": [mean] * 10})
+        append_jsonl(run.evals_path, {"env_step": step, "mean": mean, "returns": [mean] * protocol.eval_episodes})
     return run

@@ -30,8 +30,9 @@ def write_set_run(
     config: dict[str, Any] | None = None,
 ) -> RunDir:
     """``spec``'s run folder: ``config`` (default ``set_run_config(spec)``), ``evals`` rows (a
-    string: the file's raw text; a list: rows numbered as the harness numbers them, with their
-    metrics.jsonl; default two good rows ending at the budget), ``status`` (default
+    string: the file's raw text; a list: rows numbered as the harness numbers them, a row's one
+    return given for each of the protocol's episodes, with their metrics.jsonl; default two good
+    rows ending at the budget), ``status`` (default
     done at the budget) and ``probe`` (a string: raw text; None: no probe.json)."""
     run = RunDir(spec.run_dir)
     run.root.mkdir(parents=True, exist_ok=True)
@@ -41,7 +42,8 @@ def write_set_run(
         evals = [{"env_step": step, "mean": mean, "returns": [mean], "elapsed_seconds": 1.0}
                  for step, mean in ((total // 2, 5.0), (total, 10.0))]  # fmt: skip
     if not isinstance(evals, str):  # as the harness writes rows: numbered, a metrics row at each evaluation
-        evals = [{"eval_index": index, **row} for index, row in enumerate(evals)]
+        episodes = spec.protocol.eval_episodes
+        evals = [{"eval_index": index, **row, **_per_episode(row, episodes)} for index, row in enumerate(evals)]
         steps = [row["env_step"] for row in evals if isinstance(row.get("env_step"), int)]
         run.metrics_path.write_text("".join(json.dumps({"env_step": step}) + "\n" for step in steps))
     text = evals if isinstance(evals, str) else "".join(json.dumps(row) + "\n" for row in evals)
@@ -51,3 +53,10 @@ def write_set_run(
     if probe is not None:
         run.probe_path.write_text(probe if isinstance(probe, str) else json.dumps(probe))
     return run
+
+
+def _per_episode(row: dict[str, Any], episodes: int) -> dict[str, Any]:
+    """A row's one return as the return of each of ``episodes`` episodes (the harness writes one
+    per episode and the reader holds the count to the protocol's); other rows as they are."""
+    returns = row.get("returns")
+    return {"returns": returns * episodes} if isinstance(returns, list) and len(returns) == 1 else {}
