@@ -61,13 +61,22 @@ def curve_table(env_id: str, env: dict[str, Any]) -> str:
     return text_table(headers, rows, {"class": "curve", "data-env": env_id})
 
 
-def curves_figure(envs: dict[str, Any], out: Path) -> Path:
-    """One panel per task: each agent's mean (band: the seeds' range) over DreamerV3's published curve."""
+def _measured(env: dict[str, Any]) -> bool:
+    """Whether some agent of ``env`` has a curve (a task of the set may have no run yet)."""
+    return any(data["curve"]["env_steps"] for data in env["agents"].values())
+
+
+def curves_figure(envs: dict[str, Any], out: Path) -> Path | None:
+    """One panel per task with a measured curve: each agent's mean (band: the seeds' range) over
+    DreamerV3's published curve. None when no task has one (nothing measured to show)."""
     import matplotlib
 
     matplotlib.use("Agg")  # headless; must precede pyplot
     import matplotlib.pyplot as plt
 
+    envs = {env_id: env for env_id, env in envs.items() if _measured(env)}
+    if not envs:
+        return None
     fig, axes = plt.subplots(1, len(envs), figsize=(4.6 * len(envs), 3.4), squeeze=False)
     for ax, (env_id, env) in zip(axes.flat, envs.items(), strict=True):
         top = 0.0
@@ -112,9 +121,14 @@ def learning_section(result: dict[str, Any], index: int, assets: Path, reps: int
     envs = result["envs"]
     parts = [compact_table(result, LEARNING_SETTINGS)] if isinstance(result.get("settings"), dict) else []
     figure = curves_figure(envs, assets / f"r{index}_curves.png")
-    parts.append(f'<figure><img src="assets/{figure.name}" alt="learning curves"></figure>')
+    if figure is not None:
+        parts.append(f'<figure><img src="assets/{figure.name}" alt="learning curves"></figure>')
     for env_id, env in envs.items():
-        parts += [f"<h3>{escape(env_id)}</h3>", curve_table(env_id, env)]
+        parts.append(f"<h3>{escape(env_id)}</h3>")
+        if _measured(env):
+            parts.append(curve_table(env_id, env))
+        else:
+            parts.append('<p class="note">No run of this task has an evaluation yet.</p>')
     scores, tops = final_scores(envs)
     kept = {key: values for key, values in scores.items() if len(values) >= MIN_SEEDS}
     unit = "return / 1000" if tops == {1000.0} else "return / maximum return"

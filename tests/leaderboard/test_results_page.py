@@ -181,6 +181,29 @@ def test_a_learning_file_gets_its_curves_beside_the_published_ones(tmp_path: Pat
     assert reader.keyed_mismatches(section, result)[1] == []
 
 
+def test_a_task_without_runs_gets_a_note_and_no_empty_panel(tmp_path: Path) -> None:
+    """A set's second task not run yet drew an empty panel with a legend of nothing (matplotlib's
+    "No artists with labels" warning) and an empty table."""
+    import warnings
+
+    from PIL import Image
+
+    folder = tmp_path / "results"
+    folder.mkdir()
+    result = _learning_fixture()
+    result["envs"]["NoisyDMC/CartpoleSwingup-noiseless-v0"] = {"task": "CartpoleSwingup", "agents": {}}
+    (folder / "dmc_learning_fixture.json").write_text(json.dumps(result))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the legend warning included
+        page = _build(folder, tmp_path / "site")
+    section = page["dmc_learning_fixture"]
+    assert "No run of this task has an evaluation yet." in (tmp_path / "site" / "index.html").read_text()
+    assert len(reader.tables(section, "curve")) == 1
+    (curves,) = (tmp_path / "site" / "assets").glob("*_curves.png")
+    with Image.open(curves) as image:  # one panel of 4.6 x 3.4 inches at 100 dpi, not two
+        assert image.size == (460, 340)
+
+
 def test_a_file_of_a_known_kind_but_another_shape_gets_a_note(tmp_path: Path) -> None:
     folder = tmp_path / "results"
     folder.mkdir()
