@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -135,3 +135,37 @@ def interval_plot(result: Aggregates, out_path: str | Path) -> Path:
     atomic_save_figure(fig, out_path)
     plt.close(fig)
     return out_path
+
+
+def seed_curves(panels: dict[str, dict[str, dict[str, Any]]], out: Path) -> Path | None:
+    """One panel per env ID with a measured curve, saved to ``out``: each agent's mean return
+    (band: its seeds' min to max) over DreamerV3's published curve where there is one.
+    ``panels``: env ID -> agent -> {"env_steps", "mean", "min", "max", "seeds"}. None when no
+    panel has a curve (nothing measured to draw)."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # headless; must precede pyplot
+    import matplotlib.pyplot as plt
+
+    drawn = {env_id: curves for env_id, curves in panels.items() if any(c["env_steps"] for c in curves.values())}
+    if not drawn:
+        return None
+    fig, axes = plt.subplots(1, len(drawn), figsize=(4.6 * len(drawn), 3.4), squeeze=False)
+    for ax, (env_id, curves) in zip(axes.flat, drawn.items(), strict=True):
+        top = 0.0
+        for agent, curve in curves.items():
+            if not curve["env_steps"]:
+                continue
+            (line,) = ax.plot(curve["env_steps"], curve["mean"], marker="o", label=f"{agent} (n={len(curve['seeds'])})")
+            ax.fill_between(curve["env_steps"], curve["min"], curve["max"], color=line.get_color(), alpha=0.2)
+            top = max(top, float(max(curve["env_steps"])))
+        draw_published(ax, env_id, 0.0, top)
+        ax.set_title(env_id, fontsize=9)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("test return")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    atomic_save_figure(fig, out, dpi=100)
+    plt.close(fig)
+    return out

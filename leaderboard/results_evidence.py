@@ -81,6 +81,21 @@ def _done(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [r for r in runs if r["state"] == "done" and isinstance(r.get("final_return"), int | float)]
 
 
+def seed_curve(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Mean, min and max over the finished runs' curves at each env step every one of them has."""
+    curves = [dict(map(tuple, run["curve"])) for run in _done(runs) if isinstance(run.get("curve"), list)]
+    steps = sorted(set.intersection(*(set(curve) for curve in curves))) if curves else []
+    table = np.array([[curve[step] for step in steps] for curve in curves], dtype=float)
+    seeds = [run["seed"] for run in _done(runs) if isinstance(run.get("curve"), list)]
+    return {
+        "env_steps": steps,
+        "mean": table.mean(0).tolist() if steps else [],
+        "min": table.min(0).tolist() if steps else [],
+        "max": table.max(0).tolist() if steps else [],
+        "seeds": seeds,
+    }
+
+
 def returns_table(env_id: str, env: dict[str, Any]) -> str:
     """A row per agent: seeds done, final return, the random policy's on the same seeds, minutes."""
     agents = by_agent(env)
@@ -177,6 +192,12 @@ def evidence_section(result: dict[str, Any], index: int, assets: Path, reps: int
     name of the file whose claims its runs join)."""
     envs = result["envs"]
     parts = [compact_table(result, EVIDENCE_SETTINGS)] if isinstance(result.get("settings"), dict) else []
+    panels = {
+        env_id: {agent: seed_curve(runs) for agent, runs in by_agent(env).items()} for env_id, env in envs.items()
+    }
+    figure = plots.seed_curves(panels, assets / f"r{index}_curves.png")
+    if figure is not None:
+        parts.append(f'<figure><img src="assets/{figure.name}" alt="learning curves of the finished runs"></figure>')
     for env_id, env in envs.items():
         parts += [f"<h3>{escape(env_id)}</h3>", returns_table(env_id, env), probe_table(env_id, env)]
     parts += ["<h3>Aggregates over the tasks</h3>", aggregates_block(envs, assets / f"r{index}_aggregates.png", reps)]

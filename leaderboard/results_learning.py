@@ -18,7 +18,6 @@ from leaderboard import aggregates, metrics, plots
 from leaderboard.results_compact import column, compact_table, settings
 from leaderboard.results_evidence import MIN_SEEDS
 from leaderboard.web import aggregates_html, escape, text_table
-from noisy_control.fileio import atomic_save_figure
 
 LEARNING_SETTINGS = settings(
     column("preset", "settings", "preset"), column("env steps", "settings", "steps"),
@@ -68,35 +67,9 @@ def _measured(env: dict[str, Any]) -> bool:
 
 def curves_figure(envs: dict[str, Any], out: Path) -> Path | None:
     """One panel per task with a measured curve: each agent's mean (band: the seeds' range) over
-    DreamerV3's published curve. None when no task has one (nothing measured to show)."""
-    import matplotlib
-
-    matplotlib.use("Agg")  # headless; must precede pyplot
-    import matplotlib.pyplot as plt
-
-    envs = {env_id: env for env_id, env in envs.items() if _measured(env)}
-    if not envs:
-        return None
-    fig, axes = plt.subplots(1, len(envs), figsize=(4.6 * len(envs), 3.4), squeeze=False)
-    for ax, (env_id, env) in zip(axes.flat, envs.items(), strict=True):
-        top = 0.0
-        for agent, data in env["agents"].items():
-            curve = data["curve"]
-            if not curve["env_steps"]:
-                continue
-            (line,) = ax.plot(curve["env_steps"], curve["mean"], marker="o", label=f"{agent} (n={len(curve['seeds'])})")
-            ax.fill_between(curve["env_steps"], curve["min"], curve["max"], color=line.get_color(), alpha=0.2)
-            top = max(top, float(max(curve["env_steps"])))
-        plots.draw_published(ax, env_id, 0.0, top)
-        ax.set_title(env_id, fontsize=9)
-        ax.set_xlabel("env steps")
-        ax.set_ylabel("test return")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    atomic_save_figure(fig, out, dpi=100)
-    plt.close(fig)
-    return out
+    DreamerV3's published curve (``plots.seed_curves``). None when no task has one."""
+    panels = {env_id: {agent: data["curve"] for agent, data in env["agents"].items()} for env_id, env in envs.items()}
+    return plots.seed_curves(panels, out)
 
 
 def final_scores(envs: dict[str, Any]) -> tuple[dict[tuple[str, str], list[float]], set[float | None]]:

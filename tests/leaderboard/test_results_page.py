@@ -214,3 +214,21 @@ def test_a_file_of_a_known_kind_but_another_shape_gets_a_note(tmp_path: Path) ->
     text = html.unescape((tmp_path / "site" / "index.html").read_text(encoding="utf-8"))
     assert "not of the shape of its kind (KeyError: 'targets_met')" in text
     assert reader.keyed_mismatches(page["odd"], broken) == (1, [])  # its one top-level number, as the file has it
+
+
+def test_an_evidence_sets_curve_is_over_the_steps_every_finished_seed_reached() -> None:
+    from leaderboard.results_evidence import seed_curve
+
+    runs = [
+        {"seed": 0, "state": "done", "final_return": 4.0, "curve": [[5, 1.0], [10, 4.0]]},
+        {"seed": 1, "state": "done", "final_return": 8.0, "curve": [[5, 3.0], [10, 8.0], [15, 9.0]]},
+        {"seed": 2, "state": "running", "final_return": None, "curve": [[5, 100.0]]},  # unfinished: left out
+    ]
+    assert seed_curve(runs) == {"env_steps": [5, 10], "mean": [2.0, 6.0], "min": [1.0, 4.0], "max": [3.0, 8.0],
+                                "seeds": [0, 1]}  # fmt: skip
+    assert seed_curve(runs[2:])["env_steps"] == []
+
+
+def test_the_evidence_section_shows_its_runs_curves(site: tuple[Path, reader.Page]) -> None:
+    images = site[1]["dmc_evidence_50k"]["images"]
+    assert any(src.endswith("_curves.png") for src in images), images
