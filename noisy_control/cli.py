@@ -18,21 +18,25 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bounded(text: str, flag: str, unit: str, high: int, why: str) -> int:
+    """``text`` as a whole number of ``unit`` in [1, ``high``]; else an ArgumentTypeError naming
+    ``flag``, the bounds and ``why`` (what the bounds are and what a larger value would cost)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{flag} takes a whole number of {unit}, got {text!r}") from None
+    if not 1 <= value <= high:
+        raise argparse.ArgumentTypeError(f"{flag} takes 1 to {high} {unit}, {why.format(value=value)}")
+    return value
+
+
 def _video_size(text: str) -> int:
     """``--size``: an observation side an env with videos renders (a clip of another size is one
     no env reads, and its cost grows with the square of the side)."""
     from noisy_control.videos import MAX_VIDEO_SIZE, VIDEO_SIZE_COST
 
-    try:
-        size = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--size takes a whole number of pixels, got {text!r}") from None
-    if not 1 <= size <= MAX_VIDEO_SIZE:
-        raise argparse.ArgumentTypeError(
-            f"--size takes 1 to {MAX_VIDEO_SIZE} pixels, the sides an env with videos renders (64 for NoisyDMC, "
-            f"96 for NoisyRoboDesk), got {size}; {VIDEO_SIZE_COST}"
-        )
-    return size
+    why = "the sides an env with videos renders (64 for NoisyDMC, 96 for NoisyRoboDesk), got {value}; "
+    return _bounded(text, "--size", "pixels", MAX_VIDEO_SIZE, why + VIDEO_SIZE_COST)
 
 
 def _procedural_videos(text: str) -> int:
@@ -41,17 +45,9 @@ def _procedural_videos(text: str) -> int:
     from noisy_control.videos import MAX_PROCEDURAL_CLIPS, PROCEDURAL_POOL_MEMORY
     from noisy_control.videos.pool import PROCEDURAL_POOL_SIZE
 
-    try:
-        count = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--procedural-videos takes a whole number of clips, got {text!r}") from None
-    if not 1 <= count <= MAX_PROCEDURAL_CLIPS:
-        raise argparse.ArgumentTypeError(
-            f"--procedural-videos takes 1 to {MAX_PROCEDURAL_CLIPS} clips per split, got {count}; "
-            f"leave it out for the default {PROCEDURAL_POOL_SIZE['train']} train / {PROCEDURAL_POOL_SIZE['test']} test "
-            f"({PROCEDURAL_POOL_MEMORY})"
-        )
-    return count
+    default = f"{PROCEDURAL_POOL_SIZE['train']} train / {PROCEDURAL_POOL_SIZE['test']} test"
+    why = f"got {{value}} per split; leave it out for the default {default} ({PROCEDURAL_POOL_MEMORY})"
+    return _bounded(text, "--procedural-videos", "clips", MAX_PROCEDURAL_CLIPS, why)
 
 
 def _prepare(args: argparse.Namespace) -> int:
