@@ -6,8 +6,9 @@
 Each table sits between ``<!-- generated: NAME ... -->`` and ``<!-- end: NAME -->`` in its file:
 the README's task table from the registry (``noisy_control.registry.TABLE``), the harness's
 protocol presets, and each benchmark's table from its file in ``benchmarks/results/`` (behaviour
-checks, env, RoboDesk, evaluation and agent speed, cold starts, parameter counts, and the DMC
-evidence and tuning tables of ``scripts/evidence_tables.py``), each with the commit, date and
+checks; env, RoboDesk, evaluation and agent speed, cold starts and parameter counts of
+``scripts/speed_tables.py``; the DMC evidence and tuning tables of ``scripts/evidence_tables.py``;
+the learning and profile tables of ``scripts/learning_tables.py``), each with the commit, date and
 machine it was measured on.
 ``tests/test_doc_tables.py`` fails when a table differs from what this script writes.
 
@@ -32,8 +33,7 @@ from noisy_control import registry
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import evidence_tables
 import learning_tables
-from table_format import measured as _measured
-from table_format import rows as _rows
+import speed_tables
 from table_format import seeds_label as _seeds_label  # noqa: F401  (tests/test_doc_tables.py reads it here)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,8 +44,8 @@ RESULTS = ROOT / "benchmarks" / "results"
 # number it gives, and the file checks of every writer.
 from urllib.parse import quote  # noqa: E402
 
-from result_numbers import NotANumberError, count, flag, key_of, located, number, numbers, optional_count  # noqa: E402
-from table_format import code, text  # noqa: E402
+from result_numbers import NotANumberError, key_of, located, number  # noqa: E402
+from table_format import text  # noqa: E402
 
 from leaderboard.cli_checks import DEBUG_HELP, ResultFileError, read_result_file, run_cli  # noqa: E402
 from noisy_control.fileio import atomic_write_text, check_regular_file  # noqa: E402
@@ -173,124 +173,27 @@ def _read(name: str) -> dict:
 
 
 def env_speed_table() -> str:
-    """Decisions per second of each loop of ``benchmarks/env_speed.py`` and its ratio to the naive loop."""
-    result = _read("env_speed")
-    lines = [
-        f"{code(result['task'], in_table=False)}, 64x64, {text(result['decisions'])} decisions per measurement, "
-        f"median of {text(result['repeats'])} interleaved repeats.",
-        "",
-        "| loop | decisions/s | vs the naive loop |",
-        "|---|---|---|",
-    ]
-    speeds, ratios = result["median_decisions_per_second"], result["ratio_to_baseline"]
-    for label in speeds:
-        lines.append(f"| {text(label)} | {number(speeds, label):.1f} | {number(ratios, label):.2f}x |")
-    reset, costs = result["reset_ms"], result.get("axes_cost", {})
-    lines += ["", "| every noise axis at hard (dynamic) / diverse alone | time per decision |", "|---|---|"]
-    lines += [f"| {text(quality)} | {number(costs, quality):.3f}x |" for quality in costs]
-    lines += [
-        "",
-        f"A reset takes {number(reset, 'noiseless'):.2f} ms noiseless and {number(reset, 'diverse'):.2f} ms diverse "
-        f"(which switches video). {_measured('env_speed', result)}",
-    ]
-    return "\n".join(lines)
+    return speed_tables.env_speed_table(_read("env_speed"))
 
 
 def cold_start_table() -> str:
-    """Mean and largest reset times of ``benchmarks/cold_start.py``."""
-    result = _read("cold_start")
-    labels = {
-        "cold_drawn_as_shown": "cold, frames drawn as shown (`LazyClip`)",
-        "cold_whole_clip": "cold, whole clip generated first",
-        "warm": "warm, clip cached",
-    }
-    means, times = result["mean_reset_ms"], result["reset_ms"]
-    rows = [
-        [labels.get(name) or text(name), f"{number(means, name):.1f}", f"{max(numbers(times, name)):.1f}"]
-        for name in times
-    ]
-    lines = [
-        f"{code(result['env'], in_table=False)}, {text(result['resets'])} resets each, on an empty clip cache.",
-        "",
-    ]
-    lines += [*_rows(["reset", "mean ms", "largest ms"], rows), "", _measured("cold_start", result)]
-    return "\n".join(lines)
+    return speed_tables.cold_start_table(_read("cold_start"))
 
 
 def robodesk_speed_table() -> str:
-    """Steps per second of our RoboDesk tasks and robosuite's Lift, and their ratios."""
-    result = _read("robodesk_speed")
-    lines = [
-        f"Medians of {text(result['rounds'])} interleaved blocks of {text(result['steps'])} steps.",
-        "",
-        "| render quality | env | steps/s | steps per CPU-second |",
-        "|---|---|---|---|",
-    ]
-    for row in result["medians"]:
-        lines.append(
-            f"| {text(row['quality'])} | {text(row['env'])} | {number(row, 'steps_per_second'):.1f} | "
-            f"{number(row, 'steps_per_cpu_second'):.1f} |"
-        )
-    lines += ["", "| render quality | ratio | wall | CPU |", "|---|---|---|---|"]
-    for row in result["ratios"]:
-        ratio = f"{text(row['env'])} / {text(row['baseline'])}"
-        lines.append(f"| {text(row['quality'])} | {ratio} | {number(row, 'wall'):.2f}x | {number(row, 'cpu'):.2f}x |")
-    lines += ["", _measured("robodesk_speed", result)]
-    return "\n".join(lines)
+    return speed_tables.robodesk_speed_table(_read("robodesk_speed"))
 
 
 def eval_speed_table() -> str:
-    """One evaluation point serial and in parallel (``benchmarks/eval_speed.py``)."""
-    result = _read("eval_speed")
-    # Checked, not shown as they are: NaN (read as null) showed as "None", a negative count as
-    # itself, and any returns_agree but true as "no".
-    episodes, workers = count(result, "episodes"), count(result, "eval_workers")
-    episode_steps = optional_count(result, "episode_steps")  # null: the env's own episode length
-    steps = "the env's" if episode_steps is None else str(episode_steps)
-    agree = "yes" if flag(result, "returns_agree") else "no"
-    return "\n".join(
-        [
-            "| env | agent | episodes x env steps | workers | serial s | parallel s | speed-up | per worker "
-            "| returns agree (largest relative difference) |",
-            "|---|---|---|---|---|---|---|---|---|",
-            f"| {code(result['env'])} | {code(result['agent'])} | {episodes} x {steps} | "
-            f"{workers} | "
-            f"{number(result, 'serial_seconds'):.1f} | {number(result, 'parallel_seconds'):.1f} | "
-            f"{number(result, 'speedup'):.2f}x | {number(result, 'speedup_per_worker'):.2f} | "
-            f"{agree} ({number(result, 'largest_relative_difference'):.1e}) |",
-            "",
-            _measured("eval_speed", result),
-        ]
-    )
+    return speed_tables.eval_speed_table(_read("eval_speed"))
 
 
 def agent_speed_table() -> str:
-    """Time per update of every agent and its ratio to Dreamer's (``benchmarks/agent_speed.py``)."""
-    result = _read("agent_speed")
-    lines = [
-        f"Paper presets, batch {text(result['batch_size'])} x length {text(result['sequence_length'])}, "
-        f"{text(result['image_size'])}x{text(result['image_size'])}x3, {text(result['action_dims'])} action dims, "
-        f"{text(result['device'])} ({text(result['precision'])}, {text(result['threads'])} torch threads); median of "
-        f"{len(next(iter(result['agents'].values()))['times'])} interleaved updates.",
-        "",
-    ]
-    rows = [
-        [code(name), f"{number(values, 'seconds'):.3f}", f"{number(result['ratio_to_baseline'], name):.2f}x"]
-        for name, values in result["agents"].items()
-    ]
-    lines += [*_rows(["agent", "s per update", "vs `dreamer`"], rows), "", _measured("agent_speed", result)]
-    return "\n".join(lines)
+    return speed_tables.agent_speed_table(_read("agent_speed"))
 
 
 def parameter_table() -> str:
-    """Parameter counts of every agent at its paper preset, from ``benchmarks/agent_speed.py``'s file."""
-    result = _read("agent_speed")
-    lines = ["| agent | world model | actor + value |", "|---|---|---|"]
-    for name, values in result["agents"].items():
-        world, policy = number(values, "params") / 1e6, number(values, "policy_params") / 1e6
-        lines.append(f"| {code(name)} | {world:.2f}M | {policy:.2f}M |")
-    lines += ["", _measured("agent_speed", result)]
-    return "\n".join(lines)
+    return speed_tables.parameter_table(_read("agent_speed"))
 
 
 # The DMC evidence and tuning tables (``evidence_tables``), from the files they are measured in.
