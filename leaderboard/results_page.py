@@ -73,12 +73,16 @@ def body(stem: str, result: dict[str, Any], index: int, assets: Path, reps: int,
         return f'<p class="note">{escape(note)}</p>' + results_compact.fallback_section(result)
 
 
-def _rank(result: dict[str, Any] | None) -> int:
-    """Leaderboards first (the learning curves, the evidence), then the trials, then the rest."""
+def _rank(result: dict[str, Any] | None) -> tuple[int, float]:
+    """Leaderboards first (the learning curves, the evidence), then the trials, then the rest;
+    within a kind, the set of the most env steps first (the longest runs say the most)."""
     if result is None:
-        return 3
+        return 3, 0.0
     kinds = (results_learning.is_learning, results_evidence.is_evidence, results_evidence.is_tuning)
-    return next((rank for rank, kind in enumerate(kinds) if kind(result)), len(kinds))
+    kind = next((rank for rank, kind in enumerate(kinds) if kind(result)), len(kinds))
+    found = result.get("settings", {}).get("steps") if isinstance(result.get("settings"), dict) else None
+    steps = float(found) if isinstance(found, int | float) and not isinstance(found, bool) else 0.0
+    return kind, -steps if steps == steps else 0.0  # NaN sorts nowhere: as no steps
 
 
 def write(out: Path, folder: Path, reps: int = 2000) -> tuple[Path, list[str]]:
@@ -95,7 +99,7 @@ def write(out: Path, folder: Path, reps: int = 2000) -> tuple[Path, list[str]]:
             unreadable[path.stem] = str(error)
     meets = joins(results)
     sections = []
-    for index, stem in enumerate(sorted({*results, *unreadable}, key=lambda stem: (_rank(results.get(stem)), stem))):
+    for index, stem in enumerate(sorted({*results, *unreadable}, key=lambda stem: (*_rank(results.get(stem)), stem))):
         if stem in unreadable:
             sections.append((f"r{index}", stem, f'<p class="note">unreadable: {escape(unreadable[stem])}</p>'))
             continue

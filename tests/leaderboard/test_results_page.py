@@ -232,3 +232,14 @@ def test_an_evidence_sets_curve_is_over_the_steps_every_finished_seed_reached() 
 def test_the_evidence_section_shows_its_runs_curves(site: tuple[Path, reader.Page]) -> None:
     images = site[1]["dmc_evidence_50k"]["images"]
     assert any(src.endswith("_curves.png") for src in images), images
+
+
+def test_the_longest_set_of_a_kind_comes_first(tmp_path: Path) -> None:
+    """The README's picture is the page's top: the validation at 100k, not a trial of 20k before it."""
+    folder = tmp_path / "results"
+    folder.mkdir()
+    for name, steps in (("a_short", 20_000), ("b_long", 100_000)):
+        result = _learning_fixture()
+        result["settings"]["steps"] = steps
+        (folder / f"{name}.json").write_text(json.dumps(result))
+    assert list(_build(folder, tmp_path / "site")) == ["b_long", "a_short"]
