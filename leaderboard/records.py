@@ -19,6 +19,7 @@ from leaderboard.run_setup import (
     ENV_ID_RE,
     check_test_env,
     env_variant,
+    id_part,
     mistyped_keyword,
     recorded_action_repeat,
     recorded_episode_length,
@@ -295,6 +296,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     env_id, agent, seed = config["env_id"], config["agent"], config["seed"]
     if not isinstance(env_id, str) or not ENV_ID_RE.fullmatch(env_id):  # no space, newline or markup
         return _skip(run_dir.config_path, f"env_id {str(env_id)[:60]!r} is not a Gymnasium env ID")
+    env_id = id_part(env_id)  # "module:NS/Name-v0" ran NS/Name-v0: one env, one row, one seed
     try:
         check_agent_name(agent, "agent")
         setup = setup_label(env_id, config.get("env_kwargs") or {}, protocol)

@@ -141,7 +141,7 @@ def _registered(env_id: str, key: str) -> Any:
     """``key`` as ``env_id`` registers it (its keywords, then its constructor's defaults); None
     for an ID outside this package's registry or one that registers none."""
     try:
-        entry, variant = lookup(env_id)
+        entry, variant = lookup(id_part(env_id))
     except ValueError:
         return None
     return entry.setup_kwargs(variant).get(key)
@@ -179,38 +179,81 @@ def recorded_action_repeat(config: dict[str, Any]) -> int:
     return resolved or asked or _whole(registered, "action_repeat", "env steps") or 1
 
 
-def _id_part(env_id: str) -> str:
+def id_part(env_id: str) -> str:
     """``module:NS/Name-v0`` -> ``NS/Name-v0``: the ID ``gymnasium.make`` registers after
     importing the module (``check_env_id`` lets the module form through)."""
     return env_id.rsplit(":", 1)[-1]
 
 
+ENV_RECORDS = (
+    ("test", "test_env_spec", "test_noise_setup"),
+    ("train", "train_env_spec", "train_noise_setup"),
+)
+"""Each env a run makes, the key of its resolved spec in ``config.json`` and of its noise setup."""
+CHECKED_APART = frozenset({"split", "episode_length", "action_repeat"})
+"""Keywords checked by their own rules (the split's protocol field, the length and repeat readers)."""
+
+
 def check_test_env(config: dict[str, Any], protocol: Protocol) -> None:
-    """ValueError when the resolved test env (``test_env_spec``) is not the one the config names:
-    another ID than ``env_id`` (the module form's ID, or for an ID without a version the version
-    Gymnasium picked), or another split than the run's test split (its ``split`` env keyword,
-    else the protocol's ``test_split``, as ``harness.factory.make_env`` passes them). The label
-    would name one env and the rows would be the other's. Nothing is checked where the spec
-    records no ID or no split (older runs, hand-made ones)."""
-    spec = config.get("test_env_spec")
-    if not isinstance(spec, dict):
-        return
+    """ValueError when a resolved env the run recorded (``test_env_spec``, ``train_env_spec``, and
+    their noise setups) is not the one the config names: another ID than ``env_id`` (the module
+    form's ID, or for an ID without a version the version Gymnasium picked), another split than
+    the run's (its ``split`` env keyword, else the protocol's ``test_split`` or ``train_split``, as
+    ``harness.factory.make_env`` passes them), or another value of a keyword than its label's
+    (the ID's setup, ``TaskEntry.setup_kwargs``, with the run's ``env_kwargs`` over it). The label
+    would name one env and the rows would be another's. Nothing is checked that a record lacks
+    (older runs, hand-made ones), nor for an ID from outside this package but its ID and split."""
     env_id = config.get("env_id")
-    if "id" in spec and isinstance(env_id, str):
-        named, resolved = _id_part(env_id), spec["id"]
-        versioned = re.search(r"-v\d+$", named) is not None
-        picked = isinstance(resolved, str) and not versioned and re.fullmatch(re.escape(named) + r"-v\d+", resolved)
-        if resolved != named and not picked:
-            raise ValueError(f"test_env_spec records id {str(resolved)[:80]!r}, but the config's env_id is {env_id!r}")
-    kwargs = spec.get("kwargs")
-    if isinstance(kwargs, dict) and "split" in kwargs:
-        asked = config.get("env_kwargs")
-        if isinstance(asked, dict) and "split" in asked:  # make_env passes the keyword over the protocol's
-            expected, source = asked["split"], "env_kwargs split"
-        else:
-            expected, source = protocol.test_split, "protocol test_split"
-        if kwargs["split"] != expected:
-            raise ValueError(
-                f"test_env_spec records split {str(kwargs['split'])[:40]!r}, but the run's {source} is "
-                f"{str(expected)[:40]!r}"
-            )
+    asked = config.get("env_kwargs") if isinstance(config.get("env_kwargs"), dict) else {}
+    expected = _labelled_setup(env_id, asked) if isinstance(env_id, str) else {}
+    for split_name, spec_key, setup_key in ENV_RECORDS:
+        spec = config.get(spec_key)
+        if isinstance(spec, dict) and "id" in spec and isinstance(env_id, str):
+            _check_id(spec_key, spec["id"], env_id)
+        kwargs = spec.get("kwargs") if isinstance(spec, dict) else None
+        setup = config.get(setup_key)
+        for where, recorded in ((spec_key, kwargs), (setup_key, setup)):
+            if not isinstance(recorded, dict):
+                continue
+            if "split" in recorded:
+                _check_split(where, recorded["split"], asked, protocol, split_name)
+            for key, value in sorted(recorded.items()):
+                if key in CHECKED_APART or key in UNLABELLED_KEYWORDS or key not in expected:
+                    continue
+                if value is None and expected[key] is not None and where == spec_key:
+                    continue  # None passed to the constructor: the variant's setting, which the setup records
+                if canonical(key, value) != canonical(key, expected[key]):
+                    raise ValueError(
+                        f"{where} records {key}={json.dumps(value, default=str)[:60]}, but the run's label says "
+                        f"{json.dumps(expected[key], default=str)[:60]} (its env_kwargs over {env_id}'s setup)"
+                    )
+
+
+def _labelled_setup(env_id: str, asked: dict[str, Any]) -> dict[str, Any]:
+    """The setup a run's label stands for: ``env_id``'s (``TaskEntry.setup_kwargs``) with the
+    run's ``asked`` keywords over it, as config.json holds values (tuples as lists); {} for an ID
+    from outside this package."""
+    try:
+        entry, variant = lookup(id_part(env_id))
+    except ValueError:
+        return {}
+    return json.loads(json.dumps({**entry.setup_kwargs(variant), **asked}, default=str))
+
+
+def _check_id(where: str, resolved: Any, env_id: str) -> None:
+    named = id_part(env_id)
+    versioned = re.search(r"-v\d+$", named) is not None
+    picked = isinstance(resolved, str) and not versioned and re.fullmatch(re.escape(named) + r"-v\d+", resolved)
+    if resolved != named and not picked:
+        raise ValueError(f"{where} records id {str(resolved)[:80]!r}, but the config's env_id is {env_id!r}")
+
+
+def _check_split(where: str, recorded: Any, asked: dict[str, Any], protocol: Protocol, split_name: str) -> None:
+    if "split" in asked:  # make_env passes the keyword over the protocol's
+        expected, source = asked["split"], "env_kwargs split"
+    else:
+        expected, source = getattr(protocol, f"{split_name}_split"), f"protocol {split_name}_split"
+    if recorded != expected:
+        raise ValueError(
+            f"{where} records split {str(recorded)[:40]!r}, but the run's {source} is {str(expected)[:40]!r}"
+        )
