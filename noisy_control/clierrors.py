@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 
 DEBUG_ENV_VAR = "NOISY_CONTROL_DEBUG"
@@ -28,6 +29,13 @@ def run_cli(prog: str, main: Callable[[list[str]], int], argv: Sequence[str] | N
     """Call ``main(argv)``; an exception becomes ``prog: error: message`` on stderr and exit status 2."""
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args or os.environ.get(DEBUG_ENV_VAR, "") not in ("", "0")
+    default_format = warnings.formatwarning
+    if not debug:  # a warning as one line too, not with the file, line and source line it came from
+
+        def one_line_warning(message: Warning | str, category: type[Warning], *_: object, **__: object) -> str:
+            return f"{prog}: warning: {' '.join(str(message).split())}\n"
+
+        warnings.formatwarning = one_line_warning  # type: ignore[assignment]
     try:
         return main(args)
     except KeyboardInterrupt:
@@ -39,3 +47,5 @@ def run_cli(prog: str, main: Callable[[list[str]], int], argv: Sequence[str] | N
         message = " ".join(str(error).split()) or type(error).__name__
         print(f"{prog}: error: {message}", file=sys.stderr)
         return 2
+    finally:
+        warnings.formatwarning = default_format

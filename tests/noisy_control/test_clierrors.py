@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import pytest
 
 from noisy_control.clierrors import one_line, run_cli
@@ -23,3 +25,24 @@ def test_run_cli_prints_one_line_and_exits_2(capsys: pytest.CaptureFixture[str])
 
     assert run_cli("tool", main, []) == 2
     assert capsys.readouterr().err == "tool: error: bad value\n"
+
+
+def test_run_cli_prints_a_warning_on_one_line_and_restores_the_format(capsys: pytest.CaptureFixture[str]) -> None:
+    """A warning printed with its file, line and source line broke a progress bar into pieces."""
+    import warnings
+
+    before = warnings.formatwarning
+
+    def main(argv: list[str]) -> int:
+        warnings.warn("clip cache cannot\nbe written", RuntimeWarning, stacklevel=1)
+        return 0
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))  # as Python's own
+
+    with warnings.catch_warnings():  # pytest records warnings: print them as Python does
+        warnings.simplefilter("always")
+        warnings.showwarning = show
+        assert run_cli("tool", main, []) == 0
+    assert capsys.readouterr().err == "tool: warning: clip cache cannot be written\n"
+    assert warnings.formatwarning is before
