@@ -31,12 +31,22 @@ def key_value(text: str) -> tuple[str, str]:
 
 
 def parse_seeds(text: str) -> list[int]:
-    """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those (each once, none negative); a count at
-    most ``MAX_SEED_COUNT`` (a larger one would build its list of seeds before saying it is too
-    many runs)."""
+    """``3`` -> seeds 0, 1, 2; ``0,4,7`` -> exactly those (each once, none negative); ``5,`` -> seed
+    5 alone (one trailing comma is allowed; an empty entry elsewhere, as in ``0,,1`` or ``,3``, is
+    refused: a seed was likely left out); a count at most ``MAX_SEED_COUNT`` (a larger one would
+    build its list of seeds before saying it is too many runs)."""
     try:
         if "," in text:
-            seeds = [int(s) for s in text.split(",") if s.strip()]
+            entries = text.split(",")
+            if len(entries) > 1 and not entries[-1].strip():
+                entries.pop()  # one trailing comma ends the list: '5,' is seed 5 alone ('5' is a count)
+            if any(not entry.strip() for entry in entries):
+                # '0,,1' or ',3' is a typo more likely than a wish to skip it: a seed was left out.
+                raise argparse.ArgumentTypeError(
+                    f"--seeds {text}: an empty entry in the list (a seed left out?); list each seed once "
+                    "(0,4,7; 5, for seed 5 alone) or give a count (3)"
+                )
+            seeds = [int(s) for s in entries]
         else:
             count = int(text)
             if count < 1:
@@ -57,6 +67,20 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+def check_keys_once(flag: str, pairs: list[tuple[str, str]]) -> None:
+    """ValueError for a key that a repeatable KEY=VALUE ``flag`` gives twice: a dict of them would
+    keep the last value silently, so a typo or a pasted line would run another config than the one
+    read in the command (the run-folder reader refuses a duplicated JSON key for the same reason)."""
+    seen: dict[str, str] = {}
+    for key, value in pairs:
+        if key in seen:
+            raise ValueError(
+                f"{flag} {key}={value}: {key} is already given as {key}={seen[key]} (one would be ignored); "
+                f"give each key once"
+            )
+        seen[key] = value
+
+
 MAX_EVAL_EPISODES = 10_000  # the paper's protocol plays 10
 
 
@@ -66,6 +90,8 @@ def check_arguments(args: argparse.Namespace) -> None:
         given = getattr(args, flag[2:].replace("-", "_"), None)
         if given is not None and not given.strip():  # '' reads as not given: the default, or the cwd
             raise ValueError(f"{flag} takes a value, got an empty one (leave the flag out for its default)")
+    for flag, pairs in (("--set", args.overrides), ("--env-kwarg", args.env_kwarg)):
+        check_keys_once(flag, pairs)
     if args.workers < 1:
         raise ValueError(f"--workers takes a count >= 1, got {args.workers}")
     if args.eval_workers is not None and args.eval_workers < 1:
