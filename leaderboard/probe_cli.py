@@ -18,8 +18,9 @@ from typing import Any
 from leaderboard.cli_checks import MAX_SEED, integer
 from leaderboard.harness.factory import make_env
 from leaderboard.harness.protocol import Protocol
-from leaderboard.outputs import check_outside_runs
+from leaderboard.outputs import check_no_dangling_parent, check_outside_runs
 from leaderboard.rundir import RunDir
+from leaderboard.runlock import RunLock
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.fileio import check_replaceable
 from noisy_control.registry import lookup
@@ -72,15 +73,16 @@ def probe_run_dir(run: RunDir, episodes: int, seed: int | None = None, grid: Pat
     unless given); writes probe.json (and the grid, into the run's own unless given) into the run."""
     from agents import probe
 
-    agent, env, protocol, pointer = load_run_agent(run)
-    try:
-        numbers = probe.probe_with_cost(
-            agent, env, episodes, probe.PROBE_SEED if seed is None else seed, grid or run.grid_path
-        )
-    finally:
-        env.close()
-    row = {"env_step": int(pointer["env_step"]), "split": protocol.test_split, "supported": True, **numbers}
-    run.write_probe(row)
+    with RunLock(run.lock_path):  # a live noisy-eval's run is its own: its final probe would be lost
+        agent, env, protocol, pointer = load_run_agent(run)
+        try:
+            numbers = probe.probe_with_cost(
+                agent, env, episodes, probe.PROBE_SEED if seed is None else seed, grid or run.grid_path
+            )
+        finally:
+            env.close()
+        row = {"env_step": int(pointer["env_step"]), "split": protocol.test_split, "supported": True, **numbers}
+        run.write_probe(row)
     return row
 
 
@@ -88,6 +90,11 @@ def add_reconstruction_numbers(run: RunDir) -> dict[str, Any]:
     """Add to a probed run's probe.json the reconstruction numbers it lacks (numbers added to the
     probe after the run finished), computed on the same seeded episodes as at the end of a run;
     every number already there stands, and the probe is not refitted."""
+    with RunLock(run.lock_path):  # as probe_run_dir: never into a run a live noisy-eval writes
+        return _add_reconstruction_numbers(run)
+
+
+def _add_reconstruction_numbers(run: RunDir) -> dict[str, Any]:
     from agents import probe
 
     row = run.read_probe()
@@ -160,6 +167,7 @@ def _main(argv: list[str]) -> int:
     # What the probe writes is checked before minutes of probing: a link found only at the end
     # left a new grid beside the old probe.json.
     if args.grid is not None:
+        check_no_dangling_parent(str(args.grid), "--grid")
         check_replaceable(args.grid)
         own = run.grid_path.resolve() if run.config_path.exists() else None
         if own is None or args.grid.resolve() != own:  # a run's own grid is what it already writes

@@ -94,18 +94,21 @@ class RunRecords:
                 return False  # training metrics lost, repeated or deleted beside the rows
         except (OSError, ValueError):
             return False
-        return not probe_episodes or self.probe_readable()
+        return not probe_episodes or self.probe_readable(step)
 
-    def probe_readable(self) -> bool:
-        """Whether ``probe.json`` holds a final probe: a regular file that reads as a JSON object
-        (``read_probe``). A missing or corrupt one (a hand edit, a copy cut short) is no probe, so
-        ``finished`` says no and a resume fits it again rather than reading the run back as done
-        without one. A link or a FIFO is not read either (False): ``entry_problem`` refuses such a
-        folder before a resume writes anything into it."""
+    def probe_readable(self, env_step: int) -> bool:
+        """Whether ``probe.json`` holds the final probe of a run ending at ``env_step``: a regular
+        file that reads as a JSON object (``read_probe``) of that env step. A missing or corrupt
+        one (a hand edit, a copy cut short), or one of an earlier checkpoint (``noisy-probe`` run
+        on the folder of a run that was stopped and resumed), is no final probe, so ``finished``
+        says no and a resume fits it again rather than reading the run back as done without one.
+        A link or a FIFO is not read either (False): ``entry_problem`` refuses such a folder
+        before a resume writes anything into it."""
         try:
-            return self.read_probe() is not None
+            probe = self.read_probe()
         except (OSError, ValueError):
             return False
+        return isinstance(probe, dict) and probe.get("env_step") == env_step
 
     def _resumable(self) -> dict[str, Any] | None:
         """The checkpoint ``--resume`` continues from; None when the run never wrote a pointer (it

@@ -347,8 +347,9 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
             agent.learn(protocol.total_steps, callback=callback, eval_every=protocol.eval_every, **hook)
         if last_step < int(agent.env_steps):  # budget not a multiple of eval_every: a final point
             callback(int(agent.env_steps), agent)
-        # A corrupt probe.json counts as missing, as ``finished`` counts it: refitted, not kept.
-        if protocol.probe_episodes and not run.probe_readable():
+        # A corrupt probe.json, or one of an earlier step, counts as missing, as ``finished`` counts
+        # it: refitted, not kept.
+        if protocol.probe_episodes and not run.probe_readable(int(agent.env_steps)):
             run.write_probe(_probe(agent, test_env, protocol, int(agent.env_steps), logger, grid=run.grid_path))
     finally:
         progress.close()

@@ -133,7 +133,7 @@ def test_a_probe_that_is_no_json_object_is_fitted_again_on_resume(run: RunDir, c
     good = run.read_probe()
     assert run.finished(_config(run), 400, 2)
     run.probe_path.write_text(content)
-    assert not run.probe_readable()
+    assert not run.probe_readable(400)
     assert not run.finished(_config(run), 400, 2)  # not read back as done without its probe
     assert run.finished(_config(run), 400, 0)  # a protocol without a probe does not need one
     result = execute_run(_spec(run, resume=True))
@@ -144,13 +144,13 @@ def test_a_probe_that_is_no_json_object_is_fitted_again_on_resume(run: RunDir, c
 
 def test_a_missing_probe_is_still_fitted_again(run: RunDir) -> None:
     run.probe_path.unlink()
-    assert not run.probe_readable() and not run.finished(_config(run), 400, 2)
+    assert not run.probe_readable(400) and not run.finished(_config(run), 400, 2)
     assert execute_run(_spec(run, resume=True)).state == "done"
-    assert run.probe_readable()
+    assert run.probe_readable(400)
 
 
 def test_a_readable_probe_is_kept(run: RunDir) -> None:
-    assert run.probe_readable()
+    assert run.probe_readable(400)
     before = run.probe_path.read_text()
     assert execute_run(_spec(run, resume=True)).state == "done"
     assert run.probe_path.read_text() == before
@@ -161,7 +161,7 @@ def test_a_linked_probe_is_still_refused(run: RunDir, tmp_path: Path) -> None:
     shutil.move(run.probe_path, elsewhere)
     run.probe_path.symlink_to(elsewhere)
     before = elsewhere.read_text()
-    assert not run.probe_readable()  # read_probe does not follow it
+    assert not run.probe_readable(400)  # read_probe does not follow it
     result = execute_run(_spec(run, resume=True))
     assert result.state == "refused" and f"{run.probe_path} is a link" in result.error, result
     assert elsewhere.read_text() == before and run.probe_path.is_symlink()
@@ -171,6 +171,33 @@ def test_a_linked_probe_is_still_refused(run: RunDir, tmp_path: Path) -> None:
 def test_a_fifo_probe_is_still_refused(run: RunDir) -> None:
     run.probe_path.unlink()
     os.mkfifo(run.probe_path)
-    assert not run.probe_readable()  # not opened: a reader would block
+    assert not run.probe_readable(400)  # not opened: a reader would block
     result = execute_run(_spec(run, resume=True))
     assert result.state == "refused" and f"{run.probe_path} is not a regular file" in result.error, result
+
+
+# sweep 11, finding 1: a probe of an earlier step ----------------------------------------------------
+
+
+def test_a_probe_of_an_earlier_step_is_fitted_again_on_resume(run: RunDir) -> None:
+    """A probe noisy-probe fitted on a stopped run's checkpoint at step 200 was kept by the resume
+    that finished the run at 400: the set read a mid-run probe as the final agent's."""
+    good = run.read_probe()
+    run.probe_path.write_text(json.dumps({**good, "env_step": 200}))
+    assert not run.probe_readable(400) and run.probe_readable(200)
+    assert not run.finished(_config(run), 400, 2)
+    assert execute_run(_spec(run, resume=True)).state == "done"
+    assert run.read_probe() == good
+
+
+def test_noisy_probe_refuses_a_run_a_live_writer_holds(run: RunDir) -> None:
+    """noisy-probe wrote probe.json into a run noisy-eval was still training."""
+    from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
+    from leaderboard.runlock import RunLock, RunLockedError
+
+    before = run.probe_path.read_text()
+    with RunLock(run.lock_path):  # this process stands for the live writer
+        for probe in (lambda: probe_run_dir(run, episodes=2), lambda: add_reconstruction_numbers(run)):
+            with pytest.raises(RunLockedError, match="is being written by pid"):
+                probe()
+    assert run.probe_path.read_text() == before
