@@ -112,12 +112,17 @@ def result_path(folder: Path, name: str, flag: str = "--results") -> Path:
 
 
 def check_output_folder(path: Path, flag: str) -> Path:
-    """``path`` as a folder that exists or can be made and that this user can write; ValueError
-    naming ``flag`` otherwise (checked before anything is computed, so nothing is lost)."""
+    """``path`` as a folder that exists or can be made and that this user can write, and that is
+    no link (a folder above it may be one, if it leads somewhere: ``/tmp`` is one on some
+    systems); ValueError naming ``flag`` otherwise (checked before anything is computed, so
+    nothing is lost)."""
     try:
         out = path.expanduser()
     except RuntimeError as error:  # "~nosuchuser/..."
         raise ValueError(f"{flag} {path}: {error}") from None
+    if out.is_symlink():  # what is written lands where it leads, outside the folder named
+        target = f"the folder itself ({out.resolve()})" if out.exists() else "a folder of your own"
+        raise ValueError(f"{flag} {out} is a link{'' if out.exists() else ' to nothing'}; give {target}")
     if out.exists() and not out.is_dir():
         raise ValueError(f"{flag} {out} is a file, not a folder; give a folder (it is made if missing)")
     for parent in (out, *out.parents):

@@ -159,6 +159,7 @@ def write_figures(
     agent in one figure (copies, other budgets or agent settings) are refused: both rows would read
     the agent's name. ``flag``: the option that gave ``out``, as errors name it."""
     from agents.zoo import AGENTS
+    from leaderboard.outputs import check_outside_runs
     from leaderboard.rundir import RunDir
 
     if not runs.is_dir():
@@ -166,6 +167,7 @@ def write_figures(
     if not 1 <= steps <= MAX_STEPS:
         raise ValueError(f"--steps takes 1 to {MAX_STEPS} time steps, got {steps}")
     check_output_folder(out, flag)
+    check_outside_runs(str(out), flag)  # a figure in a run folder it reads would be that run's
     order = {name: i for i, name in enumerate(AGENTS)}
     candidates, seeds_found, unfinished = [], set(), []
     for run in RunDir.find(runs):

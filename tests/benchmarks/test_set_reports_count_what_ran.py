@@ -335,4 +335,7 @@ def test_dmc_learning_refuses_a_figures_folder_under_a_dangling_link_before_writ
     captured = capsys.readouterr()
     assert "| dreamerv3 |" not in captured.out  # refused before the report
     (line,) = captured.err.strip().splitlines()
-    assert line.endswith(f"--figures {figures}: {link} is a link to nothing; remove it or give another folder")
+    if below:
+        assert line.endswith(f"--figures {figures}: {link} is a link to nothing; remove it or give another folder")
+    else:
+        assert line.endswith(f"--figures {figures} is a link to nothing; give a folder of your own"), line

@@ -111,3 +111,23 @@ def test_a_link_where_a_figure_goes_is_refused_in_one_line(
     assert table5.main([str(runs), "--out", str(figures), "--steps", "1"]) == 2
     one_line_error(capsys, f"--out {figures}", "table5_Dot-noiseless.png: not a regular file (a link)")
     assert (tmp_path / "precious.txt").read_text() == "precious"
+
+
+@pytest.mark.parametrize("where", ["link", "in a run"])
+def test_an_out_folder_through_a_link_or_in_a_run_is_refused_in_one_line(
+    where: str, tmp_path: Path, fake_episode: None, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 11: the figures went where an --out link led, or into a run folder the tables read."""
+    table5 = load_script("table5_figures")
+    runs = tmp_path / "runs"
+    run = _run(runs, "NoisySynthetic/Dot-noiseless-v0")
+    if where == "link":
+        (tmp_path / "victim").mkdir()
+        out = tmp_path / "figures"
+        out.symlink_to(tmp_path / "victim")
+        needle = f"--out {out} is a link; give the folder itself"
+    else:
+        out, needle = run, f"--out {run}: in the run folder {run}"
+    assert table5.main([str(runs), "--out", str(out), "--steps", "1"]) == 2
+    one_line_error(capsys, needle)
+    assert not list((tmp_path / "victim").glob("*.png")) and not list(run.glob("table5_*.png"))
