@@ -82,10 +82,11 @@ def _shown(value: Any) -> str:
 
 
 def mistyped_keyword(env_id: str, env_kwargs: Any) -> str:
-    """Why ``env_kwargs`` hold a string where ``env_id``'s setup has a number ('' when none do):
-    every number keyword of this package's envs refuses a string (``noisy_control.keywords``), so
-    ``gymnasium.make`` never ran such a run, and its label would read as the number's. A noise
-    axis takes its level's name (``easy``), and an ID from outside this package is left alone."""
+    """Why ``env_kwargs`` hold a keyword ``env_id``'s env does not take, or a string where its setup
+    has a number ('' when neither): its constructor refuses both (every number keyword of this
+    package's envs refuses a string: ``noisy_control.keywords``), so ``gymnasium.make`` never ran
+    such a run, and its label would read as another setup's. A noise axis takes its level's name
+    (``easy``), and an ID from outside this package is left alone."""
     if not isinstance(env_kwargs, dict):
         return ""
     try:
@@ -94,6 +95,8 @@ def mistyped_keyword(env_id: str, env_kwargs: Any) -> str:
         return ""
     registered = entry.setup_kwargs(variant)
     for key, value in sorted(env_kwargs.items()):
+        if key not in registered and key != "render_mode":  # Gymnasium's own keyword, every env takes it
+            return f"env_kwargs {str(key)[:40]!r} is no keyword of {env_id} (gymnasium.make refuses it)"
         number = registered.get(key)
         if (
             isinstance(value, str)

@@ -67,3 +67,10 @@ def test_the_module_form_of_an_id_is_that_ids_run(tmp_path: Path) -> None:
     assert {run.env_id for run in runs} == {DOT} and problems == []
     kept, warnings = distinct_runs(runs)
     assert len(kept) == 1 and len(warnings) == 1, (kept, warnings)
+
+
+def test_a_keyword_the_env_does_not_take_skips_the_run(tmp_path: Path) -> None:
+    """Sweep 11: gymnasium.make refuses it, so no such run ran; it was tabled as "Dot [k=v]"."""
+    read, problems = read_run(_run(tmp_path, env_kwargs={"no_such_keyword": 1}))
+    assert read is None and "'no_such_keyword' is no keyword of NoisySynthetic/Dot-diverse-v0" in problems[0]
+    assert read_run(_run(tmp_path / "b", env_kwargs={"render_mode": "rgb_array"}))[0] is not None
