@@ -16,8 +16,9 @@ from leaderboard import cli
 
 ENV = "NoisyDMC/CheetahRun-diverse-v0"
 # Agent names and env IDs are refused unless they are names (leaderboard.rundir.AGENT_NAME,
-# Gymnasium's ID grammar): the strings a run can still bring are its env keywords' values, which
-# label its rows (``CheetahRun [key=value]``), and an ID's own characters.
+# Gymnasium's ID grammar), and a keyword its env does not take skips the run: the strings a run
+# can still bring are its string keywords' values (a video class), which label its rows
+# (``CheetahRun [video_classes=[...]]``), and an ID's own characters.
 PAYLOADS = {
     "markdown": "x|y\n| forged | 1.00 ± 0.00 |\n<script>alert(1)</script>[click](http://example.com)",
     "latex": "^^5cinput{/etc/passwd} $\\input{/etc/passwd}$ # % & ~ _",
@@ -29,7 +30,7 @@ def _runs(tmp_path: Path, payload: str, env_id: str = ENV) -> Path:
     for seed, final in enumerate([100.0, 200.0]):
         make_run(runs, env_id, "dreamer", seed, final)
         run = make_run(runs, env_id, "ours", seed, final + 50)
-        run.config_path.write_text(json.dumps(run.read_config() | {"env_kwargs": {"note": payload}}))
+        run.config_path.write_text(json.dumps(run.read_config() | {"env_kwargs": {"video_classes": payload}}))
         run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
     return runs
 
@@ -45,7 +46,7 @@ def test_markdown_cannot_forge_rows_or_tags(tmp_path: Path, capsys: pytest.Captu
     assert not any(line.startswith("| forged") for line in out.splitlines())
     assert "<script>" not in out and "&lt;script&gt;" in out and "](http" not in out
     header = next(line for line in out.splitlines() if line.startswith("| Task"))
-    row = next(line for line in out.splitlines() if line.startswith("| Cheetah Run [note="))
+    row = next(line for line in out.splitlines() if line.startswith("| Cheetah Run [video_classes="))
     assert row.replace("\\|", "").count(" | ") == header.count(" | ")  # the payload's "|" opens no cell
 
 
