@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.harness_runs import copy_run, make_specs, spec_error
 from support.tinyenv import ENV_ID
 
 from agents.adapters.random_agent import RandomAgent
@@ -24,19 +25,6 @@ DOT = "NoisySynthetic/Dot-diverse-v0"  # action_repeat 2
 BASE = ("--env", DOT, "--protocol", "smoke", "--seeds", "1", "--eval-episodes", "1")
 BASE += ("--probe-episodes", "0", "--no-progress", "--eval-workers", "1")
 PROTOCOL = get_protocol("smoke", total_steps=400, eval_every=100, eval_episodes=1, episode_steps=20, probe_episodes=0)
-
-
-def _specs(tmp_path: Path, *args: str) -> list[RunSpec]:
-    return cli.make_specs(cli.build_parser().parse_args([*args, "--out", str(tmp_path / "runs")]))
-
-
-def _one_line_error(tmp_path: Path, *args: str) -> str:
-    with pytest.raises(ValueError) as caught:
-        _specs(tmp_path, *args)
-    message = str(caught.value)
-    assert "\n" not in message, message
-    assert not (tmp_path / "runs").exists()
-    return message
 
 
 def _spec(run: RunDir, **extra: object) -> RunSpec:
@@ -53,16 +41,7 @@ def finished_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
 @pytest.fixture
 def run(finished_run: RunDir, tmp_path: Path) -> RunDir:
     """A fresh copy of the finished run (each test tampers with its own)."""
-    import shutil
-
-    copy = RunDir(tmp_path / "copy")
-    shutil.copytree(finished_run.root, copy.root)
-    (copy.root / "writer.lock").unlink(missing_ok=True)
-    return copy
-
-
-def _config(run: RunDir) -> dict:
-    return json.loads(run.config_path.read_text())
+    return copy_run(finished_run, tmp_path)
 
 
 def _rows(path: Path) -> list[dict]:
@@ -125,7 +104,7 @@ def test_more_than_one_eval_source_is_refused(tmp_path: Path, policy_dir: Path, 
         "--checkpoint": ("--agent", "random", "--checkpoint", str(run.root / "checkpoints/step_0000000400/agent")),
     }
     args = [a for flag in sources for a in values[flag]]
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", *args)
+    message = spec_error(tmp_path, *BASE, "--eval-only", *args)
     assert message.startswith(f"{sources[0]} and {sources[1]} each give a policy to evaluate"), message
     assert "--policy, --sb3-zip, --checkpoint" in message
 
@@ -133,16 +112,16 @@ def test_more_than_one_eval_source_is_refused(tmp_path: Path, policy_dir: Path, 
 @pytest.mark.parametrize("agent", ["ours", "random", "sb3-ppo", "sb3-zip"])
 def test_a_policy_is_not_filed_under_a_zoo_agents_column(tmp_path: Path, policy_dir: Path, agent: str) -> None:
     (policy_dir / "sweep7_zoo.py").write_text(POLICY + "p = P(500)\n")
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", "--agent", agent, "--policy", "sweep7_zoo:p")
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--agent", agent, "--policy", "sweep7_zoo:p")
     assert message.startswith(f"--agent {agent} with --policy: '{agent}' is the column of"), message
     assert "leave --agent out (filed as policy)" in message
 
 
 def test_a_policy_is_filed_as_policy_or_a_name_of_its_own(tmp_path: Path, policy_dir: Path) -> None:
     (policy_dir / "sweep7_own.py").write_text(POLICY + "p = P(500)\n")
-    (spec,) = _specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_own:p")
+    (spec,) = make_specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_own:p")
     assert spec.agent == "policy" and spec.run_dir.endswith("policy-eval-only/seed_0")
-    (spec,) = _specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_own:p", "--agent", "mine")
+    (spec,) = make_specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_own:p", "--agent", "mine")
     assert spec.agent == "mine"
 
 
@@ -150,9 +129,9 @@ def test_a_policy_is_filed_as_policy_or_a_name_of_its_own(tmp_path: Path, policy
 
 
 def test_rows_in_reverse_order_are_not_finished_and_resume_refuses_naming_the_line(run: RunDir) -> None:
-    assert run.finished(_config(run), 400, 0)
+    assert run.finished(run.read_config(), 400, 0)
     _write(run.evals_path, _rows(run.evals_path)[::-1])
-    assert not run.finished(_config(run), 400, 0)
+    assert not run.finished(run.read_config(), 400, 0)
     error = _refused(run, f"{run.evals_path}:2: env_step 300 follows env_step 400 of line 1", "nothing was deleted")
     assert "--force" in error
 
@@ -175,7 +154,7 @@ def test_rows_without_eval_index_are_not_finished_and_resume_names_the_line(run:
     for r in rows:
         r.pop("eval_index")
     _write(run.evals_path, rows)
-    assert not run.finished(_config(run), 400, 0)
+    assert not run.finished(run.read_config(), 400, 0)
     _refused(run, f"{run.evals_path}:1: no eval_index")
     numbered = list(enumerate(rows, 1))
     assert run.numbering_problem(numbered) == ""  # the leaderboard still reads hand-made rows
@@ -185,7 +164,7 @@ def test_one_row_without_eval_index_is_named(run: RunDir) -> None:
     rows = _rows(run.evals_path)
     rows[2].pop("eval_index")
     _write(run.evals_path, rows)
-    assert not run.finished(_config(run), 400, 0)
+    assert not run.finished(run.read_config(), 400, 0)
     _refused(run, f"{run.evals_path}:3: no eval_index")
 
 
@@ -242,7 +221,7 @@ def test_an_eval_only_checkpoints_env_steps_are_checked_before_any_folder(run: R
     state["env_steps"] = steps
     path = tmp_path / "agent_steps"
     path.write_text(json.dumps(state))
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", "--agent", "random", "--checkpoint", str(path))
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--agent", "random", "--checkpoint", str(path))
     assert message.startswith(f"--checkpoint {path} (agent_steps): env_steps {steps!r}"), message
 
 
@@ -251,7 +230,7 @@ def test_a_world_model_saves_state_env_steps_are_checked_before_any_folder(tmp_p
     saved.mkdir()
     (saved / "agent_config.json").write_text(json.dumps({"agent_name": "ours", "config": {}}))
     (saved / "state.json").write_text(json.dumps({"env_steps": -2}))
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", "--agent", "ours", "--checkpoint", str(saved))
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--agent", "ours", "--checkpoint", str(saved))
     assert message.startswith(f"--checkpoint {saved} (state.json): env_steps -2"), message
 
 
@@ -274,26 +253,26 @@ def test_policy_import_errors_name_the_flag_and_what_failed(
 ) -> None:
     module = f"sweep7_m{abs(hash((body, attr))) % 10**8}"
     (policy_dir / f"{module}.py").write_text(body)
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", "--policy", f"{module}:{attr}")
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--policy", f"{module}:{attr}")
     assert message.startswith(f"--policy {module}:{attr}"), message
     assert expected.format(m=module) in message, message
 
 
 def test_a_missing_policy_module_says_it_cannot_be_imported(tmp_path: Path, policy_dir: Path) -> None:
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_absent:p")
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_absent:p")
     assert message.startswith("--policy sweep7_absent:p: cannot import 'sweep7_absent'"), message
 
 
 def test_an_env_steps_property_that_raises_names_the_policy(tmp_path: Path, policy_dir: Path) -> None:
     body = "class P:\n    env_steps = property(lambda self: 1 / 0)\n    def predict(self, o):\n        pass\np = P()\n"
     (policy_dir / "sweep7_prop.py").write_text(body)
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_prop:p")
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_prop:p")
     assert message.startswith("--policy sweep7_prop:p: reading its env_steps raised ZeroDivisionError"), message
 
 
 def test_a_factory_is_still_accepted(tmp_path: Path, policy_dir: Path) -> None:
     (policy_dir / "sweep7_factory.py").write_text(POLICY + "def make():\n    return P(500)\n")
-    (spec,) = _specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_factory:make")
+    (spec,) = make_specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_factory:make")
     assert spec.policy == "sweep7_factory:make"
 
 
@@ -317,10 +296,10 @@ def test_a_factory_whose_error_spreads_over_lines_fails_its_run_on_one_line(
 
 def test_policy_env_steps_off_the_action_repeat_are_refused_before_any_folder(tmp_path: Path, policy_dir: Path):
     (policy_dir / "sweep7_odd.py").write_text(POLICY + "p = P(1001)\nq = P(1000)\n")
-    message = _one_line_error(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_odd:p")
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_odd:p")
     assert message.startswith(f"--policy sweep7_odd:p: env_steps 1001 is not a multiple of {DOT}'s action_repeat 2")
     assert "1000 or 1002" in message
-    (spec,) = _specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_odd:q")
+    (spec,) = make_specs(tmp_path, *BASE, "--eval-only", "--policy", "sweep7_odd:q")
     assert spec.policy == "sweep7_odd:q"
 
 
@@ -359,12 +338,12 @@ def test_a_finished_runs_metrics_must_be_intact(run: RunDir, edit, needle: str) 
         run.metrics_path.unlink()
     else:
         run.metrics_path.write_text("".join(changed))
-    assert not run.finished(_config(run), 400, 0)
+    assert not run.finished(run.read_config(), 400, 0)
     _refused(run, needle)
 
 
 def test_an_intact_finished_run_is_still_read_back(run: RunDir) -> None:
-    assert run.finished(_config(run), 400, 0)
+    assert run.finished(run.read_config(), 400, 0)
     result = execute_run(_spec(run, resume=True))
     assert (result.state, result.env_steps) == ("done", 400), result
 

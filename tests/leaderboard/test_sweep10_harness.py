@@ -11,6 +11,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from support.harness_runs import copy_run, make_specs, spec_error
 from support.tinyenv import ENV_ID
 
 from leaderboard import cli_checks
@@ -25,19 +26,6 @@ BASE = ("--env", DOT, "--protocol", "smoke", "--eval-episodes", "1", "--agent", 
 BASE += ("--probe-episodes", "0", "--no-progress", "--eval-workers", "1")
 # The random agent has no world model: its probe is a cheap ``supported: false`` row, still a probe.json.
 PROTOCOL = get_protocol("smoke", total_steps=400, eval_every=100, eval_episodes=1, episode_steps=20, probe_episodes=2)
-
-
-def _specs(tmp_path: Path, *args: str) -> list[RunSpec]:
-    return cli.make_specs(cli.build_parser().parse_args([*args, "--out", str(tmp_path / "runs")]))
-
-
-def _one_line_error(tmp_path: Path, *args: str) -> str:
-    with pytest.raises(ValueError) as caught:
-        _specs(tmp_path, *args)
-    message = str(caught.value)
-    assert "\n" not in message, message
-    assert not (tmp_path / "runs").exists()
-    return message
 
 
 # finding 1: an empty --seeds entry ----------------------------------------------------------------
@@ -76,14 +64,14 @@ def test_seed_lists_without_an_empty_entry_still_parse() -> None:
 
 
 def test_an_env_kwarg_given_twice_is_refused_naming_both_values(tmp_path: Path) -> None:
-    message = _one_line_error(tmp_path, *BASE, "--seeds", "1", "--env-kwarg", "size=16", "--env-kwarg", "size=20")
+    message = spec_error(tmp_path, *BASE, "--seeds", "1", "--env-kwarg", "size=16", "--env-kwarg", "size=20")
     assert message.startswith("--env-kwarg size=20: size is already given as size=16"), message
     assert "give each key once" in message
 
 
 def test_a_set_key_given_twice_is_refused_naming_both_values(tmp_path: Path) -> None:
     args = ("--seeds", "1", "--agent", "ours", "--set", "model_lr=1e-3", "--set", "model_lr=2e-3")
-    message = _one_line_error(tmp_path, *BASE, *args)
+    message = spec_error(tmp_path, *BASE, *args)
     assert message.startswith("--set model_lr=2e-3: model_lr is already given as model_lr=1e-3"), message
     assert "give each key once" in message
 
@@ -95,8 +83,8 @@ def test_distinct_keys_and_one_key_in_each_flag_pass() -> None:
         check_keys_once("--set", [("a", "1"), ("a", "1")])  # the same value twice is still one too many
 
 
-def test_distinct_env_kwargs_still_make_specs(tmp_path: Path) -> None:
-    (spec,) = _specs(tmp_path, *BASE, "--seeds", "1", "--env-kwarg", "size=16", "--env-kwarg", "num_distractors=1")
+def test_distinct_env_kwargs_still_makemake_specs(tmp_path: Path) -> None:
+    (spec,) = make_specs(tmp_path, *BASE, "--seeds", "1", "--env-kwarg", "size=16", "--env-kwarg", "num_distractors=1")
     assert dict(spec.env_kwargs) == {"size": 16, "num_distractors": 1}
 
 
@@ -118,33 +106,26 @@ def finished_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
 @pytest.fixture
 def run(finished_run: RunDir, tmp_path: Path) -> RunDir:
     """A fresh copy of the finished run (each test tampers with its own)."""
-    copy = RunDir(tmp_path / "copy")
-    shutil.copytree(finished_run.root, copy.root)
-    (copy.root / "writer.lock").unlink(missing_ok=True)
-    return copy
-
-
-def _config(run: RunDir) -> dict:
-    return json.loads(run.config_path.read_text())
+    return copy_run(finished_run, tmp_path)
 
 
 @pytest.mark.parametrize("content", ['{"broken', "[1, 2]", "", "null"])
 def test_a_probe_that_is_no_json_object_is_fitted_again_on_resume(run: RunDir, content: str) -> None:
     good = run.read_probe()
-    assert run.finished(_config(run), 400, 2)
+    assert run.finished(run.read_config(), 400, 2)
     run.probe_path.write_text(content)
     assert not run.probe_readable(400)
-    assert not run.finished(_config(run), 400, 2)  # not read back as done without its probe
-    assert run.finished(_config(run), 400, 0)  # a protocol without a probe does not need one
+    assert not run.finished(run.read_config(), 400, 2)  # not read back as done without its probe
+    assert run.finished(run.read_config(), 400, 0)  # a protocol without a probe does not need one
     result = execute_run(_spec(run, resume=True))
     assert (result.state, result.env_steps) == ("done", 400), result
     assert run.read_probe() == good  # refitted at the same step
-    assert run.finished(_config(run), 400, 2)
+    assert run.finished(run.read_config(), 400, 2)
 
 
 def test_a_missing_probe_is_still_fitted_again(run: RunDir) -> None:
     run.probe_path.unlink()
-    assert not run.probe_readable(400) and not run.finished(_config(run), 400, 2)
+    assert not run.probe_readable(400) and not run.finished(run.read_config(), 400, 2)
     assert execute_run(_spec(run, resume=True)).state == "done"
     assert run.probe_readable(400)
 
@@ -185,7 +166,7 @@ def test_a_probe_of_an_earlier_step_is_fitted_again_on_resume(run: RunDir) -> No
     good = run.read_probe()
     run.probe_path.write_text(json.dumps({**good, "env_step": 200}))
     assert not run.probe_readable(400) and run.probe_readable(200)
-    assert not run.finished(_config(run), 400, 2)
+    assert not run.finished(run.read_config(), 400, 2)
     assert execute_run(_spec(run, resume=True)).state == "done"
     assert run.read_probe() == good
 
