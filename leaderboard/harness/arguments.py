@@ -11,6 +11,7 @@ import argparse
 import collections
 import math
 import os
+import zipfile
 from pathlib import Path
 
 from leaderboard.cli_checks import MAX_SEED, MAX_SEED_COUNT
@@ -203,6 +204,20 @@ def check_saved_env_steps(saved: Path, one_file: bool) -> None:
         return
     if isinstance(state, dict) and "env_steps" in state:
         check_env_steps(state["env_steps"], f"--checkpoint {saved} ({path.name})")
+
+
+def check_sb3_zip_file(given: str) -> None:
+    """``--sb3-zip``: a regular file that is a zip archive (what an SB3 model's ``save`` writes);
+    else a one-line ValueError saying which it is not, before any run folder is made (a text file
+    failed at the run's start with the advice to pass another --sb3-algo, and a FIFO or folder
+    read as "no such file")."""
+    path = Path(given)
+    if not path.exists():
+        raise ValueError(f"--sb3-zip {given}: no such file")
+    if not path.is_file():
+        raise ValueError(f"--sb3-zip {given} is not a regular file (a folder, FIFO or device); give a model's zip")
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"--sb3-zip {given} is not a zip file; give the zip an SB3 model's save wrote")
 
 
 def check_sb3_source(args: argparse.Namespace) -> str:

@@ -22,6 +22,7 @@ from leaderboard.harness.arguments import (
     check_arguments,
     check_policy_source,
     check_sb3_source,
+    check_sb3_zip_file,
     check_whole_decisions,
     key_value,
     output_root,
@@ -168,8 +169,8 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
             "--sb3-zip loads the zip with stable-baselines3's load, which unpickles objects from it and can "
             "run code; add --trust-sb3-zip if the file comes from someone you trust"
         )
-    if args.sb3_zip and not Path(args.sb3_zip).is_file():
-        raise ValueError(f"--sb3-zip {args.sb3_zip}: no such file")
+    if args.sb3_zip:
+        check_sb3_zip_file(args.sb3_zip)
     sb3_algo = check_sb3_source(args) if args.sb3_zip else (args.sb3_algo or "ppo")
     eval_source = args.sb3_zip or args.policy
     if args.policy and args.agent is not None:

@@ -182,3 +182,16 @@ def test_noisy_probe_refuses_a_run_a_live_writer_holds(run: RunDir) -> None:
             with pytest.raises(RunLockedError, match="is being written by pid"):
                 probe()
     assert run.probe_path.read_text() == before
+
+
+# sweep 11, a suspicion confirmed: an --sb3-zip that is no zip --------------------------------------
+
+
+@pytest.mark.parametrize(("kind", "needle"), [("text", "is not a zip file"), ("folder", "is not a regular file")])
+def test_an_sb3_zip_that_is_no_zip_is_refused_before_any_folder(tmp_path: Path, kind: str, needle: str) -> None:
+    """A text file failed at the run's start with the advice to pass another --sb3-algo; a folder
+    read as "no such file"."""
+    given = tmp_path / "model.zip"
+    given.mkdir() if kind == "folder" else given.write_text("not a zip")
+    message = spec_error(tmp_path, *BASE, "--eval-only", "--trust-sb3-zip", "--sb3-zip", str(given))
+    assert message.startswith(f"--sb3-zip {given} {needle}"), message
