@@ -30,6 +30,7 @@ __all__ = [
     "MAX_SEED_COUNT",
     "ResultFileError",
     "check_env_imports",
+    "check_no_dangling_parent",
     "check_output_folder",
     "integer",
     "read_result_file",
@@ -111,6 +112,14 @@ def result_path(folder: Path, name: str, flag: str = "--results") -> Path:
     return path
 
 
+def check_no_dangling_parent(given: str | Path, flag: str, what: str = "path") -> None:
+    """No folder above ``given`` is a link to nothing: making it would fail with "File exists"
+    after the other checks, naming no flag (``what``: the kind of output the way out names)."""
+    for parent in Path(given).parents:
+        if parent.is_symlink() and not parent.exists():
+            raise ValueError(f"{flag} {given}: {parent} is a link to nothing; remove it or give another {what}")
+
+
 def check_output_folder(path: Path, flag: str) -> Path:
     """``path`` as a folder that exists or can be made and that this user can write, and that is
     no link (a folder above it may be one, if it leads somewhere: ``/tmp`` is one on some
@@ -125,9 +134,8 @@ def check_output_folder(path: Path, flag: str) -> Path:
         raise ValueError(f"{flag} {out} is a link{'' if out.exists() else ' to nothing'}; give {target}")
     if out.exists() and not out.is_dir():
         raise ValueError(f"{flag} {out} is a file, not a folder; give a folder (it is made if missing)")
+    check_no_dangling_parent(out, flag, "folder")
     for parent in (out, *out.parents):
-        if parent.is_symlink() and not parent.exists():  # making it would fail: "File exists"
-            raise ValueError(f"{flag} {out}: {parent} is a link to nothing; remove it or give another folder")
         if parent.exists():
             if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
                 raise ValueError(f"{flag} {out}: {parent} is not a folder this user can write")

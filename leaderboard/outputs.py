@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from leaderboard.cli_checks import check_no_dangling_parent
 from leaderboard.rundir import RunDir
 from noisy_control.fileio import check_replaceable
 
@@ -108,14 +109,6 @@ def check_not_link(given: str, flag: str, kind: str) -> None:
         dangling = "" if path.exists() else " (to nothing)"
         raise ValueError(f"{flag} {given} is a link{dangling}; give a {kind} of your own")
     check_no_dangling_parent(given, flag)
-
-
-def check_no_dangling_parent(given: str, flag: str) -> None:
-    """No folder above ``given`` is a link to nothing: making it would fail with "File exists"
-    after the other checks, naming no flag."""
-    for parent in Path(given).parents:
-        if parent.is_symlink() and not parent.exists():
-            raise ValueError(f"{flag} {given}: {parent} is a link to nothing; remove it or give another path")
 
 
 def check_apart(report: str, plots: str) -> None:

@@ -15,10 +15,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from leaderboard.cli_checks import MAX_SEED, integer
+from leaderboard.cli_checks import MAX_SEED, check_no_dangling_parent, integer
 from leaderboard.harness.factory import make_env
 from leaderboard.harness.protocol import Protocol
-from leaderboard.outputs import check_no_dangling_parent, check_outside_runs
+from leaderboard.outputs import check_outside_runs
 from leaderboard.rundir import RunDir
 from leaderboard.runlock import RunLock
 from noisy_control.clierrors import DEBUG_HELP, run_cli

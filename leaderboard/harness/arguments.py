@@ -14,7 +14,7 @@ import os
 import zipfile
 from pathlib import Path
 
-from leaderboard.cli_checks import MAX_SEED, MAX_SEED_COUNT
+from leaderboard.cli_checks import MAX_SEED, MAX_SEED_COUNT, check_no_dangling_parent
 from leaderboard.harness.factory import (
     check_env_steps,
     resolve_sb3_algo,
@@ -244,9 +244,7 @@ def output_root(text: str) -> Path:
     given = Path(text).expanduser()
     if given.is_symlink():
         raise ValueError(f"--out {text} is a link; give the folder itself ({given.resolve()}) or another")
-    for parent in given.parents:
-        if parent.is_symlink() and not parent.exists():  # making it would create the link's target
-            raise ValueError(f"--out {text}: {parent} is a link to nothing; remove it or give another folder")
+    check_no_dangling_parent(text, "--out", "folder")  # making it would create the link's target
     out = given.resolve()
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a folder")
