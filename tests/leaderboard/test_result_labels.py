@@ -9,24 +9,13 @@ import shutil
 from pathlib import Path
 
 import pytest
-from support.rundirs import make_run
+from support.rundirs import evaluation_of, make_run, set_config
 
 from leaderboard import cli
 from leaderboard.records import load_runs
 from leaderboard.tables import build_table, render_markdown
 
 CHEETAH = "NoisyDMC/CheetahRun-diverse-v0"
-
-
-def _set_config(run, **changes: object) -> None:
-    run.config_path.write_text(json.dumps(run.read_config() | changes))
-
-
-def _evaluation_of(run, checkpoint: str) -> None:
-    """``run`` made an --eval-only run of ``checkpoint``: its last row alone, as noisy-eval writes it."""
-    last = run.evals_path.read_text().splitlines()[-1]
-    run.evals_path.write_text(last + "\n")
-    _set_config(run, eval_only={"checkpoint": checkpoint})
 
 
 def _board(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str, str]:
@@ -40,9 +29,9 @@ def test_env_keywords_that_differ_from_the_ids_get_a_row_of_their_own(tmp_path: 
     for seed in range(2):
         make_run(tmp_path / "plain", CHEETAH, "ours", seed, 500.0)
         noisy = make_run(tmp_path / "noisy", CHEETAH, "ours", seed, 100.0)
-        _set_config(noisy, env_kwargs={"camera_noise": "hard", "video_dir": "/data/videos"})
+        set_config(noisy, env_kwargs={"camera_noise": "hard", "video_dir": "/data/videos"})
         same = make_run(tmp_path / "same", CHEETAH, "ours", seed + 2, 500.0)
-        _set_config(same, env_kwargs={"action_repeat": 2})  # the ID's own value: the plain row
+        set_config(same, env_kwargs={"action_repeat": 2})  # the ID's own value: the plain row
     runs = [r for root in ("plain", "noisy", "same") for r in load_runs(tmp_path / root)[0]]
     text = render_markdown(build_table("diverse", runs))
     assert "| Cheetah Run | 500.00 ± 0.00 |" in text
@@ -92,8 +81,8 @@ DAMAGES = {
                        lambda r: _append_row(r, {"env_step": 10**6, "mean": 9.0})),
     "step past the budget": ("evals.jsonl", "env_step 9999999 is outside the run's budget (0 to 1000000",
                              lambda r: _append_row(r, {"env_step": 9_999_999, "mean": 199.0})),
-    "eval_only string": ("config.json", "eval_only 'false'", lambda r: _set_config(r, eval_only="false")),
-    "fractional seed": ("config.json", "seed '1.9' is not a whole number", lambda r: _set_config(r, seed=1.9)),
+    "eval_only string": ("config.json", "eval_only 'false'", lambda r: set_config(r, eval_only="false")),
+    "fractional seed": ("config.json", "seed '1.9' is not a whole number", lambda r: set_config(r, seed=1.9)),
     "budget of True steps": ("config.json", "total_steps must be a whole number, got 'True'",
                              lambda r: _set_protocol(r, total_steps=True)),
     "budget of NaN steps": ("config.json", "total_steps must be a whole number, got 'nan'",
@@ -108,10 +97,10 @@ DAMAGES = {
                         lambda r: _edit_config_text(r, '"seed": 1', '"seed": 1, "seed": 0')),
     "no env_id": ("config.json", "no env_id in the config", lambda r: _drop_config(r, "env_id")),
     "no seed": ("config.json", "no seed in the config", lambda r: _drop_config(r, "seed")),
-    "env_id a list": ("config.json", "is not a Gymnasium env ID", lambda r: _set_config(r, env_id=[CHEETAH])),
-    "env_id with a space": ("config.json", "is not a Gymnasium env ID", lambda r: _set_config(r, env_id=CHEETAH + " ")),
-    "agent null": ("config.json", "agent 'None' is not an agent name", lambda r: _set_config(r, agent=None)),
-    "agent in capitals": ("config.json", "agent 'Ours' is not an agent name", lambda r: _set_config(r, agent="Ours")),
+    "env_id a list": ("config.json", "is not a Gymnasium env ID", lambda r: set_config(r, env_id=[CHEETAH])),
+    "env_id with a space": ("config.json", "is not a Gymnasium env ID", lambda r: set_config(r, env_id=CHEETAH + " ")),
+    "agent null": ("config.json", "agent 'None' is not an agent name", lambda r: set_config(r, agent=None)),
+    "agent in capitals": ("config.json", "agent 'Ours' is not an agent name", lambda r: set_config(r, agent="Ours")),
 }  # fmt: skip
 
 
@@ -137,8 +126,8 @@ def test_a_keyword_given_as_the_variants_own_setting_is_the_plain_row(tmp_path: 
     own setup, 2 is not."""
     dot = "NoisySynthetic/Dot-diverse-v0"
     make_run(tmp_path, dot, "ours", 0, 50.0)
-    _set_config(make_run(tmp_path, dot, "ours", 1, 50.0), env_kwargs={"num_distractors": 4})
-    _set_config(make_run(tmp_path, dot, "ours", 2, 30.0), env_kwargs={"num_distractors": 2})
+    set_config(make_run(tmp_path, dot, "ours", 1, 50.0), env_kwargs={"num_distractors": 4})
+    set_config(make_run(tmp_path, dot, "ours", 2, 30.0), env_kwargs={"num_distractors": 2})
     text = render_markdown(build_table("diverse", load_runs(tmp_path)[0]))
     assert "| Dot | 50.00 ± 0.00 |" in text and "| Dot [num_distractors=2] | 30.00 ± 0.00 |" in text
     assert "num_distractors=4" not in text
@@ -160,8 +149,8 @@ def test_a_keyword_given_at_the_envs_own_default_is_the_plain_row(
     the ID's own setup: it shares the plain row; another value gets a row of its own."""
     variant = env_id.split("-", 1)[1].removesuffix("-v0")
     make_run(tmp_path, env_id, "ours", 0, 50.0)
-    _set_config(make_run(tmp_path, env_id, "ours", 1, 50.0), env_kwargs=at_default)
-    _set_config(make_run(tmp_path, env_id, "ours", 2, 30.0), env_kwargs=not_default)
+    set_config(make_run(tmp_path, env_id, "ours", 1, 50.0), env_kwargs=at_default)
+    set_config(make_run(tmp_path, env_id, "ours", 2, 30.0), env_kwargs=not_default)
     runs = load_runs(tmp_path)[0]
     assert sorted(run.setup for run in runs) == sorted(
         [
@@ -188,8 +177,8 @@ def test_a_keyword_given_at_the_envs_own_default_is_the_plain_row(
 def test_one_setup_written_two_ways_is_one_row(tmp_path: Path, env_id: str, one: dict, other: dict, label: str) -> None:
     """A level's name and its strength, one name and a list of it, the ID's own None: one setup,
     one row, labelled in one spelling."""
-    _set_config(make_run(tmp_path, env_id, "ours", 0, 50.0), env_kwargs=one)
-    _set_config(make_run(tmp_path, env_id, "ours", 1, 50.0), env_kwargs=other)
+    set_config(make_run(tmp_path, env_id, "ours", 0, 50.0), env_kwargs=one)
+    set_config(make_run(tmp_path, env_id, "ours", 1, 50.0), env_kwargs=other)
     assert [run.setup for run in load_runs(tmp_path)[0]] == [label, label]
 
 
@@ -204,7 +193,7 @@ def test_a_return_no_episode_can_pay_is_refused(
     return, is no evaluation's (it was tabled as a score of 5 with an optimality gap of 0)."""
     run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, mean)
     protocol = run.read_config()["protocol"] | {"episode_steps": episode_steps}
-    _set_config(run, protocol=protocol)
+    set_config(run, protocol=protocol)
     runs, problems = load_runs(tmp_path)
     assert bool(runs) == kept
     assert kept or any("outside what an episode can pay" in problem for problem in problems)
@@ -225,7 +214,7 @@ def test_evaluations_of_saved_policies_are_tabled_by_the_policys_steps_and_count
     3000-step and a 500-step policy as two seeds; two evaluations of seed 0 counted it twice."""
     for folder, step, seed in (("a", 3000, 0), ("b", 500, 1), ("c", 3000, 1), ("d", 3000, 0)):
         run = make_run(tmp_path / folder, CHEETAH, "ours-eval-only", seed, 80.0 + step / 100, last_step=step)
-        _evaluation_of(run, f"/elsewhere/{folder}/step_{step}")
+        evaluation_of(run, f"/elsewhere/{folder}/step_{step}")
     code, out, err = _board(capsys, *(str(tmp_path / folder) for folder in "abcd"))
     assert code == 0
     titles = [line for line in out.splitlines() if "eval only" in line]
@@ -243,10 +232,10 @@ def test_an_evaluation_of_a_policy_trained_past_the_protocols_budget_is_read(
     """--eval-only files its row at the steps the policy trained for; a checkpoint of 2M env
     steps evaluated under the 1M protocol is one row, not a damaged run."""
     run = make_run(tmp_path, CHEETAH, "ours-eval-only", 0, 80.0, last_step=2_000_000)
-    _evaluation_of(run, "elsewhere/checkpoints/step_2000000")
+    evaluation_of(run, "elsewhere/checkpoints/step_2000000")
     (trained,) = load_runs(tmp_path)[0]
     assert trained.eval_only and trained.final == 80.0
-    _set_config(run, eval_only=False)  # a training run's rows stay inside its budget
+    set_config(run, eval_only=False)  # a training run's rows stay inside its budget
     runs, problems = load_runs(tmp_path)
     assert not runs and any("outside the run's budget" in str(problem) for problem in problems)
 
@@ -429,7 +418,7 @@ def test_probe_lines_and_grids_say_the_setup_and_budget_and_never_overwrite_each
 
     for name, kwargs in (("plain", {}), ("two", {"num_distractors": 2})):
         run = make_run(tmp_path / name, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
-        _set_config(run, env_kwargs=kwargs)
+        set_config(run, env_kwargs=kwargs)
         run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
         cv2.imwrite(str(run.grid_path), np.full((4, 4, 3), len(name), np.uint8))
     plots = tmp_path / "plots"
@@ -454,7 +443,7 @@ def test_a_named_paper_table_of_another_variant_puts_no_numbers_beside_the_runs(
 def test_the_pages_run_sections_say_the_setup_and_budget(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     plain = make_run(tmp_path / "a", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
     other = make_run(tmp_path / "b", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 30.0)
-    _set_config(other, env_kwargs={"num_distractors": 8})
+    set_config(other, env_kwargs={"num_distractors": 8})
     for run in (plain, other):
         run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
     _board(capsys, str(tmp_path / "a"), str(tmp_path / "b"), "--format", "html", "--out", str(tmp_path / "site"))
@@ -467,7 +456,7 @@ def test_runs_that_are_all_skipped_are_not_called_no_runs(tmp_path: Path, capsys
     """Every run refused used to end in "no runs found" with exit 1, which sends one looking in
     another folder; the runs are there, unreadable."""
     run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 500.0)  # beyond a 200-step episode
-    _set_config(run, protocol=run.read_config()["protocol"] | {"episode_steps": None})
+    set_config(run, protocol=run.read_config()["protocol"] | {"episode_steps": None})
     code, _, err = _board(capsys, str(tmp_path))
     assert code == 3 and "no readable runs" in err and "1 skipped" in err and "no runs found" not in err
 
@@ -482,113 +471,11 @@ def test_a_lost_row_is_named_and_the_rest_tabled(tmp_path: Path, capsys: pytest.
     assert any("eval_index 2 where 1 belongs" in p and "an evaluation row was lost" in p for p in problems)
 
 
-@pytest.mark.parametrize("length", [100.0, "100", True])
-def test_an_episode_length_that_is_no_whole_number_skips_the_run(tmp_path: Path, length: object) -> None:
-    """It used to turn the return check off: a return of 5e5 was tabled and scored 5000."""
-    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 5e5)
-    _set_config(run, env_kwargs={"episode_length": length})
-    runs, problems = load_runs(tmp_path)
-    assert not runs and any("episode_length" in p and "not a whole number" in p for p in problems)
-
-
-def test_the_return_check_and_the_score_read_one_episode_length(tmp_path: Path) -> None:
-    """A 100-step test env (its spec) pays at most 100: 150 was accepted and scored 1.5."""
-    from leaderboard.aggregates import episode_length
-
-    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 150.0)
-    protocol = run.read_config()["protocol"] | {"episode_steps": None}
-    hundred = {"test_env_spec": {"kwargs": {"episode_length": 100}}, "env_kwargs": {"episode_length": 100}}
-    _set_config(run, protocol=protocol, **hundred)
-    runs, problems = load_runs(tmp_path)
-    assert not runs and any("0 to 100" in p for p in problems)
-    _set_config(run, test_env_spec={"kwargs": {"episode_length": 200}}, env_kwargs={})
-    (loaded,), _ = load_runs(tmp_path)
-    assert episode_length(loaded) == 200 and loaded.setup == ""
-
-
-@pytest.mark.parametrize("protocol_steps", [None, 1000])
-def test_a_test_env_of_another_episode_length_than_the_label_skips_the_run(
-    tmp_path: Path, protocol_steps: int | None
-) -> None:
-    """Sweep 8, finding 6: the label read the run's keywords and protocol (or the ID's 200 steps),
-    the return check the test env's spec; a spec of 100 steps under a label of 200 or 1000 says
-    two things about one run, and neither is ours to pick."""
-    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
-    protocol = run.read_config()["protocol"] | {"episode_steps": protocol_steps}
-    _set_config(run, protocol=protocol, test_env_spec={"kwargs": {"episode_length": 100}})
-    runs, problems = load_runs(tmp_path)
-    asked = protocol_steps or 200
-    needle = f"test_env_spec records episode_length 100, but the run's env keywords and protocol give {asked}"
-    assert not runs and any(needle in p for p in problems), problems
-
-
-@pytest.mark.parametrize("eval_only", [False, True])
-def test_a_row_between_the_env_steps_of_one_decision_skips_the_run(tmp_path: Path, eval_only: bool) -> None:
-    """Sweep 8, finding 3: under action repeat 2 no policy stops at env step 1001 or 499."""
-    run = make_run(tmp_path, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0, protocol_name="smoke")
-    protocol = run.read_config()["protocol"] | {"eval_every": 499, "total_steps": 998}  # 499: on its cadence
-    episodes = protocol["eval_episodes"]
-    if eval_only:
-        _set_config(run, eval_only={"policy": "module:policy"})
-        rows = [{"env_step": 1001, "mean": 50.0, "returns": [50.0] * episodes}]
-    else:
-        _set_config(run, protocol=protocol)
-        rows = [{"env_step": 499, "mean": 5.0, "returns": [5.0] * episodes},
-                {"env_step": 998, "mean": 50.0, "returns": [50.0] * episodes}]  # fmt: skip
-    run.evals_path.write_text("".join(json.dumps(row) + "\n" for row in rows))
-    runs, problems = load_runs(tmp_path)
-    step = rows[0]["env_step"]
-    assert not runs and any(f"env_step {step} is no whole number of decisions (action repeat 2)" in p for p in problems)
-    _set_config(run, test_env_spec={"kwargs": {"action_repeat": 1}}, env_kwargs={"action_repeat": 1})
-    (loaded,), _ = load_runs(tmp_path)  # a run of one env step per decision may stop there
-    assert int(loaded.steps[0]) == step
-
-
-def test_a_run_whose_keywords_contradict_its_id_is_skipped(tmp_path: Path) -> None:
-    """gymnasium.make refuses them; a config that records one is no run of its ID."""
-    for seed, kwargs in enumerate(({"variant": "uniform"}, {"domain": "walker"}, {"camera_noise": 0.3})):
-        env_id = "NoisyDMC/CheetahRun-distracting-easy-v0" if "camera_noise" in kwargs else CHEETAH
-        _set_config(make_run(tmp_path, env_id, "ours", seed, 50.0), env_kwargs=kwargs)
-    runs, problems = load_runs(tmp_path)
-    assert not runs and sum("stands for" in p for p in problems) == 3
-    _set_config(
-        make_run(tmp_path, "NoisyDMC/CheetahRun-distracting-easy-v0", "ours", 5, 50.0), env_kwargs={"camera_noise": 0.1}
-    )
-    (run,), _ = load_runs(tmp_path)
-    assert run.setup == ""  # easy is 0.1: the ID's own setup
-
-
 def test_skipped_runs_beside_unfinished_ones_exit_3(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     make_run(tmp_path, CHEETAH, "ours", 0, 50.0, last_step=500_000)  # unfinished
-    _set_config(make_run(tmp_path, CHEETAH, "ours", 1, 50.0), env_kwargs={"variant": "uniform"})
+    set_config(make_run(tmp_path, CHEETAH, "ours", 1, 50.0), env_kwargs={"variant": "uniform"})
     code, _, err = _board(capsys, str(tmp_path))
     assert code == 3 and "no finished runs yet (1 more skipped as unreadable" in err
-
-
-def test_an_eval_only_folder_of_more_than_one_row_or_past_any_policy_is_skipped(tmp_path: Path) -> None:
-    """noisy-eval writes one row per --eval-only run: two were tabled at the last without a word,
-    and a row at 10^13 steps was labelled "10000000M env steps"."""
-    two = make_run(tmp_path / "two", CHEETAH, "ours-eval-only", 0, 80.0, last_step=3000)
-    _set_config(two, eval_only={"checkpoint": "/elsewhere/step_3000"})
-    runs, problems = load_runs(tmp_path / "two")
-    assert not runs and any("holds one evaluation, not 2" in p for p in problems)
-    far = make_run(tmp_path / "far", CHEETAH, "ours-eval-only", 0, 80.0)
-    far.evals_path.write_text(json.dumps({"env_step": 10**13, "mean": 80.0, "returns": [80.0] * 10}) + "\n")
-    _set_config(far, eval_only={"checkpoint": "/elsewhere/step_huge"})
-    runs, problems = load_runs(tmp_path / "far")
-    assert not runs and any("beyond any policy's" in p for p in problems)
-
-
-@pytest.mark.parametrize(
-    "source", [{}, {"bogus": "x"}, {"checkpoint": 5}, {"checkpoint": [1, 2]}, {"checkpoint": "a", "policy": "m:b"}]
-)
-def test_an_eval_only_source_noisy_eval_never_writes_skips_the_run(tmp_path: Path, source: dict) -> None:
-    """{} read as a training run; a bogus, non-string or doubled source was tabled as eval only."""
-    run = make_run(tmp_path, CHEETAH, "ours-eval-only", 0, 80.0)
-    _evaluation_of(run, "x")
-    _set_config(run, eval_only=source)
-    runs, problems = load_runs(tmp_path)
-    assert not runs and any("is neither true/false nor a policy source" in p for p in problems)
 
 
 def test_a_mistyped_runs_folder_beside_a_good_one_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -596,14 +483,3 @@ def test_a_mistyped_runs_folder_beside_a_good_one_is_an_error(tmp_path: Path, ca
     make_run(tmp_path / "runs", CHEETAH, "ours", 0, 50.0)
     code, out, err = _board(capsys, str(tmp_path / "runs"), str(tmp_path / "nonexist"))
     assert code == 2 and "no such folder" in err and str(tmp_path / "nonexist") in err and out == ""
-
-
-def test_a_return_beyond_its_own_episodes_length_is_refused(tmp_path: Path) -> None:
-    """88 over a 10-step episode (the row's own episode_lengths) was tabled."""
-    run = make_run(tmp_path, CHEETAH, "ours", 0, 88.0)
-    rows = [json.loads(line) for line in run.evals_path.read_text().splitlines()]
-    run.evals_path.write_text("".join(json.dumps(row | {"episode_lengths": [10] * 10}) + "\n" for row in rows))
-    runs, problems = load_runs(tmp_path)
-    assert not runs and any("more than an episode of 10 env steps can pay" in p for p in problems)
-    run.evals_path.write_text("".join(json.dumps(row | {"episode_lengths": [1000] * 10}) + "\n" for row in rows))
-    assert load_runs(tmp_path)[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from leaderboard.harness.protocol import get_protocol
@@ -34,3 +35,15 @@ def make_run(
     for step, mean in ((last // 2, final / 2), (last, final)):
         append_jsonl(run.evals_path, {"env_step": step, "mean": mean, "returns": [mean] * protocol.eval_episodes})
     return run
+
+
+def set_config(run: RunDir, **changes: object) -> None:
+    """``run``'s config.json with ``changes`` over it (a hand edit, as a test needs one)."""
+    run.config_path.write_text(json.dumps(run.read_config() | changes))
+
+
+def evaluation_of(run: RunDir, checkpoint: str) -> None:
+    """``run`` made an --eval-only run of ``checkpoint``: its last row alone, as noisy-eval writes it."""
+    last = run.evals_path.read_text().splitlines()[-1]
+    run.evals_path.write_text(last + "\n")
+    set_config(run, eval_only={"checkpoint": checkpoint})
