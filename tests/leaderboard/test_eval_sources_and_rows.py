@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.harness_runs import copy_run, make_specs, spec_error
+from support.harness_runs import copy_run, finish_random_run, make_specs, random_spec, spec_error
 from support.tinyenv import ENV_ID
 
 from agents.adapters.random_agent import RandomAgent
@@ -28,13 +28,12 @@ PROTOCOL = get_protocol("smoke", total_steps=400, eval_every=100, eval_episodes=
 
 
 def _spec(run: RunDir, **extra: object) -> RunSpec:
-    return RunSpec(ENV_ID, "random", 0, PROTOCOL, str(run.root), progress=False, **extra)  # type: ignore[arg-type]
+    return random_spec(run, PROTOCOL, **extra)
 
 
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
-    run = RunDir(tmp_path_factory.mktemp("finished") / "run")
-    assert execute_run(_spec(run)).state == "done"
+    run = finish_random_run(tmp_path_factory.mktemp("finished"), PROTOCOL)
     return run
 
 

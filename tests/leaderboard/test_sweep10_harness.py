@@ -11,8 +11,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from support.harness_runs import copy_run, make_specs, spec_error
-from support.tinyenv import ENV_ID
+from support.harness_runs import copy_run, finish_random_run, make_specs, random_spec, spec_error
 
 from leaderboard import cli_checks
 from leaderboard.harness import cli
@@ -92,13 +91,12 @@ def test_distinct_env_kwargs_still_makemake_specs(tmp_path: Path) -> None:
 
 
 def _spec(run: RunDir, **extra: object) -> RunSpec:
-    return RunSpec(ENV_ID, "random", 0, PROTOCOL, str(run.root), progress=False, **extra)  # type: ignore[arg-type]
+    return random_spec(run, PROTOCOL, **extra)
 
 
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory: pytest.TempPathFactory) -> RunDir:
-    run = RunDir(tmp_path_factory.mktemp("finished") / "run")
-    assert execute_run(_spec(run)).state == "done"
+    run = finish_random_run(tmp_path_factory.mktemp("finished"), PROTOCOL)
     assert isinstance(run.read_probe(), dict)
     return run
 

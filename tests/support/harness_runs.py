@@ -1,5 +1,5 @@
-"""noisy-eval's specs from flags, the one-line error of flags it refuses, and fresh copies of a
-finished run folder, for the harness's tests."""
+"""noisy-eval's specs from flags, the one-line error of flags it refuses, a finished run of the
+random agent and fresh copies of it, for the harness's tests."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ from pathlib import Path
 import pytest
 
 from leaderboard.harness import cli
-from leaderboard.harness.workers import RunSpec
+from leaderboard.harness.protocol import Protocol
+from leaderboard.harness.workers import RunSpec, execute_run
 from leaderboard.rundir import RunDir
+from support.tinyenv import ENV_ID
 
 
 def make_specs(tmp_path: Path, *args: str) -> list[RunSpec]:
@@ -26,6 +28,18 @@ def spec_error(tmp_path: Path, *args: str) -> str:
     assert "\n" not in message, message
     assert not (tmp_path / "runs").exists()
     return message
+
+
+def random_spec(run: RunDir, protocol: Protocol, **extra: object) -> RunSpec:
+    """The random agent's run of the tiny env (``support.tinyenv``) into ``run`` under ``protocol``."""
+    return RunSpec(ENV_ID, "random", 0, protocol, str(run.root), progress=False, **extra)  # type: ignore[arg-type]
+
+
+def finish_random_run(folder: Path, protocol: Protocol) -> RunDir:
+    """``random_spec``'s run trained to its end in ``folder/run`` (a module's finished run to copy)."""
+    run = RunDir(folder / "run")
+    assert execute_run(random_spec(run, protocol)).state == "done"
+    return run
 
 
 def copy_run(finished: RunDir, tmp_path: Path) -> RunDir:
