@@ -177,6 +177,19 @@ def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] 
     return {k: v for k, v in probe.items() if k not in bad and k not in above}, problems
 
 
+def _status_disagrees(status: dict[str, Any], by_step: dict[int, float]) -> str:
+    """Why a 'done' status and the rows cannot be one run's ('' when they agree or the status
+    names no numbers): the harness writes the last row's env step and mean into it as it ends."""
+    last = max(by_step)
+    step, final = status.get("env_step"), status.get("final_mean")
+    if isinstance(step, int) and not isinstance(step, bool) and step != last:
+        return f"says done at env step {step}, where evals.jsonl ends at {last}: files of two runs?"
+    number = isinstance(final, (int, float)) and not isinstance(final, bool)
+    if number and math.isfinite(final) and not math.isclose(final, by_step[last], rel_tol=1e-6, abs_tol=1e-6):
+        return f"says done with final mean {final:.6g}, where evals.jsonl's last row has {by_step[last]:.6g}"
+    return ""
+
+
 def _row_numbers(row: dict[str, Any]) -> tuple[int, int | float]:
     """An evaluation row's env_step (a whole number) and mean (a real number): a bool, a string or
     a fraction is refused, never read as a number. ValueError naming which is not."""
@@ -306,8 +319,10 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         return _skip(run_dir.config_path, f"env_kwargs: {contradiction.split(': results would', 1)[0]}")
     if not isinstance(seed, int) or isinstance(seed, bool):  # int(1.9) would be seed 1's twin
         return _skip(run_dir.config_path, f"seed {str(seed)[:40]!r} is not a whole number")
+    status: dict[str, Any] = {}
     try:
-        state = run_dir.read_status().get("state", "unknown")
+        status = run_dir.read_status()
+        state = status.get("state", "unknown")
     except (OSError, ValueError, AttributeError) as error:
         state = "unreadable"
         problems.append(f"{run_dir.status_path}: unreadable status ({error}); the run counts as unfinished")
@@ -373,6 +388,8 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         if rows or corrupt:  # lines there, none of them an evaluation: a damaged run, not a fresh one
             return None, [*problems, f"{run_dir.evals_path}: unreadable (none of its rows can be read); run skipped"]
         return None, [*problems, f"{run_dir.root}: no evaluation records yet; run skipped"]
+    if state == "done" and (disagreement := _status_disagrees(status, by_step)):
+        return _skip(run_dir.status_path, disagreement)
     try:
         probe = run_dir.read_probe()
     except (OSError, ValueError) as error:

@@ -127,3 +127,25 @@ def test_a_return_beyond_its_own_episodes_length_is_refused(tmp_path: Path) -> N
     assert not runs and any("more than an episode of 10 env steps can pay" in p for p in problems)
     run.evals_path.write_text("".join(json.dumps(row | {"episode_lengths": [1000] * 10}) + "\n" for row in rows))
     assert load_runs(tmp_path)[0]
+
+
+@pytest.mark.parametrize(
+    ("status", "needle"),
+    [
+        ({"env_step": 500_000}, "says done at env step 500000, where evals.jsonl ends at 1000000"),
+        ({"env_step": 1_000_000, "final_mean": 12.0}, "final mean 12, where evals.jsonl's last row has 40"),
+    ],
+)
+def test_a_done_status_that_disagrees_with_the_rows_skips_the_run(
+    tmp_path: Path, status: dict[str, float], needle: str
+) -> None:
+    """Sweep 11's suspicion: the harness writes the last row's env step and mean into status.json
+    as a run ends; other numbers there mean the files come from two runs (a copied status, rows
+    cut by hand), and which of the two ran is not ours to pick."""
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 40.0)
+    run.status_path.write_text(json.dumps({"state": "done"} | status))
+    runs, problems = load_runs(tmp_path)
+    assert not runs and any(str(run.status_path) in p and needle in p for p in problems), problems
+    run.status_path.write_text(json.dumps({"state": "done", "env_step": 1_000_000, "final_mean": 40.0}))
+    (loaded,), _ = load_runs(tmp_path)
+    assert loaded.complete
