@@ -110,7 +110,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="env steps between evaluations (default: --steps)",
     )
-    p.add_argument("--resume", action="store_true", help="continue the runs under --out instead of restarting them")
+    # One mode of the runs under --out: --reprobe and --probe-missing train nothing, --resume trains.
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true", help="continue the runs under --out instead of restarting them")
     p.add_argument("--workers", type=integer("--workers", 1), default=2)
     p.add_argument(
         "--allow-env-imports",
@@ -129,12 +131,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="DIR",
         help="also draw the paper's table 5 per env from seed 0's finished runs into DIR (scripts/table5_figures.py)",
     )
-    p.add_argument(
+    mode.add_argument(
         "--reprobe",
         action="store_true",
         help="train nothing: probe the finished runs under --out again (the current probe) and report",
     )
-    p.add_argument(
+    mode.add_argument(
         "--probe-missing",
         action="store_true",
         help="train nothing: probe only the finished runs whose probe.json is of another step or another "

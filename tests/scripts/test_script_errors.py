@@ -267,6 +267,21 @@ def test_disentanglement_refuses_agents_it_cannot_run_as_asked(
     assert not no_training.scheduled
 
 
+@pytest.mark.parametrize(
+    "modes", [["--reprobe", "--probe-missing"], ["--resume", "--probe-missing"], ["--resume", "--reprobe"]]
+)
+def test_disentanglement_takes_one_mode_of_the_runs_under_out(
+    tmp_path: Path, modes: list[str], no_training, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 11's suspicion: two modes were accepted and one silently won (--probe-missing over
+    --resume trained nothing; --reprobe over --probe-missing probed every run)."""
+    with pytest.raises(SystemExit) as exit_:
+        no_training.main([*DOT, *modes, "--out", str(tmp_path)])
+    assert exit_.value.code == 2
+    one_line_error(capsys, f"argument {modes[1]}: not allowed with argument {modes[0]}")
+    assert not no_training.scheduled
+
+
 def test_disentanglement_refuses_an_out_that_is_a_file(
     tmp_path: Path, no_training, capsys: pytest.CaptureFixture[str]
 ) -> None:
