@@ -107,23 +107,27 @@ def _estimate(value: tuple[float, float, float] | None, digits: int) -> str:
     return f"{point:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def copy_grid(run: Run, assets: Path, name: str) -> str | None:
+def copy_grid(run: Run, assets: Path, name: str) -> tuple[str | None, str]:
     """The run's reconstruction grid copied to ``assets/name`` when it is a regular file inside
-    its run directory; its page-relative path, or None."""
+    its run directory: (its page-relative path, ''); else (None, why not; '' where there is none)."""
     import cv2
 
     grid = run.run_dir.grid_path
+    if not (grid.exists() or grid.is_symlink()):
+        return None, ""
     try:
         inside = grid.resolve().parent == run.run_dir.root.resolve()
-        if grid.is_symlink() or not grid.is_file() or not inside:
-            return None
+        if grid.is_symlink() or not grid.is_file() or not inside:  # a link could show any file of the machine
+            return None, "reconstruction.png is a link or not a regular file"
         # Decoded and written again (maximum PNG compression): only pixels reach the page.
         image = cv2.imread(str(grid), cv2.IMREAD_COLOR)
-        if image is None or not cv2.imwrite(str(assets / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
-            return None
-    except (OSError, cv2.error):
-        return None
-    return f"assets/{name}"
+        if image is None:
+            return None, "reconstruction.png is no image OpenCV can read"
+        if not cv2.imwrite(str(assets / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
+            return None, f"reconstruction.png could not be written to {assets / name}"
+    except (OSError, cv2.error) as error:
+        return None, f"reconstruction.png unreadable ({type(error).__name__})"
+    return f"assets/{name}", ""
 
 
 def run_html(run: Run, index: int, assets: Path) -> str:
@@ -140,9 +144,11 @@ def run_html(run: Run, index: int, assets: Path) -> str:
         rows = "".join(f"<tr><td>{escape(k)}</td><td>{v}</td></tr>" for k, v in [*r2, *recon])
         where = f"env step {escape(probe.get('env_step'))}, split {escape(probe.get('split'))}"
         parts.append(f'<table class="probe"><tr><th>probe ({where})</th><th>value</th></tr>{rows}</table>')
-    grid = copy_grid(run, assets, f"grid_{index}.png")
+    grid, why_not = copy_grid(run, assets, f"grid_{index}.png")
     if grid:
         parts.append(f'<figure><img src="{grid}" alt="reconstruction grid of {escape(title)}"></figure>')
+    elif why_not:  # a grid there but not shown: said, as the Markdown report says it
+        parts.append(f'<p class="note">reconstruction grid not shown: {escape(why_not)}</p>')
     config = json.dumps(run.config, indent=1, sort_keys=True, default=str)
     parts.append(f"<details><summary>config and noise setup</summary><pre>{escape(config)}</pre></details>")
     return "".join(parts) + "</section>"

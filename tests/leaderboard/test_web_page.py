@@ -124,6 +124,17 @@ def test_the_page_is_self_contained_and_escapes_every_string(runs_dir: Path, tmp
     assert "config and noise setup" in text and "r2_state_from_s" in text
 
 
+def test_a_grid_not_shown_is_named_on_the_page(runs_dir: Path, tmp_path: Path) -> None:
+    """Sweep 11's suspicion: an unreadable reconstruction.png (or a link) left the run's section
+    without its grid and without a word, where the Markdown report names it."""
+    broken = RunDir.for_run(runs_dir, "NoisyDMC/WalkerRun-diverse-v0", "dreamer", 1)
+    broken.grid_path.write_bytes(b"not a png")
+    text = _site(runs_dir, tmp_path / "site").read_text(encoding="utf-8")
+    assert text.count("reconstruction grid not shown: reconstruction.png is no image OpenCV can read") == 1
+    assert text.count("reconstruction grid not shown: reconstruction.png is a link or not a regular file") == 1
+    assert text.count("reconstruction grid not shown") == 2  # runs without a grid get no note
+
+
 def test_the_escape_check_fails_on_a_writer_that_does_not_escape(
     runs_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
