@@ -80,7 +80,11 @@ class NoisyEnv(gym.Env[np.ndarray, np.ndarray]):
     def _setup(self, **keywords: Any) -> dict[str, Any]:
         """Validate the constructor's keywords; record them as given; return the normalised values."""
         values = check_keywords(type(self).__name__, self.KEYWORDS, keywords)
-        self._init_kwargs = dict(keywords)
+        # A NumPy scalar is recorded as the Python number it is (np.float32(0.3) as 0.30000001...):
+        # JSON would write it as a string, which reads back as another setup.
+        self._init_kwargs = {
+            key: value.item() if isinstance(value, np.generic) else value for key, value in keywords.items()
+        }
         self.variant: str = values["variant"]
         self.split: str = values["split"]
         self.action_repeat: int = values["action_repeat"]

@@ -273,3 +273,15 @@ def test_camera_noise_on_the_free_camera_is_refused_naming_the_fix() -> None:
     assert "\n" not in str(raised.value)
     env = gym.make("NoisyDMC/CheetahRun-diverse-v0", **FAST, camera_id=-1, colour_noise="hard")  # other axes: fine
     assert env.reset(seed=0)[0].shape == (64, 64, 3)
+
+
+def test_a_numpy_strength_is_recorded_as_the_number_that_ran() -> None:
+    """Sweep 11's suspicion: ``colour_noise=np.float32(0.3)`` was recorded as the NumPy scalar,
+    which a result file's JSON writes as the string "0.3": read back, another setup than the
+    0.30000001... the env ran."""
+    import json
+
+    env = gym.make("NoisyDMC/CheetahRun-noiseless-v0", colour_noise=np.float32(0.3), render_quality="fast").unwrapped
+    setup = env.noise_setup()
+    assert type(setup["colour_noise"]) is float and setup["colour_noise"] == float(np.float32(0.3))
+    assert json.loads(json.dumps(setup, default=str))["colour_noise"] == setup["axes"]["colour"]["strength"]
