@@ -174,9 +174,10 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
             # The setup and budget too: two runs of one seed (other env keywords or budgets) have two grids.
             parts = [run.env_id, run.setup, run.agent, f"s{int(run.seed)}", run.budget_label]
             stem = "_".join(slug(part) for part in parts if part)
-            png = _plot_file(plots / f"reconstruction_{stem}.png")
-            if png in written:  # the same names after slugging: number the later ones
-                png = _plot_file(plots / f"reconstruction_{stem}_{len(written)}.png")
+            png, number = _plot_file(plots / f"reconstruction_{stem}.png"), 0
+            while png in written:  # the same names after slugging (ours-x, ours_x): number the later ones
+                number += 1
+                png = _plot_file(plots / f"reconstruction_{stem}_{number}.png")
             written.add(png)
             png.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(grid, png)
