@@ -15,6 +15,7 @@ figure per task, our curves over the published one.
     python benchmarks/dmc_learning.py --out runs/dmc-learning --report-only --results dmc_learning_cpu \
         --figures assets/dmc_learning                                          # table and figures, no training
     python benchmarks/dmc_learning.py --agents ours --seeds 1 --steps 20000 --eval-every 5000
+    python benchmarks/dmc_learning.py --agents dreamerv3 --set actor_lr=1e-4 --out runs/trial   # a trial of the preset
 
 Runs use the fast visuals (``render_quality=fast``, recorded in each run's config) and one
 intra-op thread per worker process. No probe (``--probe-episodes`` to add one).
@@ -36,7 +37,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from leaderboard import published
 from leaderboard.cli_checks import check_env_imports, check_output_folder, result_path, run_cli
-from leaderboard.harness.arguments import parse_seeds
+from leaderboard.harness.arguments import check_keys_once, key_value, parse_seeds
+from leaderboard.harness.factory import resolve_agent
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.rundir import env_slug
@@ -59,6 +61,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--env", default=",".join(ENVS), help="comma-separated NoisyDMC IDs")
     p.add_argument("--seeds", type=parse_seeds, default="3", help="a count (3: seeds 0-2) or a comma list")
     p.add_argument("--preset", default="cpu", help="agent config preset")
+    p.add_argument(
+        "--set", dest="overrides", action="append", type=key_value, default=[], metavar="KEY=VALUE",
+        help="an agent-config field over the preset, for every agent (a trial of the preset; recorded in each run)",
+    )  # fmt: skip
     p.add_argument("--steps", type=int, default=100_000, help="env steps of training per run")
     p.add_argument("--eval-every", type=int, default=10_000)
     p.add_argument("--eval-episodes", type=int, default=10)
@@ -93,7 +99,8 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
                 run_dir = args.out / env_slug(env_id) / agent / f"seed_{seed}"
                 specs.append(
                     RunSpec(env_id, agent, seed, protocol, str(run_dir), agent_preset=args.preset,
-                            env_kwargs=(("render_quality", "fast"),), resume=args.resume, progress=False)
+                            overrides=tuple(args.overrides), env_kwargs=(("render_quality", "fast"),),
+                            resume=args.resume, progress=False)
                 )  # fmt: skip
     return specs
 
@@ -272,6 +279,12 @@ def _main(argv: list[str]) -> int:
     args = parse_args(argv)
     args.agent_list = [a.strip() for a in args.agents.split(",") if a.strip()]
     args.envs = [e.strip() for e in args.env.split(",") if e.strip()]
+    check_keys_once("--set", args.overrides)
+    for agent in args.agent_list:  # a field the agent lacks, or a bad value, before any run starts
+        try:
+            resolve_agent(agent, args.preset, tuple(args.overrides), 0)
+        except (ValueError, TypeError) as error:
+            raise ValueError(f"--agents {agent} with --preset {args.preset} and --set: {error}") from None
     check_env_imports(args.envs, args.allow_env_imports)  # before check_env_id, which would import the module
     for env_id in args.envs:
         check_env_id(env_id)
@@ -308,7 +321,8 @@ def _main(argv: list[str]) -> int:
 
         settings = {"agents": args.agent_list, "preset": args.preset, "steps": args.steps,
                     "eval_every": args.eval_every, "eval_episodes": args.eval_episodes, "seeds": args.seeds,
-                    "render_quality": "fast", "target_fraction": TARGET_FRACTION}  # fmt: skip
+                    "render_quality": "fast", "target_fraction": TARGET_FRACTION,
+                    "overrides": [f"{key}={value}" for key, value in args.overrides]}  # fmt: skip
         print(f"wrote {write_result(args.results, {'settings': settings, 'envs': envs})}", file=sys.stderr)
     if args.figures:
         for path in draw(envs, args.figures):

@@ -94,6 +94,8 @@ def test_counts_below_one_are_refused(bad: list[str]) -> None:
         (["--out", "/dev/null"], "--out /dev/null is a file"),
         (["--results", "../escaped"], "--results takes a plain file name"),
         (["--env", "planted_module:Env-v0"], "--allow-env-imports"),
+        (["--agents", "dreamerv3", "--set", "no_such_field=1"], "--agents dreamerv3 with --preset cpu and --set"),
+        (["--agents", "ours", "--set", "actor_lr=1e-4", "--set", "actor_lr=3e-4"], "actor_lr is already given"),
     ],
 )
 def test_outputs_and_env_ids_are_checked_before_any_report(
@@ -115,3 +117,12 @@ def test_the_profile_childs_spec_is_checked(spec: str, needle: str, capsys: pyte
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert needle in err and "run it without --child" in err and "Traceback" not in err
+
+
+def test_a_trial_of_the_preset_reaches_every_run(tmp_path) -> None:
+    """``--set`` (a trial): each run's spec carries it, so its config records it (and a run of the
+    bare preset in the same folder is another run to ``set_runs.read_recorded``)."""
+    script = load_benchmark("dmc_learning")
+    args = script.parse_args(["--agents", "ours", "--seeds", "1", "--set", "actor_lr=1e-4", "--out", str(tmp_path)])
+    args.agent_list, args.envs = ["ours"], list(script.ENVS)
+    assert {spec.overrides for spec in script.build_specs(args)} == {(("actor_lr", "1e-4"),)}
