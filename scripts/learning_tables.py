@@ -65,9 +65,10 @@ def _cost_hours(runs: dict[str, Any]) -> tuple[float | None, int]:
 def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
     settings = result["settings"]
     fraction = settings["target_fraction"]
+    trial = "".join(f" with `--set {override}`" for override in settings.get("overrides") or [])
     lines = [
-        f"`{settings['preset']}` preset, fast visuals, an evaluation of {settings['eval_episodes']} test episodes "
-        f"every {settings['eval_every']} env steps, up to {settings['steps']} env steps; mean ± std over the "
+        f"`{settings['preset']}` preset{trial}, fast visuals, an evaluation of {settings['eval_episodes']} test "
+        f"episodes every {settings['eval_every']} env steps, up to {settings['steps']} env steps; mean ± std over the "
         f"seeds that reached the step (of {len(settings['seeds'])}). Published: DreamerV3's mean over its seeds "
         f"at the same step (noiseless DMC from pixels, the dreamerv3 repository's scores); target: at least "
         f"{fraction:g}x it.",

@@ -61,6 +61,10 @@ def test_the_learning_table_says_the_fraction_of_published_and_the_target() -> N
     assert "40.0 ± 10.0 (2)" in second and "0.31x" in second and "not met" in second
     assert "1.00 at 20k" in second  # the largest run's CPU-hours, on the last row only
     assert "at 20k" not in first
+    assert lines[0].startswith("`cpu` preset, fast visuals")
+    trial = _learning_result()
+    trial["settings"]["overrides"] = ["actor_lr=1e-4"]
+    assert tables.dmc_learning_table("t", trial).startswith("`cpu` preset with `--set actor_lr=1e-4`, fast visuals")
 
 
 def test_the_profile_table_gives_the_speedup_against_the_baseline() -> None:
