@@ -56,6 +56,7 @@ from leaderboard.cli_checks import (
     seeds,
 )
 from leaderboard.harness.against_random import specs_against_random
+from leaderboard.harness.arguments import check_keys_once
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
@@ -207,6 +208,8 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Pat
     twice = sorted({agent for agent in agents if agents.count(agent) > 1})
     if twice:
         raise ValueError(f"--agents names {', '.join(twice)} more than once")
+    for flag, pairs in (("--set", args.overrides), ("--env-kwarg", args.env_kwarg)):
+        check_keys_once(flag, pairs)  # a dict of them keeps the last: the header would name two values, one ran
     from agents.zoo import agent_class
 
     for agent in agents:  # a preset an agent lacks would fail its every run, one by one

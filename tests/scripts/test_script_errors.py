@@ -255,6 +255,8 @@ def test_disentanglement_schedules_the_random_policy_once(tmp_path: Path, no_tra
         (["--agents", "nosuchagent"], "--agents"),
         (["--agents", "random", "--without-random"], "--without-random"),
         (["--resume"], "--resume needs --out"),
+        (["--set", "kl_noise_weight=0.5", "--set", "kl_noise_weight=0.6"], "kl_noise_weight is already given"),
+        (["--env-kwarg", "num_distractors=4", "--env-kwarg", "num_distractors=3"], "num_distractors is already given"),
         (["--probe-missing", "--out", "/nonexistent-set"], "--probe-missing --out /nonexistent-set: no such folder"),
         (["--reprobe", "--out", "/nonexistent-set"], "--reprobe --out /nonexistent-set: no such folder"),
     ],
