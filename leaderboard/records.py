@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from leaderboard.harness.protocol import MAX_COUNT, PROTOCOLS, Protocol
+from leaderboard.run_records import status_disagreement
 from leaderboard.run_setup import (
     ENV_ID_RE,
     check_test_env,
@@ -175,19 +176,6 @@ def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] 
     ]
     problems += [f"{path}: {k} {probe[k]!r} is above 1, which no R2 is; left out" for k in above]
     return {k: v for k, v in probe.items() if k not in bad and k not in above}, problems
-
-
-def _status_disagrees(status: dict[str, Any], by_step: dict[int, float]) -> str:
-    """Why a 'done' status and the rows cannot be one run's ('' when they agree or the status
-    names no numbers): the harness writes the last row's env step and mean into it as it ends."""
-    last = max(by_step)
-    step, final = status.get("env_step"), status.get("final_mean")
-    if isinstance(step, int) and not isinstance(step, bool) and step != last:
-        return f"says done at env step {step}, where evals.jsonl ends at {last}: files of two runs?"
-    number = isinstance(final, (int, float)) and not isinstance(final, bool)
-    if number and math.isfinite(final) and not math.isclose(final, by_step[last], rel_tol=1e-6, abs_tol=1e-6):
-        return f"says done with final mean {final:.6g}, where evals.jsonl's last row has {by_step[last]:.6g}"
-    return ""
 
 
 def _row_numbers(row: dict[str, Any]) -> tuple[int, int | float]:
@@ -388,8 +376,13 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         if rows or corrupt:  # lines there, none of them an evaluation: a damaged run, not a fresh one
             return None, [*problems, f"{run_dir.evals_path}: unreadable (none of its rows can be read); run skipped"]
         return None, [*problems, f"{run_dir.root}: no evaluation records yet; run skipped"]
-    if state == "done" and (disagreement := _status_disagrees(status, by_step)):
-        return _skip(run_dir.status_path, disagreement)
+    last = max(by_step)
+    if state == "done" and (disagreement := status_disagreement(status, last, by_step[last])):
+        # The rows' own warnings too: a row skipped for its step may be why the two disagree.
+        return None, [
+            *problems,
+            *_skip(run_dir.status_path, f"{disagreement}; restore the run's files, or rerun it")[1],
+        ]
     try:
         probe = run_dir.read_probe()
     except (OSError, ValueError) as error:

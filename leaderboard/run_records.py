@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -50,8 +51,46 @@ def config_difference(old: Mapping[str, Any], new: Mapping[str, Any], prefix: st
     return ""
 
 
+def status_disagreement(status: Mapping[str, Any], last_step: int, last_mean: float) -> str:
+    """Why a 'done' ``status`` and the last evaluation row (``last_step``, ``last_mean``) cannot be
+    one run's ('' when they agree or the status names no numbers): the harness writes that row's
+    env step and mean into it as the run ends, so other numbers mean files of two runs (a copied
+    status, rows cut by hand)."""
+    step, final = status.get("env_step"), status.get("final_mean")
+    if step is not None and (not isinstance(step, int) or isinstance(step, bool)):
+        return f"says done at env step {str(step)[:40]!r}, which is no whole number (the harness writes one)"
+    if step is not None and step != last_step:
+        return f"says done at env step {step}, where evals.jsonl ends at {last_step}: files of two runs?"
+    number = isinstance(final, int | float) and not isinstance(final, bool)
+    if number and math.isfinite(final) and not math.isclose(final, last_mean, rel_tol=1e-6, abs_tol=1e-6):
+        return f"says done with final mean {final:.6g}, where evals.jsonl's last row has {last_mean:.6g}"
+    return ""
+
+
 class RunRecords:
     """The checks of ``RunDir`` on what its files record (``RunDir`` gives the paths and readers)."""
+
+    def done_status_problem(self) -> str:
+        """``status_disagreement`` of a run whose status says done and whose last row is readable
+        ('' otherwise: an unfinished or unreadable run is for the other checks)."""
+        try:
+            status = self.read_status()
+            numbered, _ = self.read_eval_lines()
+        except (OSError, ValueError):
+            return ""
+        if not isinstance(status, dict) or status.get("state") != "done":
+            return ""
+
+        def readable(row: Mapping[str, Any]) -> bool:  # a whole env_step and a number for a mean
+            step, mean = row.get("env_step"), row.get("mean")
+            whole = isinstance(step, int) and not isinstance(step, bool)
+            return whole and isinstance(mean, int | float) and not isinstance(mean, bool)
+
+        rows = [row for _, row in numbered if readable(row)]
+        if not rows:
+            return ""
+        last = max(rows, key=lambda row: row["env_step"])
+        return status_disagreement(status, int(last["env_step"]), float(last["mean"]))
 
     def finished(self, config: Mapping[str, Any] | None, total_steps: int, probe_episodes: int) -> bool:
         """Whether the run of ``config`` is complete on disk, so ``--resume`` only reads it back:

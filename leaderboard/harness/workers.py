@@ -218,6 +218,11 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     test_env = make_env(spec.env_id, protocol.test_split, protocol.episode_steps, env_kwargs)
     vector_env = None  # made just before training starts, closed with the other envs
     config_json = resolved_config(spec, protocol, config, train_env, test_env)
+    if spec.resume and (disagreement := run.done_status_problem()):
+        # The tables skip such a run: reading it back as done would be a verdict they do not share.
+        raise RunExistsError(
+            f"{run.status_path} {disagreement}; nothing was changed: restore the run's files, or --force reruns it"
+        )
     if spec.resume and run.finished(config_json, protocol.total_steps, protocol.probe_episodes):
         train_env.close()
         test_env.close()

@@ -206,3 +206,24 @@ def test_a_fresh_run_refuses_a_linked_checkpoints_folder(tmp_path: Path) -> None
     result = execute_run(_spec(run))
     assert result.state == "refused" and "checkpoints is a link" in result.error, result
     assert sorted(p.relative_to(victim).as_posix() for p in victim.rglob("*")) == ["sub", "sub/kept.txt"]
+
+
+@pytest.mark.parametrize(
+    ("status", "needle"),
+    [
+        ({"env_step": 400, "final_mean": 99.0}, "says done with final mean 99"),
+        ({"env_step": 300}, "says done at env step 300, where evals.jsonl ends at 400"),
+        ({"env_step": 400.0}, "which is no whole number"),
+    ],
+)
+def test_a_done_status_that_disagrees_with_the_rows_is_refused_as_the_tables_skip_it(
+    tmp_path: Path, status: dict[str, float], needle: str
+) -> None:
+    """Sweep 12, finding 2: the resume read such a run back as done while noisy-leaderboard
+    skipped it as files of two runs; now both say so, and the resume names the way out."""
+    run = RunDir(tmp_path / "run")
+    assert execute_run(_spec(run)).state == "done"
+    run.status_path.write_text(json.dumps({"state": "done", **status}))
+    before = run.status_path.read_text()
+    _refused(run, str(run.status_path), needle, "restore the run's files")
+    assert run.status_path.read_text() == before

@@ -134,6 +134,7 @@ def test_a_return_beyond_its_own_episodes_length_is_refused(tmp_path: Path) -> N
     [
         ({"env_step": 500_000}, "says done at env step 500000, where evals.jsonl ends at 1000000"),
         ({"env_step": 1_000_000, "final_mean": 12.0}, "final mean 12, where evals.jsonl's last row has 40"),
+        ({"env_step": 1_000_000.0}, "which is no whole number"),
     ],
 )
 def test_a_done_status_that_disagrees_with_the_rows_skips_the_run(
@@ -149,3 +150,17 @@ def test_a_done_status_that_disagrees_with_the_rows_skips_the_run(
     run.status_path.write_text(json.dumps({"state": "done", "env_step": 1_000_000, "final_mean": 40.0}))
     (loaded,), _ = load_runs(tmp_path)
     assert loaded.complete
+
+
+def test_a_row_skipped_for_its_step_is_named_beside_the_status_it_contradicts(tmp_path: Path) -> None:
+    """Sweep 12: a last row whose env_step is 1000000.0 was dropped without a word, and the skip
+    blamed status.json alone (done at 1000000, rows ending at 500000)."""
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 40.0)
+    lines = run.evals_path.read_text().splitlines()
+    lines[-1] = lines[-1].replace('"env_step": 1000000', '"env_step": 1000000.0')
+    run.evals_path.write_text("\n".join(lines) + "\n")
+    run.status_path.write_text(json.dumps({"state": "done", "env_step": 1_000_000}))
+    runs, problems = load_runs(tmp_path)
+    assert not runs
+    assert any(f"{run.evals_path}:2" in p and "not a whole number" in p for p in problems), problems
+    assert any(str(run.status_path) in p and "ends at 500000" in p for p in problems), problems
