@@ -16,13 +16,12 @@ noisy-leaderboard --paper                    # only the paper's reported tables 
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from leaderboard import aggregates, outputs, web
+from leaderboard import aggregates, grids, outputs, web
 from leaderboard.cli_checks import check_output_folder, integer
 from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, distinct_runs, group_by_budget, load_runs
@@ -166,10 +165,7 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
         if recon:
             lines.append("  reconstruction: " + ", ".join(f"{md(k)}={v}" for k, v in recon))
         grid = run.run_dir.grid_path
-        if plots is not None and (grid.exists() or grid.is_symlink()):
-            if grid.is_symlink() or not grid.is_file():  # a link could copy any file of the machine
-                lines.append(f"  reconstruction grid skipped: {md(grid)} is a link or not a regular file")
-                continue
+        if plots is not None and grids.has_grid(run.run_dir):
             # The file name is made of slugs: a run's strings cannot walk out of the plots folder.
             # The setup and budget too: two runs of one seed (other env keywords or budgets) have two grids.
             parts = [run.env_id, run.setup, run.agent, f"s{int(run.seed)}", run.budget_label]
@@ -178,9 +174,11 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
             while png in written:  # the same names after slugging (ours-x, ours_x): number the later ones
                 number += 1
                 png = _plot_file(plots / f"reconstruction_{stem}_{number}.png")
-            written.add(png)
             png.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(grid, png)
+            if why_not := grids.copy_grid(run.run_dir, png):  # only pixels leave the run folder, as on the page
+                lines.append(f"  reconstruction grid skipped: {md(grid)}: {md(why_not)}")
+                continue
+            written.add(png)
             lines.append(f"  reconstruction grid: {md(png)}")
     lines += [f"- probes not available for agent {md(a)}: {msg}" for a, msg in missing.items()]
     return lines

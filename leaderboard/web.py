@@ -28,7 +28,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from leaderboard import plots
+from leaderboard import grids, plots
 from leaderboard.aggregates import Aggregates
 from leaderboard.records import Run
 from leaderboard.tables import Table, cell_text, probe_numbers
@@ -108,26 +108,12 @@ def _estimate(value: tuple[float, float, float] | None, digits: int) -> str:
 
 
 def copy_grid(run: Run, assets: Path, name: str) -> tuple[str | None, str]:
-    """The run's reconstruction grid copied to ``assets/name`` when it is a regular file inside
-    its run directory: (its page-relative path, ''); else (None, why not; '' where there is none)."""
-    import cv2
-
-    grid = run.run_dir.grid_path
-    if not (grid.exists() or grid.is_symlink()):
+    """The run's reconstruction grid as ``assets/name`` (``grids.copy_grid``): (its page-relative
+    path, ''); else (None, why not; '' where the run has none)."""
+    if not grids.has_grid(run.run_dir):
         return None, ""
-    try:
-        inside = grid.resolve().parent == run.run_dir.root.resolve()
-        if grid.is_symlink() or not grid.is_file() or not inside:  # a link could show any file of the machine
-            return None, "reconstruction.png is a link or not a regular file"
-        # Decoded and written again (maximum PNG compression): only pixels reach the page.
-        image = cv2.imread(str(grid), cv2.IMREAD_COLOR)
-        if image is None:
-            return None, "reconstruction.png is no image OpenCV can read"
-        if not cv2.imwrite(str(assets / name), image, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
-            return None, f"reconstruction.png could not be written to {assets / name}"
-    except (OSError, cv2.error) as error:
-        return None, f"reconstruction.png unreadable ({type(error).__name__})"
-    return f"assets/{name}", ""
+    why_not = grids.copy_grid(run.run_dir, assets / name)
+    return (None, why_not) if why_not else (f"assets/{name}", "")
 
 
 def run_html(run: Run, index: int, assets: Path) -> str:

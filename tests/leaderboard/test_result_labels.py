@@ -446,6 +446,18 @@ def test_grids_of_agents_whose_names_slug_alike_are_both_copied(tmp_path: Path, 
     assert all(f"reconstruction grid: {g}" in out for g in grids)
 
 
+def test_plots_copy_only_a_grid_that_decodes_as_the_page_does(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Sweep 12, finding 5: ``--plots`` copied a reconstruction.png of random bytes and listed it
+    as a grid, where the page refused it; both now decode it (``leaderboard.grids``)."""
+    run = make_run(tmp_path / "runs", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+    run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+    run.grid_path.write_bytes(b"\x89PNG not really")
+    plots = tmp_path / "plots"
+    _, out, _ = _board(capsys, str(tmp_path / "runs"), "--plots", str(plots))
+    assert "reconstruction grid skipped:" in out and "no image OpenCV can read" in out
+    assert not list(plots.glob("reconstruction_*.png"))
+
+
 def test_a_named_paper_table_of_another_variant_puts_no_numbers_beside_the_runs(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
