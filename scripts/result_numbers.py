@@ -77,6 +77,24 @@ def number(container: Any, key: str | int) -> float:
     return container[key]
 
 
+def at_least(container: Any, key: str | int, least: float, strictly: bool = False) -> float:
+    """``number(container, key)`` that is at least ``least`` (above it, ``strictly``): a time of
+    -3 s or a negative difference is no measurement; NotANumberError naming the key."""
+    value = number(container, key)
+    if value < least or (strictly and value == least):
+        raise _refuse(container, key, f"not {'above' if strictly else 'at least'} {least:g}")
+    return value
+
+
+def derived(container: Any, key: str | int, expected: float, how: str) -> float:
+    """``number(container, key)`` that equals ``expected`` (``how`` it is made from the file's other
+    numbers) to 1e-6: a table would otherwise show a ratio its own columns contradict."""
+    value = number(container, key)
+    if not math.isclose(value, expected, rel_tol=1e-6, abs_tol=1e-12):
+        raise _refuse(container, key, f"where {how} is {expected:.6g}")
+    return value
+
+
 def count(container: Any, key: str | int, least: int = 1) -> int:
     """``container[key]`` where a table shows a count (episodes, workers): an int of at least
     ``least``; NotANumberError naming the key for anything else (a bool, a float, a string, NaN or

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
-from result_numbers import count, flag, number, numbers, optional_count
+from result_numbers import at_least, count, derived, flag, number, numbers, optional_count
 from table_format import code, measured, text
 from table_format import rows as table_rows
 
@@ -95,6 +95,11 @@ def eval_speed_table(result: dict[str, Any]) -> str:
     episode_steps = optional_count(result, "episode_steps")  # null: the env's own episode length
     steps = "the env's" if episode_steps is None else str(episode_steps)
     agree = "yes" if flag(result, "returns_agree") else "no"
+    # The ratios are made from the times: one that disagrees with them is a hand edit or another run's.
+    serial, parallel = at_least(result, "serial_seconds", 0, True), at_least(result, "parallel_seconds", 0, True)
+    speedup = derived(result, "speedup", serial / parallel, "serial_seconds / parallel_seconds")
+    per_worker = derived(result, "speedup_per_worker", speedup / workers, "speedup / eval_workers")
+    difference = at_least(result, "largest_relative_difference", 0)
     return "\n".join(
         [
             "| env | agent | episodes x env steps | workers | serial s | parallel s | speed-up | per worker "
@@ -102,9 +107,7 @@ def eval_speed_table(result: dict[str, Any]) -> str:
             "|---|---|---|---|---|---|---|---|---|",
             f"| {code(result['env'])} | {code(result['agent'])} | {episodes} x {steps} | "
             f"{workers} | "
-            f"{number(result, 'serial_seconds'):.1f} | {number(result, 'parallel_seconds'):.1f} | "
-            f"{number(result, 'speedup'):.2f}x | {number(result, 'speedup_per_worker'):.2f} | "
-            f"{agree} ({number(result, 'largest_relative_difference'):.1e}) |",
+            f"{serial:.1f} | {parallel:.1f} | {speedup:.2f}x | {per_worker:.2f} | {agree} ({difference:.1e}) |",
             "",
             measured("eval_speed", result),
         ]

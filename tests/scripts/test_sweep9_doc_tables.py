@@ -48,6 +48,12 @@ def _set(folder: Path, key: str, value: Any) -> None:
         ("returns_agree", "yes"),
         ("returns_agree", 1),
         ("returns_agree", None),
+        # Sweep 12: ratios the times contradict, and times no measurement gives.
+        ("speedup", 5.0),
+        ("speedup_per_worker", 9.0),
+        ("parallel_seconds", -3.0),
+        ("serial_seconds", 0.0),
+        ("largest_relative_difference", -1.0),
     ],
 )
 def test_a_value_the_eval_speed_table_would_misstate_is_refused(
