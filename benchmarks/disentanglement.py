@@ -51,7 +51,6 @@ from leaderboard.cli_checks import (
     check_env_imports,
     check_output_folder,
     integer,
-    result_path,
     run_cli,
     seeds,
 )
@@ -237,9 +236,9 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Pat
                                           for env_id in envs])  # fmt: skip
     if args.results is None:
         return agents, envs, None
-    from results import RESULTS
+    from results import check_result_name
 
-    return agents, envs, result_path(RESULTS, args.results)
+    return agents, envs, check_result_name(args.results)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -36,7 +36,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned worker
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from leaderboard import published
-from leaderboard.cli_checks import check_env_imports, check_output_folder, result_path, run_cli
+from leaderboard.cli_checks import check_env_imports, check_output_folder, run_cli
 from leaderboard.harness.arguments import check_keys_once, key_value, parse_seeds
 from leaderboard.harness.factory import resolve_agent
 from leaderboard.harness.protocol import Protocol, check_env_id
@@ -294,11 +294,11 @@ def _main(argv: list[str]) -> int:
         check_output_folder(args.figures, "--figures")
         paths = [figure_path(args.figures, env_id, published.task_key(env_id)) for env_id in args.envs]
         check_figure_paths(args.figures, paths)
-    if args.results:
+    if args.results is not None:  # '' too: refused, not taken as no --results
         sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from results import RESULTS
+        from results import check_result_name
 
-        result_path(RESULTS, args.results)
+        check_result_name(args.results)
     failed = []
     if not args.report_only:
         specs = build_specs(args)
@@ -315,7 +315,7 @@ def _main(argv: list[str]) -> int:
             "skipped); nothing to report, nothing written"
         )
     print(render(envs))
-    if args.results:
+    if args.results is not None:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from results import write_result
 

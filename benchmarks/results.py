@@ -81,11 +81,36 @@ def provenance() -> dict[str, Any]:
     }
 
 
+def writer_of(command: object) -> str:
+    """The script a result file's ``command`` ran (``python benchmarks/x.py ...`` -> ``x.py``)."""
+    words = command.split() if isinstance(command, str) else []
+    return Path(words[1]).name if len(words) > 1 else ""
+
+
+def check_result_name(name: str, folder: Path = RESULTS, flag: str = "--results") -> Path:
+    """``result_path``, and refused when the file there holds another script's results (its
+    recorded command ran another script): replacing it would turn, say, the eval-speed table's
+    file into a learning curve's, and every reader of it would fail or misread it."""
+    path = result_path(folder, name, flag)
+    if path.is_file():
+        try:
+            recorded = writer_of(json.loads(path.read_text(encoding="utf-8")).get("command"))
+        except (OSError, ValueError, AttributeError):
+            recorded = ""  # unreadable: replacing it loses nothing a reader could use
+        mine = Path(sys.argv[0]).name
+        if recorded and mine.endswith(".py") and recorded != mine:
+            raise ValueError(
+                f"{flag} {name}: {path} holds the results of {recorded}, not {mine}; give another name "
+                "(or remove that file first)"
+            )
+    return path
+
+
 def write_result(name: str, values: dict[str, Any], folder: Path = RESULTS) -> Path:
     """Write ``folder/name.json``: the provenance and ``values``; ValueError when
-    ``name`` is not a plain file name (a path or ``..`` would leave ``folder``) or names a link or
-    something else than a regular file (it is not replaced)."""
-    path = result_path(folder, name, "result name")
+    ``name`` is not a plain file name (a path or ``..`` would leave ``folder``), names a link or
+    something else than a regular file (it is not replaced), or another script's results."""
+    path = check_result_name(name, folder, "result name")
     folder.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({**provenance(), **values}, indent=1, sort_keys=False) + "\n", encoding="utf-8")
     return path

@@ -237,6 +237,34 @@ def test_write_result_refuses_a_name_that_leaves_its_folder(tmp_path: Path) -> N
     assert not (tmp_path / "target.json").exists()
 
 
+def test_write_result_refuses_another_scripts_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Sweep 12, finding 4: ``dmc_learning.py --results eval_speed`` replaced the eval-speed
+    table's file with a learning curve's (doc_tables then failed on it)."""
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        results = load_benchmark("results")
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    inside = tmp_path / "results"
+    inside.mkdir()
+    kept = json.dumps({"command": "python benchmarks/eval_speed.py --results eval_speed"})
+    (inside / "eval_speed.json").write_text(kept)
+    monkeypatch.setattr(sys, "argv", ["benchmarks/dmc_learning.py", "--results", "eval_speed"])
+    with pytest.raises(ValueError, match=re.escape("holds the results of eval_speed.py, not dmc_learning.py")):
+        results.write_result("eval_speed", {}, inside)
+    assert (inside / "eval_speed.json").read_text() == kept
+    monkeypatch.setattr(sys, "argv", ["benchmarks/eval_speed.py", "--results", "eval_speed"])
+    results.write_result("eval_speed", {"speedup": 1.0}, inside)  # its own script replaces it
+    assert json.loads((inside / "eval_speed.json").read_text())["speedup"] == 1.0
+
+
+def test_dmc_learning_refuses_an_empty_results_name(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Sweep 12: ``--results ''`` wrote nothing and said nothing."""
+    script = load_benchmark("dmc_learning")
+    assert script.main(["--report-only", "--out", str(tmp_path / "runs"), "--results", ""]) == 2
+    one_line_error(capsys, "--results takes a plain file name")
+
+
 def test_disentanglement_schedules_the_random_policy_once(tmp_path: Path, no_training) -> None:
     argv = [*DOT, "--out", str(tmp_path / "runs")]
     argv[3] = "random"
