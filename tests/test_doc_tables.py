@@ -94,7 +94,11 @@ def test_a_benchmarks_table_follows_its_measurements(
     doc_tables = _doc_tables()
     result = json.loads((ROOT / "benchmarks" / "results" / f"{name}.json").read_text())
     table = getattr(doc_tables, generator)()
-    (tmp_path / f"{name}.json").write_text(json.dumps(_scaled(result, 1.5)))
+    scaled = _scaled(result, 1.5)
+    if name == "eval_speed":  # its ratios are made from its times, and checked against them
+        scaled["speedup"] = scaled["serial_seconds"] / scaled["parallel_seconds"]
+        scaled["speedup_per_worker"] = scaled["speedup"] / scaled["eval_workers"]
+    (tmp_path / f"{name}.json").write_text(json.dumps(scaled))
     monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
     assert getattr(doc_tables, generator)() != table
 

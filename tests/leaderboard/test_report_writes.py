@@ -8,6 +8,8 @@ import os
 import stat
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 from support.rundirs import make_run
 
@@ -137,7 +139,7 @@ def test_plots_are_never_written_through_a_link(
     """The sweep's case: a link at a plot's name in --plots had the PNG written into its target."""
     plots = tmp_path / "plots"
     for config in runs.rglob("config.json"):  # each run's reconstruction grid, copied into --plots
-        (config.parent / "reconstruction.png").write_bytes(b"\x89PNG grid")
+        cv2.imwrite(str(config.parent / "reconstruction.png"), np.zeros((4, 4, 3), np.uint8))  # a grid that decodes
         (config.parent / "probe.json").write_text('{"supported": true, "r2_state_from_s": 0.5}')
     assert cli.main([str(runs), "--plots", str(plots), "--bootstrap-reps", "20"]) == 0
     made = sorted(plots.glob(f"{name}_*.png"))
