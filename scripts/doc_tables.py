@@ -251,6 +251,16 @@ def dmc_learning_trial_table() -> str:
     return learning_tables.dmc_learning_table("dmc_learning_cpu_trial1", _read("dmc_learning_cpu_trial1"))
 
 
+DREAMERV3_TRIALS = ("actor_lr", "entropy", "windows")
+"""The trials of ``dreamerv3``'s cpu preset, each ``dmc_learning_cpu_trial_<name>.json``."""
+
+
+def dreamerv3_trial_table(name: str) -> Callable[[], str]:
+    """The generator of one trial's table (``benchmarks/dmc_learning.py --set``)."""
+    result = f"dmc_learning_cpu_trial_{name}"
+    return lambda: learning_tables.dmc_learning_table(result, _read(result))
+
+
 def tia_to_ours_table() -> str:
     """The chain from TIA to ``ours`` at 10k env steps, the links trained so far (``benchmarks/tia_to_ours.py``)."""
     return evidence_tables.tia_to_ours_table("tia_to_ours_debug_10k", _read("tia_to_ours_debug_10k"))
@@ -299,6 +309,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dmc learning 100k"): dmc_learning_100k_table,
     ("docs/agents.md", "dmc evidence 50k"): dmc_evidence_50k_table,
     ("docs/agents.md", "dmc learning trial 1"): dmc_learning_trial_table,
+    **{("docs/agents.md", f"dreamerv3 trial {name}"): dreamerv3_trial_table(name) for name in DREAMERV3_TRIALS},
     ("docs/agents.md", "run profile"): run_profile_table,
     ("docs/agents.md", "tia to ours"): tia_to_ours_table,
 }

@@ -65,7 +65,8 @@ def _cost_hours(runs: dict[str, Any]) -> tuple[float | None, int]:
 def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
     settings = result["settings"]
     fraction = settings["target_fraction"]
-    trial = "".join(f" with `--set {override}`" for override in settings.get("overrides") or [])
+    overrides = settings.get("overrides") or []
+    trial = f" with `--set {' '.join(overrides)}`" if overrides else ""
     lines = [
         f"`{settings['preset']}` preset{trial}, fast visuals, an evaluation of {settings['eval_episodes']} test "
         f"episodes every {settings['eval_every']} env steps, up to {settings['steps']} env steps; mean ± std over the "
