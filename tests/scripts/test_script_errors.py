@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import re
 import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -219,12 +220,17 @@ def test_disentanglement_results_stay_in_the_results_folder(
     assert not no_training.scheduled
 
 
-def test_write_result_refuses_a_name_that_leaves_its_folder(tmp_path: Path) -> None:
+def _results_module() -> types.ModuleType:
+    """benchmarks/results.py, loaded as its scripts load it (their folder on the path)."""
     sys.path.insert(0, str(BENCHMARKS))
     try:
-        results = load_benchmark("results")
+        return load_benchmark("results")
     finally:
         sys.path.remove(str(BENCHMARKS))
+
+
+def test_write_result_refuses_a_name_that_leaves_its_folder(tmp_path: Path) -> None:
+    results = _results_module()
     inside = tmp_path / "results"
     for name in ("../outside", str(tmp_path / "outside"), "a/b"):
         with pytest.raises(ValueError, match="plain file name"):
@@ -240,11 +246,7 @@ def test_write_result_refuses_a_name_that_leaves_its_folder(tmp_path: Path) -> N
 def test_write_result_refuses_another_scripts_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Sweep 12, finding 4: ``dmc_learning.py --results eval_speed`` replaced the eval-speed
     table's file with a learning curve's (doc_tables then failed on it)."""
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        results = load_benchmark("results")
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+    results = _results_module()
     inside = tmp_path / "results"
     inside.mkdir()
     kept = json.dumps({"command": "python benchmarks/eval_speed.py --results eval_speed"})

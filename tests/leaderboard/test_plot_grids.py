@@ -1,0 +1,63 @@
+"""The reconstruction grids ``noisy-leaderboard --plots`` copies: named by the run's setup and
+budget, never written over each other (names that slug alike are numbered), and copied only when
+they decode, as the page copies them (``leaderboard.grids``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from support.rundirs import make_run, set_config
+
+from leaderboard import cli
+
+
+def _board(capsys: pytest.CaptureFixture, *argv: str) -> tuple[int, str, str]:
+    capsys.readouterr()
+    code = cli.main([*argv, "--bootstrap-reps", "20"])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_probe_lines_and_grids_say_the_setup_and_budget_and_never_overwrite_each_other(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    for name, kwargs in (("plain", {}), ("two", {"num_distractors": 2})):
+        run = make_run(tmp_path / name, "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+        set_config(run, env_kwargs=kwargs)
+        run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+        cv2.imwrite(str(run.grid_path), np.full((4, 4, 3), len(name), np.uint8))
+    plots = tmp_path / "plots"
+    _, out, _ = _board(capsys, str(tmp_path / "plain"), str(tmp_path / "two"), "--plots", str(plots))
+    assert "- probe NoisySynthetic/Dot-diverse-v0 ours seed 0, budget" in out
+    assert "- probe NoisySynthetic/Dot-diverse-v0 [num_distractors=2] ours seed 0, budget" in out
+    grids = sorted(plots.glob("reconstruction_*.png"))
+    assert len(grids) == 2 and {int(cv2.imread(str(g))[0, 0, 0]) for g in grids} == {5, 3}
+
+
+def test_grids_of_agents_whose_names_slug_alike_are_both_copied(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Sweep 11's suspicion: ``ours-x`` and ``ours_x`` give one file name after slugging; the
+    later grid is numbered, never written over the first."""
+    for shade, agent in enumerate(("ours-x", "ours_x"), start=10):
+        run = make_run(tmp_path / "runs", "NoisySynthetic/Dot-diverse-v0", agent, 0, 50.0)
+        run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+        cv2.imwrite(str(run.grid_path), np.full((4, 4, 3), shade, np.uint8))
+    plots = tmp_path / "plots"
+    _, out, _ = _board(capsys, str(tmp_path / "runs"), "--plots", str(plots))
+    grids = sorted(plots.glob("reconstruction_*.png"))
+    assert len(grids) == 2 and {int(cv2.imread(str(g))[0, 0, 0]) for g in grids} == {10, 11}
+    assert all(f"reconstruction grid: {g}" in out for g in grids)
+
+
+def test_plots_copy_only_a_grid_that_decodes_as_the_page_does(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Sweep 12, finding 5: ``--plots`` copied a reconstruction.png of random bytes and listed it
+    as a grid, where the page refused it; both now decode it (``leaderboard.grids``)."""
+    run = make_run(tmp_path / "runs", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+    run.write_probe({"env_step": 1, "split": "test", "supported": True, "r2_state_from_s": 0.5})
+    run.grid_path.write_bytes(b"\x89PNG not really")
+    plots = tmp_path / "plots"
+    _, out, _ = _board(capsys, str(tmp_path / "runs"), "--plots", str(plots))
+    assert "reconstruction grid skipped:" in out and "no image OpenCV can read" in out
+    assert not list(plots.glob("reconstruction_*.png"))
