@@ -60,8 +60,11 @@ def _alive(holder: dict[str, Any]) -> bool:
 class RunLock:
     """The lock of one run directory (``acquire`` / ``release``, or a ``with`` block)."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, forced: bool = False) -> None:
+        """``forced``: the taker was given ``--force``; a refusal then says that it breaks no live
+        lock (a tool without that flag is not told of one)."""
         self.path = Path(path)
+        self.forced = forced
         self.held = False
 
     def _me(self) -> dict[str, Any]:
@@ -125,7 +128,8 @@ class RunLock:
             elif _alive(holder):
                 raise RunLockedError(
                     f"{self.path.parent} is being written by pid {holder.get('pid')} on this host since "
-                    f"{holder.get('started')}; wait for it to finish (--force does not break a live lock)"
+                    f"{holder.get('started')}; wait for it to finish"
+                    + (" (--force does not break a live lock)" if self.forced else "")
                 )
             else:
                 warning = (

@@ -145,7 +145,7 @@ def execute_run(spec: RunSpec) -> RunResult:
     if unsafe:  # before the lock: taking it would create a file through the link
         result.state, result.error = "refused", f"{unsafe}; nothing was written: remove it or use another --out"
         return result
-    lock = RunLock(run.lock_path)
+    lock = RunLock(run.lock_path, forced=spec.force)
     try:
         warning = lock.acquire()
     except (RunLockedError, OSError) as error:

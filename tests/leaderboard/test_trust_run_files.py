@@ -205,13 +205,31 @@ def test_second_writer_is_refused(tmp_path: Path) -> None:
         for force in (False, True):  # --force wipes results, never a live lock
             [result] = run_all([_spec(run, force=force)])
             assert result.state == "refused", result
-            assert f"pid {os.getpid()}" in result.error and "--force does not break a live lock" in result.error
+            assert f"pid {os.getpid()}" in result.error
+            # Only a taker given --force hears that it breaks no live lock (sweep 12: noisy-probe,
+            # which has no --force, was told of one).
+            assert ("--force does not break a live lock" in result.error) == force, result.error
         assert sorted(p.name for p in run.root.iterdir()) == ["writer.lock"]  # nothing of the second writer
         with pytest.raises(RunLockedError, match=str(os.getpid())):
             RunLock(run.lock_path).acquire()
     finally:
         holder.release()
     assert not run.lock_path.exists()
+
+
+def test_noisy_probe_refused_by_a_live_lock_names_no_flag_it_lacks(tmp_path: Path) -> None:
+    from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
+
+    run = RunDir(tmp_path / "run")
+    holder = RunLock(run.lock_path)
+    assert holder.acquire() is None
+    try:
+        for call in (lambda: probe_run_dir(run, 2), lambda: add_reconstruction_numbers(run)):
+            with pytest.raises(RunLockedError, match="wait for it to finish") as refused:
+                call()
+            assert "--force" not in str(refused.value)
+    finally:
+        holder.release()
 
 
 def test_dead_writers_lock_is_taken_over_with_a_warning(tmp_path: Path) -> None:
