@@ -62,7 +62,9 @@ def status_disagreement(status: Mapping[str, Any], last_step: int, last_mean: fl
     if step is not None and step != last_step:
         return f"says done at env step {step}, where evals.jsonl ends at {last_step}: files of two runs?"
     number = isinstance(final, int | float) and not isinstance(final, bool)
-    if number and math.isfinite(final) and not math.isclose(final, last_mean, rel_tol=1e-6, abs_tol=1e-6):
+    # NaN agrees with NaN only (a diverged agent's last evaluation), and with no number.
+    both_nan = number and math.isnan(final) and math.isnan(last_mean)
+    if number and not both_nan and not math.isclose(final, last_mean, rel_tol=1e-6, abs_tol=1e-6):
         return f"says done with final mean {final:.6g}, where evals.jsonl's last row has {last_mean:.6g}"
     return ""
 

@@ -134,6 +134,7 @@ def test_a_return_beyond_its_own_episodes_length_is_refused(tmp_path: Path) -> N
     [
         ({"env_step": 500_000}, "says done at env step 500000, where evals.jsonl ends at 1000000"),
         ({"env_step": 1_000_000, "final_mean": 12.0}, "final mean 12, where evals.jsonl's last row has 40"),
+        ({"env_step": 1_000_000, "final_mean": float("nan")}, "final mean nan, where evals.jsonl's last row has 40"),
         ({"env_step": 1_000_000.0}, "which is no whole number"),
     ],
 )
@@ -164,3 +165,15 @@ def test_a_row_skipped_for_its_step_is_named_beside_the_status_it_contradicts(tm
     assert not runs
     assert any(f"{run.evals_path}:2" in p and "not a whole number" in p for p in problems), problems
     assert any(str(run.status_path) in p and "ends at 500000" in p for p in problems), problems
+
+
+def test_a_nan_final_mean_agrees_with_a_nan_last_row_only() -> None:
+    """A diverged agent's last evaluation is NaN in both files: one run, which the tables flag;
+    a NaN beside a number is two runs' files (sweep 12: a resume read it back as done)."""
+    from leaderboard.run_records import status_disagreement
+
+    nan = float("nan")
+    assert status_disagreement({"env_step": 400, "final_mean": nan}, 400, nan) == ""
+    assert "final mean nan" in status_disagreement({"env_step": 400, "final_mean": nan}, 400, 40.0)
+    assert "last row has nan" in status_disagreement({"env_step": 400, "final_mean": 40.0}, 400, nan)
+    assert status_disagreement({"env_step": 400, "final_mean": 40.0}, 400, 40.0) == ""
