@@ -367,6 +367,9 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     numbered = sorted((step, line_of[step]) for step in by_step)
     if by_step and (lost := run_dir.numbering_problem([(line, rows_by_line[line]) for _, line in numbered])):
         problems.append(f"{lost}: an evaluation row was lost (the curve lacks it)")
+    elif moved := run_dir.order_problem([(line, rows_by_line[line]) for line in sorted(line_of.values())]):
+        # Each row stands on its own; a resume refuses such a file, so the table says why.
+        problems.append(f"{moved}; a row was moved by hand, tabled in env-step order")
     if eval_only and len(by_step) > 1:  # noisy-eval writes one row: a second is no evaluation of its policy
         return _skip(run_dir.evals_path, f"an --eval-only run holds one evaluation, not {len(by_step)}")
     if eval_only and by_step and max(by_step) > MAX_COUNT:

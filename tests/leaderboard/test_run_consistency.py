@@ -177,3 +177,18 @@ def test_a_nan_final_mean_agrees_with_a_nan_last_row_only() -> None:
     assert "final mean nan" in status_disagreement({"env_step": 400, "final_mean": nan}, 400, 40.0)
     assert "last row has nan" in status_disagreement({"env_step": 400, "final_mean": 40.0}, 400, nan)
     assert status_disagreement({"env_step": 400, "final_mean": 40.0}, 400, 40.0) == ""
+
+
+def test_rows_moved_out_of_step_order_are_named_and_tabled_in_step_order(tmp_path: Path) -> None:
+    """Sweep 12: rows in the lines 0, 2, 1 were tabled without a word while a resume refuses them."""
+    run = make_run(tmp_path, CHEETAH, "ours", 0, 50.0)
+    rows = [
+        json.loads(line) | {"eval_index": index} for index, line in enumerate(run.evals_path.read_text().splitlines())
+    ]
+    run.evals_path.write_text("".join(json.dumps(row) + "\n" for row in reversed(rows)))
+    (loaded,), problems = load_runs(tmp_path)
+    assert loaded.final == 50.0 and list(loaded.steps) == [500_000, 1_000_000]
+    assert any(f"{run.evals_path}:2: env_step 500000 follows env_step 1000000" in p and "moved" in p
+               for p in problems), problems  # fmt: skip
+    run.evals_path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    assert not load_runs(tmp_path)[1]
