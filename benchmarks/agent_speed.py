@@ -25,14 +25,19 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import resource
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 
 from agents.zoo import agent_class
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
 
 
 def _sync(device: torch.device) -> None:
@@ -205,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="PATH",
         help="a checkout of facebookresearch/denoised_mdp: also time its Dreamer and DenoisedMDP",
     )
-    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(parser)
     args = parser.parse_args(argv)
     if args.also_bf16 and args.precision == "bf16":
         parser.error("--also-bf16 adds bf16 agents beside fp32 ones; leave it out with --precision bf16")

@@ -30,6 +30,9 @@ from typing import Any
 import numpy as np
 import torch
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
+
 ENV_ID, ENV_KWARGS = "NoisySynthetic/Dot-diverse-v0", {"num_distractors": 1}
 OVERRIDES = (("prefill", "100"), ("train_every", "100"), ("train_steps", "2"), ("pretrain_updates", "0"))
 TOTAL_STEPS, EVAL_EVERY, EVAL_EPISODES = 400, 100, 2
@@ -102,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--agents", default=",".join(zoo_agents()), help="comma-separated zoo names")
     parser.add_argument("--checkpoints", type=Path, help="record: save each agent here; compare: load them")
     parser.add_argument("--rtol", type=float, default=0.0, help="relative tolerance of compare (0: bit for bit)")
-    parser.add_argument("--results", help="compare: also write benchmarks/results/NAME.json with the outcome")
+    add_results_flag(parser, "compare: also write benchmarks/results/NAME.json with the outcome")
     parser.add_argument("--baseline-commit", help="the commit the record was made on (stored in --results)")
     parser.add_argument(
         "--set", dest="extra", action="append", default=[], metavar="KEY=VALUE",

@@ -12,10 +12,15 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -45,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resets", type=int, default=20)
     parser.add_argument("--pool", type=int, default=100_000, help="procedural clips in the pool (fresh ones per reset)")
     parser.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(parser)
     args = parser.parse_args(argv)
     kwargs: dict = {"procedural_videos": args.pool, "split": "train"}
     for item in args.env_kwarg:

@@ -63,6 +63,7 @@ from leaderboard.rundir import RunDir, env_slug
 from noisy_control.fileio import NotReplaceableError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import add_results_flag
 from set_runs import FinishedRun, read_finished, recorded_config_problem
 from set_tables import (
     final_returns,
@@ -124,7 +125,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--env-kwarg", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
-    p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json (per-run values)")
+    add_results_flag(p, "also write benchmarks/results/NAME.json (per-run values)")
     p.add_argument(
         "--figures",
         type=Path,

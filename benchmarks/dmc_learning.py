@@ -45,6 +45,7 @@ from leaderboard.rundir import env_slug
 from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_replaceable
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import add_results_flag
 from set_runs import read_recorded, row_numbers
 
 ENVS = ("NoisyDMC/CheetahRun-noiseless-v0", "NoisyDMC/CartpoleSwingup-noiseless-v0")
@@ -73,7 +74,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=Path("runs/dmc-learning"), help="where the runs go")
     p.add_argument("--resume", action="store_true", help="continue the runs under --out")
     p.add_argument("--report-only", action="store_true", help="train nothing: report the runs under --out")
-    p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(p)
     p.add_argument("--figures", type=Path, metavar="DIR", help="also draw one figure per task into DIR")
     p.add_argument(
         "--allow-env-imports",
@@ -294,11 +295,6 @@ def _main(argv: list[str]) -> int:
         check_output_folder(args.figures, "--figures")
         paths = [figure_path(args.figures, env_id, published.task_key(env_id)) for env_id in args.envs]
         check_figure_paths(args.figures, paths)
-    if args.results is not None:  # '' too: refused, not taken as no --results
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from results import check_result_name
-
-        check_result_name(args.results)
     failed = []
     if not args.report_only:
         specs = build_specs(args)

@@ -16,7 +16,9 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -24,6 +26,9 @@ import gymnasium as gym
 import numpy as np
 
 from noisy_control.registry import NOISE_AXES
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
 
 # Every axis of noisy_control.dmc.axes at hard, walking per step.
 HARD = {
@@ -74,13 +79,13 @@ def reset_cost(env_id: str, resets: int) -> float:
     return statistics.median(times)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", default="cheetah/run")
     parser.add_argument("--steps", type=int, default=200, help="decisions per measurement")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
-    args = parser.parse_args()
+    add_results_flag(parser)
+    args = parser.parse_args(argv)
     domain, task = args.task.split("/")
     from noisy_control.registry import camel_case
 

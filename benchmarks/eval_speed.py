@@ -16,7 +16,9 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -29,6 +31,9 @@ from leaderboard.harness.factory import make_env
 from leaderboard.harness.workers import available_cores
 from noisy_control.conventions import action_repeat_of
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -37,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--episode-steps", type=int, default=None, help="env steps per episode (default: the env's)")
     parser.add_argument("--eval-workers", type=int, default=None, help="default: the cores available")
-    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(parser)
     args = parser.parse_args(argv)
     import torch
 

@@ -26,6 +26,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 from agents.pixel_probe import collect_pixel_episodes, fit_pixels
 from leaderboard.harness.factory import make_env
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
+
 ENVS = "NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0"
 
 
@@ -35,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=30, help="test episodes collected per env")
     parser.add_argument("--counts", default="10,20,30", help="the numbers of episodes the probe is fitted on")
     parser.add_argument("--render-quality", default="fast", help="NoisyDMC's render_quality (the evidence set's)")
-    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(parser)
     args = parser.parse_args(argv)
     counts = [int(c) for c in args.counts.split(",")]
     if max(counts) > args.episodes or min(counts) < 2:

@@ -10,6 +10,7 @@ came from. A new measurement replaces the old file; git keeps the history.
 
 from __future__ import annotations
 
+import argparse
 import datetime
 import json
 import os
@@ -97,13 +98,28 @@ def check_result_name(name: str, folder: Path = RESULTS, flag: str = "--results"
             recorded = writer_of(json.loads(path.read_text(encoding="utf-8")).get("command"))
         except (OSError, ValueError, AttributeError):
             recorded = ""  # unreadable: replacing it loses nothing a reader could use
-        mine = Path(sys.argv[0]).name
-        if recorded and mine.endswith(".py") and recorded != mine:
+        mine = Path(sys.argv[0]).name  # a benchmark run as a script; not `python -m` (pytest, say)
+        if recorded and mine.endswith(".py") and mine != "__main__.py" and recorded != mine:
             raise ValueError(
                 f"{flag} {name}: {path} holds the results of {recorded}, not {mine}; give another name "
                 "(or remove that file first)"
             )
     return path
+
+
+def add_results_flag(parser: argparse.ArgumentParser, help: str = "also write benchmarks/results/NAME.json") -> None:
+    """``--results NAME`` on ``parser``, checked as it is parsed (so before any measurement): a name
+    that is not a plain file name, ``''`` included, or that names another script's results is a
+    usage error naming the flag, not a file written elsewhere or a flag silently ignored."""
+    parser.add_argument("--results", metavar="NAME", type=_checked_result_name, help=help)
+
+
+def _checked_result_name(name: str) -> str:
+    try:
+        check_result_name(name)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return name
 
 
 def write_result(name: str, values: dict[str, Any], folder: Path = RESULTS) -> Path:

@@ -18,13 +18,18 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
 
 _FLAG = mujoco.mjtRndFlag
 FAST_FLAGS = (_FLAG.mjRND_SHADOW, _FLAG.mjRND_REFLECTION, _FLAG.mjRND_SKYBOX)
@@ -89,13 +94,13 @@ def rate(step: Callable[[], None], steps: int) -> tuple[float, float]:
     return steps / (time.perf_counter() - wall), steps / (time.process_time() - cpu)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=40, help="steps per timed block")
     parser.add_argument("--rounds", type=int, default=6, help="interleaved blocks per env")
     parser.add_argument("--qualities", nargs="+", default=["default", "fast"], choices=["default", "fast"])
-    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
-    args = parser.parse_args()
+    add_results_flag(parser)
+    args = parser.parse_args(argv)
 
     results: dict[tuple[str, str], tuple[float, float]] = {}
     for quality in args.qualities:

@@ -50,8 +50,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
+from results import add_results_flag
+
+ROOT = Path(__file__).resolve().parents[1]
+
 WORLD_MODEL_AGENTS = (
     "ours",
     "ours-symmetric",
@@ -286,7 +289,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "--repeats", type=integer("--repeats", 1), default=1, help="runs of each agent (and of the baseline)"
     )
     parser.add_argument("--baseline", metavar="COMMIT", help="also run this commit's code, interleaved")
-    parser.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(parser)
     parser.add_argument(
         "--allow-env-imports",
         action="store_true",
@@ -318,14 +321,7 @@ def _child_flag(argv: list[str]) -> str | None:
 
 
 def _main(argv: list[str]) -> int:
-    from leaderboard.cli_checks import result_path
-
     args = parse_args(argv)
-    path = None
-    if args.results:
-        from results import RESULTS
-
-        path = result_path(RESULTS, args.results)
     agents = check_agents(args.agents)
     check_env(args.env, args.allow_env_imports)
     if args.probe_episodes == 1:
@@ -335,7 +331,7 @@ def _main(argv: list[str]) -> int:
                 eval_episodes=args.eval_episodes, probe_episodes=args.probe_episodes,
                 allow_env_imports=args.allow_env_imports)  # fmt: skip
     results = profile(agents, base, args.repeats, commit)
-    if path is not None:
+    if args.results is not None:
         from results import write_result
 
         setup = dict(base, repeats=args.repeats, baseline=args.baseline, torch_threads=1)

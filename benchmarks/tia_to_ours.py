@@ -45,6 +45,7 @@ from leaderboard.rundir import env_slug
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from disentanglement import FAMILY_KWARGS
+from results import add_results_flag
 from set_runs import FinishedRun, read_finished
 from set_tables import COLUMNS, PROBES
 
@@ -68,7 +69,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--out", type=Path, required=True, help="where the runs go")
     p.add_argument("--resume", action="store_true", help="continue the runs under --out")
     p.add_argument("--report-only", action="store_true", help="train nothing: report the finished runs")
-    p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(p)
     p.add_argument(
         "--allow-env-imports",
         action="store_true",

@@ -32,8 +32,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 import disentanglement  # the benchmark beside this file
+from results import add_results_flag
 
 from agents.probe import lacks_reconstruction_numbers, probe_episode_count, probed_on
 from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
@@ -102,7 +102,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, required=True, help="one folder per trial goes here")
     p.add_argument("--resume", action="store_true")
     p.add_argument("--baseline-runs", type=Path, help="the evidence set's --out, for the `ours` row")
-    p.add_argument("--results", metavar="NAME", help="also write benchmarks/results/NAME.json")
+    add_results_flag(p)
     p.add_argument(
         "--confirm",
         action="store_true",

@@ -7,6 +7,7 @@ import copy
 
 import pytest
 from support.benchmarks import load_benchmark, load_script
+from support.script_checks import exit_code
 
 
 def test_the_curve_is_over_the_steps_every_seed_reached() -> None:
@@ -106,9 +107,10 @@ def test_outputs_and_env_ids_are_checked_before_any_report(
     extra: list[str], needle: str, tmp_path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     script = load_benchmark("dmc_learning")
-    assert script.main(["--report-only", "--out", str(tmp_path / "runs"), *extra]) == 2
+    assert exit_code(script.main, ["--report-only", "--out", str(tmp_path / "runs"), *extra]) == 2
     err = capsys.readouterr()
-    assert needle in err.err and err.err.count("\n") == 1 and not err.out  # one line, no table printed
+    errors = [line for line in err.err.splitlines() if not line.startswith(("usage:", " "))]  # argparse's usage
+    assert len(errors) == 1 and needle in errors[0] and not err.out, err.err  # one line, no table printed
 
 
 @pytest.mark.parametrize(

@@ -13,6 +13,7 @@ import types
 
 import pytest
 from support.benchmarks import BENCHMARKS, load_benchmark
+from support.script_checks import exit_code
 
 SPEC = {"agent": "ours", "env": "NoisyDMC/CheetahRun-diverse-v0", "preset": "debug", "steps": 10, "eval_every": 5,
         "eval_episodes": 1, "probe_episodes": 0}  # fmt: skip
@@ -37,10 +38,12 @@ def profile(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
 
 
 def _one_line(capsys: pytest.CaptureFixture[str], *needles: str) -> None:
+    """One error line holding every needle (after argparse's usage lines, for a malformed flag)."""
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "Traceback" not in err, err
+    errors = [line for line in err.splitlines() if not line.startswith(("usage:", " "))]
+    assert len(errors) == 1 and "Traceback" not in err, err
     for needle in needles:
-        assert needle in err, err
+        assert needle in errors[0], err
 
 
 def test_an_empty_child_spec_is_a_spec_to_check_not_no_child(
@@ -104,6 +107,6 @@ def test_a_failed_run_stops_the_profile_with_one_line_naming_its_error(
 def test_flags_are_checked_before_any_run_in_one_line(
     argv: list[str], needles: list[str], profile: types.ModuleType, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert profile.main(argv) == 2
+    assert exit_code(profile.main, argv) == 2
     _one_line(capsys, *needles)
     assert profile.written == []

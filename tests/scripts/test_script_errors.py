@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from support.benchmarks import BENCHMARKS, load_benchmark, load_script
-from support.script_checks import one_line_error, results_copy
+from support.script_checks import exit_code, one_line_error, results_copy
 
 ROOT = BENCHMARKS.parent
 RESULTS = ROOT / "benchmarks" / "results"
@@ -215,7 +215,7 @@ def test_disentanglement_refuses_a_module_env_id_before_importing_it(
 def test_disentanglement_results_stay_in_the_results_folder(
     name: str, tmp_path: Path, no_training, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert no_training.main([*DOT, "--out", str(tmp_path / "runs"), "--results", name]) == 2
+    assert exit_code(no_training.main, [*DOT, "--out", str(tmp_path / "runs"), "--results", name]) == 2
     one_line_error(capsys, "--results")
     assert not no_training.scheduled
 
@@ -260,11 +260,31 @@ def test_write_result_refuses_another_scripts_results(tmp_path: Path, monkeypatc
     assert json.loads((inside / "eval_speed.json").read_text())["speedup"] == 1.0
 
 
-def test_dmc_learning_refuses_an_empty_results_name(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Sweep 12: ``--results ''`` wrote nothing and said nothing."""
-    script = load_benchmark("dmc_learning")
-    assert script.main(["--report-only", "--out", str(tmp_path / "runs"), "--results", ""]) == 2
-    one_line_error(capsys, "--results takes a plain file name")
+WITH_RESULTS = sorted(path.stem for path in BENCHMARKS.glob("*.py")
+                      if "--results" in path.read_text() or "add_results_flag(" in path.read_text())  # fmt: skip
+
+
+def test_every_benchmark_with_results_shares_the_flag() -> None:
+    """One check of ``--results`` for every benchmark: a script that adds its own flag again would
+    take ``''`` as no ``--results`` (sweep 12) or a path as a name."""
+    for name in WITH_RESULTS:
+        text = (BENCHMARKS / f"{name}.py").read_text()
+        assert name == "results" or ('add_argument("--results"' not in text and "add_results_flag(" in text), name
+    assert len(WITH_RESULTS) >= 13, WITH_RESULTS
+
+
+@pytest.mark.parametrize("name", [n for n in WITH_RESULTS if n != "results"])
+@pytest.mark.parametrize("given", ["", "../escape", "eval_speed"])
+def test_a_benchmark_refuses_a_bad_results_name_before_it_starts(
+    name: str, given: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Sweep 12: ``--results ''`` wrote nothing and said nothing; a path left the results folder;
+    another script's result file was replaced. Each is a usage error before any measurement."""
+    monkeypatch.setattr(sys, "argv", [f"benchmarks/{name}.py"])
+    if name == "eval_speed" and given == "eval_speed":
+        given = "dmc_learning_cpu_100k"  # its own file it may replace; another script's it may not
+    assert exit_code(load_benchmark(name).main, ["--results", given]) == 2
+    one_line_error(capsys, "--results", "holds the results of" if given.isidentifier() else "plain file name")
 
 
 def test_disentanglement_schedules_the_random_policy_once(tmp_path: Path, no_training) -> None:

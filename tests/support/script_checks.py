@@ -3,6 +3,7 @@ of the committed result files to damage."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -19,6 +20,15 @@ def one_line_error(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
     for needle in needles:
         assert needle in lines[0], err
     return lines[0]
+
+
+def exit_code(main: Callable[[list[str]], int], argv: list[str]) -> object:
+    """What ``main(argv)`` ends with as a command: its return value, or the code of the usage
+    error argparse exits with."""
+    try:
+        return main(argv)
+    except SystemExit as exit:
+        return exit.code
 
 
 def results_copy(tmp_path: Path) -> Path:
