@@ -145,6 +145,24 @@ def claim_verdict(envs: dict[str, dict], left: Callable, right: Callable, tasks:
     return "cannot tell yet (" + "; ".join([*said, *missing]) + ")"
 
 
+def claim_agents(left: Callable, right: Callable) -> list[str]:
+    """The agents a claim's two sides read (each side is a ``functools.partial`` of this module
+    with its ``agent``), in order and once each."""
+    return list(dict.fromkeys(side.keywords["agent"] for side in (left, right)))
+
+
+def verdict_at_budget(envs: dict[str, dict], left: Callable, right: Callable) -> str:
+    """``claim_verdict``, or "not run at this budget" naming the claim's agents that no env of
+    ``envs`` has a run of, finished or not (a set that trains only some agents, as the 50k set
+    trains the four the claims need first): a verdict on runs never asked for would read as
+    "cannot tell yet", as if they were coming."""
+    asked = {run["agent"] for env in envs.values() for run in env["runs"]}
+    absent = [agent for agent in claim_agents(left, right) if agent not in asked]
+    if absent:
+        return f"not run at this budget ({', '.join(absent)} not in the set)"
+    return claim_verdict(envs, left, right)
+
+
 def with_further_seeds(envs: dict[str, dict], further: dict[str, dict]) -> dict[str, dict]:
     """``envs`` with the runs of ``further`` (the further seeds' result file, same shape) added to
     each env's; a seed of an agent that is in both is refused (one run per agent and seed)."""

@@ -216,11 +216,15 @@ def dmc_claims_table() -> str:
     path = RESULTS / f"{FURTHER}.json"
     # A link that leads nowhere is there, and refused, not a file that is not there.
     further = _read(FURTHER) if path.exists() or path.is_symlink() else None
-    return evidence_tables.dmc_claims_table(_read("dmc_evidence_10k"), further)
+    return evidence_tables.dmc_claims_table(_read("dmc_evidence_10k"), further, _read("dmc_evidence_50k"))
 
 
 def dmc_targets_table() -> str:
     return evidence_tables.dmc_targets_table(_read("dmc_evidence_10k"))
+
+
+def dmc_targets_50k_table() -> str:
+    return evidence_tables.dmc_targets_table(_read("dmc_evidence_50k"), "dmc_evidence_50k")
 
 
 def paper_objective_table() -> str:
@@ -304,6 +308,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "probe episodes"): probe_episodes_table,
     ("docs/agents.md", "dmc claims"): dmc_claims_table,
     ("docs/agents.md", "dmc targets"): dmc_targets_table,
+    ("docs/agents.md", "dmc targets 50k"): dmc_targets_50k_table,
     ("docs/agents.md", "paper objective"): paper_objective_table,
     ("docs/agents.md", "dmc learning"): dmc_learning_table,
     ("docs/agents.md", "dmc learning 100k"): dmc_learning_100k_table,

@@ -5,7 +5,7 @@ of its result file's contents (``scripts/doc_tables.py`` reads the files and pla
 from __future__ import annotations
 
 import numpy as np
-from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows, with_further_seeds
+from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows, verdict_at_budget, with_further_seeds
 from result_numbers import number, optional_number, present
 from table_format import code, text
 from table_format import mean_std_cell as _mean_std
@@ -192,29 +192,39 @@ def dmc_visibility_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def dmc_claims_table(result: dict, further: dict | None) -> str:
+def dmc_claims_table(result: dict, further: dict | None, later: dict | None = None) -> str:
     """The paper's claims against ``dmc_evidence_10k.json`` and, where there is one, the further
-    seeds' ``dmc_evidence_10k_further.json``; verdicts by ``claim_verdict``."""
+    seeds' ``dmc_evidence_10k_further.json``; with ``later`` (``dmc_evidence_50k.json``), a column
+    of the verdicts at its budget beside. Verdicts by ``claim_verdict``; a claim whose agents the
+    later set does not train says so (``verdict_at_budget``)."""
     envs, sources = result["envs"], [_measured("dmc_evidence_10k", result)]
     if further is not None:
         envs = with_further_seeds(envs, further["envs"])
         sources.append(_measured("dmc_evidence_10k_further", further))
-    # The claims are ours; a verdict quotes the file's task names and seeds: escaped.
-    rows = [[claim, text(claim_verdict(envs, left, right))] for claim, left, right in CLAIMS]
-    return "\n".join([*_rows(["claim", "what the runs say (mean over seeds 0-2, per task)"], rows), "",
-                      *sources])  # fmt: skip
+    steps = text(result["settings"]["steps"])
+    headers = ["claim", f"at {steps} env steps, where learning has barely begun (mean over seeds 0-2, per task)"]
+    if later is not None:
+        headers.append(f"at {text(later['settings']['steps'])} env steps")
+        sources.append(_measured("dmc_evidence_50k", later))
+    rows = []
+    for claim, left, right in CLAIMS:
+        # The claims are ours; a verdict quotes the file's task names and seeds: escaped.
+        cells = [claim, text(claim_verdict(envs, left, right))]
+        if later is not None:
+            cells.append(text(verdict_at_budget(later["envs"], left, right)))
+        rows.append(cells)
+    return "\n".join([*_rows(headers, rows), "", *sources])
 
 
-def dmc_targets_table(result: dict) -> str:
-    """The evidence set's targets on ``TARGET_TASK`` against ``dmc_evidence_10k.json`` (``target_rows``)."""
+def dmc_targets_table(result: dict, name: str = "dmc_evidence_10k") -> str:
+    """The evidence set's targets on ``TARGET_TASK`` against the result file ``name`` (``target_rows``)."""
     # The targets are ours; what was measured and the verdict come from the file: escaped.
     rows = [[target, text(measured), text(verdict)] for target, measured, verdict in target_rows(result["envs"])]
     header = (
-        f"{TARGET_TASK}-diverse, mean over seeds 0-2, non-linear probe (the R2 targets: the best separating "
-        "variant, each seed's R2 floored at 0 as in the separation):"
+        f"{TARGET_TASK}-diverse at {text(result['settings']['steps'])} env steps, mean over seeds 0-2, non-linear "
+        "probe (the R2 targets: the best separating variant, each seed's R2 floored at 0 as in the separation):"
     )
-    return "\n".join([header, "", *_rows(["target", "measured", "verdict"], rows), "",
-                      _measured("dmc_evidence_10k", result)])  # fmt: skip
+    return "\n".join([header, "", *_rows(["target", "measured", "verdict"], rows), "", _measured(name, result)])
 
 
 TRIAL_COLUMNS = (

@@ -17,6 +17,7 @@ from leaderboard.claims import (  # noqa: F401  (re-exported)
     TARGET_TASK,
     TIE_RTOL,
     best_separating_variant,
+    claim_agents,
     claim_verdict,
     compare,
     lowest,
@@ -28,5 +29,6 @@ from leaderboard.claims import (  # noqa: F401  (re-exported)
     target_rows,
     task_of,
     value_of,
+    verdict_at_budget,
     with_further_seeds,
 )

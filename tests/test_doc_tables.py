@@ -67,6 +67,8 @@ RESULT_TABLES = (
     ("dmc_evidence_10k", "dmc_visibility_table"),
     ("dmc_evidence_10k", "dmc_claims_table"),
     ("dmc_evidence_10k", "dmc_targets_table"),
+    ("dmc_evidence_50k", "dmc_claims_table"),
+    ("dmc_evidence_50k", "dmc_targets_50k_table"),
     ("paper_objective_tuning", "paper_objective_table"),
     ("probe_episodes", "probe_episodes_table"),
     ("dmc_learning_cpu", "dmc_learning_table"),
@@ -98,6 +100,8 @@ def test_a_benchmarks_table_follows_its_measurements(
     if name == "eval_speed":  # its ratios are made from its times, and checked against them
         scaled["speedup"] = scaled["serial_seconds"] / scaled["parallel_seconds"]
         scaled["speedup_per_worker"] = scaled["speedup"] / scaled["eval_workers"]
+    for path in (ROOT / "benchmarks" / "results").glob("*.json"):  # a table may read other files beside
+        (tmp_path / path.name).write_bytes(path.read_bytes())
     (tmp_path / f"{name}.json").write_text(json.dumps(scaled))
     monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
     assert getattr(doc_tables, generator)() != table
@@ -143,6 +147,23 @@ def test_a_claim_is_supported_only_on_both_tasks_and_the_further_seeds() -> None
     assert half_in.startswith("cannot tell yet") and "Two: 1 of 3 seeds" in half_in
     partial = _verdict(claims, _envs({"X/One-v0": {0: (1.0, 2.0)}, "X/Two-v0": below}))
     assert "One: 1 of 3 seeds (seed 0: 1 vs 2)" in partial
+
+
+def test_a_claim_on_an_agent_the_set_does_not_train_is_not_run_at_that_budget() -> None:
+    """Issue 36: the 50k set trains four agents first; a claim on another reads "not run at this
+    budget", not "cannot tell yet" as if its runs were coming. An agent asked for but unfinished
+    is the rule's to judge."""
+    claims = load_script("paper_claims")
+    left, right = claims.value_of("a", "final_return"), claims.value_of("b", "final_return")
+    assert claims.claim_agents(left, right) == ["a", "b"]
+    envs = _envs({"X/CheetahRun-v0": {0: (1.0, 2.0)}})
+    without_a = {env_id: {"runs": [r for r in env["runs"] if r["agent"] != "a"]} for env_id, env in envs.items()}
+    assert claims.verdict_at_budget(without_a, left, right) == "not run at this budget (a not in the set)"
+    unfinished = {env_id: {"runs": [r | {"state": "running"} if r["agent"] == "a" else r for r in env["runs"]]}
+                  for env_id, env in envs.items()}  # fmt: skip
+    assert claims.verdict_at_budget(unfinished, left, right) == claims.claim_verdict(unfinished, left, right)
+    assert claims.verdict_at_budget(unfinished, left, right).startswith("cannot tell yet")
+    assert claims.verdict_at_budget(envs, left, right) == claims.claim_verdict(envs, left, right)
 
 
 def test_a_tie_is_neither_side_of_a_claim() -> None:
