@@ -160,9 +160,14 @@ class RunRecords:
         way_out = "nothing was deleted; restore the checkpoint or pass --force to restart the run"
         if not self.pointer_path.exists() and not self.pointer_path.is_symlink():
             try:
-                rows, _ = self.read_evals()
+                rows, problems = self.read_evals()
             except (OSError, ValueError) as error:  # a FIFO or link for evals.jsonl
                 raise RunExistsError(f"{error}; {way_out}") from None
+            # A line that cannot be read is a row a restart would delete (sweep 13): counted, and
+            # refused as the pointer's path refuses it; only a kill's torn last line is not.
+            corrupt = [p for p in problems if "truncated last line" not in p.message]
+            if corrupt:
+                raise RunExistsError(f"{corrupt[0]}; a restart would delete this line; {way_out}")
             if len(rows) > 1:  # a run killed before its first checkpoint has written at most one
                 raise RunExistsError(
                     f"{self.pointer_path} is missing while {self.evals_path} holds {len(rows)} evaluation rows; "

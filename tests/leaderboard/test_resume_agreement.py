@@ -137,6 +137,19 @@ def test_rows_without_a_pointer_or_a_config_are_not_cleared(tmp_path: Path, monk
     assert copy.evals_path.read_text() == before
 
 
+@pytest.mark.parametrize("bad", ['{"env_step": 200, "mean": 1.0, "mean": 1.0}', "{bad"])
+def test_unreadable_rows_without_a_pointer_are_not_cleared(
+    bad: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Sweep 13, finding 1: with the pointer gone, lines that cannot be read were not counted as
+    rows, so the run restarted and deleted them; now refused as the pointer's path refuses them."""
+    run = _killed_at_200(tmp_path, monkeypatch)
+    run.pointer_path.unlink()
+    first = run.evals_path.read_text().splitlines()[0]
+    run.evals_path.write_text(f"{first}\n{bad}\n")
+    _refused(run, f"{run.evals_path}:2", "a restart would delete this line")
+
+
 def test_a_corrupt_metrics_line_is_not_deleted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     run = _killed_at_200(tmp_path, monkeypatch)
     lines = run.metrics_path.read_text().splitlines()
