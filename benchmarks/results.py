@@ -83,8 +83,11 @@ def provenance() -> dict[str, Any]:
 
 
 def writer_of(command: object) -> str:
-    """The script a result file's ``command`` ran (``python benchmarks/x.py ...`` -> ``x.py``)."""
+    """The script a result file's ``command`` ran (``python benchmarks/x.py ...`` -> ``x.py``;
+    ``python -m benchmarks.x ...`` -> ``x.py``)."""
     words = command.split() if isinstance(command, str) else []
+    if len(words) > 2 and words[1] == "-m":
+        return words[2].rsplit(".", 1)[-1] + ".py"
     return Path(words[1]).name if len(words) > 1 else ""
 
 
@@ -92,12 +95,16 @@ def check_result_name(name: str, folder: Path = RESULTS, flag: str = "--results"
     """``result_path``, and refused when the file there holds another script's results (its
     recorded command ran another script): replacing it would turn, say, the eval-speed table's
     file into a learning curve's, and every reader of it would fail or misread it."""
-    path = result_path(folder, name, flag)
-    if path.is_file():
+    try:
+        path = result_path(folder, name, flag)
+        there = path.is_file()
+    except OSError as error:  # a name too long for the file system, say
+        raise ValueError(f"{flag} {name[:60]!r}: {error.strerror}; give a shorter plain file name") from None
+    if there:
         try:
-            recorded = writer_of(json.loads(path.read_text(encoding="utf-8")).get("command"))
-        except (OSError, ValueError, AttributeError):
-            recorded = ""  # unreadable: replacing it loses nothing a reader could use
+            recorded = writer_of(read_result_file(path).get("command"))
+        except (OSError, ValueError):
+            recorded = ""  # unreadable (too deep, too large, no object): replacing it loses nothing a reader could use
         mine = Path(sys.argv[0]).name  # a benchmark run as a script; not `python -m` (pytest, say)
         if recorded and mine.endswith(".py") and mine != "__main__.py" and recorded != mine:
             raise ValueError(

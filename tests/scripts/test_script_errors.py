@@ -419,3 +419,16 @@ def test_noisy_probe_refuses_a_bad_count_before_reading_the_run(
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and needle in err.splitlines()[-1] and "no-such-run" not in err, err
+
+
+def test_a_result_name_the_file_system_refuses_or_a_deep_file_there_is_no_traceback(tmp_path: Path) -> None:
+    """Sweep 13, finding 3: a 252-character name (``OSError`` ENAMETOOLONG) and a result file
+    nested 200,000 deep at NAME.json (``RecursionError``) ended in tracebacks; and a file written
+    by ``python -m benchmarks.eval_speed`` was said to hold the results of ``-m``."""
+    results = _results_module()
+    with pytest.raises(ValueError, match="File name too long; give a shorter plain file name"):
+        results.check_result_name("a" * 252, tmp_path)
+    (tmp_path / "deep.json").write_text('{"a":' + "[" * 200_000 + "]" * 200_000 + "}")
+    assert results.check_result_name("deep", tmp_path) == tmp_path / "deep.json"  # unreadable: replaceable
+    assert results.writer_of("python -m benchmarks.eval_speed --results x") == "eval_speed.py"
+    assert results.writer_of("python benchmarks/eval_speed.py --results x") == "eval_speed.py"
