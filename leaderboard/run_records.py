@@ -62,6 +62,8 @@ def status_disagreement(status: Mapping[str, Any], last_step: int, last_mean: fl
     if step is not None and step != last_step:
         return f"says done at env step {step}, where evals.jsonl ends at {last_step}: files of two runs?"
     number = isinstance(final, int | float) and not isinstance(final, bool)
+    if final is not None and not number:
+        return f"says done with final mean {str(final)[:40]!r}, which is no number (the harness writes one)"
     # NaN agrees with NaN only (a diverged agent's last evaluation), and with no number.
     both_nan = number and math.isnan(final) and math.isnan(last_mean)
     if number and not both_nan and not math.isclose(final, last_mean, rel_tol=1e-6, abs_tol=1e-6):

@@ -226,6 +226,7 @@ def test_a_fresh_run_refuses_a_linked_checkpoints_folder(tmp_path: Path) -> None
     [
         ({"env_step": 400, "final_mean": 99.0}, "says done with final mean 99"),
         ({"env_step": 400, "final_mean": float("nan")}, "says done with final mean nan"),  # sweep 12: read back
+        ({"env_step": 400, "final_mean": "garbage"}, "which is no number"),  # sweep 13: read back
         ({"env_step": 300}, "says done at env step 300, where evals.jsonl ends at 400"),
         ({"env_step": 400.0}, "which is no whole number"),
     ],

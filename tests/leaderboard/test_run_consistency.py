@@ -135,6 +135,7 @@ def test_a_return_beyond_its_own_episodes_length_is_refused(tmp_path: Path) -> N
         ({"env_step": 500_000}, "says done at env step 500000, where evals.jsonl ends at 1000000"),
         ({"env_step": 1_000_000, "final_mean": 12.0}, "final mean 12, where evals.jsonl's last row has 40"),
         ({"env_step": 1_000_000, "final_mean": float("nan")}, "final mean nan, where evals.jsonl's last row has 40"),
+        ({"env_step": 1_000_000, "final_mean": "garbage"}, "final mean 'garbage', which is no number"),  # sweep 13
         ({"env_step": 1_000_000.0}, "which is no whole number"),
     ],
 )
