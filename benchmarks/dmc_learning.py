@@ -281,6 +281,11 @@ def _main(argv: list[str]) -> int:
     args.agent_list = [a.strip() for a in args.agents.split(",") if a.strip()]
     args.envs = [e.strip() for e in args.env.split(",") if e.strip()]
     check_keys_once("--set", args.overrides)
+    if args.probe_episodes < 0 or args.probe_episodes == 1:  # the flag named, not the protocol's field
+        raise ValueError(
+            "--probe-episodes takes 0 (no probe) or 2 at least (the probe holds episodes out), "
+            f"got {args.probe_episodes}"
+        )
     for agent in args.agent_list:  # a field the agent lacks, or a bad value, before any run starts
         try:
             resolve_agent(agent, args.preset, tuple(args.overrides), 0)

@@ -99,6 +99,8 @@ def test_counts_below_one_are_refused(bad: list[str]) -> None:
         (["--out", "/dev/null"], "--out /dev/null is a file"),
         (["--results", "../escaped"], "--results takes a plain file name"),
         (["--env", "planted_module:Env-v0"], "--allow-env-imports"),
+        (["--probe-episodes", "-3"], "--probe-episodes takes 0 (no probe) or 2 at least"),  # sweep 13
+        (["--probe-episodes", "1"], "--probe-episodes takes 0 (no probe) or 2 at least"),
         (["--agents", "dreamerv3", "--set", "no_such_field=1"], "--agents dreamerv3 with --preset cpu and --set"),
         (["--agents", "ours", "--set", "actor_lr=1e-4", "--set", "actor_lr=3e-4"], "actor_lr is already given"),
     ],
