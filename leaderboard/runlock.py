@@ -20,6 +20,7 @@ from typing import Any
 
 STALE_UNREADABLE_SECONDS = 30.0  # an empty or torn lock older than this was left by a killed writer
 MAX_PID = 2**31 - 1  # pid_t: a larger number is no process id (os.kill would overflow)
+MAX_LOCK_BYTES = 64 * 1024  # a lock file larger than this is none this tool wrote (its own: a few hundred bytes)
 
 
 class RunLockedError(RuntimeError):
@@ -88,10 +89,15 @@ class RunLock:
         return True
 
     def holder(self) -> dict[str, Any] | None:
-        """What the lock file says (None when it is absent, empty or not JSON)."""
+        """What the lock file says (None when it is absent, empty, not JSON, or too large or deep
+        to be a lock this tool wrote: a few hundred bytes)."""
         try:
-            data = json.loads(self.path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            with self.path.open("rb") as handle:
+                raw = handle.read(MAX_LOCK_BYTES + 1)
+            if len(raw) > MAX_LOCK_BYTES:
+                return None
+            data = json.loads(raw.decode("utf-8"))
+        except (OSError, ValueError, RecursionError):
             return None
         return data if isinstance(data, dict) else None
 
@@ -119,7 +125,8 @@ class RunLock:
                 warning = f"took over the unreadable lock {self.path} left by a killed writer"
             elif holder.get("host") != socket.gethostname():
                 raise RunLockedError(
-                    f"{self.path.parent} is being written by pid {holder.get('pid')} on host {holder.get('host')} "
+                    f"{self.path.parent} is being written by pid {str(holder.get('pid'))[:40]} on host "
+                    f"{str(holder.get('host'))[:80]} "
                     f"since {holder.get('started')}; if that run is gone, delete {self.path}"
                 )
             elif _pid(holder) is None:

@@ -232,6 +232,18 @@ def test_noisy_probe_refused_by_a_live_lock_names_no_flag_it_lacks(tmp_path: Pat
         holder.release()
 
 
+@pytest.mark.parametrize("content", ["[" * 100_000 + "]" * 100_000, '{"pid": 1, "pad": "' + "x" * 70_000 + '"}'])
+def test_a_lock_too_deep_or_large_to_be_ours_reads_as_unreadable(tmp_path: Path, content: str) -> None:
+    """Sweep 13: a lock file nested 100,000 deep raised RecursionError out of ``holder`` (noisy-probe
+    has no catch for it); one no writer of ours made is read as unreadable, never parsed in full."""
+    run = RunDir(tmp_path / "run")
+    run.root.mkdir()
+    run.lock_path.write_text(content)
+    assert RunLock(run.lock_path).holder() is None
+    with pytest.raises(RunLockedError, match="being created by another writer"):  # fresh: not taken over yet
+        RunLock(run.lock_path).acquire()
+
+
 def test_dead_writers_lock_is_taken_over_with_a_warning(tmp_path: Path) -> None:
     gone = subprocess.Popen([sys.executable, "-c", "pass"])
     gone.wait()
