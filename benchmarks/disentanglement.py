@@ -188,9 +188,10 @@ def diagnose(run: RunDir) -> dict[str, float]:
     return out
 
 
-def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Path | None]:
-    """(agents, env IDs, result file) from the flags; ValueError naming the flag, before anything
-    is imported from an env ID, trained or written (the checks of ``noisy-eval``)."""
+def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    """(agents, env IDs) from the flags; ValueError naming the flag, before anything is imported
+    from an env ID, trained or written (the checks of ``noisy-eval``; ``--results`` is checked as
+    it is parsed, ``add_results_flag``)."""
     from agents.zoo import AGENTS, world_model_agents
 
     envs = list(dict.fromkeys(e.strip() for e in args.env.split(",") if e.strip()))  # an env named twice: once
@@ -235,11 +236,7 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str], Pat
         # Each learning curve's file, before any training: a link there is refused, not written through.
         check_figure_paths(args.figures, [figure_path(args.figures, env_id, learning_task(env_id), "learning_")
                                           for env_id in envs])  # fmt: skip
-    if args.results is None:
-        return agents, envs, None
-    from results import check_result_name
-
-    return agents, envs, check_result_name(args.results)
+    return agents, envs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -248,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     args = parse_args(argv)
-    agents, envs, _ = check_arguments(args)
+    agents, envs = check_arguments(args)
     # The random policy runs beside the agents on their seeds (the learning check): named in
     # --agents, it is that run, not a second one.
     trained = [agent for agent in agents if agent != "random"]

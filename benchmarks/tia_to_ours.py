@@ -37,7 +37,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned worker
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from agents.tia_to_ours import Link, chain
-from leaderboard.cli_checks import check_env_imports, check_output_folder, integer, result_path, run_cli, seeds
+from leaderboard.cli_checks import check_env_imports, check_output_folder, integer, run_cli, seeds
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
@@ -236,11 +236,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     args = parse_args(argv)
-    path = None
-    if args.results:
-        from results import RESULTS
-
-        path = result_path(RESULTS, args.results)
     check_env_imports([args.env], args.allow_env_imports)  # before check_env_id, which would import the module
     check_env_id(args.env)
     links = select_links(args.links, args.preset)
@@ -255,7 +250,7 @@ def _main(argv: list[str]) -> int:
             print(f"{r.agent} seed {r.seed} ({r.run_dir}): {r.state}: {r.error}", file=sys.stderr)
     result = report(args, links)
     print(render(result))
-    if path is not None:
+    if args.results is not None:
         write(args, result)
     return 1 if failed else 0
 
