@@ -34,7 +34,8 @@ from typing import Any
 
 from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec
-from leaderboard.records import PROBE_NUMBER_PREFIXES, Run, read_run, real_number
+from leaderboard.records import Run, read_run
+from leaderboard.row_checks import PROBE_NUMBER_PREFIXES, real_number
 from leaderboard.rundir import RunDir, config_difference
 
 MISSING = "<missing>"

@@ -7,7 +7,6 @@ env: probe numbers come from the ``probe.json`` the harness wrote.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,19 @@ from typing import Any
 import numpy as np
 
 from leaderboard.harness.protocol import MAX_COUNT, PROTOCOLS, Protocol
+from leaderboard.row_checks import (
+    MAX_ABS_MEAN,
+    beyond_an_episode,
+    beyond_any_return,
+    beyond_own_episodes,
+    checked_probe,
+    off_cadence,
+    policy_source,
+    returns_disagree,
+    row_numbers,
+    row_returns,
+    skip,
+)
 from leaderboard.run_records import status_disagreement
 from leaderboard.run_setup import (
     ENV_ID_RE,
@@ -28,7 +40,7 @@ from leaderboard.run_setup import (
     task_name,
 )
 from leaderboard.rundir import RunDir, check_agent_name, config_difference
-from noisy_control.registry import REWARD_PER_STEP, contradicted_keyword, max_episode_return
+from noisy_control.registry import contradicted_keyword, max_episode_return
 
 
 @dataclass
@@ -134,149 +146,6 @@ class Run:
         return env_variant(self.env_id)
 
 
-# No episode return comes near this (1e7 env steps of reward 1e5 each); a mean beyond it is no
-# evaluation's, and printed it would fill a cell with hundreds of digits.
-MAX_ABS_MEAN = 1e12
-
-
-def real_number(value: Any) -> float | None:
-    """``value`` as a float when JSON gave a real number (not a bool, a string or an integer too
-    large for a float); None otherwise."""
-    if not isinstance(value, int | float) or isinstance(value, bool):
-        return None
-    try:
-        return float(value)
-    except OverflowError:  # an integer of hundreds of digits
-        return None
-
-
-PROBE_NUMBER_PREFIXES = ("r2_", "mlp_r2_", "recon_")
-"""Keys of ``probe.json`` whose values the tables print as numbers."""
-R2_PREFIXES = ("r2_", "mlp_r2_")
-
-
-def _checked_probe(path: object, probe: dict[str, Any]) -> tuple[dict[str, Any] | None, list[str]]:
-    """The probe without the numbers that are none (each named in the problems); None when its
-    ``supported`` is not true or false (the string "false" would read as true)."""
-    supported = probe.get("supported", True)
-    if not isinstance(supported, bool):
-        return None, [f"{path}: supported {str(supported)[:40]!r} is neither true nor false; probe ignored"]
-
-    def unshowable(value: Any) -> bool:  # no R2 or reconstruction error comes near the bound of a mean
-        number = real_number(value)
-        return number is None or (math.isfinite(number) and abs(number) > MAX_ABS_MEAN)
-
-    bad = [k for k, v in probe.items() if str(k).startswith(PROBE_NUMBER_PREFIXES) and unshowable(v)]
-    problems = [
-        f"{path}: {k} {str(probe[k])[:40]!r} is not a number (or beyond |{MAX_ABS_MEAN:.0e}|); left out" for k in bad
-    ]
-    # A held-out R2 is 1 at best (a fit can be worse than the mean, never better than exact).
-    above = [
-        k for k, v in probe.items() if str(k).startswith(R2_PREFIXES) and k not in bad and real_number(v) > 1 + 1e-9
-    ]
-    problems += [f"{path}: {k} {probe[k]!r} is above 1, which no R2 is; left out" for k in above]
-    return {k: v for k, v in probe.items() if k not in bad and k not in above}, problems
-
-
-def _row_numbers(row: dict[str, Any]) -> tuple[int, int | float]:
-    """An evaluation row's env_step (a whole number) and mean (a real number): a bool, a string or
-    a fraction is refused, never read as a number. ValueError naming which is not."""
-    if "env_step" not in row or "mean" not in row:
-        raise ValueError("row lacks env_step/mean")
-    step, mean = row["env_step"], row["mean"]
-    if not isinstance(step, int) or isinstance(step, bool):
-        raise ValueError(f"env_step {str(step)[:40]!r} is not a whole number")
-    if not isinstance(mean, int | float) or isinstance(mean, bool):
-        raise ValueError(f"mean {str(mean)[:40]!r} is not a number")
-    return step, mean
-
-
-def _returns(row: dict[str, Any]) -> list[float] | None:
-    """A row's ``returns`` as floats (None when it has none or they are not a list of numbers)."""
-    returns = row.get("returns")
-    numbers = [real_number(r) for r in returns] if isinstance(returns, list) else []
-    return numbers if numbers and all(r is not None for r in numbers) else None
-
-
-def _returns_disagree(numbers: list[float], mean: int | float) -> str:
-    """Why a row's returns contradict its ``mean`` ('' when they agree): the harness writes both,
-    so a row whose two differ says two things and neither is ours to pick. ``mean`` is within
-    float range (``_beyond_any_return`` skipped the rest)."""
-    with np.errstate(all="ignore"):  # the harness's own mean: inf or NaN where a return is
-        expected = float(np.mean(np.array(numbers, dtype=np.float64)))
-    shown = float(mean)
-    if (math.isnan(expected) and math.isnan(shown)) or math.isclose(shown, expected, rel_tol=1e-9, abs_tol=1e-9):
-        return ""
-    return f"mean {shown:.6g} is not the mean of its returns ({expected:.6g})"
-
-
-def _beyond_an_episode(returns: list[float] | list[int | float], bound: float) -> str:
-    """Why a row's returns are no episode's ('' when each is in [0, bound])."""
-    finite = [float(r) for r in returns if math.isfinite(float(r))]
-    low, high = REWARD_PER_STEP[0] * bound, bound
-    outside = [r for r in finite if not low - 1e-6 <= r <= high + 1e-6]
-    if not outside:
-        return ""
-    return (
-        f"return {outside[0]:.6g} is outside what an episode can pay ({low:g} to {high:g}: a reward in "
-        f"[{REWARD_PER_STEP[0]:g}, {REWARD_PER_STEP[1]:g}] per env step over {high:g} env steps)"
-    )
-
-
-def _beyond_own_episodes(returns: list[float], row: dict[str, Any]) -> str:
-    """Why a row's returns exceed what its own ``episode_lengths`` (one per return, as the harness
-    writes them) can pay ('' when they do not, or the row has no such lengths)."""
-    lengths = row.get("episode_lengths")
-    if not isinstance(lengths, list) or len(lengths) != len(returns):
-        return ""
-    for value, length in zip(returns, lengths, strict=True):
-        whole = isinstance(length, int) and not isinstance(length, bool)
-        if whole and math.isfinite(value) and value > REWARD_PER_STEP[1] * length + 1e-6:
-            return f"return {value:.6g} is more than an episode of {length} env steps can pay (its episode_lengths)"
-    return ""
-
-
-def _beyond_any_return(mean: int | float) -> bool:
-    """NaN and inf floats are not: the tables flag them. An integer is compared exactly (one of
-    hundreds of digits has no float)."""
-    if isinstance(mean, int):
-        return abs(mean) > MAX_ABS_MEAN
-    return math.isfinite(mean) and abs(mean) > MAX_ABS_MEAN
-
-
-POLICY_SOURCES = ("checkpoint", "sb3_zip", "policy")
-"""The keys of the one policy source an --eval-only run's config.json records."""
-
-
-def _policy_source(value: Any) -> bool:
-    """Whether ``value`` is what noisy-eval records for an --eval-only run: one source, a non-empty string."""
-    return (
-        isinstance(value, dict)
-        and len(value) == 1
-        and next(iter(value)) in POLICY_SOURCES
-        and isinstance(next(iter(value.values())), str)
-        and bool(next(iter(value.values())))
-    )
-
-
-def _off_cadence(step: int, protocol: Protocol) -> str:
-    """Why a training run's row at ``step`` is none the harness writes ('' when it is): agents call
-    back when their env steps reach a multiple of ``eval_every`` (none at step 0), and the harness
-    adds one at the budget when it is no multiple (``harness.workers._train``). A row between would
-    be an evaluation of another protocol, or one the run's config does not record."""
-    if step == protocol.total_steps or (step > 0 and step % protocol.eval_every == 0):
-        return ""
-    return (
-        f"env_step {step} is off the protocol's evaluations (every {protocol.eval_every} env steps, "
-        f"and at {protocol.total_steps})"
-    )
-
-
-def _skip(where: object, why: str) -> tuple[None, list[str]]:
-    """A run that cannot be tabled as it is: listed under the skipped run directories."""
-    return None, [f"{where}: unreadable ({why}); run skipped"]
-
-
 def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     """One run and the problems met reading it (None when it has nothing to tabulate)."""
     problems: list[str] = []
@@ -286,27 +155,25 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
     except (OSError, ValueError, KeyError, TypeError) as error:
         return None, [f"{run_dir.config_path}: unreadable config ({error}); run skipped"]
     eval_only = config.get("eval_only")
-    if eval_only is not None and not isinstance(eval_only, bool) and not _policy_source(eval_only):
+    if eval_only is not None and not isinstance(eval_only, bool) and not policy_source(eval_only):
         # "false" would read as true, {} as a training run; noisy-eval records one source, a path or name
-        return _skip(
-            run_dir.config_path, f"eval_only {str(eval_only)[:60]!r} is neither true/false nor a policy source"
-        )
+        return skip(run_dir.config_path, f"eval_only {str(eval_only)[:60]!r} is neither true/false nor a policy source")
     missing = [key for key in ("env_id", "agent", "seed") if key not in config]
     if missing:  # noisy-eval writes all three: a guess from the folder's name could be another run's
-        return _skip(run_dir.config_path, f"no {', '.join(missing)} in the config")
+        return skip(run_dir.config_path, f"no {', '.join(missing)} in the config")
     env_id, agent, seed = config["env_id"], config["agent"], config["seed"]
     if not isinstance(env_id, str) or not ENV_ID_RE.fullmatch(env_id):  # no space, newline or markup
-        return _skip(run_dir.config_path, f"env_id {str(env_id)[:60]!r} is not a Gymnasium env ID")
+        return skip(run_dir.config_path, f"env_id {str(env_id)[:60]!r} is not a Gymnasium env ID")
     env_id = id_part(env_id)  # "module:NS/Name-v0" ran NS/Name-v0: one env, one row, one seed
     try:
         check_agent_name(agent, "agent")
         setup = setup_label(env_id, config.get("env_kwargs") or {}, protocol)
     except ValueError as error:
-        return _skip(run_dir.config_path, str(error))
+        return skip(run_dir.config_path, str(error))
     if contradiction := contradicted_keyword(env_id, config.get("env_kwargs") or {}):  # gymnasium.make refuses it
-        return _skip(run_dir.config_path, f"env_kwargs: {contradiction.split(': results would', 1)[0]}")
+        return skip(run_dir.config_path, f"env_kwargs: {contradiction.split(': results would', 1)[0]}")
     if not isinstance(seed, int) or isinstance(seed, bool):  # int(1.9) would be seed 1's twin
-        return _skip(run_dir.config_path, f"seed {str(seed)[:40]!r} is not a whole number")
+        return skip(run_dir.config_path, f"seed {str(seed)[:40]!r} is not a whole number")
     status: dict[str, Any] = {}
     try:
         status = run_dir.read_status()
@@ -322,44 +189,44 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         repeat = recorded_action_repeat(config)
         check_test_env(config, protocol)  # the env the label names is the one the rows were played on
     except ValueError as error:
-        return _skip(run_dir.config_path, str(error))
+        return skip(run_dir.config_path, str(error))
     if mistyped := mistyped_keyword(env_id, config.get("env_kwargs") or {}):  # gymnasium.make refuses it too
-        return _skip(run_dir.config_path, mistyped)
+        return skip(run_dir.config_path, mistyped)
     by_step: dict[int, float] = {}
     line_of: dict[int, int] = {}
     without_returns: list[int] = []  # lines of rows with no returns at all, named once
     for number, row in rows:
         where = f"{run_dir.evals_path}:{number}"
         try:
-            step, mean = _row_numbers(row)
+            step, mean = row_numbers(row)
         except ValueError as error:
             problems.append(f"{where}: {error}; row skipped")
             continue
         # Rows and config disagree: neither is ours to pick. An evaluation of a saved policy is
         # filed at the steps that policy trained for, which its protocol does not bound.
         if step < 0 or (step > protocol.total_steps and not eval_only):
-            return _skip(where, f"env_step {step} is outside the run's budget (0 to {protocol.total_steps} env steps)")
+            return skip(where, f"env_step {step} is outside the run's budget (0 to {protocol.total_steps} env steps)")
         if step % repeat:  # no policy stops between the env steps of one decision
-            return _skip(where, f"env_step {step} is no whole number of decisions (action repeat {repeat})")
-        if not eval_only and (off := _off_cadence(step, protocol)):
-            return _skip(where, off)
+            return skip(where, f"env_step {step} is no whole number of decisions (action repeat {repeat})")
+        if not eval_only and (off := off_cadence(step, protocol)):
+            return skip(where, off)
         if step in by_step:  # which of the two is the evaluation is not ours to guess
-            return _skip(where, f"env_step {step} repeats line {line_of[step]}")
-        if _beyond_any_return(mean):
+            return skip(where, f"env_step {step} repeats line {line_of[step]}")
+        if beyond_any_return(mean):
             shown = f"{len(str(abs(mean)))} digits" if isinstance(mean, int) else f"{mean:.4g}"
-            return _skip(where, f"mean {shown} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
-        returns = _returns(row)
+            return skip(where, f"mean {shown} is beyond any return (|mean| > {MAX_ABS_MEAN:.0e})")
+        returns = row_returns(row)
         if returns is not None and len(returns) != protocol.eval_episodes:
             # evaluate() plays the protocol's episodes, one return each: another count is another protocol's
-            return _skip(
+            return skip(
                 where, f"{len(returns)} returns, where the protocol's eval_episodes is {protocol.eval_episodes}"
             )
-        if returns is not None and (disagreement := _returns_disagree(returns, mean)):
-            return _skip(where, disagreement)
-        if bound is not None and (beyond := _beyond_an_episode(returns or [mean], bound)):
-            return _skip(where, beyond)
-        if bound is not None and returns is not None and (beyond := _beyond_own_episodes(returns, row)):
-            return _skip(where, beyond)
+        if returns is not None and (disagreement := returns_disagree(returns, mean)):
+            return skip(where, disagreement)
+        if bound is not None and (beyond := beyond_an_episode(returns or [mean], bound)):
+            return skip(where, beyond)
+        if bound is not None and returns is not None and (beyond := beyond_own_episodes(returns, row)):
+            return skip(where, beyond)
         if returns is None and row.get("returns") is not None:
             problems.append(
                 f"{where}: returns {str(row['returns'])[:40]!r} are not a list of numbers; its mean is read unchecked"
@@ -379,9 +246,9 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
             f"{run_dir.evals_path}:{without_returns[0]}: no returns{others}; their means are read unchecked"
         )
     if eval_only and len(by_step) > 1:  # noisy-eval writes one row: a second is no evaluation of its policy
-        return _skip(run_dir.evals_path, f"an --eval-only run holds one evaluation, not {len(by_step)}")
+        return skip(run_dir.evals_path, f"an --eval-only run holds one evaluation, not {len(by_step)}")
     if eval_only and by_step and max(by_step) > MAX_COUNT:
-        return _skip(run_dir.evals_path, f"env_step {max(by_step)} is beyond any policy's ({MAX_COUNT:.0e})")
+        return skip(run_dir.evals_path, f"env_step {max(by_step)} is beyond any policy's ({MAX_COUNT:.0e})")
     if not by_step:
         corrupt = any(not problem.message.startswith("truncated") for problem in row_problems)
         if rows or corrupt:  # lines there, none of them an evaluation: a damaged run, not a fresh one
@@ -392,7 +259,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         # The rows' own warnings too: a row skipped for its step may be why the two disagree.
         return None, [
             *problems,
-            *_skip(run_dir.status_path, f"{disagreement}; restore the run's files, or rerun it")[1],
+            *skip(run_dir.status_path, f"{disagreement}; restore the run's files, or rerun it")[1],
         ]
     try:
         probe = run_dir.read_probe()
@@ -409,7 +276,7 @@ def read_run(run_dir: RunDir) -> tuple[Run | None, list[str]]:
         )
         probe = None
     if probe is not None:
-        probe, probe_problems = _checked_probe(run_dir.probe_path, probe)
+        probe, probe_problems = checked_probe(run_dir.probe_path, probe)
         problems += probe_problems
     if refusal := run_dir.resume_refusal(sorted(by_step), done=state == "done"):
         problems.append(f"{refusal}; tabled from {run_dir.evals_path.name} alone, but a --resume refuses this run")

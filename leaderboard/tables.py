@@ -12,8 +12,9 @@ import numpy as np
 
 from leaderboard import published
 from leaderboard.metrics import best_mask, mean_std
-from leaderboard.records import Run, real_number
+from leaderboard.records import Run
 from leaderboard.reported import PAPER_METHOD, ReportedCell, methods, task_labels
+from leaderboard.row_checks import real_number
 
 # First columns, in the paper's order of its compared agents; the rest alphabetically.
 AGENT_ORDER: tuple[str, ...] = ("ours", "ours-separated", "dreamerv3", "tia", "denoised-mdp", "ifactor", "dreamer")

@@ -13,7 +13,7 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-from leaderboard.records import real_number
+from leaderboard.row_checks import real_number
 
 
 class NotANumberError(ValueError):
@@ -55,7 +55,7 @@ def _json(value: Any) -> str:
 
 
 def _is_number(value: Any) -> bool:
-    """An int or a finite float a table can show (``leaderboard.records.real_number``: not a bool,
+    """An int or a finite float a table can show (``leaderboard.row_checks.real_number``: not a bool,
     no int beyond a float's range, which a format call would refuse naming nothing)."""
     number = real_number(value)
     return number is not None and math.isfinite(number)
