@@ -41,6 +41,7 @@ from leaderboard.harness.arguments import check_keys_once, key_value, parse_seed
 from leaderboard.harness.factory import resolve_agent
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.metrics import seed_std
 from leaderboard.rundir import env_slug
 from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_replaceable
 
@@ -140,7 +141,7 @@ def agent_curve(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
     return {
         "env_steps": steps,
         "mean": table.mean(0).tolist() if steps else [],
-        "std": table.std(0).tolist() if steps else [],
+        "std": seed_std(table).tolist() if steps else [],
         "min": table.min(0).tolist() if steps else [],
         "max": table.max(0).tolist() if steps else [],
         "seeds": sorted(runs),

@@ -31,6 +31,7 @@ from leaderboard.harness.against_random import specs_against_random
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol
 from leaderboard.harness.workers import RunSpec, run_all
+from leaderboard.metrics import seed_std
 from leaderboard.rundir import RunDir
 from noisy_control.fileio import atomic_save_figure
 
@@ -94,7 +95,7 @@ def draw(curve: dict[str, dict[int, list[float]]], title: str, png: Path) -> Non
     for agent, points in curve.items():
         steps = sorted(points)
         means = np.array([np.mean(points[s]) for s in steps])
-        stds = np.array([np.std(points[s]) for s in steps])
+        stds = np.array([seed_std(points[s]) for s in steps])
         axis.plot(steps, means, marker="o", label=agent)
         axis.fill_between(steps, means - stds, means + stds, alpha=0.2)
     axis.set_xlabel("env steps")
@@ -140,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         print("| env steps | " + " | ".join(curve) + " |")
         print("|---" * (len(curve) + 1) + "|")
         for step in sorted({s for points in curve.values() for s in points}):
-            cells = [f"{np.mean(p[step]):.1f} ± {np.std(p[step]):.1f}" if step in p else "–" for p in curve.values()]
+            cells = [f"{np.mean(p[step]):.1f} ± {seed_std(p[step]):.1f}" if step in p else "–" for p in curve.values()]
             print(f"| {step} | " + " | ".join(cells) + " |")
         print(f"final return / random's: {ratio:.2f}x")
     if args.png:

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from set_runs import FinishedRun
 
+from leaderboard.metrics import seed_std
+
 COLUMNS = ("state_from_s", "state_from_z", "noise_from_s", "noise_from_z")
 """The probe's columns: R2 of the true state and of the noise, each from s and from z."""
 PROBES = {"linear": "r2_", "non-linear": "mlp_r2_"}
@@ -27,7 +29,7 @@ def summarise(probes: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, li
             for column in COLUMNS:
                 values = np.array([row[prefix + column] for row in rows if prefix + column in row], dtype=float)
                 if values.size:
-                    out[agent][kind][column] = [float(values.mean()), float(values.std()), int(values.size)]
+                    out[agent][kind][column] = [float(values.mean()), float(seed_std(values)), int(values.size)]
     return out
 
 
@@ -77,7 +79,7 @@ def render_returns(returns: dict[str, list[float]], seeds: dict[str, list[int]])
         array = np.array(list(values.values()), dtype=float)
         ratio = ratio_to_random(values, random) if agent != "random" else "–"
         shown = f"{len(values)} ({_seed_list(sorted(values))})"
-        lines.append(f"| {agent} | {shown} | {array.mean():.1f} ± {array.std():.1f} | {ratio} |")
+        lines.append(f"| {agent} | {shown} | {array.mean():.1f} ± {seed_std(array):.1f} | {ratio} |")
     return [*lines, ""]
 
 

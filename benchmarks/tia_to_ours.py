@@ -41,6 +41,7 @@ from leaderboard.cli_checks import check_env_imports, check_output_folder, integ
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
+from leaderboard.metrics import seed_std
 from leaderboard.rundir import env_slug
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -165,7 +166,7 @@ def report(args: argparse.Namespace, links: list[Link]) -> dict[str, Any]:
         table[link.name] = {
             "change": link.change, "overrides": link.overrides, "seeds": per_seed,
             "return_mean": float(returns.mean()) if returns.size else None,
-            "return_std": float(returns.std()) if returns.size else None, "means": probe_means(per_seed),
+            "return_std": float(seed_std(returns)) if returns.size else None, "means": probe_means(per_seed),
         }  # fmt: skip
     return {"links": table, "break": find_break(table)}
 

@@ -28,6 +28,15 @@ def mean_std(values: np.ndarray, ddof: int = 1) -> tuple[float, float]:
     return float(values.mean()), std
 
 
+def seed_std(values: np.ndarray, axis: int = 0) -> np.ndarray:
+    """The spread over seeds along ``axis`` as every table and figure of the project prints it:
+    the sample std (ddof=1), 0 where there is a single seed."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.shape[axis] < 2:
+        return np.zeros(np.delete(values.shape, axis))
+    return values.std(axis=axis, ddof=1)
+
+
 def best_mask(means: np.ndarray, atol: float = 1e-9) -> np.ndarray:
     """True where a row's value is the (tied) maximum; NaN is never best. ``means``: (n,) or (r, n)."""
     means = np.asarray(means, dtype=np.float64)

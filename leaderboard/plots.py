@@ -14,6 +14,7 @@ import numpy as np
 
 from leaderboard import published
 from leaderboard.aggregates import Aggregates
+from leaderboard.metrics import seed_std
 from leaderboard.records import Run
 from leaderboard.tables import _order
 from noisy_control.fileio import atomic_save_figure
@@ -31,7 +32,7 @@ def mean_curve(runs: list[Run]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     grid = runs[0].steps[runs[0].steps <= min(int(r.steps[-1]) for r in runs)]
     values = np.stack([np.interp(grid, r.steps, r.means) for r in runs])
-    return grid, values.mean(axis=0), values.std(axis=0)
+    return grid, values.mean(axis=0), seed_std(values)
 
 
 def slug(text: str) -> str:

@@ -19,7 +19,7 @@ def test_the_curve_is_over_the_steps_every_seed_reached() -> None:
     curve = script.agent_curve(runs)
     assert curve["env_steps"] == [10_000, 20_000]
     assert curve["mean"] == [15.0, 40.0]
-    assert curve["std"] == [5.0, 10.0]  # population std over the two seeds
+    assert curve["std"] == pytest.approx([50**0.5, 200**0.5])  # sample std over the two seeds, as every table prints it
     assert (curve["min"], curve["max"], curve["seeds"]) == ([10.0, 30.0], [20.0, 50.0], [0, 1])
 
 

@@ -26,6 +26,15 @@ def test_mean_std_over_seeds() -> None:
     assert metrics.mean_std(np.array([7.0])) == (7.0, 0.0)
 
 
+def test_seed_std_is_the_sample_std_along_the_seed_axis() -> None:
+    # seeds x steps: the steps' columns (1, 3) and (5, 7) deviate by 1 each from their means, so
+    # sqrt(2 / (2 - 1)) with ddof=1, where the population std would be 1
+    table = np.array([[1.0, 5.0], [3.0, 7.0]])
+    assert metrics.seed_std(table).tolist() == pytest.approx([2**0.5, 2**0.5])
+    assert metrics.seed_std(np.array([[4.0, 9.0]])).tolist() == [0.0, 0.0]  # one seed: no spread
+    assert float(metrics.seed_std(np.array([500.0, 520.0, 540.0]))) == 20.0
+
+
 def test_best_mask_ties_and_nan() -> None:
     assert metrics.best_mask(np.array([1.0, 3.0, 3.0, np.nan])).tolist() == [False, True, True, False]
     assert metrics.best_mask(np.array([np.nan, np.nan])).tolist() == [False, False]
