@@ -255,11 +255,15 @@ def dmc_learning_trial_table() -> str:
     return learning_tables.dmc_learning_table("dmc_learning_cpu_trial1", _read("dmc_learning_cpu_trial1"))
 
 
-def dreamerv3_trials_table() -> str:
-    """The trials of ``dreamerv3``'s cpu preset side by side (``benchmarks/dmc_learning.py --set``)."""
-    trials = {name: _read(f"dmc_learning_cpu_trial_{name}") for name in learning_tables.DREAMERV3_TRIALS}
+def trials_table(agent: str) -> str:
+    """The trials of ``agent``'s cpu preset side by side (``benchmarks/dmc_learning.py --set``)."""
+    trials = {name: _read(f"dmc_learning_cpu_trial_{name}") for name in learning_tables.TRIALS[agent]}
     baseline = "dmc_learning_cpu_100k"
-    return learning_tables.trials_table(baseline, _read(baseline), trials, TRIALS_ENV, "dreamerv3", "0")
+    return learning_tables.trials_table(baseline, _read(baseline), trials, TRIALS_ENV, agent, "0")
+
+
+def dreamerv3_trials_table() -> str:
+    return trials_table("dreamerv3")
 
 
 TRIALS_ENV = "NoisyDMC/CheetahRun-noiseless-v0"

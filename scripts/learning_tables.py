@@ -6,7 +6,7 @@
 - ``dmc_learning_table``: ``benchmarks/dmc_learning.py``'s file: each agent's return at each
   evaluation step (mean ± std over the seeds that reached it) beside DreamerV3's published mean
   at that step, their ratio against the target fraction, and the runs' CPU cost so far.
-- ``trials_table``: trials of a preset (one ``--set`` each, ``DREAMERV3_TRIALS``) side by side
+- ``trials_table``: trials of an agent's preset (one ``--set`` each, ``TRIALS``) side by side
   with one seed of the preset's own runs: the return at each evaluation step, and what a run cost.
 
 ``scripts/doc_tables.py`` places them in the docs; ``tests/test_doc_tables.py`` checks them.
@@ -22,8 +22,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone,
 from result_numbers import number, numbers, optional_number
 from table_format import code, measured, rows, text
 
-DREAMERV3_TRIALS = ("actor_lr", "entropy", "windows", "reinforce", "sizes")
-"""The trials of ``dreamerv3``'s cpu preset, each ``dmc_learning_cpu_trial_<name>.json``."""
+TRIALS = {
+    "dreamerv3": ("actor_lr", "entropy", "windows", "reinforce", "sizes"),
+}
+"""The trials of each agent's cpu preset, each ``dmc_learning_cpu_trial_<name>.json``."""
 
 TOP_PHASES = 3
 """Phases named beside each agent's share of updates (the largest first)."""

@@ -1,10 +1,10 @@
-"""The trials of ``dreamerv3``'s cpu preset as one picture: the test return at each evaluation of
-each trial (``benchmarks/results/dmc_learning_cpu_trial_<name>.json``, the names
-``learning_tables.DREAMERV3_TRIALS``) over the preset's own run of the same seed
+"""The trials of each agent's cpu preset as one picture an agent: the test return at each
+evaluation of each trial (``benchmarks/results/dmc_learning_cpu_trial_<name>.json``, the names
+``learning_tables.TRIALS``) over the preset's own run of the same seed
 (``dmc_learning_cpu_100k.json``) and DreamerV3's published noiseless curve, dashed. The numbers
-are those of the docs' trials table (``learning_tables.trial_curves``).
+are those of the docs' trials tables (``learning_tables.trial_curves``).
 
-    python scripts/trial_figures.py                                   # assets/dmc_learning_trials/CheetahRun.png
+    python scripts/trial_figures.py              # assets/dmc_learning_trials/CheetahRun_<agent>.png
     python scripts/trial_figures.py --out /tmp/figures --seed 0
 
 A result file that is missing, a link or not a result file stops the script with one line naming
@@ -26,28 +26,27 @@ from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 ENV_ID = "NoisyDMC/CheetahRun-noiseless-v0"
-AGENT = "dreamerv3"
 BASELINE = "dmc_learning_cpu_100k"
 
 
-def read_trials(results: Path) -> tuple[dict, dict[str, dict]]:
-    """The baseline's result file and each trial's, by trial name."""
+def read_trials(results: Path, agent: str) -> tuple[dict, dict[str, dict]]:
+    """The baseline's result file and each of ``agent``'s trials', by trial name."""
     how = "write it with benchmarks/dmc_learning.py --report-only --results NAME"
     baseline = read_result_file(results / f"{BASELINE}.json", how)
     trials = {
         name: read_result_file(results / f"dmc_learning_cpu_trial_{name}.json", how)
-        for name in learning_tables.DREAMERV3_TRIALS
+        for name in learning_tables.TRIALS[agent]
     }
     return baseline, trials
 
 
-def draw(baseline: dict, trials: dict[str, dict], seed: str, path: Path) -> Path:
+def draw(baseline: dict, trials: dict[str, dict], agent: str, seed: str, path: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    steps, curves, published = learning_tables.trial_curves(baseline, trials, ENV_ID, AGENT, seed)
+    steps, curves, published = learning_tables.trial_curves(baseline, trials, ENV_ID, agent, seed)
     labels = {"baseline": baseline, **trials}
     figure, axes = plt.subplots(figsize=(7, 4.2))
     try:
@@ -59,7 +58,7 @@ def draw(baseline: dict, trials: dict[str, dict], seed: str, path: Path) -> Path
             label = learning_tables.trial_label(labels[name])
             axes.plot(steps, returns, marker="o", linewidth=width, color=colour, label=label)
         task = baseline["envs"][ENV_ID]["task"]
-        axes.set(title=f"{AGENT} on {task} (noiseless), seed {seed}: trials of the cpu preset", xlabel="env steps")
+        axes.set(title=f"{agent} on {task} (noiseless), seed {seed}: trials of the cpu preset", xlabel="env steps")
         axes.set_ylabel("test return")
         axes.grid(alpha=0.3)
         axes.legend(fontsize=7, loc="upper left")
@@ -82,14 +81,18 @@ def _main(argv: list[str]) -> int:
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     out = check_output_folder(args.out, "--out")
-    baseline, trials = read_trials(args.results)
-    path = out / f"{baseline['envs'][ENV_ID]['task']}.png"
-    try:
-        check_replaceable(path)
-    except NotReplaceableError as error:
-        raise ValueError(f"--out {out}: {error}") from None
+    figures = {}
+    for agent in learning_tables.TRIALS:  # every file read and every path checked before one is drawn
+        baseline, trials = read_trials(args.results, agent)
+        path = out / f"{baseline['envs'][ENV_ID]['task']}_{agent}.png"
+        try:
+            check_replaceable(path)
+        except NotReplaceableError as error:
+            raise ValueError(f"--out {out}: {error}") from None
+        figures[agent] = (baseline, trials, path)
     out.mkdir(parents=True, exist_ok=True)
-    print(f"wrote {draw(baseline, trials, args.seed, path)}", file=sys.stderr)
+    for agent, (baseline, trials, path) in figures.items():
+        print(f"wrote {draw(baseline, trials, agent, args.seed, path)}", file=sys.stderr)
     return 0
 
 

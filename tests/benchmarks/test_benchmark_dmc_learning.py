@@ -169,14 +169,21 @@ def test_the_trials_figure_is_drawn_from_the_files_and_never_through_a_link(tmp_
     script = load_script("trial_figures")
     results = tmp_path / "results"
     results.mkdir()
-    (results / "dmc_learning_cpu_100k.json").write_text(json.dumps(_trial([1.0, 2.0], 20_000, [])))
-    for name in load_script("learning_tables").DREAMERV3_TRIALS:
-        trial = _trial([3.0, 4.0], 20_000, [f"{name}=1"])
-        (results / f"dmc_learning_cpu_trial_{name}.json").write_text(json.dumps(trial))
+    baseline = _trial([1.0, 2.0], 20_000, [])
+    agents = baseline["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]
+    agents["ours"] = copy.deepcopy(agents["dreamerv3"])
+    (results / "dmc_learning_cpu_100k.json").write_text(json.dumps(baseline))
+    for agent, names in load_script("learning_tables").TRIALS.items():
+        for name in names:
+            trial = _trial([3.0, 4.0], 20_000, [f"{name}=1"])
+            runs = trial["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]
+            runs[agent] = runs.pop("dreamerv3")
+            (results / f"dmc_learning_cpu_trial_{name}.json").write_text(json.dumps(trial))
     out = tmp_path / "figures"
     assert script.main(["--results", str(results), "--out", str(out)]) == 0
-    assert [p.name for p in out.iterdir()] == ["CheetahRun.png"]
-    (out / "CheetahRun.png").unlink()
-    (out / "CheetahRun.png").symlink_to(tmp_path / "elsewhere.png")
+    agents = list(load_script("learning_tables").TRIALS)
+    assert sorted(p.name for p in out.iterdir()) == sorted(f"CheetahRun_{agent}.png" for agent in agents)
+    (out / f"CheetahRun_{agents[-1]}.png").unlink()
+    (out / f"CheetahRun_{agents[-1]}.png").symlink_to(tmp_path / "elsewhere.png")
     assert script.main(["--results", str(results), "--out", str(out)]) == 2
     assert not (tmp_path / "elsewhere.png").exists()
