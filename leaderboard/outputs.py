@@ -19,6 +19,10 @@ from noisy_control.fileio import check_replaceable
 
 PAGE_ENTRIES = frozenset({"index.html", "assets"})
 """What ``leaderboard.web`` writes into a page's folder (and nothing else)."""
+PAGE_MARKER = '<meta name="generator" content="noisy-leaderboard">'
+"""In the head of every page ``leaderboard.web`` writes: an index.html without it is someone else's."""
+PAGE_MARKER_BYTES = 512
+"""How far into an index.html the marker is looked for (the page writes it first in its head)."""
 
 
 def _temporary(name: str) -> bool:
@@ -70,6 +74,8 @@ def check_page_folder(given: str, flag: str = "--out") -> Path:
         index, assets = path / "index.html", path / "assets"
         if index.is_symlink() or (index.exists() and not index.is_file()):
             raise ValueError(f"{flag} {path}: {index} is a link or not a regular file; {way_out}")
+        if index.is_file() and not _our_page(index):
+            raise ValueError(f"{flag} {path} holds an index.html this tool did not write; {way_out}")
         if assets.is_symlink() or (assets.exists() and not assets.is_dir()):
             raise ValueError(f"{flag} {path}: {assets} is a link or not a folder; {way_out}")
         if (path / "assets").is_dir():
@@ -81,6 +87,16 @@ def check_page_folder(given: str, flag: str = "--out") -> Path:
                     )
     _writable_parent(path, flag)
     return path
+
+
+def _our_page(index: Path) -> bool:
+    """Whether ``index`` (a regular file) is a page ``leaderboard.web`` wrote: its marker near the top."""
+    try:
+        fd = os.open(index, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
+        return False
+    with os.fdopen(fd, "rb") as file:
+        return PAGE_MARKER.encode() in file.read(PAGE_MARKER_BYTES)
 
 
 def check_results_folder(given: str, runs: list[str], flag: str = "--results") -> Path:

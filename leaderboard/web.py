@@ -30,6 +30,7 @@ from typing import Any
 
 from leaderboard import grids, plots
 from leaderboard.aggregates import Aggregates
+from leaderboard.outputs import PAGE_MARKER
 from leaderboard.records import Run
 from leaderboard.tables import Table, cell_text, probe_numbers
 
@@ -148,7 +149,7 @@ def page(title: str, sections: Iterable[tuple[str, str, str]], intro: str = "") 
         f'<section id="{anchor}"><h2>{escape(heading)}</h2>{content}</section>' for anchor, heading, content in sections
     )
     return (
-        '<!doctype html><html lang="en"><head><meta charset="utf-8">'
+        f'<!doctype html><html lang="en"><head><meta charset="utf-8">{PAGE_MARKER}'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>{escape(title)}</title><style>{STYLE}</style></head>"
         f"<body><h1>{escape(title)}</h1>{intro}<nav>{nav}</nav>{body}</body></html>\n"

@@ -204,3 +204,15 @@ def test_no_output_goes_into_a_run_folder_being_read(tmp_path: Path, flag: str) 
     target = run.evals_path if flag == "--out" else run.root / "plots"
     assert cli.main([str(tmp_path), flag, str(target), "--bootstrap-reps", "20"]) == 2
     assert run.evals_path.read_text() == before and not (run.root / "plots").exists()
+
+
+def test_a_sites_own_index_html_beside_an_assets_folder_is_not_overwritten(
+    runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """A static site's usual layout is index.html and assets/: the names alone do not make it ours."""
+    site = tmp_path / "site"
+    (site / "assets").mkdir(parents=True)
+    (site / "index.html").write_text("<!doctype html><h1>my own page</h1>\n")
+    _refused(capsys, [str(runs), "--format", "html", "--out", str(site)], "index.html", "did not write")
+    assert "my own page" in (site / "index.html").read_text()
+    assert list((site / "assets").iterdir()) == []
