@@ -11,6 +11,7 @@ import argparse
 import collections
 import math
 import os
+import socket
 import zipfile
 from pathlib import Path
 
@@ -125,6 +126,16 @@ def check_arguments(args: argparse.Namespace) -> None:
             "--agent-preset picks a config to train; an --eval-only run uses the saved agent's own config "
             "(or the policy's): leave --agent-preset out"
         )
+    for flag, given in (("--trust-sb3-zip", args.trust_sb3_zip), ("--sb3-algo", args.sb3_algo)):
+        if given and not args.sb3_zip:
+            raise ValueError(f"{flag} is read only with --sb3-zip (the model it loads); leave {flag} out")
+    if args.ray_address is not None and args.backend != "ray":
+        raise ValueError(
+            f"--ray-address {args.ray_address} names the cluster of --backend ray; add --backend ray, or leave "
+            "--ray-address out to run here"
+        )
+    if args.backend == "ray" and args.ray_address is not None:
+        check_ray_address(args.ray_address)
     if args.probe_checkpoints and args.probe_episodes == 0:
         raise ValueError("--probe-checkpoints needs probe episodes; --probe-episodes 0 turns the probe off")
     if args.checkpoint:
@@ -153,6 +164,29 @@ def check_arguments(args: argparse.Namespace) -> None:
         if not (sep and module_name and attr):
             raise ValueError(f"--policy takes MODULE:ATTR (an object with predict, or a factory), got {args.policy!r}")
         check_policy_source(args.policy, module_name, attr)
+
+
+RAY_CONNECT_SECONDS = 5.0
+"""How long ``check_ray_address`` waits for a cluster's port to answer (Ray itself retries for minutes)."""
+
+
+def check_ray_address(address: str) -> None:
+    """A ``--ray-address`` of the HOST:PORT form (``ray://`` too) must answer on its port before
+    Ray is asked to join it; ``auto`` and ``local`` are Ray's to resolve (``workers._run_ray``)."""
+    if not address.strip():
+        raise ValueError("--ray-address takes a value, got an empty one (leave the flag out for a local Ray)")
+    if address in ("auto", "local"):
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"--ray-address {address}: expected auto, local or HOST:PORT (e.g. 10.0.0.5:6379)")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_SECONDS).close()
+    except OSError as error:
+        raise ValueError(
+            f"--ray-address {address}: no Ray cluster answered within {RAY_CONNECT_SECONDS:g} s ({error}); start "
+            "one with `ray start --head` and give the address it prints, or leave --ray-address out"
+        ) from None
 
 
 EVAL_SOURCES = ("--policy", "--sb3-zip", "--checkpoint")

@@ -483,7 +483,13 @@ def _run_ray(specs: Sequence[RunSpec], workers: int, address: str | None) -> lis
 
     if not ray.is_initialized():
         if address:
-            ray.init(address=address)
+            try:
+                ray.init(address=address)
+            except ConnectionError as error:  # Ray's message names its own --address and RAY_ADDRESS
+                raise ValueError(
+                    f"--ray-address {address}: {one_line(error)} Start one with `ray start --head`, or leave "
+                    "--ray-address out for a local Ray"
+                ) from None
         else:
             ray.init(num_cpus=max(workers, 1), include_dashboard=False)
     remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)

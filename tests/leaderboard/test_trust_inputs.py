@@ -276,11 +276,31 @@ def test_prepare_fills_the_cache_with_procedural_clips(tmp_path: Path, monkeypat
         (("--eval-only", "--policy", "no_such_module_here:x"), "cannot import 'no_such_module_here'"),
         (("--policy", "os:path"), "--policy gives a policy to evaluate: add --eval-only"),
         (("--sb3-zip", "model.zip", "--trust-sb3-zip"), "--sb3-zip gives a policy to evaluate: add --eval-only"),
+        (("--trust-sb3-zip",), "--trust-sb3-zip is read only with --sb3-zip"),
+        (("--sb3-algo", "sac"), "--sb3-algo is read only with --sb3-zip"),
+        (("--ray-address", "auto"), "--ray-address auto names the cluster of --backend ray; add --backend ray"),
+        (("--backend", "ray", "--ray-address", "nonsense"), "expected auto, local or HOST:PORT"),
+        (("--backend", "ray", "--ray-address", "h:99999"), "expected auto, local or HOST:PORT"),
     ],
 )
 def test_flag_combinations_are_refused_naming_the_flag(tmp_path: Path, extra: tuple[str, ...], message: str) -> None:
     args = cli.build_parser().parse_args([*SMALL, *extra, "--out", str(tmp_path / "runs")])
     with pytest.raises(ValueError, match=re.escape(message)):
+        cli.make_specs(args)
+    assert not (tmp_path / "runs").exists()
+
+
+def test_a_ray_address_that_does_not_answer_is_refused_at_once(tmp_path: Path) -> None:
+    """Ray retries an unreachable cluster for minutes, printing its logs; the port is tried first."""
+    import socket
+
+    with socket.socket() as free:  # a port just freed on this host: nothing listens there
+        free.bind(("127.0.0.1", 0))
+        port = free.getsockname()[1]
+    args = cli.build_parser().parse_args(
+        [*SMALL, "--backend", "ray", "--ray-address", f"127.0.0.1:{port}", "--out", str(tmp_path / "runs")]
+    )
+    with pytest.raises(ValueError, match=rf"--ray-address 127\.0\.0\.1:{port}: no Ray cluster answered within 5 s"):
         cli.make_specs(args)
     assert not (tmp_path / "runs").exists()
 
