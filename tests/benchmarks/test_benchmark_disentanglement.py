@@ -169,7 +169,7 @@ def test_the_ratio_to_random_is_taken_on_the_seeds_both_finished_and_each_row_sa
         write_set_run(specs[(agent, seed)], evals=rows, probe=probe if agent == "ours" else None)
     assert script.main([arg for arg in argv if arg != "--json"]) == 1  # random's seeds 1 and 2 are missing
     text = capsys.readouterr().out
-    assert "| ours | 3 (0, 1, 2) | 20.0 ± 8.2 | 1.00x (on seed 0, the ones both finished) |" in text, text
+    assert "| ours | 3 (0, 1, 2) | 20.0 ± 10.0 | 1.00x (on seed 0, the ones both finished) |" in text, text
     assert "| random | 1 (0) | 10.0 ± 0.0 | – |" in text
     assert "| ours | 0.50 ± 0.00 (n=3) | – | – | – |" in text
     assert script.main(argv) == 1
