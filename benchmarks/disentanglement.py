@@ -14,7 +14,7 @@ has others).
     python benchmarks/disentanglement.py --seeds 1 --steps 3000 --agents ours
     python benchmarks/disentanglement.py --seeds 3,4 --agents ours   # further seeds only
     python benchmarks/disentanglement.py --json --out runs/disentanglement
-    python benchmarks/disentanglement.py --set kl_noise_weight=0.5 --env-kwarg num_distractors=4
+    python benchmarks/disentanglement.py --agents ours --set kl_noise_weight=0.5 --env-kwarg num_distractors=4
     python benchmarks/disentanglement.py --env NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0 \
         --steps 10000 --eval-every 2500 --out runs/dmc --resume   # again after a kill: finished runs stay
     python benchmarks/disentanglement.py ... --results NAME --figures assets/dmc   # + result file, table-5 figures
@@ -55,7 +55,7 @@ from leaderboard.cli_checks import (
     seeds,
 )
 from leaderboard.harness.against_random import specs_against_random
-from leaderboard.harness.arguments import check_keys_once
+from leaderboard.harness.arguments import check_agent_configs, check_env_setups, check_keys_once
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
@@ -219,6 +219,9 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str]]:
                 agent_class(agent).config_preset(args.preset)
             except ValueError as error:
                 raise ValueError(f"--preset {args.preset!r}: {error}") from None
+    check_agent_configs([agent for agent in agents if agent != "random"], args.preset, tuple(args.overrides))
+    for env_id in envs:  # each env's keywords as its runs get them (the family's defaults, then --env-kwarg)
+        check_env_setups([env_id], dict(env_setup(args, env_id)))
     if "random" in agents and args.without_random:
         raise ValueError("--agents random with --without-random: drop one of them")
     for flag in ("--resume", "--reprobe", "--probe-missing"):
@@ -290,6 +293,12 @@ def _main(argv: list[str]) -> int:
     return 1 if failed else 0
 
 
+def env_setup(args: argparse.Namespace, env_id: str) -> tuple[tuple[str, object], ...]:
+    """The env keywords of ``env_id``'s runs: its family's defaults, then ``--env-kwarg``."""
+    given = {**FAMILY_KWARGS.get(env_id.split("/")[0], {}), **dict(args.env_kwarg)}
+    return tuple((k, parse_value(v)) for k, v in given.items())
+
+
 def build_specs(args: argparse.Namespace, envs: list[str], trained: list[str], out: Path) -> list[RunSpec]:
     """Every run of the set: each env's agents beside the random policy, seed by seed."""
     protocol = Protocol(
@@ -304,8 +313,7 @@ def build_specs(args: argparse.Namespace, envs: list[str], trained: list[str], o
     )
     specs = []
     for env_id in envs:
-        given = {**FAMILY_KWARGS.get(env_id.split("/")[0], {}), **dict(args.env_kwarg)}
-        env_kwargs = tuple((k, parse_value(v)) for k, v in given.items())
+        env_kwargs = env_setup(args, env_id)
         # Beside the random policy on the same episodes: the learning check.
         specs += specs_against_random(env_id, trained, args.seeds, protocol, out, tuple(args.overrides), env_kwargs)
     if args.without_random:

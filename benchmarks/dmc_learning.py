@@ -37,8 +37,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from leaderboard import published
 from leaderboard.cli_checks import check_env_imports, check_output_folder, run_cli
-from leaderboard.harness.arguments import check_keys_once, key_value, parse_seeds
-from leaderboard.harness.factory import resolve_agent
+from leaderboard.harness.arguments import check_agent_configs, check_keys_once, key_value, parse_seeds
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.metrics import seed_std
@@ -287,11 +286,7 @@ def _main(argv: list[str]) -> int:
             "--probe-episodes takes 0 (no probe) or 2 at least (the probe holds episodes out), "
             f"got {args.probe_episodes}"
         )
-    for agent in args.agent_list:  # a field the agent lacks, or a bad value, before any run starts
-        try:
-            resolve_agent(agent, args.preset, tuple(args.overrides), 0)
-        except (ValueError, TypeError) as error:
-            raise ValueError(f"--agents {agent} with --preset {args.preset} and --set: {error}") from None
+    check_agent_configs(args.agent_list, args.preset, tuple(args.overrides))
     check_env_imports(args.envs, args.allow_env_imports)  # before check_env_id, which would import the module
     for env_id in args.envs:
         check_env_id(env_id)

@@ -27,13 +27,15 @@ import numpy as np
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from leaderboard.cli_checks import DEBUG_HELP, check_env_imports, check_output_folder, run_cli
 from leaderboard.harness.against_random import specs_against_random
+from leaderboard.harness.arguments import check_agent_configs, check_env_setups, check_keys_once, key_value
 from leaderboard.harness.factory import parse_value
-from leaderboard.harness.protocol import Protocol
+from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.metrics import seed_std
-from leaderboard.rundir import RunDir
-from noisy_control.fileio import atomic_save_figure
+from leaderboard.rundir import RunDir, check_agent_name
+from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_replaceable
 
 DEFAULT_ENV = "NoisyDMC/CartpoleBalance-noiseless-v0"
 DEFAULT_ENV_KWARGS = ["render_quality=fast"]
@@ -47,6 +49,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--env-kwarg",
         action="append",
+        type=key_value,
         default=None,
         metavar="KEY=VALUE",
         help=f"the env's keyword arguments (default: {' '.join(DEFAULT_ENV_KWARGS)} for {DEFAULT_ENV}, none else)",
@@ -56,24 +59,39 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=3)
     p.add_argument("--seeds", type=int, default=1)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--set", dest="overrides", action="append", type=key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--png", type=Path, default=None, help="also draw the curves")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = p.parse_args(argv)
+    for name in ("steps", "eval_every", "eval_episodes", "seeds", "workers"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1 (got {getattr(args, name)})")
     if args.env_kwarg is None:  # the default env's fast visuals; other envs may not take them
-        args.env_kwarg = list(DEFAULT_ENV_KWARGS) if args.env == DEFAULT_ENV else []
+        args.env_kwarg = [key_value(pair) for pair in DEFAULT_ENV_KWARGS] if args.env == DEFAULT_ENV else []
     return args
 
 
-def _pairs(items: list[str]) -> tuple[tuple[str, str], ...]:
-    out = []
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"expected KEY=VALUE, got {item!r}")
-        out.append((key, value))
-    return tuple(out)
+def check_arguments(args: argparse.Namespace) -> None:
+    """The flags' checks of ``noisy-eval``, before any run folder exists: ValueError naming the flag."""
+    if check_agent_name(args.agent) == "random":
+        raise ValueError("--agent random: the random agent is the curve every agent is drawn beside; pick another")
+    for flag, pairs in (("--set", args.overrides), ("--env-kwarg", args.env_kwarg)):
+        check_keys_once(flag, pairs)
+    check_agent_configs([args.agent], args.preset, tuple(args.overrides), "--agent")
+    check_env_imports([args.env], False)
+    check_env_id(args.env)
+    check_env_setups([args.env], {k: parse_value(v) for k, v in args.env_kwarg})
+    if args.out is not None:
+        check_output_folder(args.out, "--out")
+    if args.png is not None:
+        if args.png.is_dir():
+            raise ValueError(f"--png {args.png} is a folder; give the PNG's file name")
+        try:
+            check_replaceable(args.png)
+        except NotReplaceableError as error:
+            raise ValueError(f"--png {args.png}: {error}") from None
 
 
 def curves(specs: list[RunSpec]) -> dict[str, dict[int, list[float]]]:
@@ -107,16 +125,21 @@ def draw(curve: dict[str, dict[int, list[float]]], title: str, png: Path) -> Non
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("learning_curve.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     args = parse_args(argv)
+    check_arguments(args)
     out = args.out or Path(tempfile.mkdtemp(prefix="learning-"))
     protocol = Protocol(
         name="learning-curve", total_steps=args.steps, eval_every=args.eval_every,
         eval_episodes=args.eval_episodes, episode_steps=None, seeds=args.seeds, agent_preset=args.preset,
         probe_episodes=0,
     )  # fmt: skip
-    env_kwargs = tuple((k, parse_value(v)) for k, v in _pairs(args.env_kwarg))
+    env_kwargs = tuple((k, parse_value(v)) for k, v in args.env_kwarg)
     specs = specs_against_random(
-        args.env, [args.agent], range(args.seeds), protocol, out, _pairs(args.overrides), env_kwargs
+        args.env, [args.agent], range(args.seeds), protocol, out, tuple(args.overrides), env_kwargs
     )
     start = time.perf_counter()
     results = run_all(specs, workers=args.workers)
@@ -133,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         f"seeds 0-{args.seeds - 1}, {args.eval_episodes} test episodes per point; {minutes:.1f} min"
     )
     finals = {agent: points[max(points)] for agent, points in curve.items()}
-    ratio = float(np.mean(finals[args.agent]) / np.mean(finals["random"])) if len(finals) == 2 else float("nan")
+    ratio = float(np.mean(finals[args.agent]) / np.mean(finals["random"]))
     if args.json:
         print(json.dumps({"title": title, "curves": curve, "final_ratio": ratio}))
     else:

@@ -2,7 +2,7 @@
 folder is made, with a one-line ValueError naming the flag and the way out.
 
 ``leaderboard.harness.cli`` parses the flags and calls these; the benchmarks reuse
-``parse_seeds``.
+``parse_seeds``, ``check_keys_once``, ``check_agent_configs`` and ``check_env_setups``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,9 @@ from pathlib import Path
 
 from leaderboard.cli_checks import MAX_SEED, MAX_SEED_COUNT, check_no_dangling_parent
 from leaderboard.harness.factory import (
+    check_env_kwargs,
     check_env_steps,
+    resolve_agent,
     resolve_sb3_algo,
 )
 from leaderboard.harness.protocol import Protocol
@@ -164,6 +166,27 @@ def check_arguments(args: argparse.Namespace) -> None:
         if not (sep and module_name and attr):
             raise ValueError(f"--policy takes MODULE:ATTR (an object with predict, or a factory), got {args.policy!r}")
         check_policy_source(args.policy, module_name, attr)
+
+
+def check_agent_configs(
+    agents: list[str], preset: str, overrides: tuple[tuple[str, str], ...], flag: str = "--agents"
+) -> None:
+    """Each agent's config resolves (its preset, then every ``--set``), as each run will resolve it:
+    a field an agent lacks, or a value of the wrong type, is one error before any run starts, not
+    a failure of each run after the others trained."""
+    for agent in agents:
+        try:
+            resolve_agent(agent, preset, overrides, 0)
+        except (ValueError, TypeError) as error:
+            raise ValueError(f"{flag} {agent} with --preset {preset} and --set: {error}") from None
+
+
+def check_env_setups(env_ids: list[str], env_kwargs: dict[str, object], episode_steps: int | None = None) -> None:
+    """Each env's keyword checks on its training and test splits (``factory.check_env_kwargs``),
+    before any run starts."""
+    for env_id in env_ids:
+        for split in ("train", "test"):
+            check_env_kwargs(env_id, split, episode_steps, env_kwargs)
 
 
 RAY_CONNECT_SECONDS = 5.0

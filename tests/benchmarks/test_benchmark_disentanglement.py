@@ -193,3 +193,23 @@ def test_a_ratio_or_probe_row_over_other_seeds_is_marked() -> None:
     assert "| a | 0.50 ± 0.10 (n=3) | – | – | – |" in text
     assert "seeds differ between agents (a 0, 1, 2; b 0): rows are means over different seeds" in text
     assert "seeds differ" not in script.render(summary, "t", {"a": [0, 1], "b": [1, 0]})
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--agents", "ours,dreamer", "--set", "kl_noise_weight=0.5"], "--agents dreamer with --preset debug"),
+        (["--agents", "dreamer", "--env-kwarg", "num_distractors=abc"], "num_distractors must be an integer"),
+    ],
+)
+def test_a_set_or_env_keyword_no_run_could_take_is_refused_before_any_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], needle: str
+) -> None:
+    """Checked in each run, these failed every run after the random baseline had trained."""
+    from support.script_checks import exit_code, one_line_error
+
+    script = load_benchmark("disentanglement")
+    argv = ["--env", "NoisySynthetic/Dot-diverse-v0", "--seeds", "1", "--steps", "200", *extra]
+    assert exit_code(script.main, [*argv, "--out", str(tmp_path / "runs")]) == 2
+    one_line_error(capsys, needle)
+    assert not (tmp_path / "runs").exists()
