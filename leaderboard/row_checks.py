@@ -100,7 +100,7 @@ def beyond_an_episode(returns: list[float] | list[int | float], bound: float) ->
     if not outside:
         return ""
     return (
-        f"return {outside[0]:.6g} is outside what an episode can pay ({low:g} to {high:g}: a reward in "
+        f"return {outside[0]:.12g} is outside what an episode can pay ({low:g} to {high:g}: a reward in "
         f"[{REWARD_PER_STEP[0]:g}, {REWARD_PER_STEP[1]:g}] per env step over {high:g} env steps)"
     )
 
@@ -114,7 +114,7 @@ def beyond_own_episodes(returns: list[float], row: dict[str, Any]) -> str:
     for value, length in zip(returns, lengths, strict=True):
         whole = isinstance(length, int) and not isinstance(length, bool)
         if whole and math.isfinite(value) and value > REWARD_PER_STEP[1] * length + 1e-6:
-            return f"return {value:.6g} is more than an episode of {length} env steps can pay (its episode_lengths)"
+            return f"return {value:.12g} is more than an episode of {length} env steps can pay (its episode_lengths)"
     return ""
 
 

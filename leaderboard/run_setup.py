@@ -248,7 +248,9 @@ def _check_id(where: str, resolved: Any, env_id: str) -> None:
     versioned = re.search(r"-v\d+$", named) is not None
     picked = isinstance(resolved, str) and not versioned and re.fullmatch(re.escape(named) + r"-v\d+", resolved)
     if resolved != named and not picked:
-        raise ValueError(f"{where} records id {str(resolved)[:80]!r}, but the config's env_id is {env_id!r}")
+        # A module:Name env_id stands for the ID after its module part, which a resolved spec holds alone.
+        stands = f" (the ID {named!r} after its module part)" if named != env_id else ""
+        raise ValueError(f"{where} records id {str(resolved)[:80]!r}, but the config's env_id is {env_id!r}{stands}")
 
 
 def _check_split(where: str, recorded: Any, asked: dict[str, Any], protocol: Protocol, split_name: str) -> None:

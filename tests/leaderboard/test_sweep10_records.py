@@ -4,6 +4,7 @@ ID's own run, one row and one seed with the plain spelling's."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -74,3 +75,18 @@ def test_a_keyword_the_env_does_not_take_skips_the_run(tmp_path: Path) -> None:
     read, problems = read_run(_run(tmp_path, env_kwargs={"no_such_keyword": 1}))
     assert read is None and "'no_such_keyword' is no keyword of NoisySynthetic/Dot-diverse-v0" in problems[0]
     assert read_run(_run(tmp_path / "b", env_kwargs={"render_mode": "rgb_array"}))[0] is not None
+
+
+def test_a_module_form_id_in_the_spec_is_named_as_what_it_stands_for(tmp_path: Path) -> None:
+    """Sweep 15: env_id and the spec both 'mod:ID' read "records id 'mod:ID', but env_id is 'mod:ID'"."""
+    env_id = "some_module:" + DOT
+    read, problems = read_run(_run(tmp_path, env_id, test_env_spec=_spec(env_id=env_id)))
+    assert read is None and f"(the ID {DOT!r} after its module part)" in problems[0], problems
+
+
+def test_a_return_just_past_the_episodes_bound_is_not_printed_as_the_bound(tmp_path: Path) -> None:
+    """Sweep 15: 100.00001 over a 100-step episode read "return 100 is outside ... (0 to 100 ...)"."""
+    run = _run(tmp_path)
+    run.evals_path.write_text(json.dumps({"env_step": 500, "mean": 100.00001, "returns": [100.00001] * 2}) + "\n")
+    read, problems = read_run(run)
+    assert read is None and "return 100.00001 is outside what an episode can pay" in problems[0], problems
