@@ -59,5 +59,28 @@ def test_plots_copy_only_a_grid_that_decodes_as_the_page_does(tmp_path: Path, ca
     run.grid_path.write_bytes(b"\x89PNG not really")
     plots = tmp_path / "plots"
     _, out, _ = _board(capsys, str(tmp_path / "runs"), "--plots", str(plots))
-    assert "reconstruction grid skipped:" in out and "no image OpenCV can read" in out
+    assert "reconstruction grid skipped:" in out and "reconstruction.png is no PNG" in out
     assert not list(plots.glob("reconstruction_*.png"))
+
+
+def test_a_grid_too_large_to_copy_is_refused_from_its_header(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Sweep 15: a 420 KB PNG of 12000 x 12000 px took 1.1 GB to decode and reached the page at
+    full size; its header says so before any pixel is read."""
+    import struct
+    import zlib
+
+    from leaderboard.grids import MAX_GRID_SIDE, copy_grid
+
+    run = make_run(tmp_path / "runs", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+    wide = MAX_GRID_SIDE + 1
+    cv2.imwrite(str(run.grid_path), np.zeros((1, wide, 3), np.uint8))  # a real PNG, one pixel past the bound
+    assert copy_grid(run, tmp_path / "copy.png") == (
+        f"reconstruction.png is {wide} x 1 px, over the {MAX_GRID_SIDE} px a side reports copy"
+    )
+    header = struct.pack(">IIBBBBB", 12000, 12000, 8, 2, 0, 0, 0)  # only the header: decoding it would fail late
+    chunk = struct.pack(">I", len(header)) + b"IHDR" + header + struct.pack(">I", zlib.crc32(b"IHDR" + header))
+    run.grid_path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk)
+    assert "12000 x 12000 px" in copy_grid(run, tmp_path / "copy.png")
+    assert not (tmp_path / "copy.png").exists()
+    cv2.imwrite(str(run.grid_path), np.zeros((990, 1644, 3), np.uint8))  # the probe's own size is copied
+    assert copy_grid(run, tmp_path / "copy.png") == ""

@@ -130,7 +130,7 @@ def test_a_grid_not_shown_is_named_on_the_page(runs_dir: Path, tmp_path: Path) -
     broken = RunDir.for_run(runs_dir, "NoisyDMC/WalkerRun-diverse-v0", "dreamer", 1)
     broken.grid_path.write_bytes(b"not a png")
     text = _site(runs_dir, tmp_path / "site").read_text(encoding="utf-8")
-    assert text.count("reconstruction grid not shown: reconstruction.png is no image OpenCV can read") == 1
+    assert text.count("reconstruction grid not shown: reconstruction.png is no PNG") == 1
     assert text.count("reconstruction grid not shown: reconstruction.png is a link or not a regular file") == 1
     assert text.count("reconstruction grid not shown") == 2  # runs without a grid get no note
 
