@@ -273,16 +273,12 @@ def _main(argv: list[str]) -> int:
     plots = Path(args.plots) if args.plots else None
     tables, sections, groups = [], [], []
     incomplete = [r for r in runs if not r.complete]
+    left_out: list[str] = []
     if incomplete and not args.include_incomplete:
         # A killed run's last evaluation is at a smaller budget: never mix it into a table.
         runs = [r for r in runs if r.complete]
-        shown = [f"  {r.path} ({r.shortfall})" for r in incomplete]
-        print(
-            "note: runs short of their budget or unfinished are left out (--include-incomplete adds them, marked †):",
-            *shown,
-            sep="\n",
-            file=sys.stderr,
-        )
+        left_out = [f"{r.path} ({r.shortfall})" for r in incomplete]
+        print(f"note: left out: {web.LEFT_OUT}:", *(f"  {line}" for line in left_out), sep="\n", file=sys.stderr)
         if not runs:
             damaged = f" ({len(skipped)} more skipped as unreadable: the warnings name them)" if skipped else ""
             print(f"noisy-leaderboard: no finished runs yet{damaged}", file=sys.stderr)
@@ -317,10 +313,12 @@ def _main(argv: list[str]) -> int:
     if args.format == "html":
         results = [None if args.no_aggregates else aggregates.compute(g, args.bootstrap_reps) for g in groups]
         shown = [] if args.no_probes else runs
-        print(f"wrote {web.write_runs_page(Path(args.out), tables, groups, results, shown, skipped)}")
+        print(f"wrote {web.write_runs_page(Path(args.out), tables, groups, results, shown, skipped, left_out)}")
         return SKIPPED_EXIT if skipped else 0
     if not args.no_probes and args.format == "markdown":
         sections.append("\n".join(["Probes (probe.json of each run):", *_probes(runs, plots)]))
+    if left_out and args.format == "markdown":  # a report read without its stderr says what it lacks
+        sections.append("\n".join([f"Left out: {web.LEFT_OUT}:", *(f"- {md(line)}" for line in left_out)]))
     if skipped and args.format == "markdown":
         sections.append("\n".join(["Skipped run directories (unreadable):", *(f"- {md(p)}" for p in skipped)]))
     text = render_csv(tables) if args.format == "csv" else "\n\n".join(sections) + "\n"

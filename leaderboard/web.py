@@ -156,6 +156,10 @@ def page(title: str, sections: Iterable[tuple[str, str, str]], intro: str = "") 
     )
 
 
+LEFT_OUT = "runs short of their budget or unfinished (--include-incomplete adds them, marked †)"
+"""What the outputs say of the runs they leave out of the tables."""
+
+
 def write_runs_page(
     out: Path,
     tables: list[Table],
@@ -163,10 +167,12 @@ def write_runs_page(
     results: list[Aggregates | None],
     runs: list[Run],
     skipped: Iterable[str] = (),
+    left_out: Iterable[str] = (),
 ) -> Path:
     """``out/index.html`` for a set of runs: one section per table (with its curves and
-    aggregates), then the runs' probes, grids and configs, and the run directories that could not
-    be read (``skipped``: the lines the Markdown output lists)."""
+    aggregates), then the runs' probes, grids and configs, the runs left out as unfinished
+    (``left_out``) and the run directories that could not be read (``skipped``): the lines the
+    Markdown output lists."""
     assets = _fresh_assets(out)
     sections = []
     for index, (table, chosen, result) in enumerate(zip(tables, groups, results, strict=True)):
@@ -178,6 +184,10 @@ def write_runs_page(
         sections.append((f"t{index}", table.title, body))
     probes = "".join(run_html(run, index, assets) for index, run in enumerate(runs))
     sections.append(("runs", "Runs: probes, reconstruction grids, configs", probes))
+    left_out = "".join(f"<li>{escape(line)}</li>" for line in left_out)
+    if left_out:
+        heading = f"Left out: {LEFT_OUT}"
+        sections.append(("left-out", heading, f'<ul class="note">{left_out}</ul>'))
     skipped = "".join(f"<li>{escape(line)}</li>" for line in skipped)
     if skipped:
         sections.append(("skipped", "Skipped run directories (unreadable)", f'<ul class="note">{skipped}</ul>'))

@@ -77,8 +77,15 @@ def test_cli_aggregates_budgets_and_corrupt_lines(runs_dir: Path, capsys: pytest
     make_run(runs_dir / "x", "NoisyDMC/CheetahRun-diverse-v0", "ours", 5, 99.0, last_step=200_000)
     assert cli.main([str(runs_dir), "--bootstrap-reps", "300", "--no-probes"]) == 0
     out, err = capsys.readouterr()
-    assert "runs short of their budget or unfinished are left out" in err and "at 200000 of 1000000" in err
+    assert "left out: runs short of their budget or unfinished" in err and "at 200000 of 1000000" in err
     assert "| Cheetah Run | **520.00 ± 20.00** |" in out  # without the killed seed 5
+    # The report says so too (sweep 15: only stderr did, and a page or file is read without it).
+    assert "Left out: runs short of their budget or unfinished" in out and "(at 200000 of 1000000 env steps)" in out
+    site = runs_dir.parent / "site"
+    assert cli.main([str(runs_dir), "--bootstrap-reps", "30", "--format", "html", "--out", str(site)]) == 0
+    page = (site / "index.html").read_text(encoding="utf-8")
+    assert "Left out: runs short of their budget or unfinished" in page and "at 200000 of 1000000" in page
+    capsys.readouterr()
     assert cli.main([str(runs_dir), "--bootstrap-reps", "300", "--no-probes", "--include-incomplete"]) == 0
     out, err = capsys.readouterr()
     assert f"{bad}:2: corrupt line skipped" in err
