@@ -183,6 +183,15 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
                 "out (filed as policy) or give a name of your own"
             )
     agent = check_agent_name(args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours"))
+    if args.probe_checkpoints:
+        from agents.zoo import world_model_agents
+
+        if args.eval_only or agent not in world_model_agents():
+            what = "an --eval-only run has no checkpoints" if args.eval_only else f"--agent {agent} has no latent"
+            raise ValueError(
+                f"--probe-checkpoints probes a training world-model agent's latents at its checkpoints, and {what}; "
+                "leave --probe-checkpoints out"
+            )
     cls = config = None
     if not (args.eval_only and eval_source):
         # Unknown agent, preset or --set field, or a value of the wrong type: refused here,

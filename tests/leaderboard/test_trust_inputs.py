@@ -277,6 +277,7 @@ def test_prepare_fills_the_cache_with_procedural_clips(tmp_path: Path, monkeypat
         (("--policy", "os:path"), "--policy gives a policy to evaluate: add --eval-only"),
         (("--sb3-zip", "model.zip", "--trust-sb3-zip"), "--sb3-zip gives a policy to evaluate: add --eval-only"),
         (("--trust-sb3-zip",), "--trust-sb3-zip is read only with --sb3-zip"),
+        (("--agent", "random", "--probe-checkpoints"), "--probe-checkpoints probes a training world-model agent"),
         (("--sb3-algo", "sac"), "--sb3-algo is read only with --sb3-zip"),
         (("--ray-address", "auto"), "--ray-address auto names the cluster of --backend ray; add --backend ray"),
         (("--backend", "ray", "--ray-address", "nonsense"), "expected auto, local or HOST:PORT"),
