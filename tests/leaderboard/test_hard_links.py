@@ -39,10 +39,15 @@ def test_figures_and_pages_replace_a_hard_linked_file_instead_of_writing_through
     assert cli.main(argv) == 0
     written = sorted(path for path in (tmp_path / "out").rglob("*") if path.is_file())
     assert written
-    for number, path in enumerate(written):
-        _hard_link(tmp_path / f"precious_{number}", path)
+    kept = {}
+    for number, path in enumerate(written):  # each file hard-linked to a copy of what it holds (a page's
+        precious = tmp_path / f"precious_{number}"  # index.html must still read as one the tool wrote)
+        kept[precious] = path.read_bytes()
+        path.rename(precious)
+        os.link(precious, path)
     assert cli.main(argv) == 0
     capsys.readouterr()
     for number, path in enumerate(written):
-        assert (tmp_path / f"precious_{number}").read_text() == "precious\n", path
-        assert path.stat().st_nlink == 1
+        precious = tmp_path / f"precious_{number}"
+        assert precious.read_bytes() == kept[precious], path
+        assert path.stat().st_nlink == 1 and precious.stat().st_nlink == 1
