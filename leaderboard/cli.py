@@ -154,18 +154,17 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
         probe = run.probe
         if probe is None:
             missing.setdefault(run.agent, run.no_probe_reason)
-            continue
-        if not probe.get("supported", True):
+        elif not probe.get("supported", True):
             missing.setdefault(run.agent, md(probe.get("reason", "not supported")))
-            continue
-        r2, recon = probe_numbers(probe)
-        shown = ", ".join(f"{md(k)}={v}" for k, v in r2)
-        where = md(f"env step {probe.get('env_step')}, split {probe.get('split')}")
-        lines.append(f"- probe {name}: {shown} ({where})")
-        if recon:
-            lines.append("  reconstruction: " + ", ".join(f"{md(k)}={v}" for k, v in recon))
+        else:
+            r2, recon = probe_numbers(probe)
+            shown = ", ".join(f"{md(k)}={v}" for k, v in r2)
+            where = md(f"env step {probe.get('env_step')}, split {probe.get('split')}")
+            lines.append(f"- probe {name}: {shown} ({where})")
+            if recon:
+                lines.append("  reconstruction: " + ", ".join(f"{md(k)}={v}" for k, v in recon))
         grid = run.run_dir.grid_path
-        if plots is not None and grids.has_grid(run.run_dir):
+        if plots is not None and grids.has_grid(run.run_dir):  # with or without a probe, as the page shows it
             # The file name is made of slugs: a run's strings cannot walk out of the plots folder.
             # The setup and budget too: two runs of one seed (other env keywords or budgets) have two grids.
             parts = [run.env_id, run.setup, run.agent, f"s{int(run.seed)}", run.budget_label]
@@ -176,10 +175,10 @@ def _probes(runs: list[Run], plots: Path | None) -> list[str]:
                 png = _plot_file(plots / f"reconstruction_{stem}_{number}.png")
             png.parent.mkdir(parents=True, exist_ok=True)
             if why_not := grids.copy_grid(run.run_dir, png):  # only pixels leave the run folder, as on the page
-                lines.append(f"  reconstruction grid skipped: {md(grid)}: {md(why_not)}")
-                continue
-            written.add(png)
-            lines.append(f"  reconstruction grid: {md(png)}")
+                lines.append(f"  reconstruction grid of {name} skipped: {md(grid)}: {md(why_not)}")
+            else:
+                written.add(png)
+                lines.append(f"  reconstruction grid of {name}: {md(png)}")
     lines += [f"- probes not available for agent {md(a)}: {msg}" for a, msg in missing.items()]
     return lines
 

@@ -48,7 +48,7 @@ def test_grids_of_agents_whose_names_slug_alike_are_both_copied(tmp_path: Path, 
     _, out, _ = _board(capsys, str(tmp_path / "runs"), "--plots", str(plots))
     grids = sorted(plots.glob("reconstruction_*.png"))
     assert len(grids) == 2 and {int(cv2.imread(str(g))[0, 0, 0]) for g in grids} == {10, 11}
-    assert all(f"reconstruction grid: {g}" in out for g in grids)
+    assert all(f"seed 0, budget 1M steps, eval 10x1000 every 5k: {g}" in out for g in grids)
 
 
 def test_plots_copy_only_a_grid_that_decodes_as_the_page_does(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -59,7 +59,7 @@ def test_plots_copy_only_a_grid_that_decodes_as_the_page_does(tmp_path: Path, ca
     run.grid_path.write_bytes(b"\x89PNG not really")
     plots = tmp_path / "plots"
     _, out, _ = _board(capsys, str(tmp_path / "runs"), "--plots", str(plots))
-    assert "reconstruction grid skipped:" in out and "reconstruction.png is no PNG" in out
+    assert "reconstruction grid of " in out and "skipped:" in out and "reconstruction.png is no PNG" in out
     assert not list(plots.glob("reconstruction_*.png"))
 
 
@@ -84,3 +84,17 @@ def test_a_grid_too_large_to_copy_is_refused_from_its_header(tmp_path: Path, cap
     assert not (tmp_path / "copy.png").exists()
     cv2.imwrite(str(run.grid_path), np.zeros((990, 1644, 3), np.uint8))  # the probe's own size is copied
     assert copy_grid(run, tmp_path / "copy.png") == ""
+
+
+def test_plots_copy_the_grid_of_a_run_without_a_probe_as_the_page_shows_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """Sweep 15: a grid beside a probe of ``supported: false`` was on the page and not in --plots."""
+    run = make_run(tmp_path / "runs", "NoisySynthetic/Dot-diverse-v0", "ours", 0, 50.0)
+    run.write_probe({"env_step": 1, "split": "test", "supported": False, "reason": "no latent"})
+    cv2.imwrite(str(run.grid_path), np.full((4, 4, 3), 7, np.uint8))
+    plots = tmp_path / "plots"
+    _, out, _ = _board(capsys, str(tmp_path / "runs"), "--plots", str(plots))
+    grids = sorted(plots.glob("reconstruction_*.png"))
+    assert len(grids) == 1 and "reconstruction grid of NoisySynthetic/Dot-diverse-v0 ours seed 0" in out
+    assert "probes not available for agent ours: no latent" in out
