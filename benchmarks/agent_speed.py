@@ -39,6 +39,8 @@ from agents.zoo import agent_class
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+
 
 def _sync(device: torch.device) -> None:
     if device.type == "cuda":
@@ -180,6 +182,10 @@ REFERENCE_PAIRS = (("dreamer", "ref:dreamer", " (target <= 0.9x)"), ("ours", "re
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("agent_speed.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--updates", type=int, default=2, help="timed updates per agent (after 1 warm-up)")
     parser.add_argument("--batch", type=int, default=None, help="override the batch size (paper: 50)")
@@ -211,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         help="a checkout of facebookresearch/denoised_mdp: also time its Dreamer and DenoisedMDP",
     )
     add_results_flag(parser)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     if args.also_bf16 and args.precision == "bf16":
         parser.error("--also-bf16 adds bf16 agents beside fp32 ones; leave it out with --precision bf16")

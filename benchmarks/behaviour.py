@@ -33,6 +33,8 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+
 ENV_ID, ENV_KWARGS = "NoisySynthetic/Dot-diverse-v0", {"num_distractors": 1}
 OVERRIDES = (("prefill", "100"), ("train_every", "100"), ("train_steps", "2"), ("pretrain_updates", "0"))
 TOTAL_STEPS, EVAL_EVERY, EVAL_EPISODES = 400, 100, 2
@@ -99,6 +101,10 @@ def _differences(name: str, before: Any, after: Any, rtol: float, where: str = "
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("behaviour.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("mode", choices=["record", "compare"])
     parser.add_argument("file", type=Path, help="the record (written by record, read by compare)")
@@ -111,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         "--set", dest="extra", action="append", default=[], metavar="KEY=VALUE",
         help="a further config override (for paths the debug presets leave off, e.g. mi_warmup_updates=0)",
     )  # fmt: skip
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     names = args.agents.split(",")

@@ -22,6 +22,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
@@ -45,12 +47,17 @@ def _resets(env_id: str, kwargs: dict, seeds: range, force_whole_clip: bool) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("cold_start.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default="NoisyDMC/CheetahRun-diverse-v0")
     parser.add_argument("--resets", type=int, default=20)
     parser.add_argument("--pool", type=int, default=100_000, help="procedural clips in the pool (fresh ones per reset)")
     parser.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE")
     add_results_flag(parser)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     kwargs: dict = {"procedural_videos": args.pool, "split": "train"}
     for item in args.env_kwarg:

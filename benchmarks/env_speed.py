@@ -30,6 +30,8 @@ from noisy_control.registry import NOISE_AXES
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+
 # Every axis of noisy_control.dmc.axes at hard, walking per step.
 HARD = {
     **{f"{axis}_noise": "hard" for axis in NOISE_AXES},
@@ -79,12 +81,17 @@ def reset_cost(env_id: str, resets: int) -> float:
     return statistics.median(times)
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> int:
+    return run_cli("env_speed.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", default="cheetah/run")
     parser.add_argument("--steps", type=int, default=200, help="decisions per measurement")
     parser.add_argument("--repeats", type=int, default=3)
     add_results_flag(parser)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     domain, task = args.task.split("/")
     from noisy_control.registry import camel_case
@@ -149,7 +156,8 @@ def main(argv: list[str] | None = None) -> None:
                 "reset_ms": {"noiseless": noiseless_reset * 1e3, "diverse": diverse_reset * 1e3},
             },
         )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -34,8 +34,14 @@ from noisy_control.conventions import action_repeat_of
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("eval_speed.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default="NoisyDMC/CheetahRun-diverse-v0")
     parser.add_argument("--agent", default="ours")
@@ -43,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episode-steps", type=int, default=None, help="env steps per episode (default: the env's)")
     parser.add_argument("--eval-workers", type=int, default=None, help="default: the cores available")
     add_results_flag(parser)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     import torch
 

@@ -29,16 +29,23 @@ from leaderboard.harness.factory import make_env
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+
 ENVS = "NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0"
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("probe_episodes.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default=ENVS, help="comma-separated env IDs")
     parser.add_argument("--episodes", type=int, default=30, help="test episodes collected per env")
     parser.add_argument("--counts", default="10,20,30", help="the numbers of episodes the probe is fitted on")
     parser.add_argument("--render-quality", default="fast", help="NoisyDMC's render_quality (the evidence set's)")
     add_results_flag(parser)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     counts = [int(c) for c in args.counts.split(",")]
     if max(counts) > args.episodes or min(counts) < 2:

@@ -31,6 +31,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
+
 _FLAG = mujoco.mjtRndFlag
 FAST_FLAGS = (_FLAG.mjRND_SHADOW, _FLAG.mjRND_REFLECTION, _FLAG.mjRND_SKYBOX)
 
@@ -94,12 +96,17 @@ def rate(step: Callable[[], None], steps: int) -> tuple[float, float]:
     return steps / (time.perf_counter() - wall), steps / (time.process_time() - cpu)
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> int:
+    return run_cli("robodesk_speed.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=40, help="steps per timed block")
     parser.add_argument("--rounds", type=int, default=6, help="interleaved blocks per env")
     parser.add_argument("--qualities", nargs="+", default=["default", "fast"], choices=["default", "fast"])
     add_results_flag(parser)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
 
     results: dict[tuple[str, str], tuple[float, float]] = {}
@@ -142,7 +149,8 @@ def main(argv: list[str] | None = None) -> None:
             for (quality, name), (wall, cpu) in results.items()
         ]
         write_result(args.results, {"steps": args.steps, "rounds": args.rounds, "medians": rows, "ratios": ratios})
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -38,6 +38,7 @@ from results import add_results_flag
 from agents.probe import lacks_reconstruction_numbers, probe_episode_count, probed_on
 from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 from leaderboard.rundir import RunDir
+from noisy_control.clierrors import DEBUG_HELP, run_cli
 
 # name -> the paper's knobs it sets on top of ``ours``'s debug preset (alpha weight 1, beta 0.25,
 # no free nats). Only knobs of the paper's objective: no TIA term is ever switched on here.
@@ -112,6 +113,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--confirm-envs", default="NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0")
     p.add_argument("--confirm-seeds", type=int, default=3)
+    p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     return p.parse_args(argv)
 
 
@@ -183,6 +185,10 @@ def confirm_best(args: argparse.Namespace, name: str) -> dict[str, dict[str, dic
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_cli("tune_paper_objective.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     args = parse_args(argv)
     names = [n.strip() for n in args.trials.split(",") if n.strip()]
     unknown = sorted(set(names) - set(TRIALS))

@@ -21,6 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from noisy_control import registry
+from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.videos import procedural
 
 
@@ -133,25 +134,31 @@ def procedural_strip(out: Path, frames: int = 8, every: int = 20) -> None:
     plt.close(figure)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    return run_cli("make_pictures.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=Path("assets"))
     parser.add_argument("--only-tasks", action="store_true", help="only the per-task pictures")
     parser.add_argument("--only-levels", action="store_true", help="only the noise-level pictures")
-    args = parser.parse_args()
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
+    args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     levels = level_pictures(args.out / "levels")
     print(f"wrote {len(levels)} noise-level pictures to {args.out / 'levels'}")
     if args.only_levels:
-        return
+        return 0
     tasks = task_pictures(args.out / "tasks")
     print(f"wrote {len(tasks)} task pictures to {args.out / 'tasks'}")
     if args.only_tasks:
-        return
+        return 0
     procedural_strip(args.out)
     variant_grid(args.out)
     print(f"wrote {args.out / 'dmc_variants.png'} and {args.out / 'procedural_strip.png'}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

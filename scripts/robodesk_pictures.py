@@ -18,6 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import cv2
 import numpy as np
 
+from noisy_control.clierrors import DEBUG_HELP, run_cli
 from noisy_control.robodesk.env import NoisyRoboDeskEnv
 from noisy_control.robodesk.task import scripted_press
 
@@ -75,16 +76,22 @@ def press_strip() -> np.ndarray:
     return np.concatenate(rows, axis=0)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    return run_cli("robodesk_pictures.py", _main, argv)
+
+
+def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("assets"))
-    args = parser.parse_args()
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
+    args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     for name, image in (("robodesk_variants.png", variants_strip()), ("robodesk_press.png", press_strip())):
         path = args.out / name
         cv2.imwrite(str(path), image[:, :, ::-1])
         print(f"wrote {path} {image.shape[1]}x{image.shape[0]}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -432,3 +432,30 @@ def test_a_result_name_the_file_system_refuses_or_a_deep_file_there_is_no_traceb
     assert results.check_result_name("deep", tmp_path) == tmp_path / "deep.json"  # unreadable: replaceable
     assert results.writer_of("python -m benchmarks.eval_speed --results x") == "eval_speed.py"
     assert results.writer_of("python benchmarks/eval_speed.py --results x") == "eval_speed.py"
+
+
+def test_every_command_line_script_answers_through_run_cli() -> None:
+    """A script's own ``main`` let every error out as a traceback (sweep 15: learning_curve.py and
+    ten more); each one goes through ``run_cli``, one line and exit status 2, ``--debug`` for the
+    traceback."""
+    plain = []
+    for path in sorted([*BENCHMARKS.glob("*.py"), *(ROOT / "scripts").glob("*.py")]):
+        text = path.read_text()
+        if re.search(r"^def main\(", text, re.M) and not re.search(r"return run_cli\(", text):
+            plain.append(path.name)
+    assert plain == []
+
+
+@pytest.mark.parametrize(
+    ("loader", "name", "argv", "needle"),
+    [
+        (load_benchmark, "env_speed", ["--task", "nosuch/task", "--steps", "1"], "doesn't exist"),
+        (load_benchmark, "probe_episodes", ["--counts", "x"], "invalid literal"),
+        (load_script, "published_curves", ["--scores", "/nonexistent"], "/nonexistent"),
+    ],
+)
+def test_a_scripts_failure_is_one_line(
+    loader, name: str, argv: list[str], needle: str, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert exit_code(loader(name).main, argv) == 2
+    one_line_error(capsys, needle)
