@@ -3,9 +3,11 @@
 A report (``--out FILE``) replaces only a regular file: renaming over a FIFO, a device or a link
 would destroy what a reader or another program relies on (the rename replaces the node itself,
 not what it leads to). A page (``--format html --out DIR``) goes only into a folder that is new,
-empty, or one this tool wrote (``index.html`` beside ``assets/``), and never through a link
-inside it: a link would let a file land outside the requested folder. Each check looks at paths
-only (a FIFO is never opened) and fails with one line naming the flag, the path and the way out.
+empty, or one this tool wrote (``assets/`` and an ``index.html`` whose head is the page's own:
+``PAGE_MARKER``, or the head pages had before it), and never through a link inside it: a link
+would let a file land outside the requested folder. Each check looks at paths only (a FIFO is
+never opened; an index.html is read for its head alone) and fails with one line naming the flag,
+the path and the way out.
 """
 
 from __future__ import annotations
@@ -23,6 +25,11 @@ PAGE_MARKER = '<meta name="generator" content="noisy-leaderboard">'
 """In the head of every page ``leaderboard.web`` writes: an index.html without it is someone else's."""
 PAGE_MARKER_BYTES = 512
 """How far into an index.html the marker is looked for (the page writes it first in its head)."""
+EARLIER_PAGE_HEAD = (
+    '<!doctype html><html lang="en"><head><meta charset="utf-8">'
+    '<meta name="viewport" content="width=device-width, initial-scale=1"><title>noisy-control '
+)
+"""How the pages of versions before ``PAGE_MARKER`` began: their folders stay the tool's."""
 
 
 def _temporary(name: str) -> bool:
@@ -96,7 +103,8 @@ def _our_page(index: Path) -> bool:
     except OSError:
         return False
     with os.fdopen(fd, "rb") as file:
-        return PAGE_MARKER.encode() in file.read(PAGE_MARKER_BYTES)
+        head = file.read(PAGE_MARKER_BYTES)
+    return PAGE_MARKER.encode() in head or head.startswith(EARLIER_PAGE_HEAD.encode())
 
 
 def check_results_folder(given: str, runs: list[str], flag: str = "--results") -> Path:

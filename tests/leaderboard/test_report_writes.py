@@ -216,3 +216,15 @@ def test_a_sites_own_index_html_beside_an_assets_folder_is_not_overwritten(
     _refused(capsys, [str(runs), "--format", "html", "--out", str(site)], "index.html", "did not write")
     assert "my own page" in (site / "index.html").read_text()
     assert list((site / "assets").iterdir()) == []
+
+
+def test_a_page_an_earlier_version_wrote_is_still_the_tools(runs: Path, tmp_path: Path) -> None:
+    """Pages before the generator tag began with the same head and title: their folders are rewritten."""
+    from leaderboard import outputs, web
+
+    site = tmp_path / "site"
+    (site / "assets").mkdir(parents=True)
+    earlier = web.page("noisy-control leaderboard", [("runs", "Runs", "")]).replace(outputs.PAGE_MARKER, "")
+    (site / "index.html").write_text(earlier)
+    assert cli.main([str(runs), "--format", "html", "--out", str(site), "--bootstrap-reps", "20"]) == 0
+    assert outputs.PAGE_MARKER in (site / "index.html").read_text()
