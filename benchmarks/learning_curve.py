@@ -63,6 +63,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--png", type=Path, default=None, help="also draw the curves")
     p.add_argument("--json", action="store_true")
+    p.add_argument(
+        "--allow-env-imports",
+        action="store_true",
+        help="accept env IDs of Gymnasium's module:Name form, which import (run) the module first (as noisy-eval)",
+    )
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = p.parse_args(argv)
     for name in ("steps", "eval_every", "eval_episodes", "seeds", "workers"):
@@ -80,7 +85,7 @@ def check_arguments(args: argparse.Namespace) -> None:
     for flag, pairs in (("--set", args.overrides), ("--env-kwarg", args.env_kwarg)):
         check_keys_once(flag, pairs)
     check_agent_configs([args.agent], args.preset, tuple(args.overrides), "--agent")
-    check_env_imports([args.env], False)
+    check_env_imports([args.env], args.allow_env_imports)
     check_env_id(args.env)
     check_env_setups([args.env], {k: parse_value(v) for k, v in args.env_kwarg})
     if args.out is not None:
@@ -88,6 +93,7 @@ def check_arguments(args: argparse.Namespace) -> None:
     if args.png is not None:
         if args.png.is_dir():
             raise ValueError(f"--png {args.png} is a folder; give the PNG's file name")
+        check_output_folder(args.png.parent, "--png")  # a folder it can write, before any training
         try:
             check_replaceable(args.png)
         except NotReplaceableError as error:

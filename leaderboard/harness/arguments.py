@@ -131,6 +131,8 @@ def check_arguments(args: argparse.Namespace) -> None:
     for flag, given in (("--trust-sb3-zip", args.trust_sb3_zip), ("--sb3-algo", args.sb3_algo)):
         if given and not args.sb3_zip:
             raise ValueError(f"{flag} is read only with --sb3-zip (the model it loads); leave {flag} out")
+    if args.ray_address is not None and not args.ray_address.strip():
+        raise ValueError("--ray-address takes a value, got an empty one (leave the flag out for a local Ray)")
     if args.ray_address is not None and args.backend != "ray":
         raise ValueError(
             f"--ray-address {args.ray_address} names the cluster of --backend ray; add --backend ray, or leave "
@@ -183,7 +185,11 @@ def check_agent_configs(
 
 def check_env_setups(env_ids: list[str], env_kwargs: dict[str, object], episode_steps: int | None = None) -> None:
     """Each env's keyword checks on its training and test splits (``factory.check_env_kwargs``),
-    before any run starts."""
+    before any run starts; a keyword the protocol or the ID fixes (``PROTOCOL_KWARGS``) is refused:
+    ``split=test`` would train on the test split."""
+    for key in env_kwargs:
+        if key in PROTOCOL_KWARGS:
+            raise ValueError(f"--env-kwarg {key}=...: {key} is what {PROTOCOL_KWARGS[key]}")
     for env_id in env_ids:
         for split in ("train", "test"):
             check_env_kwargs(env_id, split, episode_steps, env_kwargs)
@@ -195,16 +201,19 @@ RAY_CONNECT_SECONDS = 5.0
 
 def check_ray_address(address: str) -> None:
     """A ``--ray-address`` of the HOST:PORT form (``ray://`` too) must answer on its port before
-    Ray is asked to join it; ``auto`` and ``local`` are Ray's to resolve (``workers._run_ray``)."""
-    if not address.strip():
-        raise ValueError("--ray-address takes a value, got an empty one (leave the flag out for a local Ray)")
-    if address in ("auto", "local"):
+    Ray is asked to join it; ``auto``, ``local`` and other schemes' addresses (``anyscale://...``)
+    are Ray's to resolve (``workers._run_ray``)."""
+    address = address.strip()
+    scheme, sep, _ = address.partition("://")
+    if address in ("auto", "local") or (sep and scheme != "ray"):
         return
     host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ValueError(f"--ray-address {address}: expected auto, local or HOST:PORT (e.g. 10.0.0.5:6379)")
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_SECONDS).close()
+    except socket.gaierror as error:
+        raise ValueError(f"--ray-address {address}: host {host!r} not found ({error.strerror})") from None
     except OSError as error:
         raise ValueError(
             f"--ray-address {address}: no Ray cluster answered within {RAY_CONNECT_SECONDS:g} s ({error}); start "

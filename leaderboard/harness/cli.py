@@ -184,9 +184,10 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
             )
     agent = check_agent_name(args.agent or ("sb3-zip" if args.sb3_zip else "policy" if args.policy else "ours"))
     if args.probe_checkpoints:
-        from agents.zoo import world_model_agents
+        from agents.zoo import AGENTS, world_model_agents
 
-        if args.eval_only or agent not in world_model_agents():
+        # An unknown name is agent_class's to refuse below, naming the agents there are.
+        if args.eval_only or (agent in AGENTS and agent not in world_model_agents()):
             what = "an --eval-only run has no checkpoints" if args.eval_only else f"--agent {agent} has no latent"
             raise ValueError(
                 f"--probe-checkpoints probes a training world-model agent's latents at its checkpoints, and {what}; "

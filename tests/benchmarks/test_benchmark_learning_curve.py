@@ -28,6 +28,8 @@ def test_env_kwargs_default_to_the_default_envs_only() -> None:
         (["--agent", "Ours"], "--agent 'Ours' is not an agent name"),
         (["--agent", "random"], "--agent random: the random agent is the curve"),
         (["--env", "some_module:Env-v0"], "imports the module 'some_module'"),
+        (["--env-kwarg", "split=test"], "--env-kwarg split=...: split is what the protocol fixes"),
+        (["--png", "/proc/version/curve.png"], "--png"),
     ],
 )
 def test_bad_flags_are_one_line_errors_before_any_run(
@@ -53,3 +55,12 @@ def test_a_png_that_is_a_folder_or_a_link_is_refused_before_training(
     assert exit_code(script.main, [*argv, "--png", str(link)]) == 2
     one_line_error(capsys, "--png")
     assert not (tmp_path / "runs").exists() and not (tmp_path / "elsewhere.png").exists()
+
+
+def test_a_module_form_id_is_taken_with_allow_env_imports() -> None:
+    """The refusal names --allow-env-imports: the flag is there, as in the other benchmarks."""
+    script = load_benchmark("learning_curve")
+    argv = ["--env", "some_module_sweep15:Env-v0"]
+    with pytest.raises(ValueError, match="add --allow-env-imports"):
+        script.check_arguments(script.parse_args(argv))
+    script.check_arguments(script.parse_args([*argv, "--allow-env-imports"]))  # the run itself imports it

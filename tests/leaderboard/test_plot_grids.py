@@ -81,6 +81,10 @@ def test_a_grid_too_large_to_copy_is_refused_from_its_header(tmp_path: Path, cap
     chunk = struct.pack(">I", len(header)) + b"IHDR" + header + struct.pack(">I", zlib.crc32(b"IHDR" + header))
     run.grid_path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk)
     assert "12000 x 12000 px" in copy_grid(run, tmp_path / "copy.png")
+    small = struct.pack(">IIBBBBB", 4, 4, 8, 2, 0, 0, 0)  # a header within the bound, and no pixels after it
+    chunk = struct.pack(">I", len(small)) + b"IHDR" + small + struct.pack(">I", zlib.crc32(b"IHDR" + small))
+    run.grid_path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk)
+    assert copy_grid(run, tmp_path / "copy.png") == "reconstruction.png is no image OpenCV can read"
     assert not (tmp_path / "copy.png").exists()
     cv2.imwrite(str(run.grid_path), np.zeros((990, 1644, 3), np.uint8))  # the probe's own size is copied
     assert copy_grid(run, tmp_path / "copy.png") == ""

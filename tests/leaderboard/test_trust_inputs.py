@@ -282,6 +282,9 @@ def test_prepare_fills_the_cache_with_procedural_clips(tmp_path: Path, monkeypat
         (("--ray-address", "auto"), "--ray-address auto names the cluster of --backend ray; add --backend ray"),
         (("--backend", "ray", "--ray-address", "nonsense"), "expected auto, local or HOST:PORT"),
         (("--backend", "ray", "--ray-address", "h:99999"), "expected auto, local or HOST:PORT"),
+        (("--ray-address", " "), "--ray-address takes a value"),
+        (("--backend", "ray", "--ray-address", "no-such-host.invalid:6379"), "host 'no-such-host.invalid' not found"),
+        (("--agent", "nosuch", "--probe-checkpoints"), "unknown agent"),
     ],
 )
 def test_flag_combinations_are_refused_naming_the_flag(tmp_path: Path, extra: tuple[str, ...], message: str) -> None:
