@@ -51,6 +51,7 @@ from leaderboard.cli_checks import (
     check_env_imports,
     check_output_folder,
     integer,
+    path_value,
     run_cli,
     seeds,
 )
@@ -123,12 +124,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     p.add_argument("--set", dest="overrides", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--env-kwarg", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
-    p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
+    p.add_argument("--out", type=path_value, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     add_results_flag(p, "also write benchmarks/results/NAME.json (per-run values)")
     p.add_argument(
         "--figures",
-        type=Path,
+        type=path_value,
         metavar="DIR",
         help="also draw the paper's table 5 per env from seed 0's finished runs into DIR (scripts/table5_figures.py)",
     )

@@ -36,7 +36,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned worker
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from leaderboard import published
-from leaderboard.cli_checks import check_env_imports, check_output_folder, run_cli
+from leaderboard.cli_checks import check_env_imports, check_output_folder, path_value, run_cli
 from leaderboard.harness.arguments import check_agent_configs, check_keys_once, key_value, parse_seeds
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
@@ -71,11 +71,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--probe-episodes", type=int, default=0)
     p.add_argument("--workers", type=int, default=2, help="runs side by side (processes)")
-    p.add_argument("--out", type=Path, default=Path("runs/dmc-learning"), help="where the runs go")
+    p.add_argument("--out", type=path_value, default=Path("runs/dmc-learning"), help="where the runs go")
     p.add_argument("--resume", action="store_true", help="continue the runs under --out")
     p.add_argument("--report-only", action="store_true", help="train nothing: report the runs under --out")
     add_results_flag(p)
-    p.add_argument("--figures", type=Path, metavar="DIR", help="also draw one figure per task into DIR")
+    p.add_argument("--figures", type=path_value, metavar="DIR", help="also draw one figure per task into DIR")
     p.add_argument(
         "--allow-env-imports",
         action="store_true",

@@ -27,7 +27,7 @@ import numpy as np
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from leaderboard.cli_checks import DEBUG_HELP, check_env_imports, check_output_folder, run_cli
+from leaderboard.cli_checks import DEBUG_HELP, check_env_imports, check_output_folder, path_value, run_cli
 from leaderboard.harness.against_random import specs_against_random
 from leaderboard.harness.arguments import check_agent_configs, check_env_setups, check_keys_once, key_value
 from leaderboard.harness.factory import parse_value
@@ -60,8 +60,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--seeds", type=int, default=1)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--set", dest="overrides", action="append", type=key_value, default=[], metavar="KEY=VALUE")
-    p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
-    p.add_argument("--png", type=Path, default=None, help="also draw the curves")
+    p.add_argument("--out", type=path_value, default=None, help="where the runs go (default: a temporary folder)")
+    p.add_argument("--png", type=path_value, default=None, help="also draw the curves")
     p.add_argument("--json", action="store_true")
     p.add_argument(
         "--allow-env-imports",

@@ -37,7 +37,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the spawned worker
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from agents.tia_to_ours import Link, chain
-from leaderboard.cli_checks import check_env_imports, check_output_folder, integer, run_cli, seeds
+from leaderboard.cli_checks import check_env_imports, check_output_folder, integer, path_value, run_cli, seeds
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
@@ -67,7 +67,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=integer("--eval-episodes", 1), default=10)
     p.add_argument("--probe-episodes", type=integer("--probe-episodes", 2), default=30)
     p.add_argument("--workers", type=integer("--workers", 1), default=2)
-    p.add_argument("--out", type=Path, required=True, help="where the runs go")
+    p.add_argument("--out", type=path_value, required=True, help="where the runs go")
     p.add_argument("--resume", action="store_true", help="continue the runs under --out")
     p.add_argument("--report-only", action="store_true", help="train nothing: report the finished runs")
     add_results_flag(p)

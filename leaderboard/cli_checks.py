@@ -120,6 +120,14 @@ def check_no_dangling_parent(given: str | Path, flag: str, what: str = "path") -
             raise ValueError(f"{flag} {given}: {parent} is a link to nothing; remove it or give another {what}")
 
 
+def path_value(text: str) -> Path:
+    """An argparse ``type`` for a path flag: an empty value is refused, where ``Path("")`` would
+    quietly be the working directory (a run or a figure written into the source tree)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("takes a path, got an empty one (leave the flag out for its default)")
+    return Path(text)
+
+
 def check_output_folder(path: Path, flag: str) -> Path:
     """``path`` as a folder that exists or can be made and that this user can write, and that is
     no link (a folder above it may be one, if it leads somewhere: ``/tmp`` is one on some

@@ -20,7 +20,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
 import learning_tables
 
-from leaderboard.cli_checks import DEBUG_HELP, check_output_folder, read_result_file, run_cli
+from leaderboard.cli_checks import DEBUG_HELP, check_output_folder, path_value, read_result_file, run_cli
+from leaderboard.run_setup import task_name
 from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_replaceable
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,16 +76,17 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=ROOT / "assets" / "dmc_learning_trials", help="the PNG's folder")
+    default_out = ROOT / "assets" / "dmc_learning_trials"
+    parser.add_argument("--out", type=path_value, default=default_out, help="the PNG's folder")
     parser.add_argument("--seed", default="0", help="which seed's runs (each trial ran seed 0)")
-    parser.add_argument("--results", type=Path, default=RESULTS, help="the folder of result files")
+    parser.add_argument("--results", type=path_value, default=RESULTS, help="the folder of result files")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     out = check_output_folder(args.out, "--out")
     figures = {}
     for agent in learning_tables.TRIALS:  # every file read and every path checked before one is drawn
         baseline, trials = read_trials(args.results, agent)
-        path = out / f"{baseline['envs'][ENV_ID]['task']}_{agent}.png"
+        path = out / f"{task_name(ENV_ID)}_{agent}.png"  # never from a result file's string
         try:
             check_replaceable(path)
         except NotReplaceableError as error:

@@ -459,3 +459,39 @@ def test_a_scripts_failure_is_one_line(
 ) -> None:
     assert exit_code(loader(name).main, argv) == 2
     one_line_error(capsys, needle)
+
+
+@pytest.mark.parametrize(
+    ("loader", "name", "argv"),
+    [
+        (load_benchmark, "dmc_learning", ["--report-only", "--out", ""]),
+        (load_benchmark, "dmc_learning", ["--report-only", "--figures", " "]),
+        (load_script, "trial_figures", ["--out", ""]),
+        (load_benchmark, "learning_curve", ["--png", ""]),
+        (load_benchmark, "tia_to_ours", ["--out", ""]),
+    ],
+)
+def test_an_empty_path_flag_is_refused_not_read_as_the_working_directory(
+    loader, name: str, argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 16: ``--figures ""`` wrote CheetahRun.png into the source tree, ``--out ""`` read it as a set."""
+    assert exit_code(loader(name).main, argv) == 2
+    assert "takes a path, got an empty one" in capsys.readouterr().err
+
+
+def test_the_trials_figure_is_named_by_its_env_never_by_a_result_files_task(tmp_path: Path) -> None:
+    """Sweep 16: a ``task`` of ``../escaped`` in dmc_learning_cpu_100k.json wrote the PNG outside --out."""
+    import shutil
+
+    results = tmp_path / "results"
+    results.mkdir()
+    for path in (ROOT / "benchmarks" / "results").glob("dmc_learning_cpu*.json"):
+        shutil.copy(path, results)
+    baseline = results / "dmc_learning_cpu_100k.json"
+    data = json.loads(baseline.read_text())
+    data["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["task"] = "../escaped"
+    baseline.write_text(json.dumps(data))
+    out = tmp_path / "figures"
+    assert load_script("trial_figures").main(["--results", str(results), "--out", str(out)]) == 0
+    assert not (tmp_path / "escaped_dreamerv3.png").exists()
+    assert (out / "CheetahRun_dreamerv3.png").is_file()
