@@ -342,7 +342,18 @@ def read_back(args: argparse.Namespace, specs: list[RunSpec]) -> list[RunResult]
         # A finished run kept without its checkpoints (a committed set) is reported as it is.
         checkpointed = pointer is not None and int(pointer["env_step"]) >= args.steps
         done = checkpointed or run.finished(None, args.steps, 0)
-        probe = run.read_probe() if done else None
+        try:
+            probe = run.read_probe() if done else None
+        except (OSError, ValueError) as error:  # one damaged probe.json leaves that probe out, not the report
+            print(f"warning: {run.probe_path}: unreadable ({error}); probe left out", file=sys.stderr)
+            probe = None
+        wanted = args.reprobe or stale_probe(probe, args.steps, args.probe_episodes)
+        if done and not checkpointed and wanted and spec.agent != "random":
+            print(
+                f"warning: {run.root}: no checkpoint to probe (a set kept in git keeps none), so its probe.json "
+                "stands as it is; train the run again (--resume) to fit a new one",
+                file=sys.stderr,
+            )
         if checkpointed and (args.reprobe or stale_probe(probe, int(pointer["env_step"]), args.probe_episodes)):
             probe_run_dir(run, probe_episode_count(args.probe_episodes))
         elif checkpointed and lacks_reconstruction_numbers(probe):

@@ -113,6 +113,8 @@ def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
     run, problems = read_recorded(spec)
     if run is None:
         return None, problems
+    if run.state == "failed":  # its rows stand up to the failure; the table must not read as a clean run
+        problems.append(f"{run.run_dir.status_path}: the run failed; its curve is its rows before the failure")
     points = [(int(step), float(mean)) for step, mean in zip(run.steps, run.means, strict=True)]
     finite = [(step, mean) for step, mean in points if math.isfinite(mean)]
     if len(finite) < len(points):

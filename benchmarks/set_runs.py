@@ -255,6 +255,9 @@ def row_numbers(
         if value is not None and not _finite(number):
             problems.append(f"{where}: {key} {str(value)[:40]!r} is not a finite number; recorded as none")
             number = None
+        elif number is not None and key.endswith("seconds") and number < 0:  # no clock runs backwards
+            problems.append(f"{where}: {key} {number:g} is negative, which no time is; recorded as none")
+            number = None
         found[key] = number
     returns = row.get("returns")
     if returns is None:

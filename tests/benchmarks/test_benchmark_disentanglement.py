@@ -213,3 +213,41 @@ def test_a_set_or_env_keyword_no_run_could_take_is_refused_before_any_run(
     assert exit_code(script.main, [*argv, "--out", str(tmp_path / "runs")]) == 2
     one_line_error(capsys, needle)
     assert not (tmp_path / "runs").exists()
+
+
+def _committed_run_copy(tmp_path: Path) -> tuple[Path, list[str]]:
+    """Seed 0 of ours and random on CheetahRun from the committed 50k set (no checkpoints in git)."""
+    import shutil
+
+    root = Path(__file__).resolve().parents[2] / "benchmarks" / "run_sets" / "dmc-evidence-50k"
+    env = "NoisyDMC__CheetahRun-diverse-v0"
+    for agent in ("ours", "random"):
+        shutil.copytree(root / env / agent / "seed_0", tmp_path / env / agent / "seed_0",
+                        ignore=shutil.ignore_patterns("checkpoints", "writer.lock"))  # fmt: skip
+    shutil.copy(root / env / "pixel_reference.json", tmp_path / env)
+    argv = ["--env", "NoisyDMC/CheetahRun-diverse-v0", "--agents", "ours", "--preset", "cpu", "--seeds", "1",
+            "--steps", "50000", "--eval-every", "5000", "--eval-episodes", "10", "--probe-episodes", "30",
+            "--out", str(tmp_path)]  # fmt: skip
+    return tmp_path / env / "ours" / "seed_0", argv
+
+
+def test_a_reprobe_of_a_run_kept_without_checkpoints_says_it_probed_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 16: --reprobe printed the old probe as the current one and said nothing."""
+    run, argv = _committed_run_copy(tmp_path)
+    before = (run / "probe.json").read_bytes()
+    assert load_benchmark("disentanglement").main([*argv, "--reprobe"]) == 0
+    assert f"{run}: no checkpoint to probe" in capsys.readouterr().err
+    assert (run / "probe.json").read_bytes() == before
+
+
+def test_one_unreadable_probe_leaves_that_probe_out_not_the_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 16: a probe.json holding [1, 2] ended the whole report with an error and no table."""
+    run, argv = _committed_run_copy(tmp_path)
+    (run / "probe.json").write_text("[1, 2]")
+    assert load_benchmark("disentanglement").main([*argv, "--probe-missing"]) == 0
+    out, err = capsys.readouterr()
+    assert "probe.json: unreadable" in err and "final return" in out

@@ -4,6 +4,7 @@ inputs small enough to check by hand."""
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import pytest
 from support.benchmarks import load_benchmark, load_script
@@ -187,3 +188,28 @@ def test_the_trials_figure_is_drawn_from_the_files_and_never_through_a_link(tmp_
     (out / f"CheetahRun_{agents[-1]}.png").symlink_to(tmp_path / "elsewhere.png")
     assert script.main(["--results", str(results), "--out", str(out)]) == 2
     assert not (tmp_path / "elsewhere.png").exists()
+
+
+def test_a_failed_run_and_a_negative_cpu_time_are_named_in_the_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 16: a run whose status says failed was tabled like a clean one, and cpu_seconds -5
+    went into the result file."""
+    import json
+    import shutil
+
+    root = Path(__file__).resolve().parents[2] / "benchmarks" / "run_sets" / "dmc-learning-cpu-100k"
+    run = tmp_path / "NoisyDMC__CheetahRun-noiseless-v0" / "ours" / "seed_0"
+    shutil.copytree(root / "NoisyDMC__CheetahRun-noiseless-v0" / "ours" / "seed_0", run,
+                    ignore=shutil.ignore_patterns("checkpoints", "writer.lock"))  # fmt: skip
+    status = json.loads((run / "status.json").read_text())
+    (run / "status.json").write_text(json.dumps(status | {"state": "failed", "error": "x"}))
+    rows = [json.loads(line) for line in (run / "evals.jsonl").read_text().splitlines()]
+    rows[-1]["cpu_seconds"] = -5.0
+    (run / "evals.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
+    argv = ["--report-only", "--out", str(tmp_path), "--agents", "ours", "--env", "NoisyDMC/CheetahRun-noiseless-v0",
+            "--seeds", "0,"]  # fmt: skip
+    load_benchmark("dmc_learning").main(argv)
+    err = capsys.readouterr().err
+    assert "status.json: the run failed" in err
+    assert "cpu_seconds -5 is negative, which no time is; recorded as none" in err
