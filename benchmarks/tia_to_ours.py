@@ -42,7 +42,7 @@ from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunResult, RunSpec, run_all
 from leaderboard.metrics import seed_std
-from leaderboard.rundir import env_slug
+from leaderboard.rundir import RunDir, env_slug
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from disentanglement import FAMILY_KWARGS
@@ -137,12 +137,23 @@ def finished_seeds(specs: dict[tuple[str, int], RunSpec], link: Link, seeds: lis
     printed as warnings."""
     per_seed = {}
     for seed in seeds:
-        finished, problems = read_finished(specs[link.name, seed], numbers=("cpu_seconds",))
+        spec = specs[link.name, seed]
+        finished, problems = read_finished(spec, numbers=("cpu_seconds",))
         for problem in problems:
             print(f"warning: {problem}", file=sys.stderr)
+        run_dir = RunDir(spec.run_dir)
+        if finished is None and not problems and run_dir.config_path.is_file():  # begun, not finished: said
+            print(f"warning: {run_dir.root}: not finished (status.json: {_state(run_dir)}); left out", file=sys.stderr)
         if finished is not None:
             per_seed[str(seed)] = run_summary(finished)
     return per_seed
+
+
+def _state(run_dir: RunDir) -> str:
+    try:
+        return str(run_dir.read_status().get("state"))[:40]
+    except (OSError, ValueError, AttributeError):
+        return "unreadable"
 
 
 def probe_means(per_seed: dict[str, Any]) -> dict[str, float]:

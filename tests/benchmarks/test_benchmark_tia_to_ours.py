@@ -229,3 +229,15 @@ def test_a_copied_seed_or_another_links_run_is_left_out_naming_what_differs(
     assert result["links"]["ours"]["seeds"] == {}
     err = capsys.readouterr().err
     assert "seed: 0 != 1" in err and "agent_config.encoder_per_part: True != False" in err
+
+
+def test_a_seed_still_running_is_named_not_dropped_silently(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Sweep 16: a seed whose status said running vanished from the link's seeds without a word."""
+    import json
+
+    root = Path(__file__).resolve().parents[2] / "benchmarks" / "run_sets" / "tia-to-ours-debug-10k"
+    shutil.copytree(root, tmp_path / "set", ignore=shutil.ignore_patterns("checkpoints", "writer.lock"))
+    status = next((tmp_path / "set").glob("*/tia/seed_1/status.json"))
+    status.write_text(json.dumps(json.loads(status.read_text()) | {"state": "running"}))
+    assert load_benchmark("tia_to_ours").main(["--out", str(tmp_path / "set"), "--report-only", "--links", "tia"]) == 0
+    assert f"{status.parent}: not finished (status.json: running); left out" in capsys.readouterr().err
