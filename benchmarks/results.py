@@ -15,6 +15,7 @@ import datetime
 import json
 import os
 import platform
+import shlex
 import subprocess
 import sys
 from importlib import metadata
@@ -68,7 +69,7 @@ def provenance() -> dict[str, Any]:
     except (OSError, StopIteration):
         model = cpu
     return {
-        "command": " ".join(["python", *sys.argv]),
+        "command": shlex.join(["python", *sys.argv]),  # a value with a space or a quote reruns as given
         "commit": _commit(),
         "dirty": _dirty(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

@@ -100,6 +100,8 @@ def result_path(folder: Path, name: str, flag: str = "--results") -> Path:
     """``folder/name.json`` for a plain file name: no folder part, no ``..``, not absolute, so
     that the file lands in ``folder`` and nowhere else; ValueError naming ``flag`` otherwise."""
     plain = name and name not in (".", "..") and "/" not in name and "\\" not in name and "\0" not in name
+    if plain and name != name.strip():  # " " wrote " .json", a name no command line gives back
+        raise ValueError(f"{flag} takes a plain file name without spaces around it, got {name!r}")
     if not plain or Path(name).is_absolute() or name.startswith("."):
         raise ValueError(
             f"{flag} takes a plain file name (written as {folder}/NAME.json), got {name!r}; "

@@ -495,3 +495,22 @@ def test_the_trials_figure_is_named_by_its_env_never_by_a_result_files_task(tmp_
     assert load_script("trial_figures").main(["--results", str(results), "--out", str(out)]) == 0
     assert not (tmp_path / "escaped_dreamerv3.png").exists()
     assert (out / "CheetahRun_dreamerv3.png").is_file()
+
+
+def test_a_results_name_with_spaces_around_it_is_refused(tmp_path: Path) -> None:
+    """Sweep 16: ``--results " "`` wrote ``benchmarks/results/ .json``."""
+    from leaderboard.cli_checks import result_path
+
+    for name in (" ", " x", "x "):
+        with pytest.raises(ValueError, match="without spaces around it"):
+            result_path(tmp_path, name)
+    assert result_path(tmp_path, "x") == tmp_path / "x.json"
+
+
+def test_a_result_files_command_is_shell_quoted(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Sweep 16: the command was the arguments joined by spaces, so one holding a space could not be rerun."""
+    import shlex
+
+    results = load_benchmark("results")
+    monkeypatch.setattr(sys, "argv", ["benchmarks/x.py", "--set", "name=a b"])
+    assert shlex.split(results.provenance()["command"]) == ["python", "benchmarks/x.py", "--set", "name=a b"]
