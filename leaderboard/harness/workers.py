@@ -485,7 +485,7 @@ def _run_ray(specs: Sequence[RunSpec], workers: int, address: str | None) -> lis
         if address:
             try:
                 ray.init(address=address)
-            except ConnectionError as error:  # Ray's message names its own --address and RAY_ADDRESS
+            except Exception as error:  # any of Ray's: its messages name its own --address and RAY_ADDRESS
                 raise ValueError(
                     f"--ray-address {address}: {one_line(error)} Start one with `ray start --head`, or leave "
                     "--ray-address out for a local Ray"

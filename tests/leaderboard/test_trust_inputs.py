@@ -410,3 +410,12 @@ def test_the_random_agents_own_checkpoint_evaluates(tmp_path: Path) -> None:
     assert row["env_step"] == 1000
     other = noisy_eval(*common, "--agent", "ours", "--eval-only", "--checkpoint", str(saved), "--out", str(tmp_path))
     assert other.returncode == 2 and "pass --agent random" in other.stderr
+
+
+def test_an_address_ray_cannot_use_is_named_by_our_flag() -> None:
+    """Sweep 16: ``anyscale://x`` ended in Ray's own text, naming no flag of ours."""
+    pytest.importorskip("ray")
+    from leaderboard.harness import workers
+
+    with pytest.raises(ValueError, match=r"^--ray-address anyscale://x: .*leave --ray-address out"):
+        workers._run_ray([], 1, "anyscale://x")
