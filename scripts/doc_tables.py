@@ -266,6 +266,10 @@ def dreamerv3_trials_table() -> str:
     return trials_table("dreamerv3")
 
 
+def ours_trials_table() -> str:
+    return trials_table("ours")
+
+
 def sizes_trial_table() -> str:
     """``dreamerv3``'s larger sizes on more seeds than the first trial's."""
     return learning_tables.dmc_learning_table("dmc_learning_cpu_trial_sizes", _read("dmc_learning_cpu_trial_sizes"))
@@ -325,6 +329,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dmc learning trial 1"): dmc_learning_trial_table,
     ("docs/agents.md", "dreamerv3 trials"): dreamerv3_trials_table,
     ("docs/agents.md", "dreamerv3 sizes trial"): sizes_trial_table,
+    ("docs/agents.md", "ours trials"): ours_trials_table,
     ("docs/agents.md", "run profile"): run_profile_table,
     ("docs/agents.md", "tia to ours"): tia_to_ours_table,
 }

@@ -24,6 +24,7 @@ from table_format import code, measured, rows, text
 
 TRIALS = {
     "dreamerv3": ("actor_lr", "entropy", "windows", "reinforce", "sizes"),
+    "ours": ("ours_sizes",),
 }
 """The trials of each agent's cpu preset, each ``dmc_learning_cpu_trial_<name>.json``."""
 
