@@ -26,9 +26,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from agents.zoo import agent_class
+from leaderboard.harness.cores import available_cores
 from leaderboard.harness.evaluation import make_vector_env, run_episodes, run_episodes_parallel
 from leaderboard.harness.factory import make_env
-from leaderboard.harness.workers import available_cores
 from noisy_control.conventions import action_repeat_of
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script

@@ -13,6 +13,7 @@ import math
 import os
 import socket
 import zipfile
+from collections.abc import Iterable
 from pathlib import Path
 
 from leaderboard.cli_checks import MAX_SEED, MAX_SEED_COUNT, check_no_dangling_parent
@@ -187,9 +188,7 @@ def check_env_setups(env_ids: list[str], env_kwargs: dict[str, object], episode_
     """Each env's keyword checks on its training and test splits (``factory.check_env_kwargs``),
     before any run starts; a keyword the protocol or the ID fixes (``PROTOCOL_KWARGS``) is refused:
     ``split=test`` would train on the test split."""
-    for key in env_kwargs:
-        if key in PROTOCOL_KWARGS:
-            raise ValueError(f"--env-kwarg {key}=...: {key} is what {PROTOCOL_KWARGS[key]}")
+    check_protocol_kwargs(env_kwargs)
     for env_id in env_ids:
         for split in ("train", "test"):
             check_env_kwargs(env_id, split, episode_steps, env_kwargs)
@@ -331,6 +330,13 @@ PROTOCOL_KWARGS = {
     "task": "the env ID names (choose another ID)",
     "episode_length": "the protocol fixes (use --episode-steps)",
 }
+
+
+def check_protocol_kwargs(keys: Iterable[str]) -> None:
+    """ValueError for an ``--env-kwarg`` key the protocol or the env ID fixes (``PROTOCOL_KWARGS``)."""
+    for key in keys:
+        if key in PROTOCOL_KWARGS:
+            raise ValueError(f"--env-kwarg {key}=...: {key} is what {PROTOCOL_KWARGS[key]}")
 
 
 def check_whole_decisions(

@@ -18,9 +18,9 @@ from pathlib import Path
 
 from leaderboard.harness import preflight
 from leaderboard.harness.arguments import (
-    PROTOCOL_KWARGS,
     check_arguments,
     check_policy_source,
+    check_protocol_kwargs,
     check_sb3_source,
     check_sb3_zip_file,
     check_whole_decisions,
@@ -28,6 +28,7 @@ from leaderboard.harness.arguments import (
     output_root,
     parse_seeds,
 )
+from leaderboard.harness.cores import available_cores
 from leaderboard.harness.factory import (
     apply_overrides,
     check_env_kwargs,
@@ -36,7 +37,7 @@ from leaderboard.harness.factory import (
 )
 from leaderboard.harness.progress import summary_table
 from leaderboard.harness.protocol import PROTOCOLS, check_env_id, get_protocol, get_suite, suites
-from leaderboard.harness.workers import RunSpec, available_cores, run_all
+from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.outputs import check_outside_runs
 from leaderboard.rundir import RunDir, check_agent_name
 from noisy_control.clierrors import DEBUG_HELP, run_cli
@@ -215,9 +216,7 @@ def make_specs(args: argparse.Namespace) -> list[RunSpec]:
     if args.eval_only and not (args.checkpoint or eval_source):
         raise ValueError("--eval-only needs --checkpoint PATH, --sb3-zip PATH or --policy MODULE:ATTR")
     seeds = args.seeds if args.seeds is not None else list(range(protocol.seeds))
-    for key, _ in args.env_kwarg:
-        if key in PROTOCOL_KWARGS:
-            raise ValueError(f"--env-kwarg {key}=...: {key} is what {PROTOCOL_KWARGS[key]}")
+    check_protocol_kwargs(key for key, _ in args.env_kwarg)
     env_kwargs = tuple((k, parse_value(v)) for k, v in args.env_kwarg)
     training = config is not None and not args.eval_only
     if training:

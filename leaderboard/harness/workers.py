@@ -11,9 +11,7 @@ import functools
 import inspect
 import logging
 import math
-import os
 import shutil
-import sys
 import time
 import traceback
 from collections.abc import Sequence
@@ -21,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from leaderboard.harness.cores import available_cores, share_cores
 from leaderboard.harness.evaluation import evaluate, make_vector_env
 from leaderboard.harness.factory import (
     ProgressWrapper,
@@ -65,21 +64,6 @@ class RunSpec:
     checkpoint_minutes: float = 10.0
     """Also checkpoint at the first training episode end this many minutes after the last
     checkpoint (agents whose learn takes ``on_episode_end``); 0: only at evaluations."""
-
-
-def available_cores() -> int:
-    """The CPU cores this process may use."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
-def share_cores(threads: int) -> None:
-    """Give this worker process ``threads`` intra-op threads (torch, OpenMP, MKL), unless the
-    user set them: N runs side by side on C cores each take C // N, as N processes with C threads
-    each thrash (measured: a smoke run's updates several times slower)."""
-    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(name, str(threads))
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(int(os.environ["OMP_NUM_THREADS"]))
 
 
 def _eval_vector_env(spec: RunSpec) -> Any:

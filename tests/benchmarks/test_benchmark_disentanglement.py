@@ -28,7 +28,7 @@ def test_figures_are_drawn_from_the_runs_folder_into_the_given_folder(
 
 
 def test_probe_missing_fits_again_a_probe_of_another_step_or_episode_count() -> None:
-    stale = load_benchmark("disentanglement").stale_probe
+    stale = load_benchmark("set_probes").stale_probe
     probe = {"supported": True, "env_step": 100, "episodes": 30.0, "recon_mse_observation": 0.1}
     assert not stale(probe, 100, 30)
     assert stale(None, 100, 30) and stale(probe, 200, 30) and stale(probe, 100, 10)

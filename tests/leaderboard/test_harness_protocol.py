@@ -115,7 +115,7 @@ def test_tensorboard_scalars_and_summary(tmp_path: Path) -> None:
 def test_local_workers_share_the_cores_unless_the_user_set_threads(monkeypatch: pytest.MonkeyPatch) -> None:
     import torch
 
-    from leaderboard.harness.workers import share_cores
+    from leaderboard.harness.cores import share_cores
 
     threads = torch.get_num_threads()
     try:

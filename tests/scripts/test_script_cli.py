@@ -1,0 +1,98 @@
+"""Every script and benchmark answers as the command lines do: through ``run_cli`` (one line,
+exit status 2), with path flags and ``--results`` names that cannot land elsewhere than asked,
+and a result file's command that reruns as given."""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+from support.benchmarks import BENCHMARKS, load_benchmark, load_script
+from support.script_checks import exit_code, one_line_error
+
+ROOT = BENCHMARKS.parent
+
+
+def test_every_command_line_script_answers_through_run_cli() -> None:
+    """A script's own ``main`` let every error out as a traceback (sweep 15: learning_curve.py and
+    ten more); each one goes through ``run_cli``, one line and exit status 2, ``--debug`` for the
+    traceback."""
+    plain = []
+    for path in sorted([*BENCHMARKS.glob("*.py"), *(ROOT / "scripts").glob("*.py")]):
+        text = path.read_text()
+        if re.search(r"^def main\(", text, re.M) and not re.search(r"return run_cli\(", text):
+            plain.append(path.name)
+    assert plain == []
+
+
+@pytest.mark.parametrize(
+    ("loader", "name", "argv", "needle"),
+    [
+        (load_benchmark, "env_speed", ["--task", "nosuch/task", "--steps", "1"], "doesn't exist"),
+        (load_benchmark, "probe_episodes", ["--counts", "x"], "invalid literal"),
+        (load_script, "published_curves", ["--scores", "/nonexistent"], "/nonexistent"),
+    ],
+)
+def test_a_scripts_failure_is_one_line(
+    loader, name: str, argv: list[str], needle: str, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert exit_code(loader(name).main, argv) == 2
+    one_line_error(capsys, needle)
+
+
+@pytest.mark.parametrize(
+    ("loader", "name", "argv"),
+    [
+        (load_benchmark, "dmc_learning", ["--report-only", "--out", ""]),
+        (load_benchmark, "dmc_learning", ["--report-only", "--figures", " "]),
+        (load_script, "trial_figures", ["--out", ""]),
+        (load_benchmark, "learning_curve", ["--png", ""]),
+        (load_benchmark, "tia_to_ours", ["--out", ""]),
+    ],
+)
+def test_an_empty_path_flag_is_refused_not_read_as_the_working_directory(
+    loader, name: str, argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 16: ``--figures ""`` wrote CheetahRun.png into the source tree, ``--out ""`` read it as a set."""
+    assert exit_code(loader(name).main, argv) == 2
+    assert "takes a path, got an empty one" in capsys.readouterr().err
+
+
+def test_the_trials_figure_is_named_by_its_env_never_by_a_result_files_task(tmp_path: Path) -> None:
+    """Sweep 16: a ``task`` of ``../escaped`` in dmc_learning_cpu_100k.json wrote the PNG outside --out."""
+    import shutil
+
+    results = tmp_path / "results"
+    results.mkdir()
+    for path in (ROOT / "benchmarks" / "results").glob("dmc_learning_cpu*.json"):
+        shutil.copy(path, results)
+    baseline = results / "dmc_learning_cpu_100k.json"
+    data = json.loads(baseline.read_text())
+    data["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["task"] = "../escaped"
+    baseline.write_text(json.dumps(data))
+    out = tmp_path / "figures"
+    assert load_script("trial_figures").main(["--results", str(results), "--out", str(out)]) == 0
+    assert not (tmp_path / "escaped_dreamerv3.png").exists()
+    assert (out / "CheetahRun_dreamerv3.png").is_file()
+
+
+def test_a_results_name_with_spaces_around_it_is_refused(tmp_path: Path) -> None:
+    """Sweep 16: ``--results " "`` wrote ``benchmarks/results/ .json``."""
+    from leaderboard.cli_checks import result_path
+
+    for name in (" ", " x", "x "):
+        with pytest.raises(ValueError, match="without spaces around it"):
+            result_path(tmp_path, name)
+    assert result_path(tmp_path, "x") == tmp_path / "x.json"
+
+
+def test_a_result_files_command_is_shell_quoted(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Sweep 16: the command was the arguments joined by spaces, so one holding a space could not be rerun."""
+    import shlex
+
+    results = load_benchmark("results")
+    monkeypatch.setattr(sys, "argv", ["benchmarks/x.py", "--set", "name=a b"])
+    assert shlex.split(results.provenance()["command"]) == ["python", "benchmarks/x.py", "--set", "name=a b"]
