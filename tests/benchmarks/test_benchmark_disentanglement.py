@@ -219,12 +219,12 @@ def _committed_run_copy(tmp_path: Path) -> tuple[Path, list[str]]:
     """Seed 0 of ours and random on CheetahRun from the committed 50k set (no checkpoints in git)."""
     import shutil
 
-    root = Path(__file__).resolve().parents[2] / "benchmarks" / "run_sets" / "dmc-evidence-50k"
+    from support.script_checks import RUN_SETS, run_set_copy
+
     env = "NoisyDMC__CheetahRun-diverse-v0"
     for agent in ("ours", "random"):
-        shutil.copytree(root / env / agent / "seed_0", tmp_path / env / agent / "seed_0",
-                        ignore=shutil.ignore_patterns("checkpoints", "writer.lock"))  # fmt: skip
-    shutil.copy(root / env / "pixel_reference.json", tmp_path / env)
+        run_set_copy(f"dmc-evidence-50k/{env}/{agent}/seed_0", tmp_path / env / agent / "seed_0")
+    shutil.copy(RUN_SETS / "dmc-evidence-50k" / env / "pixel_reference.json", tmp_path / env)
     argv = ["--env", "NoisyDMC/CheetahRun-diverse-v0", "--agents", "ours", "--preset", "cpu", "--seeds", "1",
             "--steps", "50000", "--eval-every", "5000", "--eval-episodes", "10", "--probe-episodes", "30",
             "--out", str(tmp_path)]  # fmt: skip

@@ -196,12 +196,11 @@ def test_a_failed_run_and_a_negative_cpu_time_are_named_in_the_report(
     """Sweep 16: a run whose status says failed was tabled like a clean one, and cpu_seconds -5
     went into the result file."""
     import json
-    import shutil
 
-    root = Path(__file__).resolve().parents[2] / "benchmarks" / "run_sets" / "dmc-learning-cpu-100k"
-    run = tmp_path / "NoisyDMC__CheetahRun-noiseless-v0" / "ours" / "seed_0"
-    shutil.copytree(root / "NoisyDMC__CheetahRun-noiseless-v0" / "ours" / "seed_0", run,
-                    ignore=shutil.ignore_patterns("checkpoints", "writer.lock"))  # fmt: skip
+    from support.script_checks import run_set_copy
+
+    relative = "NoisyDMC__CheetahRun-noiseless-v0/ours/seed_0"
+    run = run_set_copy(f"dmc-learning-cpu-100k/{relative}", tmp_path / relative)
     status = json.loads((run / "status.json").read_text())
     (run / "status.json").write_text(json.dumps(status | {"state": "failed", "error": "x"}))
     rows = [json.loads(line) for line in (run / "evals.jsonl").read_text().splitlines()]

@@ -235,8 +235,9 @@ def test_a_seed_still_running_is_named_not_dropped_silently(tmp_path: Path, caps
     """Sweep 16: a seed whose status said running vanished from the link's seeds without a word."""
     import json
 
-    root = Path(__file__).resolve().parents[2] / "benchmarks" / "run_sets" / "tia-to-ours-debug-10k"
-    shutil.copytree(root, tmp_path / "set", ignore=shutil.ignore_patterns("checkpoints", "writer.lock"))
+    from support.script_checks import run_set_copy
+
+    run_set_copy("tia-to-ours-debug-10k", tmp_path / "set")
     status = next((tmp_path / "set").glob("*/tia/seed_1/status.json"))
     status.write_text(json.dumps(json.loads(status.read_text()) | {"state": "running"}))
     assert load_benchmark("tia_to_ours").main(["--out", str(tmp_path / "set"), "--report-only", "--links", "tia"]) == 0

@@ -3,12 +3,21 @@ of the committed result files to damage."""
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 RESULTS = Path(__file__).resolve().parents[2] / "benchmarks" / "results"
+RUN_SETS = RESULTS.parent / "run_sets"
+
+
+def run_set_copy(relative: str, destination: Path) -> Path:
+    """A copy of ``benchmarks/run_sets/<relative>`` at ``destination`` as a clean clone holds it:
+    without checkpoints or locks (git keeps neither)."""
+    shutil.copytree(RUN_SETS / relative, destination, ignore=shutil.ignore_patterns("checkpoints", "writer.lock"))
+    return destination
 
 
 def one_line_error(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
