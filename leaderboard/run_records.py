@@ -51,6 +51,22 @@ def config_difference(old: Mapping[str, Any], new: Mapping[str, Any], prefix: st
     return ""
 
 
+def longer_budget(old: Mapping[str, Any], new: Mapping[str, Any]) -> bool:
+    """Whether config ``new`` is ``old`` with a larger ``protocol.total_steps`` and nothing else
+    changed: the same run with more env steps to go, which a resume continues from its checkpoint."""
+    old_protocol, new_protocol = old.get("protocol"), new.get("protocol")
+    if not isinstance(old_protocol, Mapping) or not isinstance(new_protocol, Mapping):
+        return False
+    old_total, new_total = old_protocol.get("total_steps"), new_protocol.get("total_steps")
+    if not all(isinstance(t, int) and not isinstance(t, bool) for t in (old_total, new_total)):
+        return False
+    if new_total <= old_total:
+        return False
+    # ``budget`` is the protocol's label, which names the total too.
+    widened = {**old, "protocol": {**old_protocol, "total_steps": new_total}, "budget": new.get("budget")}
+    return not config_difference(widened, new)
+
+
 def status_disagreement(status: Mapping[str, Any], last_step: int, last_mean: float) -> str:
     """Why a 'done' ``status`` and the last evaluation row (``last_step``, ``last_mean``) cannot be
     one run's ('' when they agree or the status names no numbers): the harness writes that row's

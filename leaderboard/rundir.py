@@ -34,7 +34,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from leaderboard.run_records import RunExistsError, RunRecords, config_difference
+from leaderboard.run_records import RunExistsError, RunRecords, config_difference, longer_budget
 from noisy_control.fileio import (
     JsonlProblem,
     append_jsonl,
@@ -163,7 +163,9 @@ class RunDir(RunRecords):
 
         Refuses (RunExistsError) a directory holding a different config, or results of the same
         config when neither ``resume`` nor ``force`` is given (``again``: how the refusal says to
-        go on, beside --force); ``force`` wipes the directory.
+        go on, beside --force); ``force`` wipes the directory. With ``resume``, a run of the same
+        config at a smaller budget (``longer_budget``) goes on from its newest checkpoint; without one
+        its rows are kept and the resume refused, as for any run.
         """
         existing = self.read_config()
         if existing is not None and force:
@@ -176,7 +178,8 @@ class RunDir(RunRecords):
             )
         if existing is not None:
             diff = config_difference(existing, config)
-            if diff:
+            extended = bool(diff) and resume and longer_budget(existing, config)
+            if diff and not extended:
                 raise RunExistsError(
                     f"{self.root} holds a run of another config ({diff}); use another --out or --force"
                 )

@@ -30,6 +30,7 @@ from leaderboard.harness.factory import (
 )
 from leaderboard.harness.progress import RunProgress, Scalars
 from leaderboard.harness.protocol import Protocol
+from leaderboard.run_records import longer_budget
 from leaderboard.rundir import AGENT, RunDir, RunExistsError, config_difference
 from leaderboard.runlock import RunLock, RunLockedError
 from noisy_control.clierrors import one_line
@@ -218,6 +219,12 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
         return
     try:
         result.was_done = not spec.force and run.read_status().get("state") == "done"
+        recorded = run.read_config()
+        if spec.resume and isinstance(recorded, dict) and longer_budget(recorded, config_json):
+            # A finished run given more env steps: from here on it is a run in progress like any other.
+            result.was_done = False
+            logger.info("extending the run from %s to %d env steps", recorded["protocol"]["total_steps"],
+                        protocol.total_steps)  # fmt: skip
     except (OSError, ValueError, AttributeError):
         result.was_done = False
     resuming = run.prepare(config_json, resume=spec.resume, force=spec.force)
