@@ -25,7 +25,11 @@ class DreamerConfig(WorldModelConfig, ScaledKL):
     hidden_size: int = 200
     """Width of the ELU MLPs inside the RSSM (prior and posterior)."""
 
-    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"paper": {}, "debug": dict(hidden_size=64)}
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "paper": {},
+        "debug": dict(hidden_size=64),
+        "cpu": dict(hidden_size=128),
+    }
 
 
 class DreamerWorldModel(WorldModel):

@@ -80,6 +80,7 @@ class IFactorConfig(WorldModelConfig):
             hidden_size=64, other_deterministic_size=16, other_stochastic_size=4, mi_critic_hidden_size=32,
             mi_warmup_updates=100, free_nats=0.0,
         ),
+        "cpu": dict(hidden_size=128),  # the other three parts keep debug's sizes
     }  # fmt: skip
 
     def __post_init__(self) -> None:

@@ -92,6 +92,7 @@ class OursConfig(WorldModelConfig, ScaledKL):
     PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
         "paper": {},
         "debug": dict(hidden_size=64, noise_deterministic_size=32, noise_stochastic_size=8, free_nats=0.0),
+        "cpu": dict(hidden_size=128),  # the noise RSSM keeps debug's sizes
     }
 
     def __post_init__(self) -> None:

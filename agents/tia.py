@@ -83,6 +83,7 @@ class TIAConfig(WorldModelConfig, ScaledKL):
             embedding_size=128, hidden_size=32, distractor_deterministic_size=32, distractor_stochastic_size=8,
             distractor_reward_iterations=5, adversarial_reward_scale=100.0, pretrain_updates=0,
         ),
+        "cpu": dict(hidden_size=128),  # the distractor stream keeps debug's belief, as ``ours``' noise RSSM
     }  # fmt: skip
 
     def __post_init__(self) -> None:

@@ -124,7 +124,9 @@ class DreamerV3Config(TrainingConfig):
             pretrain_updates=0, imagination_horizon=10, model_lr=1e-3, actor_lr=3e-4, value_lr=3e-4, discount=0.99,
             replay_capacity=100_000,
         ),
-        "cpu": dict(discount=0.997),  # DreamerV3's own gamma (1 - 1/333) over the kit's cpu entry
+        # DreamerV3's own gamma (1 - 1/333) over the kit's cpu entry; the belief and the hidden
+        # layers of the sizes trial (docs/agents.md, Learning DMC on a CPU).
+        "cpu": dict(discount=0.997, deterministic_size=128, hidden_size=128),
         **{
             f"size-{size}": dict(
                 deterministic_size=deter, hidden_size=units, head_hidden_size=units, reward_layers=layers,

@@ -153,10 +153,11 @@ class TrainingConfig(Config):
             train_every=100, train_steps=20, prefill=500, imagination_horizon=10, model_lr=3e-3, actor_lr=2e-4,
             value_lr=5e-4, discount=0.9, replay_capacity=100_000,
         ),
-        # ``debug``'s sizes, learning rates and 500 random steps, with the learning settings of the
-        # agents' papers on DMC (discount, imagination horizon, lambda) and 15 updates every 100 env
-        # steps. A first trial with 10 updates after 5000 random steps learned far slower; what a run
-        # costs and how far it learns: docs/agents.md, Learning DMC on a CPU.
+        # ``debug``'s learning rates, batches and 500 random steps (its sizes, but for the state part
+        # the model configs enlarge), with the learning settings of the agents' papers on DMC
+        # (discount, imagination horizon, lambda) and 15 updates every 100 env steps. A first trial
+        # with 10 updates after 5000 random steps learned far slower; what a run costs and how far
+        # it learns: docs/agents.md, Learning DMC on a CPU.
         "cpu": dict(discount=0.99, imagination_horizon=15, return_lambda=0.95, train_steps=15),
     }  # fmt: skip
 
@@ -203,6 +204,9 @@ class WorldModelConfig(TrainingConfig):
             encoder_channels=(8, 16, 32, 32), embedding_size=128, decoder_channels=(32, 16, 8), deterministic_size=32,
             stochastic_size=8, free_nats=1.0,
         ),
+        # The state part's belief four times debug's (the noise parts of the agents that have them
+        # keep debug's sizes): chosen by the sizes trial, docs/agents.md, Learning DMC on a CPU.
+        "cpu": dict(deterministic_size=128),
     }  # fmt: skip
 
 

@@ -61,11 +61,15 @@ def test_presets_merge_from_the_base_class_up() -> None:
 
 
 @pytest.mark.parametrize("name", world_model_agents())
-def test_the_cpu_preset_is_debug_with_the_papers_dmc_learning_settings_and_15_updates(name: str) -> None:
+def test_the_cpu_preset_is_debug_with_the_papers_dmc_learning_settings_15_updates_and_a_larger_state(
+    name: str,
+) -> None:
     cls = agent_class(name)
     cpu, debug = cls.config_preset("cpu"), cls.config_preset("debug")
     changed = {f.name for f in dataclasses.fields(cpu) if getattr(cpu, f.name) != getattr(debug, f.name)}
-    assert changed <= {"discount", "imagination_horizon", "return_lambda", "train_steps"}, changed
+    sizes = {"deterministic_size", "hidden_size"}  # the state part only: noise parts keep debug's
+    assert changed <= {"discount", "imagination_horizon", "return_lambda", "train_steps", *sizes}, changed
+    assert cpu.deterministic_size == 128 and getattr(cpu, "hidden_size", 128) == 128
     assert (cpu.imagination_horizon, cpu.return_lambda, cpu.prefill) == (15, 0.95, debug.prefill)
     assert cpu.discount == (0.997 if name == "dreamerv3" else 0.99)  # DreamerV3's own gamma
     assert (cpu.train_steps, cpu.train_every) == (15, 100)
