@@ -258,7 +258,7 @@ def dmc_learning_trial_table() -> str:
 def trials_table(agent: str) -> str:
     """The trials of ``agent``'s cpu preset side by side (``benchmarks/dmc_learning.py --set``)."""
     trials = {name: _read(f"dmc_learning_cpu_trial_{name}") for name in learning_tables.TRIALS[agent]}
-    baseline = "dmc_learning_cpu_100k"
+    baseline = learning_tables.TRIALS_BASELINE
     return learning_tables.trials_table(baseline, _read(baseline), trials, TRIALS_ENV, agent, "0")
 
 
@@ -268,6 +268,12 @@ def dreamerv3_trials_table() -> str:
 
 def ours_trials_table() -> str:
     return trials_table("ours")
+
+
+def debug_sizes_table() -> str:
+    """The cpu preset with ``debug``'s sizes at 100k env steps: the runs the trials change."""
+    name = learning_tables.TRIALS_BASELINE
+    return learning_tables.dmc_learning_table(name, _read(name))
 
 
 def sizes_trial_table() -> str:
@@ -327,6 +333,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dmc learning 100k"): dmc_learning_100k_table,
     ("docs/agents.md", "dmc evidence 50k"): dmc_evidence_50k_table,
     ("docs/agents.md", "dmc learning trial 1"): dmc_learning_trial_table,
+    ("docs/agents.md", "dmc learning debug sizes"): debug_sizes_table,
     ("docs/agents.md", "dreamerv3 trials"): dreamerv3_trials_table,
     ("docs/agents.md", "dreamerv3 sizes trial"): sizes_trial_table,
     ("docs/agents.md", "ours trials"): ours_trials_table,

@@ -22,6 +22,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone,
 from result_numbers import number, numbers, optional_number
 from table_format import code, measured, rows, text
 
+TRIALS_BASELINE = "dmc_learning_cpu_trial_debug_sizes"
+"""The runs the trials change one thing of: the ``cpu`` preset with ``debug``'s sizes, as the preset
+was when they ran (``--set deterministic_size=32 hidden_size=64``)."""
 TRIALS = {
     "dreamerv3": ("actor_lr", "entropy", "windows", "reinforce", "sizes"),
     "ours": ("ours_sizes",),
@@ -122,9 +125,11 @@ def schedules(result: dict[str, Any]) -> list[str]:
     return [f"- `{agent}`: {text}." for agent, text in seen] + ([""] if seen else [])
 
 
-def trial_label(result: dict[str, Any]) -> str:
-    """A trial's name in tables and figures: its ``--set`` overrides, or the preset's own name."""
-    overrides = result["settings"].get("overrides") or []
+def trial_label(result: dict[str, Any], baseline: dict[str, Any] | None = None) -> str:
+    """A trial's name in tables and figures: its ``--set`` overrides but those it shares with
+    ``baseline``'s (what the trial changes), or the preset's own name."""
+    shared = set(baseline["settings"].get("overrides") or []) if baseline is not None else set()
+    overrides = [item for item in result["settings"].get("overrides") or [] if item not in shared]
     return f"--set {' '.join(overrides)}" if overrides else f"{result['settings']['preset']} preset"
 
 
@@ -134,7 +139,7 @@ def trial_curves(
     env_id: str,
     agent: str,
     seed: str,
-    baseline_name: str = "dmc_learning_cpu_100k",
+    baseline_name: str = TRIALS_BASELINE,
 ) -> tuple[list[int], dict[str, tuple[list[float], float | None]], list[float | None]]:
     """The evaluation steps the trials share (up to the shortest trial's budget), each file's
     returns of ``agent``'s run of ``seed`` on ``env_id`` at those steps with its CPU-hours there
@@ -170,9 +175,9 @@ def trials_table(
     task = baseline["envs"][env_id]["task"]
     lines = [
         f"`{agent}` on `{task}`, seed {text(seed)}: the return of {baseline['settings']['eval_episodes']} test "
-        "episodes at each evaluation, the "
-        f"preset's own run (from `{baseline_name}.json`) beside each trial's; published: DreamerV3's mean at "
-        "the same step (noiseless).",
+        f"episodes at each evaluation, the run of `{baseline['settings']['preset']}` preset "
+        f"`{trial_label(baseline)}` (from `{baseline_name}.json`) beside each trial's, which changes what its row "
+        "names; published: DreamerV3's mean at the same step (noiseless).",
         "",
     ]
     body = [["published (DreamerV3)", *("–" if p is None else f"{p:.1f}" for p in published), ""]]
@@ -181,7 +186,8 @@ def trials_table(
         if len(returns) != len(steps):
             raise ValueError(f"{name}: {len(returns)} evaluations where the preset's run has {len(steps)}")
         cost = "" if hours is None else f"{hours:.2f}"
-        body.append([code(trial_label(results[name])), *(f"{r:.1f}" for r in returns), cost])
+        label = trial_label(results[name], None if name == "baseline" else baseline)
+        body.append([code(label), *(f"{r:.1f}" for r in returns), cost])
     headers = ["run", *(f"{step // 1000}k" for step in steps), f"CPU-hours at {steps[-1] // 1000}k"]
     provenance = [f"- {measured(f'dmc_learning_cpu_trial_{name}', result)}" for name, result in trials.items()]
     schedule = [line for line in schedules(baseline) if line.startswith(f"- `{agent}`:")]

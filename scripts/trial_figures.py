@@ -1,7 +1,7 @@
 """The trials of each agent's cpu preset as one picture an agent: the test return at each
 evaluation of each trial (``benchmarks/results/dmc_learning_cpu_trial_<name>.json``, the names
-``learning_tables.TRIALS``) over the preset's own run of the same seed
-(``dmc_learning_cpu_100k.json``) and DreamerV3's published noiseless curve, dashed. The numbers
+``learning_tables.TRIALS``) over the run they each change one thing of, of the same seed
+(``learning_tables.TRIALS_BASELINE``), and DreamerV3's published noiseless curve, dashed. The numbers
 are those of the docs' trials tables (``learning_tables.trial_curves``).
 
     python scripts/trial_figures.py              # assets/dmc_learning_trials/CheetahRun_<agent>.png
@@ -27,7 +27,7 @@ from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 ENV_ID = "NoisyDMC/CheetahRun-noiseless-v0"
-BASELINE = "dmc_learning_cpu_100k"
+BASELINE = learning_tables.TRIALS_BASELINE
 
 
 def read_trials(results: Path, agent: str) -> tuple[dict, dict[str, dict]]:
@@ -56,10 +56,11 @@ def draw(baseline: dict, trials: dict[str, dict], agent: str, seed: str, path: P
             axes.plot(*zip(*shown, strict=True), "k--", marker="x", label="DreamerV3 (published, noiseless)")
         for name, (returns, _) in curves.items():
             width, colour = (2.5, "black") if name == "baseline" else (1.5, None)
-            label = learning_tables.trial_label(labels[name])
+            label = learning_tables.trial_label(labels[name], None if name == "baseline" else baseline)
             axes.plot(steps, returns, marker="o", linewidth=width, color=colour, label=label)
         task = baseline["envs"][ENV_ID]["task"]
-        axes.set(title=f"{agent} on {task} (noiseless), seed {seed}: trials of the cpu preset", xlabel="env steps")
+        title = f"{agent} on {task} (noiseless), seed {seed}: trials of the cpu preset with debug's sizes"
+        axes.set(title=title, xlabel="env steps")
         axes.set_ylabel("test return")
         axes.grid(alpha=0.3)
         axes.legend(fontsize=7, loc="upper left")

@@ -173,7 +173,7 @@ def test_the_trials_figure_is_drawn_from_the_files_and_never_through_a_link(tmp_
     baseline = _trial([1.0, 2.0], 20_000, [])
     agents = baseline["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]
     agents["ours"] = copy.deepcopy(agents["dreamerv3"])
-    (results / "dmc_learning_cpu_100k.json").write_text(json.dumps(baseline))
+    (results / "dmc_learning_cpu_trial_debug_sizes.json").write_text(json.dumps(baseline))
     for agent, names in load_script("learning_tables").TRIALS.items():
         for name in names:
             trial = _trial([3.0, 4.0], 20_000, [f"{name}=1"])
@@ -200,14 +200,14 @@ def test_a_failed_run_and_a_negative_cpu_time_are_named_in_the_report(
     from support.script_checks import run_set_copy
 
     relative = "NoisyDMC__CheetahRun-noiseless-v0/ours/seed_0"
-    run = run_set_copy(f"dmc-learning-cpu-100k/{relative}", tmp_path / relative)
+    run = run_set_copy(f"dmc-learning-cpu-trials/debug-sizes/{relative}", tmp_path / relative)
     status = json.loads((run / "status.json").read_text())
     (run / "status.json").write_text(json.dumps(status | {"state": "failed", "error": "x"}))
     rows = [json.loads(line) for line in (run / "evals.jsonl").read_text().splitlines()]
     rows[-1]["cpu_seconds"] = -5.0
     (run / "evals.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
     argv = ["--report-only", "--out", str(tmp_path), "--agents", "ours", "--env", "NoisyDMC/CheetahRun-noiseless-v0",
-            "--seeds", "0,"]  # fmt: skip
+            "--seeds", "0,", "--set", "deterministic_size=32", "--set", "hidden_size=64"]  # fmt: skip
     load_benchmark("dmc_learning").main(argv)
     err = capsys.readouterr().err
     assert "status.json: the run failed" in err

@@ -62,14 +62,14 @@ def test_an_empty_path_flag_is_refused_not_read_as_the_working_directory(
 
 
 def test_the_trials_figure_is_named_by_its_env_never_by_a_result_files_task(tmp_path: Path) -> None:
-    """Sweep 16: a ``task`` of ``../escaped`` in dmc_learning_cpu_100k.json wrote the PNG outside --out."""
+    """Sweep 16: a ``task`` of ``../escaped`` in the trials baseline wrote the PNG outside --out."""
     import shutil
 
     results = tmp_path / "results"
     results.mkdir()
     for path in (ROOT / "benchmarks" / "results").glob("dmc_learning_cpu*.json"):
         shutil.copy(path, results)
-    baseline = results / "dmc_learning_cpu_100k.json"
+    baseline = results / "dmc_learning_cpu_trial_debug_sizes.json"
     data = json.loads(baseline.read_text())
     data["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["task"] = "../escaped"
     baseline.write_text(json.dumps(data))
