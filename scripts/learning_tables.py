@@ -143,28 +143,41 @@ def trial_curves(
 ) -> tuple[list[int], dict[str, tuple[list[float], float | None]], list[float | None]]:
     """The evaluation steps the trials share (up to the shortest trial's budget), each file's
     returns of ``agent``'s run of ``seed`` on ``env_id`` at those steps with its CPU-hours there
-    (None when unknown), by its name, baseline first; and the published means at those steps."""
-    budget = min(int(result["settings"]["steps"]) for result in trials.values())
-    curves: dict[str, tuple[list[float], float | None]] = {}
-    steps: list[int] = []
-    published: list[float | None] = []
-    for name, result in {"baseline": baseline, **trials}.items():
-        data = result["envs"].get(env_id, {}).get("agents", {}).get(agent)
-        if data is None or seed not in data["runs"]:
-            held = ", ".join(sorted(data["runs"])) if data else "none"
-            file = f"{baseline_name}.json" if name == "baseline" else f"dmc_learning_cpu_trial_{name}.json"
-            raise ValueError(f"{file}: no run of {agent} seed {seed} on {env_id} (its seeds: {held})")
-        run = data["runs"][seed]
-        kept = [i for i, step in enumerate(run["env_steps"]) if int(step) <= budget]
-        returns = numbers(run, "returns")
-        curves[name] = ([returns[i] for i in kept], None)
-        if name == "baseline":
-            steps = [int(run["env_steps"][i]) for i in kept]
-            curve_steps = [int(step) for step in data["curve"]["env_steps"]]
-            published = [optional_number(data["curve"]["published_mean"], curve_steps.index(s)) for s in steps]
-        seconds = optional_number(run, "cpu_seconds")
-        if seconds is not None and name != "baseline":  # the baseline's file holds its cost at its own budget
-            curves[name] = (curves[name][0], seconds / 3600)
+    (None when unknown), by its name, baseline first; and the published means at those steps.
+    A file that lacks what is read, or a trial with other evaluation steps than the baseline's,
+    is a ValueError naming the file."""
+    results = {"baseline": baseline, **trials}
+    files = {name: f"{baseline_name}.json" if name == "baseline" else f"dmc_learning_cpu_trial_{name}.json"
+             for name in results}  # fmt: skip
+    name = "baseline"
+    try:
+        budgets = {}
+        for name, result in results.items():
+            budgets[name] = int(result["settings"]["steps"])
+        budget = min(budgets.values())
+        curves: dict[str, tuple[list[float], float | None]] = {}
+        steps: list[int] = []
+        published: list[float | None] = []
+        for name, result in results.items():
+            data = result["envs"].get(env_id, {}).get("agents", {}).get(agent)
+            if data is None or seed not in data["runs"]:
+                held = ", ".join(sorted(data["runs"])) if data else "none"
+                raise ValueError(f"no run of {agent} seed {seed} on {env_id} (its seeds: {held})")
+            run = data["runs"][seed]
+            run_steps = [int(step) for step in run["env_steps"] if int(step) <= budget]
+            returns = numbers(run, "returns")[: len(run_steps)]
+            if name == "baseline":
+                steps = run_steps
+                curve_steps = [int(step) for step in data["curve"]["env_steps"]]
+                published = [optional_number(data["curve"]["published_mean"], curve_steps.index(s)) for s in steps]
+            elif run_steps != steps or len(returns) != len(steps):
+                raise ValueError(f"evaluations at {run_steps} where the preset's run has them at {steps}")
+            seconds = optional_number(run, "cpu_seconds")
+            hours = seconds / 3600 if seconds is not None and name != "baseline" else None  # the baseline's
+            curves[name] = (returns, hours)  # file holds its cost at its own budget, not the trials'
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError) as error:
+        what = f"{type(error).__name__}: {error}" if not isinstance(error, ValueError) else str(error)
+        raise ValueError(f"{files[name]}: {what}") from None
     return steps, curves, published
 
 
@@ -183,8 +196,6 @@ def trials_table(
     body = [["published (DreamerV3)", *("–" if p is None else f"{p:.1f}" for p in published), ""]]
     results = {"baseline": baseline, **trials}
     for name, (returns, hours) in curves.items():
-        if len(returns) != len(steps):
-            raise ValueError(f"{name}: {len(returns)} evaluations where the preset's run has {len(steps)}")
         cost = "" if hours is None else f"{hours:.2f}"
         label = trial_label(results[name], None if name == "baseline" else baseline)
         body.append([code(label), *(f"{r:.1f}" for r in returns), cost])

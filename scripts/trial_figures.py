@@ -58,7 +58,7 @@ def draw(baseline: dict, trials: dict[str, dict], agent: str, seed: str, path: P
             width, colour = (2.5, "black") if name == "baseline" else (1.5, None)
             label = learning_tables.trial_label(labels[name], None if name == "baseline" else baseline)
             axes.plot(steps, returns, marker="o", linewidth=width, color=colour, label=label)
-        task = baseline["envs"][ENV_ID]["task"]
+        task = task_name(ENV_ID)  # never a result file's string
         title = f"{agent} on {task} (noiseless), seed {seed}: trials of the cpu preset with debug's sizes"
         axes.set(title=title, xlabel="env steps")
         axes.set_ylabel("test return")
@@ -92,6 +92,7 @@ def _main(argv: list[str]) -> int:
             check_replaceable(path)
         except NotReplaceableError as error:
             raise ValueError(f"--out {out}: {error}") from None
+        learning_tables.trial_curves(baseline, trials, ENV_ID, agent, args.seed)  # names a file lacking what is drawn
         figures[agent] = (baseline, trials, path)
     out.mkdir(parents=True, exist_ok=True)
     for agent, (baseline, trials, path) in figures.items():

@@ -158,7 +158,9 @@ def test_the_trials_table_puts_each_trial_beside_the_presets_run_up_to_the_trial
     assert "| `cpu preset` | 1.0 | 2.0 |  |" in lines
     assert "| `--set actor_lr=1e-4` | 10.0 | 20.0 | 2.00 |" in lines
     short = {"a": _trial([10.0], 20_000, ["x=1"])}  # a trial that lost an evaluation
-    with pytest.raises(ValueError, match="a: 1 evaluations where the preset's run has 2"):
+    with pytest.raises(
+        ValueError, match=r"dmc_learning_cpu_trial_a\.json: evaluations at \[10000\] where the preset's run"
+    ):
         tables.trials_table("base", baseline, short, "NoisyDMC/CheetahRun-noiseless-v0", "dreamerv3", "0")
     with pytest.raises(ValueError, match=r"base\.json: no run of dreamerv3 seed 1 .*its seeds: 0"):
         tables.trials_table("base", baseline, trials, "NoisyDMC/CheetahRun-noiseless-v0", "dreamerv3", "1")

@@ -96,3 +96,29 @@ def test_a_result_files_command_is_shell_quoted(monkeypatch: pytest.MonkeyPatch)
     results = load_benchmark("results")
     monkeypatch.setattr(sys, "argv", ["benchmarks/x.py", "--set", "name=a b"])
     assert shlex.split(results.provenance()["command"]) == ["python", "benchmarks/x.py", "--set", "name=a b"]
+
+
+@pytest.mark.parametrize(("name", "damage", "said"), [
+    ("dmc_learning_cpu_trial_entropy", "returns", "dmc_learning_cpu_trial_entropy.json: KeyError: 'returns'"),
+    ("dmc_learning_cpu_trial_debug_sizes", "steps", "dmc_learning_cpu_trial_debug_sizes.json: KeyError: 'steps'"),
+])  # fmt: skip
+def test_a_trials_file_lacking_a_field_is_named_and_no_figure_is_drawn(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str, damage: str, said: str
+) -> None:
+    """Sweep 16's left-over: a result file without ``returns`` stopped the script with ``'returns'``."""
+    import shutil
+
+    results = tmp_path / "results"
+    results.mkdir()
+    for path in (ROOT / "benchmarks" / "results").glob("dmc_learning_cpu*.json"):
+        shutil.copy(path, results)
+    data = json.loads((results / f"{name}.json").read_text())
+    if damage == "steps":
+        del data["settings"]["steps"]
+    else:
+        del data["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]["dreamerv3"]["runs"]["0"]["returns"]
+    (results / f"{name}.json").write_text(json.dumps(data))
+    out = tmp_path / "figures"
+    assert load_script("trial_figures").main(["--results", str(results), "--out", str(out)]) == 2
+    assert said in capsys.readouterr().err
+    assert not out.exists()
