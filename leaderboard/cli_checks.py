@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -149,6 +150,10 @@ def check_output_folder(path: Path, flag: str) -> Path:
         if parent.exists():
             if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
                 raise ValueError(f"{flag} {out}: {parent} is not a folder this user can write")
+            try:  # root passes os.access everywhere, yet /proc or a read-only mount takes no folder
+                os.rmdir(tempfile.mkdtemp(prefix=".noisy-check-", dir=parent))
+            except OSError as error:
+                raise ValueError(f"{flag} {out}: {parent} takes no new folder ({error.strerror})") from None
             break
     return out
 

@@ -122,3 +122,17 @@ def test_a_trials_file_lacking_a_field_is_named_and_no_figure_is_drawn(
     assert load_script("trial_figures").main(["--results", str(results), "--out", str(out)]) == 2
     assert said in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs a /proc that takes no folder")
+def test_a_figures_folder_under_proc_is_refused_naming_the_flag_before_any_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 16's left-over: as root, ``--figures /proc/x`` passed the check (root may write
+    everywhere by ``os.access``) and the report failed after writing its result file."""
+    from leaderboard.cli_checks import check_output_folder
+
+    with pytest.raises(ValueError, match=r"^--figures /proc/x: /proc takes no new folder"):
+        check_output_folder(Path("/proc/x"), "--figures")
+    assert check_output_folder(tmp_path / "new" / "folder", "--figures") == tmp_path / "new" / "folder"
+    assert list(tmp_path.iterdir()) == []  # the probe leaves nothing behind
