@@ -322,6 +322,29 @@ def output_root(text: str) -> Path:
     return out
 
 
+def first_missing(path: Path) -> Path | None:
+    """The outermost folder of ``path`` that does not exist yet (what making it creates), or None."""
+    path = path.expanduser().absolute()
+    missing = None
+    for folder in (path, *path.parents):
+        if folder.exists() or folder.is_symlink():
+            break
+        missing = folder
+    return missing
+
+
+def remove_if_empty(folder: Path | None) -> None:
+    """Remove ``folder`` and the folders under it when none holds a file (the folders an invocation
+    made for runs that never started); a folder with anything in it is kept, as is every link."""
+    if folder is None or folder.is_symlink() or not folder.is_dir():
+        return
+    for root, dirs, files in os.walk(folder):
+        if files or any(Path(root, name).is_symlink() for name in dirs):
+            return
+    for root, _, _ in sorted(os.walk(folder), key=lambda entry: -len(Path(entry[0]).parts)):
+        Path(root).rmdir()
+
+
 # Env keywords the run's record fixes: set there, they would put a run under the wrong label.
 PROTOCOL_KWARGS = {
     "split": "the protocol fixes (training on the train split, evaluation on the test split)",

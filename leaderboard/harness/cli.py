@@ -24,9 +24,11 @@ from leaderboard.harness.arguments import (
     check_sb3_source,
     check_sb3_zip_file,
     check_whole_decisions,
+    first_missing,
     key_value,
     output_root,
     parse_seeds,
+    remove_if_empty,
 )
 from leaderboard.harness.cores import available_cores
 from leaderboard.harness.factory import (
@@ -286,6 +288,7 @@ def _main(argv: list[str]) -> int:
     if args.list:
         print(_list_everything())
         return 0
+    made = first_missing(Path(args.out))  # None when --out exists
     specs = make_specs(args)
     protocol = specs[0].protocol
     print(
@@ -293,7 +296,11 @@ def _main(argv: list[str]) -> int:
         f"backend {args.backend}, workers {args.workers}, out {Path(specs[0].run_dir).parents[2]}",
         file=sys.stderr,
     )
-    results = run_all(specs, backend=args.backend, workers=args.workers, ray_address=args.ray_address)
+    try:
+        results = run_all(specs, backend=args.backend, workers=args.workers, ray_address=args.ray_address)
+    except BaseException:  # e.g. no Ray cluster at --ray-address: no run started, no empty --out left
+        remove_if_empty(made)
+        raise
     print(summary_table(results))
     bad = [r for r in results if r.state != "done"]
     for r in results:

@@ -309,6 +309,28 @@ def test_a_ray_address_that_does_not_answer_is_refused_at_once(tmp_path: Path) -
     assert not (tmp_path / "runs").exists()
 
 
+def test_no_ray_cluster_at_auto_leaves_no_empty_out_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Sweep 16's left-over: ``--ray-address auto`` with no cluster failed after --out was made."""
+    pytest.importorskip("ray")
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    out = tmp_path / "runs" / "deeper"
+    assert cli.main([*SMALL, "--backend", "ray", "--ray-address", "auto", "--out", str(out)]) != 0
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_only_folders_holding_nothing_are_removed(tmp_path: Path) -> None:
+    from leaderboard.harness.arguments import first_missing, remove_if_empty
+
+    assert first_missing(tmp_path / "a" / "b") == tmp_path / "a" and first_missing(tmp_path) is None
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    (tmp_path / "a" / "b" / "run.txt").write_text("x")
+    remove_if_empty(tmp_path / "a")
+    assert (tmp_path / "a" / "b" / "run.txt").exists()  # a folder with a file in it is kept
+    (tmp_path / "a" / "b" / "run.txt").unlink()
+    remove_if_empty(tmp_path / "a")
+    assert not (tmp_path / "a").exists()
+
+
 def test_seeds_beyond_the_seed_range_are_refused(tmp_path: Path) -> None:
     result = noisy_eval(*SMALL, "--seeds", "4294967296,", "--out", str(tmp_path / "runs"))
     assert result.returncode == 2 and "--seeds must be integers in [0, 4294967295]" in result.stderr
