@@ -52,7 +52,7 @@ ENVS = ("NoisyDMC/CheetahRun-noiseless-v0", "NoisyDMC/CartpoleSwingup-noiseless-
 TARGET_FRACTION = 0.5
 """The target: at least this fraction of DreamerV3's published mean at the same step."""
 SCHEDULE_FIELDS = ("train_every", "train_steps", "prefill", "batch_size", "sequence_length", "discount",
-                   "imagination_horizon", "return_lambda", "model_lr")  # fmt: skip
+                   "imagination_horizon", "return_lambda", "model_lr", "deterministic_size", "hidden_size")  # fmt: skip
 """The agent-config fields the result file records per agent (a preset's name can change meaning)."""
 
 

@@ -121,6 +121,10 @@ def schedules(result: dict[str, Any]) -> list[str]:
                         f"every {config['train_every']} env steps after {config['prefill']} random steps, gamma "
                         f"{config['discount']:g}, horizon {config['imagination_horizon']}"
                     )
+                    if config.get("deterministic_size") is not None:  # files before sizes were recorded lack it
+                        text += f", a belief of {config['deterministic_size']}"
+                        if config.get("hidden_size") is not None:
+                            text += f" and hidden layers of {config['hidden_size']}"
                     seen[(agent, text)] = None
     return [f"- `{agent}`: {text}." for agent, text in seen] + ([""] if seen else [])
 

@@ -214,3 +214,16 @@ def test_a_failed_run_and_a_negative_cpu_time_are_named_in_the_report(
     err = capsys.readouterr().err
     assert "status.json: the run failed" in err
     assert "cpu_seconds -5 is negative, which no time is; recorded as none" in err
+
+
+def test_the_schedule_line_names_the_sizes_a_run_recorded_and_only_those() -> None:
+    tables = load_script("learning_tables")
+    schedule = dict(train_steps=15, batch_size=16, sequence_length=16, train_every=100, prefill=500, discount=0.99,
+                    imagination_horizon=15)  # fmt: skip
+    result = _trial([1.0], 10_000, [])
+    run = result["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]["dreamerv3"]["runs"]["0"]
+    run["config"] = schedule | {"deterministic_size": 128, "hidden_size": 64}
+    line = "- `dreamerv3`: 15 updates of 16 x 16 every 100 env steps after 500 random steps, gamma 0.99, horizon 15"
+    assert tables.schedules(result) == [f"{line}, a belief of 128 and hidden layers of 64.", ""]
+    run["config"] = schedule  # a file written before the sizes were recorded
+    assert tables.schedules(result) == [f"{line}.", ""]
