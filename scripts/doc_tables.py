@@ -241,6 +241,11 @@ def run_profile_table() -> str:
     return learning_tables.run_profile_table("run_profile_debug", _read("run_profile_debug"))
 
 
+def run_profile_cpu_table() -> str:
+    """What a run of the cpu preset costs per env step, phase by phase (``benchmarks/run_profile.py``)."""
+    return learning_tables.run_profile_table("run_profile_cpu", _read("run_profile_cpu"))
+
+
 def dmc_learning_100k_table() -> str:
     """The cpu preset's validation set at 100k env steps, kept in git (``benchmarks/run_sets/``)."""
     return learning_tables.dmc_learning_table("dmc_learning_cpu_100k", _read("dmc_learning_cpu_100k"))
@@ -338,6 +343,7 @@ TABLES: dict[tuple[str, str], Callable[[], str]] = {
     ("docs/agents.md", "dreamerv3 sizes trial"): sizes_trial_table,
     ("docs/agents.md", "ours trials"): ours_trials_table,
     ("docs/agents.md", "run profile"): run_profile_table,
+    ("docs/agents.md", "run profile cpu"): run_profile_cpu_table,
     ("docs/agents.md", "tia to ours"): tia_to_ours_table,
 }
 

@@ -74,6 +74,7 @@ RESULT_TABLES = (
     ("dmc_learning_cpu", "dmc_learning_table"),
     ("dmc_learning_cpu_trial1", "dmc_learning_trial_table"),
     ("run_profile_debug", "run_profile_table"),
+    ("run_profile_cpu", "run_profile_cpu_table"),
     ("tia_to_ours_debug_10k", "tia_to_ours_table"),
 )
 
