@@ -53,7 +53,8 @@ def config_difference(old: Mapping[str, Any], new: Mapping[str, Any], prefix: st
 
 def longer_budget(old: Mapping[str, Any], new: Mapping[str, Any]) -> bool:
     """Whether config ``new`` is ``old`` with a larger ``protocol.total_steps`` and nothing else
-    changed: the same run with more env steps to go, which a resume continues from its checkpoint."""
+    changed: the same run with more env steps to go, which a resume continues from its checkpoint
+    (when ``budget_off_schedule`` finds nothing against it)."""
     old_protocol, new_protocol = old.get("protocol"), new.get("protocol")
     if not isinstance(old_protocol, Mapping) or not isinstance(new_protocol, Mapping):
         return False
@@ -65,6 +66,19 @@ def longer_budget(old: Mapping[str, Any], new: Mapping[str, Any]) -> bool:
     # ``budget`` is the protocol's label, which names the total too.
     widened = {**old, "protocol": {**old_protocol, "total_steps": new_total}, "budget": new.get("budget")}
     return not config_difference(widened, new)
+
+
+def budget_off_schedule(old: Mapping[str, Any]) -> str:
+    """Why a run of config ``old`` cannot go on to a larger budget ('' when it can): its budget is
+    no multiple of its ``eval_every``, so its last evaluation (at the budget) is off the larger
+    budget's schedule, and every later evaluation index (and the seeds drawn from it) would differ
+    from a run given the larger budget from the start."""
+    protocol = old.get("protocol")
+    total = protocol.get("total_steps") if isinstance(protocol, Mapping) else None
+    every = protocol.get("eval_every") if isinstance(protocol, Mapping) else None
+    if isinstance(total, int) and isinstance(every, int) and every > 0 and total % every:
+        return f"its budget of {total} env steps is no multiple of its evaluations' {every}"
+    return ""
 
 
 def status_disagreement(status: Mapping[str, Any], last_step: int, last_mean: float) -> str:

@@ -34,7 +34,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from leaderboard.run_records import RunExistsError, RunRecords, config_difference, longer_budget
+from leaderboard.run_records import RunExistsError, RunRecords, budget_off_schedule, config_difference, longer_budget
 from noisy_control.fileio import (
     JsonlProblem,
     append_jsonl,
@@ -179,6 +179,11 @@ class RunDir(RunRecords):
         if existing is not None:
             diff = config_difference(existing, config)
             extended = bool(diff) and resume and longer_budget(existing, config)
+            if extended and (off := budget_off_schedule(existing)):
+                raise RunExistsError(
+                    f"{self.root} holds this run at a smaller budget, but {off}: a larger budget would evaluate "
+                    "off a fresh run's schedule; nothing was changed: use another --out, or --force restarts it"
+                )
             if diff and not extended:
                 raise RunExistsError(
                     f"{self.root} holds a run of another config ({diff}); use another --out or --force"

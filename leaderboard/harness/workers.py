@@ -30,7 +30,7 @@ from leaderboard.harness.factory import (
 )
 from leaderboard.harness.progress import RunProgress, Scalars
 from leaderboard.harness.protocol import Protocol
-from leaderboard.run_records import longer_budget
+from leaderboard.run_records import budget_off_schedule, longer_budget
 from leaderboard.rundir import AGENT, RunDir, RunExistsError, config_difference
 from leaderboard.runlock import RunLock, RunLockedError
 from noisy_control.clierrors import one_line
@@ -220,7 +220,8 @@ def _train(spec: RunSpec, run: RunDir, result: RunResult, logger: logging.Logger
     try:
         result.was_done = not spec.force and run.read_status().get("state") == "done"
         recorded = run.read_config()
-        if spec.resume and isinstance(recorded, dict) and longer_budget(recorded, config_json):
+        extension = isinstance(recorded, dict) and longer_budget(recorded, config_json)
+        if spec.resume and extension and not budget_off_schedule(recorded):
             # A finished run given more env steps: from here on it is a run in progress like any other.
             result.was_done = False
             logger.info("extending the run from %s to %d env steps", recorded["protocol"]["total_steps"],

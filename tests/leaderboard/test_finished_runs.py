@@ -54,11 +54,17 @@ def test_a_finished_run_without_its_checkpoints_is_read_back_untouched(
     assert "read back, nothing trained" in run.log_path.read_text()
 
 
-def test_a_longer_budget_is_not_finished_and_is_refused_as_another_config(tmp_path: Path) -> None:
+def test_a_longer_budget_is_not_finished_and_without_its_checkpoint_is_refused_changing_nothing(
+    tmp_path: Path,
+) -> None:
     run = _finished_without_checkpoints(tmp_path)
+    before = _texts(run)
     longer = get_protocol("smoke", total_steps=300, eval_every=100, eval_episodes=1, episode_steps=20, probe_episodes=0)
     result = execute_run(_spec(run, protocol=longer, resume=True))
-    assert result.state == "refused" and "another config" in result.error, result
+    assert result.state == "refused" and "its checkpoint folder is gone; nothing was deleted" in result.error, result
+    assert {k: v for k, v in _texts(run).items() if k != "writer.lock"} == {
+        k: v for k, v in before.items() if k != "writer.lock"
+    }
 
 
 @pytest.mark.parametrize(

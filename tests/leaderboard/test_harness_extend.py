@@ -66,3 +66,16 @@ def test_a_larger_budget_without_a_checkpoint_or_resume_changes_nothing(tmp_path
 
     shorter = _eval(tmp_path, 200, "--resume")  # a smaller budget is another run, never a cut
     assert shorter.returncode != 0 and "another config" in _said(shorter)
+
+
+def test_a_budget_off_the_evaluations_schedule_is_not_extended(tmp_path: Path) -> None:
+    """Sweep 17: 500 env steps at evaluations every 200 end with a row at 500; going on to 800
+    kept it, shifting every later evaluation index and its seeds."""
+    assert _eval(tmp_path, 500).returncode == 0
+    run = tmp_path / RUN
+    before = {path.name: path.read_bytes() for path in run.iterdir() if path.is_file() and path.name != "log.txt"}
+    refused = _eval(tmp_path, 800, "--resume")
+    said = _said(refused)
+    assert refused.returncode != 0 and "its budget of 500 env steps is no multiple of its evaluations' 200" in said
+    assert {name: (run / name).read_bytes() for name in before} == before
+    assert "extending the run" not in (run / "log.txt").read_text()
