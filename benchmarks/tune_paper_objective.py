@@ -38,7 +38,7 @@ from results import add_results_flag
 from agents.probe import lacks_reconstruction_numbers, probe_episode_count, probed_on
 from leaderboard.probe_cli import add_reconstruction_numbers, probe_run_dir
 from leaderboard.rundir import RunDir
-from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import DEBUG_HELP, path_value, run_cli
 
 # name -> the paper's knobs it sets on top of ``ours``'s debug preset (alpha weight 1, beta 0.25,
 # no free nats). Only knobs of the paper's objective: no TIA term is ever switched on here.
@@ -100,9 +100,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--probe-episodes", type=int, default=30, help="every row's probe is on this many (refitted)")
     p.add_argument("--trials", default=",".join(TRIALS), help="comma-separated trial names")
-    p.add_argument("--out", type=Path, required=True, help="one folder per trial goes here")
+    p.add_argument("--out", type=path_value, required=True, help="one folder per trial goes here")
     p.add_argument("--resume", action="store_true")
-    p.add_argument("--baseline-runs", type=Path, help="the evidence set's --out, for the `ours` row")
+    p.add_argument("--baseline-runs", type=path_value, help="the evidence set's --out, for the `ours` row")
     add_results_flag(p)
     p.add_argument(
         "--confirm",

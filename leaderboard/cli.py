@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from leaderboard import aggregates, grids, outputs, web
-from leaderboard.cli_checks import check_output_folder, integer
+from leaderboard.cli_checks import check_output_folder, home_text, integer
 from leaderboard.plots import learning_curves, slug
 from leaderboard.records import Run, distinct_runs, group_by_budget, load_runs
 from leaderboard.reported import TABLE_OF_VARIANT, TABLES, load_reported
@@ -48,9 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="noisy-leaderboard", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("runs", nargs="*", help="directories holding run dirs (searched recursively)")
+    p.add_argument("runs", nargs="*", type=home_text, help="directories holding run dirs (searched recursively)")
     p.add_argument("--format", choices=("markdown", "latex", "csv", "html"), default="markdown")
-    p.add_argument("--plots", metavar="DIR", help="write learning curves (and reconstruction grids) here")
+    p.add_argument(
+        "--plots", metavar="DIR", type=home_text, help="write learning curves (and reconstruction grids) here"
+    )
     p.add_argument(
         "--reported",
         default="auto",
@@ -77,12 +79,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-probes", action="store_true", help="leave out the runs' probe numbers and grids")
     p.add_argument(
         "--out",
+        type=home_text,
         help="write the report to this file instead of stdout (html: the page's folder, new, empty or one this "
         "tool wrote); only a regular file is replaced, and its mode is kept",
     )
     p.add_argument(
         "--results",
         metavar="DIR",
+        type=home_text,
         help="with --format html: a page of the benchmark result files in DIR (*.json) alone; "
         "give RUNS or --results, not both (refused)",
     )

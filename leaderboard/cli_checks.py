@@ -21,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import home_text as home_text  # the path flags' types, re-exported
+from noisy_control.clierrors import path_value as path_value
 from noisy_control.fileio import check_regular_file, loads
 
 __all__ = [
@@ -121,14 +123,6 @@ def check_no_dangling_parent(given: str | Path, flag: str, what: str = "path") -
     for parent in Path(given).parents:
         if parent.is_symlink() and not parent.exists():
             raise ValueError(f"{flag} {given}: {parent} is a link to nothing; remove it or give another {what}")
-
-
-def path_value(text: str) -> Path:
-    """An argparse ``type`` for a path flag: an empty value is refused, where ``Path("")`` would
-    quietly be the working directory (a run or a figure written into the source tree)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("takes a path, got an empty one (leave the flag out for its default)")
-    return Path(text)
 
 
 def check_output_folder(path: Path, flag: str) -> Path:

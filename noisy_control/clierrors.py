@@ -1,4 +1,5 @@
-"""One-line errors for every command line of the project (``--debug`` or an env var for tracebacks).
+"""One-line errors for every command line of the project (``--debug`` or an env var for tracebacks),
+and the path flags' argparse types (``path_value``, ``home_text``: ``~`` expanded, empty refused).
 
 A user who passes a bad value wants to read what was wrong and what is allowed, not a traceback;
 whoever debugs the project wants the traceback. ``run_cli`` gives the first by default and the
@@ -7,10 +8,12 @@ second with ``--debug`` or ``NOISY_CONTROL_DEBUG=1``.
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 DEBUG_ENV_VAR = "NOISY_CONTROL_DEBUG"
 DEBUG_HELP = f"show tracebacks instead of one-line errors (or set {DEBUG_ENV_VAR}=1)"
@@ -49,3 +52,24 @@ def run_cli(prog: str, main: Callable[[list[str]], int], argv: Sequence[str] | N
         return 2
     finally:
         warnings.formatwarning = default_format
+
+
+def home_text(text: str) -> str:
+    """An argparse ``type`` for a path flag kept as text (a trailing slash can mean a folder): a
+    leading ``~`` or ``~user`` is expanded, as a shell would, so the path checked is the path
+    written (a literal ``./~`` folder otherwise); an unknown user is refused."""
+    expanded = os.path.expanduser(text)
+    if expanded.startswith("~"):
+        user = expanded[1:].split("/", 1)[0] or os.environ.get("USER", "")
+        raise argparse.ArgumentTypeError(f"{text}: no home folder of {'user ' + repr(user) if user else 'this user'} "
+                                         "is known; give the path in full")  # fmt: skip
+    return expanded
+
+
+def path_value(text: str) -> Path:
+    """An argparse ``type`` for a path flag: an empty value is refused, where ``Path("")`` would
+    quietly be the working directory (a run or a figure written into the source tree); ``~`` is
+    expanded (``home_text``)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("takes a path, got an empty one (leave the flag out for its default)")
+    return Path(home_text(text))

@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from noisy_control import registry
-from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import DEBUG_HELP, path_value, run_cli
 from noisy_control.videos import procedural
 
 
@@ -140,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--out", type=Path, default=Path("assets"))
+    parser.add_argument("--out", type=path_value, default=Path("assets"))
     parser.add_argument("--only-tasks", action="store_true", help="only the per-task pictures")
     parser.add_argument("--only-levels", action="store_true", help="only the noise-level pictures")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import DEBUG_HELP, path_value, run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "leaderboard" / "published" / "dmc_vision.csv"
@@ -130,8 +130,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scores", required=True, type=Path, help="folder of dmc_vision-*.json.gz, or a git dir")
-    p.add_argument("--out", type=Path, default=OUT, help=f"the CSV to write (default {OUT.relative_to(ROOT)})")
+    p.add_argument("--scores", required=True, type=path_value, help="folder of dmc_vision-*.json.gz, or a git dir")
+    p.add_argument("--out", type=path_value, default=OUT, help=f"the CSV to write (default {OUT.relative_to(ROOT)})")
     p.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods to read")
     p.add_argument("--commit", help="the source's commit, for a plain folder (a git dir records its own)")
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)

@@ -26,7 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from leaderboard.cli_checks import DEBUG_HELP, MAX_SEED, check_output_folder, integer, run_cli
+from leaderboard.cli_checks import DEBUG_HELP, MAX_SEED, check_output_folder, integer, path_value, run_cli
 from noisy_control.fileio import NotReplaceableError, atomic_write, check_replaceable
 
 COLUMNS = ("observation", "reconstruction", "state", "noise", "mask")
@@ -244,8 +244,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", type=Path, help="a folder of noisy-eval run directories")
-    parser.add_argument("--out", type=Path, default=Path("assets/dmc_evidence"), help="the folder the PNGs go to")
+    parser.add_argument("runs", type=path_value, help="a folder of noisy-eval run directories")
+    parser.add_argument("--out", type=path_value, default=Path("assets/dmc_evidence"), help="the folder the PNGs go to")
     parser.add_argument("--seed", type=integer("--seed", 0, MAX_SEED), default=0, help="which seed's run of each agent")
     parser.add_argument(
         "--steps",

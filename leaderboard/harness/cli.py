@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from leaderboard.cli_checks import home_text
 from leaderboard.harness import preflight
 from leaderboard.harness.arguments import (
     check_arguments,
@@ -86,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="extra gymnasium.make kwarg, e.g. video_dir=/data/kinetics (repeatable)",
     )
     out = p.add_argument_group("where and how")
-    out.add_argument("--out", default="runs", help="root of the run directories (default: runs/)")
+    out.add_argument("--out", default="runs", type=home_text, help="root of the run directories (default: runs/)")
     out.add_argument("--resume", action="store_true", help="continue runs from their last checkpoint")
     out.add_argument(
         "--checkpoint-minutes",

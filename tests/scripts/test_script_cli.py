@@ -136,3 +136,30 @@ def test_a_figures_folder_under_proc_is_refused_naming_the_flag_before_any_file(
         check_output_folder(Path("/proc/x"), "--figures")
     assert check_output_folder(tmp_path / "new" / "folder", "--figures") == tmp_path / "new" / "folder"
     assert list(tmp_path.iterdir()) == []  # the probe leaves nothing behind
+
+
+def test_a_path_flag_expands_the_home_folder_and_refuses_an_unknown_user(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 17: ``--out '~/lb.md'`` was checked with ``~`` expanded and written to a literal ``./~``."""
+    import argparse
+
+    from leaderboard import cli as leaderboard_cli
+    from leaderboard.harness import cli as eval_cli
+    from noisy_control.clierrors import home_text, path_value
+
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.chdir(tmp_path)
+    assert home_text("~/site/") == f"{tmp_path}/home/site/"  # a trailing slash (a folder) is kept
+    assert path_value("~") == tmp_path / "home"
+    with pytest.raises(argparse.ArgumentTypeError, match="no home folder of user 'nosuchuser' is known"):
+        home_text("~nosuchuser/x")
+    (tmp_path / "home").mkdir()
+    runs = str(ROOT / "benchmarks" / "run_sets" / "tia-to-ours-debug-10k")
+    assert leaderboard_cli.main([runs, "--out", "~/lb.md"]) == 0
+    assert (tmp_path / "home" / "lb.md").is_file() and not (tmp_path / "~").exists()
+    for main, argv in ((leaderboard_cli.main, [runs, "--plots", "~nosuchuser/p"]),
+                       (eval_cli.main, ["--protocol", "smoke", "--out", "~nosuchuser/x"])):  # fmt: skip
+        assert exit_code(main, argv) == 2
+        assert "~nosuchuser/" in capsys.readouterr().err
+    assert not (tmp_path / "~nosuchuser").exists()
