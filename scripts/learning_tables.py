@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
-from result_numbers import number, numbers, optional_number
+from result_numbers import at_least, count, number, numbers, optional_number
 from table_format import code, measured, rows, text
 
 TRIALS_BASELINE = "dmc_learning_cpu_trial_debug_sizes"
@@ -39,26 +39,29 @@ def run_profile_table(name: str, result: dict[str, Any]) -> str:
     setup = result["setup"]
     baseline = setup.get("baseline")
     lines = [
-        f"`{setup['env']}` (fast visuals), `{setup['preset']}` preset, {setup['steps']} env steps a run, an "
-        f"evaluation of {setup['eval_episodes']} episodes every {setup['eval_every']}, one torch thread; "
-        f"median of {setup['repeats']} run(s) each"
-        + (f", interleaved with the same runs of {baseline[:7]}'s code." if baseline else "."),
+        f"{code(setup['env'])} (fast visuals), {code(setup['preset'])} preset, {count(setup, 'steps')} env steps a "
+        f"run, an evaluation of {count(setup, 'eval_episodes', 0)} episodes every {count(setup, 'eval_every')}, one "
+        f"torch thread; median of {count(setup, 'repeats')} run(s) each"
+        + (f", interleaved with the same runs of {text(str(baseline)[:7])}'s code." if baseline else "."),
         "",
     ]
     headers = ["agent", "CPU ms per env step"]
     if baseline:
-        headers += [f"at {baseline[:7]}", "speed-up"]
+        headers += [f"at {text(str(baseline)[:7])}", "speed-up"]
     headers += ["updates' share", "largest phases"]
     body = []
     for agent, entry in result["agents"].items():
         current = entry["current"]
-        row = [f"`{agent}`", f"{number(current, 'cpu_seconds_per_env_step') * 1e3:.1f}"]
+        row = [code(agent), f"{at_least(current, 'cpu_seconds_per_env_step', 0, strictly=True) * 1e3:.1f}"]
         if baseline:
             at_baseline = number(entry["baseline"], "cpu_seconds_per_env_step")
             row += [f"{at_baseline * 1e3:.1f}", f"{number(entry, 'speedup'):.2f}x"]
         phases = current["phase_shares"]
         shares = sorted(((phase, number(phases, phase)) for phase in phases), key=lambda item: -item[1])[:TOP_PHASES]
-        row += [f"{number(current, 'update_share'):.0%}", ", ".join(f"{phase} {share:.0%}" for phase, share in shares)]
+        row += [
+            f"{number(current, 'update_share'):.0%}",
+            ", ".join(f"{text(phase)} {share:.0%}" for phase, share in shares),
+        ]
         body.append(row)
     return "\n".join([*lines, *rows(headers, body), "", measured(name, result)])
 
@@ -68,6 +71,8 @@ def _cost_hours(runs: dict[str, Any]) -> tuple[float | None, int]:
     best: tuple[float | None, int] = (None, 0)
     for run in runs.values():
         seconds = optional_number(run, "cpu_seconds")
+        if seconds is not None:
+            at_least(run, "cpu_seconds", 0)  # a negative time is no measurement
         if seconds is not None and (best[0] is None or seconds / 3600 > best[0]):
             best = (seconds / 3600, int(numbers(run, "env_steps")[-1]))
     return best
@@ -76,11 +81,12 @@ def _cost_hours(runs: dict[str, Any]) -> tuple[float | None, int]:
 def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
     settings = result["settings"]
     fraction = settings["target_fraction"]
-    overrides = settings.get("overrides") or []
-    trial = f" with `--set {' '.join(overrides)}`" if overrides else ""
+    overrides = overrides_of(settings)
+    trial = f" with {code('--set ' + ' '.join(overrides))}" if overrides else ""
     lines = [
-        f"`{settings['preset']}` preset{trial}, fast visuals, an evaluation of {settings['eval_episodes']} test "
-        f"episodes every {settings['eval_every']} env steps, up to {settings['steps']} env steps; mean ± std over the "
+        f"{code(settings['preset'])} preset{trial}, fast visuals, an evaluation of {count(settings, 'eval_episodes')} "
+        f"test episodes every {count(settings, 'eval_every')} env steps, up to {count(settings, 'steps')} env steps; "
+        "mean ± std over the "
         f"seeds that reached the step (of {len(settings['seeds'])}). Published: DreamerV3's mean over its seeds "
         f"at the same step (noiseless DMC from pixels, the dreamerv3 repository's scores); target: at least "
         f"{fraction:g}x it.",
@@ -93,12 +99,13 @@ def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
             hours, at = _cost_hours(data["runs"])
             cost = "–" if hours is None else f"{hours:.2f} at {at // 1000}k"
             means, stds = numbers(curve, "mean"), numbers(curve, "std")
-            for i, step in enumerate(curve["env_steps"]):
+            for i in range(len(curve["env_steps"])):
+                step = count(curve["env_steps"], i)
                 published = optional_number(curve["published_mean"], i)
                 ratio = optional_number(curve["fraction_of_published"], i)
                 met = "–" if ratio is None else ("met" if ratio >= fraction else "not met")
                 body.append([
-                    f"`{entry['task']}`", f"`{agent}`", f"{step // 1000}k",
+                    code(entry["task"]), code(agent), f"{step // 1000}k",
                     f"{means[i]:.1f} ± {stds[i]:.1f} ({len(curve['seeds'])})",
                     "–" if published is None else f"{published:.1f}", "–" if ratio is None else f"{ratio:.2f}x", met,
                     cost if i == len(curve["env_steps"]) - 1 else "",
@@ -116,25 +123,35 @@ def schedules(result: dict[str, Any]) -> list[str]:
             for run in data["runs"].values():
                 config = run.get("config")
                 if config:
-                    text = (
-                        f"{config['train_steps']} updates of {config['batch_size']} x {config['sequence_length']} "
-                        f"every {config['train_every']} env steps after {config['prefill']} random steps, gamma "
-                        f"{config['discount']:g}, horizon {config['imagination_horizon']}"
+                    line = (
+                        f"{count(config, 'train_steps')} updates of {count(config, 'batch_size')} x "
+                        f"{count(config, 'sequence_length')} every {count(config, 'train_every')} env steps after "
+                        f"{count(config, 'prefill', 0)} random steps, gamma {number(config, 'discount'):g}, horizon "
+                        f"{count(config, 'imagination_horizon')}"
                     )
                     if config.get("deterministic_size") is not None:  # files before sizes were recorded lack it
-                        text += f", a belief of {config['deterministic_size']}"
+                        line += f", a belief of {count(config, 'deterministic_size')}"
                         if config.get("hidden_size") is not None:
-                            text += f" and hidden layers of {config['hidden_size']}"
-                    seen[(agent, text)] = None
-    return [f"- `{agent}`: {text}." for agent, text in seen] + ([""] if seen else [])
+                            line += f" and hidden layers of {count(config, 'hidden_size')}"
+                    seen[(agent, line)] = None
+    return [f"- {code(agent)}: {line}." for agent, line in seen] + ([""] if seen else [])
 
 
 def trial_label(result: dict[str, Any], baseline: dict[str, Any] | None = None) -> str:
     """A trial's name in tables and figures: its ``--set`` overrides but those it shares with
     ``baseline``'s (what the trial changes), or the preset's own name."""
-    shared = set(baseline["settings"].get("overrides") or []) if baseline is not None else set()
-    overrides = [item for item in result["settings"].get("overrides") or [] if item not in shared]
+    shared = set(overrides_of(baseline["settings"])) if baseline is not None else set()
+    overrides = [item for item in overrides_of(result["settings"]) if item not in shared]
     return f"--set {' '.join(overrides)}" if overrides else f"{result['settings']['preset']} preset"
+
+
+def overrides_of(settings: dict[str, Any]) -> list[str]:
+    """A result's ``settings.overrides``: a list of ``KEY=VALUE`` strings (absent or null: none);
+    ValueError naming the key for anything else (a string would be spelled out letter by letter)."""
+    overrides = settings.get("overrides") or []
+    if not isinstance(overrides, list) or not all(isinstance(item, str) for item in overrides):
+        raise ValueError(f"settings.overrides is {str(overrides)[:40]!r}, not a list of KEY=VALUE strings")
+    return overrides
 
 
 def trial_curves(
@@ -157,7 +174,7 @@ def trial_curves(
     try:
         budgets = {}
         for name, result in results.items():
-            budgets[name] = int(result["settings"]["steps"])
+            budgets[name] = count(result["settings"], "steps")
         budget = min(budgets.values())
         curves: dict[str, tuple[list[float], float | None]] = {}
         steps: list[int] = []
@@ -169,12 +186,18 @@ def trial_curves(
                 raise ValueError(f"no run of {agent} seed {seed} on {env_id} (its seeds: {held})")
             run = data["runs"][seed]
             run_steps = [int(step) for step in run["env_steps"] if int(step) <= budget]
-            returns = numbers(run, "returns")[: len(run_steps)]
+            every_return = numbers(run, "returns")
+            if len(every_return) != len(run["env_steps"]):
+                raise ValueError(f"{len(every_return)} returns for {len(run['env_steps'])} evaluations of seed {seed}")
+            returns = every_return[: len(run_steps)]
             if name == "baseline":
                 steps = run_steps
                 curve_steps = [int(step) for step in data["curve"]["env_steps"]]
+                missing = [s for s in steps if s not in curve_steps]
+                if missing:
+                    raise ValueError(f"its curve of {agent} has no env step {missing[0]}, where its run has one")
                 published = [optional_number(data["curve"]["published_mean"], curve_steps.index(s)) for s in steps]
-            elif run_steps != steps or len(returns) != len(steps):
+            elif run_steps != steps:
                 raise ValueError(f"evaluations at {run_steps} where the preset's run has them at {steps}")
             seconds = optional_number(run, "cpu_seconds")
             hours = seconds / 3600 if seconds is not None and name != "baseline" else None  # the baseline's
@@ -191,10 +214,11 @@ def trials_table(
     steps, curves, published = trial_curves(baseline, trials, env_id, agent, seed, baseline_name)
     task = baseline["envs"][env_id]["task"]
     lines = [
-        f"`{agent}` on `{task}`, seed {text(seed)}: the return of {baseline['settings']['eval_episodes']} test "
-        f"episodes at each evaluation, the run of `{baseline['settings']['preset']}` preset "
-        f"`{trial_label(baseline)}` (from `{baseline_name}.json`) beside each trial's, which changes what its row "
-        "names; published: DreamerV3's mean at the same step (noiseless).",
+        f"{code(agent)} on {code(task)}, seed {text(seed)}: the return of "
+        f"{count(baseline['settings'], 'eval_episodes')} test episodes at each evaluation, the run of "
+        f"{code(baseline['settings']['preset'])} preset {code(trial_label(baseline))} (from "
+        f"{code(baseline_name + '.json')}) beside each trial's, which changes what its row names; published: "
+        "DreamerV3's mean at the same step (noiseless).",
         "",
     ]
     body = [["published (DreamerV3)", *("–" if p is None else f"{p:.1f}" for p in published), ""]]
@@ -205,5 +229,5 @@ def trials_table(
         body.append([code(label), *(f"{r:.1f}" for r in returns), cost])
     headers = ["run", *(f"{step // 1000}k" for step in steps), f"CPU-hours at {steps[-1] // 1000}k"]
     provenance = [f"- {measured(f'dmc_learning_cpu_trial_{name}', result)}" for name, result in trials.items()]
-    schedule = [line for line in schedules(baseline) if line.startswith(f"- `{agent}`:")]
+    schedule = [line for line in schedules(baseline) if line.startswith(f"- {code(agent)}:")]
     return "\n".join([*lines, *rows(headers, body), "", *schedule, *provenance])

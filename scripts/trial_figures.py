@@ -57,6 +57,7 @@ def draw(baseline: dict, trials: dict[str, dict], agent: str, seed: str, path: P
         for name, (returns, _) in curves.items():
             width, colour = (2.5, "black") if name == "baseline" else (1.5, None)
             label = learning_tables.trial_label(labels[name], None if name == "baseline" else baseline)
+            label = label.replace("$", r"\$")  # text, never matplotlib's mathtext
             axes.plot(steps, returns, marker="o", linewidth=width, color=colour, label=label)
         task = task_name(ENV_ID)  # never a result file's string
         title = f"{agent} on {task} (noiseless), seed {seed}: trials of the cpu preset with debug's sizes"

@@ -4,6 +4,7 @@ inputs small enough to check by hand."""
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 
 import pytest
@@ -227,3 +228,37 @@ def test_the_schedule_line_names_the_sizes_a_run_recorded_and_only_those() -> No
     assert tables.schedules(result) == [f"{line}, a belief of 128 and hidden layers of 64.", ""]
     run["config"] = schedule  # a file written before the sizes were recorded
     assert tables.schedules(result) == [f"{line}.", ""]
+
+
+@pytest.mark.parametrize(("damage", "message"), [
+    ("negative cost", "cpu_seconds is -1000000000.0, not at least 0"),
+    ("budget a string", 'steps is "100k", not a whole number'),
+    ("overrides a string", "settings.overrides is 'actor_lr=1e-4', not a list of KEY=VALUE strings"),
+])  # fmt: skip
+def test_the_learning_table_refuses_numbers_no_run_measured(damage: str, message: str) -> None:
+    """Sweep 17: a cost of -1e9 s went into the docs as -277777.78 CPU-hours, a budget of "100k"
+    as it stood, and overrides given as a string were spelled out letter by letter."""
+    tables = load_script("learning_tables")
+    result = _learning_result()
+    if damage == "negative cost":
+        result["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]["ours"]["runs"]["0"]["cpu_seconds"] = -1e9
+    elif damage == "budget a string":
+        result["settings"]["steps"] = "100k"
+    else:
+        result["settings"]["overrides"] = "actor_lr=1e-4"
+    with pytest.raises(ValueError, match=re.escape(message)):
+        tables.dmc_learning_table("x", result)
+
+
+def test_a_result_files_strings_cannot_add_a_row_or_a_cell_to_the_learning_table() -> None:
+    """Sweep 17: a task of ``Cheetah|Run`` and a newline went into the docs raw, forging a row."""
+    tables = load_script("learning_tables")
+    result = _learning_result()
+    result["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["task"] = "Cheetah|Run\n| x"
+    agents = result["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]
+    agents["a|`b"] = agents.pop("ours")
+    table = tables.dmc_learning_table("x", result)
+    rows = [line for line in table.splitlines() if line.startswith("|")]
+    assert len(rows) == 2 + 2  # the header, its rule and the two evaluation steps
+    assert all(row.count(" | ") == 7 for row in rows[2:]), rows
+    assert "`Cheetah\\|Run \\| x`" in rows[2] and "``a\\|`b``" in rows[2]

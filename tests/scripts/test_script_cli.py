@@ -163,3 +163,50 @@ def test_a_path_flag_expands_the_home_folder_and_refuses_an_unknown_user(
         assert exit_code(main, argv) == 2
         assert "~nosuchuser/" in capsys.readouterr().err
     assert not (tmp_path / "~nosuchuser").exists()
+
+
+@pytest.mark.parametrize(("damage", "said"), [
+    ("returns cut", "dmc_learning_cpu_trial_entropy.json: 2 returns for 5 evaluations of seed 0"),
+    ("steps a flag", "dmc_learning_cpu_trial_entropy.json: steps is true, not a whole number"),
+    ("curve short", "dmc_learning_cpu_trial_debug_sizes.json: its curve of dreamerv3 has no env step 10000"),
+])  # fmt: skip
+def test_a_trials_file_that_contradicts_itself_is_named_with_what_is_wrong(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], damage: str, said: str
+) -> None:
+    """Sweep 17: returns cut short were named as equal step lists, a budget of true drew empty
+    axes, and a curve missing a step said only ``10000 is not in list``."""
+    import shutil
+
+    results = tmp_path / "results"
+    results.mkdir()
+    for path in (ROOT / "benchmarks" / "results").glob("dmc_learning_cpu*.json"):
+        shutil.copy(path, results)
+    name = "dmc_learning_cpu_trial_debug_sizes" if damage == "curve short" else "dmc_learning_cpu_trial_entropy"
+    data = json.loads((results / f"{name}.json").read_text())
+    agent = data["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]["dreamerv3"]
+    if damage == "returns cut":
+        agent["runs"]["0"]["returns"] = agent["runs"]["0"]["returns"][:2]
+    elif damage == "steps a flag":
+        data["settings"]["steps"] = True
+    else:
+        agent["curve"]["env_steps"] = agent["curve"]["env_steps"][1:]
+    (results / f"{name}.json").write_text(json.dumps(data))
+    out = tmp_path / "figures"
+    assert load_script("trial_figures").main(["--results", str(results), "--out", str(out)]) == 2
+    assert said in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_trials_override_is_drawn_as_text_never_as_mathtext(tmp_path: Path) -> None:
+    """Sweep 17: an override ``x=$\\frac{1}$`` stopped the figure with matplotlib's parse error."""
+    import shutil
+
+    results = tmp_path / "results"
+    results.mkdir()
+    for path in (ROOT / "benchmarks" / "results").glob("dmc_learning_cpu*.json"):
+        shutil.copy(path, results)
+    data = json.loads((results / "dmc_learning_cpu_trial_entropy.json").read_text())
+    data["settings"]["overrides"] = [*data["settings"]["overrides"], "x=$\\frac{1}$"]
+    (results / "dmc_learning_cpu_trial_entropy.json").write_text(json.dumps(data))
+    assert load_script("trial_figures").main(["--results", str(results), "--out", str(tmp_path / "f")]) == 0
+    assert (tmp_path / "f" / "CheetahRun_dreamerv3.png").is_file()
