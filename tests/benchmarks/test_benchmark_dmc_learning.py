@@ -262,3 +262,23 @@ def test_a_result_files_strings_cannot_add_a_row_or_a_cell_to_the_learning_table
     assert len(rows) == 2 + 2  # the header, its rule and the two evaluation steps
     assert all(row.count(" | ") == 7 for row in rows[2:]), rows
     assert "`Cheetah\\|Run \\| x`" in rows[2] and "``a\\|`b``" in rows[2]
+
+
+def test_an_unfinished_run_is_named_in_the_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Sweep 17: a run short of the asked budget was tabled with no word (noisy-leaderboard names it)."""
+    import json
+
+    from support.script_checks import run_set_copy
+
+    relative = "NoisyDMC__CheetahRun-noiseless-v0/ours/seed_0"
+    run = run_set_copy(f"dmc-learning-cpu-trials/debug-sizes/{relative}", tmp_path / relative)
+    status = json.loads((run / "status.json").read_text())
+    (run / "status.json").write_text(json.dumps(status | {"state": "running"}))
+    rows = (run / "evals.jsonl").read_text().splitlines(keepends=True)
+    (run / "evals.jsonl").write_text("".join(rows[:-3]))
+    argv = ["--report-only", "--out", str(tmp_path), "--agents", "ours", "--env", "NoisyDMC/CheetahRun-noiseless-v0",
+            "--seeds", "0,", "--set", "deterministic_size=32", "--set", "hidden_size=64"]  # fmt: skip
+    load_benchmark("dmc_learning").main(argv)
+    assert "status.json: the run is running at 70000 of 100000 env steps; its curve is its rows so far" in (
+        capsys.readouterr().err
+    )
