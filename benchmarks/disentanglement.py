@@ -55,7 +55,7 @@ from leaderboard.cli_checks import (
     run_cli,
     seeds,
 )
-from leaderboard.harness.against_random import specs_against_random
+from leaderboard.harness.against_random import overrides_for, specs_against_random
 from leaderboard.harness.arguments import check_agent_configs, check_env_setups, check_keys_once
 from leaderboard.harness.factory import parse_value
 from leaderboard.harness.protocol import Protocol, check_env_id
@@ -123,7 +123,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="accept env IDs of Gymnasium's module:Name form, which import (run) the module first (as noisy-eval)",
     )
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
-    p.add_argument("--set", dest="overrides", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        type=_key_value,
+        default=[],
+        metavar="[AGENT:]KEY=VALUE",
+        help="an agent-config field over the preset, for every agent but random, or for AGENT only (after the others)",
+    )
     p.add_argument("--env-kwarg", action="append", type=_key_value, default=[], metavar="KEY=VALUE")
     p.add_argument("--out", type=path_value, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
@@ -221,7 +229,13 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str]]:
                 agent_class(agent).config_preset(args.preset)
             except ValueError as error:
                 raise ValueError(f"--preset {args.preset!r}: {error}") from None
-    check_agent_configs([agent for agent in agents if agent != "random"], args.preset, tuple(args.overrides))
+    scoped = sorted({key.partition(":")[0] for key, _ in args.overrides if ":" in key} - set(agents) - {""})
+    if scoped or any(key.startswith(":") for key, _ in args.overrides):
+        raise ValueError(f"--set {scoped[0] if scoped else ''}:KEY=VALUE names no agent of --agents; give one of "
+                         f"{', '.join(agents)} before the colon, or KEY=VALUE for every agent")  # fmt: skip
+    for agent in agents:
+        if agent != "random":
+            check_agent_configs([agent], args.preset, overrides_for(agent, tuple(args.overrides)))
     for env_id in envs:  # each env's keywords as its runs get them (the family's defaults, then --env-kwarg)
         check_env_setups([env_id], dict(env_setup(args, env_id)))
     if "random" in agents and args.without_random:

@@ -200,6 +200,8 @@ def test_a_ratio_or_probe_row_over_other_seeds_is_marked() -> None:
     [
         (["--agents", "ours,dreamer", "--set", "kl_noise_weight=0.5"], "--agents dreamer with --preset debug"),
         (["--agents", "dreamer", "--env-kwarg", "num_distractors=abc"], "num_distractors must be an integer"),
+        (["--agents", "ours", "--set", "tia:hidden_size=32"], "--set tia:KEY=VALUE names no agent of --agents"),
+        (["--agents", "ours,dreamer", "--set", "dreamer:kl_noise_weight=0.5"], "--agents dreamer with --preset"),
     ],
 )
 def test_a_set_or_env_keyword_no_run_could_take_is_refused_before_any_run(
@@ -253,3 +255,21 @@ def test_one_unreadable_probe_leaves_that_probe_out_not_the_report(
     assert load_benchmark("disentanglement").main([*argv, "--probe-missing"]) == 0
     out, err = capsys.readouterr()
     assert "probe.json: unreadable" in err and "final return" in out
+
+
+def test_an_agents_own_set_reaches_that_agent_only_and_wins_over_the_shared_one(tmp_path: Path) -> None:
+    """Sets of several agents whose presets differ (``tia``'s hidden layers are its belief's size)
+    are reproduced by ``AGENT:KEY=VALUE`` pairs after the shared ones."""
+    from leaderboard.harness.against_random import overrides_for, specs_against_random
+    from leaderboard.harness.protocol import get_protocol
+
+    pairs = (("hidden_size", "64"), ("tia:hidden_size", "32"), ("ours:free_nats", "0.5"))
+    assert overrides_for("tia", pairs) == (("hidden_size", "64"), ("hidden_size", "32"))
+    assert overrides_for("ours", pairs) == (("hidden_size", "64"), ("free_nats", "0.5"))
+    assert overrides_for("dreamerv3", pairs) == (("hidden_size", "64"),)
+    specs = specs_against_random("NoisySynthetic/Dot-diverse-v0", ["tia", "ours"], [0], get_protocol("smoke"),
+                                 tmp_path, pairs)  # fmt: skip
+    from leaderboard.harness.factory import resolve_agent
+
+    sizes = {spec.agent: resolve_agent(spec.agent, "debug", spec.overrides, 0)[1] for spec in specs[:2]}
+    assert (sizes["tia"].hidden_size, sizes["ours"].hidden_size, sizes["ours"].free_nats) == (32, 64, 0.5)
