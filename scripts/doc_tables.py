@@ -38,6 +38,8 @@ from table_format import seeds_label as _seeds_label  # noqa: F401  (tests/test_
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
+EVIDENCE_50K = "dmc_evidence_50k_debug_sizes"
+"""The 50k evidence set's result file: the cpu preset with debug's sizes, as the preset had them then."""
 
 # Apart from the block above (others add tables there): the result-file reader and one-line errors
 # the command lines share, the escaping of every string a result file gives, the check of every
@@ -216,7 +218,7 @@ def dmc_claims_table() -> str:
     path = RESULTS / f"{FURTHER}.json"
     # A link that leads nowhere is there, and refused, not a file that is not there.
     further = _read(FURTHER) if path.exists() or path.is_symlink() else None
-    return evidence_tables.dmc_claims_table(_read("dmc_evidence_10k"), further, _read("dmc_evidence_50k"))
+    return evidence_tables.dmc_claims_table(_read("dmc_evidence_10k"), further, _read(EVIDENCE_50K), EVIDENCE_50K)
 
 
 def dmc_targets_table() -> str:
@@ -224,7 +226,7 @@ def dmc_targets_table() -> str:
 
 
 def dmc_targets_50k_table() -> str:
-    return evidence_tables.dmc_targets_table(_read("dmc_evidence_50k"), "dmc_evidence_50k")
+    return evidence_tables.dmc_targets_table(_read(EVIDENCE_50K), EVIDENCE_50K)
 
 
 def paper_objective_table() -> str:
@@ -252,7 +254,7 @@ def dmc_learning_100k_table() -> str:
 
 
 def dmc_evidence_50k_table() -> str:
-    return evidence_tables.dmc_evidence_table(_read("dmc_evidence_50k"), "dmc_evidence_50k")
+    return evidence_tables.dmc_evidence_table(_read(EVIDENCE_50K), EVIDENCE_50K)
 
 
 def dmc_learning_trial_table() -> str:

@@ -194,9 +194,11 @@ def dmc_visibility_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def dmc_claims_table(result: dict, further: dict | None, later: dict | None = None) -> str:
+def dmc_claims_table(
+    result: dict, further: dict | None, later: dict | None = None, later_name: str = "dmc_evidence_50k"
+) -> str:
     """The paper's claims against ``dmc_evidence_10k.json`` and, where there is one, the further
-    seeds' ``dmc_evidence_10k_further.json``; with ``later`` (``dmc_evidence_50k.json``), a column
+    seeds' ``dmc_evidence_10k_further.json``; with ``later`` (the file ``later_name``), a column
     of the verdicts at its budget beside. Verdicts by ``claim_verdict``; a claim whose agents the
     later set does not train says so (``verdict_at_budget``)."""
     envs, sources = result["envs"], [_measured("dmc_evidence_10k", result)]
@@ -207,7 +209,7 @@ def dmc_claims_table(result: dict, further: dict | None, later: dict | None = No
     headers = ["claim", f"at {steps} env steps, where learning has barely begun (mean over seeds 0-2, per task)"]
     if later is not None:
         headers.append(f"at {text(later['settings']['steps'])} env steps")
-        sources.append(_measured("dmc_evidence_50k", later))
+        sources.append(_measured(later_name, later))
     rows = []
     for claim, left, right in CLAIMS:
         # The claims are ours; a verdict quotes the file's task names and seeds: escaped.

@@ -225,8 +225,8 @@ def _committed_run_copy(tmp_path: Path) -> tuple[Path, list[str]]:
 
     env = "NoisyDMC__CheetahRun-diverse-v0"
     for agent in ("ours", "random"):
-        run_set_copy(f"dmc-evidence-50k/{env}/{agent}/seed_0", tmp_path / env / agent / "seed_0")
-    shutil.copy(RUN_SETS / "dmc-evidence-50k" / env / "pixel_reference.json", tmp_path / env)
+        run_set_copy(f"dmc-evidence-50k-debug-sizes/{env}/{agent}/seed_0", tmp_path / env / agent / "seed_0")
+    shutil.copy(RUN_SETS / "dmc-evidence-50k-debug-sizes" / env / "pixel_reference.json", tmp_path / env)
     # The set's runs are of the cpu preset with debug's sizes, which the preset had then.
     argv = ["--env", "NoisyDMC/CheetahRun-diverse-v0", "--agents", "ours", "--preset", "cpu", "--seeds", "1",
             "--set", "deterministic_size=32", "--set", "hidden_size=64",

@@ -19,7 +19,7 @@ from leaderboard import claims, cli, published
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results"
-EVIDENCE = ("dmc_evidence_10k", "dmc_evidence_10k_further", "dmc_evidence_50k")
+EVIDENCE = ("dmc_evidence_10k", "dmc_evidence_10k_further", "dmc_evidence_50k_debug_sizes")
 
 
 def _build(folder: Path, out: Path) -> reader.Page:
@@ -230,7 +230,7 @@ def test_an_evidence_sets_curve_is_over_the_steps_every_finished_seed_reached() 
 
 
 def test_the_evidence_section_shows_its_runs_curves(site: tuple[Path, reader.Page]) -> None:
-    images = site[1]["dmc_evidence_50k"]["images"]
+    images = site[1]["dmc_evidence_50k_debug_sizes"]["images"]
     assert any(src.endswith("_curves.png") for src in images), images
 
 
