@@ -115,8 +115,8 @@ def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
         return None, problems
     if run.state == "failed":  # its rows stand up to the failure; the table must not read as a clean run
         problems.append(f"{run.run_dir.status_path}: the run failed; its curve is its rows before the failure")
-    elif run.state != "done" or not run.steps or max(run.steps) < spec.protocol.total_steps:
-        reached = max(run.steps, default=0)
+    elif run.state != "done" or len(run.steps) == 0 or int(max(run.steps)) < spec.protocol.total_steps:
+        reached = int(max(run.steps, default=0))
         problems.append(f"{run.run_dir.status_path}: the run is {run.state} at {reached} of "
                         f"{spec.protocol.total_steps} env steps; its curve is its rows so far")  # fmt: skip
     points = [(int(step), float(mean)) for step, mean in zip(run.steps, run.means, strict=True)]

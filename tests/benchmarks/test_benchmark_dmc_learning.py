@@ -282,3 +282,17 @@ def test_an_unfinished_run_is_named_in_the_report(tmp_path: Path, capsys: pytest
     assert "status.json: the run is running at 70000 of 100000 env steps; its curve is its rows so far" in (
         capsys.readouterr().err
     )
+
+
+def test_a_finished_run_is_reported_without_a_warning(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Sweep 18: the check for unfinished runs took the rows' numpy array as a truth value and
+    stopped the report of every finished run."""
+    from support.script_checks import run_set_copy
+
+    relative = "NoisyDMC__CheetahRun-noiseless-v0/ours/seed_0"
+    run_set_copy(f"dmc-learning-cpu-trials/debug-sizes/{relative}", tmp_path / relative)
+    argv = ["--report-only", "--out", str(tmp_path), "--agents", "ours", "--env", "NoisyDMC/CheetahRun-noiseless-v0",
+            "--seeds", "0,", "--set", "deterministic_size=32", "--set", "hidden_size=64"]  # fmt: skip
+    assert load_benchmark("dmc_learning").main(argv) == 0
+    captured = capsys.readouterr()
+    assert "warning" not in captured.err and "| ours | 100000 | 217.2 ± 0.0 (1) |" in captured.out, captured
