@@ -33,7 +33,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
-from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import DEBUG_HELP, path_value, run_cli
 
 ENV_ID, ENV_KWARGS = "NoisySynthetic/Dot-diverse-v0", {"num_distractors": 1}
 OVERRIDES = (("prefill", "100"), ("train_every", "100"), ("train_steps", "2"), ("pretrain_updates", "0"))
@@ -107,9 +107,9 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("mode", choices=["record", "compare"])
-    parser.add_argument("file", type=Path, help="the record (written by record, read by compare)")
+    parser.add_argument("file", type=path_value, help="the record (written by record, read by compare)")
     parser.add_argument("--agents", default=",".join(zoo_agents()), help="comma-separated zoo names")
-    parser.add_argument("--checkpoints", type=Path, help="record: save each agent here; compare: load them")
+    parser.add_argument("--checkpoints", type=path_value, help="record: save each agent here; compare: load them")
     parser.add_argument("--rtol", type=float, default=0.0, help="relative tolerance of compare (0: bit for bit)")
     add_results_flag(parser, "compare: also write benchmarks/results/NAME.json with the outcome")
     parser.add_argument("--baseline-commit", help="the commit the record was made on (stored in --results)")

@@ -21,7 +21,7 @@ from leaderboard.harness.protocol import Protocol
 from leaderboard.outputs import check_outside_runs
 from leaderboard.rundir import RunDir
 from leaderboard.runlock import RunLock
-from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import DEBUG_HELP, home_text, path_value, run_cli
 from noisy_control.fileio import check_replaceable
 from noisy_control.registry import lookup
 
@@ -139,7 +139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="noisy-probe", description=__doc__.split("\n\n")[0])
     parser.add_argument(
-        "path", metavar="PATH", help="a noisy-eval run directory, or a directory an agent's save() wrote"
+        "path",
+        metavar="PATH",
+        type=home_text,
+        help="a noisy-eval run directory, or a directory an agent's save() wrote",
     )
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     parser.add_argument(
@@ -153,7 +156,7 @@ def _main(argv: list[str]) -> int:
     parser.add_argument(
         "--seed", type=integer("--seed", 0, MAX_SEED), default=12345, help="reset seed of the first probe episode"
     )
-    parser.add_argument("--grid", type=Path, default=None, help="write the reconstruction grid PNG here")
+    parser.add_argument("--grid", type=path_value, default=None, help="write the reconstruction grid PNG here")
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
     path = Path(args.path)

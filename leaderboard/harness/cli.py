@@ -122,8 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev = p.add_argument_group("evaluate a given policy (no training)")
     ev.add_argument("--eval-only", action="store_true", help="one evaluation of a saved policy")
-    ev.add_argument("--checkpoint", help="path an agent's save() wrote (with --agent)")
-    ev.add_argument("--sb3-zip", help="a stable-baselines3 model zip (needs --trust-sb3-zip)")
+    ev.add_argument("--checkpoint", type=home_text, help="path an agent's save() wrote (with --agent)")
+    ev.add_argument("--sb3-zip", type=home_text, help="a stable-baselines3 model zip (needs --trust-sb3-zip)")
     ev.add_argument(
         "--trust-sb3-zip",
         action="store_true",

@@ -158,8 +158,13 @@ def test_a_path_flag_expands_the_home_folder_and_refuses_an_unknown_user(
     runs = str(ROOT / "benchmarks" / "run_sets" / "tia-to-ours-debug-10k")
     assert leaderboard_cli.main([runs, "--out", "~/lb.md"]) == 0
     assert (tmp_path / "home" / "lb.md").is_file() and not (tmp_path / "~").exists()
+    from leaderboard import probe_cli
+
     for main, argv in ((leaderboard_cli.main, [runs, "--plots", "~nosuchuser/p"]),
-                       (eval_cli.main, ["--protocol", "smoke", "--out", "~nosuchuser/x"])):  # fmt: skip
+                       (eval_cli.main, ["--protocol", "smoke", "--out", "~nosuchuser/x"]),
+                       (eval_cli.main, ["--eval-only", "--agent", "ours", "--checkpoint", "~nosuchuser/c"]),
+                       (probe_cli.main, ["~nosuchuser/run"]),
+                       (probe_cli.main, [runs, "--grid", "~nosuchuser/g.png"])):  # fmt: skip
         assert exit_code(main, argv) == 2
         assert "~nosuchuser/" in capsys.readouterr().err
     assert not (tmp_path / "~nosuchuser").exists()
