@@ -200,6 +200,8 @@ def trial_curves(
             elif run_steps != steps:
                 raise ValueError(f"evaluations at {run_steps} where the preset's run has them at {steps}")
             seconds = optional_number(run, "cpu_seconds")
+            if seconds is not None:
+                at_least(run, "cpu_seconds", 0)  # a negative time is no measurement
             hours = seconds / 3600 if seconds is not None and name != "baseline" else None  # the baseline's
             curves[name] = (returns, hours)  # file holds its cost at its own budget, not the trials'
     except (KeyError, IndexError, TypeError, ValueError, AttributeError) as error:

@@ -10,9 +10,14 @@ is shown, not passed through.
 from __future__ import annotations
 
 import re
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
+from result_numbers import count, flag
 
 # Lone surrogates (JSON's "\ud800") cannot be written as UTF-8; C0/C1 controls other than
 # whitespace draw nothing and may confuse a terminal or an editor.
@@ -51,12 +56,20 @@ def rows(headers: list[str], body: list[list[str]]) -> list[str]:
 
 
 def measured(name: str, result: dict) -> str:
-    """The line under a table: the result file, its command, commit, date and machine."""
+    """The line under a table: the result file, its command, commit, date and machine. A commit
+    that is no git hash, a date that is no ISO date, a ``dirty`` that is no flag or cores that are
+    no count is a ValueError naming the key (the line would vouch for what the file does not say)."""
     machine = result["machine"]
+    commit, date = result["commit"], result["date"]
+    if not isinstance(commit, str) or not re.fullmatch("[0-9a-f]{7,40}", commit):
+        raise ValueError(f"commit is {str(commit)[:40]!r}, not a git commit hash")
+    if not isinstance(date, str) or not re.match(r"\d{4}-\d{2}-\d{2}(T|$)", date):
+        raise ValueError(f"date is {str(date)[:40]!r}, not an ISO date")
+    dirty = "dirty" in result and flag(result, "dirty")
     return (
         f"From [`{name}.json`](../benchmarks/results/{name}.json): {code(result['command'], in_table=False)} on "
-        f"{text(result['commit'][:7])}{' with uncommitted changes' if result.get('dirty') else ''}, "
-        f"{text(result['date'][:10])}, {text(machine['cpu'])} ({text(machine['cores'])} cores)."
+        f"{commit[:7]}{' with uncommitted changes' if dirty else ''}, {date[:10]}, {text(machine['cpu'])} "
+        f"({count(machine, 'cores')} cores)."
     )
 
 

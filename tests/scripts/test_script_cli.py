@@ -215,3 +215,36 @@ def test_a_trials_override_is_drawn_as_text_never_as_mathtext(tmp_path: Path) ->
     (results / "dmc_learning_cpu_trial_entropy.json").write_text(json.dumps(data))
     assert load_script("trial_figures").main(["--results", str(results), "--out", str(tmp_path / "f")]) == 0
     assert (tmp_path / "f" / "CheetahRun_dreamerv3.png").is_file()
+
+
+@pytest.mark.parametrize(("key", "value", "said"), [
+    ("dirty", "false", 'dirty is "false", not true or false'),
+    ("date", "yesterday | <b>", "date is 'yesterday | <b>', not an ISO date"),
+    ("commit", "deadbeef|<i>", "commit is 'deadbeef|<i>', not a git commit hash"),
+])  # fmt: skip
+def test_the_provenance_line_vouches_only_for_what_the_file_says(key: str, value: str, said: str) -> None:
+    """Sweep 18: ``dirty: "false"`` read as uncommitted changes, a date or commit of any text was cut
+    to look like one."""
+    table_format = load_script("table_format")
+    result = {"command": "python x.py", "commit": "0123456789abcdef", "dirty": False, "date": "2026-12-25T10:00:00",
+              "machine": {"cpu": "AMD EPYC", "cores": 2}}  # fmt: skip
+    assert table_format.measured("x", result).endswith(
+        "on 0123456 , 2026-12-25, AMD EPYC (2 cores).".replace(" ,", ",")
+    )
+    with pytest.raises(ValueError, match=re.escape(said)):
+        table_format.measured("x", result | {key: value})
+
+
+def test_a_trials_negative_cpu_time_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Sweep 18: a cpu_seconds of -5 printed as -0.00 CPU-hours."""
+    import shutil
+
+    results = tmp_path / "results"
+    results.mkdir()
+    for path in (ROOT / "benchmarks" / "results").glob("dmc_learning_cpu*.json"):
+        shutil.copy(path, results)
+    data = json.loads((results / "dmc_learning_cpu_trial_entropy.json").read_text())
+    data["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]["dreamerv3"]["runs"]["0"]["cpu_seconds"] = -5.0
+    (results / "dmc_learning_cpu_trial_entropy.json").write_text(json.dumps(data))
+    assert load_script("trial_figures").main(["--results", str(results), "--out", str(tmp_path / "f")]) == 2
+    assert "dmc_learning_cpu_trial_entropy.json: cpu_seconds is -5.0, not at least 0" in capsys.readouterr().err
