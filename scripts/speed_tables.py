@@ -17,6 +17,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
 from result_numbers import at_least, count, derived, flag, number, numbers, optional_count
 from table_format import code, measured, text
@@ -26,15 +28,16 @@ from table_format import rows as table_rows
 def env_speed_table(result: dict[str, Any]) -> str:
     """Decisions per second of each loop of ``benchmarks/env_speed.py`` and its ratio to the naive loop."""
     lines = [
-        f"{code(result['task'], in_table=False)}, 64x64, {text(result['decisions'])} decisions per measurement, "
-        f"median of {text(result['repeats'])} interleaved repeats.",
+        f"{code(result['task'], in_table=False)}, 64x64, {count(result, 'decisions')} decisions per measurement, "
+        f"median of {count(result, 'repeats')} interleaved repeats.",
         "",
         "| loop | decisions/s | vs the naive loop |",
         "|---|---|---|",
     ]
     speeds, ratios = result["median_decisions_per_second"], result["ratio_to_baseline"]
     for label in speeds:
-        lines.append(f"| {text(label)} | {number(speeds, label):.1f} | {number(ratios, label):.2f}x |")
+        speed, ratio = at_least(speeds, label, 0, strictly=True), at_least(ratios, label, 0, strictly=True)
+        lines.append(f"| {text(label)} | {speed:.1f} | {ratio:.2f}x |")
     reset, costs = result["reset_ms"], result.get("axes_cost", {})
     lines += ["", "| every noise axis at hard (dynamic) / diverse alone | time per decision |", "|---|---|"]
     lines += [f"| {text(quality)} | {number(costs, quality):.3f}x |" for quality in costs]
@@ -46,6 +49,14 @@ def env_speed_table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _largest(times: Any, name: str) -> float:
+    """The largest of ``times[name]``, a non-empty list of times of at least 0 (named when not)."""
+    values = numbers(times, name)
+    if not values or min(values) < 0:
+        raise ValueError(f"reset_ms.{name} is {str(values)[:40]}, not a list of times of at least 0")
+    return max(values)
+
+
 def cold_start_table(result: dict[str, Any]) -> str:
     """Mean and largest reset times of ``benchmarks/cold_start.py``."""
     labels = {
@@ -55,11 +66,11 @@ def cold_start_table(result: dict[str, Any]) -> str:
     }
     means, times = result["mean_reset_ms"], result["reset_ms"]
     rows = [
-        [labels.get(name) or text(name), f"{number(means, name):.1f}", f"{max(numbers(times, name)):.1f}"]
+        [labels.get(name) or text(name), f"{at_least(means, name, 0):.1f}", f"{_largest(times, name):.1f}"]
         for name in times
     ]
     lines = [
-        f"{code(result['env'], in_table=False)}, {text(result['resets'])} resets each, on an empty clip cache.",
+        f"{code(result['env'], in_table=False)}, {count(result, 'resets')} resets each, on an empty clip cache.",
         "",
     ]
     lines += [*table_rows(["reset", "mean ms", "largest ms"], rows), "", measured("cold_start", result)]
@@ -69,7 +80,7 @@ def cold_start_table(result: dict[str, Any]) -> str:
 def robodesk_speed_table(result: dict[str, Any]) -> str:
     """Steps per second of our RoboDesk tasks and robosuite's Lift, and their ratios."""
     lines = [
-        f"Medians of {text(result['rounds'])} interleaved blocks of {text(result['steps'])} steps.",
+        f"Medians of {count(result, 'rounds')} interleaved blocks of {count(result, 'steps')} steps.",
         "",
         "| render quality | env | steps/s | steps per CPU-second |",
         "|---|---|---|---|",
@@ -116,17 +127,29 @@ def eval_speed_table(result: dict[str, Any]) -> str:
 
 def agent_speed_table(result: dict[str, Any]) -> str:
     """Time per update of every agent and its ratio to Dreamer's (``benchmarks/agent_speed.py``)."""
+    agents = result["agents"]
+    if not agents:
+        raise ValueError("agents is empty: no agent was timed")
+    baseline = agents.get("dreamer")
+    updates = {len(values["times"]) for values in agents.values()}
+    if len(updates) != 1 or min(updates) < 1:
+        raise ValueError(f"agents hold {sorted(updates)} timed updates each, where one count of at least 1 is needed")
     lines = [
-        f"Paper presets, batch {text(result['batch_size'])} x length {text(result['sequence_length'])}, "
-        f"{text(result['image_size'])}x{text(result['image_size'])}x3, {text(result['action_dims'])} action dims, "
-        f"{text(result['device'])} ({text(result['precision'])}, {text(result['threads'])} torch threads); median of "
-        f"{len(next(iter(result['agents'].values()))['times'])} interleaved updates.",
+        f"Paper presets, batch {count(result, 'batch_size')} x length {count(result, 'sequence_length')}, "
+        f"{count(result, 'image_size')}x{count(result, 'image_size')}x3, {count(result, 'action_dims')} action dims, "
+        f"{text(result['device'])} ({text(result['precision'])}, {count(result, 'threads')} torch threads); median "
+        f"of {updates.pop()} interleaved updates.",
         "",
     ]
-    rows = [
-        [code(name), f"{number(values, 'seconds'):.3f}", f"{number(result['ratio_to_baseline'], name):.2f}x"]
-        for name, values in result["agents"].items()
-    ]
+    rows = []
+    for name, values in agents.items():
+        seconds = derived(values, "seconds", float(np.median(numbers(values, "times"))), "the median of its times")
+        at_least(values, "seconds", 0, strictly=True)
+        ratio = number(result["ratio_to_baseline"], name)
+        if baseline is not None:  # the ratio is made from the times
+            ratio = derived(result["ratio_to_baseline"], name, seconds / number(baseline, "seconds"),
+                            "its seconds over dreamer's")  # fmt: skip
+        rows.append([code(name), f"{seconds:.3f}", f"{ratio:.2f}x"])
     lines += [*table_rows(["agent", "s per update", "vs `dreamer`"], rows), "", measured("agent_speed", result)]
     return "\n".join(lines)
 
@@ -135,7 +158,7 @@ def parameter_table(result: dict[str, Any]) -> str:
     """Parameter counts of every agent at its paper preset, from ``benchmarks/agent_speed.py``'s file."""
     lines = ["| agent | world model | actor + value |", "|---|---|---|"]
     for name, values in result["agents"].items():
-        world, policy = number(values, "params") / 1e6, number(values, "policy_params") / 1e6
+        world, policy = count(values, "params") / 1e6, count(values, "policy_params") / 1e6
         lines.append(f"| {code(name)} | {world:.2f}M | {policy:.2f}M |")
     lines += ["", measured("agent_speed", result)]
     return "\n".join(lines)

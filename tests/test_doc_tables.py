@@ -4,6 +4,7 @@ result files: a table and its source cannot drift apart."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -101,6 +102,9 @@ def test_a_benchmarks_table_follows_its_measurements(
     if name == "eval_speed":  # its ratios are made from its times, and checked against them
         scaled["speedup"] = scaled["serial_seconds"] / scaled["parallel_seconds"]
         scaled["speedup_per_worker"] = scaled["speedup"] / scaled["eval_workers"]
+    if name == "agent_speed":  # its ratios too: to dreamer's seconds
+        dreamer = scaled["agents"]["dreamer"]["seconds"]
+        scaled["ratio_to_baseline"] = {agent: v["seconds"] / dreamer for agent, v in scaled["agents"].items()}
     for path in (ROOT / "benchmarks" / "results").glob("*.json"):  # a table may read other files beside
         (tmp_path / path.name).write_bytes(path.read_bytes())
     (tmp_path / f"{name}.json").write_text(json.dumps(scaled))
@@ -418,3 +422,30 @@ def test_an_evidence_cell_over_fewer_runs_than_its_row_says_how_many() -> None:
     cells = [cell.strip() for cell in row.strip("|").split("|")]
     column = 3 + [key for _, key, _ in evidence.EVIDENCE_COLUMNS].index("mlp_r2_state_from_s")
     assert cells[1] == "3 of 3" and cells[column].endswith("(2 of 3)"), row
+
+
+@pytest.mark.parametrize(("name", "generator", "edit", "said"), [
+    ("agent_speed", "parameter_table", lambda d: d["agents"]["ours"].update(params=-1), "params is -1"),
+    ("agent_speed", "agent_speed_table", lambda d: d["agents"]["ours"].update(seconds=-0.5), "seconds is -0.5"),
+    ("agent_speed", "agent_speed_table", lambda d: d["ratio_to_baseline"].update(ours=99), "ours is 99"),
+    ("agent_speed", "agent_speed_table", lambda d: d.update(agents={}), "agents is empty"),
+    ("agent_speed", "agent_speed_table", lambda d: d.update(threads=-1), "threads is -1"),
+    ("cold_start", "cold_start_table", lambda d: d.update(resets=0), "resets is 0"),
+    ("env_speed", "env_speed_table", lambda d: d.update(decisions=-1), "decisions is -1"),
+    ("robodesk_speed", "robodesk_speed_table", lambda d: d.update(rounds=0), "rounds is 0"),
+    ("eval_speed", "eval_speed_table", lambda d: d["machine"].update(cores=0), "cores is 0"),
+])  # fmt: skip
+def test_a_speed_table_refuses_counts_and_times_no_run_measured(
+    name: str, generator: str, edit, said: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Sweep 18: a parameter count of -1, a time of -0.5 s, a ratio its times contradict, 0 resets
+    or -1 threads went into the docs as they stood; no agent at all ended in StopIteration."""
+    doc_tables = _doc_tables()
+    for path in (ROOT / "benchmarks" / "results").glob("*.json"):
+        (tmp_path / path.name).write_bytes(path.read_bytes())
+    result = json.loads((tmp_path / f"{name}.json").read_text())
+    edit(result)
+    (tmp_path / f"{name}.json").write_text(json.dumps(result))
+    monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
+    with pytest.raises(ValueError, match=re.escape(said)):
+        getattr(doc_tables, generator)()
