@@ -23,6 +23,7 @@ from typing import Any
 
 from leaderboard import results_compact, results_evidence, results_learning
 from leaderboard.cli_checks import read_result_file
+from leaderboard.evidence_checks import evidence_problem
 from leaderboard.web import _fresh_assets, _write, escape, page
 
 SHAPE_ERRORS = (KeyError, IndexError, TypeError, ValueError, AttributeError, ZeroDivisionError)
@@ -97,6 +98,10 @@ def write(out: Path, folder: Path, reps: int = 2000) -> tuple[Path, list[str]]:
             results[path.stem] = read_result_file(path)
         except ValueError as error:
             unreadable[path.stem] = str(error)
+            continue
+        if results_evidence.is_evidence(results[path.stem]) and (problem := evidence_problem(results[path.stem])):
+            unreadable[path.stem] = problem  # its numbers would be shown as they stand
+            del results[path.stem]
     meets = joins(results)
     sections = []
     for index, stem in enumerate(sorted({*results, *unreadable}, key=lambda stem: (*_rank(results.get(stem)), stem))):

@@ -6,23 +6,32 @@ from __future__ import annotations
 
 import numpy as np
 from paper_claims import CLAIMS, TARGET_TASK, claim_verdict, target_rows, verdict_at_budget, with_further_seeds
-from result_numbers import number, optional_number, present
+from result_numbers import count, number, optional_number, present
 from table_format import code, text
 from table_format import mean_std_cell as _mean_std
 from table_format import measured as _measured
 from table_format import rows as _rows
 from table_format import seeds_label as _seeds_label
 
+from leaderboard.evidence_checks import evidence_problem, probe_problem
 from leaderboard.results_evidence import PROBE_COLUMNS
 
 EVIDENCE_COLUMNS = PROBE_COLUMNS  # the results page's columns: one list for the docs and the page
+
+
+def checked(result: dict) -> dict:
+    """``result`` when it agrees with itself (``leaderboard.evidence_checks``); ValueError naming the
+    key otherwise: its numbers would go into the docs as they stand."""
+    if problem := evidence_problem(result):
+        raise ValueError(problem)
+    return result
 
 
 def dmc_evidence_table(result: dict, name: str = "dmc_evidence_10k") -> str:
     """Per paper task and agent of the result file ``name``: finished seeds, final return beside
     the random policy's, the non-linear probe's R2s and the reconstruction numbers (mean ± std
     over the finished seeds), and the wall-clock and CPU minutes a run took."""
-    settings = result["settings"]
+    settings = checked(result)["settings"]
     lines = [
         f"{text(settings['steps'])} env steps, {code(settings['agent_preset'], in_table=False)} preset, an evaluation "
         f"every {text(settings['eval_every'])} env steps of {text(settings['eval_episodes'])} test episodes, "
@@ -172,6 +181,7 @@ def dmc_visibility_table(result: dict) -> str:
     agent's own policy leaves in view on the reconstruction episodes (non-background pixels, mean
     ± std over the finished seeds), beside the same episodes' first frames, before any action, and
     how long the policy's action components stay at one bound there."""
+    checked(result)
     keys = ("recon_foreground_share", "recon_foreground_share_at_reset", "recon_actions_at_one_bound")
     lines = ["Shares in percent: of the frame's pixels that are not background (the agent and the scene's "
              "structure), and of the steps an action component spends at the bound it visits more (100: a "
@@ -201,6 +211,9 @@ def dmc_claims_table(
     seeds' ``dmc_evidence_10k_further.json``; with ``later`` (the file ``later_name``), a column
     of the verdicts at its budget beside. Verdicts by ``claim_verdict``; a claim whose agents the
     later set does not train says so (``verdict_at_budget``)."""
+    for given in (result, further, later):
+        if given is not None:
+            checked(given)
     envs, sources = result["envs"], [_measured("dmc_evidence_10k", result)]
     if further is not None:
         envs = with_further_seeds(envs, further["envs"])
@@ -223,7 +236,8 @@ def dmc_claims_table(
 def dmc_targets_table(result: dict, name: str = "dmc_evidence_10k") -> str:
     """The evidence set's targets on ``TARGET_TASK`` against the result file ``name`` (``target_rows``)."""
     # The targets are ours; what was measured and the verdict come from the file: escaped.
-    rows = [[target, text(measured), text(verdict)] for target, measured, verdict in target_rows(result["envs"])]
+    targets = target_rows(checked(result)["envs"])
+    rows = [[target, text(measured), text(verdict)] for target, measured, verdict in targets]
     header = (
         f"{TARGET_TASK}-diverse at {text(result['settings']['steps'])} env steps, mean over seeds 0-2, non-linear "
         "probe (the R2 targets: the best separating variant, each seed's R2 floored at 0 as in the separation):"
@@ -253,8 +267,13 @@ def paper_objective_table(result: dict) -> str:
     most" targets are met by a latent that holds nothing), ``TRIAL_COLUMNS`` and the return; then the best trial's
     runs on more seeds and the other task, where there are any."""
     settings, borrowed = result["settings"], set(result.get("borrowed", []))
+    if result["best"] not in result["trials"]:
+        raise ValueError(f"best is {str(result['best'])[:40]!r}, no trial of the file")
+    for name, trial in result["trials"].items():
+        if problem := probe_problem(trial["probe"], f"trials.{name}", count(settings, "steps")):
+            raise ValueError(problem)
     lines = [
-        f"{code(settings['env'], in_table=False)}, seed {text(settings['seed'])}, {text(settings['steps'])} env "
+        f"{code(settings['env'], in_table=False)}, seed {text(settings['seed'])}, {count(settings, 'steps')} env "
         f"steps, `debug` preset, probes on {text(settings['probe_episodes'])} test episodes; best of the paper's "
         f"knobs alone: {code(result['best'], in_table=False)}.",
         "",

@@ -98,7 +98,8 @@ def test_a_benchmarks_table_follows_its_measurements(
     doc_tables = _doc_tables()
     result = json.loads((ROOT / "benchmarks" / "results" / f"{name}.json").read_text())
     table = getattr(doc_tables, generator)()
-    scaled = _scaled(result, 1.5)
+    # Halved where the file holds shares and R2s (above 1 they are refused), else grown by half.
+    scaled = _scaled(result, 0.5 if name.startswith(("dmc_evidence", "paper_objective")) else 1.5)
     if name == "eval_speed":  # its ratios are made from its times, and checked against them
         scaled["speedup"] = scaled["serial_seconds"] / scaled["parallel_seconds"]
         scaled["speedup_per_worker"] = scaled["speedup"] / scaled["eval_workers"]
