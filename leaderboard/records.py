@@ -337,6 +337,7 @@ def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
     kept: list[Run] = []
     by_path: dict[Path, Run] = {}
     by_cell: dict[tuple[Any, ...], Run] = {}
+    by_rows: dict[tuple[Any, ...], list[Run]] = {}
     warnings = []
     for run in runs:
         where = run.path.resolve()
@@ -356,6 +357,14 @@ def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
             )
             kept[next(i for i, kept_run in enumerate(kept) if kept_run is first)] = by_cell[key] = run
             continue
+        others = [other for other in by_rows.get(_rows_key(run), []) if other.seed != run.seed]
+        twin = next((other for other in others if _same_moments(other, run)), None)
+        if twin is not None:  # another seed's folder holding this one's rows: a copy whose config was edited
+            warnings.append(
+                f"{run.path}: a copy of {twin.path} under seed {run.seed} (its evaluations are {twin.path}'s, the "
+                f"same returns written at the same moments); counted once, as {twin.path}"
+            )
+            continue
         if first is not None:
             same = _same_results(first, run)
             kind = "a copy of" if same else "another run of the same seed as"
@@ -365,8 +374,25 @@ def distinct_runs(runs: list[Run]) -> tuple[list[Run], list[str]]:
             )
             continue
         by_cell[key] = run
+        by_rows.setdefault(_rows_key(run), []).append(run)
         kept.append(run)
     return kept, warnings
+
+
+def _rows_key(run: Run) -> tuple[Any, ...]:
+    """The cell less the seed, and the evaluation means: runs of two seeds share it only by chance."""
+    return (run.env_id, run.agent, run.setup, run.budget, run.steps.tobytes(), np.nan_to_num(run.means).tobytes())
+
+
+def _same_moments(a: Run, b: Run) -> bool:
+    """Whether two runs' evaluation rows have the same returns written at the same wall times: two
+    runs never evaluate at the same moments, a copy of one does."""
+    try:
+        rows_a, rows_b = a.run_dir.read_evals()[0], b.run_dir.read_evals()[0]
+    except (OSError, ValueError):
+        return False
+    moments = [[(row.get("wall_time"), row.get("returns")) for row in rows] for rows in (rows_a, rows_b)]
+    return bool(rows_a) and all(t is not None for t, _ in moments[0]) and moments[0] == moments[1]
 
 
 def _same_results(a: Run, b: Run) -> bool:

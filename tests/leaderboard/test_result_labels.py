@@ -464,3 +464,21 @@ def test_a_mistyped_runs_folder_beside_a_good_one_is_an_error(tmp_path: Path, ca
     make_run(tmp_path / "runs", CHEETAH, "ours", 0, 50.0)
     code, out, err = _board(capsys, str(tmp_path / "runs"), str(tmp_path / "nonexist"))
     assert code == 2 and "no such folder" in err and str(tmp_path / "nonexist") in err and out == ""
+
+
+def test_a_copy_whose_config_names_another_seed_counts_once(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Sweep 18: a copy of seed 0 whose config.json was edited to seed 7 counted as a second seed
+    (the same returns written at the same moments are one run's)."""
+    runs = tmp_path / "runs"
+    original = make_run(runs, CHEETAH, "ours", 0, 100.0)
+    rows = [json.loads(line) for line in original.evals_path.read_text().splitlines()]
+    original.evals_path.write_text(
+        "".join(json.dumps(row | {"wall_time": 1.8e9 + i}) + "\n" for i, row in enumerate(rows))
+    )
+    copy = original.root.parent / "seed_7"
+    shutil.copytree(original.root, copy)
+    config = json.loads((copy / "config.json").read_text())
+    (copy / "config.json").write_text(json.dumps(config | {"seed": 7}))
+    _, out, err = _board(capsys, str(runs))
+    assert "seeds per cell: 1" in out, out
+    assert f"{copy}: a copy of {original.root} under seed 7" in err and "counted once" in err
