@@ -8,6 +8,7 @@ the whole new one, and a kill mid-append loses at most the row being written.
 from __future__ import annotations
 
 import json
+import math
 import os
 import stat
 import tempfile
@@ -30,8 +31,16 @@ def _object_without_repeats(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 def loads(text: str | bytes) -> Any:
     """``json.loads`` that refuses an object with a key given twice (ValueError): Python's parser
     keeps the last silently, so a hand-edited or merged file could say two things and be read
-    as one of them."""
-    return json.loads(text, object_pairs_hook=_object_without_repeats)
+    as one of them; and a number literal beyond a float's range (``1e999``, read as infinity,
+    which no writer of ours spells so: ``json.dumps`` writes ``Infinity``)."""
+    return json.loads(text, object_pairs_hook=_object_without_repeats, parse_float=_finite_float)
+
+
+def _finite_float(literal: str) -> float:
+    value = float(literal)
+    if math.isinf(value):
+        raise ValueError(f"the number {literal[:40]} is beyond a float's range")
+    return value
 
 
 def json_default(value: Any) -> Any:

@@ -80,3 +80,15 @@ def test_the_tuning_table_refuses_a_best_trial_or_numbers_the_file_cannot_hold(e
     edit(data)
     with pytest.raises(ValueError, match=re.escape(said)):
         evidence_tables.paper_objective_table(data)
+
+
+def test_a_number_beyond_a_floats_range_is_refused_where_infinity_would_be_shown(tmp_path: Path) -> None:
+    """Sweep 18: a literal 1e999 in a result file was shown as inf on the page, unflagged."""
+    from leaderboard import results_page
+    from noisy_control.fileio import loads
+
+    assert loads('{"a": NaN, "b": 2.5}')["b"] == 2.5  # what our writers write still reads
+    text = (ROOT / "benchmarks" / "results" / "run_profile_cpu.json").read_text()
+    (tmp_path / "run_profile_cpu.json").write_text(text.replace('"cpu_seconds_per_env_step": ', '"x": 1e999, "y": ', 1))
+    _, problems = results_page.write(tmp_path / "site", tmp_path, reps=10)
+    assert any("run_profile_cpu.json" in p and "1e999 is beyond a float's range" in p for p in problems), problems
