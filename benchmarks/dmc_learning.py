@@ -140,16 +140,21 @@ def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
 
 
 def agent_curve(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
-    """Mean, std, min and max over the seeds at each env step every seed has reached."""
-    steps = sorted(set.intersection(*(set(run["env_steps"]) for run in runs.values())))
-    table = np.array([[run["returns"][run["env_steps"].index(step)] for step in steps] for run in runs.values()])
+    """Mean, std, min and max at each env step any seed has reached, over the seeds that reached
+    it (``seeds_at_step`` counts them): a seed still running leaves the others' later steps in."""
+    steps = sorted(set.union(*(set(run["env_steps"]) for run in runs.values())))
+    columns = [
+        np.array([run["returns"][run["env_steps"].index(step)] for run in runs.values() if step in run["env_steps"]])
+        for step in steps
+    ]
     return {
         "env_steps": steps,
-        "mean": table.mean(0).tolist() if steps else [],
-        "std": seed_std(table).tolist() if steps else [],
-        "min": table.min(0).tolist() if steps else [],
-        "max": table.max(0).tolist() if steps else [],
+        "mean": [float(column.mean()) for column in columns],
+        "std": [float(seed_std(column)) for column in columns],
+        "min": [float(column.min()) for column in columns],
+        "max": [float(column.max()) for column in columns],
         "seeds": sorted(runs),
+        "seeds_at_step": [len(column) for column in columns],
     }
 
 
@@ -271,7 +276,8 @@ def render(envs: dict[str, Any]) -> str:
             for i, step in enumerate(curve["env_steps"]):
                 p, f = curve["published_mean"][i], curve["fraction_of_published"][i]
                 lines.append(
-                    f"| {agent} | {step} | {curve['mean'][i]:.1f} ± {curve['std'][i]:.1f} ({len(curve['seeds'])}) | "
+                    f"| {agent} | {step} | {curve['mean'][i]:.1f} ± {curve['std'][i]:.1f} "
+                    f"({curve['seeds_at_step'][i]}) | "
                     f"{'–' if p is None else f'{p:.1f}'} | {'–' if f is None else f'{f:.2f}x'} |"
                 )
         lines.append("")

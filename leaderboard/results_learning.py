@@ -51,7 +51,8 @@ def curve_table(env_id: str, env: dict[str, Any]) -> str:
             published = (curve.get("published_mean") or [None] * (i + 1))[i]
             fraction = (curve.get("fraction_of_published") or [None] * (i + 1))[i]
             rows.append([
-                (agent, {"data-agent": agent}), str(step), str(len(curve["seeds"])),
+                (agent, {"data-agent": agent}), str(step),
+                str((curve.get("seeds_at_step") or [len(curve["seeds"])] * (i + 1))[i]),  # older files: all
                 f"{curve['mean'][i]:.1f} ± {curve['std'][i]:.1f}", f"{curve['min'][i]:.1f} to {curve['max'][i]:.1f}",
                 _maybe(published, ".1f"), _maybe(fraction, ".2f"),
             ])  # fmt: skip
@@ -73,7 +74,8 @@ def curves_figure(envs: dict[str, Any], out: Path) -> Path | None:
 
 
 def final_scores(envs: dict[str, Any]) -> tuple[dict[tuple[str, str], list[float]], set[float | None]]:
-    """(agent, task) -> each seed's return at its curve's last env step over the maximum return."""
+    """(agent, task) -> the return at its curve's last env step of each seed that reached it, over
+    the maximum return."""
     scores: dict[tuple[str, str], list[float]] = {}
     tops = set()
     for env_id, env in envs.items():
@@ -85,7 +87,9 @@ def final_scores(envs: dict[str, Any]) -> tuple[dict[tuple[str, str], list[float
             if not steps:
                 continue
             runs = data.get("runs") or {}
-            finals = [runs[s]["returns"][runs[s]["env_steps"].index(steps[-1])] for s in sorted(runs, key=int)]
+            # The seeds that reached the curve's last step (a seed still running has not).
+            reached = [s for s in sorted(runs, key=int) if steps[-1] in runs[s]["env_steps"]]
+            finals = [runs[s]["returns"][runs[s]["env_steps"].index(steps[-1])] for s in reached]
             scores[(agent, task)] = [value / (top or 1.0) for value in finals]
     return scores, tops
 

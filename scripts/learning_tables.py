@@ -106,12 +106,18 @@ def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
                 met = "–" if ratio is None else ("met" if ratio >= fraction else "not met")
                 body.append([
                     code(entry["task"]), code(agent), f"{step // 1000}k",
-                    f"{means[i]:.1f} ± {stds[i]:.1f} ({len(curve['seeds'])})",
+                    f"{means[i]:.1f} ± {stds[i]:.1f} ({seeds_at(curve, i)})",
                     "–" if published is None else f"{published:.1f}", "–" if ratio is None else f"{ratio:.2f}x", met,
                     cost if i == len(curve["env_steps"]) - 1 else "",
                 ])  # fmt: skip
     headers = ["task", "agent", "env step", "return (seeds)", "published", "fraction", "target", "CPU-hours of a run"]
     return "\n".join([*lines, *rows(headers, body), "", *schedules(result), measured(name, result)])
+
+
+def seeds_at(curve: dict[str, Any], index: int) -> int:
+    """The seeds behind a curve's ``index``-th step: ``seeds_at_step``, or in files written before
+    it was recorded (their curves stop where every seed has been), all of them."""
+    return count(curve["seeds_at_step"], index) if "seeds_at_step" in curve else len(curve["seeds"])
 
 
 def schedules(result: dict[str, Any]) -> list[str]:

@@ -12,17 +12,21 @@ from support.benchmarks import load_benchmark, load_script
 from support.script_checks import exit_code
 
 
-def test_the_curve_is_over_the_steps_every_seed_reached() -> None:
+def test_the_curve_is_over_the_seeds_that_reached_each_step() -> None:
+    """A seed still running (at 20k) leaves a finished seed's later steps in the curve, each step
+    counting its seeds (the steps every seed reached hid seed 0's 100k behind seed 1's 20k)."""
     script = load_benchmark("dmc_learning")
     runs = {
         0: {"env_steps": [10_000, 20_000, 30_000], "returns": [10.0, 30.0, 50.0]},
         1: {"env_steps": [10_000, 20_000], "returns": [20.0, 50.0]},
     }
     curve = script.agent_curve(runs)
-    assert curve["env_steps"] == [10_000, 20_000]
-    assert curve["mean"] == [15.0, 40.0]
-    assert curve["std"] == pytest.approx([50**0.5, 200**0.5])  # sample std over the two seeds, as every table prints it
-    assert (curve["min"], curve["max"], curve["seeds"]) == ([10.0, 30.0], [20.0, 50.0], [0, 1])
+    assert curve["env_steps"] == [10_000, 20_000, 30_000]
+    assert curve["mean"] == [15.0, 40.0, 50.0]
+    # The sample std over the seeds at the step, as every table prints it; 0 for one seed.
+    assert curve["std"] == pytest.approx([50**0.5, 200**0.5, 0.0])
+    assert (curve["min"], curve["max"], curve["seeds"]) == ([10.0, 30.0, 50.0], [20.0, 50.0, 50.0], [0, 1])
+    assert curve["seeds_at_step"] == [2, 2, 1]
 
 
 def _learning_result() -> dict:
@@ -296,3 +300,17 @@ def test_a_finished_run_is_reported_without_a_warning(tmp_path: Path, capsys: py
     assert load_benchmark("dmc_learning").main(argv) == 0
     captured = capsys.readouterr()
     assert "warning" not in captured.err and "| ours | 100000 | 217.2 ± 0.0 (1) |" in captured.out, captured
+
+
+def test_the_pages_final_scores_take_the_seeds_that_reached_the_last_step() -> None:
+    """With curves over the seeds that reached each step, a seed still running has no return at
+    the curve's last step: the page's aggregates leave it out instead of failing."""
+    from leaderboard.results_learning import final_scores
+
+    script = load_benchmark("dmc_learning")
+    runs = {"0": {"env_steps": [10_000, 20_000], "returns": [100.0, 500.0]},
+            "1": {"env_steps": [10_000], "returns": [200.0]}}  # fmt: skip
+    envs = {"NoisyDMC/CheetahRun-noiseless-v0": {"task": "CheetahRun", "agents": {
+        "ours": {"runs": runs, "curve": script.agent_curve(runs)}}}}  # fmt: skip
+    scores, tops = final_scores(envs)
+    assert scores == {("ours", "CheetahRun"): [0.5]} and tops == {1000.0}
