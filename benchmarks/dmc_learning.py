@@ -227,9 +227,7 @@ def draw(envs: dict[str, Any], folder: Path, prefix: str = "") -> list[Path]:
                               color="k", alpha=0.1)  # fmt: skip
         for agent, data in entry["agents"].items():
             curve = data["curve"]
-            count = len(curve["seeds"])
-            label = f"{agent} ({count} seed{'s' if count > 1 else ''})"
-            line = axes.plot(curve["env_steps"], curve["mean"], marker="o", label=label)
+            line = axes.plot(curve["env_steps"], curve["mean"], marker="o", label=curve_label(agent, curve))
             axes.fill_between(curve["env_steps"], curve["min"], curve["max"], color=line[0].get_color(), alpha=0.2)
         axes.set_xlabel("env steps")
         axes.set_ylabel("test return (10 episodes)")
@@ -245,6 +243,17 @@ def draw(envs: dict[str, Any], folder: Path, prefix: str = "") -> list[Path]:
             plt.close(figure)
         written.append(path)
     return written
+
+
+def curve_label(agent: str, curve: dict[str, Any]) -> str:
+    """A curve's legend: its agent and seeds, and how many reach its last step when fewer do (a
+    seed still running: the line's end is fewer seeds' mean)."""
+    count = len(curve["seeds"])
+    label = f"{agent} ({count} seed{'s' if count > 1 else ''}"
+    at_last = (curve.get("seeds_at_step") or [count])[-1]
+    if at_last < count and curve["env_steps"]:
+        label += f", {at_last} at {curve['env_steps'][-1] // 1000}k"
+    return label + ")"
 
 
 def figure_path(folder: Path, env_id: str, task: str | None, prefix: str = "") -> Path:

@@ -314,3 +314,10 @@ def test_the_pages_final_scores_take_the_seeds_that_reached_the_last_step() -> N
         "ours": {"runs": runs, "curve": script.agent_curve(runs)}}}}  # fmt: skip
     scores, tops = final_scores(envs)
     assert scores == {("ours", "CheetahRun"): [0.5]} and tops == {1000.0}
+
+
+def test_a_curves_legend_says_how_many_seeds_reach_its_end() -> None:
+    script = load_benchmark("dmc_learning")
+    runs = {0: {"env_steps": [10_000, 20_000], "returns": [1.0, 2.0]}, 1: {"env_steps": [10_000], "returns": [3.0]}}
+    assert script.curve_label("ours", script.agent_curve(runs)) == "ours (2 seeds, 1 at 20k)"
+    assert script.curve_label("ours", script.agent_curve({0: runs[0]})) == "ours (1 seed)"
