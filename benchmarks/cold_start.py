@@ -22,6 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from leaderboard.cli_checks import add_env_imports_flag, check_env_imports
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -57,8 +58,10 @@ def _main(argv: list[str]) -> int:
     parser.add_argument("--pool", type=int, default=100_000, help="procedural clips in the pool (fresh ones per reset)")
     parser.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE")
     add_results_flag(parser)
+    add_env_imports_flag(parser)
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
+    check_env_imports([args.env], args.allow_env_imports)  # a module:Name ID would run the module
     kwargs: dict = {"procedural_videos": args.pool, "split": "train"}
     for item in args.env_kwarg:
         key, _, value = item.partition("=")

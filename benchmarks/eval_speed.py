@@ -34,6 +34,7 @@ from noisy_control.conventions import action_repeat_of
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from leaderboard.cli_checks import add_env_imports_flag, check_env_imports
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 
 
@@ -49,8 +50,10 @@ def _main(argv: list[str]) -> int:
     parser.add_argument("--episode-steps", type=int, default=None, help="env steps per episode (default: the env's)")
     parser.add_argument("--eval-workers", type=int, default=None, help="default: the cores available")
     add_results_flag(parser)
+    add_env_imports_flag(parser)
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
+    check_env_imports([args.env], args.allow_env_imports)  # a module:Name ID would run the module
     import torch
 
     torch.set_num_threads(1)

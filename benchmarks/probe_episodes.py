@@ -29,6 +29,7 @@ from leaderboard.harness.factory import make_env
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
+from leaderboard.cli_checks import add_env_imports_flag, check_env_imports
 from noisy_control.clierrors import DEBUG_HELP, run_cli
 
 ENVS = "NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0"
@@ -45,8 +46,12 @@ def _main(argv: list[str]) -> int:
     parser.add_argument("--counts", default="10,20,30", help="the numbers of episodes the probe is fitted on")
     parser.add_argument("--render-quality", default="fast", help="NoisyDMC's render_quality (the evidence set's)")
     add_results_flag(parser)
+    add_env_imports_flag(parser)
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     args = parser.parse_args(argv)
+    check_env_imports(
+        [e.strip() for e in args.env.split(",") if e.strip()], args.allow_env_imports
+    )  # a module:Name ID would run the module
     counts = [int(c) for c in args.counts.split(",")]
     if max(counts) > args.episodes or min(counts) < 2:
         raise SystemExit(f"--counts must lie in [2, --episodes={args.episodes}], got {args.counts}")

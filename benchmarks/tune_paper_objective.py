@@ -114,7 +114,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--confirm-envs", default="NoisyDMC/CheetahRun-diverse-v0,NoisyDMC/CartpoleSwingup-diverse-v0")
     p.add_argument("--confirm-seeds", type=int, default=3)
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    # Refused here, before any trial: its runs go through disentanglement.py, which refuses them one by one.
+    confirm = [e.strip() for e in args.confirm_envs.split(",") if e.strip()]
+    for env_id in (args.env, *confirm):
+        if ":" in env_id:
+            raise ValueError(f"env ID {env_id!r}: the module:Name form imports (runs) the module; this benchmark "
+                             "takes registered IDs only (noisy-control list)")  # fmt: skip
+    return args
 
 
 def finished_row(root: Path, env_id: str, seed: int, overrides: dict[str, str], episodes: int) -> dict | None:

@@ -87,6 +87,14 @@ def seeds(text: str) -> list[int]:
     return parse_seeds(text.strip())
 
 
+ENV_IMPORTS_HELP = "accept env IDs of Gymnasium's module:Name form, which import (run) the module first (as noisy-eval)"
+
+
+def add_env_imports_flag(parser: argparse.ArgumentParser) -> None:
+    """``--allow-env-imports``, which ``check_env_imports`` reads: without it a ``module:Name`` ID is refused."""
+    parser.add_argument("--allow-env-imports", action="store_true", help=ENV_IMPORTS_HELP)
+
+
 def check_env_imports(env_ids: Iterable[str], allowed: bool, flag: str = "--allow-env-imports") -> None:
     """ValueError for an env ID of Gymnasium's ``module:Name`` form (making it imports, so runs,
     the module) unless ``allowed``: the rule of ``noisy-eval``, checked before anything is imported."""

@@ -248,3 +248,16 @@ def test_a_trials_negative_cpu_time_is_refused(tmp_path: Path, capsys: pytest.Ca
     (results / "dmc_learning_cpu_trial_entropy.json").write_text(json.dumps(data))
     assert load_script("trial_figures").main(["--results", str(results), "--out", str(tmp_path / "f")]) == 2
     assert "dmc_learning_cpu_trial_entropy.json: cpu_seconds is -5.0, not at least 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["probe_episodes", "cold_start", "eval_speed", "tune_paper_objective"])
+def test_a_module_env_id_is_refused_before_its_module_runs(
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Sweep 19: ``--env this:X-v0`` printed the Zen of Python: the module was imported, so run."""
+    argv = ["--env", "this:X-v0", *(["--out", str(tmp_path / "t")] if name == "tune_paper_objective" else [])]
+    sys.modules.pop("this", None)
+    assert exit_code(load_benchmark(name).main, argv) == 2
+    captured = capsys.readouterr()
+    assert "imports" in captured.err and "The Zen of Python" not in captured.out + captured.err
+    assert "this" not in sys.modules
