@@ -39,7 +39,7 @@ from agents.zoo import agent_class
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # results.py, as when run as a script
 from results import add_results_flag
 
-from noisy_control.clierrors import DEBUG_HELP, run_cli
+from noisy_control.clierrors import DEBUG_HELP, path_value, run_cli
 
 
 def _sync(device: torch.device) -> None:
@@ -212,6 +212,7 @@ def _main(argv: list[str]) -> int:
     )
     parser.add_argument(
         "--reference-dir",
+        type=path_value,
         default=None,
         metavar="PATH",
         help="a checkout of facebookresearch/denoised_mdp: also time its Dreamer and DenoisedMDP",

@@ -229,6 +229,10 @@ def check_arguments(args: argparse.Namespace) -> tuple[list[str], list[str]]:
                 agent_class(agent).config_preset(args.preset)
             except ValueError as error:
                 raise ValueError(f"--preset {args.preset!r}: {error}") from None
+    if any(key.rpartition(":")[2] == "seed" for key, _ in args.overrides):
+        raise ValueError("--set seed=...: a run's seed is its --seeds entry (each run's own); leave it out")
+    if any(key.partition(":")[0] == "random" for key, _ in args.overrides if ":" in key):
+        raise ValueError("--set random:KEY=VALUE: the random policy takes no --set (its actions are uniform)")
     scoped = sorted({key.partition(":")[0] for key, _ in args.overrides if ":" in key} - set(agents) - {""})
     if scoped or any(key.startswith(":") for key, _ in args.overrides):
         raise ValueError(f"--set {scoped[0] if scoped else ''}:KEY=VALUE names no agent of --agents; give one of "

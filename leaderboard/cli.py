@@ -210,6 +210,9 @@ def _main(argv: list[str]) -> int:
         print("noisy-leaderboard: error: --format html writes a folder: give it with --out DIR", file=sys.stderr)
         return 2
     # Where the output goes is checked before anything is read or written (leaderboard.outputs).
+    if any(not run.strip() for run in args.runs):  # '' would be the working folder: the source tree's runs
+        print("noisy-leaderboard: error: RUNS takes paths, got an empty one", file=sys.stderr)
+        return 2
     for flag, given in (("--out", args.out), ("--plots", args.plots)):
         if given is not None and not given.strip():  # '' would read as not given: stdout, no plots
             print(f"noisy-leaderboard: error: {flag} takes a path, got an empty one", file=sys.stderr)

@@ -201,6 +201,8 @@ def test_a_ratio_or_probe_row_over_other_seeds_is_marked() -> None:
         (["--agents", "ours,dreamer", "--set", "kl_noise_weight=0.5"], "--agents dreamer with --preset debug"),
         (["--agents", "dreamer", "--env-kwarg", "num_distractors=abc"], "num_distractors must be an integer"),
         (["--agents", "ours", "--set", "tia:hidden_size=32"], "--set tia:KEY=VALUE names no agent of --agents"),
+        (["--agents", "ours", "--set", "ours:seed=7"], "--set seed=...: a run's seed is its --seeds entry"),
+        (["--agents", "ours,random", "--set", "random:x=1"], "--set random:KEY=VALUE: the random policy takes no"),
         (["--agents", "ours,dreamer", "--set", "dreamer:kl_noise_weight=0.5"], "--agents dreamer with --preset"),
     ],
 )

@@ -261,3 +261,16 @@ def test_a_module_env_id_is_refused_before_its_module_runs(
     captured = capsys.readouterr()
     assert "imports" in captured.err and "The Zen of Python" not in captured.out + captured.err
     assert "this" not in sys.modules
+
+
+def test_an_empty_runs_argument_and_an_unknown_users_reference_dir_are_refused(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Sweep 19: ``noisy-leaderboard ''`` tabled the working folder (the source tree's run sets), and
+    ``agent_speed.py --reference-dir '~nosuchuser/x'`` said only "Could not determine home directory"."""
+    from leaderboard import cli as leaderboard_cli
+
+    assert leaderboard_cli.main([""]) == 2
+    assert "RUNS takes paths, got an empty one" in capsys.readouterr().err
+    assert exit_code(load_benchmark("agent_speed").main, ["--reference-dir", "~nosuchuser/x"]) == 2
+    assert "--reference-dir: ~nosuchuser/x: no home folder of user 'nosuchuser'" in capsys.readouterr().err
