@@ -41,6 +41,7 @@ from leaderboard.harness.arguments import check_agent_configs, check_keys_once, 
 from leaderboard.harness.protocol import Protocol, check_env_id
 from leaderboard.harness.workers import RunSpec, run_all
 from leaderboard.metrics import seed_std
+from leaderboard.records import evaluation_moments
 from leaderboard.rundir import env_slug
 from noisy_control.fileio import NotReplaceableError, atomic_save_figure, check_replaceable
 
@@ -135,6 +136,7 @@ def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
         "cpu_seconds": last["cpu_seconds"],
         "elapsed_seconds": last["elapsed_seconds"],
         "config": {field: agent_config.get(field) for field in SCHEDULE_FIELDS},
+        "moments": evaluation_moments(run),  # popped by ``report``: how it tells a copy under another seed
     }
     return curve, problems
 
@@ -183,13 +185,20 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
         if reference is not None:
             entry["published"] = reference
         for agent in args.agent_list:
-            runs = {}
+            runs, seen = {}, {}
             for seed in args.seeds:
                 found, problems = run_curve(specs[env_id, agent, seed])
                 for problem in problems:
                     print(f"warning: {problem}", file=sys.stderr)
-                if found is not None:
-                    runs[seed] = found
+                if found is None:
+                    continue
+                moments = found.pop("moments")
+                if moments is not None and moments in seen:  # the same rows at the same moments: one run
+                    print(f"warning: {specs[env_id, agent, seed].run_dir}: a copy of seed {seen[moments]}'s run "
+                          "(the same returns written at the same moments); counted once", file=sys.stderr)  # fmt: skip
+                    continue
+                seen.setdefault(moments, seed)
+                runs[seed] = found
             if not runs:
                 continue
             summary = agent_curve(runs)

@@ -384,15 +384,21 @@ def _rows_key(run: Run) -> tuple[Any, ...]:
     return (run.env_id, run.agent, run.setup, run.budget, run.steps.tobytes(), np.nan_to_num(run.means).tobytes())
 
 
-def _same_moments(a: Run, b: Run) -> bool:
-    """Whether two runs' evaluation rows have the same returns written at the same wall times: two
-    runs never evaluate at the same moments, a copy of one does."""
+def evaluation_moments(run: Run) -> str | None:
+    """The run's evaluation rows as (wall time, returns) pairs, as text: two runs never evaluate at
+    the same moments, a copy of one does. None when a row has no wall time (or none can be read)."""
     try:
-        rows_a, rows_b = a.run_dir.read_evals()[0], b.run_dir.read_evals()[0]
+        rows = run.run_dir.read_evals()[0]
     except (OSError, ValueError):
-        return False
-    moments = [[(row.get("wall_time"), row.get("returns")) for row in rows] for rows in (rows_a, rows_b)]
-    return bool(rows_a) and all(t is not None for t, _ in moments[0]) and moments[0] == moments[1]
+        return None
+    moments = [(row.get("wall_time"), row.get("returns")) for row in rows]
+    return repr(moments) if moments and all(t is not None for t, _ in moments) else None
+
+
+def _same_moments(a: Run, b: Run) -> bool:
+    """Whether two runs' evaluation rows have the same returns written at the same wall times."""
+    moments = evaluation_moments(a)
+    return moments is not None and moments == evaluation_moments(b)
 
 
 def _same_results(a: Run, b: Run) -> bool:

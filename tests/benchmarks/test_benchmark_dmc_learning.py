@@ -321,3 +321,25 @@ def test_a_curves_legend_says_how_many_seeds_reach_its_end() -> None:
     runs = {0: {"env_steps": [10_000, 20_000], "returns": [1.0, 2.0]}, 1: {"env_steps": [10_000], "returns": [3.0]}}
     assert script.curve_label("ours", script.agent_curve(runs)) == "ours (2 seeds, 1 at 20k)"
     assert script.curve_label("ours", script.agent_curve({0: runs[0]})) == "ours (1 seed)"
+
+
+def test_a_copy_under_another_seed_counts_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Sweep 19: a copy of seed 0 whose config names seed 1 made the 100k row "(2)" seeds."""
+    import json
+    import shutil
+
+    from support.script_checks import run_set_copy
+
+    relative = "NoisyDMC__CheetahRun-noiseless-v0/ours/seed_0"
+    run = run_set_copy(f"dmc-learning-cpu-100k/{relative}", tmp_path / relative)
+    copy = run.parent / "seed_1"
+    shutil.copytree(run, copy)
+    config = json.loads((copy / "config.json").read_text())
+    config["seed"] = config["agent_config"]["seed"] = 1
+    (copy / "config.json").write_text(json.dumps(config))
+    argv = ["--report-only", "--out", str(tmp_path), "--agents", "ours", "--env", "NoisyDMC/CheetahRun-noiseless-v0",
+            "--seeds", "0,1"]  # fmt: skip
+    assert load_benchmark("dmc_learning").main(argv) == 0
+    captured = capsys.readouterr()
+    assert f"{copy}: a copy of seed 0's run" in captured.err
+    assert "| ours | 100000 | 170.9 ± 0.0 (1) |" in captured.out
