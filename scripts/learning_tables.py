@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run or loaded alone, as doc_tables.py is
-from result_numbers import at_least, count, number, numbers, optional_number
+from result_numbers import at_least, count, derived, number, numbers, optional_number
 from table_format import code, measured, rows, text
 
 TRIALS_BASELINE = "dmc_learning_cpu_trial_debug_sizes"
@@ -59,11 +59,42 @@ def run_profile_table(name: str, result: dict[str, Any]) -> str:
         phases = current["phase_shares"]
         shares = sorted(((phase, number(phases, phase)) for phase in phases), key=lambda item: -item[1])[:TOP_PHASES]
         row += [
-            f"{number(current, 'update_share'):.0%}",
+            f"{_share(current, 'update_share'):.0%}",
             ", ".join(f"{text(phase)} {share:.0%}" for phase, share in shares),
         ]
         body.append(row)
     return "\n".join([*lines, *rows(headers, body), "", measured(name, result)])
+
+
+def _share(container: Any, key: str) -> float:
+    """A fraction of a whole, in [0, 1]; ValueError naming the key otherwise."""
+    value = at_least(container, key, 0)
+    if value > 1:
+        raise ValueError(f"{key} is {value}, a share above 1")
+    return value
+
+
+def _check_curve(env_id: str, agent: str, data: dict[str, Any]) -> None:
+    """A curve made from its runs: at each step the mean, min, max and count of the returns of the
+    runs that reached it, no return above what an episode pays (``leaderboard.metrics.max_return``);
+    ValueError naming the key otherwise (a hand edit, or another set's curve)."""
+    from leaderboard.metrics import max_return
+
+    curve, runs, where = data["curve"], data["runs"], f"envs.{env_id}.agents.{agent}"
+    top = max_return(env_id)
+    for i in range(len(curve["env_steps"])):
+        step = count(curve["env_steps"], i)
+        values = [numbers(run, "returns")[run["env_steps"].index(step)] for run in runs.values()
+                  if step in run["env_steps"]]  # fmt: skip
+        if not values:
+            raise ValueError(f"{where}.curve.env_steps[{i}] is {step}, a step no run of the file reached")
+        if top is not None and max(values) > top:
+            raise ValueError(f"{where}.runs: a return of {max(values)} at {step}, above the episode's {top:g}")
+        derived(curve["mean"], i, sum(values) / len(values), "the mean of its runs' returns there")
+        derived(curve["min"], i, min(values), "the least of its runs' returns there")
+        derived(curve["max"], i, max(values), "the largest of its runs' returns there")
+        if "seeds_at_step" in curve and count(curve["seeds_at_step"], i) != len(values):
+            raise ValueError(f"{where}.curve.seeds_at_step[{i}] is not the {len(values)} runs that reached {step}")
 
 
 def _cost_hours(runs: dict[str, Any]) -> tuple[float | None, int]:
@@ -93,8 +124,9 @@ def dmc_learning_table(name: str, result: dict[str, Any]) -> str:
         "",
     ]
     body = []
-    for entry in result["envs"].values():
+    for env_id, entry in result["envs"].items():
         for agent, data in entry["agents"].items():
+            _check_curve(env_id, agent, data)
             curve = data["curve"]
             hours, at = _cost_hours(data["runs"])
             cost = "–" if hours is None else f"{hours:.2f} at {at // 1000}k"

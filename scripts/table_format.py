@@ -55,6 +55,16 @@ def rows(headers: list[str], body: list[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(row) + " |" for row in body]
 
 
+def _is_date(text: str) -> bool:
+    import datetime
+
+    try:
+        datetime.date.fromisoformat(text)
+    except ValueError:
+        return False
+    return True
+
+
 def measured(name: str, result: dict) -> str:
     """The line under a table: the result file, its command, commit, date and machine. A commit
     that is no git hash, a date that is no ISO date, a ``dirty`` that is no flag or cores that are
@@ -63,7 +73,7 @@ def measured(name: str, result: dict) -> str:
     commit, date = result["commit"], result["date"]
     if not isinstance(commit, str) or not re.fullmatch("[0-9a-f]{7,40}", commit):
         raise ValueError(f"commit is {str(commit)[:40]!r}, not a git commit hash")
-    if not isinstance(date, str) or not re.match(r"\d{4}-\d{2}-\d{2}(T|$)", date):
+    if not isinstance(date, str) or not re.match(r"\d{4}-\d{2}-\d{2}(T|$)", date) or not _is_date(date[:10]):
         raise ValueError(f"date is {str(date)[:40]!r}, not an ISO date")
     dirty = "dirty" in result and flag(result, "dirty")
     return (

@@ -99,7 +99,9 @@ def test_a_benchmarks_table_follows_its_measurements(
     result = json.loads((ROOT / "benchmarks" / "results" / f"{name}.json").read_text())
     table = getattr(doc_tables, generator)()
     # Halved where the file holds shares and R2s (above 1 they are refused), else grown by half.
-    scaled = _scaled(result, 0.5 if name.startswith(("dmc_evidence", "paper_objective")) else 1.5)
+    scaled = _scaled(
+        result, 0.5 if name.startswith(("dmc_evidence", "paper_objective", "probe_episodes", "run_profile")) else 1.5
+    )
     if name == "eval_speed":  # its ratios are made from its times, and checked against them
         scaled["speedup"] = scaled["serial_seconds"] / scaled["parallel_seconds"]
         scaled["speedup_per_worker"] = scaled["speedup"] / scaled["eval_workers"]
@@ -441,6 +443,39 @@ def test_a_speed_table_refuses_counts_and_times_no_run_measured(
 ) -> None:
     """Sweep 18: a parameter count of -1, a time of -0.5 s, a ratio its times contradict, 0 resets
     or -1 threads went into the docs as they stood; no agent at all ended in StopIteration."""
+    doc_tables = _doc_tables()
+    for path in (ROOT / "benchmarks" / "results").glob("*.json"):
+        (tmp_path / path.name).write_bytes(path.read_bytes())
+    result = json.loads((tmp_path / f"{name}.json").read_text())
+    edit(result)
+    (tmp_path / f"{name}.json").write_text(json.dumps(result))
+    monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
+    with pytest.raises(ValueError, match=re.escape(said)):
+        getattr(doc_tables, generator)()
+
+
+def _ours_100k(d: dict) -> dict:
+    return d["envs"]["NoisyDMC/CheetahRun-noiseless-v0"]["agents"]["ours"]
+
+
+@pytest.mark.parametrize(("name", "generator", "edit", "said"), [
+    ("run_profile_debug", "run_profile_table", lambda d: d["agents"]["ours"]["current"].update(update_share=1.7),
+     "update_share is 1.7, a share above 1"),
+    ("probe_episodes", "probe_episodes_table",
+     lambda d: next(iter(d["envs"].values()))["fits"]["10"].update(r2_noise_from_pixels=1.5), "is 1.5, an R2 above 1"),
+    ("dmc_learning_cpu_100k", "dmc_learning_100k_table", lambda d: _ours_100k(d)["curve"]["mean"].__setitem__(9, 999.0),
+     "curve.mean[9] is 999.0, where the mean of its runs' returns there"),
+    ("dmc_learning_cpu_100k", "dmc_learning_100k_table",
+     lambda d: _ours_100k(d)["runs"]["0"]["returns"].__setitem__(9, 5000.0), "a return of 5000.0 at 100000, above"),
+    ("dmc_learning_cpu_100k", "dmc_learning_100k_table",
+     lambda d: _ours_100k(d)["curve"]["seeds_at_step"].__setitem__(9, 5), "seeds_at_step[9] is not the 1 runs"),
+    ("eval_speed", "eval_speed_table", lambda d: d.update(date="2026-02-30T10:00:00"), "not an ISO date"),
+])  # fmt: skip
+def test_a_table_refuses_numbers_its_own_file_contradicts(
+    name: str, generator: str, edit, said: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Sweep 19: a share of 170 %, an R2 of 1.5, a curve's mean its runs' returns contradict, a
+    return of 5000 in an episode that pays at most 1000 and 30 February went into the docs."""
     doc_tables = _doc_tables()
     for path in (ROOT / "benchmarks" / "results").glob("*.json"):
         (tmp_path / path.name).write_bytes(path.read_bytes())

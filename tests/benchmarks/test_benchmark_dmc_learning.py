@@ -36,8 +36,8 @@ def _learning_result() -> dict:
         "fraction_of_published": [15.0 / 16.3, 40.0 / 128.6],
     }  # fmt: skip
     runs = {
-        "0": {"env_steps": [10_000, 20_000], "cpu_seconds": 1800.0},
-        "1": {"env_steps": [10_000, 20_000], "cpu_seconds": 3600.0},
+        "0": {"env_steps": [10_000, 20_000], "returns": [10.0, 30.0], "cpu_seconds": 1800.0},
+        "1": {"env_steps": [10_000, 20_000], "returns": [20.0, 50.0], "cpu_seconds": 3600.0},
     }
     return {
         "command": "python benchmarks/dmc_learning.py", "commit": "0123456789", "date": "2026-12-22",
