@@ -43,6 +43,9 @@ def probe_problem(probe: dict[str, Any], where: str, budget: int | None = None) 
     episodes = probe.get("episodes")
     if episodes is not None and (_finite(episodes) is None or episodes < 1):
         return f"{where}.probe.episodes is {episodes}, no count of episodes"
+    fitted = _finite(probe.get("fit_episodes"))
+    if episodes is not None and fitted is not None and fitted > episodes:
+        return f"{where}.probe.fit_episodes is {probe['fit_episodes']}, more than its {episodes} episodes"
     return ""
 
 
@@ -69,6 +72,7 @@ def evidence_problem(result: dict[str, Any]) -> str:
     seeds = settings.get("seeds")
     if isinstance(seeds, list) and len(set(map(str, seeds))) < len(seeds):
         return f"settings.seeds is {seeds}, a seed named twice"
+    named = set(map(str, seeds)) if isinstance(seeds, list) else None
     steps = settings.get("steps")
     budget = steps if isinstance(steps, int) and not isinstance(steps, bool) else None
     for env_id, env in result["envs"].items():
@@ -78,6 +82,8 @@ def evidence_problem(result: dict[str, Any]) -> str:
             if (key := (str(run.get("agent")), str(run.get("seed")))) in seen:
                 return f"{where}: {key[0]} seed {key[1]} a second time on {env_id}, one run counted twice"
             seen.add(key)
+            if named is not None and key[1] not in named:
+                return f"{where}.seed is {run.get('seed')}, not one of settings.seeds {seeds}"
             if problem := _run_problem(run, where, budget):
                 return problem
     return ""

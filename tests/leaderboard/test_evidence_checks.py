@@ -31,6 +31,8 @@ def _result() -> dict:
     (lambda r: r["envs"]["E"]["runs"][0]["probe"].update(env_step=50), "env_step is 50, not the set's budget of 100"),
     (lambda r: r["envs"]["E"]["runs"][0]["probe"].update(episodes=0), "probe.episodes is 0, no count"),
     (lambda r: r["settings"].update(seeds=[0, 0]), "settings.seeds is [0, 0], a seed named twice"),
+    (lambda r: r["envs"]["E"]["runs"][1].update(seed=7), "runs[1].seed is 7, not one of settings.seeds [0, 1]"),
+    (lambda r: r["envs"]["E"]["runs"][0]["probe"].update(fit_episodes=3), "fit_episodes is 3, more than its 2"),
 ])  # fmt: skip
 def test_each_contradiction_is_named(edit, said: str) -> None:
     result = _result()
