@@ -443,6 +443,11 @@ def test_a_speed_table_refuses_counts_and_times_no_run_measured(
 ) -> None:
     """Sweep 18: a parameter count of -1, a time of -0.5 s, a ratio its times contradict, 0 resets
     or -1 threads went into the docs as they stood; no agent at all ended in StopIteration."""
+    _refused(name, generator, edit, said, tmp_path, monkeypatch)
+
+
+def _refused(name: str, generator: str, edit, said: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``generator`` over the committed result files with ``name``'s edited by ``edit`` refuses it, saying ``said``."""
     doc_tables = _doc_tables()
     for path in (ROOT / "benchmarks" / "results").glob("*.json"):
         (tmp_path / path.name).write_bytes(path.read_bytes())
@@ -476,12 +481,4 @@ def test_a_table_refuses_numbers_its_own_file_contradicts(
 ) -> None:
     """Sweep 19: a share of 170 %, an R2 of 1.5, a curve's mean its runs' returns contradict, a
     return of 5000 in an episode that pays at most 1000 and 30 February went into the docs."""
-    doc_tables = _doc_tables()
-    for path in (ROOT / "benchmarks" / "results").glob("*.json"):
-        (tmp_path / path.name).write_bytes(path.read_bytes())
-    result = json.loads((tmp_path / f"{name}.json").read_text())
-    edit(result)
-    (tmp_path / f"{name}.json").write_text(json.dumps(result))
-    monkeypatch.setattr(doc_tables, "RESULTS", tmp_path)
-    with pytest.raises(ValueError, match=re.escape(said)):
-        getattr(doc_tables, generator)()
+    _refused(name, generator, edit, said, tmp_path, monkeypatch)
