@@ -107,13 +107,13 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
     return specs
 
 
-def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
+def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str], str | None]:
     """One run's evaluations (env step -> mean return) and cost, or None before its first one or
     when its ``config.json`` records another run than ``spec`` (another env, agent, preset, env
     keywords or budget: ``set_runs.read_recorded``); and the problems met, each naming its file."""
     run, problems = read_recorded(spec)
     if run is None:
-        return None, problems
+        return None, problems, None
     if run.state == "failed":  # its rows stand up to the failure; the table must not read as a clean run
         problems.append(f"{run.run_dir.status_path}: the run failed; its curve is its rows before the failure")
     elif run.state != "done" or len(run.steps) == 0 or int(max(run.steps)) < spec.protocol.total_steps:
@@ -126,7 +126,7 @@ def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
         problems.append(f"{run.run_dir.evals_path}: {len(points) - len(finite)} mean(s) not finite; left out of "
                         "the curve")  # fmt: skip
     if not finite:
-        return None, [*problems, f"{run.run_dir.evals_path}: no finite mean; run left out"]
+        return None, [*problems, f"{run.run_dir.evals_path}: no finite mean; run left out"], None
     last, _ = row_numbers(run, finite[-1][0], ("cpu_seconds", "elapsed_seconds"), problems)
     agent_config = run.config.get("agent_config")
     agent_config = agent_config if isinstance(agent_config, dict) else {}
@@ -136,9 +136,8 @@ def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str]]:
         "cpu_seconds": last["cpu_seconds"],
         "elapsed_seconds": last["elapsed_seconds"],
         "config": {field: agent_config.get(field) for field in SCHEDULE_FIELDS},
-        "moments": evaluation_moments(run),  # popped by ``report``: how it tells a copy under another seed
     }
-    return curve, problems
+    return curve, problems, evaluation_moments(run)
 
 
 def agent_curve(runs: dict[int, dict[str, Any]]) -> dict[str, Any]:
@@ -187,12 +186,11 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
         for agent in args.agent_list:
             runs, seen = {}, {}
             for seed in args.seeds:
-                found, problems = run_curve(specs[env_id, agent, seed])
+                found, problems, moments = run_curve(specs[env_id, agent, seed])
                 for problem in problems:
                     print(f"warning: {problem}", file=sys.stderr)
                 if found is None:
                     continue
-                moments = found.pop("moments")
                 if moments is not None and moments in seen:  # the same rows at the same moments: one run
                     print(f"warning: {specs[env_id, agent, seed].run_dir}: a copy of seed {seen[moments]}'s run "
                           "(the same returns written at the same moments); counted once", file=sys.stderr)  # fmt: skip

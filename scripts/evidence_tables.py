@@ -168,9 +168,7 @@ def probe_episodes_table(result: dict) -> str:
     for env_id, env in result["envs"].items():
         for n, fit in env["fits"].items():
             if problem := probe_problem(fit, f"envs.{env_id}.fits.{n}"):
-                raise ValueError(problem)  # an R2 above 1 is no fit
-            if number(fit, "fit_episodes") > number(fit, "episodes") if "episodes" in fit else False:
-                raise ValueError(f"envs.{env_id}.fits.{n}.fit_episodes is more than its episodes")
+                raise ValueError(problem)  # an R2 above 1, or more episodes fitted than held, is no fit
             lines.append(
                 f"| {code(env_id)} | {text(n)} ({number(fit, 'fit_episodes'):.0f}) | "
                 f"{number(fit, 'mlp_r2_noise_from_pixels'):.2f} | {number(fit, 'r2_noise_from_pixels'):.2f} | "
