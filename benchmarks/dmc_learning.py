@@ -110,7 +110,8 @@ def build_specs(args: argparse.Namespace) -> list[RunSpec]:
 def run_curve(spec: RunSpec) -> tuple[dict[str, Any] | None, list[str], str | None]:
     """One run's evaluations (env step -> mean return) and cost, or None before its first one or
     when its ``config.json`` records another run than ``spec`` (another env, agent, preset, env
-    keywords or budget: ``set_runs.read_recorded``); and the problems met, each naming its file."""
+    keywords or budget: ``set_runs.read_recorded``); the problems met, each naming its file; and its
+    evaluation moments (``records.evaluation_moments``), by which ``report`` tells a copy under another seed."""
     run, problems = read_recorded(spec)
     if run is None:
         return None, problems, None
